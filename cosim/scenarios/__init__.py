@@ -1,0 +1,1 @@
+"""Scenario files shipped with the package (the paper scenario is the default)."""
