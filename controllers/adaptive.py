@@ -1,0 +1,18 @@
+"""Adaptive law of the RBF weights (control-law.md §7, paper eqs. 24/26).
+
+``W_hat`` is (m, 6): ``Z_hat = W_hat^T S`` estimates the unknown drag ``Z(eta')``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def W_hat_dot_standard(S: np.ndarray, eps: np.ndarray, W_hat: np.ndarray, Lambda: float, sigma_w: float) -> np.ndarray:
+    """``W_hat' = -Lambda (S eps^T + sigma_w W_hat)`` (default: sigma-modification keeps W_hat bounded)."""
+    return -Lambda * (np.outer(S, eps) + sigma_w * W_hat)
+
+
+def W_hat_dot_paper(S: np.ndarray, eps: np.ndarray, eps_dot: np.ndarray, M: np.ndarray, Lambda: float) -> np.ndarray:
+    """``W_hat' = -Lambda S (eps + M eps')^T`` (the printed eq. 24 with signs restored; needs ``eps'``)."""
+    return -Lambda * np.outer(S, eps + M @ eps_dot)

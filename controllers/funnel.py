@@ -1,0 +1,89 @@
+"""Prescribed performance (control-law.md §3, paper eqs. 6, 7, 10).
+
+All functions are element-wise over arrays of any shape (one entry per axis, or per UAV and axis).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rho(t: float, rho_0: np.ndarray, rho_inf: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Performance function and its derivatives (eq. 6): ``(rho, rho', rho'')`` at time ``t``.
+
+    ``rho(t) = (rho_0 - rho_inf) exp(-l t) + rho_inf``.
+    """
+    decay = (rho_0 - rho_inf) * np.exp(-l * t)
+    return decay + rho_inf, -l * decay, l * l * decay
+
+
+def normalized_error(delta: np.ndarray, rho_t: np.ndarray, lambda1: np.ndarray) -> np.ndarray:
+    """``s = delta / (lambda1 rho)`` (eq. 10)."""
+    return delta / (lambda1 * rho_t)
+
+
+def normalized_error_rate(
+    delta: np.ndarray, delta_dot: np.ndarray, rho_t: np.ndarray, rho_dot: np.ndarray, lambda1: np.ndarray
+) -> np.ndarray:
+    """``s' = (delta' rho - delta rho') / (lambda1 rho^2)``."""
+    return (delta_dot * rho_t - delta * rho_dot) / (lambda1 * rho_t * rho_t)
+
+
+def normalized_error_accel(
+    delta: np.ndarray,
+    delta_ddot: np.ndarray,
+    s_dot: np.ndarray,
+    rho_t: np.ndarray,
+    rho_dot: np.ndarray,
+    rho_ddot: np.ndarray,
+    lambda1: np.ndarray,
+) -> np.ndarray:
+    """``s'' = (delta'' rho - delta rho'') / (lambda1 rho^2) - 2 rho' s' / rho``."""
+    return (delta_ddot * rho_t - delta * rho_ddot) / (lambda1 * rho_t * rho_t) - 2.0 * rho_dot * s_dot / rho_t
+
+
+def zeta(s: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """Transformed error ``zeta = ln((H + s) / (H (1 - s)))`` (eq. 10), finite on ``-H < s < 1``."""
+    return np.log((H + s) / (H * (1.0 - s)))
+
+
+def dzeta_ds(s: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``dzeta/ds = 1/(H + s) + 1/(1 - s) = (1 + H) / ((H + s)(1 - s))`` (> 0 on the domain)."""
+    return (1.0 + H) / ((H + s) * (1.0 - s))
+
+
+def d2zeta_ds2(s: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``d2zeta/ds2 = 1/(1 - s)^2 - 1/(H + s)^2``."""
+    return 1.0 / (1.0 - s) ** 2 - 1.0 / (H + s) ** 2
+
+
+def L(s: np.ndarray, s_dot: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``L = zeta' = dzeta/ds * s'`` (used by the control law)."""
+    return dzeta_ds(s, H) * s_dot
+
+
+def L_dot(s: np.ndarray, s_dot: np.ndarray, s_ddot: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``L' = zeta'' = d2zeta/ds2 s'^2 + dzeta/ds s''`` (a test oracle; the law does not use it)."""
+    return d2zeta_ds2(s, H) * s_dot * s_dot + dzeta_ds(s, H) * s_ddot
+
+
+def bounds(rho_t: np.ndarray, lambda1: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The funnel actually enforced by ``zeta``: ``(-H lambda1 rho, lambda1 rho)``."""
+    upper = lambda1 * rho_t
+    return -H * upper, upper
+
+
+def funnel_ratio(s: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """``delta`` over the enforced bound on its side: ``max(s, -s/H)``; < 1 means inside the funnel."""
+    return np.maximum(s, -s / H)
+
+
+def clamp(s: np.ndarray, H: np.ndarray, e: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
+    """Clamp ``s`` into ``[-H + e, 1 - e]`` so ``zeta`` stays finite; returns ``(s_clamped, breach)``.
+
+    ``breach`` (bool, same shape) marks axes where ``s`` had left ``(-H + e, 1 - e)``, or was NaN.
+    """
+    lo, hi = -H + e, 1.0 - e
+    breach = ~((s > lo) & (s < hi))
+    s_c = np.clip(np.nan_to_num(s, nan=0.0), lo, hi)
+    return s_c, breach

@@ -1,0 +1,41 @@
+"""Platoon errors (control-law.md §2, paper eqs. 5-9), predecessor-following topology."""
+
+from __future__ import annotations
+
+import numpy as np
+
+ANGLES = slice(3, 6)
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to ``(-pi, pi]``."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def spacing_errors(
+    eta: np.ndarray,
+    eta_dot: np.ndarray,
+    eta_ddot: np.ndarray,
+    eta_pred: np.ndarray,
+    eta_pred_dot: np.ndarray,
+    eta_pred_ddot: np.ndarray,
+    offset: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(delta, delta', delta'')`` of one UAV against its predecessor (or the reference), all (6,).
+
+    ``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` with the angle components wrapped to
+    ``(-pi, pi]``; ``delta' = eta_i' - eta_{i-1}'``, ``delta'' = eta_i'' - eta_{i-1}''``.
+    """
+    delta = eta - eta_pred - offset
+    delta[ANGLES] = wrap_angle(delta[ANGLES])
+    return delta, eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
+
+
+def stacking_matrix(n: int) -> np.ndarray:
+    """``Xi`` (n, n), lower bidiagonal (1 on the diagonal, -1 below): ``delta = Xi delta_0``."""
+    return np.eye(n) - np.eye(n, k=-1)
+
+
+def cumulative_offsets(offsets: np.ndarray) -> np.ndarray:
+    """``kappa_{i,0} = sum_{j <= i} kappa_{j,j-1}``: (n, 6) -> (n, 6)."""
+    return np.cumsum(offsets, axis=0)
