@@ -85,5 +85,5 @@ def clamp(s: np.ndarray, H: np.ndarray, e: float = 1e-6) -> tuple[np.ndarray, np
     """
     lo, hi = -H + e, 1.0 - e
     breach = ~((s > lo) & (s < hi))
-    s_c = np.clip(np.nan_to_num(s, nan=0.0), lo, hi)
+    s_c = np.fmax(np.fmin(s, hi), lo)  # fmin/fmax drop NaN: a NaN s maps to the upper bound, flagged
     return s_c, breach

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from .urdf import RotorSpec
 
@@ -52,6 +51,8 @@ def allocate(
     Remark 6: the predefined-time gain asking for more than the airframe has); ``saturated``
     says which rotors sit at a limit.
     """
+    from scipy.optimize import lsq_linear  # imported here: 0.25 s of start-up the plain runs don't need
+
     A = np.asarray(A, dtype=float)
     w = np.asarray(wrench, dtype=float)
     hi = np.broadcast_to(np.asarray(thrust_max, dtype=float), (A.shape[1],))

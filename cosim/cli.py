@@ -1,11 +1,16 @@
-"""The ``cosim`` command line."""
+"""The ``cosim`` command line: run, check and list scenarios; list vehicles."""
 
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from pathlib import Path
 
 from . import __version__
+from .errors import CosimError, ScenarioError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 def _cmd_vehicles(args: argparse.Namespace) -> int:
@@ -15,16 +20,87 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 
     for name in robots.available():
         dyn = VehicleDynamics(robots.path(name))
-        rotors = len(dyn.airframe.rotors)
-        print(f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {list(map(float, dyn.inertia_com.diagonal().round(5)))}"
-              f"  rotors {rotors}")
-    return 0
+        print(f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {dyn.inertia_com.diagonal().round(5).tolist()}"
+              f"  rotors {len(dyn.airframe.rotors)}")
+    return EXIT_OK
+
+
+def _cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenario import load_scenario, shipped_scenarios
+
+    for name, path in sorted(shipped_scenarios().items()):
+        sc = load_scenario(path)
+        print(f"{name:16s} {sc.run.description}")
+    return EXIT_OK
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    from .scenario import check_scenario, load_scenario
+
+    sc = load_scenario(args.scenario, args.set, args.preset)
+    problems = check_scenario(sc)
+    if problems:
+        for p in problems:
+            print(p, file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
+          f"at h = {sc.run.h:g} s)")
+    return EXIT_OK
+
+
+def _raise_interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .metrics import format_table, to_json
+    from .run import default_log_path, run_scenario
+    from .scenario import load_scenario
+
+    sc = load_scenario(args.scenario, args.set, args.preset)
+    out = Path(args.output) if args.output else default_log_path(sc, args.preset)
+    progress = not args.quiet and sys.stderr.isatty()
+    signal.signal(signal.SIGTERM, _raise_interrupt)
+    res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master)
+    m = res.metrics
+    if not args.quiet:
+        print(format_table(m))
+        print(f"log: {out}")
+    if args.metrics_json:
+        Path(args.metrics_json).write_text(to_json(m))
+    if res.result.status != "ok":
+        why = str(res.result.failure) if res.result.failure else res.result.status
+        print(f"run {res.result.status}: {why} (log closed and valid: {out})", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cosim", description=__doc__)
+    p = argparse.ArgumentParser(prog="cosim", description="UAV platoon co-simulation (Pinocchio plants, "
+                                "predefined-time prescribed-performance controllers, FMUs, MCAP logs).")
     p.add_argument("--version", action="version", version=f"cosim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
+
+    def scenario_args(sp):
+        sp.add_argument("scenario", nargs="?", default=None,
+                        help="scenario TOML file or shipped scenario name (default: paper)")
+        sp.add_argument("--preset", choices=("baseline", "ppc", "pt", "ppc_pt"), help="controller preset")
+        sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="override a scenario value, e.g. --set controller.T=15 (repeatable)")
+
+    r = sub.add_parser("run", help="run a scenario (default: the paper's platoon) and write an MCAP log")
+    scenario_args(r)
+    r.add_argument("-o", "--output", help="MCAP log path (default runs/<scenario>-<preset>.mcap)")
+    r.add_argument("--metrics-json", metavar="FILE", help="also write the metrics as JSON")
+    r.add_argument("--backend", choices=("native", "fmu"), help="override run.backend")
+    r.add_argument("--master", choices=("gauss-seidel", "jacobi"), help="override run.master")
+    r.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("check", help="validate a scenario (exit 2 with the problems)")
+    scenario_args(c)
+    c.set_defaults(func=_cmd_check)
+    s = sub.add_parser("scenarios", help="list the shipped scenarios")
+    s.set_defaults(func=_cmd_scenarios)
     v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia")
     v.set_defaults(func=_cmd_vehicles)
     return p
@@ -35,8 +111,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
-        return 0
-    return int(args.func(args))
+        return EXIT_OK
+    try:
+        return int(args.func(args))
+    except (ScenarioError, CosimError, ValueError) as exc:
+        print(f"cosim {args.command}: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return EXIT_FAILED
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from .urdf import Airframe, load_airframe
 
 #: eta index -> Pinocchio q index (and back: the permutation is its own inverse).
 PERM = np.array([0, 1, 2, 5, 4, 3])
+_PERM_2D = np.ix_(PERM, PERM)
 ETA_NAMES = ("x", "y", "z", "phi", "theta", "psi")
 ANGLES = slice(3, 6)
 
@@ -115,14 +116,12 @@ class VehicleDynamics:
     # --- the paper's terms, eta order -----------------------------------------------------
     def M(self, eta: np.ndarray) -> np.ndarray:
         """Inertia matrix ``M(eta)``, (6,) -> (6, 6), symmetric positive definite."""
-        M = pin.crba(self.model, self.data, eta[PERM])
-        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
-        return M[np.ix_(PERM, PERM)]
+        # the pin >= 3 binding returns the symmetrised matrix (tests check symmetry)
+        return pin.crba(self.model, self.data, eta[PERM])[_PERM_2D]
 
     def C(self, eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
         """Coriolis matrix with ``M' - 2C`` skew-symmetric, (6,), (6,) -> (6, 6)."""
-        C = pin.computeCoriolisMatrix(self.model, self.data, eta[PERM], eta_dot[PERM])
-        return C[np.ix_(PERM, PERM)]
+        return pin.computeCoriolisMatrix(self.model, self.data, eta[PERM], eta_dot[PERM])[_PERM_2D]
 
     def G(self, eta: np.ndarray) -> np.ndarray:
         """Generalized gravity ``G(eta)``, (6,) -> (6,)."""

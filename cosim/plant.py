@@ -9,6 +9,7 @@ The state is kept in Pinocchio's joint order (``q = eta[PERM]``) so that each RK
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
@@ -18,6 +19,15 @@ from .dynamics import PERM, VehicleDynamics
 #: Paper scenario drag (control-law.md §8), eta order.
 PAPER_D_LIN = (1.0, 1.0, 1.0, 0.05, 0.05, 0.05)
 PAPER_D_QUAD = (0.5, 0.5, 0.5, 0.02, 0.02, 0.02)
+
+
+@lru_cache(maxsize=16)
+def _paper_disturbance_q(t: float, scale: float) -> np.ndarray:
+    """``paper_disturbance`` in Pinocchio order, memoised: every UAV of a platoon asks for the same
+    few times per step. Read-only (shared between callers)."""
+    d = paper_disturbance(t, scale)[PERM]
+    d.flags.writeable = False
+    return d
 
 
 def paper_disturbance(t: float, scale: float = 1.0) -> np.ndarray:
@@ -78,7 +88,7 @@ class RigidBodyPlant:
         return paper_disturbance(t, self.params.disturbance_scale) + self.extra_q[PERM]
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        d_q = paper_disturbance(t, self.params.disturbance_scale)[PERM] if self.params.disturbance_scale else 0.0
+        d_q = _paper_disturbance_q(t, self.params.disturbance_scale) if self.params.disturbance_scale else 0.0
         f = self.tau_q - (self._D_lin * v + self._D_quad * np.abs(v) * v) - d_q - self.extra_q
         return pin.aba(self._model, self._data, q, v, f)
 

@@ -79,4 +79,4 @@ def test_clamp_at_and_beyond_bounds():
     assert breach.tolist() == [True, True, True, True, True, False]
     z = funnel.zeta(s_c, H)
     assert np.all(np.isfinite(z)) and np.all(np.isfinite(funnel.dzeta_ds(s_c, H)))
-    assert s_c[5] == 0.2
+    assert s_c[5] == 0.2 and s_c[4] == 1 - 1e-6

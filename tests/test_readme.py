@@ -19,6 +19,7 @@ def test_quickstart_has_two_commands():
     assert len(cmds) == 2
     assert all("\n" not in c for c in cmds)
     assert cmds[0].startswith("python3.11 -m venv .venv") and "pip install ." in cmds[0]
+    assert cmds[0].endswith("cosim run")  # the paper scenario, no arguments
     assert "pytest" in cmds[1]
 
 

@@ -1,0 +1,95 @@
+"""Range-limited predecessor links (paper Section 2, Assumption 2) with optional latency and loss."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..component import Component, Variable
+from .units import ETA_UNITS
+
+QUANTITIES = ("eta", "eta_dot", "eta_ddot")
+
+
+@dataclass(frozen=True)
+class NetworkParams:
+    """``range`` is the communication range ``kappa_c`` [m]; a link is up while the distance between
+    a UAV and its predecessor is at most ``range``. ``latency_steps`` delays every sample by that
+    many macro steps; ``loss_probability`` drops a sample (seeded, reproducible)."""
+
+    range: float = 10.0
+    latency_steps: int = 0
+    loss_probability: float = 0.0
+    seed: int = 0
+
+
+class NetworkComponent(Component):
+    """Inputs: the reference (``eta_0``, ...) and every UAV state (``eta_1``, ...).
+    Outputs per UAV ``i``: the predecessor state as received (``pred_eta_i``, ...), ``link_up_i``
+    and ``distance_i`` (true distance to the predecessor at ``t``; ``i = 1``: to the reference,
+    informative only, that link never drops)."""
+
+    sampled = True
+
+    def __init__(self, name: str, n: int, params: NetworkParams):
+        vs = []
+        for i in range(0, n + 1):
+            who = "the reference" if i == 0 else f"UAV {i}"
+            for q in QUANTITIES:
+                vs.append(Variable(f"{q}_{i}", "input", 6, ETA_UNITS[q], f"{q} of {who}"))
+        for i in range(1, n + 1):
+            for q in QUANTITIES:
+                vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q], f"{q} of UAV {i}'s predecessor, as received"))
+            vs.append(Variable(f"link_up_{i}", "output", 1, "", f"UAV {i} receives its predecessor", 1.0, boolean=True))
+            vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
+        super().__init__(name, vs)
+        if not params.range > 0:
+            raise ValueError(f"network range = {params.range}: must be > 0 [m]")
+        if params.latency_steps < 0:
+            raise ValueError(f"latency_steps = {params.latency_steps}: must be >= 0")
+        if not 0.0 <= params.loss_probability < 1.0:
+            raise ValueError(f"loss_probability = {params.loss_probability}: must be in [0, 1)")
+        self.n = n
+        self.params = params
+        self._x = [self.inputs[f"eta_{i}"] for i in range(n + 1)]
+        self._sample = [[self.inputs[f"{q}_{i}"] for q in QUANTITIES] for i in range(n + 1)]
+        self._out = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
+        self._up = [self.outputs[f"link_up_{i}"] for i in range(1, n + 1)]
+        self._dist = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
+
+    def setup(self, start_time: float) -> None:
+        self._rng = np.random.default_rng(self.params.seed)
+        self._buffer: list[np.ndarray] = []
+
+    def _snapshot(self) -> np.ndarray:
+        """All inputs at this point, (n + 1, 3, 6)."""
+        return np.array(self._sample)
+
+    def _deliver(self, snap: np.ndarray, lost: np.ndarray | None) -> None:
+        """Write outputs from the delivered snapshot; distances are measured at sending time."""
+        for i in range(1, self.n + 1):
+            d = float(np.linalg.norm(snap[i, 0, :3] - snap[i - 1, 0, :3]))
+            up = i == 1 or (d <= self.params.range and (lost is None or not lost[i - 1]))
+            self._up[i - 1][0] = 1.0 if up else 0.0
+            if up:
+                out = self._out[i - 1]
+                out[0][:], out[1][:], out[2][:] = snap[i - 1, 0], snap[i - 1, 1], snap[i - 1, 2]
+
+    def _distances(self) -> None:
+        x = self._x
+        for i in range(1, self.n + 1):
+            self._dist[i - 1][0] = float(np.linalg.norm(x[i][:3] - x[i - 1][:3]))
+
+    def initialize(self, t0: float) -> None:
+        snap = self._snapshot()
+        self._buffer = [snap] * self.params.latency_steps  # after each append, [0] is k - latency
+        self._distances()
+        self._deliver(snap, None)
+
+    def do_step(self, t: float, h: float) -> None:
+        self._buffer.append(self._snapshot())
+        snap = self._buffer.pop(0)
+        lost = self._rng.random(self.n) < self.params.loss_probability if self.params.loss_probability else None
+        self._distances()
+        self._deliver(snap, lost)

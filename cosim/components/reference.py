@@ -1,0 +1,64 @@
+"""Reference ``eta_0(t)`` with its derivatives: constant (the paper), straight line, or circle."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..component import Component, Variable
+from .units import ETA_UNITS
+
+
+@dataclass(frozen=True)
+class ReferencePath:
+    """``kind = "constant"``: ``eta_0``; ``"line"``: ``eta_0 + velocity t``;
+    ``"circle"``: ``x, y`` on a circle of ``radius`` about ``center`` at ``speed`` [m/s]
+    (counter-clockwise, starting at angle 0), other coordinates from ``eta_0``."""
+
+    kind: Literal["constant", "line", "circle"] = "constant"
+    eta_0: tuple[float, ...] = (0.0,) * 6
+    velocity: tuple[float, ...] = (0.0,) * 6
+    center: tuple[float, float] = (0.0, 0.0)
+    radius: float = 1.0
+    speed: float = 0.0
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(eta_0, eta_0', eta_0'')`` at ``t``, (6,) each."""
+        e = np.array(self.eta_0, dtype=float)
+        d = np.zeros(6)
+        a = np.zeros(6)
+        if self.kind == "line":
+            v = np.array(self.velocity, dtype=float)
+            return e + v * t, v, a
+        if self.kind == "circle":
+            w = self.speed / self.radius
+            c, s = math.cos(w * t), math.sin(w * t)
+            e[0], e[1] = self.center[0] + self.radius * c, self.center[1] + self.radius * s
+            d[0], d[1] = -self.radius * w * s, self.radius * w * c
+            a[0], a[1] = -self.radius * w * w * c, -self.radius * w * w * s
+        return e, d, a
+
+
+class ReferenceComponent(Component):
+    """No inputs; outputs ``eta``, ``eta_dot``, ``eta_ddot`` of the reference at ``t + h``."""
+
+    def __init__(self, name: str, path: ReferencePath):
+        super().__init__(name, [
+            Variable("eta", "output", 6, ETA_UNITS["eta"], "reference generalized coordinates eta_0"),
+            Variable("eta_dot", "output", 6, ETA_UNITS["eta_dot"], "reference velocity eta_0'"),
+            Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "reference acceleration eta_0''"),
+        ])
+        self.path = path
+
+    def _write(self, t: float) -> None:
+        e, d, a = self.path(t)
+        self.outputs["eta"][:], self.outputs["eta_dot"][:], self.outputs["eta_ddot"][:] = e, d, a
+
+    def setup(self, start_time: float) -> None:
+        self._write(start_time)
+
+    def do_step(self, t: float, h: float) -> None:
+        self._write(t + h)

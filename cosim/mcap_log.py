@@ -1,0 +1,248 @@
+"""MCAP log of a run, readable by Foxglove without ROS (architecture.md, Logs; topic contract in README).
+
+Foxglove types (``/tf``, ``/scene``, ``/events``) are protobuf with their file descriptor sets as
+schemas; our own topics are JSON with a JSON schema, so Foxglove's Plot panel can plot
+``/uav1/error.delta[0]``. Log times are simulation time [ns]. The writer is finished in every
+case (``finish`` is called by the orchestrator even when a run fails or is interrupted), so the
+file always has its summary and index.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+from pathlib import Path
+
+import numpy as np
+from foxglove_schemas_protobuf.Color_pb2 import Color
+from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
+from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
+from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
+from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
+from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
+from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.Point3_pb2 import Point3
+from foxglove_schemas_protobuf.Pose_pb2 import Pose
+from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
+from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
+from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
+from google.protobuf.duration_pb2 import Duration
+from google.protobuf.timestamp_pb2 import Timestamp
+from mcap.writer import CompressionType, Writer
+from mcap_protobuf.schema import build_file_descriptor_set
+
+from .component import System
+from .metrics import Event, Monitor
+from .orchestrator import RunResult
+from .urdf import Airframe
+
+VEC = {"type": "array", "items": {"type": "number"}}
+
+
+def _vec(n: int) -> dict:
+    return {**VEC, "minItems": n, "maxItems": n}
+
+
+def _object(props: dict) -> dict:
+    return {"type": "object", "properties": props, "required": list(props)}
+
+
+#: JSON schemas of our topics (``{n}``: platoon size); other tools and tests rely on these.
+def topic_schemas(n: int) -> dict[str, tuple[str, dict]]:
+    num = {"type": "number"}
+    return {
+        "state": ("cosim.UavState", _object({"t": num, "eta": _vec(6), "eta_dot": _vec(6), "eta_ddot": _vec(6),
+                                             "tau_dist": _vec(6)})),
+        "control": ("cosim.UavControl", _object({"t": num, "tau": _vec(6), "gamma": num, "tau_hat": _vec(6),
+                                                 "w_hat_norm": num})),
+        "error": ("cosim.UavError", _object({"t": num, "delta": _vec(6), "lower": _vec(6), "upper": _vec(6),
+                                             "s": _vec(6), "zeta": _vec(6), "eps": _vec(6),
+                                             "breach": {"type": "boolean"}})),
+        "links": ("cosim.PlatoonLinks", _object({"t": num, "distance": _vec(n),
+                                                 "link_up": {"type": "array", "items": {"type": "boolean"},
+                                                             "minItems": n, "maxItems": n},
+                                                 "min_distance": num})),
+    }
+
+
+def _ts(t: float) -> Timestamp:
+    ns = int(round(t * 1e9))
+    return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
+
+
+def _color(rgba) -> Color:
+    return Color(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+
+
+def _pose(xyz, R=None) -> Pose:
+    if R is None:
+        q = (0.0, 0.0, 0.0, 1.0)
+    else:
+        from scipy.spatial.transform import Rotation
+
+        q = Rotation.from_matrix(R).as_quat()  # x, y, z, w
+    return Pose(position=Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+
+
+def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: float) -> SceneEntity:
+    """The URDF visuals of UAV ``i`` in its body frame ``uav{i}`` (frame-locked, so it moves with /tf)."""
+    e = SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}", frame_locked=True)
+    for v in airframe.visuals:
+        pose = _pose(v.pose.xyz, v.pose.R)
+        if v.shape == "box":
+            e.cubes.append(CubePrimitive(pose=pose, size=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
+                                         color=_color(v.rgba)))
+        elif v.shape == "cylinder":
+            d = 2 * v.size[0]
+            e.cylinders.append(CylinderPrimitive(pose=pose, size=Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1,
+                                                 top_scale=1, color=_color(v.rgba)))
+        else:
+            d = 2 * v.size[0]
+            e.spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d), color=_color(v.rgba)))
+    # safety sphere: two UAVs collide when their spheres of diameter kappa_a touch
+    e.spheres.append(SpherePrimitive(pose=_pose((0, 0, 0)), size=Vector3(x=safety_distance, y=safety_distance,
+                                                                          z=safety_distance),
+                                     color=Color(r=1, g=0.2, b=0.2, a=0.3)))
+    return e
+
+
+def link_color(d: float, up: bool, safety: float, rng: float) -> Color:
+    """Green with a wide margin to both limits, through yellow, to red at the limit; grey when down."""
+    if not up:
+        return Color(r=0.5, g=0.5, b=0.5, a=0.8)
+    margin = min(d - safety, rng - d) / max(1e-9, 0.5 * (rng - safety))
+    m = float(np.clip(margin, 0.0, 1.0))
+    return Color(r=min(1.0, 2 * (1 - m)), g=min(1.0, 2 * m), b=0.0, a=1.0)
+
+
+class McapLogger:
+    """Observer writing the topic contract; ``every`` = the scenario's ``log.log_every``."""
+
+    def __init__(self, path: str | Path, n: int, airframes: list[Airframe], monitor: Monitor, *,
+                 every: int = 10, scene_every: int = 100, safety_distance: float = 0.05, comm_range: float = 10.0,
+                 scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
+                 metadata: dict[str, str] | None = None):
+        self.path = Path(path)
+        self.n, self.airframes, self.monitor = n, airframes, monitor
+        self.every, self.scene_every = every, scene_every
+        self.safety, self.range = safety_distance, comm_range
+        self.scenario_toml = scenario_toml
+        self.attachments = attachments or {}
+        self.metadata = metadata or {}
+        self._events_written = 0
+        self._writer: Writer | None = None
+
+    # --- channels -----------------------------------------------------------------------------------
+    def _proto_channel(self, topic: str, cls) -> int:
+        fds = build_file_descriptor_set(cls)
+        sid = self._writer.register_schema(cls.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
+        return self._writer.register_channel(topic, "protobuf", sid)
+
+    def _json_channel(self, topic: str, name: str, schema: dict) -> int:
+        sid = self._writer.register_schema(name, "jsonschema", json.dumps(schema).encode())
+        return self._writer.register_channel(topic, "json", sid)
+
+    def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._file = open(self.path, "wb")
+        w = self._writer = Writer(self._file, compression=CompressionType.ZSTD)
+        w.start(profile="", library="uav-platoon-cosim")
+        self._ch_tf = self._proto_channel("/tf", FrameTransforms)
+        self._ch_scene = self._proto_channel("/scene", SceneUpdate)
+        self._ch_events = self._proto_channel("/events", Log)
+        schemas = topic_schemas(self.n)
+        self._ch = {}
+        for i in range(1, self.n + 1):
+            for kind in ("state", "control", "error"):
+                name, schema = schemas[kind]
+                self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
+        self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
+        c = system.components
+        self._plants = [c[f"plant_{i}"].outputs for i in range(1, self.n + 1)]
+        self._ctrls = [c[f"controller_{i}"].outputs for i in range(1, self.n + 1)]
+        net = c["network"].outputs
+        self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
+        self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
+        scene = SceneUpdate(entities=[airframe_entity(i, a, t0, self.safety)
+                                      for i, a in enumerate(self.airframes, start=1)])
+        self._put(self._ch_scene, t0, scene.SerializeToString())
+        self._seq = 0
+
+    def _put(self, channel: int, t: float, data: bytes) -> None:
+        ns = int(round(t * 1e9))
+        self._writer.add_message(channel, log_time=ns, data=data, publish_time=ns)
+
+    def _json(self, channel: int, t: float, msg: dict) -> None:
+        self._put(channel, t, json.dumps(msg, separators=(",", ":")).encode())
+
+    def _flush_events(self) -> None:
+        events = self.monitor.events
+        for ev in events[self._events_written:]:
+            self.write_event(ev)
+        self._events_written = len(events)
+
+    def write_event(self, ev: Event) -> None:
+        log = Log(timestamp=_ts(ev.t), level=Log.Level.Value(ev.level), message=ev.message, name=ev.kind,
+                  file=f"uav{ev.uav}" if ev.uav else "platoon", line=0)
+        self._put(self._ch_events, ev.t, log.SerializeToString())
+
+    def observe(self, k: int, t: float, system: System) -> None:
+        self._flush_events()
+        tf = FrameTransforms()
+        for i, (p, c) in enumerate(zip(self._plants, self._ctrls), start=1):
+            pos, q = p["position"], p["quaternion"]
+            tf.transforms.append(FrameTransform(
+                timestamp=_ts(t), parent_frame_id="world", child_frame_id=f"uav{i}",
+                translation=Vector3(x=pos[0], y=pos[1], z=pos[2]),
+                rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+            self._json(self._ch[(i, "state")], t, {
+                "t": t, "eta": p["eta"].tolist(), "eta_dot": p["eta_dot"].tolist(),
+                "eta_ddot": p["eta_ddot"].tolist(), "tau_dist": p["tau_dist"].tolist()})
+            self._json(self._ch[(i, "control")], t, {
+                "t": t, "tau": c["tau"].tolist(), "gamma": float(c["gamma"][0]), "tau_hat": c["tau_hat"].tolist(),
+                "w_hat_norm": float(c["w_hat_norm"][0])})
+            self._json(self._ch[(i, "error")], t, {
+                "t": t, "delta": c["delta"].tolist(), "lower": c["lower"].tolist(), "upper": c["upper"].tolist(),
+                "s": c["s"].tolist(), "zeta": c["zeta"].tolist(), "eps": c["eps"].tolist(),
+                "breach": bool(c["breach"].max() > 0.5)})
+        self._put(self._ch_tf, t, tf.SerializeToString())
+        dist = [float(d[0]) for d in self._dist]
+        up = [bool(u[0] > 0.5) for u in self._up]
+        self._json(self._ch_links, t, {"t": t, "distance": dist, "link_up": up,
+                                       "min_distance": min(dist[1:]) if self.n > 1 else dist[0]})
+        if (k // self.every) % max(1, self.scene_every // self.every) == 0:
+            self._write_links(t, dist, up)
+
+    def _write_links(self, t: float, dist: list[float], up: list[bool]) -> None:
+        e = SceneEntity(timestamp=_ts(t), frame_id="world", id="links",
+                        lifetime=Duration(seconds=0, nanos=0))
+        for i in range(1, self.n):
+            a, b = self._plants[i - 1]["position"], self._plants[i]["position"]
+            e.lines.append(LinePrimitive(type=LinePrimitive.Type.LINE_LIST, thickness=0.03, scale_invariant=False,
+                                         points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
+                                         color=link_color(dist[i], up[i], self.safety, self.range)))
+        self._put(self._ch_scene, t, SceneUpdate(entities=[e]).SerializeToString())
+
+    def finish(self, result: RunResult) -> None:
+        if self._writer is None:
+            return
+        try:
+            self._flush_events()
+            w = self._writer
+            w.add_metadata("scenario", {"toml": self.scenario_toml})
+            try:
+                metrics = self.monitor.metrics()
+                w.add_metadata("metrics", {"json": json.dumps(metrics, default=str)})
+            except Exception as exc:  # metrics of a run that failed before its first point
+                w.add_metadata("metrics", {"error": str(exc)})
+            w.add_metadata("versions", {"python": platform.python_version(), **self.metadata})
+            for name, data in self.attachments.items():
+                w.add_attachment(create_time=0, log_time=0, name=name, data=data, media_type=(
+                    "application/xml" if name.endswith(".urdf") else "application/toml"))
+            w.finish()
+        finally:
+            self._file.close()
+            self._writer = None

@@ -1,0 +1,256 @@
+"""Run metrics and events, computed at every communication point (never decimated).
+
+The monitor is an observer: it reads component outputs, never changes them. Metrics follow the
+paper's claims (control-law.md §8): funnel ratio against the *enforced* bounds (< 1 inside),
+breaches, ``|delta|`` at ``T`` and at the end, the time after which ``|delta|`` stays inside
+``lambda1 rho(T)``, input bounds, neighbour distances, link-down time, collisions.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers import funnel
+from controllers.params import ControllerParams, per_axis
+
+from .component import System
+from .dynamics import VehicleDynamics
+from .orchestrator import RunResult
+
+AXES = ("x", "y", "z", "phi", "theta", "psi")
+
+
+@dataclass
+class Event:
+    t: float
+    level: str  # "INFO" | "WARNING" | "ERROR"
+    kind: str  # funnel_breach, link_down, link_up, collision, convergence, component_failure, run_end
+    message: str
+    uav: int | None = None
+
+
+@dataclass
+class Monitor:
+    """Collects metrics and events. ``every = 1``: it sees every point."""
+
+    n: int
+    params: ControllerParams
+    dynamics: list[VehicleDynamics]  # the plants' true models, for G(eta)
+    safety_distance: float
+    info: dict = field(default_factory=dict)  # scenario name, preset, master, backend
+    every: int = 1
+
+    def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
+        n = self.n
+        c = system.components
+        self._ctrl = [c[f"controller_{i}"].outputs for i in range(1, n + 1)]
+        self._plant = [c[f"plant_{i}"].outputs for i in range(1, n + 1)]
+        net = c["network"].outputs
+        self._dist = [net[f"distance_{i}"] for i in range(1, n + 1)]
+        self._up = [net[f"link_up_{i}"] for i in range(1, n + 1)]
+        self.t0, self.h = t0, h
+        self.H = per_axis(self.params.H, "H")
+        self.T = self.params.T
+        self.k_T = int(round((self.T - t0) / h))
+        rho_T, _, _ = funnel.rho(self.T, per_axis(self.params.rho_0, "rho_0"), per_axis(self.params.rho_inf, "rho_inf"),
+                                 per_axis(self.params.l, "l"))
+        self.bound_T = per_axis(self.params.lambda1, "lambda1") * rho_T  # lambda1 rho(T), (6,)
+        self.max_ratio = np.full((n, 6), -np.inf)
+        self.breach_steps = np.zeros((n, 6), int)
+        self.breach_events = np.zeros((n, 6), int)
+        self._breach_prev = np.zeros((n, 6), bool)
+        self.delta_T = np.full((n, 6), np.nan)
+        self.delta_end = np.full((n, 6), np.nan)
+        self.last_outside = np.full((n, 6), -np.inf)
+        self.max_tau = np.zeros((n, 6))
+        self.max_tau_G = np.zeros((n, 6))
+        self.min_dist = np.full(n, np.inf)
+        self.max_dist = np.zeros(n)
+        self.link_down_time = np.zeros(n)
+        self.saturated_time = np.zeros(n)
+        self._sat = [o["saturated"] for o in self._plant]
+        self._up_prev = np.ones(n, bool)
+        self.collisions = np.zeros(n, int)
+        self._coll_prev = np.zeros(n, bool)
+        self.converged_at: float | None = None
+        self.events: list[Event] = []
+        self.t_last = t0
+        self.points = 0
+
+    def observe(self, k: int, t: float, system: System) -> None:
+        n = self.n
+        delta = np.array([o["delta"] for o in self._ctrl])  # (n, 6)
+        s = np.array([o["s"] for o in self._ctrl])
+        breach = np.array([o["breach"] for o in self._ctrl]) > 0.5
+        tau = np.array([o["tau"] for o in self._ctrl])
+        np.maximum(self.max_ratio, np.maximum(s, -s / self.H), out=self.max_ratio)
+        self.breach_steps += breach
+        rising = breach & ~self._breach_prev
+        if rising.any():
+            self.breach_events += rising
+            for i, j in zip(*np.nonzero(rising)):
+                self.events.append(Event(t, "WARNING", "funnel_breach",
+                                         f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel (s = {s[i, j]:.4g})",
+                                         int(i + 1)))
+        self._breach_prev = breach
+        if k == self.k_T:
+            self.delta_T = delta.copy()
+        self.delta_end = delta
+        outside = np.abs(delta) >= self.bound_T
+        self.last_outside[outside] = t
+        if self.converged_at is None and t >= self.t0 and not outside.any():
+            self.converged_at = t
+            self.events.append(Event(t, "INFO", "convergence",
+                                     f"every |delta| is inside lambda1 rho(T) = {np.round(self.bound_T, 4).tolist()}"))
+        np.maximum(self.max_tau, np.abs(tau), out=self.max_tau)
+        G = np.array([d.G(o["eta"]) for d, o in zip(self.dynamics, self._plant)])
+        np.maximum(self.max_tau_G, np.abs(tau - G), out=self.max_tau_G)
+        dist = np.array([d[0] for d in self._dist])
+        up = np.array([u[0] for u in self._up]) > 0.5
+        np.minimum(self.min_dist, dist, out=self.min_dist)
+        np.maximum(self.max_dist, dist, out=self.max_dist)
+        self.link_down_time += self.h * ~up
+        for i, sat in enumerate(self._sat):
+            if sat[0] > 0.5:
+                self.saturated_time[i] += self.h
+        for i in np.nonzero(up != self._up_prev)[0]:
+            self.events.append(Event(t, "WARNING" if not up[i] else "INFO", "link_up" if up[i] else "link_down",
+                                     f"UAV {i + 1}: link to its predecessor {'up' if up[i] else 'down'} "
+                                     f"(distance {dist[i]:.4g} m)", int(i + 1)))
+        self._up_prev = up
+        coll = dist < self.safety_distance
+        coll[0] = False  # UAV 1's distance is to the reference point, not a vehicle
+        for i in np.nonzero(coll & ~self._coll_prev)[0]:
+            self.collisions[i] += 1
+            self.events.append(Event(t, "ERROR", "collision",
+                                     f"UAV {i + 1} and UAV {i}: distance {dist[i]:.4g} m < safety distance "
+                                     f"{self.safety_distance} m", int(i + 1)))
+        self._coll_prev = coll
+        self.t_last = t
+        self.points += 1
+
+    def finish(self, result: RunResult) -> None:
+        self.result = result
+        if result.failure is not None:
+            f = result.failure
+            self.events.append(Event(f.t, "ERROR", "component_failure", str(f)))
+        self.events.append(Event(result.t_end, "INFO" if result.status == "ok" else "ERROR", "run_end",
+                                 f"run {result.status} at t = {result.t_end:.6g} s after {result.steps} steps "
+                                 f"({result.wall_time:.3g} s wall)"))
+
+    # --- results ------------------------------------------------------------------------------
+    def metrics(self) -> dict:
+        r = self.result
+        converged_after = np.where(np.isfinite(self.last_outside), self.last_outside + self.h, self.t0)
+        converged_after = np.where(self.last_outside >= self.t_last, np.nan, converged_after)  # still outside
+        neigh = slice(1, self.n)  # distances between vehicles (entry 1 is to the reference)
+
+        def lst(a):
+            return [None if (isinstance(x, float) and math.isnan(x)) else x for x in np.asarray(a, float).tolist()]
+
+        per_uav = []
+        for i in range(self.n):
+            per_uav.append({
+                "uav": i + 1,
+                "max_funnel_ratio": lst(self.max_ratio[i]),
+                "breach_events": self.breach_events[i].tolist(),
+                "breach_steps": self.breach_steps[i].tolist(),
+                "delta_at_T": lst(self.delta_T[i]),
+                "delta_end": lst(self.delta_end[i]),
+                "converged_after_s": lst(converged_after[i]),
+                "max_abs_tau": lst(self.max_tau[i]),
+                "max_abs_tau_minus_G": lst(self.max_tau_G[i]),
+                "min_distance": float(self.min_dist[i]),
+                "max_distance": float(self.max_dist[i]),
+                "link_down_time_s": float(self.link_down_time[i]),
+                "saturated_time_s": float(self.saturated_time[i]),
+                "collisions": int(self.collisions[i]),
+            })
+        conv = float(np.nanmax(converged_after)) if not np.isnan(converged_after).any() else None
+        platoon = {
+            "delta_norm_at_T": float(np.linalg.norm(self.delta_T)) if not np.isnan(self.delta_T).any() else None,
+            "delta_norm_end": float(np.linalg.norm(self.delta_end)) if self.points else None,
+            "max_funnel_ratio": float(np.max(self.max_ratio)) if self.points else None,
+            "breach_events": int(self.breach_events.sum()),
+            "converged_after_s": conv,
+            "max_abs_tau": float(np.max(self.max_tau)),
+            "max_abs_tau_minus_G": float(np.max(self.max_tau_G)),
+            "min_neighbour_distance": float(np.min(self.min_dist[neigh])) if self.n > 1 else None,
+            "max_neighbour_distance": float(np.max(self.max_dist[neigh])) if self.n > 1 else None,
+            "link_down_time_s": float(self.link_down_time.sum()),
+            "saturated_time_s": float(self.saturated_time.sum()),
+            "collisions": int(self.collisions.sum()),
+            "lambda1_rho_T": self.bound_T.tolist(),
+            "T": self.T,
+        }
+        return _finite_or_none({
+            **self.info,
+            "status": r.status,
+            "steps": r.steps,
+            "t_end": r.t_end,
+            "failure": str(r.failure) if r.failure else None,
+            "wall_time_s": r.wall_time,
+            "real_time_factor": r.real_time_factor,
+            "platoon": platoon,
+            "per_uav": per_uav,
+        })
+
+
+def _finite_or_none(x):
+    """JSON has no NaN/inf: a metric that has no value (run failed before it) becomes null."""
+    if isinstance(x, float):
+        return x if math.isfinite(x) else None
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite_or_none(v) for v in x]
+    return x
+
+
+def format_table(m: dict) -> str:
+    """The metrics as a plain-text table (one row per UAV, then the platoon)."""
+    p = m["platoon"]
+
+    def f(x, fmt="{:.3g}"):
+        return "-" if x is None else fmt.format(x)
+
+    rows = [
+        f"scenario {m.get('scenario')}  preset {m.get('preset')}  master {m.get('master')}  backend {m.get('backend')}"
+        f"  status {m['status']}",
+        f"{'UAV':>4} {'max ratio':>10} {'breaches':>8} {'|delta|(T)':>11} {'|delta|(end)':>12} {'conv. [s]':>9} "
+        f"{'max|tau|':>9} {'max|tau-G|':>10} {'min dist':>9} {'max dist':>9} {'link down':>9}",
+    ]
+    for u in m["per_uav"]:
+        def vmax(v):
+            return None if None in v else max(v)
+
+        def vnorm(v):
+            return None if None in v else float(np.linalg.norm(v))
+
+        rows.append(
+            f"{u['uav']:>4} {f(vmax(u['max_funnel_ratio']), '{:.3f}'):>10} {sum(u['breach_events']):>8d} "
+            f"{f(vnorm(u['delta_at_T']), '{:.3e}'):>11} {f(vnorm(u['delta_end']), '{:.3e}'):>12} "
+            f"{f(vmax(u['converged_after_s']), '{:.3f}'):>9} {f(vmax(u['max_abs_tau']), '{:.2f}'):>9} "
+            f"{f(vmax(u['max_abs_tau_minus_G']), '{:.2f}'):>10} {f(u['min_distance'], '{:.3f}'):>9} "
+            f"{f(u['max_distance'], '{:.3f}'):>9} {u['link_down_time_s']:>9.3f}"
+        )
+    rows.append(
+        f"{'all':>4} {f(p['max_funnel_ratio'], '{:.3f}'):>10} {p['breach_events']:>8d} "
+        f"{f(p['delta_norm_at_T'], '{:.3e}'):>11} {f(p['delta_norm_end'], '{:.3e}'):>12} "
+        f"{f(p['converged_after_s'], '{:.3f}'):>9} {f(p['max_abs_tau'], '{:.2f}'):>9} "
+        f"{f(p['max_abs_tau_minus_G'], '{:.2f}'):>10} {f(p['min_neighbour_distance']):>9} "
+        f"{f(p['max_neighbour_distance']):>9} {p['link_down_time_s']:>9.3f}"
+    )
+    rows.append(
+        f"T = {p['T']} s, lambda1 rho(T) = {np.round(p['lambda1_rho_T'], 4).tolist()}; collisions {p['collisions']}; "
+        f"wall {m['wall_time_s']:.2f} s, real-time factor {f(m['real_time_factor'], '{:.2f}')}"
+    )
+    return "\n".join(rows)
+
+
+def to_json(m: dict) -> str:
+    return json.dumps(m, indent=2, allow_nan=False, default=str)

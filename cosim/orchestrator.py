@@ -1,0 +1,173 @@
+"""Fixed-step master: steps the components of a :class:`~cosim.component.System` and calls observers.
+
+Time points are ``t_k = t0 + k h`` (never accumulated). At each point ``k``:
+
+* Gauss-Seidel (default): the *sampled* components (network, controllers) step first, in data-flow
+  order, each reading the newest outputs: the network samples the plants at ``t_k``, the
+  controllers compute ``tau_k`` from those samples, then the plants integrate ``[t_k, t_k+1]``
+  with ``tau_k`` (no delay).
+* Jacobi: every input is set from the outputs at the start of the step, then every component
+  steps (as OSP libcosim does): the plant applies ``tau_{k-1}``, one step of extra delay.
+
+Observers see point ``k`` after the sampled components stepped and before the plants did, so
+the controllers' diagnostics and the plants' states they read belong to the same ``t_k``.
+A failing component stops the run; observers are always finished (logs closed and valid).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Literal, Protocol, Sequence
+
+import numpy as np
+
+from .component import Component, System, copy_plan, validate
+from .errors import ComponentFailure, ScenarioError
+
+Master = Literal["gauss-seidel", "jacobi"]
+MASTERS = ("gauss-seidel", "jacobi")
+
+
+@dataclass
+class RunResult:
+    status: Literal["ok", "failed", "interrupted"]
+    steps: int  # macro steps completed
+    t_end: float  # time reached [s]
+    wall_time: float  # [s], setup included
+    failure: ComponentFailure | None = None
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.t_end / self.wall_time if self.wall_time > 0 else math.inf
+
+
+class Observer(Protocol):
+    every: int  # observe every k-th point
+
+    def start(self, system: System, t0: float, h: float, n_steps: int) -> None: ...
+    def observe(self, k: int, t: float, system: System) -> None: ...
+    def finish(self, result: RunResult) -> None: ...
+
+
+def gauss_seidel_order(system: System) -> list[Component]:
+    """Sampled components in data-flow order (topological over their connections), then the rest."""
+    comps = system.components
+    sampled = [n for n, c in comps.items() if c.sampled]
+    deps = {n: {con.src for con in system.connections if con.dst == n and con.src in sampled and con.src != n}
+            for n in sampled}
+    order: list[str] = []
+    while deps:
+        ready = [n for n, d in deps.items() if not d - set(order)]
+        if not ready:
+            raise ScenarioError(f"algebraic loop between sampled components: {sorted(deps)}")
+        for n in ready:
+            order.append(n)
+            del deps[n]
+    return [comps[n] for n in order] + [c for n, c in comps.items() if not c.sampled]
+
+
+class Orchestrator:
+    def __init__(
+        self,
+        system: System,
+        h: float,
+        t_start: float,
+        t_stop: float,
+        master: Master = "gauss-seidel",
+        observers: Sequence[Observer] = (),
+        progress: bool = False,
+    ):
+        if master not in MASTERS:
+            raise ScenarioError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
+        if not (h > 0 and math.isfinite(h)):
+            raise ScenarioError(f"macro step h = {h!r}: must be > 0")
+        n = (t_stop - t_start) / h
+        if not (n >= 1 and abs(n - round(n)) < 1e-6):
+            raise ScenarioError(f"t_stop - t_start = {t_stop - t_start} s must be a positive multiple of h = {h} s")
+        problems = validate(system)
+        if problems:
+            raise ScenarioError("the system's wiring is wrong:\n  " + "\n  ".join(problems))
+        self.system, self.h, self.t0, self.master = system, float(h), float(t_start), master
+        self.n_steps = int(round(n))
+        self.observers = list(observers)
+        self.progress = progress
+        self.order = gauss_seidel_order(system)
+        plan = copy_plan(system)
+        self._incoming = {c.name: [(d, s) for dst, d, s in plan if dst == c.name] for c in self.order}
+        self._all = [(d, s) for _, d, s in plan]
+
+    def _pull(self, comp: Component) -> None:
+        for d, s in self._incoming[comp.name]:
+            np.copyto(d, s)
+
+    def run(self) -> RunResult:
+        wall0 = time.perf_counter()
+        h, t0, N = self.h, self.t0, self.n_steps
+        sampled = [c for c in self.order if c.sampled]
+        continuous = [c for c in self.order if not c.sampled]
+        jacobi = self.master == "jacobi"
+        watchers = [(o, max(1, int(o.every))) for o in self.observers]
+        k, t, current = 0, t0, None
+        status: str = "ok"
+        failure = None
+        bar = None
+        try:
+            for o, _ in watchers:  # first, so a log exists even when setup fails
+                o.start(self.system, t0, h, N)
+            for current in self.order:
+                current.setup(t0)
+            for current in self.order:  # initial exchange (FMI initialization mode), data-flow order
+                self._pull(current)
+                current.initialize(t0)
+            current = None
+            if self.progress:
+                from tqdm import tqdm
+
+                bar = tqdm(total=N, unit="step", unit_scale=True, mininterval=0.5, leave=False)
+            chunk = max(1, N // 200)
+            for k in range(N):
+                t = t0 + k * h
+                if jacobi:
+                    for d, s in self._all:
+                        np.copyto(d, s)
+                for current in sampled:
+                    if not jacobi:
+                        self._pull(current)
+                    current.do_step(t, h)
+                current = None
+                for o, every in watchers:
+                    if k % every == 0:
+                        o.observe(k, t, self.system)
+                for current in continuous:
+                    if not jacobi:
+                        self._pull(current)
+                    current.do_step(t, h)
+                current = None
+                if bar is not None and k % chunk == 0:
+                    bar.update(chunk if k else 1)
+            k, t = N, t0 + N * h
+        except KeyboardInterrupt:
+            status = "interrupted"
+        except Exception as exc:  # any component error ends the run cleanly
+            status = "failed"
+            name = current.name if current is not None else "orchestrator"
+            failure = exc if isinstance(exc, ComponentFailure) else ComponentFailure(
+                name, t, f"{type(exc).__name__}: {exc}", k)
+        finally:
+            if bar is not None:
+                bar.close()
+            result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
+            for o, _ in watchers:
+                try:
+                    o.finish(result)
+                except Exception:  # one observer failing must not keep the others from closing
+                    if status == "ok":
+                        raise
+            for c in self.order:
+                try:
+                    c.terminate()
+                except Exception:
+                    pass
+        return result

@@ -1,0 +1,132 @@
+"""Orchestrator semantics: time grid, Gauss-Seidel vs Jacobi, failures, wiring checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cosim.component import Component, System, Variable, validate
+from cosim.errors import ScenarioError
+from cosim.orchestrator import Orchestrator
+from cosim.platoon import build_native
+from cosim.run import run_scenario
+
+from .scenario_helpers import scenario
+
+
+class Counter(Component):
+    """Integrates its input: y(t + h) = y(t) + h u(t)."""
+
+    def __init__(self, name):
+        super().__init__(name, [Variable("u", "input"), Variable("y", "output")])
+        self.times = []
+
+    def do_step(self, t, h):
+        self.times.append(t)
+        self.outputs["y"][0] += h * self.inputs["u"][0]
+
+
+class Source(Component):
+    sampled = True
+
+    def __init__(self, name, fail_at=None):
+        super().__init__(name, [Variable("y", "output")])
+        self.fail_at = fail_at
+
+    def do_step(self, t, h):
+        if self.fail_at is not None and t >= self.fail_at:
+            raise RuntimeError("sensor exploded")
+        self.outputs["y"][0] = 1.0
+
+
+def test_time_grid_is_exact():
+    s = System()
+    s.add(Source("src"))
+    c = s.add(Counter("int"))
+    s.connect("src", "y", "int", "u")
+    r = Orchestrator(s, 0.1, 0.3, 1.3, observers=[]).run()
+    assert r.status == "ok" and r.steps == 10
+    assert c.times == [0.3 + k * 0.1 for k in range(10)]  # t0 + k h, bit for bit
+
+
+class Recorder:
+    every = 1
+
+    def start(self, system, t0, h, n):
+        self.tau, self.applied = [], []
+        self.c, self.p = system.components["controller_1"], system.components["plant_1"]
+
+    def observe(self, k, t, system):
+        self.tau.append(self.c.outputs["tau"].copy())  # command computed at t_k
+        self.applied.append(self.p.outputs["tau_applied"].copy())  # what the plant applied over [t_k-1, t_k]
+
+    def finish(self, result):
+        pass
+
+
+def _one_uav(tmp_path, t_stop):
+    return scenario(tmp_path, {"run": {"t_stop": t_stop}, "platoon": {"count": 1}})
+
+
+@pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
+def test_master_delay(tmp_path, master):
+    """Gauss-Seidel applies tau_k over [t_k, t_k+1]; Jacobi applies tau_k-1 (one step of extra delay)."""
+    sc = _one_uav(tmp_path, 0.05)
+    pl = build_native(sc)
+    rec = Recorder()
+    assert Orchestrator(pl.system, sc.run.h, 0.0, 0.05, master, [rec]).run().status == "ok"
+    tau, applied = np.array(rec.tau), np.array(rec.applied)
+    if master == "gauss-seidel":
+        np.testing.assert_array_equal(applied[1:], tau[:-1])
+    else:
+        np.testing.assert_array_equal(applied[2:], tau[:-2])
+        assert not np.array_equal(applied[1:], tau[:-1])
+
+
+def test_gauss_seidel_and_jacobi_both_converge_and_differ_by_order_h(tmp_path):
+    sc = _one_uav(tmp_path, 22.0)
+    gs = run_scenario(sc, master="gauss-seidel", log_path=None).metrics["platoon"]
+    ja = run_scenario(sc, master="jacobi", log_path=None).metrics["platoon"]
+    bound = np.array(gs["lambda1_rho_T"])
+    for m in (gs, ja):
+        assert m["converged_after_s"] is not None and m["converged_after_s"] < 20.0
+        assert m["delta_norm_at_T"] < bound[0]
+    assert gs["delta_norm_at_T"] != ja["delta_norm_at_T"]
+    assert abs(gs["delta_norm_at_T"] - ja["delta_norm_at_T"]) < 0.1 * gs["delta_norm_at_T"]
+
+
+def test_component_failure_stops_cleanly():
+    s = System()
+    s.add(Source("src", fail_at=0.5))
+    s.add(Counter("int"))
+    s.connect("src", "y", "int", "u")
+    r = Orchestrator(s, 0.1, 0.0, 2.0).run()
+    assert r.status == "failed"
+    assert r.failure.component == "src" and r.failure.t == pytest.approx(0.5) and r.failure.step == 5
+    assert "sensor exploded" in str(r.failure)
+
+
+def test_wiring_problems_are_all_reported():
+    s = System()
+    s.add(Source("src"))
+    s.add(Counter("int"))
+    s.connect("src", "y", "int", "u")
+    s.connect("src", "y", "int", "u")  # driven twice
+    s.connect("src", "nope", "int", "u")
+    s.connect("int", "y", "src", "y")  # output -> output
+    s.connect("ghost", "y", "int", "u")
+    problems = validate(s)
+    text = "\n".join(problems)
+    assert "driven twice" in text
+    assert "has no variable 'nope'" in text
+    assert "src.y is a output" in text
+    assert "no component named 'ghost'" in text
+    with pytest.raises(ScenarioError, match="wiring"):
+        Orchestrator(s, 0.1, 0.0, 1.0)
+
+
+def test_grid_must_divide():
+    s = System()
+    s.add(Counter("int"))
+    with pytest.raises(ScenarioError, match="multiple of h"):
+        Orchestrator(s, 0.3, 0.0, 1.0)
