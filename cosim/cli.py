@@ -75,6 +75,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_build_fmus(args: argparse.Namespace) -> int:
+    from fmus.build import build_all
+
+    sizes = tuple(int(x) for x in args.network_sizes.split(","))
+    built = build_all(args.output, network_sizes=sizes, force=args.force)
+    for name, path in built.items():
+        print(f"{name:16s} {path}")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description="UAV platoon co-simulation (Pinocchio plants, "
                                 "predefined-time prescribed-performance controllers, FMUs, MCAP logs).")
@@ -101,6 +111,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=_cmd_check)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
+    b = sub.add_parser("build-fmus", help="build every FMU (plant, controller, network, reference, gust)")
+    b.add_argument("-o", "--output", default="build/fmus", help="build folder (default build/fmus)")
+    b.add_argument("--network-sizes", default="5", metavar="N,N", help="platoon sizes for the network FMU")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.set_defaults(func=_cmd_build_fmus)
     v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia")
     v.set_defaults(func=_cmd_vehicles)
     return p

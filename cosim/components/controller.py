@@ -28,8 +28,8 @@ class ControllerComponent(Component):
 
     sampled = True
 
-    def __init__(self, name: str, params: ctl.ControllerParams, dynamics: VehicleDynamics, h: float,
-                 offset: np.ndarray):
+    @staticmethod
+    def declare() -> list[Variable]:
         vs = []
         for q in ("eta", "eta_dot", "eta_ddot"):
             vs.append(Variable(q, "input", 6, ETA_UNITS[q], f"own {q}"))
@@ -43,7 +43,11 @@ class ControllerComponent(Component):
         vs.append(Variable("w_hat_norm", "output", 1, "", "Frobenius norm of W_hat"))
         vs.append(Variable("breach", "output", 6, "", "s outside (-H, 1) on this axis", boolean=True))
         vs.append(Variable("held", "output", 1, "", "predecessor sample held (link down)", boolean=True))
-        super().__init__(name, vs)
+        return vs
+
+    def __init__(self, name: str, params: ctl.ControllerParams, dynamics: VehicleDynamics, h: float,
+                 offset: np.ndarray):
+        super().__init__(name, self.declare())
         self.controller = ctl.PlatoonController(params, dynamics, h, offset)
         self._dyn = dynamics
         i = self.inputs

@@ -32,7 +32,8 @@ class NetworkComponent(Component):
 
     sampled = True
 
-    def __init__(self, name: str, n: int, params: NetworkParams):
+    @staticmethod
+    def declare(n: int) -> list[Variable]:
         vs = []
         for i in range(0, n + 1):
             who = "the reference" if i == 0 else f"UAV {i}"
@@ -43,7 +44,10 @@ class NetworkComponent(Component):
                 vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q], f"{q} of UAV {i}'s predecessor, as received"))
             vs.append(Variable(f"link_up_{i}", "output", 1, "", f"UAV {i} receives its predecessor", 1.0, boolean=True))
             vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
-        super().__init__(name, vs)
+        return vs
+
+    def __init__(self, name: str, n: int, params: NetworkParams):
+        super().__init__(name, self.declare(n))
         if not params.range > 0:
             raise ValueError(f"network range = {params.range}: must be > 0 [m]")
         if params.latency_steps < 0:

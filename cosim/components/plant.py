@@ -21,16 +21,9 @@ class PlantComponent(Component):
     (``tau_applied`` is what the rotors achieved, ``saturated`` flags a wrench they could not give).
     """
 
-    def __init__(
-        self,
-        name: str,
-        dynamics: VehicleDynamics,
-        params: PlantParams,
-        eta0: np.ndarray,
-        eta_dot0: np.ndarray,
-        actuation: Literal["generalized", "rotors"] = "generalized",
-    ):
-        super().__init__(name, [
+    @staticmethod
+    def declare() -> list[Variable]:
+        return [
             Variable("tau", "input", 6, ETA_UNITS["tau"], "commanded generalized force, eta order"),
             Variable("tau_ext", "input", 6, ETA_UNITS["tau"], "additional disturbance force (adds to tau_dist)"),
             Variable("eta", "output", 6, ETA_UNITS["eta"], "generalized coordinates [x, y, z, phi, theta, psi]"),
@@ -41,7 +34,18 @@ class PlantComponent(Component):
             Variable("saturated", "output", 1, "", "rotor allocation could not realise tau", boolean=True),
             Variable("position", "output", 3, "m", "body origin in the world frame"),
             Variable("quaternion", "output", 4, "", "body attitude [x, y, z, w]"),
-        ])
+        ]
+
+    def __init__(
+        self,
+        name: str,
+        dynamics: VehicleDynamics,
+        params: PlantParams,
+        eta0: np.ndarray,
+        eta_dot0: np.ndarray,
+        actuation: Literal["generalized", "rotors"] = "generalized",
+    ):
+        super().__init__(name, self.declare())
         if actuation not in ("generalized", "rotors"):
             raise ValueError(f"actuation = {actuation!r}: allowed values are generalized, rotors")
         self.dynamics = dynamics

@@ -45,12 +45,16 @@ class ReferencePath:
 class ReferenceComponent(Component):
     """No inputs; outputs ``eta``, ``eta_dot``, ``eta_ddot`` of the reference at ``t + h``."""
 
-    def __init__(self, name: str, path: ReferencePath):
-        super().__init__(name, [
+    @staticmethod
+    def declare() -> list[Variable]:
+        return [
             Variable("eta", "output", 6, ETA_UNITS["eta"], "reference generalized coordinates eta_0"),
             Variable("eta_dot", "output", 6, ETA_UNITS["eta_dot"], "reference velocity eta_0'"),
             Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "reference acceleration eta_0''"),
-        ])
+        ]
+
+    def __init__(self, name: str, path: ReferencePath):
+        super().__init__(name, self.declare())
         self.path = path
 
     def _write(self, t: float) -> None:

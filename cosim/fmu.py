@@ -1,0 +1,253 @@
+"""Any FMI 2.0 co-simulation FMU as a component, through FMPy.
+
+Scalar variables named ``x[1]..x[n]`` become one vector variable ``x`` of size ``n``, so our own
+FMUs connect exactly like the native components; other FMUs' scalars connect by name.
+Every FMU call goes through :meth:`FmuComponent._call`, which turns a bad status into a
+:class:`~cosim.errors.ComponentFailure` naming the FMU, the time and the FMU's own log messages.
+"""
+
+from __future__ import annotations
+
+import atexit
+import shutil
+import tempfile
+import zipfile
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .component import Component, Variable, vector_index
+from .errors import ComponentFailure, FMUError
+
+_STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
+
+
+def safe_extract(path: str | Path, target: Path | None = None) -> Path:
+    """Unzip an FMU, refusing anything that is not a zip, absolute paths, ``..`` and links (zip slip)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FMUError(f"{path}: no such FMU file")
+    if not zipfile.is_zipfile(path):
+        raise FMUError(f"{path}: not an FMU (not a zip archive)")
+    target = Path(tempfile.mkdtemp(prefix="cosim_fmu_")) if target is None else target
+    root = target.resolve()
+    with zipfile.ZipFile(path) as z:
+        for info in z.infolist():
+            name = info.filename
+            dest = (root / name).resolve()
+            is_link = (info.external_attr >> 16) & 0o170000 == 0o120000
+            if name.startswith(("/", "\\")) or ".." in Path(name).parts or not dest.is_relative_to(root) or is_link:
+                shutil.rmtree(target, ignore_errors=True)
+                raise FMUError(f"{path}: refusing to extract {name!r}: it points outside the FMU folder (zip slip)")
+        if "modelDescription.xml" not in z.namelist():
+            shutil.rmtree(target, ignore_errors=True)
+            raise FMUError(f"{path}: not an FMU (no modelDescription.xml)")
+        z.extractall(root)
+    return target
+
+
+_extracted: dict[Path, Path] = {}
+
+
+def _cleanup() -> None:
+    for d in _extracted.values():
+        shutil.rmtree(d, ignore_errors=True)
+
+
+atexit.register(_cleanup)
+
+
+def open_fmu(path: str | Path):
+    """``(unzip_dir, model_description)`` for an FMI 2.0 co-simulation FMU (extracted once per process)."""
+    from fmpy import read_model_description
+
+    path = Path(path).resolve()
+    key = path
+    if key not in _extracted or not _extracted[key].exists():
+        _extracted[key] = safe_extract(path)
+    unzip = _extracted[key]
+    try:
+        md = read_model_description(str(unzip), validate=False)
+    except Exception as exc:
+        raise FMUError(f"{path}: cannot read its modelDescription.xml: {exc}") from None
+    if md.fmiVersion != "2.0":
+        raise FMUError(f"{path}: FMI version {md.fmiVersion}, only FMI 2.0 co-simulation FMUs are supported")
+    if md.coSimulation is None:
+        raise FMUError(f"{path}: not a co-simulation FMU (model exchange only)")
+    return unzip, md
+
+
+def fmu_variables(md) -> tuple[list[Variable], dict[str, Any]]:
+    """Group scalars ``x[j]`` into vectors: ``(variables, parameters_by_scalar_name)``."""
+    groups: dict[tuple[str, str], dict[int, Any]] = {}
+    params = {}
+    for sv in md.modelVariables:
+        if sv.causality == "parameter":
+            params[sv.name] = sv
+            continue
+        if sv.causality not in ("input", "output"):
+            continue
+        base, idx = vector_index(sv.name)
+        groups.setdefault((base, sv.causality), {})[idx if idx is not None else -1] = sv
+    out = []
+    for (base, causality), entries in groups.items():
+        if -1 in entries:
+            sv = entries[-1]
+            out.append(Variable(base, causality, 1, sv.unit or "", sv.description or "", _start(sv)))
+            continue
+        n = max(entries) + 1
+        if sorted(entries) != list(range(n)):
+            raise FMUError(f"{md.modelName}: vector {base!r} has gaps in its indices {sorted(i + 1 for i in entries)}")
+        svs = [entries[j] for j in range(n)]
+        out.append(Variable(base, causality, n, tuple(s.unit or "" for s in svs), svs[0].description or "",
+                            tuple(_start(s) for s in svs)))
+    return out, params
+
+
+def _start(sv) -> float:
+    try:
+        return float(sv.start) if sv.start not in (None, "") else 0.0
+    except (TypeError, ValueError):
+        return 0.0
+
+
+class FmuComponent(Component):
+    """One FMU instance. ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
+    ``eta0[2]`` for one entry) to values, set before initialization."""
+
+    def __init__(self, name: str, path: str | Path, parameters: dict[str, Any] | None = None,
+                 sampled: bool = False):
+        self.path = Path(path)
+        self.unzip, self.md = open_fmu(path)
+        variables, self._param_vars = fmu_variables(self.md)
+        super().__init__(name, variables)
+        self.sampled = sampled
+        self._by_name = {sv.name: sv for sv in self.md.modelVariables}
+        self.parameters = self._resolve_parameters(parameters or {})
+        self._in_vars = [v for v in variables if v.causality == "input"]
+        self._out_vars = [v for v in variables if v.causality == "output"]
+        self._log: deque[str] = deque(maxlen=20)
+        self._fmu = None
+        self._stepping = False
+
+    def _resolve_parameters(self, given: dict[str, Any]) -> list[tuple[Any, Any]]:
+        out = []
+        for key, value in given.items():
+            if key in self._param_vars or key in self._by_name:
+                items = [(key, value)]
+            else:
+                n = len([k for k in self._param_vars if vector_index(k)[0] == key])
+                if n == 0:
+                    names = sorted({vector_index(k)[0] for k in self._param_vars})
+                    raise FMUError(f"{self.path.name} ({self.name}): no parameter {key!r}; parameters: {', '.join(names)}")
+                vals = list(np.broadcast_to(np.asarray(value), (n,))) if not isinstance(value, str) else [value] * n
+                items = [(f"{key}[{j + 1}]", vals[j]) for j in range(n)]
+            for scalar, v in items:
+                sv = self._by_name[scalar]
+                if sv.causality not in ("parameter", "input"):
+                    raise FMUError(f"{self.path.name} ({self.name}): {scalar!r} is a {sv.causality}, not a parameter")
+                out.append((sv, v))
+        return out
+
+    # --- FMI calls through one chokepoint --------------------------------------------------------
+    def _logger(self, env, instance, status, category, message):
+        text = message.decode(errors="replace") if message else ""
+        self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+
+    def _call(self, what: str, fn, *args, t: float = 0.0) -> None:
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            fn(*args)
+        except FMICallException as exc:
+            log = "; ".join(self._log) or "no log message"
+            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} returned "
+                                   f"{_STATUS.get(exc.status, exc.status)}: {log}") from None
+        except Exception as exc:
+            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}") from None
+
+    def setup(self, start_time: float) -> None:
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+        self._t0 = start_time
+        md = self.md
+        self._fmu = fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip),
+                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        cb = fmi2CallbackFunctions()
+        cb.logger = self._logger_ref = fmi2CallbackLoggerTYPE(self._logger)
+        cb.allocateMemory = defaultCallbacks.allocateMemory
+        cb.freeMemory = defaultCallbacks.freeMemory
+        self._callbacks = cb
+        self._call("fmi2Instantiate", fmu.instantiate, False, cb, True, t=start_time)
+        self._call("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, t=start_time)
+        for sv, v in self.parameters:
+            setter = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Boolean": fmu.setBoolean,
+                      "String": fmu.setString}[sv.type]
+            val = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[sv.type](v)
+            self._call(f"set {sv.name}", setter, [sv.valueReference], [val], t=start_time)
+        self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode, t=start_time)
+        # fixed arrays for the per-step exchange (no allocation per step)
+        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
+
+        def vrs(vars_):
+            refs = [self._by_name[s].valueReference for v in vars_ for s in v.scalar_names()]
+            return (fmi2ValueReference * len(refs))(*refs), len(refs)
+
+        self._vr_in, self._n_in = vrs(self._in_vars)
+        self._vr_out, self._n_out = vrs(self._out_vars)
+        self._c_in = (fmi2Real * max(1, self._n_in))()
+        self._c_out = (fmi2Real * max(1, self._n_out))()
+        self._np_in = np.ctypeslib.as_array(self._c_in)
+        self._np_out = np.ctypeslib.as_array(self._c_out)
+        self._slices = []
+        k = 0
+        for v in self._out_vars:
+            self._slices.append((self.outputs[v.name], k, k + v.size))
+            k += v.size
+        self._get(start_time)
+
+    def _set(self, t: float) -> None:
+        if self._n_in:
+            k = 0
+            for v in self._in_vars:
+                self._np_in[k:k + v.size] = self.inputs[v.name]
+                k += v.size
+            self._call("fmi2SetReal", self._fmu.fmi2SetReal, self._fmu.component, self._vr_in, self._n_in,
+                       self._c_in, t=t)
+
+    def _get(self, t: float) -> None:
+        if self._n_out:
+            self._call("fmi2GetReal", self._fmu.fmi2GetReal, self._fmu.component, self._vr_out, self._n_out,
+                       self._c_out, t=t)
+            for buf, a, b in self._slices:
+                buf[:] = self._np_out[a:b]
+            if not np.isfinite(self._np_out[:self._n_out]).all():
+                raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
+
+    def initialize(self, t0: float) -> None:
+        self._set(t0)
+        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
+        self._stepping = True
+        self._get(t0)
+
+    def do_step(self, t: float, h: float) -> None:
+        self._set(t)
+        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1, t=t)
+        self._get(t + h)
+
+    def terminate(self) -> None:
+        fmu, self._fmu = self._fmu, None
+        if fmu is not None:
+            if self._stepping:  # fmi2Terminate is only allowed after initialization (FMI 2.0, 4.2.4)
+                try:
+                    fmu.terminate()
+                except Exception:
+                    pass
+            try:
+                fmu.freeInstance()
+            except Exception:
+                pass
+
+

@@ -1,0 +1,224 @@
+"""FMI 2.0 co-simulation slaves (pythonfmu) around the native components.
+
+A slave is a thin adapter: it declares FMI variables from the component's own declarations
+(vectors expand to ``eta[1]..eta[6]``) plus its parameters, builds the very same native component
+class from the parameter values, and forwards ``do_step``. So an FMU and a native run compute the
+same numbers with the same code.
+
+Pitfalls handled here (pythonfmu runs every FMU in the host's one Python interpreter):
+
+* all state lives on the instance (components, buffers); no module-level state;
+* a bundled ``cosim`` that differs from one already imported in the process is refused with a clear
+  message instead of silently running other code (:func:`_check_bundle`);
+* an exception in ``do_step`` is caught, logged through the FMU logger with its traceback summary,
+  and ``do_step`` returns ``False`` (fmi2Error for the master), never a crash of the host.
+
+Outputs are valid in initialization mode: setting a parameter rebuilds the component, setting an
+input re-runs ``initialize`` lazily at the next output read, as masters such as OSP libcosim
+iterate ``set``/``get`` there before ``exitInitializationMode``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import traceback
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+from pythonfmu.variables import Boolean, Integer, Real, String
+
+BUNDLE_FILE = "cosim_bundle.json"
+
+
+@dataclass(frozen=True)
+class Param:
+    """One FMU parameter (``size > 1``: ``name[1]..name[size]``)."""
+
+    name: str
+    kind: str  # "real" | "integer" | "boolean" | "string"
+    default: Any
+    description: str = ""
+    size: int = 1
+    unit: str | tuple[str, ...] = ""
+
+    def scalar_names(self) -> list[str]:
+        return [self.name] if self.size == 1 else [f"{self.name}[{j}]" for j in range(1, self.size + 1)]
+
+    def unit_of(self, j: int) -> str:
+        return self.unit if isinstance(self.unit, str) else self.unit[j]
+
+
+def source_hash(root: Path) -> str:
+    """Hash of the bundled packages' sources (``cosim``, ``controllers``, ``robots``, ``fmus``)."""
+    h = hashlib.sha256()
+    for pkg in ("cosim", "controllers", "robots", "fmus"):
+        for f in sorted((root / pkg).rglob("*")):
+            if f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json") and "__pycache__" not in f.parts:
+                h.update(str(f.relative_to(root)).encode())
+                h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def _check_bundle(resources: str | None) -> None:
+    """Make the bundled packages importable; refuse a different ``cosim`` already loaded in the process."""
+    if not resources:
+        return
+    res = Path(resources)
+    stamp = res / BUNDLE_FILE
+    if not stamp.is_file():
+        return
+    bundled = json.loads(stamp.read_text())["hash"]
+    loaded = sys.modules.get("cosim")
+    if loaded is not None and getattr(loaded, "__file__", None):
+        here = Path(loaded.__file__).resolve().parent.parent
+        if here != res.resolve() and source_hash(here) != bundled:
+            raise ImportError(
+                f"this FMU bundles uav-platoon-cosim sources {bundled[:12]} but the process already imported "
+                f"different ones from {here}: FMUs from different builds cannot share one Python process "
+                "(rebuild them with `cosim build-fmus`)"
+            )
+    if str(res) not in sys.path:
+        sys.path.insert(0, str(res))
+
+
+class ComponentSlave(Fmi2Slave):
+    """Base of our FMUs. Subclasses set ``params`` and implement ``variables`` and ``build``."""
+
+    author = "uav-platoon-cosim"
+    license = "BSD-3-Clause"
+    description_text: ClassVar[str] = ""
+    params: ClassVar[list[Param]] = []
+    sampled: ClassVar[bool] = False
+
+    @classmethod
+    def variables(cls) -> list:  # list[cosim.component.Variable]
+        raise NotImplementedError
+
+    def build(self, p: dict[str, Any]):  # -> cosim.component.Component
+        raise NotImplementedError
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        _check_bundle(self.resources)
+        self.description = (self.description_text + " Needs a host Python 3.11 with numpy, pin (Pinocchio) "
+                            "and the packages listed in resources/cosim_bundle.json installed.")
+        self._p: dict[str, Any] = {p.name: (np.full(p.size, p.default, dtype=float) if p.size > 1 else p.default)
+                                   for p in self.params}
+        self._in: dict[str, np.ndarray] = {}
+        self._out: dict[str, np.ndarray] = {}
+        self._component = None
+        self._t0 = 0.0
+        self._params_dirty = True
+        self._inputs_dirty = True
+        self._in_init = False
+        self._error: str | None = None
+        for p in self.params:
+            self._register_param(p)
+        for v in self.variables():
+            buf = v.start_array()
+            if v.causality == "input":
+                self._in[v.name] = buf
+            else:
+                self._out[v.name] = buf
+            for j, scalar in enumerate(v.scalar_names()):
+                self._register_vector_entry(v.name, v.causality, scalar, j, v.description)
+
+    # --- registration ---------------------------------------------------------------------------
+    def _register_param(self, p: Param) -> None:
+        cls = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}[p.kind]
+        for j, scalar in enumerate(p.scalar_names()):
+            def get(name=p.name, j=j, size=p.size):
+                v = self._p[name]
+                return float(v[j]) if size > 1 else v
+
+            def set_(value, name=p.name, j=j, size=p.size):
+                if size > 1:
+                    self._p[name][j] = value
+                else:
+                    self._p[name] = value
+                self._params_dirty = True
+
+            self.register_variable(cls(scalar, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                       initial=Fmi2Initial.exact, description=p.description, getter=get, setter=set_,
+                                       start=p.default))
+
+    def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> None:
+        if causality == "input":
+            def set_(value, name=name, j=j):
+                self._in[name][j] = value
+                self._inputs_dirty = True
+
+            self.register_variable(Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                                        description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
+                                        setter=set_, start=float(self._in[name][j])))
+        else:
+            def get(name=name, j=j):
+                if self._in_init:
+                    self._refresh()
+                return float(self._out[name][j])
+
+            self.register_variable(Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                                        description=description, getter=get))
+
+    # --- lifecycle ------------------------------------------------------------------------------
+    def _refresh(self) -> None:
+        """(Re)build after parameter changes, re-initialize after input changes (initialization mode)."""
+        try:
+            if self._params_dirty or self._component is None:
+                self._component = self.build(self._p)
+                self._component.setup(self._t0)
+                self._params_dirty = False
+                self._inputs_dirty = True
+            if self._inputs_dirty:
+                c = self._component
+                for k, v in self._in.items():
+                    c.inputs[k][:] = v
+                c.initialize(self._t0)
+                for k, v in c.outputs.items():
+                    self._out[k][:] = v
+                self._inputs_dirty = False
+            self._error = None
+        except Exception as exc:  # reported at exitInitializationMode / doStep
+            self._error = f"{type(exc).__name__}: {exc}"
+            self._params_dirty = True
+
+    def setup_experiment(self, start_time, stop_time, tolerance):
+        self._t0 = float(start_time)
+
+    def enter_initialization_mode(self):
+        self._in_init = True
+
+    def exit_initialization_mode(self):
+        self._refresh()
+        self._in_init = False
+        if self._error:
+            self.log(f"{self.instance_name}: initialization failed: {self._error}", Fmi2Status.error)
+
+    def do_step(self, current_time, step_size):
+        if self._error:
+            self.log(f"{self.instance_name}: not initialized: {self._error}", Fmi2Status.error)
+            return False
+        c = self._component
+        try:
+            for k, v in self._in.items():
+                c.inputs[k][:] = v
+            c.do_step(float(current_time), float(step_size))
+            for k, v in c.outputs.items():
+                self._out[k][:] = v
+            return True
+        except Exception as exc:
+            tb = traceback.extract_tb(exc.__traceback__)[-1]
+            self._error = f"{type(exc).__name__}: {exc} ({Path(tb.filename).name}:{tb.lineno})"
+            self.log(f"{self.instance_name}: doStep at t = {current_time:.6f} s failed: {self._error}",
+                     Fmi2Status.error)
+            return False
+
+    def terminate(self):
+        if self._component is not None:
+            self._component.terminate()
