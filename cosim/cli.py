@@ -34,15 +34,21 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _cmd_check(args: argparse.Namespace) -> int:
+def _checked_scenario(args: argparse.Namespace):
+    """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
     from .scenario import check_scenario, load_scenario
 
     sc = load_scenario(args.scenario, args.set, args.preset)
     problems = check_scenario(sc)
-    if problems:
-        for p in problems:
-            print(p, file=sys.stderr)
-        return EXIT_BAD_INPUT
+    for p in problems:
+        print(p, file=sys.stderr)
+    return (None, EXIT_BAD_INPUT) if problems else (sc, None)
+
+
+def _cmd_check(args: argparse.Namespace) -> int:
+    sc, code = _checked_scenario(args)
+    if sc is None:
+        return code
     print(f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
           f"at h = {sc.run.h:g} s)")
     return EXIT_OK
@@ -57,14 +63,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .run import default_log_path, run_scenario
     from .scenario import load_scenario
 
-    sc = load_scenario(args.scenario, args.set, args.preset)
-    out = Path(args.output) if args.output else default_log_path(sc, args.preset)
     progress = not args.quiet and sys.stderr.isatty()
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master)
+    if args.scenario and str(args.scenario).endswith(".ssp"):
+        from .run import run_ssp
+
+        if args.set or args.preset or args.backend:
+            raise ScenarioError("--set, --preset and --backend do not apply to an SSP package (it is fixed)")
+        out = Path(args.output) if args.output else Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap"
+        res = run_ssp(args.scenario, out, progress=progress, master=args.master)
+    else:
+        sc = load_scenario(args.scenario, args.set, args.preset)
+        out = Path(args.output) if args.output else default_log_path(sc, args.preset)
+        res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master)
     m = res.metrics
     if not args.quiet:
-        print(format_table(m))
+        print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
         print(f"log: {out}")
     if args.metrics_json:
         Path(args.metrics_json).write_text(to_json(m))
@@ -72,6 +86,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         why = str(res.result.failure) if res.result.failure else res.result.status
         print(f"run {res.result.status}: {why} (log closed and valid: {out})", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+def _cmd_export_ssp(args: argparse.Namespace) -> int:
+    from .ssp import export_ssp
+
+    sc, code = _checked_scenario(args)
+    if sc is None:
+        return code
+    out = export_ssp(sc, args.output)
+    print(f"wrote {out} ({len(sc.fmu) + 2 + 2 * sc.platoon.count} components, h = {sc.run.h:g} s)")
     return EXIT_OK
 
 
@@ -93,7 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def scenario_args(sp):
         sp.add_argument("scenario", nargs="?", default=None,
-                        help="scenario TOML file or shipped scenario name (default: paper)")
+                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package")
         sp.add_argument("--preset", choices=("baseline", "ppc", "pt", "ppc_pt"), help="controller preset")
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario value, e.g. --set controller.T=15 (repeatable)")
@@ -109,6 +134,10 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("check", help="validate a scenario (exit 2 with the problems)")
     scenario_args(c)
     c.set_defaults(func=_cmd_check)
+    e = sub.add_parser("export-ssp", help="write a scenario as an SSP 1.0 package (FMUs inside) for other engines")
+    scenario_args(e)
+    e.add_argument("-o", "--output", required=True, help="the .ssp file to write")
+    e.set_defaults(func=_cmd_export_ssp)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
     b = sub.add_parser("build-fmus", help="build every FMU (plant, controller, network, reference, gust)")

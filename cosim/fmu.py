@@ -24,13 +24,15 @@ from .errors import ComponentFailure, FMUError
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
-def safe_extract(path: str | Path, target: Path | None = None) -> Path:
-    """Unzip an FMU, refusing anything that is not a zip, absolute paths, ``..`` and links (zip slip)."""
+def safe_extract(path: str | Path, target: Path | None = None, kind: str = "FMU",
+                 required: str = "modelDescription.xml") -> Path:
+    """Unzip an FMU (or SSP), refusing non-zips, absolute paths, ``..`` and links (zip slip): nothing
+    is written unless every member stays inside the target folder."""
     path = Path(path)
     if not path.is_file():
-        raise FMUError(f"{path}: no such FMU file")
+        raise FMUError(f"{path}: no such {kind} file")
     if not zipfile.is_zipfile(path):
-        raise FMUError(f"{path}: not an FMU (not a zip archive)")
+        raise FMUError(f"{path}: not an {kind} (not a zip archive)")
     target = Path(tempfile.mkdtemp(prefix="cosim_fmu_")) if target is None else target
     root = target.resolve()
     with zipfile.ZipFile(path) as z:
@@ -40,10 +42,11 @@ def safe_extract(path: str | Path, target: Path | None = None) -> Path:
             is_link = (info.external_attr >> 16) & 0o170000 == 0o120000
             if name.startswith(("/", "\\")) or ".." in Path(name).parts or not dest.is_relative_to(root) or is_link:
                 shutil.rmtree(target, ignore_errors=True)
-                raise FMUError(f"{path}: refusing to extract {name!r}: it points outside the FMU folder (zip slip)")
-        if "modelDescription.xml" not in z.namelist():
+                raise FMUError(f"{path}: refusing to extract {name!r}: it points outside the {kind} folder "
+                               "(zip slip)")
+        if required not in z.namelist():
             shutil.rmtree(target, ignore_errors=True)
-            raise FMUError(f"{path}: not an FMU (no modelDescription.xml)")
+            raise FMUError(f"{path}: not an {kind} (no {required})")
         z.extractall(root)
     return target
 
@@ -68,6 +71,14 @@ def open_fmu(path: str | Path):
     if key not in _extracted or not _extracted[key].exists():
         _extracted[key] = safe_extract(path)
     unzip = _extracted[key]
+    import xml.etree.ElementTree as ET
+
+    try:
+        version = ET.parse(unzip / "modelDescription.xml").getroot().get("fmiVersion")
+    except ET.ParseError as exc:
+        raise FMUError(f"{path}: modelDescription.xml is not XML: {exc}") from None
+    if version != "2.0":
+        raise FMUError(f"{path}: FMI version {version}, only FMI 2.0 co-simulation FMUs are supported")
     try:
         md = read_model_description(str(unzip), validate=False)
     except Exception as exc:

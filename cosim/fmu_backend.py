@@ -17,7 +17,7 @@ from controllers.params import ControllerParams
 from .component import System
 from .dynamics import InertiaOverride, VehicleDynamics
 from .fmu import FmuComponent
-from .platoon import Platoon, wire
+from .platoon import Platoon, add_extra_fmus, wire
 from .scenario import Scenario
 
 BUILD_DIR = Path("build") / "fmus"
@@ -84,6 +84,7 @@ def build_fmu(sc: Scenario, fmu_dir: Path | str = BUILD_DIR) -> Platoon:
         system.add(FmuComponent(f"plant_{i}", fmus["UavPlant"], plant_fmu_parameters(sc, i, urdf)))
         plants_dyn.append(VehicleDynamics(urdf, InertiaOverride(sc.plant.mass_scale)))
     wire(system, n)
+    add_extra_fmus(system, sc)
     return Platoon(system, n, plants_dyn)
 
 

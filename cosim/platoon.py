@@ -61,4 +61,17 @@ def build_native(sc: Scenario, preset: str | None = None) -> Platoon:
         system.add(PlantComponent(f"plant_{i}", dyn, plant_params(sc), eta0[i - 1], eta_dot0[i - 1], sc.plant.actuation))
         plants_dyn.append(VehicleDynamics(urdf, InertiaOverride(sc.plant.mass_scale)))
     wire(system, n)
+    add_extra_fmus(system, sc)
     return Platoon(system, n, plants_dyn)
+
+
+def add_extra_fmus(system: System, sc: Scenario) -> None:
+    """The scenario's [[fmu]] components (any FMI 2.0 CS FMU) and their connections."""
+    if not sc.fmu:
+        return
+    from .fmu import FmuComponent
+
+    for f in sc.fmu:
+        system.add(FmuComponent(f.name, sc.fmu_path(f), dict(f.parameters), sampled=f.sampled))
+        for con in sc.fmu_connections(f):
+            system.connect(*con)

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from .metrics import Monitor
 from .orchestrator import Orchestrator, RunResult
-from .platoon import build_native
+from .platoon import Platoon, build_native
 from .scenario import Scenario, check_scenario
 from .errors import ScenarioError
 
@@ -44,6 +44,11 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
         platoon = build_fmu(sc)
     else:
         platoon = build_native(sc)
+    return run_platoon(sc, platoon, log_path, progress)
+
+
+def run_platoon(sc: Scenario, platoon, log_path: Path | str | None = None, progress: bool = False) -> RunOutput:
+    """Run an already built platoon system (native, FMU, or loaded from an SSP) of scenario ``sc``."""
     params = sc.controller_params()
     info = {"scenario": sc.run.name, "preset": sc.preset, "master": sc.run.master, "backend": sc.run.backend,
             "n": sc.platoon.count, "h": sc.run.h}
@@ -66,3 +71,38 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
                         progress=progress)
     result = orch.run()
     return RunOutput(result, monitor.metrics(), Path(log_path) if log_path else None)
+
+
+def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
+            master: str | None = None) -> RunOutput:
+    """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
+    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log."""
+    import tomllib
+
+    from .dynamics import InertiaOverride, VehicleDynamics
+    from .scenario import Scenario
+    from .ssp import cleanup, load_ssp
+
+    ssp = load_ssp(path)
+    try:
+        if ssp.scenario_toml is not None:
+            sc = Scenario.model_validate(tomllib.loads(ssp.scenario_toml))
+            if master is not None:
+                sc = sc.model_copy(update={"run": sc.run.model_copy(update={"master": master})})
+            dyn = [VehicleDynamics(p, InertiaOverride(sc.plant.mass_scale)) for p in sc.vehicle_paths()]
+            return run_platoon(sc, Platoon(ssp.system, sc.platoon.count, dyn), log_path, progress)
+        if ssp.h is None or ssp.t_stop is None:
+            raise ScenarioError(f"{path}: the SSP's DefaultExperiment needs stopTime and an osp:FixedStepAlgorithm "
+                                "baseStepSize for a fixed-step run")
+        observers = []
+        if log_path is not None:
+            from .mcap_log import OutputsLogger
+
+            observers.append(OutputsLogger(log_path))
+        orch = Orchestrator(ssp.system, ssp.h, ssp.t_start, ssp.t_stop, master or "jacobi", observers, progress)
+        result = orch.run()
+        return RunOutput(result, {"status": result.status, "steps": result.steps, "t_end": result.t_end,
+                                  "wall_time_s": result.wall_time, "failure": str(result.failure or "") or None},
+                         Path(log_path) if log_path else None)
+    finally:
+        cleanup(ssp)

@@ -114,6 +114,21 @@ class LogSection(_Section):
     scene_every: int = Field(100, ge=1)
 
 
+FMU_NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
+ScalarValue = bool | int | float | str | list[float]
+
+
+class FmuSection(_Section):
+    """An external FMI 2.0 co-simulation FMU in the loop, connected to our variables by name."""
+
+    name: str = Field(pattern=FMU_NAME)
+    path: str  # .fmu path (relative to the scenario file) or "builtin:Gust"
+    sampled: bool = False  # outputs after doStep(t, h) computed from inputs at t (stepped first)
+    parameters: dict[str, ScalarValue] = {}
+    # [from, to] pairs: "gust.force[1]" -> "plant_*.tau_ext[1]" (* runs over the UAVs)
+    connect: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = []
+
+
 class Scenario(_Section):
     run: RunSection = RunSection()
     reference: ReferenceSection = ReferenceSection()
@@ -122,6 +137,7 @@ class Scenario(_Section):
     plant: PlantSection = PlantSection()
     network: NetworkSection = NetworkSection()
     log: LogSection = LogSection()
+    fmu: list[FmuSection] = []
 
     # --- resolved views (not fields) ----------------------------------------------------------------
     source: Path | None = None  # the file it came from (for relative paths and attachments)
@@ -143,6 +159,47 @@ class Scenario(_Section):
         if unknown:
             raise ValueError(f"unknown key(s) {unknown}; allowed: preset, {', '.join(sorted(known))}")
         return ctl.preset(name, **table)
+
+    @model_validator(mode="after")
+    def _fmu_names(self) -> "Scenario":
+        ours = {"reference", "network"} | {f"{k}_{i}" for k in ("plant", "controller")
+                                           for i in range(1, self.platoon.count + 1)}
+        seen = set()
+        for f in self.fmu:
+            if f.name in ours or f.name in seen:
+                raise ValueError(f"[[fmu]] name {f.name!r} is already taken (names in use: reference, network, "
+                                 f"plant_i, controller_i and the other FMUs)")
+            seen.add(f.name)
+        return self
+
+    def fmu_path(self, f: FmuSection) -> Path:
+        if f.path.startswith("builtin:"):
+            from fmus.build import DEFAULT_DIR, build_all
+
+            name = f.path.split(":", 1)[1]
+            built = build_all(DEFAULT_DIR, log=lambda m: None)
+            if name not in built:
+                raise ScenarioError(f"[[fmu]] {f.name}: path = {f.path!r}: no builtin FMU {name!r} "
+                                    f"(builtin: {', '.join(sorted(built))})")
+            return built[name]
+        p = Path(f.path)
+        if not p.is_absolute() and self.source is not None:
+            p = Path(self.source).parent / p
+        return p
+
+    def fmu_connections(self, f: FmuSection) -> list[tuple[str, str, str, str]]:
+        """``(src, src_var, dst, dst_var)`` with ``*`` expanded over the UAVs ``1..count``."""
+        out = []
+        for a, b in f.connect:
+            for side in (a, b):
+                if "." not in side:
+                    raise ScenarioError(f"[[fmu]] {f.name}: connect entry {side!r}: expected component.variable")
+            idx = range(1, self.platoon.count + 1) if "*" in a or "*" in b else [None]
+            for i in idx:
+                sa, sb = (x.replace("*", str(i)) if i is not None else x for x in (a, b))
+                (ca, va), (cb, vb) = sa.split(".", 1), sb.split(".", 1)
+                out.append((ca, va, cb, vb))
+        return out
 
     @property
     def preset(self) -> str:
@@ -324,6 +381,8 @@ def check_scenario(sc: Scenario) -> list[str]:
             except URDFError:
                 pass
 
+    problems += _check_fmus(sc, where)
+
     # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
     eta0 = sc.initial_eta()
     ka, kc = sc.network.safety_distance, sc.network.range
@@ -377,3 +436,42 @@ def _reference(sc: Scenario):
 
     r = sc.reference
     return ReferencePath(r.kind, tuple(r.eta), tuple(r.velocity), (r.center[0], r.center[1]), r.radius, r.speed)
+
+
+def _check_fmus(sc: Scenario, where: str) -> list[str]:
+    """Open every [[fmu]] (zip, FMI 2.0 CS), check its parameters and connections by name."""
+    if not sc.fmu:
+        return []
+    from .component import Component, System, validate
+    from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+    from .errors import FMUError
+    from .fmu import FmuComponent, fmu_variables, open_fmu
+
+    problems = []
+    system = System()
+    n = sc.platoon.count
+    system.add(Component("reference", ReferenceComponent.declare()))
+    system.add(Component("network", NetworkComponent.declare(n)))
+    for i in range(1, n + 1):
+        system.add(Component(f"plant_{i}", PlantComponent.declare()))
+        system.add(Component(f"controller_{i}", ControllerComponent.declare()))
+    from .platoon import wire
+
+    wire(system, n)
+    for f in sc.fmu:
+        try:
+            path = sc.fmu_path(f)
+            unzip, md = open_fmu(path)
+            variables, _ = fmu_variables(md)
+            FmuComponent(f.name, path, dict(f.parameters))  # resolves the parameter names
+        except (FMUError, ScenarioError) as exc:
+            problems.append(f"{where}: [[fmu]] {f.name}: {exc}")
+            continue
+        system.add(Component(f.name, variables))
+        try:
+            for con in sc.fmu_connections(f):
+                system.connect(*con)
+        except ScenarioError as exc:
+            problems.append(f"{where}: {exc}")
+    problems += [f"{where}: [[fmu]] {p}" for p in validate(system)]
+    return problems

@@ -32,7 +32,13 @@ typedef struct {
 } Gust;
 
 static void logmsg(Gust *g, fmi2Status s, const char *cat, const char *msg) {
-    if (g->cb.logger) g->cb.logger(g->cb.componentEnvironment, g->name, s, cat, "%s", msg);
+    /* The message is passed as the format string itself, with any '%' replaced: masters written
+       in languages without C varargs (FMPy's Python callback) print the format as it is. */
+    char safe[256];
+    size_t i = 0;
+    for (; msg[i] && i + 1 < sizeof safe; i++) safe[i] = msg[i] == '%' ? '?' : msg[i];
+    safe[i] = '\0';
+    if (g->cb.logger) g->cb.logger(g->cb.componentEnvironment, g->name, s, cat, safe);
 }
 
 static void compute(Gust *g) {
