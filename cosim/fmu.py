@@ -177,7 +177,9 @@ class FmuComponent(Component):
             raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} returned "
                                    f"{_STATUS.get(exc.status, exc.status)}: {log}") from None
         except Exception as exc:
-            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}") from None
+            log = "; ".join(self._log)
+            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}"
+                                   + (f": {log}" if log else "")) from None
 
     def setup(self, start_time: float) -> None:
         from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks

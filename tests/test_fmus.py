@@ -317,3 +317,17 @@ def test_bad_ssp(tmp_path, capsys):
     q = _zip(tmp_path, "y.ssp", {"foo.txt": "x"})
     assert main(["run", str(q)]) == 2
     assert "no SystemStructure.ssd" in capsys.readouterr().err
+
+
+def test_fmu_from_another_build_is_refused_not_mixed(fmus, tmp_path):
+    """Two builds cannot share one Python process: a bundle that differs from the loaded cosim is refused."""
+    other = tmp_path / "UavReferenceOld.fmu"
+    with zipfile.ZipFile(fmus["UavReference"]) as zin, zipfile.ZipFile(other, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/cosim_bundle.json":
+                data = json.dumps({"hash": "0" * 64}).encode()
+            zout.writestr(item, data)
+    c = FmuComponent("old_reference", other)
+    with pytest.raises(ComponentFailure, match="FMUs from different builds cannot share one Python process"):
+        c.setup(0.0)
