@@ -100,6 +100,13 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .plot import plot_run
+
+    print(f"wrote {plot_run(args.log, args.output)}")
+    return EXIT_OK
+
+
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
     from fmus.build import build_all
 
@@ -138,6 +145,10 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_args(e)
     e.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     e.set_defaults(func=_cmd_export_ssp)
+    pl = sub.add_parser("plot", help="plot a run's spacing errors, funnels, distances and Gamma from its MCAP log")
+    pl.add_argument("log", help="MCAP log of a platoon run")
+    pl.add_argument("-o", "--output", required=True, help="image file (PNG, SVG, PDF)")
+    pl.set_defaults(func=_cmd_plot)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
     b = sub.add_parser("build-fmus", help="build every FMU (plant, controller, network, reference, gust)")

@@ -167,3 +167,20 @@ def test_shipped_foxglove_layout_plots_logged_fields():
             assert name in props, p["value"]
             checked += 1
     assert checked >= 10
+
+
+def test_plot_from_log(log, tmp_path, capsys):
+    from cosim.cli import main
+
+    out = tmp_path / "fig.png"
+    assert main(["plot", str(log), "-o", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and out.stat().st_size > 10_000
+    bad = tmp_path / "empty.mcap"
+    from mcap.writer import Writer
+
+    with open(bad, "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.finish()
+    assert main(["plot", str(bad), "-o", str(tmp_path / "x.png")]) == 2
+    assert "not a platoon log" in capsys.readouterr().err

@@ -1,0 +1,82 @@
+"""Plots of a run from its MCAP log (the same topics Foxglove shows), with matplotlib.
+
+``cosim plot LOG.mcap -o FIG.png``: the spacing errors of every UAV inside their enforced funnels
+(x, y, z), the neighbour distances against the safety distance and range, and ``Gamma(t)``.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+
+from .errors import CosimError
+
+
+def read_topics(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict[str, str]]]:
+    """JSON topics of a log as lists of decoded messages, and its metadata records."""
+    msgs: dict[str, list[dict]] = defaultdict(list)
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        for _, channel, message in reader.iter_messages():
+            if channel.message_encoding == "json":
+                msgs[channel.topic].append(json.loads(message.data))
+        f.seek(0)
+        meta = {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    return msgs, meta
+
+
+def plot_run(log: str | Path, out: str | Path) -> Path:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise CosimError("cosim plot needs matplotlib: pip install '.[plot]'") from None
+    msgs, meta = read_topics(log)
+    n = sum(1 for t in msgs if t.endswith("/error"))
+    if n == 0:
+        raise CosimError(f"{log}: no /uav<i>/error topics: not a platoon log")
+    metrics = json.loads(meta.get("metrics", {}).get("json", "{}") or "{}")
+    fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
+    colors = plt.cm.viridis(np.linspace(0, 0.9, n))
+    for ax, j, label in ((axes[0, 0], 0, "x"), (axes[0, 1], 1, "y"), (axes[1, 0], 2, "z")):
+        for i in range(1, n + 1):
+            e = msgs[f"/uav{i}/error"]
+            t = np.array([m["t"] for m in e])
+            ax.plot(t, [m["delta"][j] for m in e], color=colors[i - 1], lw=1.2, label=f"UAV {i}")
+            if i == 1:
+                ax.plot(t, [m["upper"][j] for m in e], "k--", lw=0.8, label="funnel")
+                ax.plot(t, [m["lower"][j] for m in e], "k--", lw=0.8)
+        ax.set_ylabel(f"delta_{label} [m]")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, ncol=2)
+    ax = axes[1, 1]
+    links = msgs.get("/platoon/links", [])
+    if links:
+        t = np.array([m["t"] for m in links])
+        d = np.array([m["distance"] for m in links])
+        for i in range(1, n):
+            ax.plot(t, d[:, i], color=colors[i], lw=1.2, label=f"{i}-{i + 1}")
+    gamma = [m["gamma"] for m in msgs["/uav1/control"]]
+    ax2 = ax.twinx()
+    ax2.plot([m["t"] for m in msgs["/uav1/control"]], gamma, color="tab:red", lw=0.8, alpha=0.6)
+    ax2.set_ylabel("Gamma(t)", color="tab:red")
+    ax.set_ylabel("neighbour distance [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    for a in axes[1]:
+        a.set_xlabel("t [s]")
+    title = f"{metrics.get('scenario', '')} / {metrics.get('preset', '')}: |delta|(T) = "
+    dT = (metrics.get("platoon") or {}).get("delta_norm_at_T")
+    fig.suptitle(title + (f"{dT:.2e}" if dT is not None else "-"), fontsize=10)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
