@@ -23,6 +23,25 @@ def test_quickstart_has_two_commands():
     assert "pytest" in cmds[1]
 
 
-def test_ci_runs_readme_test_command_verbatim():
+def test_ci_runs_readme_commands_verbatim():
     ci_lines = (ROOT / ".ci" / "run").read_text().splitlines()
-    assert _quickstart_commands()[1] in ci_lines
+    main_job, tests = _quickstart_commands()
+    assert tests in ci_lines and main_job in ci_lines
+
+
+def test_installed_package_runs_outside_the_source_tree(tmp_path):
+    """Every subpackage and data file is installed: the CLI works from a folder without the sources."""
+    import os
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # CI: the non-editable install
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap",
+                          "--quiet"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "r.mcap").stat().st_size > 0
+    res = subprocess.run([sys.executable, "-m", "cosim.cli", "check", "gust"], cwd=tmp_path, env=env,
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr  # builds the FMUs from the installed copy
+    assert (tmp_path / "build" / "fmus" / "Gust.fmu").is_file()
+    assert (tmp_path / "build" / "fmus" / "UavPlant.fmu").is_file()
