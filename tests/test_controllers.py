@@ -193,3 +193,14 @@ def test_preset_structure_matches_table():
     assert ctl.preset("pt").schedule == "predefined" and ctl.preset("pt").error_map == "linear"
     assert ctl.preset("ppc").schedule == "constant" and ctl.preset("ppc").error_map == "ppc"
     assert funnel.zeta(0.5, 1.5) > 0
+
+
+def test_paper_adaptive_law_runs_but_weights_grow(runs):
+    """The literal eq. (24) reading (needs eps'): bounded, same funnel behaviour, but |W_hat| settles
+    two orders of magnitude above the sigma-modified default (control-law.md §7: ~67 vs 0.3)."""
+    h = single_follower.run(ctl.preset("ppc_pt", lumped_error="absolute", adaptive_law="paper"), 22.0)
+    std = runs["ppc_pt"]
+    assert h.finite and not h.breach.any()
+    assert h.W_norm[-1] > 30.0 and std.W_norm[-1] < 1.0
+    k = int(round(T / 1e-3))
+    assert np.all(np.abs(h.delta[k]) < h.upper[k])
