@@ -102,6 +102,25 @@ class Orchestrator:
         for d, s in self._incoming[comp.name]:
             np.copyto(d, s)
 
+    def _outputs(self) -> np.ndarray:
+        return np.concatenate([a for c in self.order for a in c.outputs.values()] or [np.zeros(0)])
+
+    def _initial_exchange(self, t0: float) -> None:
+        """FMI initialization mode: pull inputs and ``initialize`` in data-flow order, repeated until no
+        output changes (at most one pass per component, as OSP libcosim iterates), so that e.g. a
+        follower's first command sees its predecessor's acceleration under the predecessor's first
+        command rather than free fall."""
+        before = self._outputs()
+        for _ in range(len(self.order) + 1):
+            for c in self.order:
+                self._pull(c)
+                c.initialize(t0)
+            after = self._outputs()
+            if np.array_equal(after, before):
+                return
+            before = after
+        raise ScenarioError("initial values do not settle: an algebraic loop in the initialization data flow")
+
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
         h, t0, N = self.h, self.t0, self.n_steps
@@ -118,9 +137,7 @@ class Orchestrator:
                 o.start(self.system, t0, h, N)
             for current in self.order:
                 current.setup(t0)
-            for current in self.order:  # initial exchange (FMI initialization mode), data-flow order
-                self._pull(current)
-                current.initialize(t0)
+            self._initial_exchange(t0)
             current = None
             if self.progress:
                 from tqdm import tqdm

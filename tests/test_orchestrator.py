@@ -130,3 +130,30 @@ def test_grid_must_divide():
     s.add(Counter("int"))
     with pytest.raises(ScenarioError, match="multiple of h"):
         Orchestrator(s, 0.3, 0.0, 1.0)
+
+
+def test_initial_exchange_is_consistent(tmp_path):
+    """A follower's first command uses its predecessor's acceleration under the predecessor's first
+    command (relative mode), not the free fall of tau = 0: no 49 N dip at t = 0."""
+    sc = scenario(tmp_path, {"run": {"t_stop": 0.003}, "platoon": {"count": 3},
+                             "controller": {"lumped_error": "relative"}})
+    pl = build_native(sc)
+    rec = Recorder()
+    rec_tau = []
+
+    class First:
+        every = 1
+
+        def start(self, system, *a):
+            self.c = [system.components[f"controller_{i}"] for i in (1, 2, 3)]
+
+        def observe(self, k, t, system):
+            rec_tau.append([c.outputs["tau"][2] for c in self.c])
+
+        def finish(self, r):
+            pass
+
+    assert Orchestrator(pl.system, sc.run.h, 0.0, 0.003, observers=[rec, First()]).run().status == "ok"
+    assert min(rec_tau[0]) > 45.0, rec_tau[0]  # hover is 49 N; the glitch gave -1 N
+    p2 = pl.system.components["plant_2"]
+    assert p2.outputs["eta_ddot"][2] > -1.0  # not falling

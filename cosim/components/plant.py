@@ -85,6 +85,15 @@ class PlantComponent(Component):
         self.outputs["saturated"][0] = 0.0 if res.feasible else 1.0
         return J.T @ res.wrench
 
+    def initialize(self, t0: float) -> None:
+        """Accelerations at ``t0`` under the initial command (not free fall under ``tau = 0``)."""
+        p = self.plant
+        applied = self._applied(self.inputs["tau"])
+        self.outputs["tau_applied"][:] = applied
+        p.set_input(applied, self.inputs["tau_ext"])
+        p.a = p._accel(t0, p.q, p.v)
+        self._publish(t0)
+
     def do_step(self, t: float, h: float) -> None:
         p = self.plant
         applied = self._applied(self.inputs["tau"])
