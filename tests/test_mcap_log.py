@@ -110,7 +110,8 @@ def test_metadata_and_attachments(log):
     assert len(link["distance"]) == N and link["min_distance"] == pytest.approx(1.5)
 
 
-def test_interrupted_run_leaves_a_valid_log(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_interrupted_run_leaves_a_valid_log(tmp_path, sig):
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(path), "-o", str(out), "--quiet"],
@@ -119,7 +120,7 @@ def test_interrupted_run_leaves_a_valid_log(tmp_path):
     while not (out.exists() and out.stat().st_size > 0) and time.time() < deadline:
         time.sleep(0.2)
     time.sleep(1.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
     assert "interrupted" in err
