@@ -82,7 +82,6 @@ class Monitor:
         self.points = 0
 
     def observe(self, k: int, t: float, system: System) -> None:
-        n = self.n
         delta = np.array([o["delta"] for o in self._ctrl])  # (n, 6)
         s = np.array([o["s"] for o in self._ctrl])
         breach = np.array([o["breach"] for o in self._ctrl]) > 0.5

@@ -37,14 +37,6 @@ def _q(prefix: str, tag: str) -> str:
     return f"{{{NS[prefix]}}}{tag}"
 
 
-@dataclass
-class SspComponent:
-    name: str
-    fmu: Path  # path of the FMU file
-    parameters: dict[str, Any]  # scalar name -> value
-    sampled: bool
-
-
 def _scalar_parameters(comp: FmuComponent) -> dict[str, Any]:
     return {sv.name: v for sv, v in comp.parameters}
 

@@ -140,7 +140,7 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
 
 
 # --- building ----------------------------------------------------------------------------------
-def build_python_fmu(spec: FmuSpec, out_dir: Path, digest: str) -> Path:
+def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
     from pythonfmu.builder import FmuBuilder
 
     root = _package_root()
@@ -203,7 +203,7 @@ def build_all(out_dir: Path | str = DEFAULT_DIR, network_sizes: tuple[int, ...] 
             built[spec.name] = dest
             continue
         log(f"building {dest}")
-        build_python_fmu(spec, out_dir, d)
+        build_python_fmu(spec, out_dir)
         dest.with_suffix(".fmu.stamp").write_text(d)
         built[spec.name] = dest
     gust_src = Path(__file__).resolve().parent / "gust"
