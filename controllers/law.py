@@ -91,11 +91,6 @@ class Law:
     def initial_state(self) -> State:
         return State(None, np.zeros((self.rbf.count, 6)), None)
 
-    def funnel_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """Enforced funnel ``(lower, upper)`` at ``t``, (6,) each."""
-        r, _, _ = funnel.rho(t, self.rho_0, self.rho_inf, self.l)
-        return funnel.bounds(r, self.lambda1, self.H)
-
 
 def step(
     law: Law,
@@ -220,13 +215,19 @@ class PlatoonController:
         self.state = self.law.initial_state()
 
     def step(
-        self, t: float, own: Measurement, pred: Measurement, link_up: bool = True, validate: bool = True
+        self, t: float, own: Measurement, pred: Measurement, link_up: bool = True, validate: bool = True,
+        advance: bool = True,
     ) -> tuple[np.ndarray, Diagnostics]:
-        """Command ``tau`` (6,) to hold over ``[t, t + h)`` and the step's diagnostics."""
+        """Command ``tau`` (6,) to hold over ``[t, t + h)`` and the step's diagnostics.
+
+        ``advance=False`` evaluates the law without advancing its state (an initialization pass).
+        """
         if validate:
             own = Measurement(*(_check_vector(f"own.{n}", v) for n, v in zip(Measurement._fields, own)))
             pred = Measurement(*(_check_vector(f"pred.{n}", v) for n, v in zip(Measurement._fields, pred)))
         d = self.dynamics
         M, C, G = d.M(own.eta), d.C(own.eta, own.eta_dot), d.G(own.eta)
-        self.state, tau, diag = step(self.law, self.state, t, self.h, own, pred, link_up, M, C, G)
+        new_state, tau, diag = step(self.law, self.state, t, self.h, own, pred, link_up, M, C, G)
+        if advance:
+            self.state = new_state
         return tau, diag

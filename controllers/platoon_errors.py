@@ -30,12 +30,3 @@ def spacing_errors(
     delta[ANGLES] = wrap_angle(delta[ANGLES])
     return delta, eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
 
-
-def stacking_matrix(n: int) -> np.ndarray:
-    """``Xi`` (n, n), lower bidiagonal (1 on the diagonal, -1 below): ``delta = Xi delta_0``."""
-    return np.eye(n) - np.eye(n, k=-1)
-
-
-def cumulative_offsets(offsets: np.ndarray) -> np.ndarray:
-    """``kappa_{i,0} = sum_{j <= i} kappa_{j,j-1}``: (n, 6) -> (n, 6)."""
-    return np.cumsum(offsets, axis=0)

@@ -127,10 +127,6 @@ class VehicleDynamics:
         """Generalized gravity ``G(eta)``, (6,) -> (6,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, eta[PERM])[PERM]
 
-    def MCG(self, eta: np.ndarray, eta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(M, C, G)`` at one state (what a controller needs each step)."""
-        return self.M(eta), self.C(eta, eta_dot), self.G(eta)
-
     def nonlinear_effects(self, eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
         """``C(eta, eta') eta' + G(eta)`` via ``rnea(q, v, 0)``, (6,), (6,) -> (6,)."""
         return pin.rnea(self.model, self.data, eta[PERM], eta_dot[PERM], self._zero)[PERM]

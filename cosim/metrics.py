@@ -148,8 +148,8 @@ class Monitor:
         converged_after = np.where(self.last_outside >= self.t_last, np.nan, converged_after)  # still outside
         neigh = slice(1, self.n)  # distances between vehicles (entry 1 is to the reference)
 
-        def lst(a):
-            return [None if (isinstance(x, float) and math.isnan(x)) else x for x in np.asarray(a, float).tolist()]
+        def lst(a):  # non-finite entries become None in the final _finite_or_none pass
+            return np.asarray(a, float).tolist()
 
         per_uav = []
         for i in range(self.n):

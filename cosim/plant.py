@@ -64,13 +64,12 @@ class PlantParams:
 
 
 class RigidBodyPlant:
-    """RK4 integration of one vehicle under a held generalized force.
-
-    ``extra_force(t) -> (6,)`` (eta order) is an optional additional disturbance, e.g. a gust
-    coming from another component; it is added to ``tau_dist``.
+    """RK4 integration of one vehicle under a held generalized force ``tau`` and a held external
+    disturbance force ``extra`` (e.g. a gust from another component, added to ``tau_dist``).
     """
 
-    def __init__(self, dynamics: VehicleDynamics, params: PlantParams, eta0: np.ndarray, eta_dot0: np.ndarray):
+    def __init__(self, dynamics: VehicleDynamics, params: PlantParams, eta0: np.ndarray, eta_dot0: np.ndarray,
+                 t0: float = 0.0):
         self.dyn = dynamics
         self.params = params
         self._model, self._data = dynamics.model, dynamics.data
@@ -80,8 +79,7 @@ class RigidBodyPlant:
         self.v = np.asarray(eta_dot0, dtype=float)[PERM].copy()
         self.tau_q = np.zeros(6)  # held input, q order
         self.extra_q = np.zeros(6)  # held external disturbance, q order
-        self.a = np.zeros(6)
-        self.a = self._accel(0.0, self.q, self.v)
+        self.update_acceleration(t0)
 
     def disturbance(self, t: float) -> np.ndarray:
         """``tau_dist(t)`` (6,) eta order, including the held external part."""
@@ -89,8 +87,12 @@ class RigidBodyPlant:
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         d_q = _paper_disturbance_q(t, self.params.disturbance_scale) if self.params.disturbance_scale else 0.0
-        f = self.tau_q - (self._D_lin * v + self._D_quad * np.abs(v) * v) - d_q - self.extra_q
+        f = self.tau_q - drag(v, self._D_lin, self._D_quad) - d_q - self.extra_q
         return pin.aba(self._model, self._data, q, v, f)
+
+    def update_acceleration(self, t: float) -> None:
+        """Recompute ``eta''`` at ``t`` for the current state and held inputs."""
+        self.a = self._accel(t, self.q, self.v)
 
     def set_input(self, tau: np.ndarray, extra: np.ndarray | None = None) -> None:
         """Hold ``tau`` (6,) eta order (and an extra disturbance force) over the next step."""
@@ -115,7 +117,7 @@ class RigidBodyPlant:
             q = q + (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
             v = v + (dt / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.q, self.v = q, v
-        self.a = self._accel(t + h, q, v)  # acceleration at t + h under the held input
+        self.update_acceleration(t + h)  # under the held input
 
     @property
     def eta(self) -> np.ndarray:

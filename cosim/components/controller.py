@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 import controllers as ctl
-from controllers.law import Measurement, step
+from controllers.law import Measurement
 
 from ..component import Component, Variable
 from ..dynamics import VehicleDynamics
@@ -49,7 +49,6 @@ class ControllerComponent(Component):
                  offset: np.ndarray):
         super().__init__(name, self.declare())
         self.controller = ctl.PlatoonController(params, dynamics, h, offset)
-        self._dyn = dynamics
         i = self.inputs
         self._own = Measurement(i["eta"], i["eta_dot"], i["eta_ddot"])
         self._pred = Measurement(i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"])
@@ -58,14 +57,11 @@ class ControllerComponent(Component):
         self.controller.reset()
 
     def _evaluate(self, t: float, advance: bool) -> None:
-        c = self.controller
-        own, pred = self._own, self._pred  # step() copies what it keeps (the held sample)
-        M, C, G = self._dyn.MCG(own.eta, own.eta_dot)
-        new_state, tau, d = step(c.law, c.state, t, c.h, own, pred, bool(self.inputs["link_up"][0] > 0.5), M, C, G)
+        # the inputs are checked by the orchestrator's wiring; step() copies what it keeps (the held sample)
+        tau, d = self.controller.step(t, self._own, self._pred, bool(self.inputs["link_up"][0] > 0.5),
+                                      validate=False, advance=advance)
         if not np.isfinite(tau).all():
             raise FloatingPointError(f"command tau is not finite: {tau.tolist()}")
-        if advance:
-            c.state = new_state
         o = self.outputs
         o["tau"][:] = tau
         for n, _, _ in DIAGNOSTICS:

@@ -61,8 +61,7 @@ class PlantComponent(Component):
 
     def setup(self, start_time: float) -> None:
         self.dynamics.check_attitude(self.eta0)
-        self.plant = RigidBodyPlant(self.dynamics, self.params, self.eta0, self.eta_dot0)
-        self.plant.a = self.plant._accel(start_time, self.plant.q, self.plant.v)
+        self.plant = RigidBodyPlant(self.dynamics, self.params, self.eta0, self.eta_dot0, start_time)
         self._publish(start_time)
 
     def _publish(self, t: float) -> None:
@@ -75,30 +74,28 @@ class PlantComponent(Component):
         o["position"][:] = eta[:3]
         o["quaternion"][:] = VehicleDynamics.quaternion(eta)
 
-    def _applied(self, tau: np.ndarray) -> np.ndarray:
+    def _hold_inputs(self) -> None:
+        """Hold ``tau`` (through the rotors if so actuated) and ``tau_ext`` over the next interval."""
+        tau = self.inputs["tau"]
         if self.actuation == "generalized":
-            self.outputs["saturated"][0] = 0.0
-            return tau
-        eta = self.plant.eta
-        J = self.dynamics.body_jacobian(eta)
-        res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max)
-        self.outputs["saturated"][0] = 0.0 if res.feasible else 1.0
-        return J.T @ res.wrench
+            applied, saturated = tau, False
+        else:
+            J = self.dynamics.body_jacobian(self.plant.eta)
+            res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max)
+            applied, saturated = J.T @ res.wrench, not res.feasible
+        self.outputs["saturated"][0] = 1.0 if saturated else 0.0
+        self.outputs["tau_applied"][:] = applied
+        self.plant.set_input(applied, self.inputs["tau_ext"])
 
     def initialize(self, t0: float) -> None:
         """Accelerations at ``t0`` under the initial command (not free fall under ``tau = 0``)."""
-        p = self.plant
-        applied = self._applied(self.inputs["tau"])
-        self.outputs["tau_applied"][:] = applied
-        p.set_input(applied, self.inputs["tau_ext"])
-        p.a = p._accel(t0, p.q, p.v)
+        self._hold_inputs()
+        self.plant.update_acceleration(t0)
         self._publish(t0)
 
     def do_step(self, t: float, h: float) -> None:
         p = self.plant
-        applied = self._applied(self.inputs["tau"])
-        self.outputs["tau_applied"][:] = applied
-        p.set_input(applied, self.inputs["tau_ext"])
+        self._hold_inputs()
         p.step(t, h)
         self.dynamics.check_attitude(p.q)  # q[4] is theta in Pinocchio's order too
         if not (np.isfinite(p.q).all() and np.isfinite(p.v).all()):
