@@ -12,9 +12,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from cosim.fmu_backend import ensure_fmus
-from cosim.run import run_scenario
-from cosim.scenario import load_scenario
+from cosim.platoon.fmu_backend import ensure_fmus
+from cosim.platoon.run import run_scenario
+from cosim.platoon.scenario import load_scenario
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ A field that is "per axis" takes a scalar (broadcast) or six values in eta order
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import Field, dataclass, field, fields, replace
 from typing import Literal, Sequence
 
 import numpy as np
@@ -26,6 +26,54 @@ class ParameterError(ValueError):
     """A controller parameter outside its allowed range (names the parameter and the range)."""
 
 
+def allowed(meta: dict) -> str:
+    """A field's allowed values in words (from its :func:`spec` metadata)."""
+    if meta["choices"]:
+        return "one of " + ", ".join(meta["choices"])
+    lo = f"> {meta['gt']:g}" if meta["gt"] is not None else f">= {meta['ge']:g}" if meta["ge"] is not None else ""
+    hi = f"< {meta['lt']:g}" if meta["lt"] is not None else f"<= {meta['le']:g}" if meta["le"] is not None else ""
+    if lo and hi:
+        a = "(" if meta["gt"] is not None else "["
+        b = ")" if meta["lt"] is not None else "]"
+        return f"in {a}{lo.split()[1]}, {hi.split()[1]}{b}"
+    return lo or hi or "finite"
+
+
+def _check_field(f: Field, v) -> None:
+    """Type and bounds of one field against its declaration."""
+    m = f.metadata
+    name = f.name
+    if v is None and m["optional"]:
+        return
+    if m["choices"]:
+        if v not in m["choices"]:
+            raise ParameterError(f"{name} = {v!r}: allowed values are {', '.join(m['choices'])}")
+        return
+    if isinstance(f.default, bool):
+        if not isinstance(v, bool):
+            raise ParameterError(f"{name} = {v!r}: must be true or false")
+        return
+    if isinstance(f.default, int):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ParameterError(f"{name} = {v!r}: must be an integer")
+        arr = np.array([float(v)])
+    elif m["size"] > 1:
+        arr = per_axis(v, name, m["size"])
+    else:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ParameterError(f"{name} = {v!r}: must be a number")
+        arr = np.array([float(v)])
+        if not np.isfinite(arr).all():
+            raise ParameterError(f"{name} = {v!r}: must be finite")
+    ok = np.ones(arr.shape, bool)
+    for key, op in (("gt", np.greater), ("ge", np.greater_equal), ("lt", np.less), ("le", np.less_equal)):
+        if m[key] is not None:
+            ok &= op(arr, m[key])
+    if not ok.all():
+        shown = arr.tolist() if m["size"] > 1 else v
+        raise ParameterError(f"{name} = {shown!r}: must be {allowed(m)}")
+
+
 def per_axis(value: PerAxis, name: str, n: int = 6) -> np.ndarray:
     """Broadcast a scalar or check a length-``n`` sequence; returns a float array (n,)."""
     arr = np.asarray(value, dtype=float)
@@ -38,102 +86,88 @@ def per_axis(value: PerAxis, name: str, n: int = 6) -> np.ndarray:
     return arr
 
 
+def spec(default, doc: str, unit: str | tuple[str, ...] = "", *, size: int = 1, gt: float | None = None,
+         ge: float | None = None, lt: float | None = None, le: float | None = None,
+         choices: tuple[str, ...] | None = None, optional: bool = False):
+    """A field of :class:`ControllerParams` with its declaration in ``metadata``: description, unit,
+    size (6: per axis, a scalar broadcasts), bounds (every entry), choices. ``optional``: ``None``
+    is allowed and means "derived" (see the description). Components and FMUs read these."""
+    return field(default=default, metadata={"doc": doc, "unit": unit, "size": size, "gt": gt, "ge": ge, "lt": lt,
+                                            "le": le, "choices": choices, "optional": optional})
+
+
+#: per-axis units of a spacing quantity ``[x, y, z, phi, theta, psi]``
+ETA_UNIT = ("m",) * 3 + ("rad",) * 3
+
+
 @dataclass(frozen=True)
 class ControllerParams:
-    """All parameters of the platoon control law (control-law.md §§3-7; defaults from §8)."""
+    """All parameters of the platoon control law (docs/control-law.md §§3-7; defaults from §8).
+
+    Each field is declared once with :func:`spec`: its default, description, unit and bounds; the
+    checks below, the controller component, its FMU and the scenario's ``[controller]`` section
+    all read that declaration.
+    """
 
     # structure (which preset, see PRESETS)
-    error_map: Literal["ppc", "linear"] = "ppc"  # PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])
-    schedule: Literal["constant", "predefined"] = "predefined"  # Gamma(t) (eq. 25)
-    compensation: Literal["observer", "sliding"] = "observer"  # tau_hat (eq. 19) or -K_s sat(eps/phi)
-    adaptive_law: Literal["standard", "paper"] = "standard"  # §7
-    lumped_error: Literal["relative", "absolute"] = "relative"  # §4
+    error_map: Literal["ppc", "linear"] = spec("ppc", "PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])",
+                                               choices=ERROR_MAPS)
+    schedule: Literal["constant", "predefined"] = spec("predefined", "Gamma(t): constant (eq. 23) or predefined "
+                                                       "time (eq. 25)", choices=SCHEDULES)
+    compensation: Literal["observer", "sliding"] = spec("observer", "disturbance observer tau_hat (eq. 19) or "
+                                                        "sliding term -K_s sat(eps/phi)", choices=COMPENSATIONS)
+    adaptive_law: Literal["standard", "paper"] = spec("standard", "W_hat' (§7): sigma-modified or the literal "
+                                                      "paper reading", choices=ADAPTIVE_LAWS)
+    lumped_error: Literal["relative", "absolute"] = spec("relative", "eps from delta' (relative) or eta' "
+                                                         "(absolute, as printed) (eq. 11, §4)", choices=LUMPED_MODES)
     # prescribed performance (§3)
-    lambda1: PerAxis = 0.8  # funnel scale, 0 < lambda1 < 1
-    H: PerAxis = 1.5  # asymmetry of zeta, H >= 1; enforced funnel (-H lambda1 rho, lambda1 rho)
-    rho_0: PerAxis = 1.5  # rho(0) [m or rad]
-    rho_inf: PerAxis = 0.05  # rho(inf) > 0 [m or rad]
-    l: PerAxis = 0.2  # decay rate of rho [1/s]
-    clamp_margin: float = 1e-6  # s is clamped to [-H + e, 1 - e] on a breach
+    lambda1: PerAxis = spec(0.8, "funnel scale lambda1 (eq. 7)", size=6, gt=0.0, lt=1.0)
+    H: PerAxis = spec(1.5, "asymmetry H of zeta (eq. 10); enforced funnel (-H lambda1 rho, lambda1 rho)",
+                      size=6, ge=1.0)
+    rho_0: PerAxis = spec(1.5, "rho(0) (eq. 6), >= rho_inf", ETA_UNIT, size=6, gt=0.0)
+    rho_inf: PerAxis = spec(0.05, "rho(inf) (eq. 6)", ETA_UNIT, size=6, gt=0.0)
+    l: PerAxis = spec(0.2, "decay rate l of rho (eq. 6)", "1/s", size=6, gt=0.0)
+    clamp_margin: float = spec(1e-6, "s is clamped to [-H + e, 1 - e] on a funnel breach (§3)", gt=0.0, lt=0.5)
     # lumped error (§4)
-    mu: PerAxis = 1.0  # eps = (delta' or eta') + mu zeta [1/s]
+    mu: PerAxis = spec(1.0, "eps = (delta' or eta') + mu zeta (eq. 11)", "1/s", size=6, gt=0.0)
     # gains (§7): K_eps, K_kap are diagonal; None means  scale * diag(M(eta_nominal))
-    k_tau: float = 12.0  # predefined-time gain: Gamma = k_tau / (T - t) (eq. 25)
-    # constant schedule: Gamma = k_const. Eq. (23) has no gain factor, i.e. 1; control-law.md §7
-    # writes "Gamma = k_tau", but its own reference table (max |tau - G| = 35 N for ppc) matches 1.
-    k_const: float = 1.0
-    T: float = 20.0  # predefined time [s]
-    gamma_cap: bool = True  # cap Gamma at Gamma_max = g_c / (h lambda_max(M^-1 K_eps))
-    g_c: float = 0.5  # 0 < g_c <= 1
-    K_eps: PerAxis | None = None
-    K_eps_scale: float = 5.0
-    K_kap: PerAxis | None = None
-    K_kap_scale: float = 20.0
-    eta_nominal: PerAxis = 0.0  # where M is evaluated for the default K_eps, K_kap (hover)
+    k_tau: float = spec(12.0, "predefined-time gain: Gamma = k_tau / (T - t) (eq. 25)", gt=0.0)
+    # constant schedule: Gamma = k_const. Eq. (23) has no gain factor, i.e. 1; the reference numbers
+    # (max |tau - G| = 35 N for ppc, docs/control-law.md §8) match 1, not k_tau.
+    k_const: float = spec(1.0, "constant gain Gamma = k_const (eq. 23)", gt=0.0)
+    T: float = spec(20.0, "predefined time T (eq. 25)", "s", gt=0.0)
+    gamma_cap: bool = spec(True, "cap Gamma at Gamma_max = g_c / (h lambda_max(M^-1 K_eps)) (§7)")
+    g_c: float = spec(0.5, "gain cap fraction g_c (§7)", gt=0.0, le=1.0)
+    K_eps: PerAxis | None = spec(None, "diagonal of K_eps (eq. 23); None: K_eps_scale diag(M(eta_nominal))",
+                                 size=6, gt=0.0, optional=True)
+    K_eps_scale: float = spec(5.0, "K_eps = K_eps_scale diag(M(eta_nominal)) when K_eps is not given", gt=0.0)
+    K_kap: PerAxis | None = spec(None, "diagonal of the observer gain K_kap (eq. 19); None: K_kap_scale "
+                                 "diag(M(eta_nominal))", size=6, gt=0.0, optional=True)
+    K_kap_scale: float = spec(20.0, "K_kap = K_kap_scale diag(M(eta_nominal)) when K_kap is not given", gt=0.0)
+    eta_nominal: PerAxis = spec(0.0, "pose where M is evaluated for the default K_eps, K_kap (hover)", ETA_UNIT,
+                                size=6)
     # RBF network and adaptive law (§5, §7)
-    rbf_count: int = 9
-    rbf_low: float = -2.0
-    rbf_high: float = 2.0
-    rbf_width: float = 1.5
-    Lambda: float = 5.0
-    sigma_w: float = 0.05
+    rbf_count: int = spec(9, "number m of RBF centres (eq. 13)", ge=1, le=1000)
+    rbf_low: float = spec(-2.0, "lowest RBF centre (eq. 13)")
+    rbf_high: float = spec(2.0, "highest RBF centre, > rbf_low (eq. 13)")
+    rbf_width: float = spec(1.5, "RBF width b (eq. 13)", gt=0.0)
+    Lambda: float = spec(5.0, "adaptation gain Lambda (eqs. 24/26)", gt=0.0)
+    sigma_w: float = spec(0.05, "sigma-modification of the standard adaptive law (§7)", ge=0.0)
     # baseline sliding term (ref. [20])
-    K_s: PerAxis = 2.0
-    phi: float = 0.05  # boundary layer
+    K_s: PerAxis = spec(2.0, "sliding gain K_s of the baseline (ref. [20])", ("N",) * 3 + ("N.m",) * 3, size=6,
+                        ge=0.0)
+    phi: float = spec(0.05, "boundary layer phi of the baseline's sat(eps/phi)", gt=0.0)
 
     def __post_init__(self) -> None:
-        def choice(name: str, allowed: tuple[str, ...]) -> None:
-            if getattr(self, name) not in allowed:
-                raise ParameterError(f"{name} = {getattr(self, name)!r}: allowed values are {', '.join(allowed)}")
-
-        choice("error_map", ERROR_MAPS)
-        choice("schedule", SCHEDULES)
-        choice("compensation", COMPENSATIONS)
-        choice("adaptive_law", ADAPTIVE_LAWS)
-        choice("lumped_error", LUMPED_MODES)
-
-        def axis_range(name: str, ok, allowed: str) -> np.ndarray:
-            arr = per_axis(getattr(self, name), name)
-            if not np.all(ok(arr)):
-                raise ParameterError(f"{name} = {arr.tolist()}: must be {allowed}")
-            return arr
-
-        axis_range("lambda1", lambda a: (a > 0) & (a < 1), "in (0, 1)")
-        axis_range("H", lambda a: a >= 1, ">= 1")
-        rho_inf = axis_range("rho_inf", lambda a: a > 0, "> 0")
-        rho_0 = per_axis(self.rho_0, "rho_0")
+        for f in fields(self):
+            _check_field(f, getattr(self, f.name))
+        rho_0, rho_inf = per_axis(self.rho_0, "rho_0"), per_axis(self.rho_inf, "rho_inf")
         if np.any(rho_0 < rho_inf):
             raise ParameterError(f"rho_0 = {rho_0.tolist()}: must be >= rho_inf = {rho_inf.tolist()}")
-        axis_range("l", lambda a: a > 0, "> 0")
-        axis_range("mu", lambda a: a > 0, "> 0")
-        axis_range("eta_nominal", lambda a: np.abs(a[4]) < math.pi / 2, "a pose with |theta| < pi/2")
-        axis_range("K_s", lambda a: a >= 0, ">= 0")
-        for name in ("K_eps", "K_kap"):
-            if getattr(self, name) is not None:
-                axis_range(name, lambda a: a > 0, "> 0")
-
-        def scalar(name: str, ok, allowed: str) -> None:
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not ok(v):
-                raise ParameterError(f"{name} = {v!r}: must be {allowed}")
-
-        scalar("k_tau", lambda v: v > 0, "> 0")
-        scalar("k_const", lambda v: v > 0, "> 0")
-        scalar("T", lambda v: v > 0, "> 0 [s]")
-        scalar("g_c", lambda v: 0 < v <= 1, "in (0, 1]")
-        scalar("K_eps_scale", lambda v: v > 0, "> 0")
-        scalar("K_kap_scale", lambda v: v > 0, "> 0")
-        scalar("rbf_width", lambda v: v > 0, "> 0")
-        scalar("rbf_low", lambda v: True, "a number")
-        scalar("rbf_high", lambda v: v > self.rbf_low, f"> rbf_low = {self.rbf_low}")
-        scalar("Lambda", lambda v: v > 0, "> 0")
-        scalar("sigma_w", lambda v: v >= 0, ">= 0")
-        scalar("phi", lambda v: v > 0, "> 0")
-        scalar("clamp_margin", lambda v: 0 < v < 0.5, "in (0, 0.5)")
-        if isinstance(self.rbf_count, bool) or not isinstance(self.rbf_count, int) or self.rbf_count < 1:
-            raise ParameterError(f"rbf_count = {self.rbf_count!r}: must be an integer >= 1")
-        if not isinstance(self.gamma_cap, bool):
-            raise ParameterError(f"gamma_cap = {self.gamma_cap!r}: must be true or false")
+        if not abs(per_axis(self.eta_nominal, "eta_nominal")[4]) < math.pi / 2:
+            raise ParameterError(f"eta_nominal = {self.eta_nominal!r}: must be a pose with |theta| < pi/2")
+        if not self.rbf_high > self.rbf_low:
+            raise ParameterError(f"rbf_high = {self.rbf_high!r}: must be > rbf_low = {self.rbf_low}")
 
     def with_(self, **changes) -> "ControllerParams":
         """A copy with some fields changed (validated again); unknown names are an error."""

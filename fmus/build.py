@@ -1,10 +1,11 @@
-"""Build the platoon's FMUs with pythonfmu, then fix their model descriptions for FMI 2.0.
+"""Build FMUs: any declared component class with pythonfmu, and the C FMUs shipped as sources.
 
-pythonfmu writes ``ModelStructure/Outputs`` without dependencies and no ``InitialUnknowns``, and has
+What to build is the caller's (the platoon's catalogue is ``cosim.platoon.fmu_backend``); this
+module knows only :mod:`cosim.core`. pythonfmu writes ``ModelStructure/Outputs`` without dependencies and no ``InitialUnknowns``, and has
 no units; :func:`fix_model_description` adds them from the same declarations the components use, so
 every FMU passes ``fmpy validate`` with zero problems. FMUs are rebuilt only when their sources
-changed (a stamp next to each file). The gust FMU is C, compiled with gcc against the FMI 2.0
-headers that FMPy ships.
+changed (a stamp next to each file). A C FMU (``fmus/gust``) is compiled with gcc against the
+FMI 2.0 headers that FMPy ships.
 """
 
 from __future__ import annotations
@@ -12,29 +13,25 @@ from __future__ import annotations
 import hashlib
 import json
 import subprocess
-import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 DEFAULT_DIR = Path("build") / "fmus"
-PACKAGES = ("cosim", "controllers", "robots", "fmus")
+C_SOURCES = Path(__file__).resolve().parent  # one folder per C FMU: <name lower>/<name lower>.c + modelDescription.xml
 
 
 @dataclass(frozen=True)
 class FmuSpec:
-    name: str  # model identifier and file stem
-    base: str  # class in fmus.wrappers
-    n: int | None = None  # platoon size (network only)
+    """A Python FMU of a declared component class: ``model_identifier`` (file stem), the class
+    (its module and name are written into the FMU's script) and its structure (``{"n": 5}``)."""
 
-
-def specs(network_sizes: tuple[int, ...] = (5,)) -> list[FmuSpec]:
-    out = [FmuSpec("UavPlant", "PlantSlave"), FmuSpec("UavController", "ControllerSlave"),
-           FmuSpec("UavReference", "ReferenceSlave")]
-    out += [FmuSpec(f"UavNetwork{n}", "NetworkSlave", int(n)) for n in sorted(set(network_sizes))]
-    return out
+    model_identifier: str
+    component: type
+    structure: tuple[tuple[str, int], ...] = ()
 
 
 def _package_root() -> Path:
@@ -51,11 +48,13 @@ DICT_REFS = 100_000
 
 
 def _script(spec: FmuSpec) -> str:
-    body = f"    N = {spec.n}\n" if spec.n is not None else "    pass\n"
-    return (f'"""FMU {spec.name}: a thin wrapper, see fmus/wrappers.py."""\n\nfrom fmus import wrappers\n\n'
+    c = spec.component
+    return (f'"""FMU {spec.model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu slave (fmus/slave.py)."""\n\n'
+            f"from fmus.slave import ComponentSlave\nfrom {c.__module__} import {c.__name__}\n\n"
             f"# pythonfmu 0.7.0 drops one reference to this module's dict per fmi2Instantiate (see fmus/build.py)\n"
             f"_DICT_REFS = [globals()] * {DICT_REFS}\n\n\n"
-            f"class {spec.name}(wrappers.{spec.base}):\n{body}")
+            f"class {spec.model_identifier}(ComponentSlave):\n"
+            f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
 
 
 def bundle_hash() -> str:
@@ -66,15 +65,12 @@ def bundle_hash() -> str:
     return hashlib.sha256((source_hash(_package_root()) + pythonfmu.__version__).encode()).hexdigest()
 
 
-def _slave_class(spec: FmuSpec):
-    from . import wrappers
-
-    return type(spec.name, (getattr(wrappers, spec.base),), {} if spec.n is None else {"N": spec.n})
-
-
 # --- model description -------------------------------------------------------------------------
-def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool) -> str:
-    """Add ``InitialUnknowns``, output dependencies and units to a pythonfmu model description."""
+def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool,
+                          declared: dict[str, tuple[Any, float | None, float | None]] | None = None) -> str:
+    """Add ``InitialUnknowns``, output dependencies and units to a pythonfmu model description, and
+    give each parameter its exact start (``repr``; pythonfmu writes 16 digits) and ``min``/``max``
+    (``declared``: scalar name -> (start, min, max))."""
     root = ET.fromstring(xml_text)
     mv = root.find("ModelVariables")
     svs = list(mv)
@@ -89,6 +85,15 @@ def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool) -
         if u and real is not None:
             real.set("unit", u)
             used.add(u)
+        decl = (declared or {}).get(sv.get("name"))
+        typed = next(iter(sv), None)
+        if decl is not None and typed is not None:
+            start, lo, hi = decl
+            if typed.tag == "Real":
+                typed.set("start", repr(float(start)))
+            for key, bound in (("min", lo), ("max", hi)):
+                if bound is not None and typed.tag in ("Real", "Integer"):
+                    typed.set(key, repr(float(bound)) if typed.tag == "Real" else str(int(bound)))
         if sv.get("causality") == "output" and sv.get("initial") is None:
             sv.set("initial", "calculated")
     if used:
@@ -117,15 +122,18 @@ def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool) -
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-def _units_of(cls) -> dict[str, str]:
-    units = {}
-    for v in cls.variables():
+def _declared(spec: FmuSpec) -> tuple[dict[str, str], dict[str, tuple[Any, float | None, float | None]]]:
+    """Units of every scalar, and (start, min, max) of every parameter scalar, from the declarations."""
+    c = spec.component
+    units, params = {}, {}
+    for v in c.declare(**dict(spec.structure)):
         for j, s in enumerate(v.scalar_names()):
             units[s] = v.unit_of(j)
-    for p in cls.params:
+    for p in c.params:
         for j, s in enumerate(p.scalar_names()):
             units[s] = p.unit_of(j)
-    return units
+            params[s] = (p.default[j] if p.size > 1 else p.default, p.minimum(), p.maximum())
+    return units, params
 
 
 def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
@@ -143,44 +151,63 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
 def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
     from pythonfmu.builder import FmuBuilder
 
+    from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
+
     root = _package_root()
-    dest = out_dir / f"{spec.name}.fmu"
+    dest = out_dir / f"{spec.model_identifier}.fmu"
     with tempfile.TemporaryDirectory(prefix="cosim_fmu_") as tmp:
         tmp = Path(tmp)
-        script = tmp / f"{spec.name.lower()}.py"  # module name unique per FMU
+        script = tmp / f"{spec.model_identifier.lower()}.py"  # module name unique per FMU
         script.write_text(_script(spec))
-        stamp = tmp / "cosim_bundle.json"
-        from .slave import source_hash
-
+        stamp = tmp / BUNDLE_FILE
         stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
                                                                                 "tomli-w"]}))
-        FmuBuilder.build_FMU(script, dest=dest, project_files=[root / p for p in PACKAGES] + [stamp])
-    cls = _slave_class(spec)
+        FmuBuilder.build_FMU(script, dest=dest, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
     with zipfile.ZipFile(dest) as z:
         md = z.read("modelDescription.xml").decode()
-    fixed = fix_model_description(md, _units_of(cls), cls.sampled)
+    units, params = _declared(spec)
+    fixed = fix_model_description(md, units, bool(spec.component.sampled), params)
     _rewrite_zip(dest, {"modelDescription.xml": fixed.encode()})
     return dest
 
 
-def build_gust_fmu(out_dir: Path) -> Path:
-    """Compile fmus/gust/gust.c into a co-simulation FMU with its hand-written model description."""
+def c_source_dir(name: str) -> Path:
+    """The folder of a C FMU's sources (``Gust`` -> ``fmus/gust``)."""
+    return C_SOURCES / name.lower()
+
+
+def c_fmus() -> list[str]:
+    """Model identifiers of the C FMUs shipped as sources (a folder with a modelDescription.xml)."""
+    out = []
+    for d in sorted(C_SOURCES.iterdir()):
+        md = d / "modelDescription.xml"
+        if d.is_dir() and md.is_file():
+            cs = ET.parse(md).getroot().find("CoSimulation")
+            if cs is not None:
+                out.append(cs.get("modelIdentifier"))
+    return out
+
+
+def build_c_fmu(name: str, out_dir: Path) -> Path:
+    """Compile ``fmus/<name>/<name>.c`` into a co-simulation FMU with its hand-written model description."""
     import fmpy
 
-    src = Path(__file__).resolve().parent / "gust"
+    src = c_source_dir(name)
     headers = Path(fmpy.__file__).resolve().parent / "c-code"
-    dest = out_dir / "Gust.fmu"
-    with tempfile.TemporaryDirectory(prefix="cosim_gust_") as tmp:
-        so = Path(tmp) / "Gust.so"
+    dest = out_dir / f"{name}.fmu"
+    with tempfile.TemporaryDirectory(prefix="cosim_cfmu_") as tmp:
+        so = Path(tmp) / f"{name}.so"
+        sources = sorted(src.glob("*.c"))
         cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", "-std=c99", f"-I{headers}",
-               str(src / "gust.c"), "-o", str(so), "-lm"]
+               *map(str, sources), "-o", str(so), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
-            raise RuntimeError(f"gcc failed on {src / 'gust.c'}:\n{res.stderr}")
+            raise RuntimeError(f"gcc failed on {src}:\n{res.stderr}")
         with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
             z.write(src / "modelDescription.xml", "modelDescription.xml")
-            z.write(so, "binaries/linux64/Gust.so")
-            z.write(src / "gust.c", "sources/gust.c")
+            z.write(so, f"binaries/linux64/{name}.so")
+            for c in sources:
+                z.write(c, f"sources/{c.name}")
     return dest
 
 
@@ -189,33 +216,31 @@ def _stamp_ok(fmu: Path, digest: str) -> bool:
     return fmu.is_file() and stamp.is_file() and stamp.read_text() == digest
 
 
-def build_all(out_dir: Path | str = DEFAULT_DIR, network_sizes: tuple[int, ...] = (5,), force: bool = False,
+def build_all(specs: list[FmuSpec], out_dir: Path | str = DEFAULT_DIR, force: bool = False,
               log=print) -> dict[str, Path]:
-    """Build every FMU into ``out_dir`` (reusing up-to-date ones); returns name -> path."""
+    """Build the Python FMUs of ``specs`` and every C FMU into ``out_dir``, reusing up-to-date ones
+    (a stamp next to each file); returns model identifier -> path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = bundle_hash()
     built = {}
-    for spec in specs(network_sizes):
-        dest = out_dir / f"{spec.name}.fmu"
+    for spec in specs:
+        dest = out_dir / f"{spec.model_identifier}.fmu"
         d = hashlib.sha256((digest + _script(spec)).encode()).hexdigest()
         if not force and _stamp_ok(dest, d):
-            built[spec.name] = dest
+            built[spec.model_identifier] = dest
             continue
         log(f"building {dest}")
         build_python_fmu(spec, out_dir)
         dest.with_suffix(".fmu.stamp").write_text(d)
-        built[spec.name] = dest
-    gust_src = Path(__file__).resolve().parent / "gust"
-    dest = out_dir / "Gust.fmu"
-    d = hashlib.sha256(b"".join((gust_src / f).read_bytes() for f in ("gust.c", "modelDescription.xml"))).hexdigest()
-    if force or not _stamp_ok(dest, d):
-        log(f"building {dest}")
-        build_gust_fmu(out_dir)
-        dest.with_suffix(".fmu.stamp").write_text(d)
-    built["Gust"] = dest
+        built[spec.model_identifier] = dest
+    for name in c_fmus():
+        src = c_source_dir(name)
+        dest = out_dir / f"{name}.fmu"
+        d = hashlib.sha256(b"".join(f.read_bytes() for f in sorted(src.iterdir()) if f.is_file())).hexdigest()
+        if force or not _stamp_ok(dest, d):
+            log(f"building {dest}")
+            build_c_fmu(name, out_dir)
+            dest.with_suffix(".fmu.stamp").write_text(d)
+        built[name] = dest
     return built
-
-
-if __name__ == "__main__":
-    build_all(sys.argv[1] if len(sys.argv) > 1 else DEFAULT_DIR)

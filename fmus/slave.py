@@ -1,9 +1,10 @@
-"""FMI 2.0 co-simulation slaves (pythonfmu) around the native components.
+"""FMI 2.0 co-simulation slave (pythonfmu) around any declared component class.
 
-A slave is a thin adapter: it declares FMI variables from the component's own declarations
-(vectors expand to ``eta[1]..eta[6]``) plus its parameters, builds the very same native component
-class from the parameter values, and forwards ``do_step``. So an FMU and a native run compute the
-same numbers with the same code.
+A slave is a thin adapter generated from the component class's own declarations: every
+:class:`~cosim.core.variables.Param` becomes an FMU parameter (vectors as ``name[1]..name[n]``),
+every declared input and output an FMU variable; the slave builds the very same class from the
+parameter values and forwards ``do_step``. So an FMU and a native run compute the same numbers
+with the same code, and nothing about a component is written here.
 
 Pitfalls handled here (pythonfmu runs every FMU in the host's one Python interpreter):
 
@@ -24,7 +25,6 @@ import hashlib
 import json
 import sys
 import traceback
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -33,33 +33,19 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from cosim.core.variables import Param
+
 BUNDLE_FILE = "cosim_bundle.json"
-
-
-@dataclass(frozen=True)
-class Param:
-    """One FMU parameter (``size > 1``: ``name[1]..name[size]``)."""
-
-    name: str
-    kind: str  # "real" | "integer" | "boolean" | "string"
-    default: Any
-    description: str = ""
-    size: int = 1
-    unit: str | tuple[str, ...] = ""
-
-    def scalar_names(self) -> list[str]:
-        return [self.name] if self.size == 1 else [f"{self.name}[{j}]" for j in range(1, self.size + 1)]
-
-    def unit_of(self, j: int) -> str:
-        return self.unit if isinstance(self.unit, str) else self.unit[j]
+BUNDLED_PACKAGES = ("cosim", "controllers", "robots", "fmus")
+_FMI_TYPE = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}
 
 
 def source_hash(root: Path) -> str:
     """Hash of the bundled packages' sources (``cosim``, ``controllers``, ``robots``, ``fmus``)."""
     h = hashlib.sha256()
-    for pkg in ("cosim", "controllers", "robots", "fmus"):
+    for pkg in BUNDLED_PACKAGES:
         for f in sorted((root / pkg).rglob("*")):
-            if f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json") and "__pycache__" not in f.parts:
+            if f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".xml") and "__pycache__" not in f.parts:
                 h.update(str(f.relative_to(root)).encode())
                 h.update(f.read_bytes())
     return h.hexdigest()
@@ -88,28 +74,22 @@ def _check_bundle(resources: str | None) -> None:
 
 
 class ComponentSlave(Fmi2Slave):
-    """Base of our FMUs. Subclasses set ``params`` and implement ``variables`` and ``build``."""
+    """Base of our FMUs. A subclass sets ``component`` (a declared component class) and, for a class
+    whose variables depend on it, ``structure`` (e.g. ``{"n": 5}``)."""
 
     author = "uav-platoon-cosim"
     license = "BSD-3-Clause"
-    description_text: ClassVar[str] = ""
-    params: ClassVar[list[Param]] = []
-    sampled: ClassVar[bool] = False
-
-    @classmethod
-    def variables(cls) -> list:  # list[cosim.component.Variable]
-        raise NotImplementedError
-
-    def build(self, p: dict[str, Any]):  # -> cosim.component.Component
-        raise NotImplementedError
+    component: ClassVar[type] = type(None)
+    structure: ClassVar[dict[str, int]] = {}
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         _check_bundle(self.resources)
-        self.description = (self.description_text + " Needs a host Python 3.11 with numpy, pin (Pinocchio) "
-                            "and the packages listed in resources/cosim_bundle.json installed.")
-        self._p: dict[str, Any] = {p.name: (np.full(p.size, p.default, dtype=float) if p.size > 1 else p.default)
-                                   for p in self.params}
+        comp = self.component
+        self.description = ((comp.__doc__ or comp.__name__).strip().splitlines()[0]
+                            + " Needs a host Python 3.11 with numpy, pin (Pinocchio) and the packages listed in "
+                            "resources/cosim_bundle.json installed.")
+        self._p: dict[str, Any] = {p.name: (list(p.default) if p.size > 1 else p.default) for p in comp.params}
         self._in: dict[str, np.ndarray] = {}
         self._out: dict[str, np.ndarray] = {}
         self._component = None
@@ -118,9 +98,9 @@ class ComponentSlave(Fmi2Slave):
         self._inputs_dirty = True
         self._in_init = False
         self._error: str | None = None
-        for p in self.params:
+        for p in comp.params:
             self._register_param(p)
-        for v in self.variables():
+        for v in comp.declare(**self.structure):
             buf = v.start_array()
             if v.causality == "input":
                 self._in[v.name] = buf
@@ -131,7 +111,7 @@ class ComponentSlave(Fmi2Slave):
 
     # --- registration ---------------------------------------------------------------------------
     def _register_param(self, p: Param) -> None:
-        cls = {"real": Real, "integer": Integer, "boolean": Boolean, "string": String}[p.kind]
+        cls = _FMI_TYPE[p.kind]
         for j, scalar in enumerate(p.scalar_names()):
             def get(name=p.name, j=j, size=p.size):
                 v = self._p[name]
@@ -144,9 +124,10 @@ class ComponentSlave(Fmi2Slave):
                     self._p[name] = value
                 self._params_dirty = True
 
+            start = p.default[j] if p.size > 1 else p.default
             self.register_variable(cls(scalar, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
                                        initial=Fmi2Initial.exact, description=p.description, getter=get, setter=set_,
-                                       start=p.default))
+                                       start=start))
 
     def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> None:
         if causality == "input":
@@ -167,11 +148,14 @@ class ComponentSlave(Fmi2Slave):
                                         description=description, getter=get))
 
     # --- lifecycle ------------------------------------------------------------------------------
+    def _values(self) -> dict[str, Any]:
+        return {k: (tuple(v) if isinstance(v, list) else v) for k, v in self._p.items()}
+
     def _refresh(self) -> None:
         """(Re)build after parameter changes, re-initialize after input changes (initialization mode)."""
         try:
             if self._params_dirty or self._component is None:
-                self._component = self.build(self._p)
+                self._component = self.component(self.instance_name, self._values(), **self.structure)
                 self._component.setup(self._t0)
                 self._params_dirty = False
                 self._inputs_dirty = True

@@ -1,7 +1,7 @@
 """Vehicle variants as URDF files, shipped as package data.
 
 Each file describes one airframe (a root link and links fixed to it, with inertials and box /
-cylinder visuals, optionally rotor frames). ``cosim.dynamics`` attaches the six generalized
+cylinder visuals, optionally rotor frames). ``cosim.vehicle.dynamics`` attaches the six generalized
 coordinates ``eta = [x, y, z, phi, theta, psi]`` to it.
 """
 

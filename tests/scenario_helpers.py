@@ -7,7 +7,7 @@ from pathlib import Path
 
 import tomli_w
 
-from cosim.scenario import load_scenario, resolve_path
+from cosim.platoon.scenario import load_scenario, resolve_path
 
 
 def paper_raw() -> dict:
@@ -34,3 +34,10 @@ def write_scenario(tmp_path: Path, changes: dict, name: str = "test.toml", base:
 
 def scenario(tmp_path: Path, changes: dict, **kw):
     return load_scenario(write_scenario(tmp_path, changes), **kw)
+
+
+def build(sc, backend: str = "native"):
+    """The platoon of ``sc`` made live with ``backend`` (native classes or FMUs)."""
+    from cosim.platoon.build import build_platoon, describe
+
+    return build_platoon(describe(sc), backend)

@@ -12,8 +12,8 @@ import numpy as np
 import controllers as ctl
 import robots
 from controllers.law import Measurement
-from cosim.dynamics import VehicleDynamics
-from cosim.plant import PlantParams, RigidBodyPlant
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.vehicle.plant import PlantParams, RigidBodyPlant
 
 ETA_0 = np.array([0.2 * np.pi, 0.3 * np.pi, 0.1 * np.pi, 0.6, 0.3, 0.5])
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import robots
-from cosim.allocation import allocate, allocation_matrix
-from cosim.dynamics import VehicleDynamics
+from cosim.vehicle.allocation import allocate, allocation_matrix
+from cosim.vehicle.dynamics import VehicleDynamics
 
 from .conftest import assert_close
 

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.cli import main
-from cosim.components import NetworkComponent, NetworkParams, ReferenceComponent, ReferencePath
+from cosim.platoon.cli import main
+from cosim.platoon.components import NetworkComponent, ReferenceComponent, ReferencePath
 
 from .scenario_helpers import scenario
-from cosim.run import run_scenario
+from cosim.platoon.run import run_scenario
 
 
 def _network(n=3, **kw):
-    net = NetworkComponent("network", n, NetworkParams(**kw))
+    net = NetworkComponent("network", kw, n=n)
     net.setup(0.0)
     return net
 
@@ -94,7 +94,7 @@ def test_reference_derivatives(path):
 
 
 def test_reference_component_outputs_at_t_plus_h():
-    ref = ReferenceComponent("reference", ReferencePath("line", (0,) * 6, (1, 0, 0, 0, 0, 0)))
+    ref = ReferenceComponent("reference", {"kind": "line", "velocity": (1, 0, 0, 0, 0, 0)})
     ref.setup(0.0)
     assert ref.outputs["eta"][0] == 0.0
     ref.do_step(0.0, 0.5)

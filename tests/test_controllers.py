@@ -10,8 +10,8 @@ import robots
 from controllers import funnel
 from controllers.law import Measurement
 from controllers.params import ParameterError
-from cosim.dynamics import VehicleDynamics
-from cosim.plant import PlantParams
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.vehicle.plant import PlantParams
 
 from . import single_follower
 

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 import robots
-from cosim.dynamics import PERM, InertiaOverride, VehicleDynamics
-from cosim.errors import EulerSingularityError
+from cosim.vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
+from cosim.vehicle.errors import EulerSingularityError
 
 from .conftest import ALL_URDFS, assert_close, random_states
 

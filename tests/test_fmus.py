@@ -10,28 +10,28 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cosim.cli import main
-from cosim.dynamics import VehicleDynamics
-from cosim.errors import ComponentFailure, FMUError
-from cosim.fmu import FmuComponent, safe_extract
-from cosim.fmu_backend import BUILD_DIR, build_fmu, ensure_fmus
-from cosim.orchestrator import Orchestrator
-from cosim.plant import PlantParams, RigidBodyPlant, paper_disturbance
-from cosim.platoon import build_native
-from cosim.run import run_scenario, run_ssp
-from cosim.scenario import check_scenario, load_scenario
-from cosim.ssp import export_ssp
+from cosim.platoon.cli import main
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.core.errors import ComponentFailure, FMUError
+from cosim.core.fmu import FmuComponent, safe_extract
+from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.core.orchestrator import Orchestrator
+from cosim.vehicle.plant import PlantParams, RigidBodyPlant, paper_disturbance
+from cosim.platoon.run import run_scenario, run_ssp
+from cosim.platoon.checks import check_scenario
+from cosim.platoon.scenario import load_scenario
+from cosim.platoon.export import export_ssp
 
 import robots
 
-from .scenario_helpers import write_scenario
+from .scenario_helpers import build, write_scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")
 
 
 @pytest.fixture(scope="module")
 def fmus():
-    return ensure_fmus(5, BUILD_DIR)
+    return ensure_fmus((5,), BUILD_DIR)
 
 
 def test_every_fmu_validates_with_zero_problems(fmus):
@@ -47,7 +47,7 @@ def test_model_description_has_structure_units_and_host_note(fmus):
     assert "<InitialUnknowns>" in md and 'dependencies=""' in md
     assert 'name="eta[4]"' in md and '<Unit name="rad"' in md and 'unit="N.m"' in md
     assert "pin (Pinocchio)" in md  # the host-Python requirement is in the description
-    assert "resources/robots/paper_uav.urdf" in names and "resources/cosim/dynamics.py" in names
+    assert "resources/robots/paper_uav.urdf" in names and "resources/cosim/vehicle/dynamics.py" in names
 
 
 def test_build_reuses_up_to_date_fmus(fmus, capsys):
@@ -57,10 +57,11 @@ def test_build_reuses_up_to_date_fmus(fmus, capsys):
 
 
 def test_plant_fmu_standalone_matches_native_plant(fmus):
-    """fmpy.simulate_fmu with a constant input against the native RK4 plant."""
+    """fmpy.simulate_fmu with a constant input and drag set against the native RK4 plant."""
     tau = np.array([1.0, -0.5, 49.05, 0.01, -0.02, 0.03])
     start = {f"tau[{j + 1}]": float(tau[j]) for j in range(6)}
     start.update({f"D_lin[{j + 1}]": 0.5 for j in range(6)})
+    start.update({f"D_quad[{j + 1}]": 0.0 for j in range(6)})
     res = simulate_fmu(str(fmus["UavPlant"]), start_time=0.0, stop_time=1.0, step_size=1e-3, output_interval=1e-3,
                        start_values=start, output=[f"eta[{j}]" for j in range(1, 7)])
     plant = RigidBodyPlant(VehicleDynamics(robots.path("paper_uav")),
@@ -72,6 +73,36 @@ def test_plant_fmu_standalone_matches_native_plant(fmus):
     assert res["time"][-1] == pytest.approx(1.0)
     np.testing.assert_allclose(fmu_final, plant.eta, rtol=0, atol=1e-12)
     assert abs(fmu_final[0]) > 0.05  # it moved
+
+
+def test_plant_fmu_with_default_parameters_is_the_native_default_plant(fmus):
+    """Used alone in another tool, the plant FMU is the native plant with its declared defaults (the
+    paper's drag and disturbance): no parameter set on either side."""
+    from cosim.platoon.components import PlantComponent
+
+    tau = np.array([0.5, -0.2, 49.05, 0.01, -0.02, 0.03])
+    start = {f"tau[{j + 1}]": float(tau[j]) for j in range(6)}
+    res = simulate_fmu(str(fmus["UavPlant"]), start_time=0.0, stop_time=2.0, step_size=1e-3, output_interval=1e-3,
+                       start_values=start, output=[f"{q}[{j}]" for q in STATE for j in range(1, 7)])
+    native = PlantComponent("plant")
+    native.setup(0.0)
+    native.inputs["tau"][:] = tau
+    native.initialize(0.0)
+    for k in range(2000):
+        native.do_step(k * 1e-3, 1e-3)
+    final = np.array([res[f"{q}[{j}]"][-1] for q in STATE for j in range(1, 7)])
+    ours = np.concatenate([native.outputs[q] for q in STATE])
+    # FMPy steps at its own time points (they differ from t0 + k h in the last bit): measured 7e-14
+    np.testing.assert_allclose(final, ours, rtol=0, atol=1e-12)
+    assert np.abs(native.plant_params.D_quad).max() > 0 and native.plant_params.disturbance_scale == 1.0
+    # the old FMU default (no drag) is far from it: the test tells the two apart
+    no_drag = PlantComponent("plant", {"D_lin": 0.0, "D_quad": 0.0})
+    no_drag.setup(0.0)
+    no_drag.inputs["tau"][:] = tau
+    no_drag.initialize(0.0)
+    for k in range(2000):
+        no_drag.do_step(k * 1e-3, 1e-3)
+    assert np.max(np.abs(no_drag.outputs["eta_dot"] - native.outputs["eta_dot"])) > 0.1
 
 
 class Trajectory:
@@ -94,9 +125,9 @@ class Trajectory:
 def test_fmu_backend_matches_native(fmus, master):
     sc = load_scenario(overrides=["run.t_stop=1.0"])
     runs = {}
-    for name, build in (("native", build_native), ("fmu", build_fmu)):
+    for name in ("native", "fmu"):
         rec = Trajectory()
-        r = Orchestrator(build(sc).system, sc.run.h, 0.0, 1.0, master, [rec]).run()
+        r = Orchestrator(build(sc, name).system, sc.run.h, 0.0, 1.0, master, [rec]).run()
         assert r.status == "ok", r.failure
         runs[name] = np.array(rec.rows)
     assert runs["fmu"].shape == (1000, 5 * 18 + 5 * 24)
@@ -107,7 +138,7 @@ def test_gust_fmu_in_the_loop(fmus, tmp_path):
     """The C gust FMU adds its force to every plant's disturbance: tau_dist_y = paper + 1-cosine."""
     sc = load_scenario("gust", overrides=["run.t_stop=6.5"])
     assert check_scenario(sc) == []
-    pl = build_native(sc)
+    pl = build(sc)
 
     class Dist:
         every = 1
@@ -290,7 +321,7 @@ def test_ssp_runs_in_libcosim_like_our_jacobi_run(fmus, tmp_path):
     assert 'baseStepSize="0.001"' in ssd and "<ssv:Real" in ssd and "<ssd:Connection " in ssd
     theirs = _libcosim_run(ssp, T, sc.run.h)
     rec = AfterStep()
-    assert Orchestrator(build_native(sc).system, sc.run.h, 0.0, T, "jacobi", [rec]).run().status == "ok"
+    assert Orchestrator(build(sc).system, sc.run.h, 0.0, T, "jacobi", [rec]).run().status == "ok"
     ours = np.array(rec.rows)
     assert theirs.shape == ours.shape == (1000, 90)
     # measured 1.3e-15: libcosim passes time as integer nanoseconds, so t differs in the last bit

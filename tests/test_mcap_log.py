@@ -16,7 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from cosim.run import run_scenario
+from cosim.platoon.run import run_scenario
 
 from .scenario_helpers import scenario, write_scenario
 
@@ -114,7 +114,7 @@ def test_metadata_and_attachments(log):
 def test_interrupted_run_leaves_a_valid_log(tmp_path, sig):
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.cli", "run", str(path), "-o", str(out), "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet"],
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     deadline = time.time() + 60
     while not (out.exists() and out.stat().st_size > 0) and time.time() < deadline:
@@ -153,9 +153,9 @@ def test_component_failure_is_logged(tmp_path):
 def test_shipped_foxglove_layout_plots_logged_fields():
     from importlib import resources
 
-    from cosim.mcap_log import topic_schemas
+    from cosim.platoon.mcap_log import topic_schemas
 
-    layout = json.loads(resources.files("cosim").joinpath("foxglove_layout.json").read_text())
+    layout = json.loads(resources.files("cosim.platoon").joinpath("foxglove_layout.json").read_text())
     schemas = topic_schemas(5)
     kinds = {"state": "state", "control": "control", "error": "error", "links": "links"}
     checked = 0
@@ -171,7 +171,7 @@ def test_shipped_foxglove_layout_plots_logged_fields():
 
 
 def test_plot_from_log(log, tmp_path, capsys):
-    from cosim.cli import main
+    from cosim.platoon.cli import main
 
     out = tmp_path / "fig.png"
     assert main(["plot", str(log), "-o", str(out)]) == 0

@@ -5,13 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.component import Component, System, Variable, validate
-from cosim.errors import ScenarioError
-from cosim.orchestrator import Orchestrator
-from cosim.platoon import build_native
-from cosim.run import run_scenario
+from cosim.core.component import Component
+from cosim.core.system import System, validate
+from cosim.core.variables import Variable
+from cosim.core.errors import RunConfigError, WiringError
+from cosim.core.orchestrator import Orchestrator
+from cosim.platoon.run import run_scenario
 
-from .scenario_helpers import scenario
+from .scenario_helpers import build, scenario
 
 
 class Counter(Component):
@@ -72,7 +73,7 @@ def _one_uav(tmp_path, t_stop):
 def test_master_delay(tmp_path, master):
     """Gauss-Seidel applies tau_k over [t_k, t_k+1]; Jacobi applies tau_k-1 (one step of extra delay)."""
     sc = _one_uav(tmp_path, 0.05)
-    pl = build_native(sc)
+    pl = build(sc)
     rec = Recorder()
     assert Orchestrator(pl.system, sc.run.h, 0.0, 0.05, master, [rec]).run().status == "ok"
     tau, applied = np.array(rec.tau), np.array(rec.applied)
@@ -121,14 +122,14 @@ def test_wiring_problems_are_all_reported():
     assert "has no variable 'nope'" in text
     assert "src.y is a output" in text
     assert "no component named 'ghost'" in text
-    with pytest.raises(ScenarioError, match="wiring"):
+    with pytest.raises(WiringError, match="wiring"):
         Orchestrator(s, 0.1, 0.0, 1.0)
 
 
 def test_grid_must_divide():
     s = System()
     s.add(Counter("int"))
-    with pytest.raises(ScenarioError, match="multiple of h"):
+    with pytest.raises(RunConfigError, match="multiple of h"):
         Orchestrator(s, 0.3, 0.0, 1.0)
 
 
@@ -137,7 +138,7 @@ def test_initial_exchange_is_consistent(tmp_path):
     command (relative mode), not the free fall of tau = 0: no 49 N dip at t = 0."""
     sc = scenario(tmp_path, {"run": {"t_stop": 0.003}, "platoon": {"count": 3},
                              "controller": {"lumped_error": "relative"}})
-    pl = build_native(sc)
+    pl = build(sc)
     rec = Recorder()
     rec_tau = []
 

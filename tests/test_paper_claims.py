@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.run import run_scenario
-from cosim.scenario import load_scenario
+from cosim.platoon.run import run_scenario
+from cosim.platoon.scenario import load_scenario
 
 from .scenario_helpers import scenario
 

@@ -7,9 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from cosim.cli import main
-from cosim.run import run_scenario
-from cosim.scenario import check_scenario, load_scenario
+from cosim.platoon.cli import main
+from cosim.platoon.errors import ScenarioError
+from cosim.platoon.run import run_scenario
+from cosim.platoon.checks import check_scenario
+from cosim.platoon.scenario import load_scenario
 
 from .scenario_helpers import scenario, write_scenario
 
@@ -59,10 +61,16 @@ def test_check_refuses(tmp_path, capsys, changes, message):
         ({"network": {"rang": 3.0}}, "unknown key 'network.rang'"),
         ({"platoon": {"count": 0}}, "key 'platoon.count' = 0: Input should be greater than or equal to 1"),
         ({"run": {"master": "newton"}}, "key 'run.master' = 'newton'"),
-        ({"controller": {"lamda1": 0.5}}, "unknown key(s) ['lamda1']"),
-        ({"controller": {"lambda1": 1.5}}, "lambda1 = [1.5, 1.5, 1.5, 1.5, 1.5, 1.5]: must be in (0, 1)"),
-        ({"controller": {"preset": "pid"}}, "preset 'pid': allowed values are baseline, ppc, pt, ppc_pt"),
-        ({"reference": {"eta": [1, 2, 3]}}, "key 'reference.eta'"),
+        ({"controller": {"lamda1": 0.5}}, "unknown key 'controller.lamda1'"),
+        ({"controller": {"lambda1": 1.5}}, "key 'controller.lambda1' = 1.5: out of range; allowed: a number or 6 "
+                                           "numbers in (0, 1)"),
+        ({"controller": {"preset": "pid"}}, "key 'controller.preset' = 'pid': not allowed; allowed: one of baseline, "
+                                            "ppc, pt, ppc_pt"),
+        ({"controller": {"T": "abc"}}, "key 'controller.T' = 'abc': not a number; allowed: a number > 0"),
+        ({"reference": {"eta_0": [1, 2, 3]}}, "key 'reference.eta_0' = [1, 2, 3]: 3 values"),
+        ({"plant": {"substeps": 1.0}}, "key 'plant.substeps' = 1.0: not an integer"),
+        ({"network": {"seed": -1}}, "key 'network.seed' = -1: out of range; allowed: an integer >= 0"),
+        ({"run": {"t_stop": "30"}}, "key 'run.t_stop' = '30': Input should be a valid number"),
         ({"run": {"h": 0.003, "t_stop": 1.0}}, "multiple of h"),
         ({"platoon": {"initial_eta": [[0.0] * 6] * 5}}, "exactly one of initial_eta"),
         ({"bogus": {"x": 1}}, "unknown key 'bogus'"),
@@ -89,12 +97,12 @@ def test_set_overrides(tmp_path, capsys):
     code, text = _check(capsys, "paper", "--set", "controller.T")
     assert code == 2 and "expected key=value" in text
     sc = load_scenario(overrides=["controller.T=15", "reference.kind=line", "run.name=\"x\""])
-    assert sc.controller["T"] == 15 and sc.reference.kind == "line" and sc.run.name == "x"
+    assert sc.controller.T == 15 and sc.controller_params().T == 15 and sc.reference.kind == "line" and sc.run.name == "x"
 
 
 def test_set_value_is_data_not_code(tmp_path):
     # a value that would be code in Python is just a string in TOML terms; it ends up as a bad value
-    with pytest.raises(Exception, match="run.name|run.t_stop"):
+    with pytest.raises(ScenarioError, match="run.t_stop"):
         load_scenario(overrides=["run.t_stop=__import__('os').getcwd()"])
 
 
@@ -127,7 +135,7 @@ def test_mixed_vehicle_platoon(tmp_path):
 def test_rotor_actuated_hexarotor(tmp_path):
     """Through the rotors (thrust limits): small errors are tracked; the paper's initial errors ask for
     more lateral force than a 30-degree tilt gives, and the saturation is reported (Remark 6)."""
-    small = scenario(tmp_path, {"run": {"t_stop": 5.0}, "reference": {"eta": [0.1, 0.1, 0.1, 0.05, 0.05, 0.05]},
+    small = scenario(tmp_path, {"run": {"t_stop": 5.0}, "reference": {"eta_0": [0.1, 0.1, 0.1, 0.05, 0.05, 0.05]},
                                 "platoon": {"count": 2, "vehicle": "hex_tilted", "initial_spacing": 1.9},
                                 "plant": {"actuation": "rotors"}})
     m = run_scenario(small, log_path=None).metrics
@@ -142,7 +150,7 @@ def test_rotor_actuated_hexarotor(tmp_path):
 def _line_run(tmp_path, mode):
     return run_scenario(scenario(tmp_path, {
         "run": {"t_stop": 25.0},
-        "reference": {"kind": "line", "eta": [0.0] * 6, "velocity": [2.0, 0, 0, 0, 0, 0]},
+        "reference": {"kind": "line", "eta_0": [0.0] * 6, "velocity": [2.0, 0, 0, 0, 0, 0]},
         "platoon": {"count": 2},
         "controller": {"lumped_error": mode},
     }), log_path=None).metrics

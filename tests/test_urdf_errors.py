@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from cosim.dynamics import VehicleDynamics
-from cosim.errors import URDFError
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.vehicle.errors import URDFError
 
 LINK_OK = """<link name="base"><inertial><mass value="2"/>
 <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>"""

@@ -1,4 +1,4 @@
-"""Fixed-step master: steps the components of a :class:`~cosim.component.System` and calls observers.
+"""Fixed-step master: steps the components of a :class:`~cosim.core.system.System` and calls observers.
 
 Time points are ``t_k = t0 + k h`` (never accumulated). At each point ``k``:
 
@@ -23,11 +23,9 @@ from typing import Literal, Protocol, Sequence
 
 import numpy as np
 
-from .component import Component, System, copy_plan, validate
-from .errors import ComponentFailure, ScenarioError
-
-Master = Literal["gauss-seidel", "jacobi"]
-MASTERS = ("gauss-seidel", "jacobi")
+from .component import Component
+from .errors import ComponentFailure, RunConfigError, WiringError
+from .system import MASTERS, Master, System, copy_plan, validate
 
 
 @dataclass
@@ -61,7 +59,7 @@ def gauss_seidel_order(system: System) -> list[Component]:
     while deps:
         ready = [n for n, d in deps.items() if not d - set(order)]
         if not ready:
-            raise ScenarioError(f"algebraic loop between sampled components: {sorted(deps)}")
+            raise WiringError(f"algebraic loop between sampled components: {sorted(deps)}")
         for n in ready:
             order.append(n)
             del deps[n]
@@ -77,22 +75,20 @@ class Orchestrator:
         t_stop: float,
         master: Master = "gauss-seidel",
         observers: Sequence[Observer] = (),
-        progress: bool = False,
     ):
         if master not in MASTERS:
-            raise ScenarioError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
+            raise RunConfigError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
         if not (h > 0 and math.isfinite(h)):
-            raise ScenarioError(f"macro step h = {h!r}: must be > 0")
+            raise RunConfigError(f"macro step h = {h!r}: must be > 0")
         n = (t_stop - t_start) / h
-        if not (n >= 1 and abs(n - round(n)) < 1e-6):
-            raise ScenarioError(f"t_stop - t_start = {t_stop - t_start} s must be a positive multiple of h = {h} s")
+        if not (math.isfinite(n) and n >= 1 and abs(n - round(n)) < 1e-6):
+            raise RunConfigError(f"t_stop - t_start = {t_stop - t_start} s must be a positive multiple of h = {h} s")
         problems = validate(system)
         if problems:
-            raise ScenarioError("the system's wiring is wrong:\n  " + "\n  ".join(problems))
+            raise WiringError("the system's wiring is wrong:\n  " + "\n  ".join(problems))
         self.system, self.h, self.t0, self.master = system, float(h), float(t_start), master
         self.n_steps = int(round(n))
         self.observers = list(observers)
-        self.progress = progress
         self.order = gauss_seidel_order(system)
         plan = copy_plan(system)
         self._incoming = {c.name: [(d, s) for dst, d, s in plan if dst == c.name] for c in self.order}
@@ -119,7 +115,7 @@ class Orchestrator:
             if np.array_equal(after, before):
                 return
             before = after
-        raise ScenarioError("initial values do not settle: an algebraic loop in the initialization data flow")
+        raise WiringError("initial values do not settle: an algebraic loop in the initialization data flow")
 
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
@@ -131,7 +127,6 @@ class Orchestrator:
         k, t, current = 0, t0, None
         status: str = "ok"
         failure = None
-        bar = None
         try:
             for o, _ in watchers:  # first, so a log exists even when setup fails
                 o.start(self.system, t0, h, N)
@@ -139,11 +134,6 @@ class Orchestrator:
                 current.setup(t0)
             self._initial_exchange(t0)
             current = None
-            if self.progress:
-                from tqdm import tqdm
-
-                bar = tqdm(total=N, unit="step", unit_scale=True, mininterval=0.5, leave=False)
-            chunk = max(1, N // 200)
             for k in range(N):
                 t = t0 + k * h
                 if jacobi:
@@ -162,8 +152,6 @@ class Orchestrator:
                         self._pull(current)
                     current.do_step(t, h)
                 current = None
-                if bar is not None and k % chunk == 0:
-                    bar.update(chunk if k else 1)
             k, t = N, t0 + N * h
         except KeyboardInterrupt:
             status = "interrupted"
@@ -173,8 +161,6 @@ class Orchestrator:
             failure = exc if isinstance(exc, ComponentFailure) else ComponentFailure(
                 name, t, f"{type(exc).__name__}: {exc}", k)
         finally:
-            if bar is not None:
-                bar.close()
             result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
             for o, _ in watchers:
                 try:

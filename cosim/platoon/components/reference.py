@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal, Mapping
 
 import numpy as np
 
-from ..component import Component, Variable
+from ...core.component import Component
+from ...core.variables import Param, Variable
 from .units import ETA_UNITS
 
 
@@ -45,17 +46,34 @@ class ReferencePath:
 class ReferenceComponent(Component):
     """No inputs; outputs ``eta``, ``eta_dot``, ``eta_ddot`` of the reference at ``t + h``."""
 
-    @staticmethod
-    def declare() -> list[Variable]:
+    kind = "reference"
+    params = (
+        Param("kind", "constant", "path kind", choices=("constant", "line", "circle")),
+        Param("eta_0", (0.0,) * 6, "eta_0: the constant reference, or a line's start", ETA_UNITS["eta"], size=6),
+        Param("velocity", (0.0,) * 6, "velocity of a line", ETA_UNITS["eta_dot"], size=6),
+        Param("center", (0.0, 0.0), "circle centre (x, y)", "m", size=2),
+        Param("radius", 1.0, "circle radius", "m", gt=0.0),
+        Param("speed", 0.0, "speed along the circle", "m/s"),
+    )
+
+    @classmethod
+    def declare(cls) -> list[Variable]:
         return [
             Variable("eta", "output", 6, ETA_UNITS["eta"], "reference generalized coordinates eta_0"),
             Variable("eta_dot", "output", 6, ETA_UNITS["eta_dot"], "reference velocity eta_0'"),
             Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "reference acceleration eta_0''"),
         ]
 
-    def __init__(self, name: str, path: ReferencePath):
+    @staticmethod
+    def path_of(p: Mapping[str, Any]) -> ReferencePath:
+        """The path of resolved parameters ``p``."""
+        return ReferencePath(p["kind"], tuple(p["eta_0"]), tuple(p["velocity"]), tuple(p["center"]),
+                             p["radius"], p["speed"])
+
+    def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
         super().__init__(name, self.declare())
-        self.path = path
+        self.p = self.resolve(parameters, f"{name}: ")
+        self.path = self.path_of(self.p)
 
     def _write(self, t: float) -> None:
         e, d, a = self.path(t)

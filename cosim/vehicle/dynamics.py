@@ -23,13 +23,11 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import EulerSingularityError, URDFError
-from .urdf import Airframe, load_airframe
+from .urdf import Airframe, load_airframe, rpy_matrix
 
 #: eta index -> Pinocchio q index (and back: the permutation is its own inverse).
 PERM = np.array([0, 1, 2, 5, 4, 3])
 _PERM_2D = np.ix_(PERM, PERM)
-ETA_NAMES = ("x", "y", "z", "phi", "theta", "psi")
-ANGLES = slice(3, 6)
 
 
 @dataclass(frozen=True)
@@ -53,7 +51,7 @@ class VehicleDynamics:
 
     Parameters
     ----------
-    urdf : path of the airframe URDF (checked by :func:`cosim.urdf.load_airframe`).
+    urdf : path of the airframe URDF (checked by :func:`cosim.vehicle.urdf.load_airframe`).
     override : optional mass/inertia mismatch, see :class:`InertiaOverride`.
     gravity : magnitude of gravity along world -z [m/s^2].
     singularity_margin : pitch within this angle [rad] of +-pi/2 is refused by
@@ -164,16 +162,9 @@ class VehicleDynamics:
 
     @staticmethod
     def rotation(eta: np.ndarray) -> np.ndarray:
-        """World-from-body rotation ``Rz(psi) Ry(theta) Rx(phi)``, (6,) -> (3, 3)."""
-        phi, theta, psi = eta[3], eta[4], eta[5]
-        cf, sf, ct, st, cp, sp = np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta), np.cos(psi), np.sin(psi)
-        return np.array(
-            [
-                [cp * ct, cp * st * sf - sp * cf, cp * st * cf + sp * sf],
-                [sp * ct, sp * st * sf + cp * cf, sp * st * cf - cp * sf],
-                [-st, ct * sf, ct * cf],
-            ]
-        )
+        """World-from-body rotation ``Rz(psi) Ry(theta) Rx(phi)``, (6,) -> (3, 3): URDF's roll-pitch-yaw
+        convention, so :func:`cosim.vehicle.urdf.rpy_matrix` of ``[phi, theta, psi]``."""
+        return rpy_matrix(eta[3:6])
 
     @staticmethod
     def quaternion(eta: np.ndarray) -> np.ndarray:

@@ -1,30 +1,40 @@
-"""Scenario files: one TOML file describes a whole run (architecture.md, Scenario files).
+"""Scenario files: one TOML file describes a whole run (docs/architecture.md, "Scenario files").
 
-Parsed with ``tomllib``, validated with pydantic (unknown keys are errors, so a typo never passes
-silently), then checked against the paper's assumptions (:func:`check_scenario`). A scenario file
-is data only: nothing in it is ever executed.
+Parsed with ``tomllib``, validated with pydantic (unknown keys are errors, types are strict, so a
+typo or a string where a number belongs never passes silently), then checked against the paper's
+assumptions (:mod:`cosim.platoon.checks`). A scenario file is data only: nothing in it is ever
+executed, and loading or checking it writes no file.
+
+The ``[reference]``, ``[plant]``, ``[network]`` and ``[controller]`` sections are generated from the
+components' own parameter declarations (:func:`section_model`): a parameter added to a component
+class is a scenario key with the same default, bounds and message.
 """
 
 from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import fields
 from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import numpy as np
 import tomli_w
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, create_model, model_validator
 
-import controllers as ctl
 import robots
-from controllers.params import ParameterError
+from controllers.params import ControllerParams, ParameterError as LawParameterError
 
-from .errors import ScenarioError, URDFError
+from ..core.errors import ParameterError
+from ..core.variables import Param
+from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components.controller import controller_params as _law_params
+from .errors import ScenarioError
+from .fmu_backend import builtin_path
 
 DEFAULT_SCENARIO = "paper"
+#: largest number of macro steps a run may take unless ``run.max_steps`` raises it
+MAX_STEPS = 10_000_000
 
 
 def _finite(v: list[float]) -> list[float]:
@@ -38,33 +48,63 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+def _validator(p: Param, optional: bool):
+    def check(v: Any) -> Any:
+        if v is None and optional:
+            return None
+        try:
+            return p.check(v)
+        except ParameterError as exc:
+            raise ValueError(str(exc).removeprefix(f"{p.name} = {v!r}: ")) from None
+
+    return check
+
+
+def section_model(name: str, params: tuple[Param, ...], *, optional: bool = False,
+                  exclude: tuple[str, ...] = (), **extra: Any) -> type[BaseModel]:
+    """A strict pydantic model of a scenario section from component parameter declarations.
+
+    Every value is checked by the declaration's own :meth:`Param.check` (one rule, one message);
+    ``optional`` makes every key default to ``None`` ("not given": the component's default or,
+    for the controller, the preset's). ``extra`` adds section-only fields (pydantic style).
+    """
+    fields: dict[str, Any] = {}
+    for p in params:
+        if p.name in exclude:
+            continue
+        ann = Annotated[Any, BeforeValidator(_validator(p, optional)), Field(description=p.description)]
+        fields[p.name] = (ann, None if optional else p.default)
+    fields.update(extra)
+    return create_model(name, __base__=_Section, **fields)
 
 
 class RunSection(_Section):
-    name: str = "unnamed"
+    name: str = Field("unnamed", pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")  # a file name, never a path
     description: str = ""
     t_start: Finite = 0.0
     t_stop: Finite = Field(30.0, gt=0)
     h: Finite = Field(0.001, gt=0, le=1.0)
     master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     backend: Literal["native", "fmu"] = "native"
+    max_steps: int = Field(MAX_STEPS, ge=1)  # a guard against h = 1e-9 over 30 s; raise it on purpose
 
     @model_validator(mode="after")
     def _grid(self) -> "RunSection":
+        if not self.t_stop > self.t_start:
+            raise ValueError(f"t_stop = {self.t_stop} must be > t_start = {self.t_start}")
         n = (self.t_stop - self.t_start) / self.h
-        if n < 1 or abs(n - round(n)) > 1e-6:
+        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
             raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of h = {self.h}")
+        if n > self.max_steps:
+            raise ValueError(f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
+                             "raise run.max_steps if you mean it")
         return self
 
 
-class ReferenceSection(_Section):
-    kind: Literal["constant", "line", "circle"] = "constant"
-    eta: Vec6 = [0.0] * 6
-    velocity: Vec6 = [0.0] * 6
-    center: Annotated[list[Finite], Field(min_length=2, max_length=2)] = [0.0, 0.0]
-    radius: Finite = Field(1.0, gt=0)
-    speed: Finite = 0.0
+ReferenceSection = section_model("ReferenceSection", ReferenceComponent.params)
 
 
 class PlatoonSection(_Section):
@@ -92,21 +132,15 @@ class PlatoonSection(_Section):
         return self
 
 
-class PlantSection(_Section):
-    D_lin: Vec6 = [1.0, 1.0, 1.0, 0.05, 0.05, 0.05]
-    D_quad: Vec6 = [0.5, 0.5, 0.5, 0.02, 0.02, 0.02]
-    disturbance_scale: Finite = Field(1.0, ge=0)
-    substeps: int = Field(1, ge=1, le=1000)
-    actuation: Literal["generalized", "rotors"] = "generalized"
-    mass_scale: Finite = Field(1.0, gt=0)
-
-
-class NetworkSection(_Section):
-    range: Finite = Field(10.0, gt=0)  # kappa_c [m]
-    safety_distance: Finite = Field(0.05, gt=0)  # kappa_a [m]
-    latency_steps: int = Field(0, ge=0, le=100000)
-    loss_probability: Finite = Field(0.0, ge=0, lt=1)
-    seed: int = 0
+#: [controller]: the preset and any law parameter (not given: the preset's value)
+ControllerSection = section_model(
+    "ControllerSection", ControllerComponent.params, optional=True,
+    exclude=("vehicle", "nominal_mass_scale", "h", "offset"))
+#: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
+PlantSection = section_model("PlantSection", PlantComponent.params, exclude=("vehicle", "eta0", "eta_dot0"))
+#: [network]: the network component's parameters and the safety distance kappa_a of the checks
+NetworkSection = section_model("NetworkSection", NetworkComponent.params,
+                               safety_distance=(Finite, Field(0.05, gt=0)))
 
 
 class LogSection(_Section):
@@ -131,34 +165,33 @@ class FmuSection(_Section):
 
 class Scenario(_Section):
     run: RunSection = RunSection()
-    reference: ReferenceSection = ReferenceSection()
+    reference: ReferenceSection = ReferenceSection()  # type: ignore[valid-type]
     platoon: PlatoonSection = PlatoonSection(initial_spacing=1.5)
-    controller: dict[str, Any] = {"preset": "ppc_pt"}
-    plant: PlantSection = PlantSection()
-    network: NetworkSection = NetworkSection()
+    controller: ControllerSection = ControllerSection(preset="ppc_pt")  # type: ignore[valid-type]
+    plant: PlantSection = PlantSection()  # type: ignore[valid-type]
+    network: NetworkSection = NetworkSection()  # type: ignore[valid-type]
     log: LogSection = LogSection()
     fmu: list[FmuSection] = []
 
     # --- resolved views (not fields) ----------------------------------------------------------------
-    source: Path | None = None  # the file it came from (for relative paths and attachments)
+    source: Path | None = Field(None, strict=False)  # the file it came from (relative paths, attachments)
 
     @model_validator(mode="after")
     def _controller(self) -> "Scenario":
         try:
-            self.controller_params()  # raises with the parameter's name
-        except ValueError as exc:
+            self.controller_params()  # cross-field rules of the law (rho_0 >= rho_inf, ...)
+        except LawParameterError as exc:
             raise ValueError(f"[controller] {exc}") from None
         return self
 
-    def controller_params(self, preset: str | None = None) -> ctl.ControllerParams:
-        table = dict(self.controller)
-        name = preset or table.pop("preset", "ppc_pt")
-        table.pop("preset", None)
-        known = {f.name for f in fields(ctl.ControllerParams)}
-        unknown = sorted(set(table) - known)
-        if unknown:
-            raise ValueError(f"unknown key(s) {unknown}; allowed: preset, {', '.join(sorted(known))}")
-        return ctl.preset(name, **table)
+    def controller_given(self) -> dict[str, Any]:
+        """The ``[controller]`` keys the scenario gives (``preset`` included when given)."""
+        return self.controller.model_dump(exclude_none=True)
+
+    def controller_params(self, preset: str | None = None) -> ControllerParams:
+        given = self.controller_given()
+        given["preset"] = preset or given.get("preset", "ppc_pt")
+        return _law_params(ControllerComponent.resolve(given))
 
     @model_validator(mode="after")
     def _fmu_names(self) -> "Scenario":
@@ -173,15 +206,9 @@ class Scenario(_Section):
         return self
 
     def fmu_path(self, f: FmuSection) -> Path:
+        """The FMU file of an ``[[fmu]]`` entry (``builtin:NAME``: where ``cosim build-fmus`` puts it)."""
         if f.path.startswith("builtin:"):
-            from fmus.build import DEFAULT_DIR, build_all
-
-            name = f.path.split(":", 1)[1]
-            built = build_all(DEFAULT_DIR, log=lambda m: None)
-            if name not in built:
-                raise ScenarioError(f"[[fmu]] {f.name}: path = {f.path!r}: no builtin FMU {name!r} "
-                                    f"(builtin: {', '.join(sorted(built))})")
-            return built[name]
+            return builtin_path(f.path.split(":", 1)[1], where=f"[[fmu]] {f.name}: path = {f.path!r}")
         p = Path(f.path)
         if not p.is_absolute() and self.source is not None:
             p = Path(self.source).parent / p
@@ -203,7 +230,7 @@ class Scenario(_Section):
 
     @property
     def preset(self) -> str:
-        return str(self.controller.get("preset", "ppc_pt"))
+        return str(self.controller.preset or "ppc_pt")
 
     def _names(self, key: str) -> list[str]:
         v = getattr(self.platoon, key)
@@ -211,6 +238,17 @@ class Scenario(_Section):
             return self._names("vehicle")
         names = [v] if isinstance(v, str) else list(v)
         return names * self.platoon.count if len(names) == 1 else names
+
+    def vehicle_names(self, nominal: bool = False) -> list[str]:
+        """Each UAV's vehicle as a component parameter: a shipped name, or an absolute URDF path."""
+        out = []
+        for name in self._names("nominal_vehicle" if nominal else "vehicle"):
+            if name.endswith(".urdf") or "/" in name:
+                out.append(str(self._urdf(name).resolve()))
+            else:
+                self._urdf(name)  # an unknown shipped name is an error here
+                out.append(name)
+        return out
 
     def vehicle_paths(self, nominal: bool = False) -> list[Path]:
         """URDF path of each UAV's plant (or, ``nominal``, of its controller's copy)."""
@@ -253,7 +291,7 @@ class Scenario(_Section):
 
 # --- loading ------------------------------------------------------------------------------------
 def shipped_scenarios() -> dict[str, Path]:
-    base = resources.files("cosim.scenarios")
+    base = resources.files("cosim.platoon.scenarios")
     return {Path(p.name).stem: Path(str(p)) for p in base.iterdir() if p.name.endswith(".toml")}
 
 
@@ -278,6 +316,10 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+#: keys of which a scenario gives exactly one; setting one with --set drops the other
+ALTERNATIVES = (("platoon.initial_eta", "platoon.initial_spacing"), ("platoon.initial_spacing", "platoon.initial_eta"))
+
+
 def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
     for item in overrides:
         if "=" not in item:
@@ -292,6 +334,10 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
             if not isinstance(node, dict):
                 raise ScenarioError(f"{source} {item!r}: {part!r} is not a table")
         node[parts[-1]] = _parse_value(value.strip())
+        # an override replaces the alternative it conflicts with
+        for a, b in ALTERNATIVES:
+            if parts == a.split("."):
+                node.pop(b.split(".")[-1], None)
     return raw
 
 
@@ -330,148 +376,7 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
         return Scenario.model_validate({**raw, "source": path.resolve()})
     except ValidationError as exc:
         raise ScenarioError(_format_errors(path, exc)) from None
-    except ParameterError as exc:
-        raise ScenarioError(f"{path}: [controller] {exc}") from None
+    except (ParameterError, LawParameterError) as exc:
+        raise ScenarioError(f"{path}: {exc}") from None
 
 
-# --- semantic checks ---------------------------------------------------------------------------------
-def _box_distance_range(center: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
-    """Min and max of ``|center + d|`` over ``d`` in the box ``[lo, hi]`` (3,)."""
-    a, b = center + lo, center + hi
-    nearest = np.clip(0.0, a, b)
-    farthest = np.where(np.abs(a) > np.abs(b), a, b)
-    return float(np.linalg.norm(nearest)), float(np.linalg.norm(farthest))
-
-
-def check_scenario(sc: Scenario) -> list[str]:
-    """Every load-time problem: URDFs, Assumption 2, the funnel geometry of Remark 3, gain bounds."""
-    from controllers import funnel
-    from controllers.params import per_axis
-
-    from .dynamics import InertiaOverride, VehicleDynamics
-
-    where = str(sc.source) if sc.source else "scenario"
-    problems: list[str] = []
-    n = sc.platoon.count
-    try:
-        p = sc.controller_params()
-    except (ParameterError, ValueError) as exc:
-        return [f"{where}: [controller] {exc}"]
-
-    # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7
-    nominal_M: dict[Path, np.ndarray] = {}
-    for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"), (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
-        for path in dict.fromkeys(paths):
-            try:
-                dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale)
-                                      if what.endswith("nominal_vehicle") else None)
-            except URDFError as exc:
-                problems.append(f"{where}: {what}: {exc}")
-                continue
-            if what.endswith("nominal_vehicle"):
-                nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
-    for path, M in nominal_M.items():
-        for msg in ctl.gain_problems(p, M, sc.run.h):
-            problems.append(f"{where}: [controller] gains for {path.name} at run.h = {sc.run.h}: {msg}")
-    if sc.plant.actuation == "rotors":
-        for path in dict.fromkeys(sc.vehicle_paths()):
-            try:
-                if not VehicleDynamics(path).airframe.rotors:
-                    problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no <cosim_rotor>")
-            except URDFError:
-                pass
-
-    problems += _check_fmus(sc, where)
-
-    # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
-    eta0 = sc.initial_eta()
-    ka, kc = sc.network.safety_distance, sc.network.range
-    if ka >= kc:
-        problems.append(f"{where}: network.safety_distance = {ka} must be < network.range = {kc}")
-    if n > 1 and np.allclose(eta0[:, :3], eta0[0, :3]):
-        problems.append(
-            f"{where}: the initial state (platoon.initial_eta / initial_spacing) puts all {n} UAVs at the same point {eta0[0, :3].tolist()} "
-            f"(the literal Table 1 state): neighbour distance 0 violates Assumption 2 (> safety_distance = {ka} m), "
-            "and no funnel can hold delta_x(0) = -offset with collision avoidance; start them apart, "
-            "e.g. initial_spacing = 1.5"
-        )
-    else:
-        for i in range(1, n):
-            d = float(np.linalg.norm(eta0[i, :3] - eta0[i - 1, :3]))
-            if not ka < d < kc:
-                problems.append(f"{where}: UAV {i + 1} starts {d:.4g} m from UAV {i}: Assumption 2 needs "
-                                f"{ka} < distance < {kc} (network.safety_distance, network.range)")
-    lam, H = per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H")
-    rho0, _, _ = funnel.rho(sc.run.t_start, per_axis(p.rho_0, "rho_0"), per_axis(p.rho_inf, "rho_inf"),
-                            per_axis(p.l, "l"))
-    lower, upper = funnel.bounds(rho0, lam, H)
-    ref_eta, _, _ = _reference(sc)(sc.run.t_start)
-    offsets = sc.offsets()
-    from controllers.platoon_errors import wrap_angle
-
-    names = ("x", "y", "z", "phi", "theta", "psi")
-    for i in range(n):
-        pred = ref_eta if i == 0 else eta0[i - 1]
-        delta = eta0[i] - pred - offsets[i]
-        delta[3:] = wrap_angle(delta[3:])
-        bad = [j for j in range(6) if not lower[j] < delta[j] < upper[j]]
-        for j in bad:
-            problems.append(f"{where}: UAV {i + 1}: initial delta_{names[j]} = {delta[j]:.4g} is outside its funnel "
-                            f"({lower[j]:.4g}, {upper[j]:.4g}) = (-H lambda1 rho_0, lambda1 rho_0) (Assumption 2)")
-
-    # Remark 3: the funnel keeps neighbour distances inside (kappa_a, kappa_c) for all t
-    if n > 1:
-        dmin, dmax = _box_distance_range(np.array(sc.platoon.offset[:3]), lower[:3], upper[:3])
-        if dmin <= ka:
-            problems.append(f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
-                            "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)")
-        if dmax >= kc:
-            problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
-                            "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
-    return problems
-
-
-def _reference(sc: Scenario):
-    from .components.reference import ReferencePath
-
-    r = sc.reference
-    return ReferencePath(r.kind, tuple(r.eta), tuple(r.velocity), (r.center[0], r.center[1]), r.radius, r.speed)
-
-
-def _check_fmus(sc: Scenario, where: str) -> list[str]:
-    """Open every [[fmu]] (zip, FMI 2.0 CS), check its parameters and connections by name."""
-    if not sc.fmu:
-        return []
-    from .component import Component, System, validate
-    from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
-    from .errors import FMUError
-    from .fmu import FmuComponent, fmu_variables, open_fmu
-
-    problems = []
-    system = System()
-    n = sc.platoon.count
-    system.add(Component("reference", ReferenceComponent.declare()))
-    system.add(Component("network", NetworkComponent.declare(n)))
-    for i in range(1, n + 1):
-        system.add(Component(f"plant_{i}", PlantComponent.declare()))
-        system.add(Component(f"controller_{i}", ControllerComponent.declare()))
-    from .platoon import wire
-
-    wire(system, n)
-    for f in sc.fmu:
-        try:
-            path = sc.fmu_path(f)
-            unzip, md = open_fmu(path)
-            variables, _ = fmu_variables(md)
-            FmuComponent(f.name, path, dict(f.parameters))  # resolves the parameter names
-        except (FMUError, ScenarioError) as exc:
-            problems.append(f"{where}: [[fmu]] {f.name}: {exc}")
-            continue
-        system.add(Component(f.name, variables))
-        try:
-            for con in sc.fmu_connections(f):
-                system.connect(*con)
-        except ScenarioError as exc:
-            problems.append(f"{where}: {exc}")
-    problems += [f"{where}: [[fmu]] {p}" for p in validate(system)]
-    return problems

@@ -1,4 +1,5 @@
-"""MCAP log of a run, readable by Foxglove without ROS (architecture.md, Logs; topic contract in README).
+"""MCAP log of a platoon run, readable by Foxglove without ROS (docs/architecture.md, "Logs"; the
+topic contract is in the README).
 
 Foxglove types (``/tf``, ``/scene``, ``/events``) are protobuf with their file descriptor sets as
 schemas; our own topics are JSON with a JSON schema, so Foxglove's Plot panel can plot
@@ -33,10 +34,11 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from .component import System
-from .metrics import Event, Monitor
-from .orchestrator import RunResult
-from .urdf import Airframe
+from ..core.orchestrator import RunResult
+from ..core.system import System
+from ..vehicle.urdf import Airframe
+from .build import Platoon
+from .monitor import Event, Monitor
 
 VEC = {"type": "array", "items": {"type": "number"}}
 
@@ -121,12 +123,14 @@ def link_color(d: float, up: bool, safety: float, rng: float) -> Color:
 class McapLogger:
     """Observer writing the topic contract; ``every`` = the scenario's ``log.log_every``."""
 
-    def __init__(self, path: str | Path, n: int, airframes: list[Airframe], monitor: Monitor, *,
+    def __init__(self, path: str | Path, platoon: Platoon, monitor: Monitor, *,
                  every: int = 10, scene_every: int = 100, safety_distance: float = 0.05, comm_range: float = 10.0,
                  scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
                  metadata: dict[str, str] | None = None):
         self.path = Path(path)
-        self.n, self.airframes, self.monitor = n, airframes, monitor
+        self.platoon, self.monitor = platoon, monitor
+        self.n = platoon.n
+        self.airframes: list[Airframe] = [v.airframe for v in platoon.vehicles]
         self.every, self.scene_every = every, scene_every
         self.safety, self.range = safety_distance, comm_range
         self.scenario_toml = scenario_toml
@@ -160,16 +164,14 @@ class McapLogger:
                 name, schema = schemas[kind]
                 self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
         self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
-        c = system.components
-        self._plants = [c[f"plant_{i}"].outputs for i in range(1, self.n + 1)]
-        self._ctrls = [c[f"controller_{i}"].outputs for i in range(1, self.n + 1)]
-        net = c["network"].outputs
+        self._plants = [c.outputs for c in self.platoon.plants]
+        self._ctrls = [c.outputs for c in self.platoon.controllers]
+        net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
         scene = SceneUpdate(entities=[airframe_entity(i, a, t0, self.safety)
                                       for i, a in enumerate(self.airframes, start=1)])
         self._put(self._ch_scene, t0, scene.SerializeToString())
-        self._seq = 0
 
     def _put(self, channel: int, t: float, data: bytes) -> None:
         ns = int(round(t * 1e9))
@@ -246,43 +248,3 @@ class McapLogger:
         finally:
             self._file.close()
             self._writer = None
-
-
-class OutputsLogger:
-    """Generic log of any system: one JSON topic ``/{component}`` per component with all its outputs."""
-
-    every = 1
-
-    def __init__(self, path: str | Path, every: int = 10):
-        self.path, self.every = Path(path), every
-        self._writer = None
-
-    def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="uav-platoon-cosim")
-        self._ch = {}
-        for name, c in system.components.items():
-            props = {"t": {"type": "number"}}
-            for v in c.of("output"):
-                props[v.name] = _vec(v.size) if v.size > 1 else {"type": "number"}
-            sid = self._writer.register_schema(f"cosim.{name}", "jsonschema", json.dumps(_object(props)).encode())
-            self._ch[name] = (self._writer.register_channel(f"/{name}", "json", sid), c)
-
-    def observe(self, k: int, t: float, system: System) -> None:
-        ns = int(round(t * 1e9))
-        for ch, c in self._ch.values():
-            msg = {"t": t}
-            for name, arr in c.outputs.items():
-                msg[name] = arr.tolist() if arr.size > 1 else float(arr[0])
-            self._writer.add_message(ch, log_time=ns, data=json.dumps(msg).encode(), publish_time=ns)
-
-    def finish(self, result: RunResult) -> None:
-        if self._writer is not None:
-            try:
-                self._writer.add_metadata("run", {"status": result.status, "t_end": repr(result.t_end)})
-                self._writer.finish()
-            finally:
-                self._file.close()
-                self._writer = None

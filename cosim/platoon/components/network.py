@@ -2,38 +2,39 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import Any, Mapping
 
 import numpy as np
 
-from ..component import Component, Variable
+from ...core.component import Component
+from ...core.variables import Param, Variable
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")
-
-
-@dataclass(frozen=True)
-class NetworkParams:
-    """``range`` is the communication range ``kappa_c`` [m]; a link is up while the distance between
-    a UAV and its predecessor is at most ``range``. ``latency_steps`` delays every sample by that
-    many macro steps; ``loss_probability`` drops a sample (seeded, reproducible)."""
-
-    range: float = 10.0
-    latency_steps: int = 0
-    loss_probability: float = 0.0
-    seed: int = 0
 
 
 class NetworkComponent(Component):
     """Inputs: the reference (``eta_0``, ...) and every UAV state (``eta_1``, ...).
     Outputs per UAV ``i``: the predecessor state as received (``pred_eta_i``, ...), ``link_up_i``
     and ``distance_i`` (true distance to the predecessor at ``t``; ``i = 1``: to the reference,
-    informative only, that link never drops)."""
+    informative only, that link never drops).
 
+    A link is up while the distance between a UAV and its predecessor is at most ``range``
+    (``kappa_c``); ``latency_steps`` delays every sample by that many macro steps;
+    ``loss_probability`` drops a sample (seeded, reproducible). Structure: ``n``, the platoon size.
+    """
+
+    kind = "network"
     sampled = True
+    params = (
+        Param("range", 10.0, "communication range kappa_c", "m", gt=0.0),
+        Param("latency_steps", 0, "delay of every sample in macro steps", ge=0, le=100_000),
+        Param("loss_probability", 0.0, "probability that a sample is lost", ge=0.0, lt=1.0),
+        Param("seed", 0, "seed of the loss process", ge=0),
+    )
 
-    @staticmethod
-    def declare(n: int) -> list[Variable]:
+    @classmethod
+    def declare(cls, n: int = 5) -> list[Variable]:
         vs = []
         for i in range(0, n + 1):
             who = "the reference" if i == 0 else f"UAV {i}"
@@ -46,16 +47,13 @@ class NetworkComponent(Component):
             vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
         return vs
 
-    def __init__(self, name: str, n: int, params: NetworkParams):
+    def __init__(self, name: str, parameters: Mapping[str, Any] | None = None, n: int = 5):
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise ValueError(f"{name}: platoon size n = {n!r}: must be an integer >= 1")
         super().__init__(name, self.declare(n))
-        if not params.range > 0:
-            raise ValueError(f"network range = {params.range}: must be > 0 [m]")
-        if params.latency_steps < 0:
-            raise ValueError(f"latency_steps = {params.latency_steps}: must be >= 0")
-        if not 0.0 <= params.loss_probability < 1.0:
-            raise ValueError(f"loss_probability = {params.loss_probability}: must be in [0, 1)")
+        self.p = self.resolve(parameters, f"{name}: ")
         self.n = n
-        self.params = params
+        self.range = self.p["range"]
         self._x = [self.inputs[f"eta_{i}"] for i in range(n + 1)]
         self._sample = [[self.inputs[f"{q}_{i}"] for q in QUANTITIES] for i in range(n + 1)]
         self._out = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
@@ -63,7 +61,7 @@ class NetworkComponent(Component):
         self._dist = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
 
     def setup(self, start_time: float) -> None:
-        self._rng = np.random.default_rng(self.params.seed)
+        self._rng = np.random.default_rng(self.p["seed"])
         self._buffer: list[np.ndarray] = []
 
     def _snapshot(self) -> np.ndarray:
@@ -74,7 +72,7 @@ class NetworkComponent(Component):
         """Write outputs from the delivered snapshot; distances are measured at sending time."""
         for i in range(1, self.n + 1):
             d = float(np.linalg.norm(snap[i, 0, :3] - snap[i - 1, 0, :3]))
-            up = i == 1 or (d <= self.params.range and (lost is None or not lost[i - 1]))
+            up = i == 1 or (d <= self.range and (lost is None or not lost[i - 1]))
             self._up[i - 1][0] = 1.0 if up else 0.0
             if up:
                 out = self._out[i - 1]
@@ -87,13 +85,14 @@ class NetworkComponent(Component):
 
     def initialize(self, t0: float) -> None:
         snap = self._snapshot()
-        self._buffer = [snap] * self.params.latency_steps  # after each append, [0] is k - latency
+        self._buffer = [snap] * self.p["latency_steps"]  # after each append, [0] is k - latency
         self._distances()
         self._deliver(snap, None)
 
     def do_step(self, t: float, h: float) -> None:
         self._buffer.append(self._snapshot())
         snap = self._buffer.pop(0)
-        lost = self._rng.random(self.n) < self.params.loss_probability if self.params.loss_probability else None
+        loss = self.p["loss_probability"]
+        lost = self._rng.random(self.n) < loss if loss else None
         self._distances()
         self._deliver(snap, lost)

@@ -1,7 +1,7 @@
 """Run metrics and events, computed at every communication point (never decimated).
 
-The monitor is an observer: it reads component outputs, never changes them. Metrics follow the
-paper's claims (control-law.md §8): funnel ratio against the *enforced* bounds (< 1 inside),
+The monitor is an observer: it reads component outputs through the platoon's handles, never
+changes them. Metrics follow the paper's claims (docs/control-law.md §8): funnel ratio against the *enforced* bounds (< 1 inside),
 breaches, ``|delta|`` at ``T`` and at the end, the time after which ``|delta|`` stays inside
 ``lambda1 rho(T)``, input bounds, neighbour distances, link-down time, collisions.
 """
@@ -17,9 +17,9 @@ import numpy as np
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
-from .component import System
-from .dynamics import VehicleDynamics
-from .orchestrator import RunResult
+from ..core.orchestrator import RunResult
+from ..core.system import System
+from .build import Platoon
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 
@@ -35,21 +35,22 @@ class Event:
 
 @dataclass
 class Monitor:
-    """Collects metrics and events. ``every = 1``: it sees every point."""
+    """Collects metrics and appends events to ``events`` (the run's one event list, which the log
+    reads too). ``every = 1``: it sees every point."""
 
-    n: int
+    platoon: Platoon
     params: ControllerParams
-    dynamics: list[VehicleDynamics]  # the plants' true models, for G(eta)
     safety_distance: float
     info: dict = field(default_factory=dict)  # scenario name, preset, master, backend
+    events: list[Event] = field(default_factory=list)
     every: int = 1
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
-        n = self.n
-        c = system.components
-        self._ctrl = [c[f"controller_{i}"].outputs for i in range(1, n + 1)]
-        self._plant = [c[f"plant_{i}"].outputs for i in range(1, n + 1)]
-        net = c["network"].outputs
+        self.n = n = self.platoon.n
+        self.dynamics = self.platoon.vehicles  # the plants' true models, for G(eta)
+        self._ctrl = [c.outputs for c in self.platoon.controllers]
+        self._plant = [c.outputs for c in self.platoon.plants]
+        net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, n + 1)]
         self.t0, self.h = t0, h
@@ -77,7 +78,6 @@ class Monitor:
         self.collisions = np.zeros(n, int)
         self._coll_prev = np.zeros(n, bool)
         self.converged_at: float | None = None
-        self.events: list[Event] = []
         self.t_last = t0
         self.points = 0
 
@@ -138,8 +138,7 @@ class Monitor:
             f = result.failure
             self.events.append(Event(f.t, "ERROR", "component_failure", str(f)))
         self.events.append(Event(result.t_end, "INFO" if result.status == "ok" else "ERROR", "run_end",
-                                 f"run {result.status} at t = {result.t_end:.6g} s after {result.steps} steps "
-                                 f"({result.wall_time:.3g} s wall)"))
+                                 f"run {result.status} at t = {result.t_end:.6g} s after {result.steps} steps"))
 
     # --- results ------------------------------------------------------------------------------
     def metrics(self) -> dict:

@@ -1,16 +1,29 @@
-"""Plant component: one UAV (cosim.plant.RigidBodyPlant) with optional rotor allocation."""
+"""Plant component: one UAV (cosim.vehicle.plant.RigidBodyPlant) with optional rotor allocation."""
 
 from __future__ import annotations
 
-from typing import Literal
+from pathlib import Path
+from typing import Any, Mapping
 
 import numpy as np
 
-from ..allocation import allocate, allocation_matrix
-from ..component import Component, Variable
-from ..dynamics import VehicleDynamics
-from ..plant import PlantParams, RigidBodyPlant
+import robots
+
+from ...core.component import Component
+from ...core.variables import Param, Variable
+from ...vehicle.allocation import allocate, allocation_matrix
+from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
+from ...vehicle.plant import PlantParams, RigidBodyPlant
 from .units import ETA_UNITS
+
+_PAPER = PlantParams()  # the paper scenario's plant values (docs/control-law.md §8), declared there once
+
+
+def vehicle_path(name: str) -> Path:
+    """A shipped vehicle by name (``"paper_uav"``), or a ``.urdf`` file path."""
+    if name.endswith(".urdf") and ("/" in name or "\\" in name):
+        return Path(name)
+    return robots.path(name)
 
 
 class PlantComponent(Component):
@@ -21,8 +34,25 @@ class PlantComponent(Component):
     (``tau_applied`` is what the rotors achieved, ``saturated`` flags a wrench they could not give).
     """
 
-    @staticmethod
-    def declare() -> list[Variable]:
+    kind = "plant"
+    params = (
+        Param("vehicle", "paper_uav", "shipped URDF name (robots/) or a .urdf file path"),
+        Param("mass_scale", 1.0, "scale of the airframe's mass and inertia (plant-controller mismatch)", gt=0.0),
+        Param("D_lin", _PAPER.D_lin, "linear drag D_lin per axis (Z = D_lin eta' + D_quad |eta'| eta')",
+              ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, size=6, ge=0.0),
+        Param("D_quad", _PAPER.D_quad, "quadratic drag D_quad per axis", ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3,
+              size=6, ge=0.0),
+        Param("disturbance_scale", _PAPER.disturbance_scale, "amplitude scale of the paper's disturbance tau_dist(t)",
+              ge=0.0),
+        Param("substeps", _PAPER.substeps, "RK4 steps per macro step", ge=1, le=1000),
+        Param("actuation", "generalized", "generalized force (the paper) or through the URDF's rotors",
+              choices=("generalized", "rotors")),
+        Param("eta0", (0.0,) * 6, "initial eta", ETA_UNITS["eta"], size=6),
+        Param("eta_dot0", (0.0,) * 6, "initial eta'", ETA_UNITS["eta_dot"], size=6),
+    )
+
+    @classmethod
+    def declare(cls) -> list[Variable]:
         return [
             Variable("tau", "input", 6, ETA_UNITS["tau"], "commanded generalized force, eta order"),
             Variable("tau_ext", "input", 6, ETA_UNITS["tau"], "additional disturbance force (adds to tau_dist)"),
@@ -36,32 +66,23 @@ class PlantComponent(Component):
             Variable("quaternion", "output", 4, "", "body attitude [x, y, z, w]"),
         ]
 
-    def __init__(
-        self,
-        name: str,
-        dynamics: VehicleDynamics,
-        params: PlantParams,
-        eta0: np.ndarray,
-        eta_dot0: np.ndarray,
-        actuation: Literal["generalized", "rotors"] = "generalized",
-    ):
+    def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
         super().__init__(name, self.declare())
-        if actuation not in ("generalized", "rotors"):
-            raise ValueError(f"actuation = {actuation!r}: allowed values are generalized, rotors")
-        self.dynamics = dynamics
-        self.params = params
-        self.eta0 = np.asarray(eta0, dtype=float).copy()
-        self.eta_dot0 = np.asarray(eta_dot0, dtype=float).copy()
-        self.actuation = actuation
-        if actuation == "rotors":
-            rotors = dynamics.airframe.rotors
+        p = self.p = self.resolve(parameters, f"{name}: ")
+        self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]))
+        self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"])
+        self.eta0 = np.array(p["eta0"], dtype=float)
+        self.eta_dot0 = np.array(p["eta_dot0"], dtype=float)
+        self.actuation = p["actuation"]
+        if self.actuation == "rotors":
+            rotors = self.dynamics.airframe.rotors
             self._A = allocation_matrix(rotors)
             self._f_max = np.array([r.thrust_max for r in rotors])
         self.plant: RigidBodyPlant | None = None
 
     def setup(self, start_time: float) -> None:
         self.dynamics.check_attitude(self.eta0)
-        self.plant = RigidBodyPlant(self.dynamics, self.params, self.eta0, self.eta_dot0, start_time)
+        self.plant = RigidBodyPlant(self.dynamics, self.plant_params, self.eta0, self.eta_dot0, start_time)
         self._publish(start_time)
 
     def _publish(self, t: float) -> None:

@@ -3,7 +3,7 @@
 Scalar variables named ``x[1]..x[n]`` become one vector variable ``x`` of size ``n``, so our own
 FMUs connect exactly like the native components; other FMUs' scalars connect by name.
 Every FMU call goes through :meth:`FmuComponent._call`, which turns a bad status into a
-:class:`~cosim.errors.ComponentFailure` naming the FMU, the time and the FMU's own log messages.
+:class:`~cosim.core.errors.ComponentFailure` naming the FMU, the time and the FMU's own log messages.
 """
 
 from __future__ import annotations
@@ -18,8 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from .component import Component, Variable, vector_index
+from .component import Component
 from .errors import ComponentFailure, FMUError
+from .variables import Variable, vector_index
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -124,6 +125,36 @@ def _start(sv) -> float:
         return 0.0
 
 
+def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, Any]]:
+    """``(scalar_variable, value)`` for each given parameter: a vector name (``eta0``) expands to
+    its scalars ``eta0[1]..`` (a single value broadcasts), a scalar name (``eta0[2]``) is itself."""
+    by_name = {sv.name: sv for sv in md.modelVariables}
+    params = [sv.name for sv in md.modelVariables if sv.causality == "parameter"]
+    out = []
+    for key, value in given.items():
+        if key in by_name:
+            items = [(key, value)]
+        else:
+            n = len([k for k in params if vector_index(k)[0] == key])
+            if n == 0:
+                names = sorted({vector_index(k)[0] for k in params})
+                raise FMUError(f"{where}: no parameter {key!r}; parameters: {', '.join(names)}")
+            if isinstance(value, str):
+                vals = [value] * n
+            else:
+                arr = np.asarray(value, dtype=object).ravel() if np.ndim(value) else np.asarray([value] * n, dtype=object)
+                if arr.size != n:
+                    raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {arr.size} values")
+                vals = list(arr)
+            items = [(f"{key}[{j + 1}]", vals[j]) for j in range(n)]
+        for scalar, v in items:
+            sv = by_name[scalar]
+            if sv.causality not in ("parameter", "input"):
+                raise FMUError(f"{where}: {scalar!r} is a {sv.causality}, not a parameter")
+            out.append((sv, v))
+    return out
+
+
 class FmuComponent(Component):
     """One FMU instance. ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
     ``eta0[2]`` for one entry) to values, set before initialization."""
@@ -136,31 +167,12 @@ class FmuComponent(Component):
         super().__init__(name, variables)
         self.sampled = sampled
         self._by_name = {sv.name: sv for sv in self.md.modelVariables}
-        self.parameters = self._resolve_parameters(parameters or {})
+        self.parameters = expand_parameters(self.md, parameters or {}, f"{self.path.name} ({name})")
         self._in_vars = [v for v in variables if v.causality == "input"]
         self._out_vars = [v for v in variables if v.causality == "output"]
         self._log: deque[str] = deque(maxlen=20)
         self._fmu = None
         self._stepping = False
-
-    def _resolve_parameters(self, given: dict[str, Any]) -> list[tuple[Any, Any]]:
-        out = []
-        for key, value in given.items():
-            if key in self._param_vars or key in self._by_name:
-                items = [(key, value)]
-            else:
-                n = len([k for k in self._param_vars if vector_index(k)[0] == key])
-                if n == 0:
-                    names = sorted({vector_index(k)[0] for k in self._param_vars})
-                    raise FMUError(f"{self.path.name} ({self.name}): no parameter {key!r}; parameters: {', '.join(names)}")
-                vals = list(np.broadcast_to(np.asarray(value), (n,))) if not isinstance(value, str) else [value] * n
-                items = [(f"{key}[{j + 1}]", vals[j]) for j in range(n)]
-            for scalar, v in items:
-                sv = self._by_name[scalar]
-                if sv.causality not in ("parameter", "input"):
-                    raise FMUError(f"{self.path.name} ({self.name}): {scalar!r} is a {sv.causality}, not a parameter")
-                out.append((sv, v))
-        return out
 
     # --- FMI calls through one chokepoint --------------------------------------------------------
     def _logger(self, env, instance, status, category, message):

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 from mcap.reader import make_reader
 
-from .errors import CosimError
+from ..errors import CosimError
 
 
 def read_topics(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict[str, str]]]:

@@ -7,8 +7,11 @@ import signal
 import sys
 from pathlib import Path
 
-from . import __version__
-from .errors import CosimError, ScenarioError
+from controllers.params import ParameterError as LawParameterError
+
+from .. import __version__
+from ..errors import CosimError
+from .errors import ScenarioError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -16,7 +19,7 @@ EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 def _cmd_vehicles(args: argparse.Namespace) -> int:
     import robots
 
-    from .dynamics import VehicleDynamics
+    from ..vehicle.dynamics import VehicleDynamics
 
     for name in robots.available():
         dyn = VehicleDynamics(robots.path(name))
@@ -36,7 +39,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _checked_scenario(args: argparse.Namespace):
     """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
-    from .scenario import check_scenario, load_scenario
+    from .checks import check_scenario
+    from .scenario import load_scenario
 
     sc = load_scenario(args.scenario, args.set, args.preset)
     problems = check_scenario(sc)
@@ -59,7 +63,7 @@ def _raise_interrupt(signum, frame):
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .metrics import format_table, to_json
+    from .monitor import format_table, to_json
     from .run import default_log_path, run_scenario
     from .scenario import load_scenario
 
@@ -90,7 +94,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from .ssp import export_ssp
+    from .export import export_ssp
 
     sc, code = _checked_scenario(args)
     if sc is None:
@@ -108,10 +112,15 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from fmus.build import build_all
+    from .fmu_backend import ensure_fmus
 
-    sizes = tuple(int(x) for x in args.network_sizes.split(","))
-    built = build_all(args.output, network_sizes=sizes, force=args.force)
+    sizes = []
+    for x in args.network_sizes.split(","):
+        if not x.strip().isdigit() or not 1 <= int(x) <= 1000:
+            raise ScenarioError(f"--network-sizes {args.network_sizes!r}: {x!r} is not a platoon size "
+                                "(comma-separated integers in [1, 1000], e.g. 5,3)")
+        sizes.append(int(x))
+    built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print)
     for name, path in built.items():
         print(f"{name:16s} {path}")
     return EXIT_OK
@@ -169,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_OK
     try:
         return int(args.func(args))
-    except (ScenarioError, CosimError, ValueError) as exc:
+    except (CosimError, LawParameterError) as exc:
         print(f"cosim {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -3,7 +3,7 @@
 Pinocchio's URDF parser accepts files that cannot be a vehicle (massless links, inertias that
 break the triangle inequality, moving joints) and reports malformed ones from deep inside C++.
 This module parses the XML itself, checks what an airframe must satisfy, and raises one
-:class:`~cosim.errors.URDFError` naming the file and the problem. It also collects what
+:class:`~cosim.vehicle.errors.URDFError` naming the file and the problem. It also collects what
 Pinocchio drops: visuals (for the Foxglove scene) and ``<cosim_rotor>`` rotor parameters.
 """
 

@@ -1,0 +1,81 @@
+"""The component protocol: what the orchestrator steps, natively or as an FMU.
+
+A component class *declares* its parameters (:attr:`Component.params`) and its variables
+(:meth:`Component.declare`) once; everything else is derived from those declarations: the
+input/output buffers, the FMI scalar names ``eta[1]..eta[6]``, an FMU's model description, the
+SSP parameter values, the connection checks.
+
+Semantics (docs/architecture.md, "Component protocol"): ``outputs`` after ``do_step(t, h)`` are
+the values at ``t + h``; a *sampled* component (controller, network) computes them from the inputs
+at ``t`` and they hold over the next interval. ``initialize(t0)`` computes the outputs at ``t0``
+from the inputs at ``t0`` without advancing any state (FMI initialization mode).
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar, Mapping
+
+import numpy as np
+
+from .errors import WiringError
+from .variables import Causality, Param, Value, Variable, resolve_parameters
+
+
+class Component:
+    """Base of native components.
+
+    Subclasses set ``kind`` (their name in a system description), ``params`` and ``sampled``,
+    implement :meth:`declare` (the variables, which may depend on *structural* arguments such as
+    a network's platoon size) and ``do_step``. ``inputs`` and ``outputs`` map variable names to
+    float arrays of the declared size, allocated once: the orchestrator copies into ``inputs`` in
+    place and reads ``outputs`` without copies.
+    """
+
+    #: the component's kind in a system description (empty: not buildable from one)
+    kind: ClassVar[str] = ""
+    #: declared parameters (name, kind, default, unit, bounds, description)
+    params: ClassVar[tuple[Param, ...]] = ()
+    #: ``True`` for components whose outputs after ``do_step(t, h)`` are computed from the inputs at
+    #: ``t`` (stepped first by the Gauss-Seidel master, in data-flow order).
+    sampled: bool = False
+
+    @classmethod
+    def declare(cls, **structure: int) -> list[Variable]:
+        """The declared inputs and outputs."""
+        return []
+
+    @classmethod
+    def resolve(cls, given: Mapping[str, Any] | None, where: str = "") -> dict[str, Value]:
+        """Every declared parameter's value (``given`` checked, the rest defaults)."""
+        return resolve_parameters(cls.params, given or {}, where)
+
+    def __init__(self, name: str, variables: list[Variable]):
+        self.name = name
+        self.variables: dict[str, Variable] = {}
+        for v in variables:
+            if v.name in self.variables:
+                raise WiringError(f"component {name!r} declares variable {v.name!r} twice")
+            self.variables[v.name] = v
+        self.inputs: dict[str, np.ndarray] = {
+            v.name: v.start_array() for v in variables if v.causality == "input"
+        }
+        self.outputs: dict[str, np.ndarray] = {
+            v.name: v.start_array() for v in variables if v.causality == "output"
+        }
+
+    # --- protocol -------------------------------------------------------------------------------
+    def setup(self, start_time: float) -> None:
+        """Prepare for a run starting at ``start_time``; outputs hold their values at that time."""
+
+    def initialize(self, t0: float) -> None:
+        """Compute outputs at ``t0`` from the inputs at ``t0`` (no state advance). Default: nothing."""
+
+    def do_step(self, t: float, h: float) -> None:
+        raise NotImplementedError
+
+    def terminate(self) -> None:
+        """Release resources (files, FMU instances)."""
+
+    # --- helpers ----------------------------------------------------------------------------------
+    def of(self, causality: Causality) -> list[Variable]:
+        return [v for v in self.variables.values() if v.causality == causality]

@@ -1,0 +1,198 @@
+"""Systems: the plain description every backend is built from, and the live system it builds.
+
+A :class:`SystemDescription` is data: components (kind, structure, parameter values, or an FMU
+file), connections by name, and the experiment (start, stop, macro step, master). A scenario
+resolves to one; the native backend, the FMU backend and the SSP export are each built from it,
+and reading an SSP package gives one back (docs/architecture.md, "The system description").
+A :class:`System` holds live components (native or FMU) and the same connections.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import Callable, Literal, Mapping
+
+import numpy as np
+
+from .component import Component
+from .errors import WiringError
+from .variables import Causality, Value, Variable, vector_index
+
+Master = Literal["gauss-seidel", "jacobi"]
+MASTERS: tuple[str, ...] = ("gauss-seidel", "jacobi")
+
+
+@dataclass(frozen=True)
+class Connection:
+    """``src.output -> dst.input``, whole vectors (``eta``) or single scalars (``eta[3]``)."""
+
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+    def __str__(self) -> str:
+        return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
+
+
+@dataclass(frozen=True)
+class ComponentSpec:
+    """One component of a system description.
+
+    ``kind`` names a registered component class (``"plant"``), or is ``"fmu"`` for any FMU file
+    (``source``). ``parameters`` are by declared name, vectors as tuples; for a known kind they
+    are complete (defaults filled in), so a description says everything a run uses.
+    ``structure`` holds the class's structural arguments (a network's platoon size ``n``).
+    """
+
+    name: str
+    kind: str
+    parameters: Mapping[str, Value] = field(default_factory=dict)
+    structure: Mapping[str, int] = field(default_factory=dict)
+    source: str | None = None
+    sampled: bool = False
+
+
+@dataclass(frozen=True)
+class SystemDescription:
+    name: str
+    components: tuple[ComponentSpec, ...]
+    connections: tuple[Connection, ...]
+    t_start: float
+    t_stop: float
+    h: float
+    master: Master = "gauss-seidel"
+    description: str = ""
+
+    def component(self, name: str) -> ComponentSpec:
+        for c in self.components:
+            if c.name == name:
+                return c
+        raise WiringError(f"no component named {name!r} in system {self.name!r}")
+
+    def with_experiment(self, **changes) -> "SystemDescription":
+        """A copy with ``t_start``, ``t_stop``, ``h`` or ``master`` changed."""
+        return replace(self, **changes)
+
+
+@dataclass
+class System:
+    """Live components and connections of one co-simulation."""
+
+    components: dict[str, Component] = field(default_factory=dict)
+    connections: list[Connection] = field(default_factory=list)
+
+    def add(self, component: Component) -> Component:
+        if component.name in self.components:
+            raise WiringError(f"two components are named {component.name!r}")
+        self.components[component.name] = component
+        return component
+
+    def connect(self, src: str, src_var: str, dst: str, dst_var: str | None = None) -> None:
+        self.connections.append(Connection(src, src_var, dst, dst_var or src_var))
+
+
+Factory = Callable[[ComponentSpec], Component]
+
+
+def instantiate(desc: SystemDescription, factory: Factory) -> System:
+    """The live system of ``desc``, each component made by ``factory`` (the backend)."""
+    system = System()
+    for spec in desc.components:
+        system.add(factory(spec))
+    system.connections.extend(desc.connections)
+    return system
+
+
+# --- wiring checks ---------------------------------------------------------------------------------
+def _resolve(system: System, comp: str, var: str, causality: Causality) -> tuple[Component, Variable, int | None] | str:
+    c = system.components.get(comp)
+    if c is None:
+        return f"no component named {comp!r} (components: {', '.join(system.components)})"
+    base, idx = vector_index(var)
+    v = c.variables.get(var) or c.variables.get(base)
+    if v is None or (v.name != var and idx is None):
+        names = ", ".join(f"{x.name}" for x in c.of(causality))
+        return f"component {comp!r} has no variable {var!r} ({causality}s: {names})"
+    if v.causality != causality:
+        return f"{comp}.{var} is a {v.causality}, a connection needs an {causality} on this side"
+    if v.name == var:
+        return c, v, None
+    if idx is None or idx >= v.size:
+        return f"{comp}.{var}: index out of range 1..{v.size}"
+    return c, v, idx
+
+
+def validate(system: System) -> list[str]:
+    """Every problem of the wiring (unknown names, causality or size mismatch, inputs driven twice)."""
+    problems: list[str] = []
+    driven: dict[tuple[str, str, int | None], Connection] = {}
+    for con in system.connections:
+        src = _resolve(system, con.src, con.src_var, "output")
+        dst = _resolve(system, con.dst, con.dst_var, "input")
+        for r in (src, dst):
+            if isinstance(r, str):
+                problems.append(f"connection {con}: {r}")
+        if isinstance(src, str) or isinstance(dst, str):
+            continue
+        (_, sv, si), (_, dv, di) = src, dst
+        n_src = 1 if si is not None else sv.size
+        n_dst = 1 if di is not None else dv.size
+        if n_src != n_dst:
+            problems.append(f"connection {con}: size {n_src} -> size {n_dst}")
+        su = [sv.unit_of(j) for j in ([si] if si is not None else range(sv.size))]
+        du = [dv.unit_of(j) for j in ([di] if di is not None else range(dv.size))]
+        if len(su) == len(du) and any(a and b and a != b for a, b in zip(su, du)):
+            problems.append(f"connection {con}: unit {su} -> {du}")
+        key = (con.dst, dv.name, di)
+        whole = (key[0], key[1], None)
+        clash = driven.get(key) or (driven.get(whole) if di is not None else None)
+        if clash is None and di is None:
+            clash = next((c for k, c in driven.items() if k[:2] == key[:2]), None)
+        if clash is not None:
+            problems.append(f"input {con.dst}.{con.dst_var} is driven twice: by {clash} and by {con}")
+        driven[key] = con
+    return problems
+
+
+def copy_plan(system: System) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """``(dst_component, dst_view, src_view)`` triples: ``np.copyto(dst_view, src_view)`` moves one connection.
+
+    Views are made once here, so the per-step exchange allocates nothing.
+    """
+    plan = []
+    for con in system.connections:
+        r_src = _resolve(system, con.src, con.src_var, "output")
+        r_dst = _resolve(system, con.dst, con.dst_var, "input")
+        if isinstance(r_src, str) or isinstance(r_dst, str):
+            raise WiringError(f"connection {con}: {r_src if isinstance(r_src, str) else r_dst}")
+        (sc, sv, si), (dc, dv, di) = r_src, r_dst
+        src = sc.outputs[sv.name] if si is None else sc.outputs[sv.name][si : si + 1]
+        dst = dc.inputs[dv.name] if di is None else dc.inputs[dv.name][di : di + 1]
+        plan.append((con.dst, dst, src))
+    return plan
+
+
+def group_connections(scalar: list[Connection], sizes: Mapping[tuple[str, str], int]) -> list[Connection]:
+    """Scalar connections ``a.x[1] -> b.y[1] .. a.x[n] -> b.y[n]`` that cover two whole vectors
+    in order become one ``a.x -> b.y`` (the inverse of the SSP export's expansion); the rest stay.
+
+    ``sizes`` maps ``(component, vector variable)`` to its size.
+    """
+    out: list[Connection] = []
+    i = 0
+    while i < len(scalar):
+        c = scalar[i]
+        sb, si = vector_index(c.src_var)
+        db, di = vector_index(c.dst_var)
+        n = sizes.get((c.src, sb), 1)
+        if si == 0 and di == 0 and n > 1 and sizes.get((c.dst, db)) == n and i + n <= len(scalar):
+            run = scalar[i:i + n]
+            if all(r.src == c.src and r.dst == c.dst and r.src_var == f"{sb}[{j + 1}]"
+                   and r.dst_var == f"{db}[{j + 1}]" for j, r in enumerate(run)):
+                out.append(Connection(c.src, sb, c.dst, db))
+                i += n
+                continue
+        out.append(c)
+        i += 1
+    return out

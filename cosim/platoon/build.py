@@ -1,0 +1,155 @@
+"""From a scenario to a running platoon: the system description, then a backend's components.
+
+:func:`describe` resolves a scenario into a plain :class:`~cosim.core.system.SystemDescription`
+(``reference``, ``network``, and per UAV ``controller_i`` and ``plant_i``, ``i = 1..n``, plus the
+scenario's ``[[fmu]]`` components), with every parameter value filled in. :func:`build_platoon`
+makes it live with one backend: ``native`` (our classes), ``fmu`` (every component from its FMU),
+or ``ssp`` (the FMUs inside a package). The result carries typed handles to the plants,
+controllers and network for the monitor and the log, so nothing looks components up by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Literal, Mapping
+
+from ..core.component import Component
+from ..core.fmu import FmuComponent
+from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
+from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
+from .components import KINDS, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components.plant import vehicle_path
+from .errors import ScenarioError
+from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
+from .scenario import Scenario
+
+STATE = ("eta", "eta_dot", "eta_ddot")
+Backend = Literal["native", "fmu", "ssp"]
+
+
+def platoon_connections(n: int) -> list[Connection]:
+    """The platoon's connections (the same for every backend)."""
+    cons = [Connection("reference", q, "network", f"{q}_0") for q in STATE]
+    for i in range(1, n + 1):
+        for q in STATE:
+            cons.append(Connection(f"plant_{i}", q, "network", f"{q}_{i}"))
+            cons.append(Connection(f"plant_{i}", q, f"controller_{i}", q))
+            cons.append(Connection("network", f"pred_{q}_{i}", f"controller_{i}", f"pred_{q}"))
+        cons.append(Connection("network", f"link_up_{i}", f"controller_{i}", "link_up"))
+        cons.append(Connection(f"controller_{i}", "tau", f"plant_{i}", "tau"))
+    return cons
+
+
+def _fmu_value(v: Any) -> Any:
+    return tuple(float(x) for x in v) if isinstance(v, list) else v
+
+
+def describe(sc: Scenario) -> SystemDescription:
+    """The scenario's system: every component with all its parameter values, every connection."""
+    n = sc.platoon.count
+    names = {p.name for p in NetworkComponent.params}
+    comps = [
+        ComponentSpec("reference", ReferenceComponent.kind, ReferenceComponent.resolve(sc.reference.model_dump())),
+        ComponentSpec("network", NetworkComponent.kind,
+                      NetworkComponent.resolve({k: v for k, v in sc.network.model_dump().items() if k in names}),
+                      {"n": n}, sampled=True),
+    ]
+    law = sc.controller_given()
+    plant = sc.plant.model_dump()
+    eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
+    for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
+        ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale, "h": sc.run.h,
+                "offset": offsets[i - 1].tolist()}
+        comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
+                                   ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True))
+        pl = {**plant, "vehicle": vehicle, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist()}
+        comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
+    cons = platoon_connections(n)
+    for f in sc.fmu:
+        source = f.path if f.path.startswith("builtin:") else str(sc.fmu_path(f).resolve())
+        comps.append(ComponentSpec(f.name, "fmu", {k: _fmu_value(v) for k, v in f.parameters.items()},
+                                   source=source, sampled=f.sampled))
+        cons += [Connection(*c) for c in sc.fmu_connections(f)]
+    r = sc.run
+    return SystemDescription(r.name, tuple(comps), tuple(cons), r.t_start, r.t_stop, r.h, r.master, r.description)
+
+
+@dataclass
+class Platoon:
+    """A live platoon system and typed handles to its parts (native or FMU components alike)."""
+
+    description: SystemDescription
+    system: System
+    backend: Backend
+    reference: Component
+    network: Component
+    controllers: list[Component]
+    plants: list[Component]
+    vehicles: list[VehicleDynamics]  # the plants' true models (G(eta) for the monitor, airframes for the log)
+
+    @property
+    def n(self) -> int:
+        return len(self.plants)
+
+
+def fmu_source(spec: ComponentSpec, fmu_dir: Path | str) -> Path:
+    if spec.source is None:
+        raise ScenarioError(f"component {spec.name!r} of kind 'fmu' has no source file")
+    if spec.source.startswith("builtin:"):
+        return builtin_path(spec.source.split(":", 1)[1], where=f"component {spec.name!r}", out_dir=fmu_dir)
+    return Path(spec.source)
+
+
+def factory(desc: SystemDescription, backend: Backend, fmu_dir: Path | str = BUILD_DIR,
+            fmu_files: Mapping[str, Path] | None = None) -> Callable[[ComponentSpec], Component]:
+    """How ``backend`` makes each component of ``desc``: our class, the class's FMU (built on
+    demand), or the FMU a package carries; an FMU of kind ``fmu`` is always loaded as itself."""
+    built: dict[str, Path] = {}
+
+    def make(spec: ComponentSpec) -> Component:
+        if spec.kind == "fmu":
+            return FmuComponent(spec.name, fmu_source(spec, fmu_dir), dict(spec.parameters), sampled=spec.sampled)
+        cls = KINDS.get(spec.kind)
+        if cls is None:
+            raise ScenarioError(f"component {spec.name!r}: unknown kind {spec.kind!r} (known: {', '.join(KINDS)}, fmu)")
+        if backend == "native":
+            return cls(spec.name, spec.parameters, **spec.structure)
+        if backend == "ssp":
+            path = (fmu_files or {})[spec.name]
+        else:
+            if not built:
+                sizes = tuple(s.structure["n"] for s in desc.components if s.kind == "network") or (5,)
+                built.update(ensure_fmus(sizes, fmu_dir))
+            path = built[model_identifier(spec.kind, dict(spec.structure))]
+        return FmuComponent(spec.name, path, dict(spec.parameters), sampled=cls.sampled)
+
+    return make
+
+
+def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir: Path | str = BUILD_DIR,
+                  fmu_files: Mapping[str, Path] | None = None) -> Platoon:
+    """Make ``desc`` live with ``backend``; components are terminated again if one fails to build."""
+    make = factory(desc, backend, fmu_dir, fmu_files)
+    made: list[Component] = []
+
+    def tracked(spec: ComponentSpec) -> Component:
+        c = make(spec)
+        made.append(c)
+        return c
+
+    try:
+        system = instantiate(desc, tracked)
+    except BaseException:
+        for c in made:
+            c.terminate()
+        raise
+    c = system.components
+    n = sum(1 for s in desc.components if s.kind == "plant")
+    plants = [c[f"plant_{i}"] for i in range(1, n + 1)]
+    vehicles = []
+    for i in range(1, n + 1):
+        p = desc.component(f"plant_{i}").parameters
+        vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"])))
+    return Platoon(desc, system, backend, c["reference"], c["network"],
+                   [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles)

@@ -1,0 +1,159 @@
+"""Load-time checks of a scenario: URDFs, Assumption 2, the funnel geometry of Remark 3, the
+discrete-time gain bounds (docs/control-law.md §7), and every ``[[fmu]]``'s variables and
+connections. Checks read files; they never build an FMU or write anything.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+import controllers as ctl
+from controllers import funnel
+from controllers.params import ParameterError as LawParameterError, per_axis
+from controllers.platoon_errors import wrap_angle
+
+from ..core.component import Component
+from ..core.errors import FMUError, ParameterError
+from ..core.fmu import expand_parameters, fmu_variables, open_fmu
+from ..core.system import System, validate
+from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
+from ..vehicle.errors import URDFError
+from .build import platoon_connections
+from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .errors import ScenarioError
+from .fmu_backend import builtin_model_description
+from .scenario import Scenario
+
+
+def _box_distance_range(center: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
+    """Min and max of ``|center + d|`` over ``d`` in the box ``[lo, hi]`` (3,)."""
+    a, b = center + lo, center + hi
+    nearest = np.clip(0.0, a, b)
+    farthest = np.where(np.abs(a) > np.abs(b), a, b)
+    return float(np.linalg.norm(nearest)), float(np.linalg.norm(farthest))
+
+
+def check_scenario(sc: Scenario) -> list[str]:
+    """Every load-time problem: URDFs, Assumption 2, the funnel geometry of Remark 3, gain bounds."""
+    where = str(sc.source) if sc.source else "scenario"
+    problems: list[str] = []
+    n = sc.platoon.count
+    try:
+        p = sc.controller_params()
+    except (ParameterError, LawParameterError) as exc:
+        return [f"{where}: [controller] {exc}"]
+
+    # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7
+    nominal_M: dict[Path, np.ndarray] = {}
+    for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"), (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
+        for path in dict.fromkeys(paths):
+            try:
+                dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale)
+                                      if what.endswith("nominal_vehicle") else None)
+            except URDFError as exc:
+                problems.append(f"{where}: {what}: {exc}")
+                continue
+            if what.endswith("nominal_vehicle"):
+                nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
+    for path, M in nominal_M.items():
+        for msg in ctl.gain_problems(p, M, sc.run.h):
+            problems.append(f"{where}: [controller] gains for {path.name} at run.h = {sc.run.h}: {msg}")
+    if sc.plant.actuation == "rotors":
+        for path in dict.fromkeys(sc.vehicle_paths()):
+            try:
+                if not VehicleDynamics(path).airframe.rotors:
+                    problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no <cosim_rotor>")
+            except URDFError:
+                pass
+
+    problems += _check_fmus(sc, where)
+
+    # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
+    eta0 = sc.initial_eta()
+    ka, kc = sc.network.safety_distance, sc.network.range
+    if ka >= kc:
+        problems.append(f"{where}: network.safety_distance = {ka} must be < network.range = {kc}")
+    if n > 1 and np.allclose(eta0[:, :3], eta0[0, :3]):
+        problems.append(
+            f"{where}: the initial state (platoon.initial_eta / initial_spacing) puts all {n} UAVs at the same point {eta0[0, :3].tolist()} "
+            f"(the literal Table 1 state): neighbour distance 0 violates Assumption 2 (> safety_distance = {ka} m), "
+            "and no funnel can hold delta_x(0) = -offset with collision avoidance; start them apart, "
+            "e.g. initial_spacing = 1.5"
+        )
+    else:
+        for i in range(1, n):
+            d = float(np.linalg.norm(eta0[i, :3] - eta0[i - 1, :3]))
+            if not ka < d < kc:
+                problems.append(f"{where}: UAV {i + 1} starts {d:.4g} m from UAV {i}: Assumption 2 needs "
+                                f"{ka} < distance < {kc} (network.safety_distance, network.range)")
+    lam, H = per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H")
+    rho0, _, _ = funnel.rho(sc.run.t_start, per_axis(p.rho_0, "rho_0"), per_axis(p.rho_inf, "rho_inf"),
+                            per_axis(p.l, "l"))
+    lower, upper = funnel.bounds(rho0, lam, H)
+    ref_eta, _, _ = reference_path(sc)(sc.run.t_start)
+    offsets = sc.offsets()
+
+    names = ("x", "y", "z", "phi", "theta", "psi")
+    for i in range(n):
+        pred = ref_eta if i == 0 else eta0[i - 1]
+        delta = eta0[i] - pred - offsets[i]
+        delta[3:] = wrap_angle(delta[3:])
+        bad = [j for j in range(6) if not lower[j] < delta[j] < upper[j]]
+        for j in bad:
+            problems.append(f"{where}: UAV {i + 1}: initial delta_{names[j]} = {delta[j]:.4g} is outside its funnel "
+                            f"({lower[j]:.4g}, {upper[j]:.4g}) = (-H lambda1 rho_0, lambda1 rho_0) (Assumption 2)")
+
+    # Remark 3: the funnel keeps neighbour distances inside (kappa_a, kappa_c) for all t
+    if n > 1:
+        dmin, dmax = _box_distance_range(np.array(sc.platoon.offset[:3]), lower[:3], upper[:3])
+        if dmin <= ka:
+            problems.append(f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
+                            "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)")
+        if dmax >= kc:
+            problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
+                            "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
+    return problems
+
+
+def reference_path(sc: Scenario):
+    """The scenario's reference path ``eta_0(t)``."""
+    return ReferenceComponent.path_of(sc.reference.model_dump())
+
+
+def _check_fmus(sc: Scenario, where: str) -> list[str]:
+    """Open every [[fmu]] (zip, FMI 2.0 CS), check its parameters and connections by name, against
+    the platoon's declared variables (no component is built, no FMU is built or instantiated)."""
+    if not sc.fmu:
+        return []
+    problems = []
+    system = System()
+    n = sc.platoon.count
+    system.add(Component("reference", ReferenceComponent.declare()))
+    system.add(Component("network", NetworkComponent.declare(n)))
+    for i in range(1, n + 1):
+        system.add(Component(f"plant_{i}", PlantComponent.declare()))
+        system.add(Component(f"controller_{i}", ControllerComponent.declare()))
+    system.connections.extend(platoon_connections(n))
+    for f in sc.fmu:
+        try:
+            if f.path.startswith("builtin:"):  # read from its sources: a check builds nothing
+                md = builtin_model_description(f.path.split(":", 1)[1], where=f"path = {f.path!r}")
+                path = Path(f.path.split(":", 1)[1] + ".fmu")
+            else:
+                path = sc.fmu_path(f)
+                _, md = open_fmu(path)
+            variables, _ = fmu_variables(md)
+            expand_parameters(md, dict(f.parameters), f"{path.name} ({f.name})")
+        except (FMUError, ScenarioError) as exc:
+            problems.append(f"{where}: [[fmu]] {f.name}: {exc}")
+            continue
+        system.add(Component(f.name, variables))
+        try:
+            for con in sc.fmu_connections(f):
+                system.connect(*con)
+        except ScenarioError as exc:
+            problems.append(f"{where}: {exc}")
+    problems += [f"{where}: [[fmu]] {p}" for p in validate(system)]
+    return problems

@@ -1,0 +1,59 @@
+"""The platoon's FMUs: which component classes become which FMUs, built on demand.
+
+``cosim build-fmus`` and ``backend = "fmu"`` build them into ``build/fmus`` with :mod:`fmus.build`
+(reused while their sources are unchanged). Every FMU is generated from its component class's
+declarations, so its parameters, defaults, units and bounds are the native component's.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fmus.build import DEFAULT_DIR, FmuSpec, build_all, c_fmus, c_source_dir
+
+from ..core.errors import FMUError
+from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .errors import ScenarioError
+
+BUILD_DIR = DEFAULT_DIR
+#: model identifier of each kind's FMU (the network's carries its platoon size)
+MODEL_IDENTIFIERS = {"plant": "UavPlant", "controller": "UavController", "reference": "UavReference",
+                     "network": "UavNetwork{n}"}
+_CLASSES = {"plant": PlantComponent, "controller": ControllerComponent, "reference": ReferenceComponent,
+            "network": NetworkComponent}
+
+
+def model_identifier(kind: str, structure: dict[str, int] | None = None) -> str:
+    return MODEL_IDENTIFIERS[kind].format(**(structure or {}))
+
+
+def catalogue(network_sizes: tuple[int, ...] = (5,)) -> list[FmuSpec]:
+    """Every Python FMU of the platoon (a network FMU per platoon size: its variables depend on it)."""
+    out = [FmuSpec(model_identifier(k), _CLASSES[k]) for k in ("plant", "controller", "reference")]
+    for n in sorted(set(network_sizes)):
+        if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
+            raise ScenarioError(f"network size {n!r}: must be an integer in [1, 1000]")
+        out.append(FmuSpec(model_identifier("network", {"n": n}), NetworkComponent, (("n", n),)))
+    return out
+
+
+def ensure_fmus(network_sizes: tuple[int, ...] = (5,), out_dir: Path | str = BUILD_DIR, force: bool = False,
+                log=lambda msg: None) -> dict[str, Path]:
+    """Build (or reuse) every FMU; model identifier -> path."""
+    return build_all(catalogue(network_sizes), out_dir, force=force, log=log)
+
+
+def builtin_path(name: str, where: str = "", out_dir: Path | str = BUILD_DIR) -> Path:
+    """The built file of a shipped C FMU (``builtin:Gust``), building it if needed."""
+    if name not in c_fmus():
+        raise ScenarioError(f"{where}: no builtin FMU {name!r} (builtin: {', '.join(c_fmus())})")
+    return build_all([], out_dir, log=lambda m: None)[name]
+
+
+def builtin_model_description(name: str, where: str = ""):
+    """The model description of a shipped C FMU, read from its sources (nothing is built)."""
+    from fmpy import read_model_description
+
+    if name not in c_fmus():
+        raise FMUError(f"{where}: no builtin FMU {name!r} (builtin: {', '.join(c_fmus())})")
+    return read_model_description(str(c_source_dir(name) / "modelDescription.xml"), validate=False)

@@ -1,0 +1,115 @@
+"""Run a scenario: describe its system, build it with a backend, step it, collect metrics, log it."""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass
+from importlib.metadata import version
+from pathlib import Path
+
+from ..core.orchestrator import Orchestrator, RunResult
+from ..core.progress import ProgressBar
+from ..core.ssp import read_ssp
+from ..core.system import instantiate
+from .build import Backend, Platoon, build_platoon, describe, factory
+from .checks import check_scenario
+from .errors import ScenarioError
+from .monitor import Event, Monitor
+from .scenario import Scenario
+
+
+@dataclass
+class RunOutput:
+    result: RunResult
+    metrics: dict
+    log_path: Path | None
+
+
+def default_log_path(sc: Scenario, preset: str | None) -> Path:
+    return Path("runs") / f"{sc.run.name}-{preset or sc.preset}.mcap"
+
+
+def with_run_options(sc: Scenario, preset: str | None = None, backend: str | None = None,
+                     master: str | None = None) -> Scenario:
+    """``sc`` with the command line's ``--preset``, ``--backend`` and ``--master`` applied."""
+    if preset is not None:
+        sc = sc.model_copy(update={"controller": sc.controller.model_copy(update={"preset": preset})})
+    run = {k: v for k, v in (("backend", backend), ("master", master)) if v is not None}
+    if run:
+        sc = sc.model_copy(update={"run": sc.run.model_copy(update=run)})
+    return sc
+
+
+def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
+                 progress: bool = False, backend: str | None = None, master: str | None = None,
+                 check: bool = True) -> RunOutput:
+    """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only)."""
+    sc = with_run_options(sc, preset, backend, master)
+    if check:
+        problems = check_scenario(sc)
+        if problems:
+            raise ScenarioError("\n".join(problems))
+    platoon = build_platoon(describe(sc), sc.run.backend)
+    return run_platoon(sc, platoon, log_path, progress)
+
+
+def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = None,
+                progress: bool = False) -> RunOutput:
+    """Run an already built platoon (any backend) of scenario ``sc``."""
+    desc = platoon.description
+    params = sc.controller_params()
+    info = {"scenario": sc.run.name, "preset": sc.preset, "master": desc.master, "backend": platoon.backend,
+            "n": platoon.n, "h": desc.h}
+    events: list[Event] = []
+    monitor = Monitor(platoon, params, sc.network.safety_distance, info, events)
+    observers: list = [monitor]
+    if log_path is not None:
+        from .mcap_log import McapLogger
+
+        attachments = {}
+        if sc.source is not None and Path(sc.source).is_file() and Path(sc.source).suffix == ".toml":
+            attachments[Path(sc.source).name] = Path(sc.source).read_bytes()
+        for v in platoon.vehicles:
+            attachments.setdefault(v.airframe.path.name, v.airframe.path.read_bytes())
+        observers.append(McapLogger(
+            log_path, platoon, monitor, every=sc.log.log_every, scene_every=sc.log.scene_every,
+            safety_distance=sc.network.safety_distance, comm_range=sc.network.range, scenario_toml=sc.to_toml(),
+            attachments=attachments,
+            metadata={p: version(p) for p in ("uav-platoon-cosim", "pin", "numpy", "mcap")}))
+    if progress:
+        observers.append(ProgressBar(sc.run.name))
+    orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
+    result = orch.run()
+    return RunOutput(result, monitor.metrics(), Path(log_path) if log_path else None)
+
+
+def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
+            master: str | None = None) -> RunOutput:
+    """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
+    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log."""
+    pkg = read_ssp(path)
+    try:
+        desc = pkg.description
+        if master is not None:
+            desc = desc.with_experiment(master=master)
+        toml = pkg.resources.get("scenario.toml")
+        if toml is not None:
+            sc = Scenario.model_validate(tomllib.loads(toml.decode()))
+            backend: Backend = "ssp"
+            return run_platoon(sc, build_platoon(desc, backend, fmu_files=pkg.fmus), log_path, progress)
+        system = instantiate(desc, factory(desc, "ssp", fmu_files=pkg.fmus))
+        observers: list = []
+        if log_path is not None:
+            from ..core.outputs_log import OutputsLogger
+
+            observers.append(OutputsLogger(log_path))
+        if progress:
+            observers.append(ProgressBar(desc.name))
+        orch = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
+        result = orch.run()
+        return RunOutput(result, {"status": result.status, "backend": "ssp", "steps": result.steps,
+                                  "t_end": result.t_end, "wall_time_s": result.wall_time,
+                                  "failure": str(result.failure or "") or None},
+                         Path(log_path) if log_path else None)
+    finally:
+        pkg.cleanup()
