@@ -22,7 +22,7 @@ def main() -> None:
     ap.add_argument("--t-stop", type=float, default=30.0)
     ap.add_argument("--repeat", type=int, default=1)
     args = ap.parse_args()
-    ensure_fmus(5)
+    ensure_fmus((5,))
     sc = load_scenario(overrides=[f"run.t_stop={args.t_stop}"])
     print(f"paper scenario, {args.t_stop:g} s simulated at h = {sc.run.h:g} s, no MCAP log")
     for r in range(args.repeat):

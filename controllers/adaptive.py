@@ -1,4 +1,4 @@
-"""Adaptive law of the RBF weights (control-law.md §7, paper eqs. 24/26).
+"""Adaptive law of the RBF weights (docs/control-law.md §7, paper eqs. 24/26).
 
 ``W_hat`` is (m, 6): ``Z_hat = W_hat^T S`` estimates the unknown drag ``Z(eta')``.
 """

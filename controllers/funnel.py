@@ -1,4 +1,4 @@
-"""Prescribed performance (control-law.md §3, paper eqs. 6, 7, 10).
+"""Prescribed performance (docs/control-law.md §3, paper eqs. 6, 7, 10).
 
 All functions are element-wise over arrays of any shape (one entry per axis, or per UAV and axis).
 """

@@ -1,4 +1,4 @@
-"""Gain schedules and the discrete-time gain bounds (control-law.md §7).
+"""Gain schedules and the discrete-time gain bounds (docs/control-law.md §7).
 
 With macro step ``h`` and zero-order hold, ``eps_{k+1} ~ (I - h Gamma M^{-1} K_eps) eps_k``: the
 loop is unstable once ``h Gamma lambda_max(M^{-1} K_eps) > 2``. The predefined-time gain

@@ -1,4 +1,4 @@
-"""The platoon control law for one UAV (control-law.md §§2-7, paper eqs. 5-26).
+"""The platoon control law for one UAV (docs/control-law.md §§2-7, paper eqs. 5-26).
 
 ``step`` is pure: parameters + state + measurements in, new state + command + diagnostics out.
 :class:`PlatoonController` holds the state and the controller's own nominal dynamics (anything with

@@ -1,4 +1,4 @@
-"""Disturbance observer (control-law.md §6, paper eqs. 19-22)."""
+"""Disturbance observer (docs/control-law.md §6, paper eqs. 19-22)."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """Controller parameters with the spec's defaults, and the four presets of the paper's Section 5.
 
-Every **[choice]** of control-law.md is a field here, so the literal paper variant stays reachable.
+Every **[choice]** of docs/control-law.md is a field here, so the literal paper variant stays reachable.
 A field that is "per axis" takes a scalar (broadcast) or six values in eta order
 ``[x, y, z, phi, theta, psi]``.
 """
@@ -178,7 +178,7 @@ class ControllerParams:
         return replace(self, **changes)
 
 
-#: The four controllers of the paper's Section 5 (control-law.md §7 table), as structural choices.
+#: The four controllers of the paper's Section 5 (docs/control-law.md §7 table), as structural choices.
 PRESETS: dict[str, dict[str, str]] = {
     "baseline": {"error_map": "linear", "schedule": "constant", "compensation": "sliding"},
     "ppc": {"error_map": "ppc", "schedule": "constant", "compensation": "observer"},

@@ -1,4 +1,4 @@
-"""Platoon errors (control-law.md §2, paper eqs. 5-9), predecessor-following topology."""
+"""Platoon errors (docs/control-law.md §2, paper eqs. 5-9), predecessor-following topology."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Radial-basis-function network (control-law.md §5, paper eqs. 13-16).
+"""Radial-basis-function network (docs/control-law.md §5, paper eqs. 13-16).
 
 ``S_j(X) = exp(-||X - c_j||^2 / (2 b_j^2))``, ``Z_hat = W_hat^T S(X)`` with ``W_hat`` (m, 6).
 """

@@ -197,7 +197,7 @@ def test_preset_structure_matches_table():
 
 def test_paper_adaptive_law_runs_but_weights_grow(runs):
     """The literal eq. (24) reading (needs eps'): bounded, same funnel behaviour, but |W_hat| settles
-    two orders of magnitude above the sigma-modified default (control-law.md §7: ~67 vs 0.3)."""
+    two orders of magnitude above the sigma-modified default (docs/control-law.md §7: about 50 vs 0.14)."""
     h = single_follower.run(ctl.preset("ppc_pt", lumped_error="absolute", adaptive_law="paper"), 22.0)
     std = runs["ppc_pt"]
     assert h.finite and not h.breach.any()

@@ -1,4 +1,4 @@
-"""Prescribed-performance maths (control-law.md §3) against finite differences and closed forms."""
+"""Prescribed-performance maths (docs/control-law.md §3) against finite differences and closed forms."""
 
 from __future__ import annotations
 

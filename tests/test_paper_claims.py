@@ -1,4 +1,4 @@
-"""The claims of the paper's Section 5 (control-law.md §8) as assertions on run metrics.
+"""The claims of the paper's Section 5 (docs/control-law.md §8) as assertions on run metrics.
 
 Full 30 s paper runs of all four presets: marked slow (about 2 minutes), run by CI.
 """
@@ -63,7 +63,14 @@ def test_claim5_neighbour_distances_inside_limits(paper_metrics):
 
 
 def test_spec_reference_values(paper_metrics):
-    """control-law.md §8 table (independent implementation): ppc and ppc_pt agree to ~15 %."""
+    """docs/control-law.md §8 and the independent implementation's table, row by row.
+
+    ppc and ppc_pt agree to ~15 %. pt agrees in kind: its funnel ratio to 5 %, |delta| at T and at
+    the end within 25 % (measured 1.43e-2 and 1.45e-2 against 1.2e-2), and it needs less input than
+    ppc (measured 14 N against 35 N). The table's baseline row is a PD + RBF stand-in; ours is the
+    real ref. [20] baseline with its sliding term, so only its kind is compared: no funnel is
+    enforced (its error map is linear), and it ends further from the formation than every other preset.
+    """
     ref = {"ppc": (1.9e-2, 1.2e-2, 0.52, 35), "ppc_pt": (5.2e-4, 2.0e-3, 0.53, 21)}
     for p, (d20, d30, ratio, tau_g) in ref.items():
         pl = paper_metrics[p]["platoon"]
@@ -71,6 +78,13 @@ def test_spec_reference_values(paper_metrics):
         assert pl["delta_norm_end"] == pytest.approx(d30, rel=0.15), p
         assert pl["max_funnel_ratio"] == pytest.approx(ratio, rel=0.05), p
         assert pl["max_abs_tau_minus_G"] == pytest.approx(tau_g, rel=0.05), p
+    pt = paper_metrics["pt"]["platoon"]
+    assert pt["max_funnel_ratio"] == pytest.approx(0.53, rel=0.05)
+    assert pt["delta_norm_at_T"] == pytest.approx(1.2e-2, rel=0.25)
+    assert pt["delta_norm_end"] == pytest.approx(1.2e-2, rel=0.25)
+    assert pt["max_abs_tau_minus_G"] < paper_metrics["ppc"]["platoon"]["max_abs_tau_minus_G"]
+    base = paper_metrics["baseline"]["platoon"]
+    assert base["delta_norm_end"] > max(paper_metrics[p]["platoon"]["delta_norm_end"] for p in ("ppc", "pt", "ppc_pt"))
 
 
 def test_claim6_predefined_time_independent_of_initial_conditions(tmp_path):

@@ -124,7 +124,7 @@ class McapLogger:
     """Observer writing the topic contract; ``every`` = the scenario's ``log.log_every``."""
 
     def __init__(self, path: str | Path, platoon: Platoon, monitor: Monitor, *,
-                 every: int = 10, scene_every: int = 100, safety_distance: float = 0.05, comm_range: float = 10.0,
+                 every: int, scene_every: int, safety_distance: float, comm_range: float,
                  scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
                  metadata: dict[str, str] | None = None):
         self.path = Path(path)

@@ -1,4 +1,4 @@
-"""Rotor allocation: body wrench <-> rotor thrusts, with thrust limits (architecture.md, Actuation).
+"""Rotor allocation: body wrench <-> rotor thrusts, with thrust limits (docs/architecture.md).
 
 Each rotor ``j`` pushes with thrust ``f_j`` along its unit axis ``a_j`` at position ``p_j`` (body
 frame) and reacts with torque ``-d_j k_m,j f_j a_j`` (``d_j = +1`` spins about ``+a_j``). The body

@@ -1,6 +1,6 @@
 """Rigid-body dynamics of one vehicle in the paper's coordinates, from its URDF, with Pinocchio.
 
-The paper (control-law.md §1, eq. 3) writes the UAV as
+The paper (docs/control-law.md §1, eq. 3) writes the UAV as
 
     M(eta) eta'' + C(eta, eta') eta' + G(eta) = tau        eta = [x, y, z, phi, theta, psi]
 

@@ -1,4 +1,4 @@
-"""Plant of one UAV (control-law.md §1, paper eq. 3): Pinocchio dynamics, drag, disturbance, RK4.
+"""Plant of one UAV (docs/control-law.md §1, paper eq. 3): Pinocchio dynamics, drag, disturbance, RK4.
 
     M(eta) eta'' = tau - C(eta, eta') eta' - Z(eta') - G(eta) - tau_dist(t)
 
@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from .dynamics import PERM, VehicleDynamics
 
-#: Paper scenario drag (control-law.md §8), eta order.
+#: Paper scenario drag (docs/control-law.md §8), eta order.
 PAPER_D_LIN = (1.0, 1.0, 1.0, 0.05, 0.05, 0.05)
 PAPER_D_QUAD = (0.5, 0.5, 0.5, 0.02, 0.02, 0.02)
 
@@ -34,7 +34,7 @@ def paper_disturbance(t: float, scale: float = 1.0) -> np.ndarray:
     """The paper's Section 5 disturbance ``tau_dist(t)`` (6,), eta order [N, N m].
 
     The operator between ``sin(t)`` and ``cos(0.2 t)`` is lost in the paper's text; a minus is
-    taken (control-law.md §1, [choice]).
+    taken (docs/control-law.md §1, [choice]).
     """
     return scale * np.array(
         [
