@@ -47,6 +47,8 @@ class PlantComponent(Component):
         Param("substeps", _PAPER.substeps, "RK4 steps per macro step", ge=1, le=1000),
         Param("actuation", "generalized", "generalized force (the paper) or through the URDF's rotors",
               choices=("generalized", "rotors")),
+        Param("singularity_margin", 0.05, "the plant stops when pitch comes this close to +-pi/2 (ZYX Euler "
+              "singularity)", "rad", gt=0.0, lt=0.5),
         Param("eta0", (0.0,) * 6, "initial eta", ETA_UNITS["eta"], size=6),
         Param("eta_dot0", (0.0,) * 6, "initial eta'", ETA_UNITS["eta_dot"], size=6),
     )
@@ -69,7 +71,8 @@ class PlantComponent(Component):
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
         super().__init__(name, self.declare())
         p = self.p = self.resolve(parameters, f"{name}: ")
-        self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]))
+        self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
+                                        singularity_margin=p["singularity_margin"])
         self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"])
         self.eta0 = np.array(p["eta0"], dtype=float)
         self.eta_dot0 = np.array(p["eta_dot0"], dtype=float)
