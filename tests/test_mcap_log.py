@@ -65,6 +65,8 @@ def test_topic_contract(log):
             js = json.loads(schema.data)
             for _, _, m in items:
                 jsonschema.validate(json.loads(m.data), js)
+        elif channel.message_encoding == "cdr":  # the URDF topics (tests/test_review.py decodes them)
+            assert schema.encoding == "ros2msg" and topic.endswith("/robot_description")
         else:
             assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf"
             decode = factory.decoder_for("protobuf", schema)
@@ -86,14 +88,15 @@ def test_tf_scene_and_events_content(log):
     factory = DecoderFactory()
     schema, _, m = msgs["/tf"][0]
     tf = factory.decoder_for("protobuf", schema)(m.data)
-    assert [t.child_frame_id for t in tf.transforms] == [f"uav{i}" for i in range(1, N + 1)]
-    assert all(t.parent_frame_id == "world" for t in tf.transforms)
+    body = [t for t in tf.transforms if t.parent_frame_id == "world"]
+    assert [t.child_frame_id for t in body] == [f"uav{i}" for i in range(1, N + 1)]
+    root = [(t.parent_frame_id, t.child_frame_id) for t in tf.transforms if t.parent_frame_id != "world"]
+    assert root == [(f"uav{i}", f"uav{i}/base_link") for i in range(1, N + 1)]  # the URDF layer's frames
     schema, _, m = msgs["/scene"][0]
     scene = factory.decoder_for("protobuf", schema)(m.data)
-    assert [e.frame_id for e in scene.entities] == [f"uav{i}" for i in range(1, N + 1)]
+    assert [e.frame_id for e in scene.entities] == [f"uav{i}" for i in range(1, N + 1)] + ["world"]
     assert len(scene.entities[0].cubes) == 3  # paper_uav.urdf: body and two arms
-    links = [factory.decoder_for("protobuf", s)(x.data) for s, _, x in msgs["/scene"][1:]]
-    assert links and len(links[0].entities[0].lines) == N - 1
+    assert scene.entities[-1].id == "links" and len(scene.entities[-1].lines) == N - 1
     schema, _, _ = msgs["/events"][0]
     events = [factory.decoder_for("protobuf", schema)(x.data) for _, _, x in msgs["/events"]]
     assert events[-1].name == "run_end" and "run ok" in events[-1].message
@@ -102,6 +105,8 @@ def test_tf_scene_and_events_content(log):
 def test_metadata_and_attachments(log):
     _, msgs, metadata, attachments = _read(log)
     assert "[controller]" in metadata["scenario"]["toml"]
+    assert set(metadata["versions"]) >= {"uav-platoon-cosim", "pin", "numpy", "scipy", "fmpy", "mcap", "python"}
+    assert "command_line" in metadata["run"] and float(metadata["run"]["wall_time_s"]) > 0
     metrics = json.loads(metadata["metrics"]["json"])
     assert metrics["status"] == "ok" and len(metrics["per_uav"]) == N
     assert "test.toml" in attachments and "paper_uav.urdf" in attachments
@@ -148,26 +153,6 @@ def test_component_failure_is_logged(tmp_path):
     assert [e.name for e in events][-2:] == ["component_failure", "run_end"]
     assert "plant_1" in events[-2].message
     assert json.loads(metadata["metrics"]["json"])["status"] == "failed"
-
-
-def test_shipped_foxglove_layout_plots_logged_fields():
-    from importlib import resources
-
-    from cosim.platoon.mcap_log import topic_schemas
-
-    layout = json.loads(resources.files("cosim.platoon").joinpath("foxglove_layout.json").read_text())
-    schemas = topic_schemas(5)
-    kinds = {"state": "state", "control": "control", "error": "error", "links": "links"}
-    checked = 0
-    for cfg in layout["configById"].values():
-        for p in cfg.get("paths", []):
-            topic, field = p["value"].split(".", 1)
-            kind = kinds[topic.rsplit("/", 1)[1]]
-            props = schemas[kind][1]["properties"]
-            name = field.split("[", 1)[0]
-            assert name in props, p["value"]
-            checked += 1
-    assert checked >= 10
 
 
 def test_plot_from_log(log, tmp_path, capsys):

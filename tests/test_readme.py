@@ -43,7 +43,7 @@ def test_installed_package_runs_outside_the_source_tree(tmp_path):
     res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "gust"], cwd=tmp_path, env=env,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
-    assert list(tmp_path.iterdir()) == [tmp_path / "r.mcap"]  # a check builds and writes nothing
+    assert sorted(tmp_path.iterdir()) == [tmp_path / "r.layout.json", tmp_path / "r.mcap"]  # a check writes nothing
     res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "build-fmus"], cwd=tmp_path, env=env,
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr  # builds the FMUs from the installed copy

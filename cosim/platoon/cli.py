@@ -62,34 +62,151 @@ def _raise_interrupt(signum, frame):
     raise KeyboardInterrupt
 
 
+def _free_path(p: Path) -> Path:
+    """``p``, or ``p`` with ``.2``, ``.3``, ... before the suffix: the first name not taken."""
+    k = 2
+    q = p
+    while q.exists():
+        q = p.with_name(f"{p.stem}.{k}{p.suffix}")
+        k += 1
+    return q
+
+
+def _log_path(args: argparse.Namespace, default: Path) -> Path:
+    """Where the log goes: ``-o`` (refused if it exists, unless ``--force``) or the default name (a
+    free variant of it if taken, unless ``--force``); either way the choice is said."""
+    if args.output:
+        p = Path(args.output)
+        if p.exists() and not args.force:
+            raise ScenarioError(f"-o {p}: the file exists; use --force to replace it, or another -o")
+        return p
+    if default.exists() and not args.force:
+        free = _free_path(default)
+        print(f"{default} exists: writing {free} (--force replaces it)", file=sys.stderr)
+        return free
+    return default
+
+
+def layout_path(log: Path) -> Path:
+    return log.with_name(log.stem + ".layout.json")
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    from .layout import write_layout
     from .monitor import format_table, to_json
     from .run import default_log_path, run_scenario
     from .scenario import load_scenario
 
     progress = not args.quiet and sys.stderr.isatty()
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    if args.preset == "all":
+        return _run_all(args)
     if args.scenario and str(args.scenario).endswith(".ssp"):
         from .run import run_ssp
 
         if args.set or args.preset or args.backend:
             raise ScenarioError("--set, --preset and --backend do not apply to an SSP package (it is fixed)")
-        out = Path(args.output) if args.output else Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap"
+        out = _log_path(args, Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap")
         res = run_ssp(args.scenario, out, progress=progress, master=args.master)
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)
-        out = Path(args.output) if args.output else default_log_path(sc, args.preset)
-        res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master)
+        out = _log_path(args, default_log_path(sc, args.preset, args.set))
+        res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
+                           argv=sys.argv[1:])
     m = res.metrics
     if not args.quiet:
         print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
         print(f"log: {out}")
+    if "platoon" in m and out.is_file():
+        lay = write_layout(out, layout_path(out))
+        if not args.quiet:
+            print(f"Foxglove layout: {lay}")
     if args.metrics_json:
         Path(args.metrics_json).write_text(to_json(m))
     if res.result.status != "ok":
         why = str(res.result.failure) if res.result.failure else res.result.status
         print(f"run {res.result.status}: {why} (log closed and valid: {out})", file=sys.stderr)
         return EXIT_FAILED
+    return EXIT_OK
+
+
+PRESETS = ("baseline", "ppc", "pt", "ppc_pt")
+
+
+def _run_one(scenario: str | None, overrides: list[str], preset: str, out: str, backend: str | None,
+             master: str | None) -> tuple[str, str, str | None]:
+    """One preset of ``cosim run --preset all``, in its own process: ``(preset, status, failure)``."""
+    from .layout import write_layout
+    from .run import run_scenario
+    from .scenario import load_scenario
+
+    sc = load_scenario(scenario, overrides, preset)
+    res = run_scenario(sc, preset, out, backend=backend, master=master,
+                       argv=[*sys.argv[1:], f"(preset {preset} of --preset all)"])
+    write_layout(out, layout_path(Path(out)))
+    return preset, res.result.status, str(res.result.failure) if res.result.failure else None
+
+
+def _run_all(args: argparse.Namespace) -> int:
+    """The four presets of the paper's Section 5, in parallel processes, then compared."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .provenance import overrides_hash
+    from .report import compare
+    from .run import default_log_path
+    from .scenario import load_scenario
+
+    if args.metrics_json:
+        raise ScenarioError("--metrics-json does not apply to --preset all (each log holds its metrics)")
+    sc = load_scenario(args.scenario, args.set)
+    folder = Path(args.output) if args.output else Path("runs")
+    outs = {}
+    for p in PRESETS:
+        default = folder / default_log_path(sc, p, args.set).name
+        outs[p] = default if args.force else _free_path(default)
+    cmp_dir = folder / (f"{sc.run.name}-compare" + (f"-{overrides_hash(args.set)}" if args.set else ""))
+    workers = max(1, min(len(PRESETS), os.cpu_count() or 1))
+    print(f"running {', '.join(PRESETS)} in {workers} processes", file=sys.stderr)
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        futures = [pool.submit(_run_one, args.scenario, list(args.set), p, str(outs[p]), args.backend, args.master)
+                   for p in PRESETS]
+        results = [f.result() for f in futures]
+    files = compare([outs[p] for p in PRESETS], cmp_dir)
+    if not args.quiet:
+        print((cmp_dir / "compare.md").read_text())
+    for p, status, failure in results:
+        print(f"{p:9s} {status:11s} log: {outs[p]}" + (f"  ({failure})" if failure else ""))
+    print(f"comparison: {', '.join(str(f) for f in files)}")
+    return EXIT_OK if all(r[1] == "ok" for r in results) else EXIT_FAILED
+
+
+def _cmd_report(args: argparse.Namespace) -> int:
+    from .report import report
+
+    out = Path(args.output) if args.output else Path(args.log).with_name(Path(args.log).stem + "-report")
+    written, missing = report(args.log, out)
+    for w in written:
+        print(f"wrote {w}")
+    if missing:
+        print(f"missing from the log: {', '.join(missing)}")
+    return EXIT_OK
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from .report import compare
+
+    out = Path(args.output) if args.output else Path("runs") / "compare"
+    files = compare(args.logs, out)
+    print((out / "compare.md").read_text())
+    print(f"wrote {', '.join(str(f) for f in files)}")
+    return EXIT_OK
+
+
+def _cmd_layout(args: argparse.Namespace) -> int:
+    from .layout import write_layout
+
+    print(f"wrote {write_layout(args.log, args.output or layout_path(Path(args.log)))}")
     return EXIT_OK
 
 
@@ -135,13 +252,16 @@ def build_parser() -> argparse.ArgumentParser:
     def scenario_args(sp):
         sp.add_argument("scenario", nargs="?", default=None,
                         help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package")
-        sp.add_argument("--preset", choices=("baseline", "ppc", "pt", "ppc_pt"), help="controller preset")
+        sp.add_argument("--preset", choices=PRESETS + (("all",) if sp.prog.endswith(" run") else ()),
+                        help="controller preset" + (" (all: the four side by side)" if sp.prog.endswith(" run") else ""))
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario value, e.g. --set controller.T=15 (repeatable)")
 
     r = sub.add_parser("run", help="run a scenario (default: the paper's platoon) and write an MCAP log")
     scenario_args(r)
-    r.add_argument("-o", "--output", help="MCAP log path (default runs/<scenario>-<preset>.mcap)")
+    r.add_argument("-o", "--output", help="MCAP log path (default runs/<scenario>-<preset>[-<hash of --set>].mcap; "
+                   "with --preset all: the folder)")
+    r.add_argument("--force", action="store_true", help="replace an existing log")
     r.add_argument("--metrics-json", metavar="FILE", help="also write the metrics as JSON")
     r.add_argument("--backend", choices=("native", "fmu"), help="override run.backend")
     r.add_argument("--master", choices=("gauss-seidel", "jacobi"), help="override run.master")
@@ -158,6 +278,18 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("log", help="MCAP log of a platoon run")
     pl.add_argument("-o", "--output", required=True, help="image file (PNG, SVG, PDF)")
     pl.set_defaults(func=_cmd_plot)
+    rp = sub.add_parser("report", help="the paper's figures and the metrics of a run, from its MCAP log (PNG + HTML)")
+    rp.add_argument("log", help="MCAP log of a run")
+    rp.add_argument("-o", "--output", help="folder (default <log>-report next to the log)")
+    rp.set_defaults(func=_cmd_report)
+    cp = sub.add_parser("compare", help="runs side by side: overlaid figures and a table (Markdown, CSV)")
+    cp.add_argument("logs", nargs="+", help="two or more MCAP logs")
+    cp.add_argument("-o", "--output", help="folder (default runs/compare)")
+    cp.set_defaults(func=_cmd_compare)
+    la = sub.add_parser("layout", help="a Foxglove layout made for a log (its UAVs and topics)")
+    la.add_argument("log", help="MCAP log of a run")
+    la.add_argument("-o", "--output", help="layout JSON (default <log>.layout.json)")
+    la.set_defaults(func=_cmd_layout)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
     b = sub.add_parser("build-fmus", help="build every FMU (plant, controller, network, reference, gust)")

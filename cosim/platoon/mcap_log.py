@@ -6,12 +6,17 @@ schemas; our own topics are JSON with a JSON schema, so Foxglove's Plot panel ca
 ``/uav1/error.delta[0]``. Log times are simulation time [ns]. The writer is finished in every
 case (``finish`` is called by the orchestrator even when a run fails or is interrupted), so the
 file always has its summary and index.
+
+Seeking: Foxglove restores the latest message of each topic before the seek time, so every
+``/scene`` message carries every airframe (and the links), and each UAV's URDF is on
+``/uav{i}/robot_description`` (``std_msgs/msg/String``, ROS 2 CDR: what Foxglove's URDF layer
+reads), written once at the start with the frame prefix ``uav{i}/``; ``/tf`` carries
+``uav{i} -> uav{i}/<root link>`` so the URDF layer's frames hang below the moving body frame.
 """
 
 from __future__ import annotations
 
 import json
-import platform
 from pathlib import Path
 
 import numpy as np
@@ -111,6 +116,17 @@ def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: floa
     return e
 
 
+#: ROS 2 ``std_msgs/msg/String`` (schema encoding ``ros2msg``), what Foxglove's URDF layer subscribes to
+ROS2_STRING = ("std_msgs/msg/String", "string data")
+
+
+def cdr_string(text: str) -> bytes:
+    """A ``std_msgs/msg/String`` in CDR (little endian): encapsulation header, uint32 length with the
+    terminating NUL, the UTF-8 bytes, NUL."""
+    data = text.encode("utf-8") + b"\0"
+    return b"\x00\x01\x00\x00" + len(data).to_bytes(4, "little") + data
+
+
 def link_color(d: float, up: bool, safety: float, rng: float) -> Color:
     """Green with a wide margin to both limits, through yellow, to red at the limit; grey when down."""
     if not up:
@@ -126,7 +142,7 @@ class McapLogger:
     def __init__(self, path: str | Path, platoon: Platoon, monitor: Monitor, *,
                  every: int, scene_every: int, safety_distance: float, comm_range: float,
                  scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
-                 metadata: dict[str, str] | None = None):
+                 metadata: dict[str, str] | None = None, run_info: dict[str, str] | None = None):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
         self.n = platoon.n
@@ -136,6 +152,7 @@ class McapLogger:
         self.scenario_toml = scenario_toml
         self.attachments = attachments or {}
         self.metadata = metadata or {}
+        self.run_info = run_info or {}  # command line, commit, wall-clock facts: metadata, never messages
         self._events_written = 0
         self._writer: Writer | None = None
 
@@ -164,14 +181,16 @@ class McapLogger:
                 name, schema = schemas[kind]
                 self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
         self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
+        sid = w.register_schema(ROS2_STRING[0], "ros2msg", ROS2_STRING[1].encode())
+        self._ch_urdf = [w.register_channel(f"/uav{i}/robot_description", "cdr", sid) for i in range(1, self.n + 1)]
         self._plants = [c.outputs for c in self.platoon.plants]
         self._ctrls = [c.outputs for c in self.platoon.controllers]
         net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
-        scene = SceneUpdate(entities=[airframe_entity(i, a, t0, self.safety)
-                                      for i, a in enumerate(self.airframes, start=1)])
-        self._put(self._ch_scene, t0, scene.SerializeToString())
+        for ch, a in zip(self._ch_urdf, self.airframes):
+            self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")))
+        self._t_last = t0
 
     def _put(self, channel: int, t: float, data: bytes) -> None:
         ns = int(round(t * 1e9))
@@ -191,18 +210,27 @@ class McapLogger:
                   file=f"uav{ev.uav}" if ev.uav else "platoon", line=0)
         self._put(self._ch_events, ev.t, log.SerializeToString())
 
-    def observe(self, k: int, t: float, system: System) -> None:
-        self._flush_events()
+    def _write_tf_and_state(self, t: float) -> None:
         tf = FrameTransforms()
-        for i, (p, c) in enumerate(zip(self._plants, self._ctrls), start=1):
+        for i, p in enumerate(self._plants, start=1):
             pos, q = p["position"], p["quaternion"]
             tf.transforms.append(FrameTransform(
                 timestamp=_ts(t), parent_frame_id="world", child_frame_id=f"uav{i}",
                 translation=Vector3(x=pos[0], y=pos[1], z=pos[2]),
                 rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
+            tf.transforms.append(FrameTransform(  # the URDF layer's root frame (frame prefix uav{i}/)
+                timestamp=_ts(t), parent_frame_id=f"uav{i}", child_frame_id=f"uav{i}/{self.airframes[i - 1].root}",
+                translation=Vector3(x=0.0, y=0.0, z=0.0), rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
             self._json(self._ch[(i, "state")], t, {
                 "t": t, "eta": p["eta"].tolist(), "eta_dot": p["eta_dot"].tolist(),
                 "eta_ddot": p["eta_ddot"].tolist(), "tau_dist": p["tau_dist"].tolist()})
+        self._put(self._ch_tf, t, tf.SerializeToString())
+
+    def observe(self, k: int, t: float, system: System) -> None:
+        self._flush_events()
+        self._write_tf_and_state(t)
+        self._t_last = t
+        for i, c in enumerate(self._ctrls, start=1):
             self._json(self._ch[(i, "control")], t, {
                 "t": t, "tau": c["tau"].tolist(), "gamma": float(c["gamma"][0]), "tau_hat": c["tau_hat"].tolist(),
                 "w_hat_norm": float(c["w_hat_norm"][0])})
@@ -210,15 +238,15 @@ class McapLogger:
                 "t": t, "delta": c["delta"].tolist(), "lower": c["lower"].tolist(), "upper": c["upper"].tolist(),
                 "s": c["s"].tolist(), "zeta": c["zeta"].tolist(), "eps": c["eps"].tolist(),
                 "breach": bool(c["breach"].max() > 0.5)})
-        self._put(self._ch_tf, t, tf.SerializeToString())
         dist = [float(d[0]) for d in self._dist]
         up = [bool(u[0] > 0.5) for u in self._up]
         self._json(self._ch_links, t, {"t": t, "distance": dist, "link_up": up,
                                        "min_distance": min(dist[1:]) if self.n > 1 else dist[0]})
         if (k // self.every) % max(1, self.scene_every // self.every) == 0:
-            self._write_links(t, dist, up)
+            self._write_scene(t, dist, up)
 
-    def _write_links(self, t: float, dist: list[float], up: list[bool]) -> None:
+    def _write_scene(self, t: float, dist: list[float], up: list[bool]) -> None:
+        """Every airframe and the links: the latest ``/scene`` message always holds the whole scene."""
         e = SceneEntity(timestamp=_ts(t), frame_id="world", id="links",
                         lifetime=Duration(seconds=0, nanos=0))
         for i in range(1, self.n):
@@ -226,12 +254,16 @@ class McapLogger:
             e.lines.append(LinePrimitive(type=LinePrimitive.Type.LINE_LIST, thickness=0.03, scale_invariant=False,
                                          points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
                                          color=link_color(dist[i], up[i], self.safety, self.range)))
-        self._put(self._ch_scene, t, SceneUpdate(entities=[e]).SerializeToString())
+        frames = [airframe_entity(i, a, t, self.safety) for i, a in enumerate(self.airframes, start=1)]
+        self._put(self._ch_scene, t, SceneUpdate(entities=frames + [e]).SerializeToString())
 
     def finish(self, result: RunResult) -> None:
         if self._writer is None:
             return
         try:
+            final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
+            if result.status == "ok" and result.t_end > self._t_last and final:
+                self._write_tf_and_state(result.t_end)  # the state at t_stop (or where the run ended)
             self._flush_events()
             w = self._writer
             w.add_metadata("scenario", {"toml": self.scenario_toml})
@@ -240,7 +272,8 @@ class McapLogger:
                 w.add_metadata("metrics", {"json": json.dumps(metrics, default=str)})
             except Exception as exc:  # metrics of a run that failed before its first point
                 w.add_metadata("metrics", {"error": str(exc)})
-            w.add_metadata("versions", {"python": platform.python_version(), **self.metadata})
+            w.add_metadata("versions", dict(self.metadata))
+            w.add_metadata("run", {**self.run_info, "wall_time_s": repr(result.wall_time), "status": result.status})
             for name, data in self.attachments.items():
                 w.add_attachment(create_time=0, log_time=0, name=name, data=data, media_type=(
                     "application/xml" if name.endswith(".urdf") else "application/toml"))

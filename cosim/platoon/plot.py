@@ -6,27 +6,13 @@
 
 from __future__ import annotations
 
-import json
-from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from mcap.reader import make_reader
 
 from ..errors import CosimError
-
-
-def read_topics(path: str | Path) -> tuple[dict[str, list[dict]], dict[str, dict[str, str]]]:
-    """JSON topics of a log as lists of decoded messages, and its metadata records."""
-    msgs: dict[str, list[dict]] = defaultdict(list)
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        for _, channel, message in reader.iter_messages():
-            if channel.message_encoding == "json":
-                msgs[channel.topic].append(json.loads(message.data))
-        f.seek(0)
-        meta = {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
-    return msgs, meta
+from .errors import LogError
+from .logread import read_log
 
 
 def plot_run(log: str | Path, out: str | Path) -> Path:
@@ -37,11 +23,11 @@ def plot_run(log: str | Path, out: str | Path) -> Path:
         import matplotlib.pyplot as plt
     except ImportError:
         raise CosimError("cosim plot needs matplotlib: pip install '.[plot]'") from None
-    msgs, meta = read_topics(log)
+    run = read_log(log)
+    msgs, metrics = run.messages, run.metrics
     n = sum(1 for t in msgs if t.endswith("/error"))
     if n == 0:
-        raise CosimError(f"{log}: no /uav<i>/error topics: not a platoon log")
-    metrics = json.loads(meta.get("metrics", {}).get("json", "{}") or "{}")
+        raise LogError(f"{log}: no /uav<i>/error topics: not a platoon log")
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     colors = plt.cm.viridis(np.linspace(0, 0.9, n))
     for ax, j, label in ((axes[0, 0], 0, "x"), (axes[0, 1], 1, "y"), (axes[1, 0], 2, "z")):

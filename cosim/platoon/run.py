@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import tomllib
 from dataclasses import dataclass
-from importlib.metadata import version
 from pathlib import Path
 
 from ..core.orchestrator import Orchestrator, RunResult
@@ -15,6 +14,7 @@ from .build import Backend, Platoon, build_platoon, describe, factory
 from .checks import check_scenario
 from .errors import ScenarioError
 from .monitor import Event, Monitor
+from .provenance import overrides_hash, run_info, versions
 from .scenario import Scenario
 
 
@@ -25,8 +25,10 @@ class RunOutput:
     log_path: Path | None
 
 
-def default_log_path(sc: Scenario, preset: str | None) -> Path:
-    return Path("runs") / f"{sc.run.name}-{preset or sc.preset}.mcap"
+def default_log_path(sc: Scenario, preset: str | None = None, overrides: list[str] | None = None) -> Path:
+    """``runs/<run.name>-<preset>[-<hash of the --set overrides>].mcap``."""
+    suffix = f"-{overrides_hash(overrides)}" if overrides else ""
+    return Path("runs") / f"{sc.run.name}-{preset or sc.preset}{suffix}.mcap"
 
 
 def with_run_options(sc: Scenario, preset: str | None = None, backend: str | None = None,
@@ -42,7 +44,7 @@ def with_run_options(sc: Scenario, preset: str | None = None, backend: str | Non
 
 def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
                  progress: bool = False, backend: str | None = None, master: str | None = None,
-                 check: bool = True) -> RunOutput:
+                 check: bool = True, argv: list[str] | None = None) -> RunOutput:
     """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only)."""
     sc = with_run_options(sc, preset, backend, master)
     if check:
@@ -50,11 +52,11 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
         if problems:
             raise ScenarioError("\n".join(problems))
     platoon = build_platoon(describe(sc), sc.run.backend)
-    return run_platoon(sc, platoon, log_path, progress)
+    return run_platoon(sc, platoon, log_path, progress, argv)
 
 
 def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = None,
-                progress: bool = False) -> RunOutput:
+                progress: bool = False, argv: list[str] | None = None) -> RunOutput:
     """Run an already built platoon (any backend) of scenario ``sc``."""
     desc = platoon.description
     params = sc.controller_params()
@@ -74,8 +76,7 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
         observers.append(McapLogger(
             log_path, platoon, monitor, every=sc.log.log_every, scene_every=sc.log.scene_every,
             safety_distance=sc.network.safety_distance, comm_range=sc.network.range, scenario_toml=sc.to_toml(),
-            attachments=attachments,
-            metadata={p: version(p) for p in ("uav-platoon-cosim", "pin", "numpy", "mcap")}))
+            attachments=attachments, metadata=versions(), run_info=run_info(argv)))
     if progress:
         observers.append(ProgressBar(sc.run.name))
     orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)

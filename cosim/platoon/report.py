@@ -1,0 +1,344 @@
+"""The paper's figures from a log alone, and runs side by side.
+
+``cosim report LOG.mcap -o DIR``: PNG figures (position and attitude errors in their funnels,
+control inputs, ``tau_hat`` against the true disturbance, ``|W_hat|`` and ``Gamma(t)`` with ``T``,
+neighbour distances against the safety distance and the range, the platoon's 3D and top-view
+paths) and ``index.html`` holding them and the metrics table. A log without some topics gets the
+figures it can and the page says what is missing.
+
+``cosim compare LOG... -o DIR``: the same quantities overlaid per run, and the paper-style table
+(one column per run) as Markdown and CSV.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CosimError
+from .logread import RunLog, read_log
+
+AXES = ("x", "y", "z", "phi", "theta", "psi")
+DPI = 100
+SIZE = (12.0, 7.5)  # inches: 1200 x 750 pixels at DPI
+
+
+def _plt():
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise CosimError("cosim report/compare need matplotlib: pip install '.[plot]'") from None
+    plt.rcParams.update({"font.size": 10, "axes.titlesize": 11, "axes.grid": True, "grid.alpha": 0.3})
+    return plt
+
+
+def _colors(plt, n: int):
+    return plt.cm.viridis(np.linspace(0, 0.9, max(n, 1)))
+
+
+def _mark_T(ax, T: float | None) -> None:
+    if T is not None:
+        ax.axvline(T, color="tab:red", lw=1.0, ls=":", label=f"T = {T:g} s")
+
+
+def _save(fig, out: Path, name: str) -> Path:
+    path = out / name
+    fig.savefig(path, dpi=DPI)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return path
+
+
+def _T(run: RunLog) -> float | None:
+    T = (run.metrics.get("platoon") or {}).get("T")
+    if T is None:
+        T = run.scenario_value("controller", "T")
+    return float(T) if T is not None else None
+
+
+# --- one run -----------------------------------------------------------------------------------------
+def _errors_figure(plt, run: RunLog, out: Path, axes: range, name: str, title: str) -> Path | None:
+    d = run.series("error", "delta")
+    lo, hi = run.series("error", "lower"), run.series("error", "upper")
+    if d is None or lo is None or hi is None:
+        return None
+    t, delta = d
+    fig, axs = plt.subplots(len(axes), 1, figsize=SIZE, sharex=True)
+    colors = _colors(plt, run.n)
+    for ax, j in zip(axs, axes):
+        ax.fill_between(t, lo[1][0, :, j], hi[1][0, :, j], color="0.85", label="enforced funnel")
+        for i in range(run.n):
+            ax.plot(t, delta[i, :, j], color=colors[i], lw=1.2, label=f"UAV {i + 1}")
+        _mark_T(ax, _T(run))
+        ax.set_ylabel(f"delta_{AXES[j]} [{'m' if j < 3 else 'rad'}]")
+    axs[0].legend(fontsize=8, ncol=min(run.n + 2, 8), loc="upper right")
+    axs[-1].set_xlabel("t [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, out, name)
+
+
+def _six(plt, title: str, ylabel: list[str]):
+    fig, axs = plt.subplots(2, 3, figsize=SIZE, sharex=True)
+    for ax, j in zip(axs.flat, range(6)):
+        ax.set_title(AXES[j])
+        ax.set_ylabel(ylabel[j])
+    for ax in axs[1]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(title)
+    return fig, axs
+
+
+def _control_figure(plt, run: RunLog, out: Path) -> Path | None:
+    s = run.series("control", "tau")
+    if s is None:
+        return None
+    t, tau = s
+    fig, axs = _six(plt, "Control inputs tau (generalized force)", ["N"] * 3 + ["N m"] * 3)
+    colors = _colors(plt, run.n)
+    for ax, j in zip(axs.flat, range(6)):
+        for i in range(run.n):
+            ax.plot(t, tau[i, :, j], color=colors[i], lw=1.0, label=f"UAV {i + 1}")
+        _mark_T(ax, _T(run))
+    axs[0, 0].legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out, "control_inputs.png")
+
+
+def _disturbance_figure(plt, run: RunLog, out: Path) -> Path | None:
+    s = run.series("control", "tau_hat")
+    if s is None:
+        return None
+    t, tau_hat = s
+    true = run.series("state", "tau_dist")
+    fig, axs = _six(plt, "Disturbance estimate tau_hat against the true disturbance tau_dist",
+                    ["N"] * 3 + ["N m"] * 3)
+    colors = _colors(plt, run.n)
+    for ax, j in zip(axs.flat, range(6)):
+        if true is not None:
+            ax.plot(true[0], true[1][0, :, j], "k--", lw=1.0, label="true tau_dist")
+        for i in range(run.n):
+            ax.plot(t, tau_hat[i, :, j], color=colors[i], lw=1.0, alpha=0.8, label=f"tau_hat UAV {i + 1}")
+    axs[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    return _save(fig, out, "disturbance.png")
+
+
+def _adaptation_figure(plt, run: RunLog, out: Path) -> Path | None:
+    w, g = run.series("control", "w_hat_norm"), run.series("control", "gamma")
+    if w is None or g is None:
+        return None
+    fig, (a, b) = plt.subplots(2, 1, figsize=SIZE, sharex=True)  # separate axes: |W_hat| ~ 1, Gamma ~ 100
+    colors = _colors(plt, run.n)
+    for i in range(run.n):
+        a.plot(w[0], w[1][i], color=colors[i], lw=1.0, label=f"UAV {i + 1}")
+    a.set_ylabel("|W_hat| (Frobenius)")
+    a.legend(fontsize=8)
+    b.plot(g[0], g[1][0], color="tab:red", lw=1.2, label="Gamma(t) (every UAV)")
+    _mark_T(b, _T(run))
+    b.set_ylabel("Gamma(t)")
+    b.set_xlabel("t [s]")
+    b.legend(fontsize=8)
+    fig.suptitle("RBF weights and the gain schedule")
+    fig.tight_layout()
+    return _save(fig, out, "adaptation.png")
+
+
+def _distance_figure(plt, run: RunLog, out: Path) -> Path | None:
+    links = run.links()
+    if links is None or run.n < 2:
+        return None
+    t, d = links
+    fig, ax = plt.subplots(figsize=SIZE)
+    colors = _colors(plt, run.n)
+    for i in range(1, run.n):
+        ax.plot(t, d[:, i], color=colors[i], lw=1.2, label=f"UAV {i} - UAV {i + 1}")
+    ka, kc = run.scenario_value("network", "safety_distance"), run.scenario_value("network", "range")
+    if ka is not None:
+        ax.axhline(ka, color="tab:red", ls="--", lw=1.0, label=f"safety distance kappa_a = {ka:g} m")
+    if kc is not None:
+        ax.axhline(kc, color="tab:orange", ls="--", lw=1.0, label=f"range kappa_c = {kc:g} m")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("neighbour distance [m]")
+    ax.set_yscale("log")  # distances are positive; both limits stay readable
+    ax.legend(fontsize=8)
+    ax.set_title("Neighbour distances against the safety distance and the communication range")
+    fig.tight_layout()
+    return _save(fig, out, "distances.png")
+
+
+def _paths_figure(plt, run: RunLog, out: Path) -> Path | None:
+    s = run.series("state", "eta")
+    if s is None:
+        return None
+    _, eta = s
+    fig = plt.figure(figsize=SIZE)
+    a3 = fig.add_subplot(1, 2, 1, projection="3d")
+    top = fig.add_subplot(1, 2, 2)
+    colors = _colors(plt, run.n)
+    for i in range(run.n):
+        x, y, z = eta[i, :, 0], eta[i, :, 1], eta[i, :, 2]
+        a3.plot(x, y, z, color=colors[i], lw=1.2, label=f"UAV {i + 1}")
+        a3.scatter([x[0]], [y[0]], [z[0]], color=colors[i], marker="o", s=15)
+        top.plot(x, y, color=colors[i], lw=1.2, label=f"UAV {i + 1}")
+        top.plot(x[0], y[0], "o", color=colors[i], ms=4)
+        top.plot(x[-1], y[-1], "s", color=colors[i], ms=5)
+    a3.set_xlabel("x [m]")
+    a3.set_ylabel("y [m]")
+    a3.set_zlabel("z [m]")
+    a3.set_title("3D paths (o: start)")
+    top.set_xlabel("x [m]")
+    top.set_ylabel("y [m]")
+    top.set_aspect("equal", adjustable="datalim")
+    top.set_title("top view (o: start, square: end)")
+    top.legend(fontsize=8)
+    fig.tight_layout()
+    return _save(fig, out, "paths.png")
+
+
+FIGURES = (
+    ("position_errors.png", "position errors delta_x, delta_y, delta_z in their funnels"),
+    ("attitude_errors.png", "attitude errors delta_phi, delta_theta, delta_psi in their funnels"),
+    ("control_inputs.png", "control inputs tau"),
+    ("disturbance.png", "tau_hat against the true disturbance"),
+    ("adaptation.png", "|W_hat| and Gamma(t) with T"),
+    ("distances.png", "neighbour distances against kappa_a and kappa_c"),
+    ("paths.png", "3D and top-view paths"),
+)
+
+
+def _fmt(x, spec: str = "{:.3g}") -> str:
+    return "-" if x is None else spec.format(x)
+
+
+def metrics_rows(m: dict) -> list[tuple[str, str]]:
+    """The paper-style metrics of one run, as (name, formatted value)."""
+    p = m.get("platoon") or {}
+    return [
+        ("status", str(m.get("status", "-"))),
+        ("|delta| at T", _fmt(p.get("delta_norm_at_T"), "{:.3e}")),
+        ("|delta| at the end", _fmt(p.get("delta_norm_end"), "{:.3e}")),
+        ("convergence time [s]", _fmt(p.get("converged_after_s"), "{:.3f}")),
+        ("max funnel ratio", _fmt(p.get("max_funnel_ratio"), "{:.3f}")),
+        ("max |tau - G| [N]", _fmt(p.get("max_abs_tau_minus_G"), "{:.2f}")),
+        ("min neighbour distance [m]", _fmt(p.get("min_neighbour_distance"), "{:.3f}")),
+        ("funnel breaches", _fmt(p.get("breach_events"), "{:d}")),
+    ]
+
+
+def _img(path: Path) -> str:
+    return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
+
+
+def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]:
+    """Figures and ``index.html`` of one run into ``out_dir``: ``(written files, missing topics)``."""
+    run = read_log(log)
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    made = {
+        "position_errors.png": _errors_figure(plt, run, out, range(0, 3), "position_errors.png",
+                                              "Position errors in their enforced funnels (-H lambda1 rho, lambda1 rho)"),
+        "attitude_errors.png": _errors_figure(plt, run, out, range(3, 6), "attitude_errors.png",
+                                              "Attitude errors in their enforced funnels"),
+        "control_inputs.png": _control_figure(plt, run, out),
+        "disturbance.png": _disturbance_figure(plt, run, out),
+        "adaptation.png": _adaptation_figure(plt, run, out),
+        "distances.png": _distance_figure(plt, run, out),
+        "paths.png": _paths_figure(plt, run, out),
+    }
+    written = [p for p in made.values() if p is not None]
+    missing = list(run.missing) + [f"figure {name} ({what})" for name, what in FIGURES if made[name] is None]
+    if not written and not run.metrics:
+        raise CosimError(f"{log}: no platoon topics and no metrics: nothing to report (missing: {', '.join(run.missing)})")
+    rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in metrics_rows(run.metrics))
+    figs = "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
+                   for (name, what) in FIGURES if (p := made[name]) is not None)
+    miss = ("<p><b>Missing from this log:</b> " + html.escape(", ".join(missing)) + "</p>") if missing else ""
+    title = f"{run.metrics.get('scenario', run.path.stem)} / {run.metrics.get('preset', '')}"
+    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"
+            "th,td{border:1px solid #ccc;padding:4px 10px;text-align:left}</style></head><body>"
+            f"<h1>{html.escape(title)}</h1><p>log: {html.escape(str(run.path))}</p><table>{rows}</table>"
+            f"{miss}{figs}</body></html>")
+    index = out / "index.html"
+    index.write_text(page, encoding="utf-8")
+    return written + [index], missing
+
+
+# --- several runs ------------------------------------------------------------------------------------
+def _labels(runs: list[RunLog]) -> list[str]:
+    labels = [r.label for r in runs]
+    return [lab if labels.count(lab) == 1 else r.path.stem for lab, r in zip(labels, runs)]
+
+
+def comparison_table(runs: list[RunLog]) -> tuple[list[str], list[list[str]]]:
+    """``(header, rows)``: one row per metric, one column per run."""
+    labels = _labels(runs)
+    cols = [metrics_rows(r.metrics) for r in runs]
+    header = ["metric"] + labels
+    return header, [[name] + [c[k][1] for c in cols] for k, (name, _) in enumerate(cols[0])]
+
+
+def compare(logs: list[str | Path], out_dir: str | Path) -> list[Path]:
+    """Overlaid figures and the comparison table of several runs into ``out_dir``."""
+    if len(logs) < 2:
+        raise CosimError("cosim compare needs at least two logs")
+    runs = [read_log(p) for p in logs]
+    plt = _plt()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    labels = _labels(runs)
+    colors = plt.cm.tab10(np.arange(len(runs)) % 10)
+    fig, axs = plt.subplots(2, 3, figsize=SIZE)
+    (a, b, c), (d, e, f) = axs
+    for run, lab, col in zip(runs, labels, colors):
+        err = run.series("error", "delta")
+        if err is not None:
+            t, delta = err
+            a.semilogy(t, np.linalg.norm(delta, axis=(0, 2)), color=col, lw=1.2, label=lab)
+            i = min(1, run.n - 1)  # the first follower
+            b.plot(t, delta[i, :, 0], color=col, lw=1.2, label=lab)
+            lo, hi = run.series("error", "lower"), run.series("error", "upper")
+            if lo is not None and hi is not None:
+                ratio = np.maximum(delta / hi[1], delta / lo[1]).max(axis=(0, 2))
+                c.plot(t, ratio, color=col, lw=1.2, label=lab)
+        ctl = run.series("control", "tau")
+        if ctl is not None:
+            d.plot(ctl[0], np.linalg.norm(ctl[1][min(1, run.n - 1)], axis=1), color=col, lw=1.0, label=lab)
+        g = run.series("control", "gamma")
+        if g is not None:
+            e.plot(g[0], g[1][0], color=col, lw=1.2, label=lab)
+        links = run.links()
+        if links is not None and run.n > 1:
+            f.plot(links[0], links[1][:, 1:].min(axis=1), color=col, lw=1.2, label=lab)
+    T = _T(runs[0])
+    for ax in axs.flat:
+        _mark_T(ax, T)
+        ax.set_xlabel("t [s]")
+    a.set_title("|delta| over the platoon [m, rad]")
+    b.set_title("delta_x of UAV 2 [m]")
+    c.set_title("max funnel ratio (< 1 inside)")
+    d.set_title("|tau| of UAV 2 [N, N m]")
+    e.set_title("Gamma(t)")
+    f.set_title("min neighbour distance [m]")
+    a.legend(fontsize=8)
+    fig.suptitle("Runs side by side: " + ", ".join(labels))
+    fig.tight_layout()
+    written = [_save(fig, out, "compare.png")]
+    header, rows = comparison_table(runs)
+    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+    (out / "compare.md").write_text("\n".join(md) + "\n")
+    with open(out / "compare.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return written + [out / "compare.md", out / "compare.csv"]
