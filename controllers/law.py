@@ -25,8 +25,9 @@ from .rbf import RBFNetwork
 
 class Dynamics(Protocol):
     def M(self, eta: np.ndarray) -> np.ndarray: ...
-    def C(self, eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray: ...
-    def G(self, eta: np.ndarray) -> np.ndarray: ...
+    def terms(self, eta: np.ndarray, eta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M (6, 6), C eta' (6,), G (6,))`` at the state: all the law needs of the model."""
+        ...
 
 
 class Measurement(NamedTuple):
@@ -101,12 +102,13 @@ def step(
     pred: Measurement,
     link_up: bool,
     M: np.ndarray,
-    C: np.ndarray,
+    C_eta_dot: np.ndarray,
     G: np.ndarray,
 ) -> tuple[State, np.ndarray, Diagnostics]:
     """One macro step of the law: ``(new_state, tau (6,), diagnostics)``.
 
-    ``M, C, G`` are the controller's nominal model at the own state ``own``.
+    ``M`` (6, 6), ``C_eta_dot = C(eta, eta') eta'`` and ``G`` (6,) are the controller's nominal model
+    at the own state ``own`` (the law never needs the matrix ``C`` alone).
     """
     p = law.p
     held = state.held
@@ -140,7 +142,6 @@ def step(
         a_ref = np.zeros(6)
     nu = law.mu * L - a_ref
     M_nu = M @ nu
-    C_eta_dot = C @ own.eta_dot
 
     # RBF estimate of the drag (eqs. 13-16)
     S = law.rbf(own.eta_dot)
@@ -226,8 +227,8 @@ class PlatoonController:
             own = Measurement(*(_check_vector(f"own.{n}", v) for n, v in zip(Measurement._fields, own)))
             pred = Measurement(*(_check_vector(f"pred.{n}", v) for n, v in zip(Measurement._fields, pred)))
         d = self.dynamics
-        M, C, G = d.M(own.eta), d.C(own.eta, own.eta_dot), d.G(own.eta)
-        new_state, tau, diag = step(self.law, self.state, t, self.h, own, pred, link_up, M, C, G)
+        M, C_eta_dot, G = d.terms(own.eta, own.eta_dot)
+        new_state, tau, diag = step(self.law, self.state, t, self.h, own, pred, link_up, M, C_eta_dot, G)
         if advance:
             self.state = new_state
         return tau, diag

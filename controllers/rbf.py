@@ -34,4 +34,8 @@ class RBFNetwork:
     def __call__(self, X: np.ndarray) -> np.ndarray:
         """``S(X)`` (m,) for ``X`` (d,)."""
         d = X - self.centres
-        return np.exp(-np.einsum("ij,ij->i", d, d) / (2.0 * self.widths * self.widths))
+        sq = d * d
+        acc = sq[:, 0]
+        for k in range(1, sq.shape[1]):  # summed axis by axis in order (as the compiled kernel does)
+            acc = acc + sq[:, k]
+        return np.exp(-acc / (2.0 * self.widths * self.widths))

@@ -76,6 +76,42 @@ class Component:
     def terminate(self) -> None:
         """Release resources (files, FMU instances)."""
 
+    # --- fast paths ------------------------------------------------------------------------------
+    def rebind(self) -> None:
+        """Called after the orchestrator replaced ``inputs``/``outputs`` arrays by views of its flat
+        exchange buffers (same values): refresh anything that cached the old arrays."""
+
+    def batch_key(self) -> object | None:
+        """Components of one class with equal non-None keys may be stepped together by
+        :meth:`make_batch` (same model and parameters but per-instance values). None: never."""
+        return None
+
+    @classmethod
+    def make_batch(cls, members: list["Component"], inputs: np.ndarray, outputs: np.ndarray) -> "Batch":
+        """A stepper for ``members`` (consecutive, one class, equal :meth:`batch_key`). ``inputs`` and
+        ``outputs`` are (n, k) views of the members' rows of the flat buffers (row ``i`` holds member
+        ``i``'s variables in declaration order). Default: step them one by one."""
+        return Batch(members)
+
     # --- helpers ----------------------------------------------------------------------------------
     def of(self, causality: Causality) -> list[Variable]:
         return [v for v in self.variables.values() if v.causality == causality]
+
+
+class Batch:
+    """Steps several components together. This default steps them one by one; a class's own batch
+    (plants, controllers) does it in one call with, per member, exactly the arithmetic of one."""
+
+    def __init__(self, members: list[Component]):
+        self.members = members
+
+    def setup(self, t0: float) -> None:
+        """Called after every member's ``setup``."""
+
+    def step(self, t: float, h: float) -> None:
+        for c in self.members:
+            self.current = c
+            c.do_step(t, h)
+        self.current = None
+
+    current: Component | None = None  # the member that failed, when known

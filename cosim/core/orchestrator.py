@@ -23,9 +23,10 @@ from typing import Literal, Protocol, Sequence
 
 import numpy as np
 
-from .component import Component
+from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, WiringError
-from .system import MASTERS, Master, System, copy_plan, validate
+from .system import MASTERS, Master, System, validate
+from .variables import vector_index
 
 
 @dataclass
@@ -66,7 +67,27 @@ def gauss_seidel_order(system: System) -> list[Component]:
     return [comps[n] for n in order] + [c for n, c in comps.items() if not c.sampled]
 
 
+def _layout(comps: list[Component], causality: str) -> dict[tuple[str, str], tuple[int, int]]:
+    """Offsets of every variable in one flat buffer: components in step order, variables in
+    declaration order, so consecutive components of one class have same-shaped rows."""
+    out, k = {}, 0
+    for c in comps:
+        for v in c.of(causality):  # type: ignore[arg-type]
+            out[(c.name, v.name)] = (k, k + v.size)
+            k += v.size
+    return out
+
+
 class Orchestrator:
+    """Steps a system on the grid ``t0 + k h`` with one of the masters.
+
+    Fast paths, none of which changes a number: every component's inputs and outputs become views of
+    two flat buffers, so each exchange (a Gauss-Seidel level, or the whole Jacobi step) is one
+    indexed copy; consecutive components of one class with equal :meth:`Component.batch_key` that do
+    not feed each other are stepped by one :class:`~cosim.core.component.Batch` (``batch=False``
+    steps every component on its own, for tests that hold the two equal).
+    """
+
     def __init__(
         self,
         system: System,
@@ -75,6 +96,7 @@ class Orchestrator:
         t_stop: float,
         master: Master = "gauss-seidel",
         observers: Sequence[Observer] = (),
+        batch: bool = True,
     ):
         if master not in MASTERS:
             raise RunConfigError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
@@ -90,16 +112,90 @@ class Orchestrator:
         self.n_steps = int(round(n))
         self.observers = list(observers)
         self.order = gauss_seidel_order(system)
-        plan = copy_plan(system)
-        self._incoming = {c.name: [(d, s) for dst, d, s in plan if dst == c.name] for c in self.order}
-        self._all = [(d, s) for _, d, s in plan]
+        self._bind_flat()
+        sampled = [c for c in self.order if c.sampled]
+        continuous = [c for c in self.order if not c.sampled]
+        self._sampled = self._groups(sampled, batch)
+        self._continuous = self._groups(continuous, batch)
+        self._plans = {id(g): self._plan(g.members) for g in self._sampled + self._continuous}
+        self._jacobi_plan = self._plan(self.order)
 
-    def _pull(self, comp: Component) -> None:
-        for d, s in self._incoming[comp.name]:
-            np.copyto(d, s)
+    # --- flat buffers and batches ---------------------------------------------------------------
+    def _bind_flat(self) -> None:
+        self._in_at = _layout(self.order, "input")
+        self._out_at = _layout(self.order, "output")
+        self.inbuf = np.zeros(max((b for _, b in self._in_at.values()), default=0))
+        self.outbuf = np.zeros(max((b for _, b in self._out_at.values()), default=0))
+        for c in self.order:
+            for name, arr in list(c.inputs.items()):
+                a, b = self._in_at[(c.name, name)]
+                self.inbuf[a:b] = arr
+                c.inputs[name] = self.inbuf[a:b]
+            for name, arr in list(c.outputs.items()):
+                a, b = self._out_at[(c.name, name)]
+                self.outbuf[a:b] = arr
+                c.outputs[name] = self.outbuf[a:b]
+            c.rebind()
+
+    def _rows(self, members: list[Component], causality: str, buf: np.ndarray) -> np.ndarray:
+        at = self._in_at if causality == "input" else self._out_at
+        names = [v.name for v in members[0].of(causality)]  # type: ignore[arg-type]
+        if not names:
+            return np.zeros((len(members), 0))
+        a, b = at[(members[0].name, names[0])][0], at[(members[-1].name, names[-1])][1]
+        return buf[a:b].reshape(len(members), -1)
+
+    def _groups(self, comps: list[Component], batch: bool) -> list[Batch]:
+        groups: list[list[Component]] = []
+        for c in comps:
+            g = groups[-1] if groups else None
+            key = c.batch_key() if batch else None
+            if (g is not None and key is not None and type(g[0]) is type(c) and g[0].batch_key() == key
+                    and not self._feeds(g, c)):
+                g.append(c)
+            else:
+                groups.append([c])
+        out = []
+        for g in groups:
+            if len(g) == 1 or g[0].batch_key() is None or not batch:
+                out.append(_Single(g[0]))
+            else:
+                out.append(type(g[0]).make_batch(g, self._rows(g, "input", self.inbuf),
+                                                 self._rows(g, "output", self.outbuf)))
+        return out
+
+    def _feeds(self, group: list[Component], c: Component) -> bool:
+        names = {m.name for m in group}
+        return any((con.src in names and con.dst == c.name) or (con.src == c.name and con.dst in names)
+                   for con in self.system.connections)
+
+    @staticmethod
+    def _range(at: dict[tuple[str, str], tuple[int, int]], comp: str, var: str) -> range:
+        """Flat-buffer indices of ``comp.var``: a whole vector (``eta``) or one entry (``eta[3]``)."""
+        if (comp, var) in at:
+            return range(*at[(comp, var)])
+        base, idx = vector_index(var)
+        a, _ = at[(comp, base)]
+        return range(a + idx, a + idx + 1)
+
+    def _plan(self, members: list[Component]) -> tuple[np.ndarray, np.ndarray]:
+        """``(dst, src)`` indices into the flat buffers of every scalar connected into ``members``."""
+        names = {m.name for m in members}
+        dst: list[int] = []
+        src: list[int] = []
+        for con in self.system.connections:
+            if con.dst in names:
+                dst.extend(self._range(self._in_at, con.dst, con.dst_var))
+                src.extend(self._range(self._out_at, con.src, con.src_var))
+        return np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)
+
+    def _pull(self, group: Batch) -> None:
+        dst, src = self._plans[id(group)]
+        if dst.size:
+            self.inbuf[dst] = self.outbuf[src]
 
     def _outputs(self) -> np.ndarray:
-        return np.concatenate([a for c in self.order for a in c.outputs.values()] or [np.zeros(0)])
+        return self.outbuf.copy()
 
     def _initial_exchange(self, t0: float) -> None:
         """FMI initialization mode: pull inputs and ``initialize`` in data-flow order, repeated until no
@@ -107,9 +203,12 @@ class Orchestrator:
         follower's first command sees its predecessor's acceleration under the predecessor's first
         command rather than free fall."""
         before = self._outputs()
+        singles = {c.name: _Single(c) for c in self.order}
+        for g in singles.values():
+            self._plans[id(g)] = self._plan(g.members)
         for _ in range(len(self.order) + 1):
             for c in self.order:
-                self._pull(c)
+                self._pull(singles[c.name])
                 c.initialize(t0)
             after = self._outputs()
             if np.array_equal(after, before):
@@ -120,11 +219,11 @@ class Orchestrator:
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
         h, t0, N = self.h, self.t0, self.n_steps
-        sampled = [c for c in self.order if c.sampled]
-        continuous = [c for c in self.order if not c.sampled]
+        sampled, continuous = self._sampled, self._continuous
         jacobi = self.master == "jacobi"
+        jd, js = self._jacobi_plan
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
-        k, t, current = 0, t0, None
+        k, t, current, group = 0, t0, None, None
         status: str = "ok"
         failure = None
         try:
@@ -132,31 +231,35 @@ class Orchestrator:
                 o.start(self.system, t0, h, N)
             for current in self.order:
                 current.setup(t0)
+            current = None
+            for g in sampled + continuous:
+                g.setup(t0)
             self._initial_exchange(t0)
             current = None
             for k in range(N):
                 t = t0 + k * h
                 if jacobi:
-                    for d, s in self._all:
-                        np.copyto(d, s)
-                for current in sampled:
+                    self.inbuf[jd] = self.outbuf[js]
+                for group in sampled:
                     if not jacobi:
-                        self._pull(current)
-                    current.do_step(t, h)
-                current = None
+                        self._pull(group)
+                    group.step(t, h)
+                group = None
                 for o, every in watchers:
                     if k % every == 0:
                         o.observe(k, t, self.system)
-                for current in continuous:
+                for group in continuous:
                     if not jacobi:
-                        self._pull(current)
-                    current.do_step(t, h)
-                current = None
+                        self._pull(group)
+                    group.step(t, h)
+                group = None
             k, t = N, t0 + N * h
         except KeyboardInterrupt:
             status = "interrupted"
         except Exception as exc:  # any component error ends the run cleanly
             status = "failed"
+            if group is not None:
+                current = group.current or (group.members[0] if len(group.members) == 1 else None)
             name = current.name if current is not None else "orchestrator"
             failure = exc if isinstance(exc, ComponentFailure) else ComponentFailure(
                 name, t, f"{type(exc).__name__}: {exc}", k)
@@ -174,3 +277,18 @@ class Orchestrator:
                 except Exception:
                     pass
         return result
+
+
+class _Single(Batch):
+    """One component stepped on its own."""
+
+    def __init__(self, c: Component):
+        super().__init__([c])
+        self._c = c
+
+    def step(self, t: float, h: float) -> None:
+        self._c.do_step(t, h)
+
+    @property
+    def current(self) -> Component:  # type: ignore[override]
+        return self._c

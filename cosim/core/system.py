@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Callable, Literal, Mapping
 
-import numpy as np
 
 from .component import Component
 from .errors import WiringError
@@ -153,24 +152,6 @@ def validate(system: System) -> list[str]:
             problems.append(f"input {con.dst}.{con.dst_var} is driven twice: by {clash} and by {con}")
         driven[key] = con
     return problems
-
-
-def copy_plan(system: System) -> list[tuple[str, np.ndarray, np.ndarray]]:
-    """``(dst_component, dst_view, src_view)`` triples: ``np.copyto(dst_view, src_view)`` moves one connection.
-
-    Views are made once here, so the per-step exchange allocates nothing.
-    """
-    plan = []
-    for con in system.connections:
-        r_src = _resolve(system, con.src, con.src_var, "output")
-        r_dst = _resolve(system, con.dst, con.dst_var, "input")
-        if isinstance(r_src, str) or isinstance(r_dst, str):
-            raise WiringError(f"connection {con}: {r_src if isinstance(r_src, str) else r_dst}")
-        (sc, sv, si), (dc, dv, di) = r_src, r_dst
-        src = sc.outputs[sv.name] if si is None else sc.outputs[sv.name][si : si + 1]
-        dst = dc.inputs[dv.name] if di is None else dc.inputs[dv.name][di : di + 1]
-        plan.append((con.dst, dst, src))
-    return plan
 
 
 def group_connections(scalar: list[Connection], sizes: Mapping[tuple[str, str], int]) -> list[Connection]:

@@ -193,3 +193,22 @@ def resolve_parameters(params: Iterable[Param], given: Mapping[str, Any], where:
     if unknown:
         raise ParameterError(f"{where}unknown parameter(s) {unknown}; known: {', '.join(decl)}")
     return {name: (p.check(given[name], where) if name in given else p.default) for name, p in decl.items()}
+
+
+def stacked(arrays: list[np.ndarray]) -> np.ndarray | None:
+    """A (len, size) view of equally spaced, equally sized 1-D arrays of one buffer (the flat
+    exchange buffers make a platoon's per-UAV outputs such rows), or None if they are not."""
+    if not arrays:
+        return None
+    a0 = arrays[0]
+    size = a0.shape[0]
+    if any(a.ndim != 1 or a.shape[0] != size or a.base is None or a.base is not a0.base for a in arrays):
+        return None
+    if any(a.strides[0] != a0.itemsize for a in arrays):
+        return None
+    addr = [a.__array_interface__["data"][0] for a in arrays]
+    step = addr[1] - addr[0] if len(addr) > 1 else size * a0.itemsize
+    if step <= 0 or any(b - a != step for a, b in zip(addr, addr[1:])):
+        return None
+    return np.lib.stride_tricks.as_strided(a0, shape=(len(arrays), size), strides=(step, a0.itemsize),
+                                           writeable=False)

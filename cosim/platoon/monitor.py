@@ -19,6 +19,7 @@ from controllers.params import ControllerParams, per_axis
 
 from ..core.orchestrator import RunResult
 from ..core.system import System
+from ..core.variables import stacked
 from .build import Platoon
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -53,6 +54,22 @@ class Monitor:
         net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, n + 1)]
+        # (n, size) readers: a view of the flat exchange buffer when the rows are evenly spaced
+        # there (a batched platoon), else a copy per point
+        self._read = {}
+        for key, rows in (("delta", [o["delta"] for o in self._ctrl]), ("s", [o["s"] for o in self._ctrl]),
+                          ("breach", [o["breach"] for o in self._ctrl]), ("tau", [o["tau"] for o in self._ctrl]),
+                          ("eta", [o["eta"] for o in self._plant]), ("dist", self._dist), ("up", self._up),
+                          ("sat", [o["saturated"] for o in self._plant])):
+            self._read[key] = _reader(rows)
+        # the controllers' G is the plants' G when their nominal model is the plants' true model
+        desc = self.platoon.description
+        same = all("G" in o for o in self._ctrl) and all(
+            desc.component(f"plant_{i}").parameters.get("vehicle") == desc.component(f"controller_{i}").parameters.get("vehicle")
+            and desc.component(f"plant_{i}").parameters.get("mass_scale")
+            == desc.component(f"controller_{i}").parameters.get("nominal_mass_scale") for i in range(1, n + 1)) \
+            if all(s.kind != "fmu" for s in desc.components if s.name.startswith(("plant_", "controller_"))) else False
+        self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
         self.t0, self.h = t0, h
         self.H = per_axis(self.params.H, "H")
         self.T = self.params.T
@@ -82,10 +99,11 @@ class Monitor:
         self.points = 0
 
     def observe(self, k: int, t: float, system: System) -> None:
-        delta = np.array([o["delta"] for o in self._ctrl])  # (n, 6)
-        s = np.array([o["s"] for o in self._ctrl])
-        breach = np.array([o["breach"] for o in self._ctrl]) > 0.5
-        tau = np.array([o["tau"] for o in self._ctrl])
+        r = self._read
+        delta = r["delta"]()  # (n, 6)
+        s = r["s"]()
+        breach = r["breach"]() > 0.5
+        tau = r["tau"]()
         np.maximum(self.max_ratio, np.maximum(s, -s / self.H), out=self.max_ratio)
         self.breach_steps += breach
         rising = breach & ~self._breach_prev
@@ -98,7 +116,7 @@ class Monitor:
         self._breach_prev = breach
         if k == self.k_T:
             self.delta_T = delta.copy()
-        self.delta_end = delta
+        self.delta_end = delta.copy()
         outside = np.abs(delta) >= self.bound_T
         self.last_outside[outside] = t
         if self.converged_at is None and t >= self.t0 and not outside.any():
@@ -106,16 +124,17 @@ class Monitor:
             self.events.append(Event(t, "INFO", "convergence",
                                      f"every |delta| is inside lambda1 rho(T) = {np.round(self.bound_T, 4).tolist()}"))
         np.maximum(self.max_tau, np.abs(tau), out=self.max_tau)
-        G = np.array([d.G(o["eta"]) for d, o in zip(self.dynamics, self._plant)])
+        if r["G"] is not None:
+            G = r["G"]()
+        else:
+            G = np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
         np.maximum(self.max_tau_G, np.abs(tau - G), out=self.max_tau_G)
-        dist = np.array([d[0] for d in self._dist])
-        up = np.array([u[0] for u in self._up]) > 0.5
+        dist = r["dist"]()[:, 0]
+        up = r["up"]()[:, 0] > 0.5
         np.minimum(self.min_dist, dist, out=self.min_dist)
         np.maximum(self.max_dist, dist, out=self.max_dist)
         self.link_down_time += self.h * ~up
-        for i, sat in enumerate(self._sat):
-            if sat[0] > 0.5:
-                self.saturated_time[i] += self.h
+        self.saturated_time += self.h * (r["sat"]()[:, 0] > 0.5)
         for i in np.nonzero(up != self._up_prev)[0]:
             self.events.append(Event(t, "WARNING" if not up[i] else "INFO", "link_up" if up[i] else "link_down",
                                      f"UAV {i + 1}: link to its predecessor {'up' if up[i] else 'down'} "
@@ -196,6 +215,15 @@ class Monitor:
             "platoon": platoon,
             "per_uav": per_uav,
         })
+
+
+def _reader(rows: list[np.ndarray]):
+    """A function returning the rows as one (n, size) array: a view if they are evenly spaced in one
+    buffer (read-only, valid at the time of the call), else a new array each call."""
+    view = stacked(rows)
+    if view is not None:
+        return lambda: view
+    return lambda: np.array(rows)
 
 
 def _finite_or_none(x):

@@ -28,6 +28,8 @@ from .urdf import Airframe, load_airframe, rpy_matrix
 #: eta index -> Pinocchio q index (and back: the permutation is its own inverse).
 PERM = np.array([0, 1, 2, 5, 4, 3])
 _PERM_2D = np.ix_(PERM, PERM)
+#: flat indices into Pinocchio's upper-triangular ``data.M`` of the full, permuted ``M(eta)``
+_SYM_PERM = np.array([[min(PERM[r], PERM[c]) * 6 + max(PERM[r], PERM[c]) for c in range(6)] for r in range(6)])
 
 
 @dataclass(frozen=True)
@@ -124,6 +126,18 @@ class VehicleDynamics:
     def G(self, eta: np.ndarray) -> np.ndarray:
         """Generalized gravity ``G(eta)``, (6,) -> (6,)."""
         return pin.computeGeneralizedGravity(self.model, self.data, eta[PERM])[PERM]
+
+    def terms(self, eta: np.ndarray, eta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, C eta', G)`` in one Pinocchio call (``computeAllTerms``), eta order: (6, 6), (6,), (6,).
+
+        What the control law needs; about 2x cheaper than ``M``, ``C`` and ``G`` separately, and equal
+        to ``M``, ``C @ eta'``, ``G`` to about 1e-14 (not bit for bit: other arithmetic).
+        """
+        m, d = self.model, self.data
+        pin.computeAllTerms(m, d, eta[PERM], eta_dot[PERM])
+        g = d.g
+        # Pinocchio fills the upper triangle of data.M: mirror and permute in one gather
+        return d.M.ravel().take(_SYM_PERM), (d.nle - g)[PERM], g[PERM]
 
     def nonlinear_effects(self, eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
         """``C(eta, eta') eta' + G(eta)`` via ``rnea(q, v, 0)``, (6,), (6,) -> (6,)."""

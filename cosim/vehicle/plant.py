@@ -4,6 +4,12 @@
 
 The state is kept in Pinocchio's joint order (``q = eta[PERM]``) so that each RK4 stage is one
 ``aba`` call with no reordering; the API speaks eta order.
+
+:class:`RigidBodyPlant` is the readable reference for one body. :class:`PlantBatch` integrates
+``n`` bodies of one model together, each RK4 stage one ``pin.abaInParallel`` call, and is bit-for-bit
+the same: both use ABA in Pinocchio's WORLD convention (the one ``abaInParallel`` implements; the
+bindings' default LOCAL convention differs from it by about 2e-12), and every other operation is
+element-wise, so a column of the batch sees exactly the arithmetic of one reference body.
 """
 
 from __future__ import annotations
@@ -13,6 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
+from numba import njit
 
 from .dynamics import PERM, VehicleDynamics
 
@@ -88,7 +95,7 @@ class RigidBodyPlant:
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         d_q = _paper_disturbance_q(t, self.params.disturbance_scale) if self.params.disturbance_scale else 0.0
         f = self.tau_q - drag(v, self._D_lin, self._D_quad) - d_q - self.extra_q
-        return pin.aba(self._model, self._data, q, v, f)
+        return pin.aba(self._model, self._data, q, v, f, pin.Convention.WORLD)
 
     def update_acceleration(self, t: float) -> None:
         """Recompute ``eta''`` at ``t`` for the current state and held inputs."""
@@ -130,3 +137,102 @@ class RigidBodyPlant:
     @property
     def eta_ddot(self) -> np.ndarray:
         return self.a[PERM]
+
+
+@njit(cache=True)
+def _forces(tau, v, D_lin, D_quad, dist, extra, out):  # pragma: no cover (compiled)
+    """``out = tau - drag(v) - dist - extra``, (6, n), in the reference's operation order."""
+    for j in range(v.shape[1]):
+        for r in range(6):
+            x = v[r, j]
+            out[r, j] = tau[r, j] - (D_lin[r, j] * x + D_quad[r, j] * abs(x) * x) - dist[r, j] - extra[r, j]
+
+
+@njit(cache=True)
+def _half(q, v, dq, dv, c, q_out, v_out):  # pragma: no cover (compiled)
+    """``q_out = q + c dq``, ``v_out = v + c dv`` (an RK4 stage point; ``c`` is ``0.5 dt`` or ``dt``)."""
+    for j in range(q.shape[1]):
+        for r in range(6):
+            q_out[r, j] = q[r, j] + c * dq[r, j]
+            v_out[r, j] = v[r, j] + c * dv[r, j]
+
+
+@njit(cache=True)
+def _combine(q, v, v2, v3, v4, a1, a2, a3, a4, c, q_out, v_out):  # pragma: no cover (compiled)
+    """``q + c (v + 2 v2 + 2 v3 + v4)``, ``v + c (a1 + 2 a2 + 2 a3 + a4)`` with ``c = dt / 6``."""
+    for j in range(q.shape[1]):
+        for r in range(6):
+            q_out[r, j] = q[r, j] + c * (v[r, j] + 2.0 * v2[r, j] + 2.0 * v3[r, j] + v4[r, j])
+            v_out[r, j] = v[r, j] + c * (a1[r, j] + 2.0 * a2[r, j] + 2.0 * a3[r, j] + a4[r, j])
+
+
+class PlantBatch:
+    """``n`` bodies of one vehicle model under held inputs, integrated together (RK4, ``substeps``).
+
+    State and inputs are (6, n) Fortran-ordered arrays in Pinocchio's order (column ``i`` is body
+    ``i``), the layout ``pin.abaInParallel`` takes; the element-wise RK4 arithmetic is compiled
+    (numba, in the reference's operation order, no fast-math). Per-body parameters (drag,
+    disturbance scale) are columns; the model is shared. Bit-identical to ``n``
+    :class:`RigidBodyPlant` s (tests/test_fast_paths.py).
+    """
+
+    def __init__(self, dynamics: VehicleDynamics, params: list[PlantParams], eta0: np.ndarray, eta_dot0: np.ndarray,
+                 t0: float = 0.0):
+        n = len(params)
+        if len({p.substeps for p in params}) != 1:
+            raise ValueError("a plant batch needs one substeps value for all its bodies")
+        self.n, self.substeps = n, params[0].substeps
+        self._pool = pin.ModelPool(dynamics.model, 1)
+
+        def F(a) -> np.ndarray:
+            return np.asfortranarray(a, dtype=float)
+
+        self.D_lin = F(np.array([np.asarray(p.D_lin, float)[PERM] for p in params]).T)
+        self.D_quad = F(np.array([np.asarray(p.D_quad, float)[PERM] for p in params]).T)
+        self.scale = np.array([p.disturbance_scale for p in params])
+        self._off = self.scale == 0.0  # the reference adds no disturbance at all for these
+        self.q = F(np.asarray(eta0, float)[:, PERM].T)  # (6, n)
+        self.v = F(np.asarray(eta_dot0, float)[:, PERM].T)
+        self.tau_q = F(np.zeros((6, n)))
+        self.extra_q = F(np.zeros((6, n)))
+        self.a = F(np.zeros((6, n)))
+        self._f = F(np.zeros((6, n)))
+        self._dist = F(np.zeros((6, n)))
+        self._work = [F(np.zeros((6, n))) for _ in range(10)]
+        self.update_acceleration(t0)
+
+    def _disturbance_q(self, t: float) -> np.ndarray:
+        """(6, n): each body's ``tau_dist(t)`` in q order. ``paper_disturbance(t, s)`` is ``s * base``
+        element by element, so ``base * s`` per column gives the reference's numbers exactly."""
+        d = self._dist
+        np.multiply(_paper_disturbance_q(t, 1.0)[:, None], self.scale[None, :], out=d)
+        d[:, self._off] = 0.0
+        return d
+
+    def _accel(self, t: float, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
+        _forces(self.tau_q, v, self.D_lin, self.D_quad, self._disturbance_q(t), self.extra_q, self._f)
+        pin.abaInParallel(1, self._pool, q, v, self._f, out)
+
+    def update_acceleration(self, t: float) -> None:
+        self._accel(t, self.q, self.v, self.a)
+
+    def step(self, t: float, h: float) -> None:
+        """Advance every body over ``[t, t + h]``: the reference's RK4, column by column."""
+        n = self.substeps
+        dt = h / n
+        a1, a2, a3, a4, q2, v2, q3, v3, q4, v4 = self._work
+        q, v = self.q, self.v
+        for k in range(n):
+            tk = t + k * dt
+            self._accel(tk, q, v, a1)
+            _half(q, v, v, a1, 0.5 * dt, q2, v2)
+            self._accel(tk + 0.5 * dt, q2, v2, a2)
+            _half(q, v, v2, a2, 0.5 * dt, q3, v3)
+            self._accel(tk + 0.5 * dt, q3, v3, a3)
+            _half(q, v, v3, a3, dt, q4, v4)
+            self._accel(tk + dt, q4, v4, a4)
+            q_new, v_new = np.empty_like(q, order="F"), np.empty_like(v, order="F")
+            _combine(q, v, v2, v3, v4, a1, a2, a3, a4, dt / 6.0, q_new, v_new)
+            q, v = q_new, v_new
+        self.q, self.v = q, v
+        self.update_acceleration(t + h)

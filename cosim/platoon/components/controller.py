@@ -13,10 +13,11 @@ from typing import Any, Mapping
 import numpy as np
 
 import controllers as ctl
-from controllers.law import Measurement
+from controllers.gains import gamma
+from controllers.kernel import LawBatch
 from controllers.params import PRESETS, ControllerParams
 
-from ...core.component import Component
+from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
@@ -100,6 +101,7 @@ class ControllerComponent(Component):
         vs.append(Variable("w_hat_norm", "output", 1, "", "Frobenius norm of W_hat"))
         vs.append(Variable("breach", "output", 6, "", "s outside (-H, 1) on this axis", boolean=True))
         vs.append(Variable("held", "output", 1, "", "predecessor sample held (link down)", boolean=True))
+        vs.append(Variable("G", "output", 6, ETA_UNITS["tau"], "gravity term G(eta) of the nominal model"))
         return vs
 
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
@@ -107,31 +109,76 @@ class ControllerComponent(Component):
         p = self.p = self.resolve(parameters, f"{name}: ")
         self.params_law = controller_params(p)
         self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["nominal_mass_scale"]))
+        # the reference (controllers.law.step) checks the gains and resolves the law; the run uses its
+        # compiled batch form (controllers.kernel), alone or with the platoon's other controllers
         self.controller = ctl.PlatoonController(self.params_law, self.dynamics, p["h"], np.array(p["offset"]))
-        i = self.inputs
-        self._own = Measurement(i["eta"], i["eta_dot"], i["eta_ddot"])
-        self._pred = Measurement(i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"])
+        self.law = LawBatch(self.controller.law, p["h"], np.array(p["offset"])[None, :])
+
+    def batch_key(self) -> object | None:
+        """Controllers with one law (parameters, nominal model, step) batch; offsets are per UAV."""
+        p = self.p
+        return (self.params_law, str(vehicle_path(p["vehicle"]).resolve()), p["nominal_mass_scale"], p["h"])
+
+    @classmethod
+    def make_batch(cls, members, inputs, outputs):
+        return ControllerGroup(members, inputs, outputs)
 
     def setup(self, start_time: float) -> None:
-        self.controller.reset()
+        self.law.reset()
 
     def _evaluate(self, t: float, advance: bool) -> None:
-        # the inputs are checked by the orchestrator's wiring; step() copies what it keeps (the held sample)
-        tau, d = self.controller.step(t, self._own, self._pred, bool(self.inputs["link_up"][0] > 0.5),
-                                      validate=False, advance=advance)
-        if not np.isfinite(tau).all():
-            raise FloatingPointError(f"command tau is not finite: {tau.tolist()}")
-        o = self.outputs
-        o["tau"][:] = tau
-        for n, _, _ in DIAGNOSTICS:
-            o[n][:] = getattr(d, n)
-        o["gamma"][0] = d.Gamma
-        o["w_hat_norm"][0] = d.W_hat_norm
-        o["breach"][:] = d.breach
-        o["held"][0] = 1.0 if d.held else 0.0
+        i = self.inputs
+        own = np.array([[i["eta"], i["eta_dot"], i["eta_ddot"]]])
+        pred = np.array([[i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"]]])
+        evaluate(self.law, [self], t, own, pred, i["link_up"][None, :] > 0.5,
+                 {k: v[None, :] for k, v in self.outputs.items()}, advance)
 
     def initialize(self, t0: float) -> None:
         self._evaluate(t0, advance=False)
 
     def do_step(self, t: float, h: float) -> None:
         self._evaluate(t, advance=True)
+
+
+def evaluate(law: LawBatch, members: list[ControllerComponent], t: float, own: np.ndarray, pred: np.ndarray,
+             link_up: np.ndarray, out: dict[str, np.ndarray], advance: bool) -> None:
+    """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows."""
+    n = len(members)
+    M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+    dyn = members[0].dynamics  # one nominal model per batch (batch_key)
+    for k, c in enumerate(members):
+        M[k], C_eta_dot[k], G[k] = (c.dynamics if c.dynamics is not dyn else dyn).terms(own[k, 0], own[k, 1])
+    law.step(t, own, pred, link_up[:, 0] if link_up.ndim == 2 else link_up, M, C_eta_dot, G, out, advance)
+    out["gamma"][:] = gamma(t, law.law.p, law.law.gains.Gamma_max)
+    out["G"][:] = G
+    finite = np.isfinite(out["tau"]).all(axis=1)
+    if not finite.all():
+        k = int(np.argmin(finite))
+        exc = FloatingPointError(f"command tau is not finite: {out['tau'][k].tolist()}")
+        exc.failed_member = members[k]  # type: ignore[attr-defined]
+        raise exc
+
+
+class ControllerGroup(Batch):
+    """Controllers of one law stepped by one compiled call (:class:`controllers.kernel.LawBatch`)."""
+
+    def __init__(self, members: list[ControllerComponent], inputs: np.ndarray, outputs: np.ndarray):
+        super().__init__(members)
+        # input rows: eta, pred_eta, eta_dot, pred_eta_dot, eta_ddot, pred_eta_ddot (6 each), link_up
+        q = inputs[:, :36].reshape(len(members), 3, 2, 6)
+        self.own, self.pred, self.link_up = q[:, :, 0, :], q[:, :, 1, :], inputs[:, 36]
+        self.out, k = {}, 0
+        for v in members[0].of("output"):
+            self.out[v.name] = outputs[:, k:k + v.size]
+            k += v.size
+        self.law = LawBatch(members[0].controller.law, members[0].p["h"], np.array([c.p["offset"] for c in members]))
+
+    def setup(self, t0: float) -> None:
+        self.law.reset()
+
+    def step(self, t: float, h: float) -> None:
+        try:
+            evaluate(self.law, self.members, t, self.own, self.pred, self.link_up > 0.5, self.out, True)
+        except Exception as exc:
+            self.current = getattr(exc, "failed_member", None)
+            raise

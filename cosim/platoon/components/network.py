@@ -7,7 +7,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ...core.component import Component
-from ...core.variables import Param, Variable
+from ...core.variables import Param, Variable, stacked
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")
@@ -54,45 +54,64 @@ class NetworkComponent(Component):
         self.p = self.resolve(parameters, f"{name}: ")
         self.n = n
         self.range = self.p["range"]
-        self._x = [self.inputs[f"eta_{i}"] for i in range(n + 1)]
-        self._sample = [[self.inputs[f"{q}_{i}"] for q in QUANTITIES] for i in range(n + 1)]
-        self._out = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
-        self._up = [self.outputs[f"link_up_{i}"] for i in range(1, n + 1)]
-        self._dist = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
+        self.rebind()
+
+    def rebind(self) -> None:
+        n = self.n
+        ins = [self.inputs[f"{q}_{i}"] for i in range(n + 1) for q in QUANTITIES]
+        view = stacked(ins)  # the flat exchange buffer holds them as one block
+        self._snap_view = None if view is None else view.reshape(n + 1, 3, 6)
+        self._ins = ins
+        self._pred = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
+        self._up = np.zeros(n)
+        self._dist = np.zeros(n)
+        self._up_out = [self.outputs[f"link_up_{i}"] for i in range(1, n + 1)]
+        self._dist_out = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
         self._buffer: list[np.ndarray] = []
 
     def _snapshot(self) -> np.ndarray:
-        """All inputs at this point, (n + 1, 3, 6)."""
-        return np.array(self._sample)
+        """All inputs at this point, (n + 1, 3, 6): eta, eta', eta'' of the reference and each UAV."""
+        if self._snap_view is not None:
+            return self._snap_view.copy()
+        return np.array(self._ins).reshape(self.n + 1, 3, 6)
+
+    @staticmethod
+    def _neighbour_distances(eta: np.ndarray) -> np.ndarray:
+        """(n,): distance of UAV i to its predecessor (i = 1: to the reference), from eta (n + 1, 6)."""
+        d = eta[1:, :3] - eta[:-1, :3]
+        return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
 
     def _deliver(self, snap: np.ndarray, lost: np.ndarray | None) -> None:
         """Write outputs from the delivered snapshot; distances are measured at sending time."""
-        for i in range(1, self.n + 1):
-            d = float(np.linalg.norm(snap[i, 0, :3] - snap[i - 1, 0, :3]))
-            up = i == 1 or (d <= self.range and (lost is None or not lost[i - 1]))
-            self._up[i - 1][0] = 1.0 if up else 0.0
-            if up:
-                out = self._out[i - 1]
-                out[0][:], out[1][:], out[2][:] = snap[i - 1, 0], snap[i - 1, 1], snap[i - 1, 2]
+        d = self._neighbour_distances(snap[:, 0])
+        up = d <= self.range
+        if lost is not None:
+            up &= ~lost
+        up[0] = True  # UAV 1 follows the reference itself: that link never drops
+        for i in np.flatnonzero(up):
+            out = self._pred[i]
+            out[0][:], out[1][:], out[2][:] = snap[i, 0], snap[i, 1], snap[i, 2]
+        for u, v in zip(self._up_out, up):
+            u[0] = 1.0 if v else 0.0
 
-    def _distances(self) -> None:
-        x = self._x
-        for i in range(1, self.n + 1):
-            self._dist[i - 1][0] = float(np.linalg.norm(x[i][:3] - x[i - 1][:3]))
+    def _distances(self, snap: np.ndarray) -> None:
+        for o, v in zip(self._dist_out, self._neighbour_distances(snap[:, 0])):
+            o[0] = v
 
     def initialize(self, t0: float) -> None:
         snap = self._snapshot()
         self._buffer = [snap] * self.p["latency_steps"]  # after each append, [0] is k - latency
-        self._distances()
+        self._distances(snap)
         self._deliver(snap, None)
 
     def do_step(self, t: float, h: float) -> None:
-        self._buffer.append(self._snapshot())
+        now = self._snapshot()
+        self._buffer.append(now)
         snap = self._buffer.pop(0)
         loss = self.p["loss_probability"]
         lost = self._rng.random(self.n) < loss if loss else None
-        self._distances()
+        self._distances(now)
         self._deliver(snap, lost)

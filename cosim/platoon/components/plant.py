@@ -1,4 +1,6 @@
-"""Plant component: one UAV (cosim.vehicle.plant.RigidBodyPlant) with optional rotor allocation."""
+"""Plant component: one UAV with optional rotor allocation, integrated by
+:class:`cosim.vehicle.plant.PlantBatch` (one body alone, or all the platoon's plants of one model in a
+:class:`PlantGroup`; bit-identical either way, and to the reference ``RigidBodyPlant``)."""
 
 from __future__ import annotations
 
@@ -9,11 +11,12 @@ import numpy as np
 
 import robots
 
-from ...core.component import Component
+from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
 from ...vehicle.allocation import allocate, allocation_matrix
-from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
-from ...vehicle.plant import PlantParams, RigidBodyPlant
+from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
+from ...vehicle.errors import EulerSingularityError
+from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
 from .units import ETA_UNITS
 
 _PAPER = PlantParams()  # the paper scenario's plant values (docs/control-law.md §8), declared there once
@@ -81,22 +84,31 @@ class PlantComponent(Component):
             rotors = self.dynamics.airframe.rotors
             self._A = allocation_matrix(rotors)
             self._f_max = np.array([r.thrust_max for r in rotors])
-        self.plant: RigidBodyPlant | None = None
+        self.plant: PlantBatch | None = None  # one body; a PlantGroup steps several in one batch
+
+    def batch_key(self) -> object | None:
+        """Plants of one model, integrator and margin batch (rotor actuation is per plant)."""
+        if self.actuation != "generalized":
+            return None
+        p = self.p
+        return (str(vehicle_path(p["vehicle"]).resolve()), p["mass_scale"], p["substeps"], p["singularity_margin"])
+
+    @classmethod
+    def make_batch(cls, members, inputs, outputs):
+        return PlantGroup(members, inputs, outputs)
 
     def setup(self, start_time: float) -> None:
         self.dynamics.check_attitude(self.eta0)
-        self.plant = RigidBodyPlant(self.dynamics, self.plant_params, self.eta0, self.eta_dot0, start_time)
+        self.plant = PlantBatch(self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :],
+                                start_time)
+        self.scale = np.array([self.plant_params.disturbance_scale])
         self._publish(start_time)
 
+    def _rows(self) -> dict[str, np.ndarray]:
+        return {k: v[None, :] for k, v in self.outputs.items()}
+
     def _publish(self, t: float) -> None:
-        p, o = self.plant, self.outputs
-        eta = p.eta
-        o["eta"][:] = eta
-        o["eta_dot"][:] = p.eta_dot
-        o["eta_ddot"][:] = p.eta_ddot
-        o["tau_dist"][:] = p.disturbance(t)
-        o["position"][:] = eta[:3]
-        o["quaternion"][:] = VehicleDynamics.quaternion(eta)
+        publish(self._rows(), self.plant, self.scale, t)
 
     def _hold_inputs(self) -> None:
         """Hold ``tau`` (through the rotors if so actuated) and ``tau_ext`` over the next interval."""
@@ -104,12 +116,13 @@ class PlantComponent(Component):
         if self.actuation == "generalized":
             applied, saturated = tau, False
         else:
-            J = self.dynamics.body_jacobian(self.plant.eta)
+            J = self.dynamics.body_jacobian(self.plant.q[PERM, 0])
             res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max)
             applied, saturated = J.T @ res.wrench, not res.feasible
         self.outputs["saturated"][0] = 1.0 if saturated else 0.0
         self.outputs["tau_applied"][:] = applied
-        self.plant.set_input(applied, self.inputs["tau_ext"])
+        self.plant.tau_q[:, 0] = applied[PERM]
+        self.plant.extra_q[:, 0] = self.inputs["tau_ext"][PERM]
 
     def initialize(self, t0: float) -> None:
         """Accelerations at ``t0`` under the initial command (not free fall under ``tau = 0``)."""
@@ -118,10 +131,92 @@ class PlantComponent(Component):
         self._publish(t0)
 
     def do_step(self, t: float, h: float) -> None:
-        p = self.plant
         self._hold_inputs()
-        p.step(t, h)
-        self.dynamics.check_attitude(p.q)  # q[4] is theta in Pinocchio's order too
-        if not (np.isfinite(p.q).all() and np.isfinite(p.v).all()):
-            raise FloatingPointError(f"state is not finite: eta = {p.eta.tolist()}")
+        advance(self.plant, [self], t, h)
         self._publish(t + h)
+
+
+def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: float) -> None:
+    """Write the outputs of ``pb``'s bodies at ``t`` into ``out`` (each (n, size): one row per plant)."""
+    eta = pb.q[PERM].T
+    out["eta"][:] = eta
+    out["eta_dot"][:] = pb.v[PERM].T
+    out["eta_ddot"][:] = pb.a[PERM].T
+    # tau_dist(t) + tau_ext: paper_disturbance(t, s) is s * base element by element
+    out["tau_dist"][:] = scale[:, None] * paper_disturbance(t, 1.0)[None, :] + pb.extra_q[PERM].T
+    out["position"][:] = eta[:, :3]
+    out["quaternion"][:] = quaternions(eta)
+
+
+def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
+    """Step the bodies; the first that nears the Euler singularity or goes non-finite stops the run,
+    named by its component."""
+    pb.step(t, h)
+    margin = members[0].dynamics.singularity_margin
+    bad = np.abs(np.cos(pb.q[4])) < np.sin(margin)  # q[4] is theta in Pinocchio's order too
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise _named(members[i], members[i].dynamics.check_attitude, pb.q[PERM, i])
+    finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise _named(members[i], None, pb.q[PERM, i], FloatingPointError(f"state is not finite: eta = "
+                                                                         f"{pb.q[PERM, i].tolist()}"))
+
+
+def _named(member, check, eta, exc: Exception | None = None) -> Exception:
+    """The error of one member, carrying which component it was (``failed_member``)."""
+    if exc is None:
+        try:
+            check(eta)
+            exc = FloatingPointError(f"pitch theta = {eta[4]:.6f} rad at the Euler singularity")
+        except EulerSingularityError as e:
+            exc = e
+    exc.failed_member = member  # type: ignore[attr-defined]
+    return exc
+
+
+def quaternions(eta: np.ndarray) -> np.ndarray:
+    """Body attitudes as unit quaternions ``[x, y, z, w]`` (Foxglove's order), (n, 6) -> (n, 4);
+    :meth:`VehicleDynamics.quaternion` row by row."""
+    hf, ht, hp = 0.5 * eta[:, 3], 0.5 * eta[:, 4], 0.5 * eta[:, 5]
+    cf, sf, ct, st, cp, sp = np.cos(hf), np.sin(hf), np.cos(ht), np.sin(ht), np.cos(hp), np.sin(hp)
+    return np.stack([sf * ct * cp - cf * st * sp, cf * st * cp + sf * ct * sp, cf * ct * sp - sf * st * cp,
+                     cf * ct * cp + sf * st * sp], axis=1)
+
+
+class PlantGroup(Batch):
+    """Plants of one model stepped as one :class:`PlantBatch` (one ``abaInParallel`` per RK4 stage)."""
+
+    def __init__(self, members: list[PlantComponent], inputs: np.ndarray, outputs: np.ndarray):
+        super().__init__(members)
+        self.out = _columns(members[0].of("output"), outputs)
+        self.inp = _columns(members[0].of("input"), inputs)
+
+    def setup(self, t0: float) -> None:
+        m = self.members
+        self.pb = PlantBatch(m[0].dynamics, [c.plant_params for c in m], np.array([c.eta0 for c in m]),
+                             np.array([c.eta_dot0 for c in m]), t0)
+        self.scale = np.array([c.plant_params.disturbance_scale for c in m])
+
+    def step(self, t: float, h: float) -> None:
+        tau, ext = self.inp["tau"], self.inp["tau_ext"]
+        self.out["saturated"][:] = 0.0
+        self.out["tau_applied"][:] = tau
+        self.pb.tau_q[:] = tau[:, PERM].T
+        self.pb.extra_q[:] = ext[:, PERM].T
+        try:
+            advance(self.pb, self.members, t, h)
+        except Exception as exc:
+            self.current = getattr(exc, "failed_member", None)
+            raise
+        publish(self.out, self.pb, self.scale, t + h)
+
+
+def _columns(variables, rows: np.ndarray) -> dict[str, np.ndarray]:
+    """Each variable's (n, size) view of the members' rows (declaration order, as the buffers are)."""
+    out, k = {}, 0
+    for v in variables:
+        out[v.name] = rows[:, k:k + v.size]
+        k += v.size
+    return out

@@ -1,0 +1,183 @@
+"""Fast paths against their readable references.
+
+- the batched plant (``PlantBatch``: ``abaInParallel``, compiled RK4 arithmetic) is bit-identical to
+  ``RigidBodyPlant``, one body or many, with and without substeps and disturbance;
+- the compiled law (``controllers.kernel``) equals ``controllers.law.step`` to 1e-12 (not bit for bit:
+  numba's exp/log and LAPACK differ from numpy's in the last bit), for every preset and mode;
+- ``VehicleDynamics.terms`` (one ``computeAllTerms``) equals ``M``, ``C eta'``, ``G`` to 1e-13;
+- a run with batched components is bit-identical to the same run stepping each component alone,
+  under both masters, and the flat exchange is checked by every orchestrator test.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import controllers as ctl
+import robots
+from controllers.kernel import OUTPUTS, LawBatch
+from controllers.law import Measurement
+from cosim.core.orchestrator import Orchestrator
+from cosim.core.variables import stacked
+from cosim.vehicle.dynamics import PERM, VehicleDynamics
+from cosim.vehicle.plant import PlantBatch, PlantParams, RigidBodyPlant
+
+from .conftest import assert_close, random_states
+from .scenario_helpers import build, scenario
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+@pytest.mark.parametrize("n", [1, 7])
+def test_plant_batch_is_bit_identical_to_the_reference(n, substeps):
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    rng = np.random.default_rng(n * 10 + substeps)
+    eta0, v0 = rng.normal(size=(n, 6)) * 0.3, rng.normal(size=(n, 6)) * 0.5
+    params = [PlantParams(D_lin=tuple(rng.uniform(0, 1, 6)), D_quad=tuple(rng.uniform(0, 0.5, 6)),
+                          disturbance_scale=[1.0, 0.0, 2.5][i % 3], substeps=substeps) for i in range(n)]
+    refs = [RigidBodyPlant(dyn, p, eta0[i], v0[i]) for i, p in enumerate(params)]
+    batch = PlantBatch(dyn, params, eta0, v0)
+    for k in range(300):
+        tau = rng.normal(size=(n, 6))
+        tau[:, 2] += 49.05
+        ext = rng.normal(size=(n, 6)) * 0.1
+        for i, r in enumerate(refs):
+            r.set_input(tau[i], ext[i])
+            r.step(k * 1e-3, 1e-3)
+        batch.tau_q[:], batch.extra_q[:] = tau[:, PERM].T, ext[:, PERM].T
+        batch.step(k * 1e-3, 1e-3)
+    for name in ("q", "v", "a"):
+        np.testing.assert_array_equal(getattr(batch, name), np.array([getattr(r, name) for r in refs]).T, name)
+
+
+def test_terms_is_M_C_eta_dot_and_G():
+    for name in robots.available():
+        dyn = VehicleDynamics(robots.path(name))
+        for eta, eta_dot, _ in random_states(7):
+            M, Ce, G = dyn.terms(eta, eta_dot)
+            assert np.array_equal(M, M.T)
+            assert_close(M, dyn.M(eta), 1e-13, f"{name}: M")
+            assert_close(Ce, dyn.C(eta, eta_dot) @ eta_dot, 1e-13, f"{name}: C eta'")
+            assert_close(G, dyn.G(eta), 1e-13, f"{name}: G")
+
+
+CASES = [(p, {}) for p in ctl.PRESETS] + [
+    ("ppc_pt", {"lumped_error": "absolute", "adaptive_law": "paper"}),
+    ("ppc", {"lumped_error": "absolute"}),
+    ("ppc_pt", {"H": 1.0, "gamma_cap": True, "rbf_count": 4}),
+]
+
+
+@pytest.mark.parametrize("preset, changes", CASES, ids=[f"{p}-{'-'.join(c) or 'default'}" for p, c in CASES])
+def test_compiled_law_equals_the_reference(preset, changes):
+    """Random states and link drops over 300 steps (state carried): the kernel follows the numpy law."""
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    p = ctl.preset(preset, **changes)
+    n = 4
+    rng = np.random.default_rng(len(preset) + len(changes))
+    offsets = rng.normal(size=(n, 6)) * 0.2
+    refs = [ctl.PlatoonController(p, dyn, 1e-3, offsets[i]) for i in range(n)]
+    batch = LawBatch(refs[0].law, 1e-3, offsets)
+    out = {k: np.zeros((n, 6)) for k in OUTPUTS}
+    out["w_hat_norm"], out["held"] = np.zeros((n, 1)), np.zeros((n, 1))
+    for k in range(300):
+        t = 19.8 + k * 1e-3  # across T: the capped predefined-time gain and its switch
+        own = rng.normal(size=(n, 3, 6)) * 0.2
+        pred = rng.normal(size=(n, 3, 6)) * 0.2
+        if k % 50 == 0:
+            own[0, 0, 0] += 3.0  # far out of the funnel: clamped and flagged on both sides
+        up = rng.random(n) > 0.2
+        terms = [dyn.terms(own[i, 0], own[i, 1]) for i in range(n)]
+        M, Ce, G = (np.array([x[j] for x in terms]) for j in range(3))
+        batch.step(t, own, pred, up, M, Ce, G, out)
+        for i in range(n):
+            tau, d = refs[i].step(t, Measurement(*own[i]), Measurement(*pred[i]), bool(up[i]))
+            scale = max(1.0, float(np.abs(tau).max()))
+            assert_close(out["tau"][i] / scale, tau / scale, 1e-12, f"tau, step {k}, UAV {i}")
+            for name in ("delta", "s", "zeta", "eps", "tau_hat", "lower", "upper"):
+                assert_close(out[name][i], getattr(d, name), 1e-12 * max(1.0, float(np.abs(getattr(d, name)).max())),
+                             f"{name}, step {k}")
+            np.testing.assert_array_equal(out["breach"][i] > 0.5, d.breach)
+            assert out["held"][i, 0] == (1.0 if d.held else 0.0)
+            assert out["w_hat_norm"][i, 0] == pytest.approx(d.W_hat_norm, rel=1e-12, abs=1e-15)
+
+
+def test_one_uav_alone_and_in_a_batch_are_bit_identical():
+    """The kernel's arithmetic per UAV does not depend on the batch around it."""
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    law = ctl.PlatoonController(ctl.preset("ppc_pt"), dyn, 1e-3).law
+    rng = np.random.default_rng(5)
+    n = 6
+    offsets = rng.normal(size=(n, 6))
+    batch = LawBatch(law, 1e-3, offsets)
+    alone = [LawBatch(law, 1e-3, offsets[i:i + 1]) for i in range(n)]
+
+    def outs(m):
+        o = {k: np.zeros((m, 6)) for k in OUTPUTS}
+        o["w_hat_norm"], o["held"] = np.zeros((m, 1)), np.zeros((m, 1))
+        return o
+
+    ob, oa = outs(n), [outs(1) for _ in range(n)]
+    for k in range(100):
+        own, pred = rng.normal(size=(n, 3, 6)) * 0.3, rng.normal(size=(n, 3, 6)) * 0.3
+        up = rng.random(n) > 0.3
+        M = np.array([dyn.terms(own[i, 0], own[i, 1])[0] for i in range(n)])
+        Ce = rng.normal(size=(n, 6))
+        G = rng.normal(size=(n, 6))
+        batch.step(k * 1e-3, own, pred, up, M, Ce, G, ob)
+        for i in range(n):
+            alone[i].step(k * 1e-3, own[i:i + 1], pred[i:i + 1], up[i:i + 1], M[i:i + 1], Ce[i:i + 1], G[i:i + 1], oa[i])
+            for key in OUTPUTS:
+                np.testing.assert_array_equal(ob[key][i], oa[i][key][0], key)
+
+
+class Trace:
+    every = 1
+
+    def start(self, system, *a):
+        self.system, self.rows = system, []
+
+    def observe(self, k, t, system):
+        self.rows.append(np.concatenate([np.concatenate(list(c.outputs.values()))
+                                         for c in system.components.values()]))
+
+    def finish(self, result):
+        self.result = result
+
+
+@pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
+def test_batched_run_is_bit_identical_to_per_component_run(tmp_path, master):
+    sc = scenario(tmp_path, {"run": {"t_stop": 0.4}, "network": {"loss_probability": 0.2, "latency_steps": 2},
+                             "controller": {"T": 0.3}})
+    rows = {}
+    for batch in (False, True):
+        pl = build(sc)
+        rec = Trace()
+        orch = Orchestrator(pl.system, sc.run.h, 0.0, 0.4, master, [rec], batch=batch)
+        kinds = {type(g).__name__ for g in orch._sampled + orch._continuous}
+        assert ("ControllerGroup" in kinds and "PlantGroup" in kinds) == batch, kinds
+        assert orch.run().status == "ok"
+        rows[batch] = np.array(rec.rows)
+    assert rows[True].shape[0] == 400
+    np.testing.assert_array_equal(rows[True], rows[False])
+
+
+def test_mixed_platoon_batches_by_vehicle(tmp_path):
+    sc = scenario(tmp_path, {"run": {"t_stop": 0.05},
+                             "platoon": {"count": 4, "vehicle": ["paper_uav", "paper_uav", "hex_tilted", "hex_tilted"]}})
+    pl = build(sc)
+    orch = Orchestrator(pl.system, sc.run.h, 0.0, 0.05, observers=[])
+    sizes = [len(g.members) for g in orch._continuous if type(g).__name__ == "PlantGroup"]
+    assert sizes == [2, 2]
+    assert orch.run().status == "ok"
+
+
+def test_stacked_views_and_refusals():
+    buf = np.arange(30.0)
+    rows = [buf[0:4], buf[10:14], buf[20:24]]
+    v = stacked(rows)
+    assert v.shape == (3, 4) and v[2, 1] == 21.0
+    buf[21] = -1.0
+    assert v[2, 1] == -1.0  # a view, not a copy
+    assert stacked([buf[0:4], buf[10:14], buf[15:19]]) is None  # unevenly spaced
+    assert stacked([np.zeros(4), np.zeros(4)]) is None  # separate buffers
