@@ -243,6 +243,13 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .bench import main as bench
+
+    print(f"cosim bench{' --quick' if args.quick else ''} ({__version__})")
+    return bench(args.quick, args.json)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="cosim", description="UAV platoon co-simulation (Pinocchio plants, "
                                 "predefined-time prescribed-performance controllers, FMUs, MCAP logs).")
@@ -290,6 +297,10 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("log", help="MCAP log of a run")
     la.add_argument("-o", "--output", help="layout JSON (default <log>.layout.json)")
     la.set_defaults(func=_cmd_layout)
+    bn = sub.add_parser("bench", help="what the main job costs, side by side with the bare Pinocchio floor")
+    bn.add_argument("--quick", action="store_true", help="short horizons (under a minute)")
+    bn.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    bn.set_defaults(func=_cmd_bench)
     s = sub.add_parser("scenarios", help="list the shipped scenarios")
     s.set_defaults(func=_cmd_scenarios)
     b = sub.add_parser("build-fmus", help="build every FMU (plant, controller, network, reference, gust)")

@@ -188,6 +188,7 @@ class McapLogger:
         net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
+        self._frames = [airframe_entity(i, a, t0, self.safety) for i, a in enumerate(self.airframes, start=1)]
         for ch, a in zip(self._ch_urdf, self.airframes):
             self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")))
         self._t_last = t0
@@ -254,8 +255,9 @@ class McapLogger:
             e.lines.append(LinePrimitive(type=LinePrimitive.Type.LINE_LIST, thickness=0.03, scale_invariant=False,
                                          points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
                                          color=link_color(dist[i], up[i], self.safety, self.range)))
-        frames = [airframe_entity(i, a, t, self.safety) for i, a in enumerate(self.airframes, start=1)]
-        self._put(self._ch_scene, t, SceneUpdate(entities=frames + [e]).SerializeToString())
+        for f in self._frames:  # built once (the geometry never changes), stamped per message
+            f.timestamp.CopyFrom(_ts(t))
+        self._put(self._ch_scene, t, SceneUpdate(entities=self._frames + [e]).SerializeToString())
 
     def finish(self, result: RunResult) -> None:
         if self._writer is None:

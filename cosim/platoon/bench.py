@@ -1,0 +1,270 @@
+"""``cosim bench``: what the main job costs, measured side by side in one invocation.
+
+Each case runs once to warm up (imports, numba's cache, FMU builds), then ``repeat`` times; the
+table shows medians. Cases:
+
+(a) the main job (``cosim run`` of the paper scenario as a subprocess, log on, start-up included):
+    wall time, real-time factor, and its ratio to the bare Pinocchio floor, a plain loop of the calls
+    one UAV-step needs by the reference formulation (``crba``, ``computeCoriolisMatrix``,
+    ``computeGeneralizedGravity``, four ``aba``) for the same number of UAVs and steps;
+(b) the cost per UAV-step at several platoon sizes (log off, start-up excluded);
+(c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
+(d) the run with the MCAP log on and off;
+(e) the FMU backend on the same scenario (and OSP libcosim on its exported SSP, when installed);
+(f) a peer: MuJoCo stepping as many free rigid bodies at the same step with a Python controller
+    every step (``pip install '.[bench]'``; reported as missing otherwise).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def _median(xs: list[float]) -> float:
+    return float(statistics.median(xs))
+
+
+def _timed(fn, repeat: int) -> float:
+    fn()  # warm-up
+    walls = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        walls.append(time.perf_counter() - t0)
+    return _median(walls)
+
+
+def pinocchio_floor(n: int, steps: int) -> float:
+    """Seconds for ``n * steps`` UAV-steps of the bare Pinocchio calls (the reference formulation)."""
+    import pinocchio as pin
+    import robots
+
+    from ..vehicle.dynamics import VehicleDynamics
+
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    m, d = dyn.model, dyn.data
+    rng = np.random.default_rng(0)
+    q, v, tau = rng.normal(size=(n, 6)) * 0.1, rng.normal(size=(n, 6)) * 0.1, rng.normal(size=(n, 6))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for i in range(n):
+            pin.crba(m, d, q[i])
+            pin.computeCoriolisMatrix(m, d, q[i], v[i])
+            pin.computeGeneralizedGravity(m, d, q[i])
+            for _ in range(4):
+                pin.aba(m, d, q[i], v[i], tau[i])
+    return time.perf_counter() - t0
+
+
+def _main_job(t_stop: float) -> float:
+    with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
+        cmd = [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "-o", str(Path(tmp) / "b.mcap"),
+               "--set", f"run.t_stop={t_stop}"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, capture_output=True)
+        return time.perf_counter() - t0
+
+
+def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
+    from .build import build_platoon, describe
+    from .run import run_platoon
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper", [f"platoon.count={n}", f"run.t_stop={t_stop}"])
+    steps = int(round(t_stop / sc.run.h))
+    walls = []
+    for k in range(repeat + 1):  # the first is the warm-up
+        platoon = build_platoon(describe(sc))  # start-up (URDFs, Pinocchio models) is not timed
+        t0 = time.perf_counter()
+        run_platoon(sc, platoon, None)
+        if k:
+            walls.append(time.perf_counter() - t0)
+    return _median(walls) / (n * steps)
+
+
+def breakdown(t_stop: float) -> dict[str, float]:
+    """Microseconds per step at n = 5, by part (one run, each part timed around its call)."""
+    from ..core.orchestrator import Orchestrator
+    from .build import build_platoon, describe
+    from .mcap_log import McapLogger
+    from .monitor import Monitor
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+    pl = build_platoon(describe(sc))
+    mon = Monitor(pl, sc.controller_params(), sc.network.safety_distance, {})
+    tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
+    log = McapLogger(Path(tmp.name) / "b.mcap", pl, mon, every=sc.log.log_every, scene_every=sc.log.scene_every,
+                     safety_distance=sc.network.safety_distance, comm_range=sc.network.range)
+    N = int(round(t_stop / sc.run.h))
+    o = Orchestrator(pl.system, sc.run.h, 0.0, t_stop, observers=[mon, log])
+    for c in o.order:
+        c.setup(0.0)
+    for g in o._sampled + o._continuous:
+        g.setup(0.0)
+    o._initial_exchange(0.0)
+    mon.start(pl.system, 0.0, sc.run.h, N)
+    log.start(pl.system, 0.0, sc.run.h, N)
+    parts = {"network": 0.0, "controllers": 0.0, "reference": 0.0, "plants": 0.0, "exchange": 0.0, "monitor": 0.0,
+             "log": 0.0}
+
+    def part(g) -> str:
+        name = g.members[0].name
+        return "controllers" if name.startswith("controller") else "plants" if name.startswith("plant") else name
+
+    clock = time.perf_counter
+    for k in range(N):
+        t = k * sc.run.h
+        for g in o._sampled:
+            a = clock()
+            o._pull(g)
+            b = clock()
+            g.step(t, sc.run.h)
+            parts["exchange"] += b - a
+            parts[part(g)] += clock() - b
+        a = clock()
+        mon.observe(k, t, pl.system)
+        b = clock()
+        if k % log.every == 0:
+            log.observe(k, t, pl.system)
+        parts["monitor"] += b - a
+        parts["log"] += clock() - b
+        for g in o._continuous:
+            a = clock()
+            o._pull(g)
+            b = clock()
+            g.step(t, sc.run.h)
+            parts["exchange"] += b - a
+            parts[part(g)] += clock() - b
+    from ..core.orchestrator import RunResult
+
+    mon.finish(RunResult("ok", N, t_stop, 0.0))
+    log.finish(RunResult("ok", N, t_stop, 0.0))
+    tmp.cleanup()
+    return {k: v / N * 1e6 for k, v in parts.items()}
+
+
+def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
+    from .run import run_scenario
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+    tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
+    on = _timed(lambda: run_scenario(sc, log_path=Path(tmp.name) / "b.mcap"), repeat)
+    off = _timed(lambda: run_scenario(sc, log_path=None), repeat)
+    tmp.cleanup()
+    return on, off
+
+
+def _fmu_backend(t_stop: float, repeat: int) -> float:
+    from .run import run_scenario
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+    return _timed(lambda: run_scenario(sc, backend="fmu", log_path=None), repeat)
+
+
+def _libcosim(t_stop: float, repeat: int) -> float | None:
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+    except ImportError:
+        return None
+    from .export import export_ssp
+    from .scenario import load_scenario
+
+    sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+    tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
+    ssp = export_ssp(sc, Path(tmp.name) / "b.ssp")
+    steps = int(round(t_stop / sc.run.h))
+
+    def once():
+        ex = CosimExecution.from_ssp_file(str(ssp))
+        ex.step(steps)
+
+    wall = _timed(once, repeat)
+    tmp.cleanup()
+    return wall
+
+
+def _mujoco(n: int, t_stop: float, repeat: int) -> float | None:
+    """n free 5 kg bodies at 1 kHz, a Python PD law with gravity compensation every step."""
+    try:
+        import mujoco
+    except ImportError:
+        return None
+    bodies = "".join(f'<body pos="{2 * i} 0 1"><freejoint/><geom type="box" size=".2 .2 .05" mass="5"/></body>'
+                     for i in range(n))
+    xml = f'<mujoco><option timestep="0.001"/><worldbody>{bodies}</worldbody></mujoco>'
+    model = mujoco.MjModel.from_xml_string(xml)
+    steps = int(round(t_stop / 0.001))
+
+    def once():
+        data = mujoco.MjData(model)
+        target = data.qpos.copy()
+        for _ in range(steps):
+            for i in range(n):
+                p = data.qpos[7 * i:7 * i + 3]
+                v = data.qvel[6 * i:6 * i + 3]
+                data.xfrc_applied[i + 1, :3] = 5 * 9.81 * np.array([0, 0, 1.0]) + 4 * (target[7 * i:7 * i + 3] - p) - 2 * v
+            mujoco.mj_step(model, data)
+
+    return _timed(once, repeat)
+
+
+def run_bench(quick: bool = False, log=print) -> dict:
+    repeat = 3 if quick else 5
+    t_main = 3.0 if quick else 30.0
+    sizes = (5, 20) if quick else (5, 10, 20, 50, 100)
+    t_size = 0.3 if quick else 2.0
+    out: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
+                             "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()},
+                 "quick": quick, "repeat": repeat}
+    wall = _timed(lambda: _main_job(t_main), repeat)
+    steps = int(round(t_main / 0.001))
+    floor = _median([pinocchio_floor(5, steps // (10 if quick else 1)) * (10 if quick else 1) for _ in range(repeat)])
+    out["main_job"] = {"t_stop_s": t_main, "wall_s": wall, "real_time_factor": t_main / wall,
+                       "pinocchio_floor_s": floor, "ratio_to_floor": wall / floor}
+    log(f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
+        f"factor {t_main / wall:.2f}; bare Pinocchio floor {floor:.2f} s; ratio {wall / floor:.2f}")
+    per = {n: _per_uav_step(n, t_size, repeat) * 1e6 for n in sizes}
+    out["per_uav_step_us"] = per
+    log("(b) per UAV-step [us]: " + ", ".join(f"n={n}: {v:.1f}" for n, v in per.items())
+        + f"; n={sizes[-1]} / n=5: {per[sizes[-1]] / per[5]:.2f}")
+    parts = breakdown(0.5 if quick else 3.0)
+    out["breakdown_us_per_step"] = parts
+    total = sum(parts.values())
+    log("(c) per step at n = 5 [us]: " + ", ".join(f"{k} {v:.0f} ({100 * v / total:.0f} %)" for k, v in parts.items()))
+    on, off = _log_on_off(1.0 if quick else 5.0, repeat)
+    out["log"] = {"on_s": on, "off_s": off, "ratio": on / off}
+    log(f"(d) log on {on:.2f} s, off {off:.2f} s: ratio {on / off:.2f}")
+    t_fmu = 0.2 if quick else 2.0
+    fmu = _fmu_backend(t_fmu, 1 if quick else 3)
+    lib = None if quick else _libcosim(t_fmu, 3)
+    out["fmu_backend"] = {"t_stop_s": t_fmu, "wall_s": fmu, "real_time_factor": t_fmu / fmu, "libcosim_wall_s": lib}
+    log(f"(e) FMU backend {t_fmu:g} s: wall {fmu:.2f} s (real-time factor {t_fmu / fmu:.2f})"
+        + (f"; libcosim on the exported SSP {lib:.2f} s, ratio {fmu / lib:.2f}" if lib else
+           "; libcosim: skipped" + (" (--quick)" if quick else " (libcosimpy not installed)")))
+    muj = _mujoco(5, 1.0 if quick else 5.0, repeat)
+    t_peer = 1.0 if quick else 5.0
+    out["peer_mujoco"] = None if muj is None else {"t_stop_s": t_peer, "wall_s": muj, "real_time_factor": t_peer / muj}
+    log("(f) MuJoCo, 5 bodies with a Python controller: " + (
+        "not installed (pip install '.[bench]')" if muj is None else
+        f"real-time factor {t_peer / muj:.2f} against ours {t_main / wall:.2f}"))
+    return out
+
+
+def main(quick: bool, json_path: str | None) -> int:
+    res = run_bench(quick)
+    if json_path:
+        Path(json_path).write_text(json.dumps(res, indent=2))
+    return 0
