@@ -34,99 +34,127 @@ def _step_batch(t, h, Gamma, ppc, relative, observer, standard, lambda1, H, rho_
                 upper_out, eps_out, tau_hat_out, breach_out, wnorm_out, held_out):  # pragma: no cover (compiled)
     n = own.shape[0]
     m = centres.shape[0]
+    dim = centres.shape[1]
     two_pi = 2.0 * math.pi
+    # per-UAV scratch, allocated once per call (scalar loops below: no temporaries per operation)
+    hs = np.empty((3, 6))
+    eps = np.empty(6)
+    nu = np.empty(6)
+    L = np.empty(6)
+    a_ref = np.empty(6)
+    M_nu = np.empty(6)
+    Z_hat = np.empty(6)
+    S = np.empty(m)
+    tau = np.empty(6)
+    tau_hat = np.empty(6)
+    r = np.empty(6)
     for i in range(n):
         # the predecessor sample: fresh when the link is up (or nothing was received yet), else held
-        hs = held[i].copy()
-        if link_up[i] or not held_set[i]:
-            hs[:, :] = pred[i]
-        # platoon errors (eqs. 5-9), angles wrapped to (-pi, pi]
-        delta = own[i, 0] - hs[0] - offset[i]
-        for k in range(3, 6):
-            delta[k] = math.pi - np.mod(math.pi - delta[k], two_pi)
-        delta_dot = own[i, 1] - hs[1]
-        # prescribed performance (eqs. 6, 7, 10)
-        decay = (rho_0 - rho_inf) * np.exp(-l * t)
-        rho = decay + rho_inf
-        rho_dot = -l * decay
-        upper = lambda1 * rho
-        lower = -H * upper
-        s = delta / (lambda1 * rho)
-        breach = np.zeros(6, np.bool_)
-        if ppc:
-            lo = -H + e
-            hi = 1.0 - e
-            s_c = np.empty(6)
+        fresh = link_up[i] or not held_set[i]
+        for q in range(3):
             for k in range(6):
-                breach[k] = not (s[k] > lo[k] and s[k] < hi)
-                s_c[k] = max(min(s[k], hi), lo[k]) if s[k] == s[k] else hi  # fmin/fmax: NaN -> upper
-            s_dot = (delta_dot * rho - delta * rho_dot) / (lambda1 * rho * rho)
-            zeta = np.log((H + s_c) / (H * (1.0 - s_c)))
-            L = (1.0 + H) / ((H + s_c) * (1.0 - s_c)) * s_dot
-        else:
-            for k in range(6):
-                breach[k] = not (s[k] > -H[k] and s[k] < 1.0)
-            zeta = delta.copy()
-            L = delta_dot.copy()
-        # lumped error (eq. 11)
-        if relative:
-            eps = delta_dot + mu * zeta
-            a_ref = hs[2].copy()
-        else:
-            eps = own[i, 1] + mu * zeta
-            a_ref = np.zeros(6)
-        nu = mu * L - a_ref
-        M_nu = M[i] @ nu
-        # RBF estimate of the drag (eqs. 13-16); squared distances summed axis by axis, in order
-        S = np.empty(m)
+                hs[q, k] = pred[i, q, k] if fresh else held[i, q, k]
+        for k in range(6):
+            # platoon errors (eqs. 5-9), angles wrapped to (-pi, pi]
+            delta = own[i, 0, k] - hs[0, k] - offset[i, k]
+            if k >= 3:
+                delta = math.pi - np.mod(math.pi - delta, two_pi)
+            delta_dot = own[i, 1, k] - hs[1, k]
+            # prescribed performance (eqs. 6, 7, 10)
+            decay = (rho_0[k] - rho_inf[k]) * np.exp(-l[k] * t)
+            rho = decay + rho_inf[k]
+            rho_dot = -l[k] * decay
+            upper = lambda1[k] * rho
+            s = delta / (lambda1[k] * rho)
+            if ppc:
+                lo = -H[k] + e
+                hi = 1.0 - e
+                breach = not (s > lo and s < hi)
+                s_c = max(min(s, hi), lo) if s == s else hi  # fmin/fmax: a NaN s maps to the upper bound
+                s_dot = (delta_dot * rho - delta * rho_dot) / (lambda1[k] * rho * rho)
+                zeta = np.log((H[k] + s_c) / (H[k] * (1.0 - s_c)))
+                L[k] = (1.0 + H[k]) / ((H[k] + s_c) * (1.0 - s_c)) * s_dot
+            else:
+                breach = not (s > -H[k] and s < 1.0)
+                zeta = delta
+                L[k] = delta_dot
+            # lumped error (eq. 11)
+            if relative:
+                eps[k] = delta_dot + mu[k] * zeta
+                a_ref[k] = hs[2, k]
+            else:
+                eps[k] = own[i, 1, k] + mu[k] * zeta
+                a_ref[k] = 0.0
+            nu[k] = mu[k] * L[k] - a_ref[k]
+            delta_out[i, k] = delta
+            s_out[i, k] = s
+            zeta_out[i, k] = zeta
+            upper_out[i, k] = upper
+            lower_out[i, k] = -H[k] * upper
+            eps_out[i, k] = eps[k]
+            breach_out[i, k] = 1.0 if breach else 0.0
+        for k in range(6):
+            acc = 0.0
+            for j in range(6):
+                acc += M[i, k, j] * nu[j]
+            M_nu[k] = acc
+        # RBF estimate of the drag (eqs. 13-16)
         for j in range(m):
-            acc = (own[i, 1, 0] - centres[j, 0]) * (own[i, 1, 0] - centres[j, 0])
-            for k in range(1, centres.shape[1]):
+            d = own[i, 1, 0] - centres[j, 0]
+            acc = d * d
+            for k in range(1, dim):
                 d = own[i, 1, k] - centres[j, k]
                 acc = acc + d * d
             S[j] = np.exp(-acc / (2.0 * widths[j] * widths[j]))
-        Z_hat = W[i].T @ S
+        for k in range(6):
+            acc = 0.0
+            for j in range(m):
+                acc += W[i, j, k] * S[j]
+            Z_hat[k] = acc
         if observer:
-            kap = kappa[i].copy() if kappa_set[i] else K_kap * eps
-            tau_hat = kap - K_kap * eps  # eq. 19
-            tau = -Gamma * K_eps * eps - M_nu + C_eta_dot[i] + Z_hat + tau_hat + G[i]  # eqs. 23/25
-            r = tau - C_eta_dot[i] - Z_hat - G[i] - tau_hat + M_nu
-            kappa_next = kap + h * (-eps + K_kap * np.linalg.solve(M[i], r))
-        else:
-            tau_hat = np.zeros(6)
-            sat = np.empty(6)
             for k in range(6):
-                sat[k] = min(max(eps[k] / phi, -1.0), 1.0)
-            tau = -Gamma * K_eps * eps - M_nu + C_eta_dot[i] + Z_hat + G[i] - K_s * sat
-            kappa_next = kappa[i].copy()
-        # adaptive law (eqs. 24/26)
-        if standard:
-            W_dot = -Lambda * (np.outer(S, eps) + sigma_w * W[i])
+                kap = kappa[i, k] if kappa_set[i] else K_kap[k] * eps[k]
+                tau_hat[k] = kap - K_kap[k] * eps[k]  # eq. 19
+                tau[k] = -Gamma * K_eps[k] * eps[k] - M_nu[k] + C_eta_dot[i, k] + Z_hat[k] + tau_hat[k] + G[i, k]
+                r[k] = tau[k] - C_eta_dot[i, k] - Z_hat[k] - G[i, k] - tau_hat[k] + M_nu[k]
+            x = np.linalg.solve(M[i], r)
         else:
-            eps_dot = own[i, 2] - a_ref + mu * L
-            W_dot = -Lambda * np.outer(S, eps + M[i] @ eps_dot)
+            for k in range(6):
+                tau_hat[k] = 0.0
+                sat = min(max(eps[k] / phi, -1.0), 1.0)
+                tau[k] = -Gamma * K_eps[k] * eps[k] - M_nu[k] + C_eta_dot[i, k] + Z_hat[k] + G[i, k] - K_s[k] * sat
         wn = 0.0
         for j in range(m):
             for k in range(6):
                 wn += W[i, j, k] * W[i, j, k]
-        tau_out[i] = tau
-        delta_out[i] = delta
-        s_out[i] = s
-        zeta_out[i] = zeta
-        lower_out[i] = lower
-        upper_out[i] = upper
-        eps_out[i] = eps
-        tau_hat_out[i] = tau_hat
         for k in range(6):
-            breach_out[i, k] = 1.0 if breach[k] else 0.0
+            tau_out[i, k] = tau[k]
+            tau_hat_out[i, k] = tau_hat[k]
         wnorm_out[i] = math.sqrt(wn)
         held_out[i] = 0.0 if link_up[i] else 1.0
         if advance:
-            W[i] = W[i] + h * W_dot
+            # adaptive law (eqs. 24/26), explicit Euler
+            if standard:
+                for j in range(m):
+                    for k in range(6):
+                        W[i, j, k] = W[i, j, k] + h * (-Lambda * (S[j] * eps[k] + sigma_w * W[i, j, k]))
+            else:
+                for k in range(6):  # r := eps + M eps', eps' = eta'' - a_ref + mu L
+                    acc = 0.0
+                    for j in range(6):
+                        acc += M[i, k, j] * (own[i, 2, j] - a_ref[j] + mu[j] * L[j])
+                    r[k] = eps[k] + acc
+                for j in range(m):
+                    for k in range(6):
+                        W[i, j, k] = W[i, j, k] + h * (-Lambda * (S[j] * r[k]))
             if observer:
-                kappa[i] = kappa_next
+                for k in range(6):
+                    kap = kappa[i, k] if kappa_set[i] else K_kap[k] * eps[k]
+                    kappa[i, k] = kap + h * (-eps[k] + K_kap[k] * x[k])
                 kappa_set[i] = True
-            held[i] = hs
+            for q in range(3):
+                for k in range(6):
+                    held[i, q, k] = hs[q, k]
             held_set[i] = True
 
 

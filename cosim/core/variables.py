@@ -195,7 +195,7 @@ def resolve_parameters(params: Iterable[Param], given: Mapping[str, Any], where:
     return {name: (p.check(given[name], where) if name in given else p.default) for name, p in decl.items()}
 
 
-def stacked(arrays: list[np.ndarray]) -> np.ndarray | None:
+def stacked(arrays: list[np.ndarray], writeable: bool = False) -> np.ndarray | None:
     """A (len, size) view of equally spaced, equally sized 1-D arrays of one buffer (the flat
     exchange buffers make a platoon's per-UAV outputs such rows), or None if they are not."""
     if not arrays:
@@ -211,4 +211,4 @@ def stacked(arrays: list[np.ndarray]) -> np.ndarray | None:
     if step <= 0 or any(b - a != step for a, b in zip(addr, addr[1:])):
         return None
     return np.lib.stride_tricks.as_strided(a0, shape=(len(arrays), size), strides=(step, a0.itemsize),
-                                           writeable=False)
+                                           writeable=writeable)

@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import orjson
 from foxglove_schemas_protobuf.Color_pb2 import Color
 from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
 from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
@@ -74,6 +75,12 @@ def topic_schemas(n: int) -> dict[str, tuple[str, dict]]:
     }
 
 
+def _tolist(x):
+    if isinstance(x, np.ndarray):  # a non-contiguous view
+        return x.tolist()
+    raise TypeError(f"cannot log a {type(x).__name__}")
+
+
 def _ts(t: float) -> Timestamp:
     ns = int(round(t * 1e9))
     return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
@@ -86,10 +93,11 @@ def _color(rgba) -> Color:
 def _pose(xyz, R=None) -> Pose:
     if R is None:
         q = (0.0, 0.0, 0.0, 1.0)
-    else:
-        from scipy.spatial.transform import Rotation
+    else:  # Pinocchio's quaternion of a rotation matrix (scipy's Rotation costs 0.24 s of start-up)
+        import pinocchio as pin
 
-        q = Rotation.from_matrix(R).as_quat()  # x, y, z, w
+        pq = pin.Quaternion(np.asarray(R, dtype=float))
+        q = (pq.x, pq.y, pq.z, pq.w)
     return Pose(position=Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
                 orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
 
@@ -189,6 +197,13 @@ class McapLogger:
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
         self._frames = [airframe_entity(i, a, t0, self.safety) for i, a in enumerate(self.airframes, start=1)]
+        self._tf = FrameTransforms()
+        for i, a in enumerate(self.airframes, start=1):
+            self._tf.transforms.append(FrameTransform(parent_frame_id="world", child_frame_id=f"uav{i}"))
+            # the URDF layer's root frame (frame prefix uav{i}/) hangs below the body frame
+            self._tf.transforms.append(FrameTransform(parent_frame_id=f"uav{i}", child_frame_id=f"uav{i}/{a.root}",
+                                                      translation=Vector3(x=0.0, y=0.0, z=0.0),
+                                                      rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
         for ch, a in zip(self._ch_urdf, self.airframes):
             self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")))
         self._t_last = t0
@@ -198,7 +213,8 @@ class McapLogger:
         self._writer.add_message(channel, log_time=ns, data=data, publish_time=ns)
 
     def _json(self, channel: int, t: float, msg: dict) -> None:
-        self._put(channel, t, json.dumps(msg, separators=(",", ":")).encode())
+        # orjson: numpy arrays directly, shortest round-trip floats (as json.dumps), about 7x faster
+        self._put(channel, t, orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_tolist))
 
     def _flush_events(self) -> None:
         events = self.monitor.events
@@ -212,19 +228,18 @@ class McapLogger:
         self._put(self._ch_events, ev.t, log.SerializeToString())
 
     def _write_tf_and_state(self, t: float) -> None:
-        tf = FrameTransforms()
-        for i, p in enumerate(self._plants, start=1):
+        tf = self._tf
+        ts = _ts(t)
+        for i, p in enumerate(self._plants):  # the message is built once; its fields are updated in place
+            body, root = tf.transforms[2 * i], tf.transforms[2 * i + 1]
             pos, q = p["position"], p["quaternion"]
-            tf.transforms.append(FrameTransform(
-                timestamp=_ts(t), parent_frame_id="world", child_frame_id=f"uav{i}",
-                translation=Vector3(x=pos[0], y=pos[1], z=pos[2]),
-                rotation=Quaternion(x=q[0], y=q[1], z=q[2], w=q[3])))
-            tf.transforms.append(FrameTransform(  # the URDF layer's root frame (frame prefix uav{i}/)
-                timestamp=_ts(t), parent_frame_id=f"uav{i}", child_frame_id=f"uav{i}/{self.airframes[i - 1].root}",
-                translation=Vector3(x=0.0, y=0.0, z=0.0), rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
-            self._json(self._ch[(i, "state")], t, {
-                "t": t, "eta": p["eta"].tolist(), "eta_dot": p["eta_dot"].tolist(),
-                "eta_ddot": p["eta_ddot"].tolist(), "tau_dist": p["tau_dist"].tolist()})
+            body.timestamp.CopyFrom(ts)
+            root.timestamp.CopyFrom(ts)
+            tr, rot = body.translation, body.rotation
+            tr.x, tr.y, tr.z = float(pos[0]), float(pos[1]), float(pos[2])
+            rot.x, rot.y, rot.z, rot.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+            self._json(self._ch[(i + 1, "state")], t, {
+                "t": t, "eta": p["eta"], "eta_dot": p["eta_dot"], "eta_ddot": p["eta_ddot"], "tau_dist": p["tau_dist"]})
         self._put(self._ch_tf, t, tf.SerializeToString())
 
     def observe(self, k: int, t: float, system: System) -> None:
@@ -233,11 +248,11 @@ class McapLogger:
         self._t_last = t
         for i, c in enumerate(self._ctrls, start=1):
             self._json(self._ch[(i, "control")], t, {
-                "t": t, "tau": c["tau"].tolist(), "gamma": float(c["gamma"][0]), "tau_hat": c["tau_hat"].tolist(),
+                "t": t, "tau": c["tau"], "gamma": float(c["gamma"][0]), "tau_hat": c["tau_hat"],
                 "w_hat_norm": float(c["w_hat_norm"][0])})
             self._json(self._ch[(i, "error")], t, {
-                "t": t, "delta": c["delta"].tolist(), "lower": c["lower"].tolist(), "upper": c["upper"].tolist(),
-                "s": c["s"].tolist(), "zeta": c["zeta"].tolist(), "eps": c["eps"].tolist(),
+                "t": t, "delta": c["delta"], "lower": c["lower"], "upper": c["upper"],
+                "s": c["s"], "zeta": c["zeta"], "eps": c["eps"],
                 "breach": bool(c["breach"].max() > 0.5)})
         dist = [float(d[0]) for d in self._dist]
         up = [bool(u[0] > 0.5) for u in self._up]

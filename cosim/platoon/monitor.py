@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
@@ -81,6 +82,9 @@ class Monitor:
         self.breach_steps = np.zeros((n, 6), int)
         self.breach_events = np.zeros((n, 6), int)
         self._breach_prev = np.zeros((n, 6), bool)
+        self._rising = np.zeros((n, 6), bool)
+        self._up_changed = np.zeros(n, bool)
+        self._coll_new = np.zeros(n, bool)
         self.delta_T = np.full((n, 6), np.nan)
         self.delta_end = np.full((n, 6), np.nan)
         self.last_outside = np.full((n, 6), -np.inf)
@@ -100,54 +104,38 @@ class Monitor:
 
     def observe(self, k: int, t: float, system: System) -> None:
         r = self._read
-        delta = r["delta"]()  # (n, 6)
-        s = r["s"]()
-        breach = r["breach"]() > 0.5
-        tau = r["tau"]()
-        np.maximum(self.max_ratio, np.maximum(s, -s / self.H), out=self.max_ratio)
-        self.breach_steps += breach
-        rising = breach & ~self._breach_prev
-        if rising.any():
-            self.breach_events += rising
-            for i, j in zip(*np.nonzero(rising)):
+        delta, s = r["delta"](), r["s"]()
+        G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
+        if k == self.k_T:
+            self.delta_T = delta.copy()
+        n_rising, n_up, n_coll, any_outside = _accumulate(
+            t, self.h, self.safety_distance, delta, s, r["breach"](), r["tau"](), G, r["dist"](), r["up"](),
+            r["sat"](), self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events, self.last_outside,
+            self.max_tau, self.max_tau_G, self.min_dist, self.max_dist, self.link_down_time, self.saturated_time,
+            self.collisions, self._breach_prev, self._up_prev, self._coll_prev, self.delta_end, self._rising,
+            self._up_changed, self._coll_new)
+        if n_rising:
+            for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(Event(t, "WARNING", "funnel_breach",
                                          f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel (s = {s[i, j]:.4g})",
                                          int(i + 1)))
-        self._breach_prev = breach
-        if k == self.k_T:
-            self.delta_T = delta.copy()
-        self.delta_end = delta.copy()
-        outside = np.abs(delta) >= self.bound_T
-        self.last_outside[outside] = t
-        if self.converged_at is None and t >= self.t0 and not outside.any():
+        if self.converged_at is None and t >= self.t0 and not any_outside:
             self.converged_at = t
             self.events.append(Event(t, "INFO", "convergence",
                                      f"every |delta| is inside lambda1 rho(T) = {np.round(self.bound_T, 4).tolist()}"))
-        np.maximum(self.max_tau, np.abs(tau), out=self.max_tau)
-        if r["G"] is not None:
-            G = r["G"]()
-        else:
-            G = np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
-        np.maximum(self.max_tau_G, np.abs(tau - G), out=self.max_tau_G)
-        dist = r["dist"]()[:, 0]
-        up = r["up"]()[:, 0] > 0.5
-        np.minimum(self.min_dist, dist, out=self.min_dist)
-        np.maximum(self.max_dist, dist, out=self.max_dist)
-        self.link_down_time += self.h * ~up
-        self.saturated_time += self.h * (r["sat"]()[:, 0] > 0.5)
-        for i in np.nonzero(up != self._up_prev)[0]:
-            self.events.append(Event(t, "WARNING" if not up[i] else "INFO", "link_up" if up[i] else "link_down",
-                                     f"UAV {i + 1}: link to its predecessor {'up' if up[i] else 'down'} "
-                                     f"(distance {dist[i]:.4g} m)", int(i + 1)))
-        self._up_prev = up
-        coll = dist < self.safety_distance
-        coll[0] = False  # UAV 1's distance is to the reference point, not a vehicle
-        for i in np.nonzero(coll & ~self._coll_prev)[0]:
-            self.collisions[i] += 1
-            self.events.append(Event(t, "ERROR", "collision",
-                                     f"UAV {i + 1} and UAV {i}: distance {dist[i]:.4g} m < safety distance "
-                                     f"{self.safety_distance} m", int(i + 1)))
-        self._coll_prev = coll
+        if n_up:
+            dist = r["dist"]()[:, 0]
+            for i in np.flatnonzero(self._up_changed):
+                up = bool(self._up_prev[i])
+                self.events.append(Event(t, "WARNING" if not up else "INFO", "link_up" if up else "link_down",
+                                         f"UAV {i + 1}: link to its predecessor {'up' if up else 'down'} "
+                                         f"(distance {dist[i]:.4g} m)", int(i + 1)))
+        if n_coll:
+            dist = r["dist"]()[:, 0]
+            for i in np.flatnonzero(self._coll_new):
+                self.events.append(Event(t, "ERROR", "collision",
+                                         f"UAV {i + 1} and UAV {i}: distance {dist[i]:.4g} m < safety distance "
+                                         f"{self.safety_distance} m", int(i + 1)))
         self.t_last = t
         self.points += 1
 
@@ -215,6 +203,62 @@ class Monitor:
             "platoon": platoon,
             "per_uav": per_uav,
         })
+
+
+@njit(cache=True)
+def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, H, bound_T, max_ratio, breach_steps,
+                breach_events, last_outside, max_tau, max_tau_G, min_dist, max_dist, link_down, sat_time, collisions,
+                breach_prev, up_prev, coll_prev, delta_end, rising, up_changed, coll_new):  # pragma: no cover
+    """One point's statistics, updated in place (compiled: the monitor's per-step cost). Returns the
+    numbers of rising breaches, link changes and new collisions, and whether any |delta| is outside
+    lambda1 rho(T); the caller writes their events."""
+    n = delta.shape[0]
+    n_rising = n_up = n_coll = 0
+    outside_any = False
+    for i in range(n):
+        for j in range(6):
+            r = s[i, j]
+            m = -r / H[j]
+            ratio = r if (r > m or r != r) else m
+            max_ratio[i, j] = ratio if (ratio > max_ratio[i, j] or ratio != ratio) else max_ratio[i, j]
+            b = breach[i, j] > 0.5
+            if b:
+                breach_steps[i, j] += 1
+            rising[i, j] = b and not breach_prev[i, j]
+            if rising[i, j]:
+                breach_events[i, j] += 1
+                n_rising += 1
+            breach_prev[i, j] = b
+            d = delta[i, j]
+            delta_end[i, j] = d
+            if abs(d) >= bound_T[j]:
+                last_outside[i, j] = t
+                outside_any = True
+            a = abs(tau[i, j])
+            max_tau[i, j] = a if (a > max_tau[i, j] or a != a) else max_tau[i, j]
+            g = abs(tau[i, j] - G[i, j])
+            max_tau_G[i, j] = g if (g > max_tau_G[i, j] or g != g) else max_tau_G[i, j]
+        dd = dist[i, 0]
+        if dd < min_dist[i] or dd != dd:
+            min_dist[i] = dd
+        if dd > max_dist[i] or dd != dd:
+            max_dist[i] = dd
+        u = up[i, 0] > 0.5
+        if not u:
+            link_down[i] += h
+        if sat[i, 0] > 0.5:
+            sat_time[i] += h
+        up_changed[i] = u != up_prev[i]
+        if up_changed[i]:
+            n_up += 1
+        up_prev[i] = u
+        c = i > 0 and dd < safety  # UAV 1's distance is to the reference point, not a vehicle
+        coll_new[i] = c and not coll_prev[i]
+        if coll_new[i]:
+            collisions[i] += 1
+            n_coll += 1
+        coll_prev[i] = c
+    return n_rising, n_up, n_coll, outside_any
 
 
 def _reader(rows: list[np.ndarray]):

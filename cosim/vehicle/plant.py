@@ -140,12 +140,18 @@ class RigidBodyPlant:
 
 
 @njit(cache=True)
-def _forces(tau, v, D_lin, D_quad, dist, extra, out):  # pragma: no cover (compiled)
-    """``out = tau - drag(v) - dist - extra``, (6, n), in the reference's operation order."""
+def _forces(tau, v, D_lin, D_quad, base, scale, extra, out):  # pragma: no cover (compiled)
+    """``out = tau - drag(v) - tau_dist - extra``, (6, n), in the reference's operation order;
+    ``tau_dist`` of body ``j`` is ``scale[j] * base`` (``base``: the unscaled disturbance, q order),
+    or nothing at all where ``scale[j] == 0`` (as the reference skips it)."""
     for j in range(v.shape[1]):
+        s = scale[j]
         for r in range(6):
             x = v[r, j]
-            out[r, j] = tau[r, j] - (D_lin[r, j] * x + D_quad[r, j] * abs(x) * x) - dist[r, j] - extra[r, j]
+            f = tau[r, j] - (D_lin[r, j] * x + D_quad[r, j] * abs(x) * x)
+            if s != 0.0:
+                f = f - s * base[r]
+            out[r, j] = f - extra[r, j]
 
 
 @njit(cache=True)
@@ -190,27 +196,19 @@ class PlantBatch:
         self.D_lin = F(np.array([np.asarray(p.D_lin, float)[PERM] for p in params]).T)
         self.D_quad = F(np.array([np.asarray(p.D_quad, float)[PERM] for p in params]).T)
         self.scale = np.array([p.disturbance_scale for p in params])
-        self._off = self.scale == 0.0  # the reference adds no disturbance at all for these
         self.q = F(np.asarray(eta0, float)[:, PERM].T)  # (6, n)
         self.v = F(np.asarray(eta_dot0, float)[:, PERM].T)
         self.tau_q = F(np.zeros((6, n)))
         self.extra_q = F(np.zeros((6, n)))
         self.a = F(np.zeros((6, n)))
         self._f = F(np.zeros((6, n)))
-        self._dist = F(np.zeros((6, n)))
         self._work = [F(np.zeros((6, n))) for _ in range(10)]
         self.update_acceleration(t0)
 
-    def _disturbance_q(self, t: float) -> np.ndarray:
-        """(6, n): each body's ``tau_dist(t)`` in q order. ``paper_disturbance(t, s)`` is ``s * base``
-        element by element, so ``base * s`` per column gives the reference's numbers exactly."""
-        d = self._dist
-        np.multiply(_paper_disturbance_q(t, 1.0)[:, None], self.scale[None, :], out=d)
-        d[:, self._off] = 0.0
-        return d
-
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
-        _forces(self.tau_q, v, self.D_lin, self.D_quad, self._disturbance_q(t), self.extra_q, self._f)
+        # paper_disturbance(t, s) is s * base element by element: the reference's numbers exactly
+        _forces(self.tau_q, v, self.D_lin, self.D_quad, _paper_disturbance_q(t, 1.0), self.scale, self.extra_q,
+                self._f)
         pin.abaInParallel(1, self._pool, q, v, self._f, out)
 
     def update_acceleration(self, t: float) -> None:

@@ -67,6 +67,11 @@ class NetworkComponent(Component):
         self._dist = np.zeros(n)
         self._up_out = [self.outputs[f"link_up_{i}"] for i in range(1, n + 1)]
         self._dist_out = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
+        # (n, size) writeable views of the outputs when the flat buffer holds them as rows
+        views = [stacked([self.outputs[f"pred_{q}_{i}"] for i in range(1, n + 1)], writeable=True)
+                 for q in QUANTITIES]
+        views += [stacked(self._up_out, writeable=True), stacked(self._dist_out, writeable=True)]
+        self._rows = None if any(v is None for v in views) else views
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
@@ -91,6 +96,12 @@ class NetworkComponent(Component):
         if lost is not None:
             up &= ~lost
         up[0] = True  # UAV 1 follows the reference itself: that link never drops
+        if self._rows is not None:
+            pe, pd, pa, u, _ = self._rows
+            rows = np.flatnonzero(up)
+            pe[rows], pd[rows], pa[rows] = snap[rows, 0], snap[rows, 1], snap[rows, 2]
+            u[:, 0] = up
+            return
         for i in np.flatnonzero(up):
             out = self._pred[i]
             out[0][:], out[1][:], out[2][:] = snap[i, 0], snap[i, 1], snap[i, 2]
@@ -98,7 +109,11 @@ class NetworkComponent(Component):
             u[0] = 1.0 if v else 0.0
 
     def _distances(self, snap: np.ndarray) -> None:
-        for o, v in zip(self._dist_out, self._neighbour_distances(snap[:, 0])):
+        d = self._neighbour_distances(snap[:, 0])
+        if self._rows is not None:
+            self._rows[4][:, 0] = d
+            return
+        for o, v in zip(self._dist_out, d):
             o[0] = v
 
     def initialize(self, t0: float) -> None:

@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 import robots
 
@@ -17,6 +18,8 @@ from ...vehicle.allocation import allocate, allocation_matrix
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
 from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
+
+PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
 from .units import ETA_UNITS
 
 _PAPER = PlantParams()  # the paper scenario's plant values (docs/control-law.md §8), declared there once
@@ -138,14 +141,30 @@ class PlantComponent(Component):
 
 def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: float) -> None:
     """Write the outputs of ``pb``'s bodies at ``t`` into ``out`` (each (n, size): one row per plant)."""
-    eta = pb.q[PERM].T
-    out["eta"][:] = eta
-    out["eta_dot"][:] = pb.v[PERM].T
-    out["eta_ddot"][:] = pb.a[PERM].T
-    # tau_dist(t) + tau_ext: paper_disturbance(t, s) is s * base element by element
-    out["tau_dist"][:] = scale[:, None] * paper_disturbance(t, 1.0)[None, :] + pb.extra_q[PERM].T
-    out["position"][:] = eta[:, :3]
-    out["quaternion"][:] = quaternions(eta)
+    _publish(pb.q, pb.v, pb.a, pb.extra_q, scale, paper_disturbance(t, 1.0), out["eta"], out["eta_dot"],
+             out["eta_ddot"], out["tau_dist"], out["position"], out["quaternion"])
+
+
+@njit(cache=True)
+def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, position, quat):  # pragma: no cover
+    """Rows of the outputs from the (6, n) q-order state; ``tau_dist = scale * base + tau_ext``
+    (``paper_disturbance(t, s)`` is ``s * base`` element by element); the quaternion as
+    :meth:`VehicleDynamics.quaternion` (compiled trigonometry: equal to it to about 1e-16)."""
+    for j in range(q.shape[1]):
+        for r in range(6):
+            p = PERM_T[r]
+            eta[j, r] = q[p, j]
+            eta_dot[j, r] = v[p, j]
+            eta_ddot[j, r] = a[p, j]
+            tau_dist[j, r] = scale[j] * base[r] + extra[p, j]
+        for r in range(3):
+            position[j, r] = q[r, j]
+        hf, ht, hp = 0.5 * eta[j, 3], 0.5 * eta[j, 4], 0.5 * eta[j, 5]
+        cf, sf, ct, st, cp, sp = np.cos(hf), np.sin(hf), np.cos(ht), np.sin(ht), np.cos(hp), np.sin(hp)
+        quat[j, 0] = sf * ct * cp - cf * st * sp
+        quat[j, 1] = cf * st * cp + sf * ct * sp
+        quat[j, 2] = cf * ct * sp - sf * st * cp
+        quat[j, 3] = cf * ct * cp + sf * st * sp
 
 
 def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
@@ -174,15 +193,6 @@ def _named(member, check, eta, exc: Exception | None = None) -> Exception:
             exc = e
     exc.failed_member = member  # type: ignore[attr-defined]
     return exc
-
-
-def quaternions(eta: np.ndarray) -> np.ndarray:
-    """Body attitudes as unit quaternions ``[x, y, z, w]`` (Foxglove's order), (n, 6) -> (n, 4);
-    :meth:`VehicleDynamics.quaternion` row by row."""
-    hf, ht, hp = 0.5 * eta[:, 3], 0.5 * eta[:, 4], 0.5 * eta[:, 5]
-    cf, sf, ct, st, cp, sp = np.cos(hf), np.sin(hf), np.cos(ht), np.sin(ht), np.cos(hp), np.sin(hp)
-    return np.stack([sf * ct * cp - cf * st * sp, cf * st * cp + sf * ct * sp, cf * ct * sp - sf * st * cp,
-                     cf * ct * cp + sf * st * sp], axis=1)
 
 
 class PlantGroup(Batch):
