@@ -100,14 +100,26 @@ class ComponentSlave(Fmi2Slave):
         self._error: str | None = None
         for p in comp.params:
             self._register_param(p)
-        for v in comp.declare(**self.structure):
-            buf = v.start_array()
-            if v.causality == "input":
-                self._in[v.name] = buf
-            else:
-                self._out[v.name] = buf
+        variables = comp.declare(**self.structure)
+        # inputs and outputs live in two flat arrays (the component's own arrays become views of them,
+        # so a step copies nothing); get_real/set_real of inputs and outputs are one indexed access
+        self._in_flat = np.concatenate([v.start_array() for v in variables if v.causality == "input"] or [np.zeros(0)])
+        self._out_flat = np.concatenate([v.start_array() for v in variables if v.causality == "output"]
+                                        or [np.zeros(0)])
+        kinds, index = [], []
+        a = {"input": 0, "output": 0}
+        for v in variables:
+            flat = self._in_flat if v.causality == "input" else self._out_flat
+            (self._in if v.causality == "input" else self._out)[v.name] = flat[a[v.causality]:a[v.causality] + v.size]
             for j, scalar in enumerate(v.scalar_names()):
-                self._register_vector_entry(v.name, v.causality, scalar, j, v.description)
+                vr = self._register_vector_entry(v.name, v.causality, scalar, j, v.description)
+                kinds.append((vr, 0 if v.causality == "output" else 1, a[v.causality] + j))
+            a[v.causality] += v.size
+        n = len(self.vars)
+        self._vr_kind = np.full(n, -1)
+        self._vr_index = np.zeros(n, dtype=np.intp)
+        for vr, kind, idx in kinds:
+            self._vr_kind[vr], self._vr_index[vr] = kind, idx
 
     # --- registration ---------------------------------------------------------------------------
     def _register_param(self, p: Param) -> None:
@@ -129,23 +141,42 @@ class ComponentSlave(Fmi2Slave):
                                        initial=Fmi2Initial.exact, description=p.description, getter=get, setter=set_,
                                        start=start))
 
-    def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> None:
+    def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> int:
         if causality == "input":
             def set_(value, name=name, j=j):
                 self._in[name][j] = value
                 self._inputs_dirty = True
 
-            self.register_variable(Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                                        description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
-                                        setter=set_, start=float(self._in[name][j])))
+            var = Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                       description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
+                       setter=set_, start=float(self._in[name][j]))
         else:
             def get(name=name, j=j):
                 if self._in_init:
                     self._refresh()
                 return float(self._out[name][j])
 
-            self.register_variable(Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                                        description=description, getter=get))
+            var = Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                       description=description, getter=get)
+        self.register_variable(var)
+        return var.value_reference
+
+    # --- fast access: the generic per-variable loop of pythonfmu costs a Python call per scalar ----
+    def get_real(self, vrs):
+        v = np.asarray(vrs, dtype=np.intp)
+        if v.size and (self._vr_kind[v] == 0).all():
+            if self._in_init:
+                self._refresh()
+            return self._out_flat[self._vr_index[v]].tolist()
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        v = np.asarray(vrs, dtype=np.intp)
+        if v.size and (self._vr_kind[v] == 1).all():
+            self._in_flat[self._vr_index[v]] = values
+            self._inputs_dirty = True
+            return
+        super().set_real(vrs, values)
 
     # --- lifecycle ------------------------------------------------------------------------------
     def _values(self) -> dict[str, Any]:
@@ -155,17 +186,18 @@ class ComponentSlave(Fmi2Slave):
         """(Re)build after parameter changes, re-initialize after input changes (initialization mode)."""
         try:
             if self._params_dirty or self._component is None:
-                self._component = self.component(self.instance_name, self._values(), **self.structure)
-                self._component.setup(self._t0)
+                c = self._component = self.component(self.instance_name, self._values(), **self.structure)
+                for k in c.inputs:
+                    c.inputs[k] = self._in[k]
+                for k in c.outputs:
+                    self._out[k][:] = c.outputs[k]
+                    c.outputs[k] = self._out[k]
+                c.rebind()
+                c.setup(self._t0)
                 self._params_dirty = False
                 self._inputs_dirty = True
             if self._inputs_dirty:
-                c = self._component
-                for k, v in self._in.items():
-                    c.inputs[k][:] = v
-                c.initialize(self._t0)
-                for k, v in c.outputs.items():
-                    self._out[k][:] = v
+                self._component.initialize(self._t0)  # its inputs and outputs are the slave's arrays
                 self._inputs_dirty = False
             self._error = None
         except Exception as exc:  # reported at exitInitializationMode / doStep
@@ -188,13 +220,8 @@ class ComponentSlave(Fmi2Slave):
         if self._error:
             self.log(f"{self.instance_name}: not initialized: {self._error}", Fmi2Status.error)
             return False
-        c = self._component
         try:
-            for k, v in self._in.items():
-                c.inputs[k][:] = v
-            c.do_step(float(current_time), float(step_size))
-            for k, v in c.outputs.items():
-                self._out[k][:] = v
+            self._component.do_step(float(current_time), float(step_size))
             return True
         except Exception as exc:
             tb = traceback.extract_tb(exc.__traceback__)[-1]
