@@ -123,15 +123,19 @@ def breakdown(t_stop: float) -> dict[str, float]:
         return "controllers" if name.startswith("controller") else "plants" if name.startswith("plant") else name
 
     clock = time.perf_counter
-    for k in range(N):
-        t = k * sc.run.h
-        for g in o._sampled:
+
+    def step(groups, t: float) -> None:
+        for g in groups:
             a = clock()
             o._pull(g)
             b = clock()
             g.step(t, sc.run.h)
             parts["exchange"] += b - a
             parts[part(g)] += clock() - b
+
+    for k in range(N):
+        t = k * sc.run.h
+        step(o._sampled, t)
         a = clock()
         mon.observe(k, t, pl.system)
         b = clock()
@@ -139,13 +143,7 @@ def breakdown(t_stop: float) -> dict[str, float]:
             log.observe(k, t, pl.system)
         parts["monitor"] += b - a
         parts["log"] += clock() - b
-        for g in o._continuous:
-            a = clock()
-            o._pull(g)
-            b = clock()
-            g.step(t, sc.run.h)
-            parts["exchange"] += b - a
-            parts[part(g)] += clock() - b
+        step(o._continuous, t)
     from ..core.orchestrator import RunResult
 
     mon.finish(RunResult("ok", N, t_stop, 0.0))
@@ -177,8 +175,10 @@ def _fmu_backend(t_stop: float, repeat: int) -> float:
 def _libcosim(t_stop: float, repeat: int) -> float | None:
     try:
         from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     except ImportError:
         return None
+    log_output_level(CosimLogLevel.WARNING)
     from .export import export_ssp
     from .scenario import load_scenario
 

@@ -5,6 +5,7 @@ connections. Checks read files; they never build an FMU or write anything.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -70,8 +71,17 @@ def check_scenario(sc: Scenario) -> list[str]:
 
     problems += _check_fmus(sc, where)
 
-    # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
+    # the Euler singularity: eta describes pitch in (-pi/2, pi/2); a UAV starting beyond (or within
+    # plant.singularity_margin of) +-pi/2 must cross the singularity to reach its place
     eta0 = sc.initial_eta()
+    margin = sc.plant.singularity_margin
+    for i, theta in enumerate(eta0[:, 4], start=1):
+        if not abs(theta) < math.pi / 2 - margin:
+            problems.append(f"{where}: UAV {i}: initial pitch theta = {theta:.4g} rad is not inside "
+                            f"(-pi/2 + {margin}, pi/2 - {margin}) (plant.singularity_margin): the ZYX Euler angles "
+                            "of eta are singular at +-pi/2")
+
+    # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
     ka, kc = sc.network.safety_distance, sc.network.range
     if ka >= kc:
         problems.append(f"{where}: network.safety_distance = {ka} must be < network.range = {kc}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -72,14 +73,38 @@ def _free_path(p: Path) -> Path:
     return q
 
 
+def _check_output(p: Path, what: str, inputs: list[Path]) -> None:
+    """An output path must not be an input, a folder, or in a folder that cannot be written."""
+    rp = p.resolve()
+    for i in inputs:
+        if i.exists() and rp == i.resolve():
+            raise ScenarioError(f"{what} {p}: that is an input of this run ({i}); choose another file")
+    if p.is_dir():
+        raise ScenarioError(f"{what} {p}: is a folder; give a file name")
+    parent = rp.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise ScenarioError(f"{what} {p}: {parent} is not writable")
+
+
 def _log_path(args: argparse.Namespace, default: Path) -> Path:
     """Where the log goes: ``-o`` (refused if it exists, unless ``--force``) or the default name (a
-    free variant of it if taken, unless ``--force``); either way the choice is said."""
+    free variant of it if taken, unless ``--force``); either way the choice is said. Never onto an
+    input (the scenario, an SSP) and never onto the ``--metrics-json`` file."""
+    inputs = [Path(args.scenario)] if args.scenario and Path(args.scenario).exists() else []
+    if args.metrics_json:
+        m = Path(args.metrics_json)
+        _check_output(m, "--metrics-json", inputs)
+        if args.output and m.resolve() == Path(args.output).resolve():
+            raise ScenarioError(f"--metrics-json {m}: the same file as -o; two outputs cannot share one path")
     if args.output:
         p = Path(args.output)
+        _check_output(p, "-o", inputs)
         if p.exists() and not args.force:
             raise ScenarioError(f"-o {p}: the file exists; use --force to replace it, or another -o")
         return p
+    _check_output(default, "the log", inputs)
     if default.exists() and not args.force:
         free = _free_path(default)
         print(f"{default} exists: writing {free} (--force replaces it)", file=sys.stderr)

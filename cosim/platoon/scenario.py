@@ -96,11 +96,11 @@ class RunSection(_Section):
         if not self.t_stop > self.t_start:
             raise ValueError(f"t_stop = {self.t_stop} must be > t_start = {self.t_start}")
         n = (self.t_stop - self.t_start) / self.h
-        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
-            raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of h = {self.h}")
-        if n > self.max_steps:
+        if n > self.max_steps or not math.isfinite(n):  # before round(): 1e308 / h is inf
             raise ValueError(f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
                              "raise run.max_steps if you mean it")
+        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
+            raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of h = {self.h}")
         return self
 
 
@@ -367,6 +367,8 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
         raw = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(f"{path}: not valid TOML: {exc}") from None
+    except RecursionError:
+        raise ScenarioError(f"{path}: not a scenario: tables nested too deep for TOML's parser") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ScenarioError(f"{path}: cannot read: {exc}") from None
     apply_overrides(raw, list(overrides or []))
@@ -374,6 +376,8 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
         raw.setdefault("controller", {})["preset"] = preset
     try:
         return Scenario.model_validate({**raw, "source": path.resolve()})
+    except RecursionError:
+        raise ScenarioError(f"{path}: values nested too deep") from None
     except ValidationError as exc:
         raise ScenarioError(_format_errors(path, exc)) from None
     except (ParameterError, LawParameterError) as exc:
