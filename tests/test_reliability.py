@@ -17,11 +17,13 @@ def _cosim(cwd: Path, *args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "cosim.platoon.cli", *args], cwd=cwd, capture_output=True, text=True)
 
 
-def _one_line_exit_2(r: subprocess.CompletedProcess, *needles: str) -> None:
+def _one_line_exit_2(r: subprocess.CompletedProcess, *needles: str, lines: int | None = 2) -> None:
+    """Exit 2, no traceback, one line per problem (``lines``: at most; argparse's own errors add its
+    usage line; ``cosim check`` lists every problem, one a line)."""
     err = r.stderr.strip()
     assert r.returncode == 2, (r.returncode, r.stderr)
-    # one line (argparse's own errors add its usage line before it)
-    assert "Traceback" not in err and 1 <= len(err.splitlines()) <= 2, err
+    assert "Traceback" not in err and err, err
+    assert lines is None or len(err.splitlines()) <= lines, err
     for n in needles:
         assert n in err, (n, err)
 
@@ -41,7 +43,7 @@ def _one_line_exit_2(r: subprocess.CompletedProcess, *needles: str) -> None:
 def test_bad_scenarios_are_refused_by_check(tmp_path, changes, needles):
     path = write_scenario(tmp_path, changes)
     before = sorted(tmp_path.iterdir())
-    _one_line_exit_2(_cosim(tmp_path, "check", str(path)), *needles)
+    _one_line_exit_2(_cosim(tmp_path, "check", str(path)), *needles, lines=None)
     assert sorted(tmp_path.iterdir()) == before
 
 
