@@ -9,6 +9,7 @@ from pathlib import Path
 from mcap.writer import CompressionType, Writer
 
 from .orchestrator import RunResult
+from .outputs import AtomicFile
 from .system import System
 
 
@@ -30,8 +31,8 @@ class OutputsLogger:
         self._writer = None
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")
+        self._atomic = AtomicFile(self.path)
+        self._file = self._atomic.open()
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-platoon-cosim")
         self._ch = {}
@@ -55,6 +56,9 @@ class OutputsLogger:
             try:
                 self._writer.add_metadata("run", {"status": result.status, "t_end": repr(result.t_end)})
                 self._writer.finish()
-            finally:
                 self._file.close()
+                self._atomic.commit()
+            finally:
+                if not self._file.closed:
+                    self._file.close()
                 self._writer = None

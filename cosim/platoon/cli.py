@@ -11,6 +11,7 @@ from pathlib import Path
 from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
+from ..core.outputs import write_atomic
 from ..errors import CosimError
 from .errors import ScenarioError
 
@@ -147,7 +148,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if not args.quiet:
             print(f"Foxglove layout: {lay}")
     if args.metrics_json:
-        Path(args.metrics_json).write_text(to_json(m))
+        write_atomic(args.metrics_json, to_json(m))
     if res.result.status != "ok":
         why = str(res.result.failure) if res.result.failure else res.result.status
         print(f"run {res.result.status}: {why} (log closed and valid: {out})", file=sys.stderr)
@@ -268,6 +269,22 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_recover(args: argparse.Namespace) -> int:
+    from ..core.recover import recover
+
+    src = Path(args.partial)
+    base = Path(src.name.rsplit(".", 2)[0]) if src.name.endswith(".partial") else Path(src.name)  # drop .<pid>.partial
+    default = src.with_name(base.stem + ".recovered.mcap")
+    out = Path(args.output) if args.output else default
+    if out.exists() and not args.force:
+        raise ScenarioError(f"-o {out}: the file exists; use --force to replace it, or another -o")
+    if out.resolve() == src.resolve():
+        raise ScenarioError(f"-o {out}: that is the file being recovered; choose another")
+    counts = recover(src, out)
+    print(f"wrote {out}: " + ", ".join(f"{v} {k}" for k, v in counts.items()))
+    return EXIT_OK
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .bench import main as bench
 
@@ -322,6 +339,11 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("log", help="MCAP log of a run")
     la.add_argument("-o", "--output", help="layout JSON (default <log>.layout.json)")
     la.set_defaults(func=_cmd_layout)
+    rc = sub.add_parser("recover", help="save the finished chunks of a killed run's <log>.<pid>.partial file")
+    rc.add_argument("partial", help="the .partial file a killed run left (or any truncated MCAP)")
+    rc.add_argument("-o", "--output", help="the recovered log (default <name>.recovered.mcap)")
+    rc.add_argument("--force", action="store_true", help="replace an existing output")
+    rc.set_defaults(func=_cmd_recover)
     bn = sub.add_parser("bench", help="what the main job costs, side by side with the bare Pinocchio floor")
     bn.add_argument("--quick", action="store_true", help="short horizons (under a minute)")
     bn.add_argument("--json", metavar="FILE", help="also write the results as JSON")

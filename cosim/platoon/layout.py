@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from ..core.outputs import write_atomic
 from .logread import log_channels
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -89,6 +90,4 @@ def layout_for(topics: set[str], n: int) -> dict:
 def write_layout(log: str | Path, out: str | Path) -> Path:
     """The layout of the log ``log``, written to ``out``."""
     topics, n = log_channels(log)
-    out = Path(out)
-    out.write_text(json.dumps(layout_for(topics, n), indent=2) + "\n")
-    return out
+    return write_atomic(out, json.dumps(layout_for(topics, n), indent=2) + "\n")

@@ -41,6 +41,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from ..core.orchestrator import RunResult
+from ..core.outputs import AtomicFile
 from ..core.system import System
 from ..vehicle.urdf import Airframe
 from .build import Platoon
@@ -175,8 +176,8 @@ class McapLogger:
         return self._writer.register_channel(topic, "json", sid)
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")
+        self._atomic = AtomicFile(self.path)  # written as <name>.<pid>.partial, renamed when finished
+        self._file = self._atomic.open()
         w = self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         w.start(profile="", library="uav-platoon-cosim")
         self._ch_tf = self._proto_channel("/tf", FrameTransforms)
@@ -295,6 +296,9 @@ class McapLogger:
                 w.add_attachment(create_time=0, log_time=0, name=name, data=data, media_type=(
                     "application/xml" if name.endswith(".urdf") else "application/toml"))
             w.finish()
-        finally:
             self._file.close()
+            self._atomic.commit()
+        finally:
+            if not self._file.closed:  # finishing failed (a full disk): the partial file stays for recover
+                self._file.close()
             self._writer = None
