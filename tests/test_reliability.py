@@ -99,3 +99,46 @@ def test_ssp_with_infinite_stop_time_or_bare_connection(tmp_path):
 
 def test_paper_raw_is_untouched():
     assert paper_raw()["run"]["name"] == "paper"
+
+
+def test_zip_bomb_is_refused_before_extraction(tmp_path):
+    """A small file that would unpack to 600 MiB: refused with the limit and how to raise it."""
+    bomb = tmp_path / "bomb.fmu"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", "<fmiModelDescription/>")
+        with z.open("resources/zeros.bin", "w") as f:
+            block = bytes(2**20)
+            for _ in range(600):
+                f.write(block)
+    assert bomb.stat().st_size < 5 * 2**20
+    raw = paper_raw()
+    raw["fmu"] = [{"name": "bomb", "path": str(bomb), "connect": []}]
+    import tomli_w
+
+    scen = tmp_path / "bomb.toml"
+    scen.write_text(tomli_w.dumps(raw))
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    import os
+
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", str(scen)], cwd=tmp_path,
+                       capture_output=True, text=True, env={**os.environ, "TMPDIR": str(tmpdir)})
+    _one_line_exit_2(r, "refusing to extract", "600 MiB", "COSIM_MAX_ARCHIVE_BYTES", lines=None)
+    assert list(tmpdir.iterdir()) == []  # nothing was unpacked
+
+
+def test_metrics_table_prints_huge_and_missing_values_cleanly():
+    from cosim.platoon.monitor import format_table
+
+    u = {"uav": 1, "max_funnel_ratio": [9.3e21] * 6, "breach_events": [0] * 6, "delta_at_T": [None] * 6,
+         "delta_end": [1e30] * 6, "converged_after_s": [None] * 6, "max_abs_tau": [3.7e286] * 6,
+         "max_abs_tau_minus_G": [1.0] * 6, "min_distance": 1.0, "max_distance": 2.0, "link_down_time_s": 0.0}
+    p = {"max_funnel_ratio": 9.3e21, "breach_events": 3, "delta_norm_at_T": None, "delta_norm_end": 1e30,
+         "converged_after_s": None, "max_abs_tau": 3.7e286, "max_abs_tau_minus_G": 1.0,
+         "min_neighbour_distance": 1.0, "max_neighbour_distance": 2.0, "link_down_time_s": 0.0, "T": 20.0,
+         "lambda1_rho_T": [0.04] * 6, "collisions": 0}
+    table = format_table({"status": "failed", "per_uav": [u], "platoon": p, "wall_time_s": 1.0,
+                          "real_time_factor": None})
+    lines = table.splitlines()
+    assert "9.30e+21" in lines[2] and "3.70e+286" in lines[2] and "9307584441683910066176" not in table
+    assert len(lines[2]) == len(lines[1])  # the columns hold

@@ -9,6 +9,7 @@ Every FMU call goes through :meth:`FmuComponent._call`, which turns a bad status
 from __future__ import annotations
 
 import atexit
+import os
 import shutil
 import tempfile
 import zipfile
@@ -25,15 +26,28 @@ from .variables import Variable, vector_index
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
+#: archive limits, checked before anything is extracted (raise them with these environment variables)
+MAX_BYTES = int(os.environ.get("COSIM_MAX_ARCHIVE_BYTES", 512 * 2**20))
+MAX_MEMBERS = int(os.environ.get("COSIM_MAX_ARCHIVE_MEMBERS", 20_000))
+
+
 def safe_extract(path: str | Path, target: Path | None = None, kind: str = "FMU",
                  required: str = "modelDescription.xml") -> Path:
-    """Unzip an FMU (or SSP), refusing non-zips, absolute paths, ``..`` and links (zip slip): nothing
-    is written unless every member stays inside the target folder."""
+    """Unzip an FMU (or SSP), refusing non-zips, absolute paths, ``..`` and links (zip slip), and
+    archives whose members would unpack to more than :data:`MAX_BYTES` or number more than
+    :data:`MAX_MEMBERS` (a zip bomb): nothing is written unless every member passes."""
     path = Path(path)
     if not path.is_file():
         raise FMUError(f"{path}: no such {kind} file")
     if not zipfile.is_zipfile(path):
         raise FMUError(f"{path}: not an {kind} (not a zip archive)")
+    with zipfile.ZipFile(path) as z:
+        infos = z.infolist()
+        total = sum(i.file_size for i in infos)
+        if len(infos) > MAX_MEMBERS or total > MAX_BYTES:
+            raise FMUError(f"{path}: refusing to extract: {len(infos)} members, {total / 2**20:.0f} MiB unpacked "
+                           f"(limits {MAX_MEMBERS} members, {MAX_BYTES / 2**20:.0f} MiB; raise "
+                           "COSIM_MAX_ARCHIVE_MEMBERS or COSIM_MAX_ARCHIVE_BYTES if you trust it)")
     target = Path(tempfile.mkdtemp(prefix="cosim_fmu_")) if target is None else target
     root = target.resolve()
     with zipfile.ZipFile(path) as z:

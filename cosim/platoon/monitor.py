@@ -286,7 +286,12 @@ def format_table(m: dict) -> str:
     p = m["platoon"]
 
     def f(x, fmt="{:.3g}"):
-        return "-" if x is None else fmt.format(x)
+        """A table cell: '-' for no value, scientific notation where fixed would not fit the column."""
+        if x is None or (isinstance(x, float) and not math.isfinite(x)):
+            return "-"
+        if isinstance(x, float) and abs(x) >= 1e5 and "e" not in fmt:
+            return f"{x:.2e}"
+        return fmt.format(x)
 
     rows = [
         f"scenario {m.get('scenario')}  preset {m.get('preset')}  master {m.get('master')}  backend {m.get('backend')}"
