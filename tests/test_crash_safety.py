@@ -94,3 +94,36 @@ def test_native_and_fmu_logs_carry_the_same_bytes(tmp_path):
     assert len(logs["native"]) > 100
     assert logs["again"] == logs["native"]
     assert logs["fmu"] == logs["native"]
+
+
+def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
+    from cosim.core.orchestrator import Orchestrator
+    from cosim.platoon.mcap_log import McapLogger
+    from cosim.platoon.monitor import Monitor
+
+    from .scenario_helpers import build
+
+    class Broken:
+        every = 1
+
+        def start(self, *a):
+            pass
+
+        def observe(self, k, t, system):
+            if k == 7:
+                raise RuntimeError("observer bug")
+
+        def finish(self, result):
+            pass
+
+    sc = load_scenario("paper", ["run.t_stop=0.05"])
+    pl = build(sc)
+    mon = Monitor(pl, sc.controller_params(), 0.05, {})
+    log = McapLogger(tmp_path / "o.mcap", pl, mon, every=1, scene_every=10, safety_distance=0.05, comm_range=10.0)
+    res = Orchestrator(pl.system, sc.run.h, 0.0, 0.05, observers=[mon, Broken(), log]).run()
+    assert res.status == "failed" and res.steps == 7 and "observer bug" in str(res.failure)
+    with open(tmp_path / "o.mcap", "rb") as f:
+        reader = make_reader(f)
+        assert reader.get_summary() is not None
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+    assert json.loads(meta["metrics"]["json"])["status"] == "failed"

@@ -115,17 +115,21 @@ def test_metadata_and_attachments(log):
     assert len(link["distance"]) == N and link["min_distance"] == pytest.approx(1.5)
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
-def test_interrupted_run_leaves_a_valid_log(tmp_path, sig):
+@pytest.mark.parametrize("sig, twice", [(signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGINT, True)],
+                         ids=["SIGINT", "SIGTERM", "SIGINT-twice"])
+def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice):
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet"],
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     deadline = time.time() + 60
-    while not (out.exists() and out.stat().st_size > 0) and time.time() < deadline:
+    while not list(tmp_path.glob("killed.mcap.*.partial")) and time.time() < deadline:  # being written
         time.sleep(0.2)
     time.sleep(1.5)
     proc.send_signal(sig)
+    if twice:  # a second Ctrl-C while the first one is closing the log
+        time.sleep(0.03)
+        proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 1, err
     assert "interrupted" in err

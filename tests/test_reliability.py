@@ -142,3 +142,62 @@ def test_metrics_table_prints_huge_and_missing_values_cleanly():
     lines = table.splitlines()
     assert "9.30e+21" in lines[2] and "3.70e+286" in lines[2] and "9307584441683910066176" not in table
     assert len(lines[2]) == len(lines[1])  # the columns hold
+
+
+# --- fuzzing: the loaders either accept or say why in their own error type, never anything else ------
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**12, 10**12), st.floats(allow_nan=True),
+                     st.text(max_size=8), st.dates())
+_values = st.recursive(_scalars, lambda inner: st.lists(inner, max_size=6) | st.dictionaries(
+    st.text(max_size=6), inner, max_size=4), max_leaves=12)
+_keys = st.sampled_from(["run", "platoon", "controller", "plant", "network", "reference", "log", "fmu", "bogus"])
+_fields = st.sampled_from(["t_stop", "h", "count", "preset", "T", "range", "seed", "eta_0", "vehicle", "offset",
+                           "initial_spacing", "initial_eta", "D_lin", "log_every", "name", "substeps", "kind"])
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(changes=st.dictionaries(_keys, st.dictionaries(_fields, _values, max_size=3), max_size=3))
+def test_fuzz_scenario_loader(tmp_path, changes):
+    import tomli_w
+
+    from cosim.platoon.checks import check_scenario
+    from cosim.platoon.errors import ScenarioError
+    from cosim.platoon.scenario import load_scenario
+
+    raw = paper_raw()
+    for section, fields in changes.items():
+        node = raw.setdefault(section, {})
+        if isinstance(node, dict):
+            node.update({k: v for k, v in fields.items() if v is not None})
+    path = tmp_path / "fuzz.toml"
+    try:
+        path.write_text(tomli_w.dumps(raw))
+    except (TypeError, ValueError):
+        return  # not representable in TOML at all
+    try:
+        sc = load_scenario(path)
+    except ScenarioError as exc:
+        assert str(exc).startswith(str(path)) or "fuzz.toml" in str(exc)
+        return
+    assert isinstance(check_scenario(sc), list)
+
+
+@settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(ssd=st.one_of(st.binary(max_size=300), st.text(max_size=300).map(str.encode),
+                     st.sampled_from([b"<ssd:SystemStructureDescription xmlns:ssd='http://ssp-standard.org/SSP1/"
+                                      b"SystemStructureDescription'><ssd:System/></ssd:SystemStructureDescription>",
+                                      b"<a><b/></a>"])))
+def test_fuzz_ssp_reader(tmp_path, ssd):
+    from cosim.core.errors import FMUError, SSPError
+    from cosim.core.ssp import read_ssp
+
+    p = tmp_path / "fuzz.ssp"
+    with zipfile.ZipFile(p, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd)
+    try:
+        pkg = read_ssp(p)
+    except (SSPError, FMUError):
+        return
+    pkg.cleanup()

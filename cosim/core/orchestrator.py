@@ -16,7 +16,10 @@ A failing component stops the run; observers are always finished (logs closed an
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from typing import Literal, Protocol, Sequence
@@ -265,18 +268,33 @@ class Orchestrator:
                 name, t, f"{type(exc).__name__}: {exc}", k)
         finally:
             result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
-            for o, _ in watchers:
-                try:
-                    o.finish(result)
-                except Exception:  # one observer failing must not keep the others from closing
-                    if status == "ok":
-                        raise
-            for c in self.order:
-                try:
-                    c.terminate()
-                except Exception:
-                    pass
+            with _signals_held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
+                for o, _ in watchers:
+                    try:
+                        o.finish(result)
+                    except Exception:  # one observer failing must not keep the others from closing
+                        if status == "ok":
+                            raise
+                for c in self.order:
+                    try:
+                        c.terminate()
+                    except Exception:
+                        pass
         return result
+
+
+@contextlib.contextmanager
+def _signals_held():
+    """Ignore SIGINT and SIGTERM while observers finish (main thread only), then restore them."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    saved = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
 
 
 class _Single(Batch):

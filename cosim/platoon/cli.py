@@ -139,6 +139,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         out = _log_path(args, default_log_path(sc, args.preset, args.set))
         res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
                            argv=sys.argv[1:])
+    if res.result.status == "interrupted":  # the user asked to stop: a second Ctrl-C changes nothing now
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
     m = res.metrics
     if not args.quiet:
         print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
