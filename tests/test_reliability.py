@@ -201,3 +201,32 @@ def test_fuzz_ssp_reader(tmp_path, ssd):
     except (SSPError, FMUError):
         return
     pkg.cleanup()
+
+
+# --- vehicle variants ---------------------------------------------------------------------------------
+def test_under_actuated_rotors_are_refused(tmp_path):
+    _one_line_exit_2(_cosim(tmp_path, "check", "--set", 'platoon.vehicle="quad_x"', "--set", 'plant.actuation="rotors"'),
+                     "quad_x.urdf", "rank-4", lines=None)
+
+
+def test_rotor_saturation_is_predicted_with_a_warning(tmp_path):
+    r = _cosim(tmp_path, "check", "--set", 'platoon.vehicle="hex_tilted"', "--set", 'plant.actuation="rotors"')
+    assert r.returncode == 0, r.stderr
+    assert "warning: UAV 1: its first command" in r.stderr and "Remark 6" in r.stderr
+    r = _cosim(tmp_path, "check", "hex_rotors")
+    assert r.returncode == 0 and "warning" not in r.stderr, r.stderr
+
+
+@pytest.mark.slow
+def test_hexarotor_platoon_flies_the_task_through_its_rotors_within_limits():
+    """The shipped hex_rotors scenario: every command realised by the rotors (never saturated), the
+    funnel kept, every error inside lambda1 rho(T) by T (measured: converged after 5.8 s, max funnel
+    ratio 0.33, |delta|(T) = 3.5e-4)."""
+    from cosim.platoon.run import run_scenario
+    from cosim.platoon.scenario import load_scenario
+
+    m = run_scenario(load_scenario("hex_rotors", ["run.t_stop=22"]), log_path=None).metrics
+    p = m["platoon"]
+    assert m["status"] == "ok", m["failure"]
+    assert p["saturated_time_s"] == 0.0 and p["breach_events"] == 0 and p["max_funnel_ratio"] < 1.0
+    assert p["converged_after_s"] is not None and p["converged_after_s"] <= p["T"]

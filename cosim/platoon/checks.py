@@ -19,6 +19,7 @@ from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
 from ..core.fmu import expand_parameters, fmu_variables, open_fmu
 from ..core.system import System, validate
+from ..vehicle.allocation import allocate, allocation_matrix
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.errors import URDFError
 from .build import platoon_connections
@@ -64,10 +65,18 @@ def check_scenario(sc: Scenario) -> list[str]:
     if sc.plant.actuation == "rotors":
         for path in dict.fromkeys(sc.vehicle_paths()):
             try:
-                if not VehicleDynamics(path).airframe.rotors:
-                    problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no <cosim_rotor>")
+                rotors = VehicleDynamics(path).airframe.rotors
             except URDFError:
-                pass
+                continue
+            if not rotors:
+                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no <cosim_rotor>")
+                continue
+            rank = int(np.linalg.matrix_rank(allocation_matrix(rotors)))
+            if rank < 6:
+                problems.append(f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
+                                f"only a rank-{rank} wrench space, so the law's 6-DoF generalized force cannot be "
+                                "realised (use a fully actuated airframe such as hex_tilted, or actuation = "
+                                "'generalized')")
 
     problems += _check_fmus(sc, where)
 
@@ -125,6 +134,34 @@ def check_scenario(sc: Scenario) -> list[str]:
             problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
                             "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
     return problems
+
+
+def scenario_warnings(sc: Scenario) -> list[str]:
+    """What is allowed but likely to go wrong. With ``actuation = "rotors"``: the first command of each
+    UAV (the law on the initial state, where the errors are largest) allocated to its rotors; a
+    command they cannot realise saturates them (the paper's Remark 6)."""
+    if sc.plant.actuation != "rotors" or check_scenario(sc):
+        return []
+    from controllers.law import Measurement
+
+    out = []
+    p = sc.controller_params()
+    eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
+    ref, ref_dot, ref_ddot = reference_path(sc)(sc.run.t_start)
+    for i, (path, nominal) in enumerate(zip(sc.vehicle_paths(), sc.vehicle_paths(nominal=True))):
+        plant = VehicleDynamics(path, InertiaOverride(sc.plant.mass_scale))
+        ctrl = ctl.PlatoonController(p, VehicleDynamics(nominal, InertiaOverride(sc.platoon.nominal_mass_scale)),
+                                     sc.run.h, offsets[i])
+        pred = Measurement(ref, ref_dot, ref_ddot) if i == 0 else Measurement(eta0[i - 1], eta_dot0[i - 1], np.zeros(6))
+        tau, _ = ctrl.step(sc.run.t_start, Measurement(eta0[i], eta_dot0[i], np.zeros(6)), pred, advance=False)
+        rotors = plant.airframe.rotors
+        J = plant.body_jacobian(eta0[i])
+        res = allocate(allocation_matrix(rotors), np.linalg.solve(J.T, tau), np.array([r.thrust_max for r in rotors]))
+        if not res.feasible:
+            out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
+                       f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
+                       "smaller initial error, smaller gains or a larger T asks for less")
+    return out
 
 
 def reference_path(sc: Scenario):

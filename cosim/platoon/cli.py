@@ -41,13 +41,16 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _checked_scenario(args: argparse.Namespace):
     """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
-    from .checks import check_scenario
+    from .checks import check_scenario, scenario_warnings
     from .scenario import load_scenario
 
     sc = load_scenario(args.scenario, args.set, args.preset)
     problems = check_scenario(sc)
     for p in problems:
         print(p, file=sys.stderr)
+    if not problems:
+        for w in scenario_warnings(sc):
+            print(f"{sc.source}: warning: {w}", file=sys.stderr)
     return (None, EXIT_BAD_INPUT) if problems else (sc, None)
 
 
