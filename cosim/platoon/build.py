@@ -22,7 +22,7 @@ from .components import KINDS, ControllerComponent, NetworkComponent, PlantCompo
 from .components.plant import vehicle_path
 from .errors import ScenarioError
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
-from .scenario import Scenario
+from .scenario import AXES, Scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")
 Backend = Literal["native", "fmu", "ssp"]
@@ -49,10 +49,21 @@ def describe(sc: Scenario) -> SystemDescription:
     """The scenario's system: every component with all its parameter values, every connection."""
     n = sc.platoon.count
     names = {p.name for p in NetworkComponent.params}
+    net_faults: dict = {}
+    plant_faults: dict[int, dict] = {}
+    for f in sc.faults:
+        if f.kind == "link_down":
+            net_faults.update(fault_uav=f.uav, fault_start=f.start, fault_stop=f.stop)
+        elif f.kind == "loss_burst":
+            net_faults.update(burst_probability=f.probability, burst_start=f.start, burst_stop=f.stop)
+        else:
+            plant_faults[f.uav] = dict(fault_axis=AXES.index(f.axis), fault_scale=f.scale, fault_start=f.start,
+                                       fault_stop=f.stop)
     comps = [
         ComponentSpec("reference", ReferenceComponent.kind, ReferenceComponent.resolve(sc.reference.model_dump())),
         ComponentSpec("network", NetworkComponent.kind,
-                      NetworkComponent.resolve({k: v for k, v in sc.network.model_dump().items() if k in names}),
+                      NetworkComponent.resolve({**{k: v for k, v in sc.network.model_dump().items() if k in names},
+                                                **net_faults}),
                       {"n": n}, sampled=True),
     ]
     law = sc.controller_given()
@@ -63,7 +74,8 @@ def describe(sc: Scenario) -> SystemDescription:
                 "offset": offsets[i - 1].tolist()}
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
                                    ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True))
-        pl = {**plant, "vehicle": vehicle, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist()}
+        pl = {**plant, "vehicle": vehicle, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
+              **plant_faults.get(i, {})}
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
     cons = platoon_connections(n)
     for f in sc.fmu:

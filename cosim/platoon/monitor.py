@@ -71,6 +71,10 @@ class Monitor:
             == desc.component(f"controller_{i}").parameters.get("nominal_mass_scale") for i in range(1, n + 1)) \
             if all(s.kind != "fmu" for s in desc.components if s.name.startswith(("plant_", "controller_"))) else False
         self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
+        self.faults = _faults_of(desc)
+        self._fault_marks = sorted([(f["start"], "start", f) for f in self.faults] + [(f["stop"], "stop", f)
+                                                                                       for f in self.faults],
+                                   key=lambda x: x[0])
         self.t0, self.h = t0, h
         self.H = per_axis(self.params.H, "H")
         self.T = self.params.T
@@ -104,6 +108,11 @@ class Monitor:
 
     def observe(self, k: int, t: float, system: System) -> None:
         r = self._read
+        while self._fault_marks and self._fault_marks[0][0] <= t:
+            at, what, f = self._fault_marks.pop(0)
+            self.events.append(Event(t, "WARNING" if what == "start" else "INFO", "fault",
+                                     f"fault {f['kind']} {'begins' if what == 'start' else 'ends'}: {f['what']}",
+                                     f.get("uav")))
         delta, s = r["delta"](), r["s"]()
         G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
         if k == self.k_T:
@@ -189,6 +198,9 @@ class Monitor:
             "link_down_time_s": float(self.link_down_time.sum()),
             "saturated_time_s": float(self.saturated_time.sum()),
             "collisions": int(self.collisions.sum()),
+            "faults": [{k: v for k, v in f.items() if k != "what"} for f in self.faults],
+            "fault_time_s": float(sum(max(0.0, min(f["stop"], self.t_last + self.h) - f["start"])
+                                      for f in self.faults)) if self.points else 0.0,
             "lambda1_rho_T": self.bound_T.tolist(),
             "T": self.T,
         }
@@ -259,6 +271,27 @@ def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, H, bound_
             n_coll += 1
         coll_prev[i] = c
     return n_rising, n_up, n_coll, outside_any
+
+
+def _faults_of(desc) -> list[dict]:
+    """The injected faults of a system description (network and plant fault parameters)."""
+    out = []
+    for c in desc.components:
+        p = c.parameters
+        if c.kind == "network":
+            if p.get("fault_uav"):
+                out.append({"kind": "link_down", "uav": p["fault_uav"], "start": p["fault_start"],
+                            "stop": p["fault_stop"], "what": f"UAV {p['fault_uav']}'s link forced down"})
+            if p.get("burst_probability"):
+                out.append({"kind": "loss_burst", "uav": None, "start": p["burst_start"], "stop": p["burst_stop"],
+                            "probability": p["burst_probability"],
+                            "what": f"every link loses samples with probability {p['burst_probability']:g}"})
+        elif c.kind == "plant" and p.get("fault_axis", -1) >= 0:
+            i = int(c.name.rsplit("_", 1)[1])
+            out.append({"kind": "actuator", "uav": i, "start": p["fault_start"], "stop": p["fault_stop"],
+                        "axis": AXES[p["fault_axis"]], "scale": p["fault_scale"],
+                        "what": f"UAV {i}'s {AXES[p['fault_axis']]} axis gives {p['fault_scale']:g} of its command"})
+    return sorted(out, key=lambda f: f["start"])
 
 
 def _reader(rows: list[np.ndarray]):

@@ -137,9 +137,11 @@ ControllerSection = section_model(
     "ControllerSection", ControllerComponent.params, optional=True,
     exclude=("vehicle", "nominal_mass_scale", "h", "offset"))
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
-PlantSection = section_model("PlantSection", PlantComponent.params, exclude=("vehicle", "eta0", "eta_dot0"))
+PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(
+    "vehicle", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
 #: [network]: the network component's parameters and the safety distance kappa_a of the checks
-NetworkSection = section_model("NetworkSection", NetworkComponent.params,
+NetworkSection = section_model("NetworkSection", NetworkComponent.params, exclude=(
+    "fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
                                safety_distance=(Finite, Field(0.05, gt=0)))
 
 
@@ -163,6 +165,32 @@ class FmuSection(_Section):
     connect: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = []
 
 
+AXES = ("x", "y", "z", "phi", "theta", "psi")
+
+
+class FaultSection(_Section):
+    """A fault injected into the run: a link forced down, a loss burst, or an actuator axis that
+    gives only ``scale`` of its command (0: failed), each over ``[start, stop)``."""
+
+    kind: Literal["link_down", "loss_burst", "actuator"]
+    start: Finite = Field(ge=0)
+    stop: Finite
+    uav: int | None = Field(None, ge=1)  # link_down, actuator
+    axis: Literal["x", "y", "z", "phi", "theta", "psi"] | None = None  # actuator
+    scale: Finite = Field(0.0, ge=0)  # actuator
+    probability: Finite = Field(0.5, ge=0, le=1)  # loss_burst
+
+    @model_validator(mode="after")
+    def _fields(self) -> "FaultSection":
+        if not self.stop > self.start:
+            raise ValueError(f"stop = {self.stop} must be > start = {self.start}")
+        if self.kind in ("link_down", "actuator") and self.uav is None:
+            raise ValueError(f"a {self.kind} fault needs uav (1..count)")
+        if self.kind == "actuator" and self.axis is None:
+            raise ValueError("an actuator fault needs axis (x, y, z, phi, theta, psi)")
+        return self
+
+
 class Scenario(_Section):
     run: RunSection = RunSection()
     reference: ReferenceSection = ReferenceSection()  # type: ignore[valid-type]
@@ -172,6 +200,7 @@ class Scenario(_Section):
     network: NetworkSection = NetworkSection()  # type: ignore[valid-type]
     log: LogSection = LogSection()
     fmu: list[FmuSection] = []
+    faults: list[FaultSection] = []
 
     # --- resolved views (not fields) ----------------------------------------------------------------
     source: Path | None = Field(None, strict=False)  # the file it came from (relative paths, attachments)
@@ -192,6 +221,19 @@ class Scenario(_Section):
         given = self.controller_given()
         given["preset"] = preset or given.get("preset", "ppc_pt")
         return _law_params(ControllerComponent.resolve(given))
+
+    @model_validator(mode="after")
+    def _faults(self) -> "Scenario":
+        seen: dict[tuple, int] = {}
+        for k, f in enumerate(self.faults):
+            if f.uav is not None and f.uav > self.platoon.count:
+                raise ValueError(f"[[faults]] {k + 1}: uav = {f.uav}, the platoon has {self.platoon.count} UAVs")
+            key = (f.kind, f.uav if f.kind == "actuator" else None)
+            if key in seen:  # each component carries one fault of a kind
+                raise ValueError(f"[[faults]] {k + 1}: a second {f.kind} fault" + (f" for UAV {f.uav}" if f.uav else "")
+                                 + f" (entry {seen[key] + 1} is the first); one of each is supported")
+            seen[key] = k
+        return self
 
     @model_validator(mode="after")
     def _fmu_names(self) -> "Scenario":

@@ -31,6 +31,13 @@ class NetworkComponent(Component):
         Param("latency_steps", 0, "delay of every sample in macro steps", ge=0, le=100_000),
         Param("loss_probability", 0.0, "probability that a sample is lost", ge=0.0, lt=1.0),
         Param("seed", 0, "seed of the loss process", ge=0),
+        Param("fault_uav", 0, "link fault: the UAV whose link to its predecessor is forced down; 0: none", ge=0),
+        Param("fault_start", 0.0, "link fault: start", "s"),
+        Param("fault_stop", 0.0, "link fault: end (down over [start, stop))", "s"),
+        Param("burst_probability", 0.0, "loss burst: loss probability of every link during the burst", ge=0.0,
+              le=1.0),
+        Param("burst_start", 0.0, "loss burst: start", "s"),
+        Param("burst_stop", 0.0, "loss burst: end ([start, stop))", "s"),
     )
 
     @classmethod
@@ -89,13 +96,15 @@ class NetworkComponent(Component):
         d = eta[1:, :3] - eta[:-1, :3]
         return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
 
-    def _deliver(self, snap: np.ndarray, lost: np.ndarray | None) -> None:
+    def _deliver(self, snap: np.ndarray, lost: np.ndarray | None, forced: int | None = None) -> None:
         """Write outputs from the delivered snapshot; distances are measured at sending time."""
         d = self._neighbour_distances(snap[:, 0])
         up = d <= self.range
         if lost is not None:
             up &= ~lost
-        up[0] = True  # UAV 1 follows the reference itself: that link never drops
+        up[0] = True  # UAV 1 follows the reference itself: no range or loss applies to it
+        if forced is not None:
+            up[forced - 1] = False
         if self._rows is not None:
             pe, pd, pa, u, _ = self._rows
             rows = np.flatnonzero(up)
@@ -123,10 +132,14 @@ class NetworkComponent(Component):
         self._deliver(snap, None)
 
     def do_step(self, t: float, h: float) -> None:
+        p = self.p
         now = self._snapshot()
         self._buffer.append(now)
         snap = self._buffer.pop(0)
-        loss = self.p["loss_probability"]
+        loss = p["loss_probability"]
+        if p["burst_probability"] > loss and p["burst_start"] <= t < p["burst_stop"]:
+            loss = p["burst_probability"]
         lost = self._rng.random(self.n) < loss if loss else None
+        forced = p["fault_uav"] if (0 < p["fault_uav"] <= self.n and p["fault_start"] <= t < p["fault_stop"]) else None
         self._distances(now)
-        self._deliver(snap, lost)
+        self._deliver(snap, lost, forced)

@@ -55,6 +55,11 @@ class PlantComponent(Component):
               choices=("generalized", "rotors")),
         Param("singularity_margin", 0.05, "the plant stops when pitch comes this close to +-pi/2 (ZYX Euler "
               "singularity)", "rad", gt=0.0, lt=0.5),
+        Param("fault_axis", -1, "actuator fault: the eta axis (0..5: x..psi) whose force is scaled; -1: none",
+              ge=-1, le=5),
+        Param("fault_scale", 0.0, "actuator fault: the share of the commanded force the axis still gives", ge=0.0),
+        Param("fault_start", 0.0, "actuator fault: start", "s"),
+        Param("fault_stop", 0.0, "actuator fault: end (the fault holds over [start, stop))", "s"),
         Param("eta0", (0.0,) * 6, "initial eta", ETA_UNITS["eta"], size=6),
         Param("eta_dot0", (0.0,) * 6, "initial eta'", ETA_UNITS["eta_dot"], size=6),
     )
@@ -113,9 +118,16 @@ class PlantComponent(Component):
     def _publish(self, t: float) -> None:
         publish(self._rows(), self.plant, self.scale, t)
 
-    def _hold_inputs(self) -> None:
+    def fault_active(self, t: float) -> bool:
+        p = self.p
+        return p["fault_axis"] >= 0 and p["fault_start"] <= t < p["fault_stop"]
+
+    def _hold_inputs(self, t: float) -> None:
         """Hold ``tau`` (through the rotors if so actuated) and ``tau_ext`` over the next interval."""
         tau = self.inputs["tau"]
+        if self.fault_active(t):  # a failed or weakened axis gives a share of what is commanded
+            tau = tau.copy()
+            tau[self.p["fault_axis"]] = tau[self.p["fault_axis"]] * self.p["fault_scale"]
         if self.actuation == "generalized":
             applied, saturated = tau, False
         else:
@@ -129,12 +141,12 @@ class PlantComponent(Component):
 
     def initialize(self, t0: float) -> None:
         """Accelerations at ``t0`` under the initial command (not free fall under ``tau = 0``)."""
-        self._hold_inputs()
+        self._hold_inputs(t0)
         self.plant.update_acceleration(t0)
         self._publish(t0)
 
     def do_step(self, t: float, h: float) -> None:
-        self._hold_inputs()
+        self._hold_inputs(t)
         advance(self.plant, [self], t, h)
         self._publish(t + h)
 
@@ -211,6 +223,12 @@ class PlantGroup(Batch):
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]
+        if any(c.fault_active(t) for c in self.members):
+            tau = tau.copy()
+            for j, c in enumerate(self.members):
+                if c.fault_active(t):
+                    a = c.p["fault_axis"]
+                    tau[j, a] = tau[j, a] * c.p["fault_scale"]
         self.out["saturated"][:] = 0.0
         self.out["tau_applied"][:] = tau
         self.pb.tau_q[:] = tau[:, PERM].T
