@@ -1,0 +1,57 @@
+"""Every command the README shows inline runs as documented (runs shortened with run.t_stop)."""
+
+from __future__ import annotations
+
+import re
+import shlex
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+SHORT = ["--set", "run.t_stop=0.2"]
+
+#: (the command as the README shows it, the arguments actually run) in an order that makes the files
+#: the later ones read; the actual arguments only add a shorter horizon or name the files "..." stands for
+SEQUENCE = [
+    ("cosim run --preset all", ["run", "--preset", "all", *SHORT, "-o", "runs"]),
+    ("cosim report runs/paper-ppc_pt.mcap", None),
+    ("cosim compare A.mcap B.mcap ...", ["compare", "A.mcap", "B.mcap"]),
+    ("cosim run gust", ["run", "gust", *SHORT]),
+    ("cosim run --backend fmu", ["run", "--backend", "fmu", "--set", "run.t_stop=0.05"]),
+    ("cosim export-ssp -o paper.ssp", ["export-ssp", "-o", "paper.ssp", "--set", "run.t_stop=0.05"]),
+    ("cosim run paper.ssp", None),
+    ("cosim check --set controller.T=15 --set platoon.count=2 --set platoon.vehicle='[\"paper_uav\",\"quad_x\"]'", None),
+    ("cosim build-fmus", None),
+    ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
+    ("cosim layout\nLOG.mcap", ["layout", "runs/paper-ppc_pt.mcap", "-o", "lay.json"]),
+]
+#: shown in the README but run elsewhere in the suite
+ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
+             "cosim recover runs/X.mcap.PID.partial": "tests/test_crash_safety.py kills a run and recovers it",
+             "cosim compare": "the name of the command, its example is above"}
+
+
+def _documented() -> set[str]:
+    return set(re.findall(r"`(cosim [^`]*)`", (ROOT / "README.md").read_text()))
+
+
+def test_every_inline_command_is_covered():
+    covered = {doc for doc, _ in SEQUENCE} | set(ELSEWHERE)
+    assert _documented() - covered == set()
+
+
+def test_documented_commands_run(tmp_path):
+    for doc, args in SEQUENCE:
+        if args is None:
+            args = shlex.split(doc)[1:]
+        if doc.startswith("cosim compare"):
+            h = next((tmp_path / "runs").glob("paper-ppc-*.mcap"))
+            shutil.copy(h, tmp_path / "A.mcap")
+            shutil.copy(next((tmp_path / "runs").glob("paper-pt-*.mcap")), tmp_path / "B.mcap")
+        if doc == "cosim report runs/paper-ppc_pt.mcap":
+            shutil.copy(next((tmp_path / "runs").glob("paper-ppc_pt-*.mcap")), tmp_path / "runs" / "paper-ppc_pt.mcap")
+        r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", *args], cwd=tmp_path, capture_output=True,
+                           text=True, timeout=600)
+        assert r.returncode == 0, (doc, r.stdout[-2000:], r.stderr[-2000:])
