@@ -230,3 +230,11 @@ def test_hexarotor_platoon_flies_the_task_through_its_rotors_within_limits():
     assert m["status"] == "ok", m["failure"]
     assert p["saturated_time_s"] == 0.0 and p["breach_events"] == 0 and p["max_funnel_ratio"] < 1.0
     assert p["converged_after_s"] is not None and p["converged_after_s"] <= p["T"]
+
+
+def test_a_log_too_large_for_the_limit_is_refused_before_the_run(tmp_path):
+    path = write_scenario(tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1}})
+    _one_line_exit_2(_cosim(tmp_path, "check", str(path)), "log.max_bytes", "log.log_every", lines=None)
+    ok = write_scenario(tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1, "max_bytes": 20 * 2**30}},
+                        name="ok.toml")
+    assert _cosim(tmp_path, "check", str(ok)).returncode == 0

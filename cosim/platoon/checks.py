@@ -26,7 +26,7 @@ from .build import platoon_connections
 from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .errors import ScenarioError
 from .fmu_backend import builtin_model_description
-from .scenario import Scenario
+from .scenario import LOG_BYTES_PER_UAV_POINT, Scenario
 
 
 def _box_distance_range(center: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
@@ -79,6 +79,14 @@ def check_scenario(sc: Scenario) -> list[str]:
                                 "'generalized')")
 
     problems += _check_fmus(sc, where)
+
+    # the log's size, before any work: points x UAVs x bytes measured per UAV and point
+    steps = round((sc.run.t_stop - sc.run.t_start) / sc.run.h)
+    estimate = (steps // sc.log.log_every + 1) * (n * LOG_BYTES_PER_UAV_POINT + 200)
+    if estimate > sc.log.max_bytes:
+        problems.append(f"{where}: the log would take about {estimate / 2**30:.1f} GiB ({steps} steps, log.log_every = "
+                        f"{sc.log.log_every}, {n} UAVs), more than log.max_bytes = {sc.log.max_bytes / 2**30:.1f} GiB; "
+                        "log less often (log.log_every) or raise log.max_bytes")
 
     # the Euler singularity: eta describes pitch in (-pi/2, pi/2); a UAV starting beyond (or within
     # plant.singularity_margin of) +-pi/2 must cross the singularity to reach its place

@@ -145,9 +145,14 @@ NetworkSection = section_model("NetworkSection", NetworkComponent.params, exclud
                                safety_distance=(Finite, Field(0.05, gt=0)))
 
 
+#: measured: a paper log holds about 800 bytes per UAV and logged point (zstd), plus the links
+LOG_BYTES_PER_UAV_POINT = 800
+
+
 class LogSection(_Section):
     log_every: int = Field(10, ge=1)
     scene_every: int = Field(100, ge=1)
+    max_bytes: int = Field(2 * 2**30, ge=1)  # refuse a run whose log would be larger; raise it on purpose
 
 
 FMU_NAME = r"^[A-Za-z_][A-Za-z0-9_]*$"
