@@ -238,3 +238,29 @@ def test_a_log_too_large_for_the_limit_is_refused_before_the_run(tmp_path):
     ok = write_scenario(tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1, "max_bytes": 20 * 2**30}},
                         name="ok.toml")
     assert _cosim(tmp_path, "check", str(ok)).returncode == 0
+
+
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path):
+    _one_line_exit_2(_cosim(tmp_path, "run", "--set", "run.t_stop=0.05", "-o", "/sys/cosim_test.mcap"),
+                     "/sys/cosim_test.mcap", "cannot write")
+
+
+def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_path):
+    """A file-size limit stands in for a full disk: writing the log fails with EFBIG mid-run."""
+    import resource
+    import signal
+
+    def limit():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
+
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--set", "run.t_stop=3", "-o",
+                        "full.mcap"], cwd=tmp_path, preexec_fn=limit, capture_output=True, text=True)
+    err = r.stderr.strip()
+    assert r.returncode == 1 and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "File too large" in err and "could not be finished" in err and "cosim recover" in err
+    assert not (tmp_path / "full.mcap").exists()
+    partial = next(tmp_path.glob("full.mcap.*.partial"))
+    rec = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert rec.returncode == 0, rec.stderr

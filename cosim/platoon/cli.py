@@ -11,7 +11,7 @@ from pathlib import Path
 from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
-from ..core.outputs import write_atomic
+from ..core.outputs import partial_path, write_atomic
 from ..errors import CosimError
 from .errors import ScenarioError
 
@@ -90,6 +90,13 @@ def _check_output(p: Path, what: str, inputs: list[Path]) -> None:
         parent = parent.parent
     if not os.access(parent, os.W_OK):
         raise ScenarioError(f"{what} {p}: {parent} is not writable")
+    if rp.parent.exists():  # try it: permissions say little to root, a read-only file system says no
+        probe = partial_path(rp)
+        try:
+            probe.open("xb").close()
+            probe.unlink()
+        except OSError as exc:
+            raise ScenarioError(f"{what} {p}: cannot write there: {exc.strerror}") from None
 
 
 def _log_path(args: argparse.Namespace, default: Path) -> Path:
@@ -157,7 +164,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
         write_atomic(args.metrics_json, to_json(m))
     if res.result.status != "ok":
         why = str(res.result.failure) if res.result.failure else res.result.status
-        print(f"run {res.result.status}: {why} (log closed and valid: {out})", file=sys.stderr)
+        partials = sorted(out.parent.glob(f"{out.name}.*.partial")) if out.parent.exists() else []
+        if out.is_file() and not partials:
+            where = f"log closed and valid: {out}"
+        else:  # e.g. the disk filled up: what was written stays, for cosim recover
+            where = f"the log could not be finished; what was written is in {partials[-1] if partials else out} " \
+                    "(cosim recover saves it)"
+        print(f"run {res.result.status}: {why} ({where})", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
 
