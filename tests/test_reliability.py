@@ -264,3 +264,45 @@ def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_
     rec = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
                          cwd=tmp_path, capture_output=True, text=True)
     assert rec.returncode == 0, rec.stderr
+
+
+def test_a_string_fmu_parameter_is_refused_by_check(tmp_path):
+    import tomli_w
+
+    from cosim.platoon.scenario import load_scenario
+
+    raw = load_scenario("gust").model_dump(exclude={"source"}, exclude_none=True)
+    raw["fmu"][0]["parameters"]["amplitude"] = "strong"
+    p = tmp_path / "g.toml"
+    p.write_text(tomli_w.dumps(raw))
+    _one_line_exit_2(_cosim(tmp_path, "check", str(p)), "amplitude", "'strong'", "Real", lines=None)
+
+
+def test_an_ssp_cannot_name_a_local_file_to_attach(tmp_path):
+    """A package's embedded scenario with a source path: the file is neither read nor attached."""
+    from mcap.reader import make_reader
+
+    from cosim.platoon.export import export_ssp
+    from cosim.platoon.scenario import load_scenario
+
+    secret = tmp_path / "secret.toml"
+    secret.write_text("password = 'x'\n")
+    ssp = export_ssp(load_scenario("paper", ["run.t_stop=0.02"]), tmp_path / "p.ssp")
+    evil = tmp_path / "evil.ssp"
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(evil, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "resources/scenario.toml":
+                data = f"source = {str(secret)!r}\n".encode() + data
+            zout.writestr(item, data)
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    import os
+
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(evil), "-o", "e.mcap"], cwd=tmp_path,
+                       capture_output=True, text=True, env={**os.environ, "TMPDIR": str(tmpdir)})
+    assert r.returncode == 0, r.stderr
+    with open(tmp_path / "e.mcap", "rb") as f:
+        names = [a.name for a in make_reader(f).iter_attachments()]
+    assert "secret.toml" not in names and names  # the URDFs are attached, nothing else
+    assert list(tmpdir.iterdir()) == []  # the package's extraction folder is gone

@@ -165,8 +165,21 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
             sv = by_name[scalar]
             if sv.causality not in ("parameter", "input"):
                 raise FMUError(f"{where}: {scalar!r} is a {sv.causality}, not a parameter")
+            if not _fits(sv.type, v):
+                raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: the FMU declares it {sv.type}")
             out.append((sv, v))
     return out
+
+
+def _fits(fmi_type: str, v: Any) -> bool:
+    """Whether a value is one of an FMI type (strictly: a string is never a number, a bool never a Real)."""
+    if fmi_type == "Real":
+        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+    if fmi_type == "Integer":
+        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+    if fmi_type == "Boolean":
+        return isinstance(v, (bool, np.bool_))
+    return isinstance(v, str)
 
 
 class FmuComponent(Component):

@@ -95,7 +95,9 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
             desc = desc.with_experiment(master=master)
         toml = pkg.resources.get("scenario.toml")
         if toml is not None:
-            sc = Scenario.model_validate(tomllib.loads(toml.decode()))
+            raw = tomllib.loads(toml.decode())
+            raw.pop("source", None)  # a package names no local file to read or attach
+            sc = Scenario.model_validate(raw)
             backend: Backend = "ssp"
             return run_platoon(sc, build_platoon(desc, backend, fmu_files=pkg.fmus), log_path, progress)
         system = instantiate(desc, factory(desc, "ssp", fmu_files=pkg.fmus))
