@@ -3,14 +3,13 @@ in the log and a count in the metrics, with its documented outcome."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from cosim.core.orchestrator import Orchestrator
 from cosim.platoon.errors import ScenarioError
 from cosim.platoon.run import run_scenario
 
-from .scenario_helpers import build, paper_raw, scenario, write_scenario
+from ..scenario_helpers import build, paper_raw, write_scenario
 
 
 def _with_faults(tmp_path, faults, **run):

@@ -9,7 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHORT = ["--set", "run.t_stop=0.2"]
 
 #: (the command as the README shows it, the arguments actually run) in an order that makes the files
@@ -29,7 +29,7 @@ SEQUENCE = [
 ]
 #: shown in the README but run elsewhere in the suite
 ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
-             "cosim recover runs/X.mcap.PID.partial": "tests/test_crash_safety.py kills a run and recovers it",
+             "cosim recover runs/X.mcap.PID.partial": "tests/reliability/test_crash_safety.py kills a run and recovers it",
              "cosim compare": "the name of the command, its example is above"}
 
 

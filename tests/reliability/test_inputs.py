@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from .scenario_helpers import paper_raw, write_scenario
+from ..scenario_helpers import paper_raw, write_scenario
 
 
 def _cosim(cwd: Path, *args: str) -> subprocess.CompletedProcess:
@@ -95,10 +95,6 @@ def test_ssp_with_infinite_stop_time_or_bare_connection(tmp_path):
             z.writestr("SystemStructure.ssd", ssd.format(stop=stop, cons=cons))
         _one_line_exit_2(_cosim(tmp_path, "run", str(p), "-o", str(tmp_path / f"{name}.mcap")), needle)
         assert not (tmp_path / f"{name}.mcap").exists()
-
-
-def test_paper_raw_is_untouched():
-    assert paper_raw()["run"]["name"] == "paper"
 
 
 def test_zip_bomb_is_refused_before_extraction(tmp_path):

@@ -101,7 +101,7 @@ def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
     from cosim.platoon.mcap_log import McapLogger
     from cosim.platoon.monitor import Monitor
 
-    from .scenario_helpers import build
+    from ..scenario_helpers import build
 
     class Broken:
         every = 1
