@@ -145,9 +145,8 @@ def evaluate(law: LawBatch, members: list[ControllerComponent], t: float, own: n
     """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows."""
     n = len(members)
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-    dyn = members[0].dynamics  # one nominal model per batch (batch_key)
-    for k, c in enumerate(members):
-        M[k], C_eta_dot[k], G[k] = (c.dynamics if c.dynamics is not dyn else dyn).terms(own[k, 0], own[k, 1])
+    for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
+        M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
     law.step(t, own, pred, link_up[:, 0] if link_up.ndim == 2 else link_up, M, C_eta_dot, G, out, advance)
     out["gamma"][:] = gamma(t, law.law.p, law.law.gains.Gamma_max)
     out["G"][:] = G
