@@ -15,6 +15,7 @@ SHORT = ["--set", "run.t_stop=0.2"]
 #: (the command as the README shows it, the arguments actually run) in an order that makes the files
 #: the later ones read; the actual arguments only add a shorter horizon or name the files "..." stands for
 SEQUENCE = [
+    ("cosim run", ["run", *SHORT]),  # the main job; .ci/run also runs it at full length
     ("cosim run --preset all", ["run", "--preset", "all", *SHORT, "-o", "runs"]),
     ("cosim report runs/paper-ppc_pt.mcap", None),
     ("cosim compare A.mcap B.mcap ...", ["compare", "A.mcap", "B.mcap"]),
