@@ -181,3 +181,33 @@ def test_stacked_views_and_refusals():
     assert v[2, 1] == -1.0  # a view, not a copy
     assert stacked([buf[0:4], buf[10:14], buf[15:19]]) is None  # unevenly spaced
     assert stacked([np.zeros(4), np.zeros(4)]) is None  # separate buffers
+
+
+@pytest.mark.parametrize("nominal_scale", [1.0, 0.8])
+def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_scale):
+    """With the nominal model the plant's own, the monitor reuses the controller's G; with a mismatch
+    it evaluates the plant's: either way max |tau - G_true(eta)| over the run, recomputed here."""
+    from cosim.platoon.monitor import Monitor
+
+    sc = scenario(tmp_path, {"run": {"t_stop": 0.2}, "platoon": {"count": 2, "nominal_mass_scale": nominal_scale}})
+    pl = build(sc)
+    mon = Monitor(pl, sc.controller_params(), 0.05, {})
+    seen = []
+
+    class Rec:
+        every = 1
+
+        def start(self, *a):
+            pass
+
+        def observe(self, k, t, system):
+            seen.append([(c.outputs["tau"].copy(), p.outputs["eta"].copy()) for c, p in zip(pl.controllers, pl.plants)])
+
+        def finish(self, r):
+            pass
+
+    assert Orchestrator(pl.system, sc.run.h, 0.0, 0.2, observers=[mon, Rec()]).run().status == "ok"
+    assert (mon._read["G"] is None) == (nominal_scale != 1.0)
+    expected = max(float(np.max(np.abs(tau - dyn.G(eta)))) for row in seen
+                   for (tau, eta), dyn in zip(row, pl.vehicles))
+    assert mon.metrics()["platoon"]["max_abs_tau_minus_G"] == pytest.approx(expected, rel=1e-12)

@@ -63,13 +63,8 @@ class Monitor:
                           ("eta", [o["eta"] for o in self._plant]), ("dist", self._dist), ("up", self._up),
                           ("sat", [o["saturated"] for o in self._plant])):
             self._read[key] = _reader(rows)
-        # the controllers' G is the plants' G when their nominal model is the plants' true model
         desc = self.platoon.description
-        same = all("G" in o for o in self._ctrl) and all(
-            desc.component(f"plant_{i}").parameters.get("vehicle") == desc.component(f"controller_{i}").parameters.get("vehicle")
-            and desc.component(f"plant_{i}").parameters.get("mass_scale")
-            == desc.component(f"controller_{i}").parameters.get("nominal_mass_scale") for i in range(1, n + 1)) \
-            if all(s.kind != "fmu" for s in desc.components if s.name.startswith(("plant_", "controller_"))) else False
+        same = all("G" in o for o in self._ctrl) and _nominal_is_true_model(desc, n)
         self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
         self.faults = _faults_of(desc)
         self._fault_marks = sorted([(f["start"], "start", f) for f in self.faults] + [(f["stop"], "stop", f)
@@ -98,7 +93,6 @@ class Monitor:
         self.max_dist = np.zeros(n)
         self.link_down_time = np.zeros(n)
         self.saturated_time = np.zeros(n)
-        self._sat = [o["saturated"] for o in self._plant]
         self._up_prev = np.ones(n, bool)
         self.collisions = np.zeros(n, int)
         self._coll_prev = np.zeros(n, bool)
@@ -271,6 +265,19 @@ def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, H, bound_
             n_coll += 1
         coll_prev[i] = c
     return n_rising, n_up, n_coll, outside_any
+
+
+def _nominal_is_true_model(desc, n: int) -> bool:
+    """Whether every controller's nominal model is its plant's own (same URDF and mass scale): then the
+    controller's G(eta) is the plant's, and the monitor need not evaluate it again."""
+    for i in range(1, n + 1):
+        plant, ctrl = desc.component(f"plant_{i}"), desc.component(f"controller_{i}")
+        if plant.kind != "plant" or ctrl.kind != "controller":
+            return False
+        p, c = plant.parameters, ctrl.parameters
+        if p["vehicle"] != c["vehicle"] or p["mass_scale"] != c["nominal_mass_scale"]:
+            return False
+    return True
 
 
 def _faults_of(desc) -> list[dict]:
