@@ -20,6 +20,7 @@ from typing import Any, Callable, Mapping
 
 from .errors import FMUError, SSPError
 from .fmu import expand_parameters, fmu_variables, open_fmu, safe_extract
+from .outputs import AtomicFile
 from .system import MASTERS, ComponentSpec, Connection, SystemDescription, group_connections
 from .variables import scalar_names, vector_index
 
@@ -106,13 +107,14 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
     ET.indent(root)
     # boost::property_tree (libcosim) matches the literal prefixes ssd:, ssc:, ssv:, osp:
     ssd = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with zipfile.ZipFile(out, "w", zipfile.ZIP_DEFLATED) as z:
+    target = AtomicFile(out)  # never a half-written package under its name
+    with target.open() as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
         for fname, path in files.items():
             z.write(path, f"resources/{fname}")
         for name, data in (extra_files or {}).items():
             z.writestr(f"resources/{name}", data)
+    target.commit()
     return out
 
 

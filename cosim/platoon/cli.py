@@ -261,6 +261,7 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     sc, code = _checked_scenario(args)
     if sc is None:
         return code
+    _check_output(Path(args.output), "-o", [sc.source] if sc.source else [])
     out = export_ssp(sc, args.output)
     print(f"wrote {out} ({len(sc.fmu) + 2 + 2 * sc.platoon.count} components, h = {sc.run.h:g} s)")
     return EXIT_OK

@@ -302,3 +302,10 @@ def test_an_ssp_cannot_name_a_local_file_to_attach(tmp_path):
         names = [a.name for a in make_reader(f).iter_attachments()]
     assert "secret.toml" not in names and names  # the URDFs are attached, nothing else
     assert list(tmpdir.iterdir()) == []  # the package's extraction folder is gone
+
+
+def test_export_ssp_never_writes_onto_its_scenario(tmp_path):
+    scen = write_scenario(tmp_path, {"run": {"t_stop": 0.05}})
+    before = scen.read_bytes()
+    _one_line_exit_2(_cosim(tmp_path, "export-ssp", str(scen), "-o", str(scen)), "-o", "input")
+    assert scen.read_bytes() == before
