@@ -123,7 +123,20 @@ class ComponentSlave(Fmi2Slave):
 
     # --- registration ---------------------------------------------------------------------------
     def _register_param(self, p: Param) -> None:
-        cls = _FMI_TYPE[p.kind]
+        cls = _FMI_TYPE[p.fmi_kind]
+        if p.choices is not None:  # an FMI Integer: the index of the choice (Param.fmi_kind)
+            def get(name=p.name, p=p):
+                return p.to_fmi(self._p[name]) if self._p[name] in p.choices else self._p[name]
+
+            def set_(value, name=p.name, choices=p.choices):
+                # an index out of range stays a number: building the component then names it
+                self._p[name] = choices[value] if 0 <= value < len(choices) else value
+                self._params_dirty = True
+
+            self.register_variable(cls(p.name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                       initial=Fmi2Initial.exact, description=p.fmi_description(), getter=get,
+                                       setter=set_, start=p.to_fmi(p.default)))
+            return
         for j, scalar in enumerate(p.scalar_names()):
             def get(name=p.name, j=j, size=p.size):
                 v = self._p[name]

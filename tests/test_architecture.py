@@ -21,6 +21,7 @@ from fmpy import read_model_description
 from cosim.core.fmu import FmuComponent
 from cosim.core.ssp import read_ssp
 from cosim.core.system import ComponentSpec
+from cosim.core.variables import choices_in
 from cosim.platoon.build import build_platoon, describe
 from cosim.platoon.components import KINDS
 from cosim.platoon.export import export_ssp
@@ -51,12 +52,15 @@ def test_fmu_parameters_are_the_declaration(fmus, spec):
             expected.add(scalar)
             sv = fmu_params[scalar]
             default = p.default[j] if p.size > 1 else p.default
-            assert sv.type == kind_type[p.kind], scalar
-            assert _start(sv) == default, (scalar, sv.start, default)
+            # a choice is an FMI Integer, its index, with the choices listed in its description
+            assert sv.type == kind_type[p.fmi_kind], scalar
+            assert _start(sv) == p.to_fmi(default), (scalar, sv.start, default)
             assert (sv.unit or "") == p.unit_of(j), scalar
-            assert sv.description == p.description, scalar
+            assert sv.description == p.fmi_description(), scalar
+            if p.choices is not None:
+                assert choices_in(sv.description) == p.choices and p.choices[_start(sv)] == default, scalar
             if sv.type in ("Real", "Integer"):
-                lo, hi = p.minimum(), p.maximum()
+                lo, hi = p.fmi_bounds()
                 assert (None if sv.min is None else float(sv.min)) == lo, scalar
                 assert (None if sv.max is None else float(sv.max)) == hi, scalar
     assert set(fmu_params) == expected  # nothing the class does not declare
@@ -71,7 +75,11 @@ def _grouped(comp: FmuComponent) -> dict:
     """An FMU component's scalar parameter values regrouped by declared name."""
     from cosim.core.ssp import _group_parameters
 
-    return _group_parameters({sv.name: v for sv, v in comp.parameters})
+    def value(sv, v):  # a choice is set as its index (Param.fmi_kind): compare the choice itself
+        choices = choices_in(sv.description) if sv.type == "Integer" else None
+        return choices[v] if choices is not None else v
+
+    return _group_parameters({sv.name: value(sv, v) for sv, v in comp.parameters})
 
 
 @pytest.mark.parametrize("name", ["paper", "gust"])

@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import atexit
 import os
+import signal
 import shutil
 import tempfile
+import threading
 import zipfile
 from collections import deque
 from pathlib import Path
@@ -21,7 +23,7 @@ import numpy as np
 
 from .component import Component
 from .errors import ComponentFailure, FMUError
-from .variables import Variable, vector_index
+from .variables import Variable, choices_in, vector_index
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -165,6 +167,12 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
             sv = by_name[scalar]
             if sv.causality not in ("parameter", "input"):
                 raise FMUError(f"{where}: {scalar!r} is a {sv.causality}, not a parameter")
+            choices = choices_in(sv.description) if sv.type == "Integer" else None
+            if choices is not None and isinstance(v, str):  # a choice travels as its index (Param.fmi_kind)
+                if v not in choices:
+                    raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: allowed values are "
+                                   f"{', '.join(map(repr, choices))}")
+                v = choices.index(v)
             if not _fits(sv.type, v):
                 raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: the FMU declares it {sv.type}")
             out.append((sv, v))
@@ -180,6 +188,62 @@ def _fits(fmi_type: str, v: Any) -> bool:
     if fmi_type == "Boolean":
         return isinstance(v, (bool, np.bool_))
     return isinstance(v, str)
+
+
+class _SignalGate:
+    """Ctrl-C (SIGINT) and SIGTERM are held while an FMU call runs, and raised when it returns.
+
+    A pythonfmu slave runs in our own interpreter: a KeyboardInterrupt raised inside its Python code
+    reaches pythonfmu's C++ side, which ends the call with fmi2Fatal (and a later call into that
+    instance can crash the process). Held, the signal is delivered to the handler that was in place
+    (the CLI's: KeyboardInterrupt) in our code right after the FMU returns, so the run ends as
+    interrupted with its log closed. Installed while FMU components exist, in the main thread only."""
+
+    def __init__(self) -> None:
+        self.depth = 0
+        self.pending: list[int] = []
+        self.users = 0
+        self.saved: dict[int, object] = {}
+
+    def _hold(self, signum, frame) -> None:
+        if self.depth > 0:
+            self.pending.append(signum)
+            return
+        handler = self.saved.get(signum, signal.SIG_DFL)
+        if callable(handler):
+            handler(signum, frame)
+        elif handler != signal.SIG_IGN:  # the default action (SIGTERM: end the process)
+            signal.signal(signum, signal.SIG_DFL)
+            signal.raise_signal(signum)
+
+    def acquire(self) -> None:
+        if threading.current_thread() is not threading.main_thread():
+            return
+        if self.users == 0:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved[sig] = signal.getsignal(sig)
+                signal.signal(sig, self._hold)
+        self.users += 1
+
+    def release(self) -> None:
+        if self.users == 0 or threading.current_thread() is not threading.main_thread():
+            return
+        self.users -= 1
+        if self.users == 0:
+            for sig, handler in self.saved.items():
+                if signal.getsignal(sig) == self._hold:
+                    signal.signal(sig, handler)
+            self.saved.clear()
+
+    def deliver(self) -> None:
+        """After an FMU call: raise what arrived during it."""
+        if self.pending and self.depth == 0:
+            signum = self.pending[0]
+            self.pending.clear()
+            self._hold(signum, None)
+
+
+_GATE = _SignalGate()
 
 
 class FmuComponent(Component):
@@ -200,6 +264,7 @@ class FmuComponent(Component):
         self._log: deque[str] = deque(maxlen=20)
         self._fmu = None
         self._stepping = False
+        self._gated = False
 
     # --- FMI calls through one chokepoint --------------------------------------------------------
     def _logger(self, env, instance, status, category, message):
@@ -210,12 +275,22 @@ class FmuComponent(Component):
         from fmpy.fmi1 import FMICallException
 
         try:
-            fn(*args)
+            _GATE.depth += 1
+            try:
+                fn(*args)
+            finally:
+                _GATE.depth -= 1
+            if _GATE.pending:
+                _GATE.deliver()
         except FMICallException as exc:
+            if _GATE.pending:  # the signal, not the FMU's answer to it, ends the run
+                _GATE.deliver()
             log = "; ".join(self._log) or "no log message"
             raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} returned "
                                    f"{_STATUS.get(exc.status, exc.status)}: {log}") from None
         except Exception as exc:
+            if _GATE.pending:
+                _GATE.deliver()
             log = "; ".join(self._log)
             raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}"
                                    + (f": {log}" if log else "")) from None
@@ -225,6 +300,9 @@ class FmuComponent(Component):
 
         self._t0 = start_time
         md = self.md
+        if not self._gated:
+            _GATE.acquire()
+            self._gated = True
         self._fmu = fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip),
                                     modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
         cb = fmi2CallbackFunctions()
@@ -301,5 +379,8 @@ class FmuComponent(Component):
                 fmu.freeInstance()
             except Exception:
                 pass
+        if self._gated:
+            self._gated = False
+            _GATE.release()
 
 

@@ -22,7 +22,7 @@ from .errors import FMUError, SSPError
 from .fmu import expand_parameters, fmu_variables, open_fmu, safe_extract
 from .outputs import AtomicFile
 from .system import MASTERS, ComponentSpec, Connection, SystemDescription, group_connections
-from .variables import scalar_names, vector_index
+from .variables import choices_in, scalar_names, vector_index
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -32,6 +32,12 @@ NS = {
     "cosim": "https://github.com/uav-platoon-cosim/ssp",
 }
 ANNOTATION = "org.uav-platoon-cosim"
+#: The name of every component's inline parameter set. SSP 1.0 requires a name; libcosim applies each
+#: component's first set by default, Ecos applies the sets of the one name given to ``init`` (none
+#: without it) and FMPy's ``simulate_ssp`` applies only the set passed to it. One common name makes
+#: the whole package's values one set: libcosim's default, ``init(parameter_set="initialValues")``
+#: in Ecos (its own examples use this name), :func:`cosim.core.engines.fmpy_parameter_set` for FMPy.
+PARAMETER_SET = "initialValues"
 for _p, _u in NS.items():
     ET.register_namespace(_p, _u)
 
@@ -59,6 +65,9 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
     sys_el = ET.SubElement(root, _q("ssd", "System"), name="system", description=desc.description or desc.name)
     elements = ET.SubElement(sys_el, _q("ssd", "Elements"))
     files: dict[str, Path] = {}
+    sizes = _sizes(desc, fmu_of)
+    scalar_connections = _scalar_connections(desc, sizes)
+    fed = {(b, y) for _, _, b, y in scalar_connections}
     for spec in desc.components:
         path = Path(fmu_of(spec))
         fname = path.name
@@ -71,31 +80,26 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
         conns = ET.SubElement(el, _q("ssd", "Connectors"))
         for v in variables:
             for scalar in v.scalar_names():
+                # an input no connection feeds is left out: engines keep the FMU's start value, where
+                # FMPy would wire a listed unfed input to the previous input's source
+                if v.causality == "input" and (spec.name, scalar) not in fed:
+                    continue
                 c = ET.SubElement(conns, _q("ssd", "Connector"), name=scalar, kind=v.causality)
                 ET.SubElement(c, _q("ssc", "Real"))
         params = expand_parameters(md, dict(spec.parameters), f"{out}: component {spec.name!r}")
         if params:
             pb = ET.SubElement(ET.SubElement(el, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
             pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
-            ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=spec.name)
+            ps = ET.SubElement(pv, _q("ssv", "ParameterSet"), version="1.0", name=PARAMETER_SET)
             plist = ET.SubElement(ps, _q("ssv", "Parameters"))
             for sv, value in params:
                 _ssv_value(ET.SubElement(plist, _q("ssv", "Parameter"), name=sv.name), sv.type, value)
         ann = ET.SubElement(ET.SubElement(el, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION)
         ET.SubElement(ann, _q("cosim", "Component"), kind=spec.kind, sampled="true" if spec.sampled else "false",
                       **{k: str(v) for k, v in spec.structure.items()})
-    sizes = _sizes(desc, fmu_of)
     cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
-    for con in desc.connections:
-        a_base, a_idx = vector_index(con.src_var)
-        b_base, b_idx = vector_index(con.dst_var)
-        na = 1 if a_idx is not None else sizes.get((con.src, a_base), 1)
-        nb = 1 if b_idx is not None else sizes.get((con.dst, b_base), 1)
-        a = [con.src_var] if a_idx is not None else scalar_names(a_base, na)
-        b = [con.dst_var] if b_idx is not None else scalar_names(b_base, nb)
-        for x, y in zip(a, b):
-            ET.SubElement(cons, _q("ssd", "Connection"), startElement=con.src, startConnector=x,
-                          endElement=con.dst, endConnector=y)
+    for a, x, b, y in scalar_connections:
+        ET.SubElement(cons, _q("ssd", "Connection"), startElement=a, startConnector=x, endElement=b, endConnector=y)
     exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(desc.t_start),
                         stopTime=repr(desc.t_stop))
     anns = ET.SubElement(exp, _q("ssd", "Annotations"))
@@ -115,6 +119,20 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
         for name, data in (extra_files or {}).items():
             z.writestr(f"resources/{name}", data)
     target.commit()
+    return out
+
+
+def _scalar_connections(desc: SystemDescription, sizes: dict[tuple[str, str], int]) -> list[tuple[str, str, str, str]]:
+    """Each vector connection as its scalar ones: ``(start element, connector, end element, connector)``."""
+    out = []
+    for con in desc.connections:
+        a_base, a_idx = vector_index(con.src_var)
+        b_base, b_idx = vector_index(con.dst_var)
+        na = 1 if a_idx is not None else sizes.get((con.src, a_base), 1)
+        nb = 1 if b_idx is not None else sizes.get((con.dst, b_base), 1)
+        a = [con.src_var] if a_idx is not None else scalar_names(a_base, na)
+        b = [con.dst_var] if b_idx is not None else scalar_names(b_base, nb)
+        out += [(con.src, x, con.dst, y) for x, y in zip(a, b)]
     return out
 
 
@@ -231,6 +249,11 @@ def _read(path: Path, folder: Path) -> SspPackage:
             raise SSPError(f"{path}: component {name!r}: {exc}") from None
         for v in fmu_variables(md)[0]:
             sizes[(name, v.name)] = v.size
+        for sv in md.modelVariables:  # a choice travels as its index: back to its name
+            choices = choices_in(sv.description) if sv.type == "Integer" else None
+            value = scalars.get(sv.name)
+            if choices is not None and isinstance(value, int) and 0 <= value < len(choices):
+                scalars[sv.name] = choices[value]
         fmus[name] = fmu
         specs.append(ComponentSpec(name, kind, _group_parameters(scalars), structure,
                                    None if kind != "fmu" else str(fmu), sampled))

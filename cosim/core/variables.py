@@ -8,6 +8,7 @@ Vectors expand to FMI scalar names ``eta[1]..eta[6]`` in one place, :func:`scala
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Literal, Mapping
@@ -135,6 +136,27 @@ class Param(_Scalars):
         return ((self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
                 and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le))
 
+    # --- at the FMI boundary ---------------------------------------------------------------------
+    # A choice is an FMI Integer (its index in ``choices``), not a String: FMI 2 enumerations are
+    # integer-valued, pythonfmu has no Enumeration type, and simple masters (FMPy's simulate_ssp)
+    # cannot set String variables. The description lists the choices in a form choices_in reads.
+    @property
+    def fmi_kind(self) -> Kind:
+        return "integer" if self.choices is not None else self.kind  # type: ignore[return-value]
+
+    def fmi_description(self) -> str:
+        if self.choices is None:
+            return self.description
+        return self.description + CHOICES_MARK + json.dumps(list(self.choices))
+
+    def to_fmi(self, value: Value) -> Value:
+        return self.choices.index(value) if self.choices is not None else value
+
+    def fmi_bounds(self) -> tuple[float | None, float | None]:
+        if self.choices is not None:
+            return 0, len(self.choices) - 1
+        return self.minimum(), self.maximum()
+
     def check(self, value: Any, where: str = "") -> Value:
         """``value`` normalised to this parameter's kind, or :class:`ParameterError` naming it.
 
@@ -181,6 +203,22 @@ class Param(_Scalars):
         if self.choices is not None and value not in self.choices:
             raise bad("not allowed")
         return value
+
+
+#: How a choice parameter's FMI description ends: the choices, by their FMI Integer value from 0.
+CHOICES_MARK = " choices (FMI Integer from 0): "
+
+
+def choices_in(description: str) -> tuple[str, ...] | None:
+    """The choices a description written by :meth:`Param.fmi_description` lists, or None."""
+    head, sep, tail = (description or "").rpartition(CHOICES_MARK)
+    if not sep:
+        return None
+    try:
+        choices = json.loads(tail)
+    except ValueError:
+        return None
+    return tuple(choices) if isinstance(choices, list) and all(isinstance(c, str) for c in choices) else None
 
 
 def resolve_parameters(params: Iterable[Param], given: Mapping[str, Any], where: str = "") -> dict[str, Value]:
