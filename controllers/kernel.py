@@ -182,6 +182,10 @@ class LawBatch:
         self.held = np.zeros((n, 3, 6))
         self.held_set = np.zeros(n, np.bool_)
 
+    def state(self) -> tuple[np.ndarray, ...]:
+        """The law's state arrays, first axis the UAV: ``kappa``, ``W_hat``, the held sample and flags."""
+        return self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set
+
     def step(self, t: float, own: np.ndarray, pred: np.ndarray, link_up: np.ndarray, M: np.ndarray,
              C_eta_dot: np.ndarray, G: np.ndarray, out: dict[str, np.ndarray], advance: bool = True) -> None:
         """One macro step of every UAV. ``own``, ``pred`` (n, 3, 6): ``eta, eta', eta''``; ``link_up`` (n,)

@@ -31,12 +31,16 @@ Backend = Literal["native", "fmu", "ssp"]
 def platoon_connections(n: int) -> list[Connection]:
     """The platoon's connections (the same for every backend)."""
     cons = [Connection("reference", q, "network", f"{q}_0") for q in STATE]
+    cons.append(Connection("reference", "valid", "network", "valid_0"))
     for i in range(1, n + 1):
         for q in STATE:
             cons.append(Connection(f"plant_{i}", q, "network", f"{q}_{i}"))
             cons.append(Connection(f"plant_{i}", q, f"controller_{i}", q))
             cons.append(Connection("network", f"pred_{q}_{i}", f"controller_{i}", f"pred_{q}"))
         cons.append(Connection("network", f"link_up_{i}", f"controller_{i}", "link_up"))
+        cons.append(Connection(f"plant_{i}", "valid", "network", f"valid_{i}"))
+        cons.append(Connection(f"plant_{i}", "valid", f"controller_{i}", "valid"))
+        cons.append(Connection("network", f"pred_valid_{i}", f"controller_{i}", "pred_valid"))
         cons.append(Connection(f"controller_{i}", "tau", f"plant_{i}", "tau"))
     return cons
 

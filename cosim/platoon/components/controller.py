@@ -93,6 +93,9 @@ class ControllerComponent(Component):
             vs.append(Variable(q, "input", 6, ETA_UNITS[q], f"own {q}"))
             vs.append(Variable(f"pred_{q}", "input", 6, ETA_UNITS[q], f"predecessor {q} as received"))
         vs.append(Variable("link_up", "input", 1, "", "predecessor sample is fresh", 1.0, boolean=True))
+        vs.append(Variable("valid", "input", 1, "", "own state came from the plant (its valid output)", boolean=True))
+        vs.append(Variable("pred_valid", "input", 1, "", "predecessor sample came from the predecessor",
+                           boolean=True))
         vs.append(Variable("tau", "output", 6, ETA_UNITS["tau"], "generalized force command (eq. 23/25)"))
         for n, size, desc in DIAGNOSTICS:
             vs.append(Variable(n, "output", size, ETA_UNITS["eta"] if n in ("delta", "lower", "upper")
@@ -130,8 +133,9 @@ class ControllerComponent(Component):
         i = self.inputs
         own = np.array([[i["eta"], i["eta_dot"], i["eta_ddot"]]])
         pred = np.array([[i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"]]])
+        valid = (i["valid"] > 0.5) & (i["pred_valid"] > 0.5)
         evaluate(self.law, [self], t, own, pred, i["link_up"][None, :] > 0.5,
-                 {k: v[None, :] for k, v in self.outputs.items()}, advance)
+                 {k: v[None, :] for k, v in self.outputs.items()}, advance, valid)
 
     def initialize(self, t0: float) -> None:
         self._evaluate(t0, advance=False)
@@ -141,13 +145,23 @@ class ControllerComponent(Component):
 
 
 def evaluate(law: LawBatch, members: list[ControllerComponent], t: float, own: np.ndarray, pred: np.ndarray,
-             link_up: np.ndarray, out: dict[str, np.ndarray], advance: bool) -> None:
-    """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows."""
+             link_up: np.ndarray, out: dict[str, np.ndarray], advance: bool, valid: np.ndarray) -> None:
+    """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows.
+
+    A member whose inputs did not come from their sources (``valid`` (n,) false: a master that
+    exchanged nothing yet) commands its nominal gravity term ``G`` and keeps its law's state, so
+    that no made-up error reaches the funnel, the observer or the weights."""
     n = len(members)
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
     for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
         M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
+    invalid = ~valid.reshape(n)
+    kept = [a[invalid].copy() for a in law.state()] if invalid.any() else None
     law.step(t, own, pred, link_up[:, 0] if link_up.ndim == 2 else link_up, M, C_eta_dot, G, out, advance)
+    if kept is not None:
+        for a, k in zip(law.state(), kept):
+            a[invalid] = k
+        out["tau"][invalid] = G[invalid]
     out["gamma"][:] = gamma(t, law.law.p, law.law.gains.Gamma_max)
     out["G"][:] = G
     finite = np.isfinite(out["tau"]).all(axis=1)
@@ -163,9 +177,11 @@ class ControllerGroup(Batch):
 
     def __init__(self, members: list[ControllerComponent], inputs: np.ndarray, outputs: np.ndarray):
         super().__init__(members)
-        # input rows: eta, pred_eta, eta_dot, pred_eta_dot, eta_ddot, pred_eta_ddot (6 each), link_up
+        # input rows: eta, pred_eta, eta_dot, pred_eta_dot, eta_ddot, pred_eta_ddot (6 each), link_up,
+        # valid, pred_valid
         q = inputs[:, :36].reshape(len(members), 3, 2, 6)
         self.own, self.pred, self.link_up = q[:, :, 0, :], q[:, :, 1, :], inputs[:, 36]
+        self.valid, self.pred_valid = inputs[:, 37], inputs[:, 38]
         self.out, k = {}, 0
         for v in members[0].of("output"):
             self.out[v.name] = outputs[:, k:k + v.size]
@@ -177,7 +193,8 @@ class ControllerGroup(Batch):
 
     def step(self, t: float, h: float) -> None:
         try:
-            evaluate(self.law, self.members, t, self.own, self.pred, self.link_up > 0.5, self.out, True)
+            evaluate(self.law, self.members, t, self.own, self.pred, self.link_up > 0.5, self.out, True,
+                     (self.valid > 0.5) & (self.pred_valid > 0.5))
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise

@@ -14,9 +14,9 @@ QUANTITIES = ("eta", "eta_dot", "eta_ddot")
 
 
 class NetworkComponent(Component):
-    """Inputs: the reference (``eta_0``, ...) and every UAV state (``eta_1``, ...).
-    Outputs per UAV ``i``: the predecessor state as received (``pred_eta_i``, ...), ``link_up_i``
-    and ``distance_i`` (true distance to the predecessor at ``t``; ``i = 1``: to the reference,
+    """Inputs: the reference (``eta_0``, ...) and every UAV state (``eta_1``, ...), and their
+    ``valid_i`` flags. Outputs per UAV ``i``: the predecessor state as received (``pred_eta_i``,
+    ...), ``link_up_i``, ``distance_i`` and ``pred_valid_i`` (the received sample's flag) (true distance to the predecessor at ``t``; ``i = 1``: to the reference,
     informative only, that link never drops).
 
     A link is up while the distance between a UAV and its predecessor is at most ``range``
@@ -47,11 +47,17 @@ class NetworkComponent(Component):
             who = "the reference" if i == 0 else f"UAV {i}"
             for q in QUANTITIES:
                 vs.append(Variable(f"{q}_{i}", "input", 6, ETA_UNITS[q], f"{q} of {who}"))
+        for i in range(0, n + 1):  # after the states, which stay one block of the exchange buffer
+            who = "the reference" if i == 0 else f"UAV {i}"
+            vs.append(Variable(f"valid_{i}", "input", 1, "", f"{who}'s sample came from it (its valid output)",
+                               boolean=True))
         for i in range(1, n + 1):
             for q in QUANTITIES:
                 vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q], f"{q} of UAV {i}'s predecessor, as received"))
             vs.append(Variable(f"link_up_{i}", "output", 1, "", f"UAV {i} receives its predecessor", 1.0, boolean=True))
             vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
+            vs.append(Variable(f"pred_valid_{i}", "output", 1, "", f"UAV {i}'s predecessor sample, as received, came "
+                               "from the predecessor (held with it while the link is down)", 1.0, boolean=True))
         return vs
 
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None, n: int = 5):
@@ -69,6 +75,8 @@ class NetworkComponent(Component):
         view = stacked(ins)  # the flat exchange buffer holds them as one block
         self._snap_view = None if view is None else view.reshape(n + 1, 3, 6)
         self._ins = ins
+        self._valid_in = [self.inputs[f"valid_{i}"] for i in range(n + 1)]
+        self._valid_out = [self.outputs[f"pred_valid_{i}"] for i in range(1, n + 1)]
         self._pred = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
         self._up = np.zeros(n)
         self._dist = np.zeros(n)
@@ -82,13 +90,15 @@ class NetworkComponent(Component):
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
-        self._buffer: list[np.ndarray] = []
+        self._buffer: list[tuple[np.ndarray, np.ndarray]] = []
 
-    def _snapshot(self) -> np.ndarray:
-        """All inputs at this point, (n + 1, 3, 6): eta, eta', eta'' of the reference and each UAV."""
+    def _snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        """All inputs at this point: eta, eta', eta'' of the reference and each UAV (n + 1, 3, 6), and
+        their valid flags (n + 1,)."""
+        valid = np.array([v[0] for v in self._valid_in])
         if self._snap_view is not None:
-            return self._snap_view.copy()
-        return np.array(self._ins).reshape(self.n + 1, 3, 6)
+            return self._snap_view.copy(), valid
+        return np.array(self._ins).reshape(self.n + 1, 3, 6), valid
 
     @staticmethod
     def _neighbour_distances(eta: np.ndarray) -> np.ndarray:
@@ -96,8 +106,16 @@ class NetworkComponent(Component):
         d = eta[1:, :3] - eta[:-1, :3]
         return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
 
-    def _deliver(self, snap: np.ndarray, lost: np.ndarray | None, forced: int | None = None) -> None:
+    def _deliver(self, sample: tuple[np.ndarray, np.ndarray], lost: np.ndarray | None,
+                 forced: int | None = None) -> None:
         """Write outputs from the delivered snapshot; distances are measured at sending time."""
+        snap, valid = sample
+        up = self._link_up(snap, lost, forced)
+        for i in np.flatnonzero(up):  # row i of snap is UAV i + 1's predecessor
+            self._valid_out[i][0] = valid[i]  # its flag travels with its sample
+        self._deliver_state(snap, up)
+
+    def _link_up(self, snap: np.ndarray, lost: np.ndarray | None, forced: int | None) -> np.ndarray:
         d = self._neighbour_distances(snap[:, 0])
         up = d <= self.range
         if lost is not None:
@@ -105,6 +123,9 @@ class NetworkComponent(Component):
         up[0] = True  # UAV 1 follows the reference itself: no range or loss applies to it
         if forced is not None:
             up[forced - 1] = False
+        return up
+
+    def _deliver_state(self, snap: np.ndarray, up: np.ndarray) -> None:
         if self._rows is not None:
             pe, pd, pa, u, _ = self._rows
             rows = np.flatnonzero(up)
@@ -117,8 +138,8 @@ class NetworkComponent(Component):
         for u, v in zip(self._up_out, up):
             u[0] = 1.0 if v else 0.0
 
-    def _distances(self, snap: np.ndarray) -> None:
-        d = self._neighbour_distances(snap[:, 0])
+    def _distances(self, sample: tuple[np.ndarray, np.ndarray]) -> None:
+        d = self._neighbour_distances(sample[0][:, 0])
         if self._rows is not None:
             self._rows[4][:, 0] = d
             return

@@ -20,7 +20,7 @@ from ...vehicle.errors import EulerSingularityError
 from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
 
 PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
-from .units import ETA_UNITS
+from .units import ETA_UNITS, VALID_DOC
 
 _PAPER = PlantParams()  # the paper scenario's plant values (docs/control-law.md §8), declared there once
 
@@ -77,6 +77,7 @@ class PlantComponent(Component):
             Variable("saturated", "output", 1, "", "rotor allocation could not realise tau", boolean=True),
             Variable("position", "output", 3, "m", "body origin in the world frame"),
             Variable("quaternion", "output", 4, "", "body attitude [x, y, z, w]"),
+            Variable("valid", "output", 1, "", VALID_DOC, 1.0, boolean=True),
         ]
 
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
@@ -110,6 +111,7 @@ class PlantComponent(Component):
         self.plant = PlantBatch(self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :],
                                 start_time)
         self.scale = np.array([self.plant_params.disturbance_scale])
+        self.outputs["valid"][0] = 1.0
         self._publish(start_time)
 
     def _rows(self) -> dict[str, np.ndarray]:

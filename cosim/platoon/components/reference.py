@@ -10,7 +10,7 @@ import numpy as np
 
 from ...core.component import Component
 from ...core.variables import Param, Variable
-from .units import ETA_UNITS
+from .units import ETA_UNITS, VALID_DOC
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,7 @@ class ReferenceComponent(Component):
             Variable("eta", "output", 6, ETA_UNITS["eta"], "reference generalized coordinates eta_0"),
             Variable("eta_dot", "output", 6, ETA_UNITS["eta_dot"], "reference velocity eta_0'"),
             Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "reference acceleration eta_0''"),
+            Variable("valid", "output", 1, "", VALID_DOC, 1.0, boolean=True),
         ]
 
     @staticmethod
@@ -80,6 +81,7 @@ class ReferenceComponent(Component):
         self.outputs["eta"][:], self.outputs["eta_dot"][:], self.outputs["eta_ddot"][:] = e, d, a
 
     def setup(self, start_time: float) -> None:
+        self.outputs["valid"][0] = 1.0
         self._write(start_time)
 
     def do_step(self, t: float, h: float) -> None:
