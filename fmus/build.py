@@ -132,7 +132,7 @@ def _declared(spec: FmuSpec) -> tuple[dict[str, str], dict[str, tuple[Any, float
     for p in c.params:
         for j, s in enumerate(p.scalar_names()):
             units[s] = p.unit_of(j)
-            params[s] = (p.default[j] if p.size > 1 else p.default, p.minimum(), p.maximum())
+            params[s] = (p.default[j] if p.size > 1 else p.to_fmi(p.default), *p.fmi_bounds())
     return units, params
 
 
@@ -145,6 +145,35 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
         for name, data in replace.items():
             zout.writestr(name, data)
     tmp.replace(path)
+
+
+# --- pythonfmu's exit-time use-after-free -----------------------------------------------------------
+#: pythonfmu 0.7.0's export library (``libpythonfmu-export.so``, linux64) keeps its interpreter guard in
+#: a namespace-scope ``std::shared_ptr<PyState> pyState``. At process exit the C++ exit handlers destroy
+#: it first (releasing the PyState), then the library's ``__attribute__((destructor))``
+#: ``finalizePythonInterpreter()`` runs ``pyState = nullptr`` on the destroyed object: it decrements a
+#: reference count inside the freed block and, when that count reads 1, calls through its freed vtable.
+#: glibc reports the corrupted heap later ("corrupted double-linked list", SIGABRT, exit 134; about 1
+#: run in 10 of a libcosim run of our SSP here; valgrind: "Invalid read of size 4 at
+#: finalizePythonInterpreter ... inside a block of size 128 free'd by __run_exit_handlers"). On Linux
+#: the static destructor already releases the PyState, at exit and at dlclose, so the fixed library
+#: returns from ``finalizePythonInterpreter`` at once (its first instruction after ``endbr64``
+#: becomes ``ret``). Applied only to the exact binary analysed (its SHA-256) with the expected bytes.
+EXIT_FIX = {
+    # sha256 of libpythonfmu-export.so: (file offset, bytes expected there, bytes written)
+    "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9": (0x2F7E4, b"\x55\x66\x0f\xef", b"\xc3\x66\x0f\xef"),
+}
+
+
+def fix_exit(binary: bytes) -> bytes:
+    """``binary`` with pythonfmu's exit-time use-after-free fixed (:data:`EXIT_FIX`), else unchanged."""
+    fix = EXIT_FIX.get(hashlib.sha256(binary).hexdigest())
+    if fix is None:
+        return binary
+    offset, expected, patched = fix
+    if binary[offset:offset + len(expected)] != expected:
+        return binary
+    return binary[:offset] + patched + binary[offset + len(patched):]
 
 
 # --- building ----------------------------------------------------------------------------------
@@ -163,11 +192,16 @@ def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
         stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
                                                                                 "tomli-w"]}))
         FmuBuilder.build_FMU(script, dest=dest, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
+    linux = f"binaries/linux64/{spec.model_identifier}.so"
     with zipfile.ZipFile(dest) as z:
         md = z.read("modelDescription.xml").decode()
+        binary = z.read(linux) if linux in z.namelist() else None
     units, params = _declared(spec)
     fixed = fix_model_description(md, units, bool(spec.component.sampled), params)
-    _rewrite_zip(dest, {"modelDescription.xml": fixed.encode()})
+    replace = {"modelDescription.xml": fixed.encode()}
+    if binary is not None:
+        replace[linux] = fix_exit(binary)
+    _rewrite_zip(dest, replace)
     return dest
 
 
