@@ -16,6 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
+from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.platoon.run import run_scenario
 
 from .scenario_helpers import scenario, write_scenario
@@ -115,14 +116,20 @@ def test_metadata_and_attachments(log):
     assert len(link["distance"]) == N and link["min_distance"] == pytest.approx(1.5)
 
 
-@pytest.mark.parametrize("sig, twice", [(signal.SIGINT, False), (signal.SIGTERM, False), (signal.SIGINT, True)],
-                         ids=["SIGINT", "SIGTERM", "SIGINT-twice"])
-def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice):
+@pytest.mark.parametrize("sig, twice, backend",
+                         [(signal.SIGINT, False, "native"), (signal.SIGTERM, False, "native"),
+                          (signal.SIGINT, True, "native"), (signal.SIGINT, False, "fmu"), (signal.SIGTERM, False, "fmu")],
+                         ids=["SIGINT", "SIGTERM", "SIGINT-twice", "SIGINT-fmu", "SIGTERM-fmu"])
+def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
+    """Also with FMUs, whose Python code the signal interrupts (cosim.core.fmu._SignalGate)."""
+    if backend == "fmu":
+        ensure_fmus((5,), BUILD_DIR)
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet"],
+    proc = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet",
+                             "--backend", backend],
                             stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    deadline = time.time() + 60
+    deadline = time.time() + 120
     while not list(tmp_path.glob("killed.mcap.*.partial")) and time.time() < deadline:  # being written
         time.sleep(0.2)
     time.sleep(1.5)

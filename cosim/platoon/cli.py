@@ -127,6 +127,27 @@ def layout_path(log: Path) -> Path:
     return log.with_name(log.stem + ".layout.json")
 
 
+#: What ``--set`` may change in an SSP package: the run, not the system (its FMUs and values are fixed).
+SSP_OVERRIDES = ("run.t_stop",)
+
+
+def ssp_run_overrides(overrides: list[str]) -> float | None:
+    """The ``t_stop`` of ``--set run.t_stop=X`` for an SSP run; any other key is an error naming it."""
+    from .scenario import _parse_value
+
+    t_stop = None
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        if not sep or key.strip() not in SSP_OVERRIDES:
+            raise ScenarioError(f"--set {item!r}: an SSP package takes only {', '.join(SSP_OVERRIDES)} "
+                                "(its components and values are fixed; export the scenario again to change them)")
+        v = _parse_value(value.strip())
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < float("inf"):
+            raise ScenarioError(f"--set {item!r}: run.t_stop must be a positive number of seconds")
+        t_stop = float(v)
+    return t_stop
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     from .layout import write_layout
     from .monitor import format_table, to_json
@@ -140,10 +161,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.scenario and str(args.scenario).endswith(".ssp"):
         from .run import run_ssp
 
-        if args.set or args.preset or args.backend:
-            raise ScenarioError("--set, --preset and --backend do not apply to an SSP package (it is fixed)")
+        if args.preset or args.backend:
+            raise ScenarioError("--preset and --backend do not apply to an SSP package (its FMUs are fixed)")
         out = _log_path(args, Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap")
-        res = run_ssp(args.scenario, out, progress=progress, master=args.master)
+        res = run_ssp(args.scenario, out, progress=progress, master=args.master,
+                      t_stop=ssp_run_overrides(args.set or []))
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)
         out = _log_path(args, default_log_path(sc, args.preset, args.set))
@@ -267,6 +289,26 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_engines(args: argparse.Namespace) -> int:
+    from ..core.engines import ENGINES
+    from .engines import compare, format_table
+
+    unknown = [e for e in args.engine or [] if e not in ENGINES]
+    if unknown:
+        raise ScenarioError(f"--engine {unknown[0]!r}: known engines are {', '.join(ENGINES)}")
+    sc, code = _checked_scenario(args)
+    if sc is None:
+        return code
+    rows, wall_ours = compare(sc, args.engine or tuple(ENGINES))
+    print(format_table(rows, wall_ours, sc.run.t_stop))
+    if args.json:
+        import json
+
+        write_atomic(args.json, json.dumps({"t_stop": sc.run.t_stop, "ours_wall_per_simulated_s": wall_ours,
+                                            "engines": [r.as_dict() for r in rows]}, indent=2))
+    return EXIT_OK if all(r.status == "ok" for r in rows) else EXIT_FAILED
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .plot import plot_run
 
@@ -343,6 +385,12 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_args(e)
     e.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     e.set_defaults(func=_cmd_export_ssp)
+    en = sub.add_parser("engines", help="run a scenario's SSP in every engine installed here (libcosim, Ecos, "
+                        "FMPy, ours) and compare each with our Jacobi run")
+    scenario_args(en)
+    en.add_argument("--engine", action="append", help="only this engine (repeatable); default: all")
+    en.add_argument("--json", help="also write the table as JSON to this file")
+    en.set_defaults(func=_cmd_engines)
     pl = sub.add_parser("plot", help="plot a run's spacing errors, funnels, distances and Gamma from its MCAP log")
     pl.add_argument("log", help="MCAP log of a platoon run")
     pl.add_argument("-o", "--output", required=True, help="image file (PNG, SVG, PDF)")

@@ -85,18 +85,25 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
 
 
 def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
-            master: str | None = None) -> RunOutput:
+            master: str | None = None, t_stop: float | None = None) -> RunOutput:
     """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
-    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log."""
+    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log.
+    ``master`` and ``t_stop`` override the package's experiment."""
     pkg = read_ssp(path)
     try:
         desc = pkg.description
         if master is not None:
             desc = desc.with_experiment(master=master)
+        if t_stop is not None:
+            if t_stop <= desc.t_start:
+                raise ScenarioError(f"{path}: run.t_stop = {t_stop:g} s is not after the package's start "
+                                    f"time {desc.t_start:g} s")
+            desc = desc.with_experiment(t_stop=t_stop)
         toml = pkg.resources.get("scenario.toml")
         if toml is not None:
             raw = tomllib.loads(toml.decode())
             raw.pop("source", None)  # a package names no local file to read or attach
+            raw.setdefault("run", {})["t_stop"] = desc.t_stop  # the monitor's horizon is the run's
             sc = Scenario.model_validate(raw)
             backend: Backend = "ssp"
             return run_platoon(sc, build_platoon(desc, backend, fmu_files=pkg.fmus), log_path, progress)

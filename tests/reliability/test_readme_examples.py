@@ -23,6 +23,7 @@ SEQUENCE = [
     ("cosim run --backend fmu", ["run", "--backend", "fmu", "--set", "run.t_stop=0.05"]),
     ("cosim export-ssp -o paper.ssp", ["export-ssp", "-o", "paper.ssp", "--set", "run.t_stop=0.05"]),
     ("cosim run paper.ssp", None),
+    ("cosim engines --set run.t_stop=5", ["engines", "--set", "run.t_stop=0.05", "--engine", "libcosim"]),
     ("cosim check --set controller.T=15 --set platoon.count=2 --set platoon.vehicle='[\"paper_uav\",\"quad_x\"]'", None),
     ("cosim build-fmus", None),
     ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
@@ -31,7 +32,9 @@ SEQUENCE = [
 #: shown in the README but run elsewhere in the suite
 ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim recover runs/X.mcap.PID.partial": "tests/reliability/test_crash_safety.py kills a run and recovers it",
-             "cosim compare": "the name of the command, its example is above"}
+             "cosim compare": "the name of the command, its example is above",
+             "cosim engines": "the name of the command, its example is above; tests/test_engines.py runs every engine",
+             "cosim run X.ssp": "tests/test_engines.py runs an exported SSP with --set run.t_stop"}
 
 
 def _documented() -> set[str]:
