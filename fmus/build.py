@@ -61,8 +61,10 @@ def bundle_hash() -> str:
     from .slave import source_hash
 
     import pythonfmu
+    import pythonfmu3
 
-    return hashlib.sha256((source_hash(_package_root()) + pythonfmu.__version__).encode()).hexdigest()
+    return hashlib.sha256((source_hash(_package_root()) + pythonfmu.__version__ + pythonfmu3.__version__)
+                          .encode()).hexdigest()
 
 
 # --- model description -------------------------------------------------------------------------
@@ -162,6 +164,8 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
 EXIT_FIX = {
     # sha256 of libpythonfmu-export.so: (file offset, bytes expected there, bytes written)
     "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9": (0x2F7E4, b"\x55\x66\x0f\xef", b"\xc3\x66\x0f\xef"),
+    # pythonfmu3 0.3.4 (x86_64-linux) has the same code: finalizePythonInterpreter starts with push %rbx
+    "53fd71ba834c18dea2df15d7e67b3a42441e7a607757cb5ac825ff98b505b580": (0x1B7C0, b"\x53\x48\x8b\x1d", b"\xc3\x48\x8b\x1d"),
 }
 
 
@@ -203,6 +207,73 @@ def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
         replace[linux] = fix_exit(binary)
     _rewrite_zip(dest, replace)
     return dest
+
+
+def _script3(spec: FmuSpec, model_identifier: str) -> str:
+    c = spec.component
+    # pythonfmu3's builder finds the slave class by a regex that wants Fmi3Slave among its bases
+    return (f'"""FMI 3.0 FMU {model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu3 slave '
+            f'(fmus/slave3.py)."""\n\n'
+            f"from pythonfmu3 import Fmi3Slave\n\nfrom fmus.slave3 import ComponentSlave3\n"
+            f"from {c.__module__} import {c.__name__}\n\n\n"
+            f"class {model_identifier}(ComponentSlave3, Fmi3Slave):\n"
+            f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
+
+
+def fmi3_identifier(spec: FmuSpec) -> str:
+    """``UavPlant`` -> ``UavPlantFmi3``: the FMI 3.0 build of the same class."""
+    return f"{spec.model_identifier}Fmi3"
+
+
+def build_python_fmu3(spec: FmuSpec, out_dir: Path) -> Path:
+    """The FMI 3.0 co-simulation FMU of ``spec``'s class (pythonfmu3): vectors are array variables."""
+    from pythonfmu3.builder import FmuBuilder as Fmu3Builder
+
+    from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
+
+    root = _package_root()
+    ident = fmi3_identifier(spec)
+    out_dir = Path(out_dir)
+    dest = out_dir / f"{ident}.fmu"
+    with tempfile.TemporaryDirectory(prefix="cosim_fmu3_") as tmp:
+        tmp = Path(tmp)
+        script = tmp / f"{ident.lower()}.py"
+        script.write_text(_script3(spec, ident))
+        stamp = tmp / BUNDLE_FILE
+        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
+                                                                                "tomli-w"]}))
+        Fmu3Builder.build_FMU(script, dest=out_dir, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
+    linux = f"binaries/x86_64-linux/{ident}.so"
+    with zipfile.ZipFile(dest) as z:
+        md = z.read("modelDescription.xml").decode()
+        binary = z.read(linux) if linux in z.namelist() else None
+    replace = {"modelDescription.xml": fix_model_description3(md).encode()}
+    if binary is not None:
+        replace[linux] = fix_exit(binary)
+    _rewrite_zip(dest, replace)
+    return dest
+
+
+def fix_model_description3(xml_text: str) -> str:
+    """Declare the units the variables use (``UnitDefinitions``, before ``TypeDefinitions``) and the
+    independent variable ``time`` that FMI 3.0 requires (pythonfmu3 writes none; no call reaches it)."""
+    root = ET.fromstring(xml_text)
+    mv = root.find("ModelVariables")
+    if not any(el.get("causality") == "independent" for el in mv):
+        vr = 1 + max((int(el.get("valueReference")) for el in mv), default=-1)
+        mv.insert(0, ET.Element("Float64", name="time", valueReference=str(vr), causality="independent",
+                                variability="continuous", description="simulation time", unit="s"))
+    used = sorted({el.get("unit") for el in root.iter("Float64") if el.get("unit")})
+    if used and root.find("UnitDefinitions") is None:
+        ud = ET.Element("UnitDefinitions")
+        for u in used:
+            ET.SubElement(ud, "Unit", name=u)
+        children = list(root)
+        pos = next(i for i, c in enumerate(children) if c.tag in ("TypeDefinitions", "LogCategories",
+                                                                  "DefaultExperiment", "ModelVariables"))
+        root.insert(pos, ud)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
 def c_source_dir(name: str) -> Path:
@@ -251,23 +322,27 @@ def _stamp_ok(fmu: Path, digest: str) -> bool:
 
 
 def build_all(specs: list[FmuSpec], out_dir: Path | str = DEFAULT_DIR, force: bool = False,
-              log=print) -> dict[str, Path]:
-    """Build the Python FMUs of ``specs`` and every C FMU into ``out_dir``, reusing up-to-date ones
-    (a stamp next to each file); returns model identifier -> path."""
+              log=print, fmi3: list[FmuSpec] | None = None) -> dict[str, Path]:
+    """Build the Python FMUs of ``specs`` (FMI 2.0), of ``fmi3`` (FMI 3.0, ``<id>Fmi3``) and every C
+    FMU into ``out_dir``, reusing up-to-date ones (a stamp next to each file); returns model
+    identifier -> path."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = bundle_hash()
     built = {}
-    for spec in specs:
-        dest = out_dir / f"{spec.model_identifier}.fmu"
-        d = hashlib.sha256((digest + _script(spec)).encode()).hexdigest()
+    jobs = [(spec, spec.model_identifier, _script(spec), build_python_fmu) for spec in specs]
+    jobs += [(spec, fmi3_identifier(spec), _script3(spec, fmi3_identifier(spec)), build_python_fmu3)
+             for spec in fmi3 or []]
+    for spec, ident, script, build in jobs:
+        dest = out_dir / f"{ident}.fmu"
+        d = hashlib.sha256((digest + script).encode()).hexdigest()
         if not force and _stamp_ok(dest, d):
-            built[spec.model_identifier] = dest
+            built[ident] = dest
             continue
         log(f"building {dest}")
-        build_python_fmu(spec, out_dir)
+        build(spec, out_dir)
         dest.with_suffix(".fmu.stamp").write_text(d)
-        built[spec.model_identifier] = dest
+        built[ident] = dest
     for name in c_fmus():
         src = c_source_dir(name)
         dest = out_dir / f"{name}.fmu"

@@ -73,17 +73,15 @@ def _check_bundle(resources: str | None) -> None:
         sys.path.insert(0, str(res))
 
 
-class ComponentSlave(Fmi2Slave):
-    """Base of our FMUs. A subclass sets ``component`` (a declared component class) and, for a class
-    whose variables depend on it, ``structure`` (e.g. ``{"n": 5}``)."""
+class ComponentRunner:
+    """What the FMI 2.0 and FMI 3.0 slaves share: the component built from the parameter values,
+    its inputs and outputs in two flat arrays, and the lifecycle (build after parameter changes,
+    re-initialize after input changes in initialization mode, step, report errors)."""
 
-    author = "uav-platoon-cosim"
-    license = "BSD-3-Clause"
     component: ClassVar[type] = type(None)
     structure: ClassVar[dict[str, int]] = {}
 
-    def __init__(self, **kwargs):
-        super().__init__(**kwargs)
+    def _runner_init(self) -> list:
         _check_bundle(self.resources)
         comp = self.component
         self.description = ((comp.__doc__ or comp.__name__).strip().splitlines()[0]
@@ -98,98 +96,45 @@ class ComponentSlave(Fmi2Slave):
         self._inputs_dirty = True
         self._in_init = False
         self._error: str | None = None
-        for p in comp.params:
-            self._register_param(p)
         variables = comp.declare(**self.structure)
         # inputs and outputs live in two flat arrays (the component's own arrays become views of them,
-        # so a step copies nothing); get_real/set_real of inputs and outputs are one indexed access
+        # so a step copies nothing); a get or set of inputs or outputs is one indexed access
         self._in_flat = np.concatenate([v.start_array() for v in variables if v.causality == "input"] or [np.zeros(0)])
         self._out_flat = np.concatenate([v.start_array() for v in variables if v.causality == "output"]
                                         or [np.zeros(0)])
-        kinds, index = [], []
         a = {"input": 0, "output": 0}
+        self._offset: dict[str, int] = {}
         for v in variables:
             flat = self._in_flat if v.causality == "input" else self._out_flat
             (self._in if v.causality == "input" else self._out)[v.name] = flat[a[v.causality]:a[v.causality] + v.size]
-            for j, scalar in enumerate(v.scalar_names()):
-                vr = self._register_vector_entry(v.name, v.causality, scalar, j, v.description)
-                kinds.append((vr, 0 if v.causality == "output" else 1, a[v.causality] + j))
+            self._offset[v.name] = a[v.causality]
             a[v.causality] += v.size
-        n = len(self.vars)
-        self._vr_kind = np.full(n, -1)
-        self._vr_index = np.zeros(n, dtype=np.intp)
-        for vr, kind, idx in kinds:
-            self._vr_kind[vr], self._vr_index[vr] = kind, idx
+        return variables
 
-    # --- registration ---------------------------------------------------------------------------
-    def _register_param(self, p: Param) -> None:
-        cls = _FMI_TYPE[p.fmi_kind]
-        if p.choices is not None:  # an FMI Integer: the index of the choice (Param.fmi_kind)
-            def get(name=p.name, p=p):
-                return p.to_fmi(self._p[name]) if self._p[name] in p.choices else self._p[name]
+    # --- parameter access (vectors as one list; a choice as its index, Param.fmi_kind) -------------
+    def _param_get(self, p: Param, j: int | None = None) -> Any:
+        v = self._p[p.name]
+        if p.choices is not None:
+            return p.to_fmi(v) if v in p.choices else v
+        if p.size > 1:
+            return float(v[j]) if j is not None else [float(x) for x in v]
+        return v
 
-            def set_(value, name=p.name, choices=p.choices):
-                # an index out of range stays a number: building the component then names it
-                self._p[name] = choices[value] if 0 <= value < len(choices) else value
-                self._params_dirty = True
-
-            self.register_variable(cls(p.name, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                       initial=Fmi2Initial.exact, description=p.fmi_description(), getter=get,
-                                       setter=set_, start=p.to_fmi(p.default)))
-            return
-        for j, scalar in enumerate(p.scalar_names()):
-            def get(name=p.name, j=j, size=p.size):
-                v = self._p[name]
-                return float(v[j]) if size > 1 else v
-
-            def set_(value, name=p.name, j=j, size=p.size):
-                if size > 1:
-                    self._p[name][j] = value
-                else:
-                    self._p[name] = value
-                self._params_dirty = True
-
-            start = p.default[j] if p.size > 1 else p.default
-            self.register_variable(cls(scalar, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                       initial=Fmi2Initial.exact, description=p.description, getter=get, setter=set_,
-                                       start=start))
-
-    def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> int:
-        if causality == "input":
-            def set_(value, name=name, j=j):
-                self._in[name][j] = value
-                self._inputs_dirty = True
-
-            var = Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                       description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
-                       setter=set_, start=float(self._in[name][j]))
+    def _param_set(self, p: Param, value: Any, j: int | None = None) -> None:
+        if p.choices is not None:  # an index out of range stays a number: building the component names it
+            self._p[p.name] = p.choices[value] if 0 <= value < len(p.choices) else value
+        elif p.size > 1 and j is not None:
+            self._p[p.name][j] = value
+        elif p.size > 1:
+            self._p[p.name] = [float(x) for x in value]
         else:
-            def get(name=name, j=j):
-                if self._in_init:
-                    self._refresh()
-                return float(self._out[name][j])
+            self._p[p.name] = value
+        self._params_dirty = True
 
-            var = Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                       description=description, getter=get)
-        self.register_variable(var)
-        return var.value_reference
-
-    # --- fast access: the generic per-variable loop of pythonfmu costs a Python call per scalar ----
-    def get_real(self, vrs):
-        v = np.asarray(vrs, dtype=np.intp)
-        if v.size and (self._vr_kind[v] == 0).all():
-            if self._in_init:
-                self._refresh()
-            return self._out_flat[self._vr_index[v]].tolist()
-        return super().get_real(vrs)
-
-    def set_real(self, vrs, values):
-        v = np.asarray(vrs, dtype=np.intp)
-        if v.size and (self._vr_kind[v] == 1).all():
-            self._in_flat[self._vr_index[v]] = values
-            self._inputs_dirty = True
-            return
-        super().set_real(vrs, values)
+    def _outputs_now(self) -> np.ndarray:
+        if self._in_init:
+            self._refresh()
+        return self._out_flat
 
     # --- lifecycle ------------------------------------------------------------------------------
     def _values(self) -> dict[str, Any]:
@@ -217,6 +162,96 @@ class ComponentSlave(Fmi2Slave):
             self._error = f"{type(exc).__name__}: {exc}"
             self._params_dirty = True
 
+    def _exit_init(self) -> str | None:
+        self._refresh()
+        self._in_init = False
+        return self._error and f"{self.instance_name}: initialization failed: {self._error}"
+
+    def _step(self, current_time: float, step_size: float) -> str | None:
+        """One step; an error message, or None."""
+        if self._error:
+            return f"{self.instance_name}: not initialized: {self._error}"
+        try:
+            self._component.do_step(float(current_time), float(step_size))
+            return None
+        except Exception as exc:
+            tb = traceback.extract_tb(exc.__traceback__)[-1]
+            self._error = f"{type(exc).__name__}: {exc} ({Path(tb.filename).name}:{tb.lineno})"
+            return f"{self.instance_name}: doStep at t = {current_time:.6f} s failed: {self._error}"
+
+    def _terminate(self) -> None:
+        if self._component is not None:
+            self._component.terminate()
+
+
+class ComponentSlave(ComponentRunner, Fmi2Slave):
+    """FMI 2.0 slave of a declared component class; a subclass sets ``component`` (and, for a
+    class whose variables depend on it, ``structure``, e.g. ``{"n": 5}``). Vectors are scalars
+    ``name[1]..name[n]``."""
+
+    author = "uav-platoon-cosim"
+    license = "BSD-3-Clause"
+
+    def __init__(self, **kwargs):
+        Fmi2Slave.__init__(self, **kwargs)
+        variables = self._runner_init()
+        for p in self.component.params:  # parameters first: their value references come first
+            self._register_param(p)
+        kinds = []
+        for v in variables:
+            for j, scalar in enumerate(v.scalar_names()):
+                vr = self._register_vector_entry(v.name, v.causality, scalar, j, v.description)
+                kinds.append((vr, 0 if v.causality == "output" else 1, self._offset[v.name] + j))
+        n = len(self.vars)
+        self._vr_kind = np.full(n, -1)
+        self._vr_index = np.zeros(n, dtype=np.intp)
+        for vr, kind, idx in kinds:
+            self._vr_kind[vr], self._vr_index[vr] = kind, idx
+
+    # --- registration ---------------------------------------------------------------------------
+    def _register_param(self, p: Param) -> None:
+        cls = _FMI_TYPE[p.fmi_kind]
+        scalars = [None] if p.choices is not None or p.size == 1 else list(range(p.size))
+        names = [p.name] if scalars == [None] else p.scalar_names()
+        for j, scalar in zip(scalars, names):
+            start = p.to_fmi(p.default) if j is None else p.default[j]
+            self.register_variable(cls(scalar, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
+                                       initial=Fmi2Initial.exact, description=p.fmi_description(),
+                                       getter=lambda p=p, j=j: self._param_get(p, j),
+                                       setter=lambda value, p=p, j=j: self._param_set(p, value, j), start=start))
+
+    def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> int:
+        if causality == "input":
+            def set_(value, name=name, j=j):
+                self._in[name][j] = value
+                self._inputs_dirty = True
+
+            var = Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
+                       description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
+                       setter=set_, start=float(self._in[name][j]))
+        else:
+            var = Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
+                       description=description, getter=lambda name=name, j=j: float(
+                           self._outputs_now()[self._offset[name] + j]))
+        self.register_variable(var)
+        return var.value_reference
+
+    # --- fast access: the generic per-variable loop of pythonfmu costs a Python call per scalar ----
+    def get_real(self, vrs):
+        v = np.asarray(vrs, dtype=np.intp)
+        if v.size and (self._vr_kind[v] == 0).all():
+            return self._outputs_now()[self._vr_index[v]].tolist()
+        return super().get_real(vrs)
+
+    def set_real(self, vrs, values):
+        v = np.asarray(vrs, dtype=np.intp)
+        if v.size and (self._vr_kind[v] == 1).all():
+            self._in_flat[self._vr_index[v]] = values
+            self._inputs_dirty = True
+            return
+        super().set_real(vrs, values)
+
+    # --- lifecycle ------------------------------------------------------------------------------
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._t0 = float(start_time)
 
@@ -224,25 +259,15 @@ class ComponentSlave(Fmi2Slave):
         self._in_init = True
 
     def exit_initialization_mode(self):
-        self._refresh()
-        self._in_init = False
-        if self._error:
-            self.log(f"{self.instance_name}: initialization failed: {self._error}", Fmi2Status.error)
+        error = self._exit_init()
+        if error:
+            self.log(error, Fmi2Status.error)
 
     def do_step(self, current_time, step_size):
-        if self._error:
-            self.log(f"{self.instance_name}: not initialized: {self._error}", Fmi2Status.error)
-            return False
-        try:
-            self._component.do_step(float(current_time), float(step_size))
-            return True
-        except Exception as exc:
-            tb = traceback.extract_tb(exc.__traceback__)[-1]
-            self._error = f"{type(exc).__name__}: {exc} ({Path(tb.filename).name}:{tb.lineno})"
-            self.log(f"{self.instance_name}: doStep at t = {current_time:.6f} s failed: {self._error}",
-                     Fmi2Status.error)
-            return False
+        error = self._step(current_time, step_size)
+        if error:
+            self.log(error, Fmi2Status.error)
+        return error is None
 
     def terminate(self):
-        if self._component is not None:
-            self._component.terminate()
+        self._terminate()

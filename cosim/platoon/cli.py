@@ -325,7 +325,7 @@ def _cmd_build_fmus(args: argparse.Namespace) -> int:
             raise ScenarioError(f"--network-sizes {args.network_sizes!r}: {x!r} is not a platoon size "
                                 "(comma-separated integers in [1, 1000], e.g. 5,3)")
         sizes.append(int(x))
-    built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print)
+    built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print, fmi3=args.fmi3)
     for name, path in built.items():
         print(f"{name:16s} {path}")
     return EXIT_OK
@@ -422,6 +422,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("-o", "--output", default="build/fmus", help="build folder (default build/fmus)")
     b.add_argument("--network-sizes", default="5", metavar="N,N", help="platoon sizes for the network FMU")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.add_argument("--fmi3", action="store_true", help="also FMI 3.0 FMUs (UavPlantFmi3, ...; vectors as arrays)")
     b.set_defaults(func=_cmd_build_fmus)
     v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia")
     v.set_defaults(func=_cmd_vehicles)

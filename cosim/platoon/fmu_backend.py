@@ -38,9 +38,11 @@ def catalogue(network_sizes: tuple[int, ...] = (5,)) -> list[FmuSpec]:
 
 
 def ensure_fmus(network_sizes: tuple[int, ...] = (5,), out_dir: Path | str = BUILD_DIR, force: bool = False,
-                log=lambda msg: None) -> dict[str, Path]:
-    """Build (or reuse) every FMU; model identifier -> path."""
-    return build_all(catalogue(network_sizes), out_dir, force=force, log=log)
+                log=lambda msg: None, fmi3: bool = False) -> dict[str, Path]:
+    """Build (or reuse) every FMU; model identifier -> path. ``fmi3``: also every Python FMU as an
+    FMI 3.0 FMU (``UavPlantFmi3``, ...; vectors as array variables)."""
+    specs = catalogue(network_sizes)
+    return build_all(specs, out_dir, force=force, log=log, fmi3=specs if fmi3 else None)
 
 
 def builtin_path(name: str, where: str = "", out_dir: Path | str = BUILD_DIR) -> Path:
