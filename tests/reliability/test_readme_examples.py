@@ -26,6 +26,7 @@ SEQUENCE = [
     ("cosim engines --set run.t_stop=5", ["engines", "--set", "run.t_stop=0.05", "--engine", "libcosim"]),
     ("cosim check --set controller.T=15 --set platoon.count=2 --set platoon.vehicle='[\"paper_uav\",\"quad_x\"]'", None),
     ("cosim build-fmus", None),
+    ("cosim build-fmus --fmi3", None),
     ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
     ("cosim layout\nLOG.mcap", ["layout", "runs/paper-ppc_pt.mcap", "-o", "lay.json"]),
 ]
