@@ -309,6 +309,29 @@ def _cmd_engines(args: argparse.Namespace) -> int:
     return EXIT_OK if all(r.status == "ok" for r in rows) else EXIT_FAILED
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import time
+
+    from .sweep import load_sweep, plot_sweep, run_sweep
+
+    if args.workers is not None and not 0 <= args.workers <= 256:
+        raise ScenarioError(f"--workers {args.workers}: allowed 0 (serial, no Dask) to 256")
+    sweep = load_sweep(args.sweep)
+    out = Path(args.output or Path("runs") / f"sweep-{sweep.spec.sweep.name}")
+    bad = sum(r.error is not None for r in sweep.runs)
+    print(f"{sweep.spec.sweep.name}: {len(sweep.runs)} runs ({bad} refused as bad input), results in {out}")
+    t0 = time.perf_counter()
+    rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=2 if args.workers is None else args.workers,
+                     logs=args.logs, progress=not args.quiet and sys.stderr.isatty())
+    wall = time.perf_counter() - t0
+    plots = plot_sweep(rows, sweep.varied, out)
+    counts = {s: sum(r.get("status") == s for r in rows) for s in ("ok", "failed", "bad-input")}
+    print(f"{counts['ok']} ok, {counts['failed']} failed, {counts['bad-input']} bad input; the claim holds in "
+          f"{sum(bool(r.get('claim')) for r in rows)} of {len(rows)}; {wall:.1f} s")
+    print(f"table: {out / 'results.csv'}; figures: {', '.join(str(p) for p in plots)}")
+    return EXIT_OK
+
+
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .plot import plot_run
 
@@ -391,6 +414,14 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--engine", action="append", help="only this engine (repeatable); default: all")
     en.add_argument("--json", help="also write the table as JSON to this file")
     en.set_defaults(func=_cmd_engines)
+    sw = sub.add_parser("sweep", help="many runs of a base scenario on Dask (grids, seeded draws), one row each")
+    sw.add_argument("sweep", help="sweep TOML file or shipped sweep name (predefined_time, robustness)")
+    sw.add_argument("--scheduler", help="address of a Dask scheduler (default: a local cluster)")
+    sw.add_argument("--workers", type=int, help="local cluster workers (default 2; 0: serial, no Dask)")
+    sw.add_argument("-o", "--output", help="results folder (default runs/sweep-<name>); a rerun skips finished runs")
+    sw.add_argument("--logs", action="store_true", help="also write every run's MCAP log into OUTPUT/logs")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.set_defaults(func=_cmd_sweep)
     pl = sub.add_parser("plot", help="plot a run's spacing errors, funnels, distances and Gamma from its MCAP log")
     pl.add_argument("log", help="MCAP log of a platoon run")
     pl.add_argument("-o", "--output", required=True, help="image file (PNG, SVG, PDF)")

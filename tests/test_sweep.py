@@ -1,0 +1,129 @@
+"""Sweeps on Dask: a LocalCluster gives the rows a serial run gives, a restart skips finished runs,
+bad samples and bad files are named, a real scheduler and worker on loopback run a sweep."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from cosim.platoon.cli import main
+from cosim.platoon.sweep import load_sweep, run_sweep
+
+TINY = """
+[sweep]
+name = "tiny"
+base = "paper"
+samples = 2
+seed = 3
+set = {{ "run.t_stop" = 0.2 }}
+
+[grid]
+"controller.T" = [4.0, 8.0]
+
+[random]
+"plant.mass_scale" = {{ uniform = [0.8, 1.2] }}
+
+[initial]
+position = {position}
+"""
+
+
+def tiny(tmp_path, position=0.1, name="tiny.toml"):
+    path = tmp_path / name
+    path.write_text(TINY.format(position=position))
+    return path
+
+
+def _rows(rows):
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+
+
+def test_local_cluster_gives_the_serial_rows(tmp_path):
+    sweep = load_sweep(tiny(tmp_path))
+    assert len(sweep.runs) == 4 and len({r.run_id for r in sweep.runs}) == 4
+    serial = run_sweep(sweep, tmp_path / "serial", workers=0)
+    cluster = run_sweep(sweep, tmp_path / "cluster", workers=2)
+    assert all(r["status"] == "ok" for r in serial)
+    assert _rows(serial) == _rows(cluster)
+    # the same file and seed give the same runs (ids and values)
+    again = load_sweep(tiny(tmp_path, name="again.toml"))
+    assert [(r.run_id, r.values) for r in again.runs] == [(r.run_id, r.values) for r in sweep.runs]
+    header = (tmp_path / "serial" / "results.csv").read_text().splitlines()[0]
+    assert header.startswith("run_id,status,claim,controller.T,plant.mass_scale,initial_seed")
+
+
+def test_restart_skips_finished_runs(tmp_path):
+    sweep = load_sweep(tiny(tmp_path))
+    out = tmp_path / "out"
+    ran = []
+    run_sweep(sweep, out, workers=0, on_row=ran.append)
+    assert len(ran) == 4
+    lines = (out / "rows.jsonl").read_text().splitlines()
+    # a sweep killed while writing its third row: two finished, one line cut short
+    (out / "rows.jsonl").write_text("\n".join(lines[:2]) + "\n" + lines[2][:15])
+    ran.clear()
+    rows = run_sweep(sweep, out, workers=0, on_row=ran.append)
+    assert sorted(r["run_id"] for r in ran) == sorted(r.run_id for r in sweep.runs[2:])
+    assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+
+
+def test_a_sample_outside_assumption_2_is_a_bad_input_row(tmp_path):
+    sweep = load_sweep(tiny(tmp_path, position=3.0))  # UAVs up to 3 m off: errors leave the funnel at t = 0
+    bad = [r for r in sweep.runs if r.error is not None]
+    assert bad, "no sample violates Assumption 2"
+    rows = run_sweep(sweep, tmp_path / "out", workers=0)
+    row = next(r for r in rows if r["run_id"] == bad[0].run_id)
+    assert row["status"] == "bad-input" and "funnel" in row["error"] and row["claim"] is False
+
+
+def test_scheduler_address_runs_on_a_real_scheduler_and_worker(tmp_path):
+    info = tmp_path / "scheduler.json"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        deadline = time.time() + 60
+        while not info.is_file() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(info.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                                       "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        out = tmp_path / "out"
+        assert main(["sweep", str(tiny(tmp_path)), "--scheduler", address, "-o", str(out), "--quiet"]) == 0
+        rows = [json.loads(line) for line in (out / "rows.jsonl").read_text().splitlines()]
+        assert len(rows) == 4 and all(r["status"] == "ok" for r in rows)
+    finally:
+        for p in procs[::-1]:
+            p.terminate()
+            p.wait(timeout=30)
+
+
+@pytest.mark.parametrize("body, message", [
+    ('[sweep]\nbase = "paper"\nsampels = 3\n', "unknown key 'sweep.sampels'"),
+    ('[sweep]\n[random]\n"plant.mass_scale" = { uniform = [1.2, 0.8] }\n', "finite lo <= hi"),
+    ('[sweep]\n[grid]\n"controller.TT" = [1.0]\n', "controller.TT"),
+    ('[sweep]\n[grid]\n"controller.T" = [-1.0]\n', "controller.T"),
+    ('[sweep]\nbase = "nowhere.toml"\n', "no such scenario"),
+    ("[sweep\n", "not valid TOML"),
+])
+def test_bad_sweep_file_exits_2_with_one_line(tmp_path, capsys, body, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(body)
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_shipped_sweeps_expand():
+    for name, n in (("predefined_time", 200), ("robustness", 100)):
+        sweep = load_sweep(name)
+        assert len(sweep.runs) == n
+    assert Path(load_sweep("predefined_time").path).name == "predefined_time.toml"
