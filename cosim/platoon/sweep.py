@@ -410,12 +410,23 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
     ax[2].scatter(T, tg, s=10, c=np.where(ok, "tab:blue", "tab:red"))
     ax[2].set(xlabel="predefined time T [s]", ylabel="max |tau - G| [N, N.m]", yscale="log",
               title="input cost against T (Remark 6)")
+    fig.subplots_adjust(wspace=0.35)
     fig.suptitle(f"{len(rows)} runs: {sum(r.get('claim', False) for r in rows)} hold the claim, "
                  f"{sum(r.get('status') == 'failed' for r in rows)} failed, "
                  f"{sum(r.get('status') == 'bad-input' for r in rows)} bad input")
     save(fig, "summary.png")
     numeric = [k for k in varied if k not in ("initial_seed", "run.t_stop")
                and all(isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool) for r in rows)]
+    if numeric:  # convergence time against each varied value
+        keys = numeric[:4]
+        fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.6), squeeze=False)
+        for ax, key in zip(axes[0], keys):
+            x = np.array([r[key] for r in ran], dtype=float)
+            ax.scatter(x, conv, s=10, c=np.where(ok, "tab:blue", "tab:red"))
+            ax.set(xlabel=key, ylabel="convergence time [s]")
+        fig.subplots_adjust(wspace=0.35)
+        fig.suptitle("convergence time against each varied value (red: the claim fails)")
+        save(fig, "sensitivity.png")
     if len(numeric) == 1:  # the share of runs that hold the claim at each value
         a = numeric[0]
         xs = sorted({r[a] for r in rows})

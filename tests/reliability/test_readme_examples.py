@@ -35,7 +35,12 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim recover runs/X.mcap.PID.partial": "tests/reliability/test_crash_safety.py kills a run and recovers it",
              "cosim compare": "the name of the command, its example is above",
              "cosim engines": "the name of the command, its example is above; tests/test_engines.py runs every engine",
-             "cosim run X.ssp": "tests/test_engines.py runs an exported SSP with --set run.t_stop"}
+             "cosim run X.ssp": "tests/test_engines.py runs an exported SSP with --set run.t_stop",
+             "cosim sweep FILE [--workers N] [--scheduler ADDRESS] [-o DIR] [--logs]":
+                 "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address",
+             "cosim sweep": "the name of the command, its examples are above",
+             "cosim sweep predefined_time": "a 200-run sweep (8.6 min here); tests/test_sweep.py expands it",
+             "cosim sweep robustness": "a 100-run sweep; tests/test_sweep.py expands it"}
 
 
 def _documented() -> set[str]:
