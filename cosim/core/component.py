@@ -38,6 +38,9 @@ class Component:
     #: ``True`` for components whose outputs after ``do_step(t, h)`` are computed from the inputs at
     #: ``t`` (stepped first by the Gauss-Seidel master, in data-flow order).
     sampled: bool = False
+    #: the component's own step period, a whole multiple of the macro step (None: every macro step);
+    #: set from its ComponentSpec. Between its steps its outputs hold (zero-order hold).
+    period: float | None = None
 
     @classmethod
     def declare(cls, **structure: int) -> list[Variable]:

@@ -115,13 +115,28 @@ class Orchestrator:
         self.n_steps = int(round(n))
         self.observers = list(observers)
         self.order = gauss_seidel_order(system)
+        self._m = {c.name: self._decimation(c) for c in self.order}
         self._bind_flat()
         sampled = [c for c in self.order if c.sampled]
         continuous = [c for c in self.order if not c.sampled]
         self._sampled = self._groups(sampled, batch)
         self._continuous = self._groups(continuous, batch)
         self._plans = {id(g): self._plan(g.members) for g in self._sampled + self._continuous}
+        # each group with its step multiple m: it steps at k % m == 0 over m h (one period)
+        self._sampled_m = [(g, self._m[g.members[0].name]) for g in self._sampled]
+        self._continuous_m = [(g, self._m[g.members[0].name]) for g in self._continuous]
         self._jacobi_plan = self._plan(self.order)
+
+    def _decimation(self, c: Component) -> int:
+        """How many macro steps one step of ``c`` spans (its period / h, a whole number)."""
+        p = getattr(c, "period", None)
+        if p is None:
+            return 1
+        m = p / self.h
+        if not (math.isfinite(m) and m >= 1 - 1e-9 and abs(m - round(m)) <= 1e-9 * max(1.0, m)):
+            raise RunConfigError(f"component {c.name!r}: period {p!r} s is not a whole multiple of the macro "
+                                 f"step h = {self.h} s")
+        return int(round(m))
 
     # --- flat buffers and batches ---------------------------------------------------------------
     def _bind_flat(self) -> None:
@@ -154,7 +169,7 @@ class Orchestrator:
             g = groups[-1] if groups else None
             key = c.batch_key() if batch else None
             if (g is not None and key is not None and type(g[0]) is type(c) and g[0].batch_key() == key
-                    and not self._feeds(g, c)):
+                    and self._m[g[0].name] == self._m[c.name] and not self._feeds(g, c)):
                 g.append(c)
             else:
                 groups.append([c])
@@ -181,21 +196,32 @@ class Orchestrator:
         a, _ = at[(comp, base)]
         return range(a + idx, a + idx + 1)
 
-    def _plan(self, members: list[Component]) -> tuple[np.ndarray, np.ndarray]:
-        """``(dst, src)`` indices into the flat buffers of every scalar connected into ``members``."""
+    def _plan(self, members: list[Component]) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """``(L, dst, src)``: indices into the flat buffers of every scalar connected into ``members``,
+        by the period ``L`` (in macro steps) at which the connection transfers.
+
+        A connection transfers when both its ends are at a common point of their grids, every
+        ``lcm(m_src, m_dst)`` macro steps (as OSP libcosim's fixed-step algorithm does): a slower
+        component's inputs are sampled at its own steps, and its outputs, which hold the values at
+        the end of its step, reach the others only once time has caught up with them. With one rate
+        everywhere this is one plan with ``L = 1``."""
         names = {m.name for m in members}
-        dst: list[int] = []
-        src: list[int] = []
+        by: dict[int, tuple[list[int], list[int]]] = {}
         for con in self.system.connections:
             if con.dst in names:
+                L = math.lcm(self._m[con.src], self._m[con.dst])
+                dst, src = by.setdefault(L, ([], []))
                 dst.extend(self._range(self._in_at, con.dst, con.dst_var))
                 src.extend(self._range(self._out_at, con.src, con.src_var))
-        return np.array(dst, dtype=np.intp), np.array(src, dtype=np.intp)
+        return [(L, np.array(d, dtype=np.intp), np.array(s, dtype=np.intp)) for L, (d, s) in sorted(by.items())]
 
-    def _pull(self, group: Batch) -> None:
-        dst, src = self._plans[id(group)]
-        if dst.size:
-            self.inbuf[dst] = self.outbuf[src]
+    def _transfer(self, plan: list[tuple[int, np.ndarray, np.ndarray]], k: int) -> None:
+        for L, dst, src in plan:
+            if k % L == 0 and dst.size:
+                self.inbuf[dst] = self.outbuf[src]
+
+    def _pull(self, group: Batch, k: int = 0) -> None:
+        self._transfer(self._plans[id(group)], k)
 
     def _outputs(self) -> np.ndarray:
         return self.outbuf.copy()
@@ -222,9 +248,9 @@ class Orchestrator:
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
         h, t0, N = self.h, self.t0, self.n_steps
-        sampled, continuous = self._sampled, self._continuous
+        sampled, continuous = self._sampled_m, self._continuous_m
         jacobi = self.master == "jacobi"
-        jd, js = self._jacobi_plan
+        jacobi_plan = self._jacobi_plan
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
         k, t, current, group = 0, t0, None, None
         status: str = "ok"
@@ -235,26 +261,30 @@ class Orchestrator:
             for current in self.order:
                 current.setup(t0)
             current = None
-            for g in sampled + continuous:
+            for g in self._sampled + self._continuous:
                 g.setup(t0)
             self._initial_exchange(t0)
             current = None
             for k in range(N):
                 t = t0 + k * h
                 if jacobi:
-                    self.inbuf[jd] = self.outbuf[js]
-                for group in sampled:
+                    self._transfer(jacobi_plan, k)
+                for group, m in sampled:
+                    if k % m:
+                        continue  # between its steps a slower component's outputs hold
                     if not jacobi:
-                        self._pull(group)
-                    group.step(t, h)
+                        self._pull(group, k)  # its inputs are sampled at its own step
+                    group.step(t, m * h)
                 group = None
                 for o, every in watchers:
                     if k % every == 0:
                         o.observe(k, t, self.system)
-                for group in continuous:
+                for group, m in continuous:
+                    if k % m:
+                        continue
                     if not jacobi:
-                        self._pull(group)
-                    group.step(t, h)
+                        self._pull(group, k)
+                    group.step(t, m * h)
                 group = None
             k, t = N, t0 + N * h
         except KeyboardInterrupt:

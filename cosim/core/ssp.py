@@ -11,6 +11,7 @@ Other engines ignore those annotations.
 
 from __future__ import annotations
 
+import math
 import shutil
 import xml.etree.ElementTree as ET
 import zipfile
@@ -94,7 +95,11 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
             plist = ET.SubElement(ps, _q("ssv", "Parameters"))
             for sv, value in params:
                 _ssv_value(ET.SubElement(plist, _q("ssv", "Parameter"), name=sv.name), sv.type, value)
-        ann = ET.SubElement(ET.SubElement(el, _q("ssd", "Annotations")), _q("ssc", "Annotation"), type=ANNOTATION)
+        anns = ET.SubElement(el, _q("ssd", "Annotations"))
+        if spec.period is not None:  # OSP's per-component step (libcosim: a decimation of the base step)
+            osp = ET.SubElement(anns, _q("ssc", "Annotation"), type="com.opensimulationplatform")
+            ET.SubElement(osp, _q("osp", "StepSizeHint"), value=repr(float(spec.period)))
+        ann = ET.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION)
         ET.SubElement(ann, _q("cosim", "Component"), kind=spec.kind, sampled="true" if spec.sampled else "false",
                       **{k: str(v) for k, v in spec.structure.items()})
     cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
@@ -255,8 +260,12 @@ def _read(path: Path, folder: Path) -> SspPackage:
             if choices is not None and isinstance(value, int) and 0 <= value < len(choices):
                 scalars[sv.name] = choices[value]
         fmus[name] = fmu
+        hint = el.find("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:StepSizeHint", NS)
+        period = _float_attr(path, hint, "value") if hint is not None else None
+        if period is not None and not (period > 0 and math.isfinite(period)):
+            raise SSPError(f"{path}: component {name!r}: osp:StepSizeHint value={period!r} must be > 0")
         specs.append(ComponentSpec(name, kind, _group_parameters(scalars), structure,
-                                   None if kind != "fmu" else str(fmu), sampled))
+                                   None if kind != "fmu" else str(fmu), sampled, period))
     scalar_cons = []
     for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
         attrs = [c.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]

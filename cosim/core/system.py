@@ -50,6 +50,7 @@ class ComponentSpec:
     structure: Mapping[str, int] = field(default_factory=dict)
     source: str | None = None
     sampled: bool = False
+    period: float | None = None  # its own step period, a whole multiple of h (None: every macro step)
 
 
 @dataclass(frozen=True)
@@ -98,7 +99,8 @@ def instantiate(desc: SystemDescription, factory: Factory) -> System:
     """The live system of ``desc``, each component made by ``factory`` (the backend)."""
     system = System()
     for spec in desc.components:
-        system.add(factory(spec))
+        c = system.add(factory(spec))
+        c.period = spec.period
     system.connections.extend(desc.connections)
     return system
 

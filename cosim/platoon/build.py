@@ -74,10 +74,11 @@ def describe(sc: Scenario) -> SystemDescription:
     plant = sc.plant.model_dump()
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
-        ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale, "h": sc.run.h,
-                "offset": offsets[i - 1].tolist()}
+        ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
+                "h": sc.controller_period(), "offset": offsets[i - 1].tolist()}
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
-                                   ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True))
+                                   ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
+                                   period=sc.controller.period))
         pl = {**plant, "vehicle": vehicle, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
               **plant_faults.get(i, {})}
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))

@@ -59,9 +59,15 @@ def check_scenario(sc: Scenario) -> list[str]:
                 continue
             if what.endswith("nominal_vehicle"):
                 nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
+    h_c = sc.controller_period()  # the step the controllers run at: their gains are checked against it
+    m = h_c / sc.run.h
+    if abs(m - round(m)) > 1e-9 * max(1.0, m) or round(m) < 1:
+        problems.append(f"{where}: [controller] period = {h_c:g} s is not a whole multiple of run.h = {sc.run.h:g} s "
+                        f"(it is {m:.6g} macro steps)")
+    what_h = f"run.h = {sc.run.h}" if sc.controller.period is None else f"[controller] period = {h_c}"
     for path, M in nominal_M.items():
-        for msg in ctl.gain_problems(p, M, sc.run.h):
-            problems.append(f"{where}: [controller] gains for {path.name} at run.h = {sc.run.h}: {msg}")
+        for msg in ctl.gain_problems(p, M, h_c):
+            problems.append(f"{where}: [controller] gains for {path.name} at {what_h}: {msg}")
     if sc.plant.actuation == "rotors":
         for path in dict.fromkeys(sc.vehicle_paths()):
             try:
@@ -159,7 +165,7 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     for i, (path, nominal) in enumerate(zip(sc.vehicle_paths(), sc.vehicle_paths(nominal=True))):
         plant = VehicleDynamics(path, InertiaOverride(sc.plant.mass_scale))
         ctrl = ctl.PlatoonController(p, VehicleDynamics(nominal, InertiaOverride(sc.platoon.nominal_mass_scale)),
-                                     sc.run.h, offsets[i])
+                                     sc.controller_period(), offsets[i])
         pred = Measurement(ref, ref_dot, ref_ddot) if i == 0 else Measurement(eta0[i - 1], eta_dot0[i - 1], np.zeros(6))
         tau, _ = ctrl.step(sc.run.t_start, Measurement(eta0[i], eta_dot0[i], np.zeros(6)), pred, advance=False)
         rotors = plant.airframe.rotors

@@ -133,9 +133,11 @@ class PlatoonSection(_Section):
 
 
 #: [controller]: the preset and any law parameter (not given: the preset's value)
+#: and ``period``: the controllers' own step, a whole multiple of run.h (none: every macro step); the
+#: law's discrete-time gain bounds are checked against it
 ControllerSection = section_model(
     "ControllerSection", ControllerComponent.params, optional=True,
-    exclude=("vehicle", "nominal_mass_scale", "h", "offset"))
+    exclude=("vehicle", "nominal_mass_scale", "h", "offset"), period=(Finite | None, Field(None, gt=0, le=1.0)))
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
 PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(
     "vehicle", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
@@ -219,12 +221,17 @@ class Scenario(_Section):
         return self
 
     def controller_given(self) -> dict[str, Any]:
-        """The ``[controller]`` keys the scenario gives (``preset`` included when given)."""
-        return self.controller.model_dump(exclude_none=True)
+        """The ``[controller]`` law keys the scenario gives (``preset`` included when given)."""
+        return self.controller.model_dump(exclude_none=True, exclude={"period"})
+
+    def controller_period(self) -> float:
+        """The controllers' step: ``[controller] period``, else the macro step."""
+        return self.run.h if self.controller.period is None else float(self.controller.period)
 
     def controller_params(self, preset: str | None = None) -> ControllerParams:
         given = self.controller_given()
         given["preset"] = preset or given.get("preset", "ppc_pt")
+        given["h"] = self.controller_period()
         return _law_params(ControllerComponent.resolve(given))
 
     @model_validator(mode="after")
