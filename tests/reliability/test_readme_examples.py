@@ -39,6 +39,7 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim sweep FILE [--workers N] [--scheduler ADDRESS] [-o DIR] [--logs]":
                  "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address",
              "cosim sweep": "the name of the command, its examples are above",
+             "cosim check": "the name of the command; tests/test_multirate.py runs the period check it names",
              "cosim run --set controller.period=0.01":
                  "tests/test_multirate.py runs the 30 s multi-rate paper platoon (slow)",
              "cosim sweep predefined_time": "a 200-run sweep (8.6 min here); tests/test_sweep.py expands it",
