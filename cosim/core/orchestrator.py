@@ -255,7 +255,9 @@ class Orchestrator:
         k, t, current, group = 0, t0, None, None
         status: str = "ok"
         failure = None
+        stop = _StopRequest()
         try:
+            stop.install()
             for o, _ in watchers:  # first, so a log exists even when setup fails
                 o.start(self.system, t0, h, N)
             for current in self.order:
@@ -266,6 +268,8 @@ class Orchestrator:
             self._initial_exchange(t0)
             current = None
             for k in range(N):
+                if stop.requested is not None:  # Ctrl-C or SIGTERM: stop here, between two steps
+                    raise KeyboardInterrupt
                 t = t0 + k * h
                 if jacobi:
                     self._transfer(jacobi_plan, k)
@@ -297,20 +301,53 @@ class Orchestrator:
             failure = exc if isinstance(exc, ComponentFailure) else ComponentFailure(
                 name, t, f"{type(exc).__name__}: {exc}", k)
         finally:
-            result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
-            with _signals_held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
-                for o, _ in watchers:
-                    try:
-                        o.finish(result)
-                    except Exception:  # one observer failing must not keep the others from closing
-                        if status == "ok":
-                            raise
-                for c in self.order:
-                    try:
-                        c.terminate()
-                    except Exception:
-                        pass
+            try:
+                result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
+                with _signals_held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
+                    for o, _ in watchers:
+                        try:
+                            o.finish(result)
+                        except Exception:  # one observer failing must not keep the others from closing
+                            if status == "ok":
+                                raise
+                    for c in self.order:
+                        try:
+                            c.terminate()
+                        except Exception:
+                            pass
+            finally:
+                stop.restore()  # after the logs are closed: no signal can cut them short
         return result
+
+
+class _StopRequest:
+    """SIGINT and SIGTERM during a run ask it to stop at the next step boundary instead of raising
+    wherever the program happens to be (a KeyboardInterrupt inside an observer could cut an MCAP
+    record in half). A signal that the run has not answered within 2 s (a component stuck in one
+    step) raises at once. Main thread only; the previous handlers come back after the run."""
+
+    PATIENCE = 2.0  # s
+
+    def __init__(self) -> None:
+        self.requested: float | None = None
+        self.saved: dict[int, object] = {}
+
+    def _handle(self, signum, frame) -> None:
+        now = time.monotonic()
+        if self.requested is None:
+            self.requested = now
+        elif now - self.requested > self.PATIENCE:
+            raise KeyboardInterrupt
+
+    def install(self) -> None:
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self.saved[sig] = signal.signal(sig, self._handle)
+
+    def restore(self) -> None:
+        for sig, handler in self.saved.items():
+            signal.signal(sig, handler)
+        self.saved.clear()
 
 
 @contextlib.contextmanager

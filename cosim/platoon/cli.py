@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import sys
@@ -156,6 +157,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     progress = not args.quiet and sys.stderr.isatty()
     signal.signal(signal.SIGTERM, _raise_interrupt)
+    if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime > 0):
+        raise ScenarioError(f"--realtime {args.realtime!r}: the factor must be a number > 0 (1: wall-clock speed)")
+    if args.realtime is not None and (args.preset == "all" or str(args.scenario or "").endswith(".ssp")):
+        raise ScenarioError("--realtime paces one scenario run (not --preset all, not an SSP package)")
     if args.preset == "all":
         return _run_all(args)
     if args.scenario and str(args.scenario).endswith(".ssp"):
@@ -170,13 +175,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         sc = load_scenario(args.scenario, args.set, args.preset)
         out = _log_path(args, default_log_path(sc, args.preset, args.set))
         res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
-                           argv=sys.argv[1:])
+                           argv=sys.argv[1:], realtime=args.realtime)
     if res.result.status == "interrupted":  # the user asked to stop: a second Ctrl-C changes nothing now
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
     m = res.metrics
     if not args.quiet:
         print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
+        if "realtime" in m:
+            rt = m["realtime"]
+            print(f"real time x{rt['factor']:g}: {rt['wall_s']:.2f} s of wall time, {rt['overruns']} overruns "
+                  f"(steps more than one macro step late; the latest {rt['max_late_s'] * 1e3:.1f} ms)")
         print(f"log: {out}")
     if "platoon" in m and out.is_file():
         lay = write_layout(out, layout_path(out))
@@ -399,6 +408,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--metrics-json", metavar="FILE", help="also write the metrics as JSON")
     r.add_argument("--backend", choices=("native", "fmu"), help="override run.backend")
     r.add_argument("--master", choices=("gauss-seidel", "jacobi"), help="override run.master")
+    r.add_argument("--realtime", nargs="?", const=1.0, type=float, metavar="FACTOR",
+                   help="keep simulated time at FACTOR x wall time (default 1); late steps are counted as overruns")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scenario (exit 2 with the problems)")

@@ -44,19 +44,20 @@ def with_run_options(sc: Scenario, preset: str | None = None, backend: str | Non
 
 def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
                  progress: bool = False, backend: str | None = None, master: str | None = None,
-                 check: bool = True, argv: list[str] | None = None) -> RunOutput:
-    """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only)."""
+                 check: bool = True, argv: list[str] | None = None, realtime: float | None = None) -> RunOutput:
+    """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only);
+    ``realtime``: keep simulated time at that factor x wall time (:class:`~cosim.core.pacing.RealTimePacer`)."""
     sc = with_run_options(sc, preset, backend, master)
     if check:
         problems = check_scenario(sc)
         if problems:
             raise ScenarioError("\n".join(problems))
     platoon = build_platoon(describe(sc), sc.run.backend)
-    return run_platoon(sc, platoon, log_path, progress, argv)
+    return run_platoon(sc, platoon, log_path, progress, argv, realtime)
 
 
 def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = None,
-                progress: bool = False, argv: list[str] | None = None) -> RunOutput:
+                progress: bool = False, argv: list[str] | None = None, realtime: float | None = None) -> RunOutput:
     """Run an already built platoon (any backend) of scenario ``sc``."""
     desc = platoon.description
     params = sc.controller_params()
@@ -79,9 +80,21 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
             attachments=attachments, metadata=versions(), run_info=run_info(argv)))
     if progress:
         observers.append(ProgressBar(sc.run.name))
+    pacer = None
+    if realtime is not None:
+        from ..core.pacing import RealTimePacer
+
+        def overrun(t: float, late: float) -> None:
+            events.append(Event(t, "WARNING", "overrun", f"{late * 1e3:.1f} ms behind real time (x{realtime:g})"))
+
+        pacer = RealTimePacer(realtime, overrun)
+        observers.insert(0, pacer)  # paces the others, reads and writes nothing of the system
     orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
     result = orch.run()
-    return RunOutput(result, monitor.metrics(), Path(log_path) if log_path else None)
+    metrics = monitor.metrics()
+    if pacer is not None:
+        metrics["realtime"] = pacer.metrics()
+    return RunOutput(result, metrics, Path(log_path) if log_path else None)
 
 
 def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
