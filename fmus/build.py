@@ -18,7 +18,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 DEFAULT_DIR = Path("build") / "fmus"
 C_SOURCES = Path(__file__).resolve().parent  # one folder per C FMU: <name lower>/<name lower>.c + modelDescription.xml
@@ -181,32 +181,41 @@ def fix_exit(binary: bytes) -> bytes:
 
 
 # --- building ----------------------------------------------------------------------------------
-def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
-    from pythonfmu.builder import FmuBuilder
-
+def _build_bundled(builder, ident: str, script_text: str, out_dir: Path, binary: str,
+                   fix_md: Callable[[str], str]) -> Path:
+    """Build ``ident``'s FMU with a pythonfmu builder from ``script_text``, our packages and their
+    hash stamp; then rewrite its model description with ``fix_md`` and fix its ``binary``'s exit."""
     from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
 
     root = _package_root()
-    dest = out_dir / f"{spec.model_identifier}.fmu"
+    out_dir = Path(out_dir)
+    dest = out_dir / f"{ident}.fmu"
     with tempfile.TemporaryDirectory(prefix="cosim_fmu_") as tmp:
         tmp = Path(tmp)
-        script = tmp / f"{spec.model_identifier.lower()}.py"  # module name unique per FMU
-        script.write_text(_script(spec))
+        script = tmp / f"{ident.lower()}.py"  # module name unique per FMU
+        script.write_text(script_text)
         stamp = tmp / BUNDLE_FILE
         stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
                                                                                 "tomli-w"]}))
-        FmuBuilder.build_FMU(script, dest=dest, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
-    linux = f"binaries/linux64/{spec.model_identifier}.so"
+        builder.build_FMU(script, dest=out_dir, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
     with zipfile.ZipFile(dest) as z:
         md = z.read("modelDescription.xml").decode()
-        binary = z.read(linux) if linux in z.namelist() else None
-    units, params = _declared(spec)
-    fixed = fix_model_description(md, units, bool(spec.component.sampled), params)
-    replace = {"modelDescription.xml": fixed.encode()}
-    if binary is not None:
-        replace[linux] = fix_exit(binary)
+        lib = z.read(binary) if binary in z.namelist() else None
+    replace = {"modelDescription.xml": fix_md(md).encode()}
+    if lib is not None:
+        replace[binary] = fix_exit(lib)
     _rewrite_zip(dest, replace)
     return dest
+
+
+def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
+    """The FMI 2.0 co-simulation FMU of ``spec``'s class (pythonfmu): vectors as scalars."""
+    from pythonfmu.builder import FmuBuilder
+
+    units, params = _declared(spec)
+    ident = spec.model_identifier
+    return _build_bundled(FmuBuilder, ident, _script(spec), out_dir, f"binaries/linux64/{ident}.so",
+                          lambda md: fix_model_description(md, units, bool(spec.component.sampled), params))
 
 
 def _script3(spec: FmuSpec, model_identifier: str) -> str:
@@ -229,29 +238,9 @@ def build_python_fmu3(spec: FmuSpec, out_dir: Path) -> Path:
     """The FMI 3.0 co-simulation FMU of ``spec``'s class (pythonfmu3): vectors are array variables."""
     from pythonfmu3.builder import FmuBuilder as Fmu3Builder
 
-    from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
-
-    root = _package_root()
     ident = fmi3_identifier(spec)
-    out_dir = Path(out_dir)
-    dest = out_dir / f"{ident}.fmu"
-    with tempfile.TemporaryDirectory(prefix="cosim_fmu3_") as tmp:
-        tmp = Path(tmp)
-        script = tmp / f"{ident.lower()}.py"
-        script.write_text(_script3(spec, ident))
-        stamp = tmp / BUNDLE_FILE
-        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
-                                                                                "tomli-w"]}))
-        Fmu3Builder.build_FMU(script, dest=out_dir, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
-    linux = f"binaries/x86_64-linux/{ident}.so"
-    with zipfile.ZipFile(dest) as z:
-        md = z.read("modelDescription.xml").decode()
-        binary = z.read(linux) if linux in z.namelist() else None
-    replace = {"modelDescription.xml": fix_model_description3(md).encode()}
-    if binary is not None:
-        replace[linux] = fix_exit(binary)
-    _rewrite_zip(dest, replace)
-    return dest
+    return _build_bundled(Fmu3Builder, ident, _script3(spec, ident), out_dir, f"binaries/x86_64-linux/{ident}.so",
+                          fix_model_description3)
 
 
 def fix_model_description3(xml_text: str) -> str:
