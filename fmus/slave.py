@@ -162,10 +162,17 @@ class ComponentRunner:
             self._error = f"{type(exc).__name__}: {exc}"
             self._params_dirty = True
 
-    def _exit_init(self) -> str | None:
+    #: the FMI version's error status (Fmi2Status.error, Fmi3Status.error) for the log
+    ERROR: ClassVar[Any] = None
+
+    def enter_initialization_mode(self):
+        self._in_init = True
+
+    def exit_initialization_mode(self):
         self._refresh()
         self._in_init = False
-        return self._error and f"{self.instance_name}: initialization failed: {self._error}"
+        if self._error:
+            self.log(f"{self.instance_name}: initialization failed: {self._error}", self.ERROR)
 
     def _step(self, current_time: float, step_size: float) -> str | None:
         """One step; an error message, or None."""
@@ -179,7 +186,7 @@ class ComponentRunner:
             self._error = f"{type(exc).__name__}: {exc} ({Path(tb.filename).name}:{tb.lineno})"
             return f"{self.instance_name}: doStep at t = {current_time:.6f} s failed: {self._error}"
 
-    def _terminate(self) -> None:
+    def terminate(self):
         if self._component is not None:
             self._component.terminate()
 
@@ -191,6 +198,7 @@ class ComponentSlave(ComponentRunner, Fmi2Slave):
 
     author = "uav-platoon-cosim"
     license = "BSD-3-Clause"
+    ERROR = Fmi2Status.error
 
     def __init__(self, **kwargs):
         Fmi2Slave.__init__(self, **kwargs)
@@ -255,19 +263,8 @@ class ComponentSlave(ComponentRunner, Fmi2Slave):
     def setup_experiment(self, start_time, stop_time, tolerance):
         self._t0 = float(start_time)
 
-    def enter_initialization_mode(self):
-        self._in_init = True
-
-    def exit_initialization_mode(self):
-        error = self._exit_init()
-        if error:
-            self.log(error, Fmi2Status.error)
-
     def do_step(self, current_time, step_size):
         error = self._step(current_time, step_size)
         if error:
             self.log(error, Fmi2Status.error)
         return error is None
-
-    def terminate(self):
-        self._terminate()

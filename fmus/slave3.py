@@ -24,6 +24,8 @@ _FMI3_TYPE = {"real": Float64, "integer": Int32, "boolean": Boolean, "string": S
 class ComponentSlave3(ComponentRunner, Fmi3Slave):
     """FMI 3.0 slave of a declared component class (``component``, ``structure`` as in FMI 2.0)."""
 
+    ERROR = Fmi3Status.error
+
     def __init__(self, **kwargs):
         Fmi3Slave.__init__(self, **kwargs)
         self.author = "uav-platoon-cosim"
@@ -76,20 +78,9 @@ class ComponentSlave3(ComponentRunner, Fmi3Slave):
     def setup_experiment(self, start_time: float):
         self._t0 = float(start_time)
 
-    def enter_initialization_mode(self):
-        self._in_init = True
-
-    def exit_initialization_mode(self):
-        error = self._exit_init()
-        if error:
-            self.log(error, Fmi3Status.error)
-
     def do_step(self, current_time: float, step_size: float):
         error = self._step(current_time, step_size)
         if error:
             self.log(error, Fmi3Status.error)
             return Fmi3StepResult(status=Fmi3Status.error)
         return Fmi3StepResult()
-
-    def terminate(self):
-        self._terminate()
