@@ -47,6 +47,9 @@ def test_realtime_run_takes_its_simulated_time_and_logs_the_same_messages(tmp_pa
     b, none = _messages(unpaced)
     assert a == b and not none  # pacing only waits: the same messages, byte for byte
     assert len(overruns) <= rt["overruns"]  # one event per late stretch
+    with open(paced, "rb") as f:  # the log's metrics carry the pacing too (cosim report reads them)
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert json.loads(meta["metrics"]["json"])["realtime"] == rt
 
 
 def test_faster_than_real_time_factor():

@@ -12,6 +12,7 @@ from pathlib import Path
 from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
+from ..core.live import DEFAULT_ADDRESS, LiveServer, parse_address
 from ..core.outputs import partial_path, write_atomic
 from ..errors import CosimError
 from .errors import ScenarioError
@@ -161,6 +162,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError(f"--realtime {args.realtime!r}: the factor must be a number > 0 (1: wall-clock speed)")
     if args.realtime is not None and (args.preset == "all" or str(args.scenario or "").endswith(".ssp")):
         raise ScenarioError("--realtime paces one scenario run (not --preset all, not an SSP package)")
+    if not (math.isfinite(args.live_wait) and 0 <= args.live_wait <= 3600):
+        raise ScenarioError(f"--live-wait {args.live_wait!r}: allowed 0 to 3600 seconds")
+    if args.live_wait and args.live is None:
+        raise ScenarioError("--live-wait applies only with --live")
+    if args.live is not None and (args.preset == "all" or str(args.scenario or "").endswith(".ssp")):
+        raise ScenarioError("--live serves one scenario run (not --preset all, not an SSP package)")
+    if args.live is not None:
+        parse_address(args.live)  # a bad address fails before anything is built
     if args.preset == "all":
         return _run_all(args)
     if args.scenario and str(args.scenario).endswith(".ssp"):
@@ -174,8 +183,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)
         out = _log_path(args, default_log_path(sc, args.preset, args.set))
-        res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
-                           argv=sys.argv[1:], realtime=args.realtime)
+        live = None
+        if args.live is not None:
+            live = LiveServer(args.live, name=f"cosim {sc.run.name}", wait=args.live_wait)
+            print(f"live view: {live.url} (Foxglove: Open connection, Foxglove WebSocket)"
+                  + (f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""), flush=True)
+        try:
+            res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
+                               argv=sys.argv[1:], realtime=args.realtime, live=live)
+        finally:
+            if live is not None:
+                live.close()
     if res.result.status == "interrupted":  # the user asked to stop: a second Ctrl-C changes nothing now
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -410,6 +428,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--master", choices=("gauss-seidel", "jacobi"), help="override run.master")
     r.add_argument("--realtime", nargs="?", const=1.0, type=float, metavar="FACTOR",
                    help="keep simulated time at FACTOR x wall time (default 1); late steps are counted as overruns")
+    r.add_argument("--live", nargs="?", const=DEFAULT_ADDRESS, metavar="HOST:PORT",
+                   help=f"serve the log's topics to Foxglove over WebSocket while the run goes "
+                   f"(default {DEFAULT_ADDRESS}; port 0: any free port); the MCAP log is still written")
+    r.add_argument("--live-wait", type=float, default=0.0, metavar="SECONDS",
+                   help="with --live: wait up to SECONDS for a Foxglove client to subscribe before stepping")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scenario (exit 2 with the problems)")

@@ -12,12 +12,17 @@ Seeking: Foxglove restores the latest message of each topic before the seek time
 ``/uav{i}/robot_description`` (``std_msgs/msg/String``, ROS 2 CDR: what Foxglove's URDF layer
 reads), written once at the start with the frame prefix ``uav{i}/``; ``/tf`` carries
 ``uav{i} -> uav{i}/<root link>`` so the URDF layer's frames hang below the moving body frame.
+
+Live view: given a :class:`~cosim.core.live.LiveServer`, every channel is also advertised there and
+every message sent there, the same bytes at the same log time (``cosim run --live``); the robot
+descriptions are latched, so a Foxglove client that connects later still gets its airframes.
 """
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 import orjson
@@ -40,6 +45,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from ..core.live import LiveServer
 from ..core.orchestrator import RunResult
 from ..core.outputs import AtomicFile
 from ..core.system import System
@@ -151,7 +157,8 @@ class McapLogger:
     def __init__(self, path: str | Path, platoon: Platoon, monitor: Monitor, *,
                  every: int, scene_every: int, safety_distance: float, comm_range: float,
                  scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
-                 metadata: dict[str, str] | None = None, run_info: dict[str, str] | None = None):
+                 metadata: dict[str, str] | None = None, run_info: dict[str, str] | None = None,
+                 live: LiveServer | None = None, extra_metrics: Callable[[], dict] | None = None):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
         self.n = platoon.n
@@ -162,24 +169,37 @@ class McapLogger:
         self.attachments = attachments or {}
         self.metadata = metadata or {}
         self.run_info = run_info or {}  # command line, commit, wall-clock facts: metadata, never messages
+        self.live = live  # the same channels and messages, served to Foxglove while the run goes
+        self.extra_metrics = extra_metrics  # more metrics for the log's metadata (real-time pacing)
         self._events_written = 0
         self._writer: Writer | None = None
 
     # --- channels -----------------------------------------------------------------------------------
+    def _channel(self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str,
+                 schema_data: bytes) -> int:
+        """One channel of the log, and the same one on the live server."""
+        key = (schema_name, schema_encoding, schema_data)
+        sid = self._schemas.get(key)
+        if sid is None:  # one schema record for the channels that share it
+            sid = self._schemas[key] = self._writer.register_schema(schema_name, schema_encoding, schema_data)
+        ch = self._writer.register_channel(topic, message_encoding, sid)
+        if self.live is not None:
+            self.live.channel(ch, topic, message_encoding, schema_name, schema_encoding, schema_data)
+        return ch
+
     def _proto_channel(self, topic: str, cls) -> int:
         fds = build_file_descriptor_set(cls)
-        sid = self._writer.register_schema(cls.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
-        return self._writer.register_channel(topic, "protobuf", sid)
+        return self._channel(topic, "protobuf", cls.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
 
     def _json_channel(self, topic: str, name: str, schema: dict) -> int:
-        sid = self._writer.register_schema(name, "jsonschema", json.dumps(schema).encode())
-        return self._writer.register_channel(topic, "json", sid)
+        return self._channel(topic, "json", name, "jsonschema", json.dumps(schema).encode())
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)  # written as <name>.<pid>.partial, renamed when finished
         self._file = self._atomic.open()
         w = self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         w.start(profile="", library="uav-platoon-cosim")
+        self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._ch_tf = self._proto_channel("/tf", FrameTransforms)
         self._ch_scene = self._proto_channel("/scene", SceneUpdate)
         self._ch_events = self._proto_channel("/events", Log)
@@ -190,8 +210,8 @@ class McapLogger:
                 name, schema = schemas[kind]
                 self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
         self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
-        sid = w.register_schema(ROS2_STRING[0], "ros2msg", ROS2_STRING[1].encode())
-        self._ch_urdf = [w.register_channel(f"/uav{i}/robot_description", "cdr", sid) for i in range(1, self.n + 1)]
+        self._ch_urdf = [self._channel(f"/uav{i}/robot_description", "cdr", ROS2_STRING[0], "ros2msg",
+                                       ROS2_STRING[1].encode()) for i in range(1, self.n + 1)]
         self._plants = [c.outputs for c in self.platoon.plants]
         self._ctrls = [c.outputs for c in self.platoon.controllers]
         net = self.platoon.network.outputs
@@ -205,13 +225,18 @@ class McapLogger:
             self._tf.transforms.append(FrameTransform(parent_frame_id=f"uav{i}", child_frame_id=f"uav{i}/{a.root}",
                                                       translation=Vector3(x=0.0, y=0.0, z=0.0),
                                                       rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
-        for ch, a in zip(self._ch_urdf, self.airframes):
-            self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")))
+        for ch, a in zip(self._ch_urdf, self.airframes):  # once: latched for live clients that join later
+            self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")), latch=True)
         self._t_last = t0
+        if self.live is not None:
+            self.live.time(int(round(t0 * 1e9)))
+            self.live.ready()
 
-    def _put(self, channel: int, t: float, data: bytes) -> None:
+    def _put(self, channel: int, t: float, data: bytes, latch: bool = False) -> None:
         ns = int(round(t * 1e9))
         self._writer.add_message(channel, log_time=ns, data=data, publish_time=ns)
+        if self.live is not None:
+            self.live.log(channel, data, ns, latch)
 
     def _json(self, channel: int, t: float, msg: dict) -> None:
         # orjson: numpy arrays directly, shortest round-trip floats (as json.dumps), about 7x faster
@@ -244,6 +269,8 @@ class McapLogger:
         self._put(self._ch_tf, t, tf.SerializeToString())
 
     def observe(self, k: int, t: float, system: System) -> None:
+        if self.live is not None:
+            self.live.time(int(round(t * 1e9)))
         self._flush_events()
         self._write_tf_and_state(t)
         self._t_last = t
@@ -287,6 +314,8 @@ class McapLogger:
             w.add_metadata("scenario", {"toml": self.scenario_toml})
             try:
                 metrics = self.monitor.metrics()
+                if self.extra_metrics is not None:
+                    metrics.update(self.extra_metrics())
                 w.add_metadata("metrics", {"json": json.dumps(metrics, default=str)})
             except Exception as exc:  # metrics of a run that failed before its first point
                 w.add_metadata("metrics", {"error": str(exc)})

@@ -6,6 +6,7 @@ import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..core.live import LiveServer
 from ..core.orchestrator import Orchestrator, RunResult
 from ..core.progress import ProgressBar
 from ..core.ssp import read_ssp
@@ -44,21 +45,26 @@ def with_run_options(sc: Scenario, preset: str | None = None, backend: str | Non
 
 def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
                  progress: bool = False, backend: str | None = None, master: str | None = None,
-                 check: bool = True, argv: list[str] | None = None, realtime: float | None = None) -> RunOutput:
+                 check: bool = True, argv: list[str] | None = None, realtime: float | None = None,
+                 live: LiveServer | None = None) -> RunOutput:
     """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only);
-    ``realtime``: keep simulated time at that factor x wall time (:class:`~cosim.core.pacing.RealTimePacer`)."""
+    ``realtime``: keep simulated time at that factor x wall time (:class:`~cosim.core.pacing.RealTimePacer`);
+    ``live``: also serve the log's channels and messages to Foxglove while the run goes."""
     sc = with_run_options(sc, preset, backend, master)
     if check:
         problems = check_scenario(sc)
         if problems:
             raise ScenarioError("\n".join(problems))
     platoon = build_platoon(describe(sc), sc.run.backend)
-    return run_platoon(sc, platoon, log_path, progress, argv, realtime)
+    return run_platoon(sc, platoon, log_path, progress, argv, realtime, live)
 
 
 def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = None,
-                progress: bool = False, argv: list[str] | None = None, realtime: float | None = None) -> RunOutput:
+                progress: bool = False, argv: list[str] | None = None, realtime: float | None = None,
+                live: LiveServer | None = None) -> RunOutput:
     """Run an already built platoon (any backend) of scenario ``sc``."""
+    if live is not None and log_path is None:
+        raise ValueError("a live view serves the log's messages: give a log path")
     desc = platoon.description
     params = sc.controller_params()
     info = {"scenario": sc.run.name, "preset": sc.preset, "master": desc.master, "backend": platoon.backend,
@@ -66,6 +72,14 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
     events: list[Event] = []
     monitor = Monitor(platoon, params, sc.network.safety_distance, info, events)
     observers: list = [monitor]
+    pacer = None
+    if realtime is not None:
+        from ..core.pacing import RealTimePacer
+
+        def overrun(t: float, late: float) -> None:
+            events.append(Event(t, "WARNING", "overrun", f"{late * 1e3:.1f} ms behind real time (x{realtime:g})"))
+
+        pacer = RealTimePacer(realtime, overrun)
     if log_path is not None:
         from .mcap_log import McapLogger
 
@@ -77,18 +91,12 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
         observers.append(McapLogger(
             log_path, platoon, monitor, every=sc.log.log_every, scene_every=sc.log.scene_every,
             safety_distance=sc.network.safety_distance, comm_range=sc.network.range, scenario_toml=sc.to_toml(),
-            attachments=attachments, metadata=versions(), run_info=run_info(argv)))
+            attachments=attachments, metadata=versions(), run_info=run_info(argv), live=live,
+            extra_metrics=None if pacer is None else lambda: {"realtime": pacer.metrics()}))
     if progress:
         observers.append(ProgressBar(sc.run.name))
-    pacer = None
-    if realtime is not None:
-        from ..core.pacing import RealTimePacer
-
-        def overrun(t: float, late: float) -> None:
-            events.append(Event(t, "WARNING", "overrun", f"{late * 1e3:.1f} ms behind real time (x{realtime:g})"))
-
-        pacer = RealTimePacer(realtime, overrun)
-        observers.insert(0, pacer)  # paces the others, reads and writes nothing of the system
+    if pacer is not None:
+        observers.insert(0, pacer)  # paces the others (finished first), reads and writes nothing of the system
     orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
     result = orch.run()
     metrics = monitor.metrics()

@@ -40,6 +40,7 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
                  "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address",
              "cosim sweep": "the name of the command, its examples are above",
              "cosim run --realtime [FACTOR]": "tests/test_realtime.py runs a paced 2 s run and compares its log",
+             "cosim run --live": "tests/test_live.py joins a paced --live run with Foxglove's own client",
              "cosim check": "the name of the command; tests/test_multirate.py runs the period check it names",
              "cosim run --set controller.period=0.01":
                  "tests/test_multirate.py runs the 30 s multi-rate paper platoon (slow)",
