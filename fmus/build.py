@@ -265,6 +265,10 @@ def fix_model_description3(xml_text: str) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+#: headers every C FMU includes (the FMI functions they do not support)
+C_COMMON = C_SOURCES / "common"
+
+
 def c_source_dir(name: str) -> Path:
     """The folder of a C FMU's sources (``Gust`` -> ``fmus/gust``)."""
     return C_SOURCES / name.lower()
@@ -293,14 +297,14 @@ def build_c_fmu(name: str, out_dir: Path) -> Path:
         so = Path(tmp) / f"{name}.so"
         sources = sorted(src.glob("*.c"))
         cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", "-std=c99", f"-I{headers}",
-               *map(str, sources), "-o", str(so), "-lm"]
+               f"-I{C_COMMON}", *map(str, sources), "-o", str(so), "-lm"]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(f"gcc failed on {src}:\n{res.stderr}")
         with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
             z.write(src / "modelDescription.xml", "modelDescription.xml")
             z.write(so, f"binaries/linux64/{name}.so")
-            for c in sources:
+            for c in sources + sorted(C_COMMON.glob("*.h")):
                 z.write(c, f"sources/{c.name}")
     return dest
 
@@ -335,7 +339,8 @@ def build_all(specs: list[FmuSpec], out_dir: Path | str = DEFAULT_DIR, force: bo
     for name in c_fmus():
         src = c_source_dir(name)
         dest = out_dir / f"{name}.fmu"
-        d = hashlib.sha256(b"".join(f.read_bytes() for f in sorted(src.iterdir()) if f.is_file())).hexdigest()
+        files = sorted(f for f in src.iterdir() if f.is_file()) + sorted(C_COMMON.glob("*.h"))
+        d = hashlib.sha256(b"".join(f.read_bytes() for f in files)).hexdigest()
         if force or not _stamp_ok(dest, d):
             log(f"building {dest}")
             build_c_fmu(name, out_dir)

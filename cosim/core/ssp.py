@@ -87,7 +87,9 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
                     continue
                 c = ET.SubElement(conns, _q("ssd", "Connector"), name=scalar, kind=v.causality)
                 ET.SubElement(c, _q("ssc", "Real"))
-        params = expand_parameters(md, dict(spec.parameters), f"{out}: component {spec.name!r}")
+        # inputs no connection feeds but the description sets (input_starts) are initial values too
+        params = expand_parameters(md, {**dict(spec.parameters), **dict(spec.input_starts)},
+                                   f"{out}: component {spec.name!r}")
         if params:
             pb = ET.SubElement(ET.SubElement(el, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
             pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
@@ -264,8 +266,12 @@ def _read(path: Path, folder: Path) -> SspPackage:
         period = _float_attr(path, hint, "value") if hint is not None else None
         if period is not None and not (period > 0 and math.isfinite(period)):
             raise SSPError(f"{path}: component {name!r}: osp:StepSizeHint value={period!r} must be > 0")
-        specs.append(ComponentSpec(name, kind, _group_parameters(scalars), structure,
-                                   None if kind != "fmu" else str(fmu), sampled, period))
+        # an initial value of an input is the input's start (an input no connection feeds), not a parameter
+        inputs = {sv.name for sv in md.modelVariables if sv.causality == "input"}
+        starts = {k: float(v) for k, v in scalars.items() if k in inputs}
+        params = {k: v for k, v in scalars.items() if k not in inputs}
+        specs.append(ComponentSpec(name, kind, _group_parameters(params), structure,
+                                   None if kind != "fmu" else str(fmu), sampled, period, input_starts=starts))
     scalar_cons = []
     for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
         attrs = [c.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]

@@ -42,6 +42,10 @@ class ComponentSpec:
     (``source``). ``parameters`` are by declared name, vectors as tuples; for a known kind they
     are complete (defaults filled in), so a description says everything a run uses.
     ``structure`` holds the class's structural arguments (a network's platoon size ``n``).
+    ``input_starts`` sets inputs that no connection feeds (``"valid"``, ``"valid_2"``) to a value
+    other than their declared start (a replaced source that publishes no such output).
+    ``replaced`` is the spec an FMU of kind ``fmu`` stands in for (:mod:`cosim.core.replace`), and
+    ``variable_map`` maps that spec's scalar variable names to the FMU's.
     """
 
     name: str
@@ -51,6 +55,9 @@ class ComponentSpec:
     source: str | None = None
     sampled: bool = False
     period: float | None = None  # its own step period, a whole multiple of h (None: every macro step)
+    input_starts: Mapping[str, float] = field(default_factory=dict)
+    replaced: "ComponentSpec | None" = None
+    variable_map: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -101,6 +108,11 @@ def instantiate(desc: SystemDescription, factory: Factory) -> System:
     for spec in desc.components:
         c = system.add(factory(spec))
         c.period = spec.period
+        for var, value in spec.input_starts.items():
+            base, idx = vector_index(var)
+            if base not in c.inputs:
+                raise WiringError(f"{spec.name}: input_starts names {var!r}, which is not an input")
+            c.inputs[base][slice(None) if idx is None else idx] = value
     system.connections.extend(desc.connections)
     return system
 

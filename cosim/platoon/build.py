@@ -10,7 +10,7 @@ controllers and network for the monitor and the log, so nothing looks components
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Literal, Mapping
 
@@ -51,6 +51,12 @@ def _fmu_value(v: Any) -> Any:
 
 def describe(sc: Scenario) -> SystemDescription:
     """The scenario's system: every component with all its parameter values, every connection."""
+    return describe_with_replacements(sc)[0]
+
+
+def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
+    """:func:`describe`, and what each ``[[fmu]] replaces`` changed
+    (:class:`~cosim.platoon.replacements.ReplacementInfo`, empty without replacements)."""
     n = sc.platoon.count
     names = {p.name for p in NetworkComponent.params}
     net_faults: dict = {}
@@ -84,12 +90,18 @@ def describe(sc: Scenario) -> SystemDescription:
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
     cons = platoon_connections(n)
     for f in sc.fmu:
-        source = f.path if f.path.startswith("builtin:") else str(sc.fmu_path(f).resolve())
-        comps.append(ComponentSpec(f.name, "fmu", {k: _fmu_value(v) for k, v in f.parameters.items()},
-                                   source=source, sampled=f.sampled))
+        if f.replaces is None:
+            source = f.path if f.path.startswith("builtin:") else str(sc.fmu_path(f).resolve())
+            comps.append(ComponentSpec(f.name, "fmu", {k: _fmu_value(v) for k, v in f.parameters.items()},
+                                       source=source, sampled=bool(f.sampled)))
         cons += [Connection(*c) for c in sc.fmu_connections(f)]
     r = sc.run
-    return SystemDescription(r.name, tuple(comps), tuple(cons), r.t_start, r.t_stop, r.h, r.master, r.description)
+    desc = SystemDescription(r.name, tuple(comps), tuple(cons), r.t_start, r.t_stop, r.h, r.master, r.description)
+    if not any(f.replaces is not None for f in sc.fmu):
+        return desc, []
+    from .replacements import apply_replacements
+
+    return apply_replacements(sc, desc)
 
 
 @dataclass
@@ -104,6 +116,7 @@ class Platoon:
     controllers: list[Component]
     plants: list[Component]
     vehicles: list[VehicleDynamics]  # the plants' true models (G(eta) for the monitor, airframes for the log)
+    replacements: list = field(default_factory=list)  # ReplacementInfo of each component an FMU replaces
 
     @property
     def n(self) -> int:
@@ -162,11 +175,12 @@ def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir:
             c.terminate()
         raise
     c = system.components
-    n = sum(1 for s in desc.components if s.kind == "plant")
+    n = sum(1 for s in desc.components if (s.replaced or s).kind == "plant")
     plants = [c[f"plant_{i}"] for i in range(1, n + 1)]
     vehicles = []
     for i in range(1, n + 1):
-        p = desc.component(f"plant_{i}").parameters
+        spec = desc.component(f"plant_{i}")
+        p = (spec.replaced or spec).parameters  # a foreign plant: the vehicle the scenario says it is
         vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"])))
     return Platoon(desc, system, backend, c["reference"], c["network"],
                    [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles)

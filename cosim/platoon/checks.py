@@ -22,7 +22,8 @@ from ..core.system import System, validate
 from ..vehicle.allocation import allocate, allocation_matrix
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.errors import URDFError
-from .build import platoon_connections
+from ..errors import CosimError
+from .build import describe_with_replacements, platoon_connections
 from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .errors import ScenarioError
 from .fmu_backend import builtin_model_description
@@ -210,11 +211,17 @@ def _check_fmus(sc: Scenario, where: str) -> list[str]:
         except (FMUError, ScenarioError) as exc:
             problems.append(f"{where}: [[fmu]] {f.name}: {exc}")
             continue
-        system.add(Component(f.name, variables))
+        if f.replaces is None:
+            system.add(Component(f.name, variables))
         try:
             for con in sc.fmu_connections(f):
                 system.connect(*con)
         except ScenarioError as exc:
             problems.append(f"{where}: {exc}")
     problems += [f"{where}: [[fmu]] {p}" for p in validate(system)]
+    if not problems and any(f.replaces is not None for f in sc.fmu):
+        try:  # the variable maps, causalities and units against the FMUs (nothing is built)
+            describe_with_replacements(sc)
+        except (CosimError, FMUError) as exc:
+            problems.append(f"{where}: {exc}")
     return problems

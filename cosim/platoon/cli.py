@@ -190,7 +190,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                   + (f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""), flush=True)
         try:
             res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
-                               argv=sys.argv[1:], realtime=args.realtime, live=live)
+                               argv=sys.argv[1:], realtime=args.realtime, live=live,
+                               notes=lambda m: print(f"note: {m}", file=sys.stderr))
         finally:
             if live is not None:
                 live.close()
@@ -312,7 +313,8 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
         return code
     _check_output(Path(args.output), "-o", [sc.source] if sc.source else [])
     out = export_ssp(sc, args.output)
-    print(f"wrote {out} ({len(sc.fmu) + 2 + 2 * sc.platoon.count} components, h = {sc.run.h:g} s)")
+    added = sum(1 for f in sc.fmu if f.replaces is None)
+    print(f"wrote {out} ({added + 2 + 2 * sc.platoon.count} components, h = {sc.run.h:g} s)")
     return EXIT_OK
 
 

@@ -62,15 +62,27 @@ class RunLog:
     missing: list[str] = field(default_factory=list)
 
     def series(self, kind: str, key: str) -> tuple[np.ndarray, np.ndarray] | None:
-        """``(t (K,), values (n, K, ...))`` of ``/uav{i}/{kind}.{key}`` for every UAV, or None."""
+        """``(t (K,), values (n, K, ...))`` of ``/uav{i}/{kind}.{key}`` for every UAV, or None.
+
+        A UAV whose messages lack ``key`` (a foreign controller publishes no ``tau_hat``) gets NaN
+        rows; None when no UAV has it."""
         if self.n == 0 or any(f"/uav{i}/{kind}" not in self.topics for i in range(1, self.n + 1)):
             return None
         msgs = [self.messages.get(f"/uav{i}/{kind}", []) for i in range(1, self.n + 1)]
         k = min(len(m) for m in msgs)
         if k == 0:
             return None
+        have = [key in mm[0] for mm in msgs]
+        if not any(have):
+            return None
         t = np.array([m["t"] for m in msgs[0][:k]])
-        return t, np.array([[m[key] for m in mm[:k]] for mm in msgs], dtype=float)
+        shape = np.shape(msgs[have.index(True)][0][key])
+        return t, np.array([[m[key] for m in mm[:k]] if h else np.full((k, *shape), np.nan)
+                            for mm, h in zip(msgs, have)], dtype=float)
+
+    def lacking(self, kind: str, key: str) -> list[int]:
+        """The UAVs (1-based) whose ``/uav{i}/{kind}`` messages have no ``key``."""
+        return [i for i in range(1, self.n + 1) if (m := self.messages.get(f"/uav{i}/{kind}")) and key not in m[0]]
 
     def links(self) -> tuple[np.ndarray, np.ndarray] | None:
         """``(t (K,), distance (K, n))`` from ``/platoon/links``."""

@@ -50,6 +50,7 @@ from ..core.orchestrator import RunResult
 from ..core.outputs import AtomicFile
 from ..core.system import System
 from ..vehicle.urdf import Airframe
+from .views import PlatoonViews
 from .build import Platoon
 from .monitor import Event, Monitor
 
@@ -151,6 +152,19 @@ def link_color(d: float, up: bool, safety: float, rng: float) -> Color:
     return Color(r=min(1.0, 2 * (1 - m)), g=min(1.0, 2 * m), b=0.0, a=1.0)
 
 
+#: message fields that are one number (from a size-1 output) or a flag (any entry set)
+_SCALAR = {"gamma", "w_hat_norm"}
+
+
+def _message(t: float, out, fields: list[str]) -> dict:
+    """One JSON message of ``fields`` (``t`` first) from a component's outputs in our names."""
+    msg: dict = {"t": t}
+    for k in fields[1:]:
+        x = out[k]
+        msg[k] = float(x[0]) if k in _SCALAR else bool(x.max() > 0.5) if k == "breach" else x
+    return msg
+
+
 class McapLogger:
     """Observer writing the topic contract; ``every`` = the scenario's ``log.log_every``."""
 
@@ -158,7 +172,8 @@ class McapLogger:
                  every: int, scene_every: int, safety_distance: float, comm_range: float,
                  scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
                  metadata: dict[str, str] | None = None, run_info: dict[str, str] | None = None,
-                 live: LiveServer | None = None, extra_metrics: Callable[[], dict] | None = None):
+                 live: LiveServer | None = None, extra_metrics: Callable[[], dict] | None = None,
+                 views: PlatoonViews | None = None):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
         self.n = platoon.n
@@ -169,6 +184,7 @@ class McapLogger:
         self.attachments = attachments or {}
         self.metadata = metadata or {}
         self.run_info = run_info or {}  # command line, commit, wall-clock facts: metadata, never messages
+        self.views = views  # the UAVs' outputs in our names (replaced components included); None: ours
         self.live = live  # the same channels and messages, served to Foxglove while the run goes
         self.extra_metrics = extra_metrics  # more metrics for the log's metadata (real-time pacing)
         self._events_written = 0
@@ -204,17 +220,26 @@ class McapLogger:
         self._ch_scene = self._proto_channel("/scene", SceneUpdate)
         self._ch_events = self._proto_channel("/events", Log)
         schemas = topic_schemas(self.n)
+        v = self.views
+        self._plants = v.plants if v else [c.outputs for c in self.platoon.plants]
+        self._ctrls = v.controllers if v else [c.outputs for c in self.platoon.controllers]
+        net = v.network if v else self.platoon.network.outputs
+        # per UAV, the fields its components publish (a foreign controller has no zeta, tau_hat, ...)
+        have = {"state": self._plants, "control": self._ctrls, "error": self._ctrls}
+        self._fields = {}
         self._ch = {}
         for i in range(1, self.n + 1):
             for kind in ("state", "control", "error"):
                 name, schema = schemas[kind]
+                out = have[kind][i - 1]
+                fields = [k for k in schema["properties"] if k == "t" or k in out]
+                self._fields[(i, kind)] = fields
+                if len(fields) < len(schema["properties"]):
+                    schema = {**schema, "properties": {k: schema["properties"][k] for k in fields}, "required": fields}
                 self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
         self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
         self._ch_urdf = [self._channel(f"/uav{i}/robot_description", "cdr", ROS2_STRING[0], "ros2msg",
                                        ROS2_STRING[1].encode()) for i in range(1, self.n + 1)]
-        self._plants = [c.outputs for c in self.platoon.plants]
-        self._ctrls = [c.outputs for c in self.platoon.controllers]
-        net = self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
         self._frames = [airframe_entity(i, a, t0, self.safety) for i, a in enumerate(self.airframes, start=1)]
@@ -264,8 +289,7 @@ class McapLogger:
             tr, rot = body.translation, body.rotation
             tr.x, tr.y, tr.z = float(pos[0]), float(pos[1]), float(pos[2])
             rot.x, rot.y, rot.z, rot.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-            self._json(self._ch[(i + 1, "state")], t, {
-                "t": t, "eta": p["eta"], "eta_dot": p["eta_dot"], "eta_ddot": p["eta_ddot"], "tau_dist": p["tau_dist"]})
+            self._json(self._ch[(i + 1, "state")], t, _message(t, p, self._fields[(i + 1, "state")]))
         self._put(self._ch_tf, t, tf.SerializeToString())
 
     def observe(self, k: int, t: float, system: System) -> None:
@@ -275,13 +299,8 @@ class McapLogger:
         self._write_tf_and_state(t)
         self._t_last = t
         for i, c in enumerate(self._ctrls, start=1):
-            self._json(self._ch[(i, "control")], t, {
-                "t": t, "tau": c["tau"], "gamma": float(c["gamma"][0]), "tau_hat": c["tau_hat"],
-                "w_hat_norm": float(c["w_hat_norm"][0])})
-            self._json(self._ch[(i, "error")], t, {
-                "t": t, "delta": c["delta"], "lower": c["lower"], "upper": c["upper"],
-                "s": c["s"], "zeta": c["zeta"], "eps": c["eps"],
-                "breach": bool(c["breach"].max() > 0.5)})
+            self._json(self._ch[(i, "control")], t, _message(t, c, self._fields[(i, "control")]))
+            self._json(self._ch[(i, "error")], t, _message(t, c, self._fields[(i, "error")]))
         dist = [float(d[0]) for d in self._dist]
         up = [bool(u[0] > 0.5) for u in self._up]
         self._json(self._ch_links, t, {"t": t, "distance": dist, "link_up": up,

@@ -23,6 +23,9 @@ from ..core.system import System
 from ..core.variables import stacked
 from .build import Platoon
 
+if False:  # typing only
+    from .views import PlatoonViews
+
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 
 
@@ -46,13 +49,15 @@ class Monitor:
     info: dict = field(default_factory=dict)  # scenario name, preset, master, backend
     events: list[Event] = field(default_factory=list)
     every: int = 1
+    views: "PlatoonViews | None" = None  # started before the monitor; None: every component is ours
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self.n = n = self.platoon.n
         self.dynamics = self.platoon.vehicles  # the plants' true models, for G(eta)
-        self._ctrl = [c.outputs for c in self.platoon.controllers]
-        self._plant = [c.outputs for c in self.platoon.plants]
-        net = self.platoon.network.outputs
+        v = self.views
+        self._ctrl = v.controllers if v else [c.outputs for c in self.platoon.controllers]
+        self._plant = v.plants if v else [c.outputs for c in self.platoon.plants]
+        net = v.network if v else self.platoon.network.outputs
         self._dist = [net[f"distance_{i}"] for i in range(1, n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, n + 1)]
         # (n, size) readers: a view of the flat exchange buffer when the rows are evenly spaced

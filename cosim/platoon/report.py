@@ -234,6 +234,22 @@ def metrics_rows(m: dict) -> list[tuple[str, str]]:
     ]
 
 
+def replaced_notes(m: dict) -> list[str]:
+    """One sentence per component an FMU replaced: what it does not publish, what the monitor derived."""
+    out = []
+    for name, r in sorted((m.get("replaced") or {}).items()):
+        line = f"{name} is {r.get('fmu')} ([[fmu]] {r.get('entry')})"
+        if r.get("missing"):
+            line += f"; it does not publish {', '.join(r['missing'])} (left out of its messages and figures)"
+        if r.get("derived"):
+            line += (f"; {', '.join(r['derived'])} computed by the monitor from the plants' states"
+                     + (" against the scenario's funnel" if r.get("kind") == "controller" else ""))
+        if r.get("dropped_inputs"):
+            line += f"; it does not read {', '.join(r['dropped_inputs'])}"
+        out.append(line)
+    return out
+
+
 def _img(path: Path) -> str:
     return "data:image/png;base64," + base64.b64encode(path.read_bytes()).decode()
 
@@ -263,6 +279,7 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
     figs = "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
                    for (name, what) in FIGURES if (p := made[name]) is not None)
     miss = ("<p><b>Missing from this log:</b> " + html.escape(", ".join(missing)) + "</p>") if missing else ""
+    miss += "".join(f"<p><b>Replaced:</b> {html.escape(line)}</p>" for line in replaced_notes(run.metrics))
     title = f"{run.metrics.get('scenario', run.path.stem)} / {run.metrics.get('preset', '')}"
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"

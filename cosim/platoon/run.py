@@ -5,13 +5,14 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from ..core.live import LiveServer
 from ..core.orchestrator import Orchestrator, RunResult
 from ..core.progress import ProgressBar
 from ..core.ssp import read_ssp
 from ..core.system import instantiate
-from .build import Backend, Platoon, build_platoon, describe, factory
+from .build import Backend, Platoon, build_platoon, describe_with_replacements, factory
 from .checks import check_scenario
 from .errors import ScenarioError
 from .monitor import Event, Monitor
@@ -46,8 +47,9 @@ def with_run_options(sc: Scenario, preset: str | None = None, backend: str | Non
 def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
                  progress: bool = False, backend: str | None = None, master: str | None = None,
                  check: bool = True, argv: list[str] | None = None, realtime: float | None = None,
-                 live: LiveServer | None = None) -> RunOutput:
-    """Check, describe, build and run ``sc``. ``log_path=None`` writes no MCAP (metrics only);
+                 live: LiveServer | None = None, notes: Callable[[str], None] | None = None) -> RunOutput:
+    """Check, describe, build and run ``sc``; ``notes`` gets one line per replaced component (what its
+    FMU does not read or publish), said once before the run. ``log_path=None`` writes no MCAP (metrics only);
     ``realtime``: keep simulated time at that factor x wall time (:class:`~cosim.core.pacing.RealTimePacer`);
     ``live``: also serve the log's channels and messages to Foxglove while the run goes."""
     sc = with_run_options(sc, preset, backend, master)
@@ -55,7 +57,12 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
         problems = check_scenario(sc)
         if problems:
             raise ScenarioError("\n".join(problems))
-    platoon = build_platoon(describe(sc), sc.run.backend)
+    desc, replacements = describe_with_replacements(sc)
+    for r in replacements:
+        if notes is not None:
+            notes(r.message())
+    platoon = build_platoon(desc, sc.run.backend)
+    platoon.replacements = replacements
     return run_platoon(sc, platoon, log_path, progress, argv, realtime, live)
 
 
@@ -70,8 +77,15 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
     info = {"scenario": sc.run.name, "preset": sc.preset, "master": desc.master, "backend": platoon.backend,
             "n": platoon.n, "h": desc.h}
     events: list[Event] = []
-    monitor = Monitor(platoon, params, sc.network.safety_distance, info, events)
-    observers: list = [monitor]
+    views = None
+    if any(s.replaced is not None for s in desc.components):
+        from .views import PlatoonViews
+
+        views = PlatoonViews(platoon, sc.network.range)
+        for r in platoon.replacements:
+            events.append(Event(desc.t_start, "INFO", "replacement", r.message()))
+    monitor = Monitor(platoon, params, sc.network.safety_distance, info, events, views=views)
+    observers: list = [monitor] if views is None else [views, monitor]
     pacer = None
     if realtime is not None:
         from ..core.pacing import RealTimePacer
@@ -92,17 +106,26 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
             log_path, platoon, monitor, every=sc.log.log_every, scene_every=sc.log.scene_every,
             safety_distance=sc.network.safety_distance, comm_range=sc.network.range, scenario_toml=sc.to_toml(),
             attachments=attachments, metadata=versions(), run_info=run_info(argv), live=live,
-            extra_metrics=None if pacer is None else lambda: {"realtime": pacer.metrics()}))
+            extra_metrics=lambda: _extra_metrics(pacer, views, platoon), views=views))
     if progress:
         observers.append(ProgressBar(sc.run.name))
     if pacer is not None:
         observers.insert(0, pacer)  # paces the others (finished first), reads and writes nothing of the system
     orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
     result = orch.run()
-    metrics = monitor.metrics()
-    if pacer is not None:
-        metrics["realtime"] = pacer.metrics()
+    metrics = {**monitor.metrics(), **_extra_metrics(pacer, views, platoon)}
     return RunOutput(result, metrics, Path(log_path) if log_path else None)
+
+
+def _extra_metrics(pacer, views, platoon: Platoon) -> dict:
+    """Metrics beyond the monitor's: real-time pacing, and what each replacing FMU lacks."""
+    out: dict = {}
+    if pacer is not None:
+        out["realtime"] = pacer.metrics()
+    if views is not None:
+        derived = views.report()
+        out["replaced"] = {r.name: {**r.as_dict(), **derived.get(r.name, {})} for r in platoon.replacements}
+    return out
 
 
 def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
@@ -121,8 +144,10 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
                                     f"time {desc.t_start:g} s")
             desc = desc.with_experiment(t_stop=t_stop)
         toml = pkg.resources.get("scenario.toml")
-        if toml is not None:
-            raw = tomllib.loads(toml.decode())
+        raw = tomllib.loads(toml.decode()) if toml is not None else None
+        # a platoon whose components FMUs replace runs as a generic system: the package keeps the
+        # FMUs' own variable names and not the scenario's variable maps
+        if raw is not None and not any("replaces" in f for f in raw.get("fmu", [])):
             raw.pop("source", None)  # a package names no local file to read or attach
             raw.setdefault("run", {})["t_stop"] = desc.t_stop  # the monitor's horizon is the run's
             sc = Scenario.model_validate(raw)

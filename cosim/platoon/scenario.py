@@ -162,14 +162,33 @@ ScalarValue = bool | int | float | str | list[float]
 
 
 class FmuSection(_Section):
-    """An external FMI 2.0 co-simulation FMU in the loop, connected to our variables by name."""
+    """An external FMI 2.0 co-simulation FMU in the loop: added and connected to our variables by
+    name, or standing in for components of the platoon (``replaces``)."""
 
     name: str = Field(pattern=FMU_NAME)
     path: str  # .fmu path (relative to the scenario file) or "builtin:Gust"
-    sampled: bool = False  # outputs after doStep(t, h) computed from inputs at t (stepped first)
+    # outputs after doStep(t, h) computed from inputs at t (stepped first); a replacement defaults to
+    # the replaced component's (controllers and the network are sampled, plants are not)
+    sampled: bool | None = None
     parameters: dict[str, ScalarValue] = {}
     # [from, to] pairs: "gust.force[1]" -> "plant_*.tau_ext[1]" (* runs over the UAVs)
     connect: list[Annotated[list[str], Field(min_length=2, max_length=2)]] = []
+    # components this FMU takes the place of: "controller_3", "controller_*", ["plant_2", "plant_4"], "network"
+    replaces: str | list[str] | None = None
+    # FMU variable (or parameter) -> ours: {"u[1]" = "tau[1]"} or whole vectors {"u" = "tau"}; equal names map
+    # by themselves
+    map: dict[str, str] = {}
+    # the replaced component's parameter values go to the FMU's parameters of the same (mapped) name
+    inherit_parameters: bool = True
+
+    def targets(self, n: int) -> list[str]:
+        """The replaced components' names, ``*`` expanded over the UAVs ``1..n``."""
+        given = [] if self.replaces is None else [self.replaces] if isinstance(self.replaces, str) else self.replaces
+        out: list[str] = []
+        for r in given:
+            names = [r.replace("*", str(i)) for i in range(1, n + 1)] if r.endswith("_*") else [r]
+            out += [x for x in names if x not in out]
+        return out
 
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -249,15 +268,37 @@ class Scenario(_Section):
 
     @model_validator(mode="after")
     def _fmu_names(self) -> "Scenario":
-        ours = {"reference", "network"} | {f"{k}_{i}" for k in ("plant", "controller")
-                                           for i in range(1, self.platoon.count + 1)}
+        n = self.platoon.count
+        ours = ["reference", "network"] + [f"{k}_{i}" for k in ("controller", "plant") for i in range(1, n + 1)]
         seen = set()
+        replaced: dict[str, str] = {}
         for f in self.fmu:
             if f.name in ours or f.name in seen:
                 raise ValueError(f"[[fmu]] name {f.name!r} is already taken (names in use: reference, network, "
                                  f"plant_i, controller_i and the other FMUs)")
             seen.add(f.name)
+            if f.replaces is not None and not f.targets(n):
+                raise ValueError(f"[[fmu]] {f.name}: replaces = {f.replaces!r} names no component")
+            for r in f.targets(n):
+                if r not in ours:
+                    raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}: unknown component (the platoon has "
+                                     f"reference, network, controller_1..{n}, plant_1..{n}; _* for every UAV)")
+                if r in replaced:
+                    raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}, which [[fmu]] {replaced[r]} already "
+                                     "replaces (one FMU per component)")
+                replaced[r] = f.name
+            if f.replaces is None and (f.map or not f.inherit_parameters):
+                raise ValueError(f"[[fmu]] {f.name}: map and inherit_parameters apply only with replaces")
+        for k, fault in enumerate(self.faults):
+            target = {"actuator": f"plant_{fault.uav}"}.get(fault.kind, "network")
+            if target in replaced:
+                raise ValueError(f"[[faults]] {k + 1}: a {fault.kind} fault acts inside {target}, which "
+                                 f"[[fmu]] {replaced[target]} replaces (its FMU knows no faults)")
         return self
+
+    def replacements(self) -> dict[str, FmuSection]:
+        """Replaced component name -> the [[fmu]] that takes its place."""
+        return {r: f for f in self.fmu for r in f.targets(self.platoon.count)}
 
     def fmu_path(self, f: FmuSection) -> Path:
         """The FMU file of an ``[[fmu]]`` entry (``builtin:NAME``: where ``cosim build-fmus`` puts it)."""
