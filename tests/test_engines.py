@@ -25,6 +25,7 @@ from cosim.platoon.engines import observed, ours
 from cosim.platoon.export import export_ssp
 from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.platoon.scenario import load_scenario
+from fmus.build import c_fmus
 
 T = 1.0
 
@@ -99,7 +100,7 @@ def test_pythonfmu_exit_fix_is_applied_to_every_python_fmu(fmus):
     for name, path in fmus.items():
         with zipfile.ZipFile(path) as z:
             binary = z.read(f"binaries/linux64/{name}.so")
-        if name == "Gust":  # ours in C
+        if name in c_fmus():  # ours in C (Gust, PdController, RigidBody): no Python interpreter inside
             continue
         # finalizePythonInterpreter: endbr64, then ret (was push %rbp)
         assert binary[0x2F7E0:0x2F7E5] == bytes.fromhex("f30f1efac3"), name

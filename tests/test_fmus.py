@@ -35,7 +35,7 @@ def fmus():
 
 
 def test_every_fmu_validates_with_zero_problems(fmus):
-    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavNetwork5", "Gust"}
+    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavNetwork5", "Gust", "PdController", "RigidBody"}
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
 

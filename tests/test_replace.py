@@ -82,18 +82,33 @@ def _paper_with(tmp_path: Path, fmu: list[dict], t_stop: float, name: str = "r.t
     return p
 
 
-def test_our_controller_fmu_replacing_every_controller_equals_the_fmu_backend(tmp_path):
-    ctrl = ensure_fmus((5,))["UavController"].resolve()
-    path = _paper_with(tmp_path, [{"name": "ours", "path": str(ctrl), "replaces": "controller_*"}], 0.3)
-    sc = load_scenario(path)
+def test_our_fmus_replacing_every_component_equal_the_fmu_backend(tmp_path):
+    """Every controller, every plant, the network and the reference replaced by our own FMUs through
+    ``replaces`` (identity maps, inherited parameters): the FMU backend's log, byte for byte."""
+    fm = ensure_fmus((5,))
+    entries = [{"name": f"ours_{k}", "path": str(fm[ident].resolve()), "replaces": target}
+               for k, (ident, target) in enumerate([("UavController", "controller_*"), ("UavPlant", "plant_*"),
+                                                    ("UavNetwork5", "network"), ("UavReference", "reference")])]
+    sc = load_scenario(_paper_with(tmp_path, entries, 0.3))
     notes = []
     a = run_scenario(sc, log_path=tmp_path / "replaced.mcap", notes=notes.append)
-    assert a.result.status == "ok" and len(notes) == 5
+    assert a.result.status == "ok" and len(notes) == 12
     assert all(r["missing"] == [] and r["derived"] == [] for r in a.metrics["replaced"].values())
     b = run_scenario(load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), backend="fmu",
                      log_path=tmp_path / "fmu.mcap")
     ma, mb = _messages(tmp_path / "replaced.mcap"), _messages(tmp_path / "fmu.mcap")
     assert len(ma) > 300 and ma == mb  # every message, byte for byte
+
+
+def test_fmi3_plants_in_an_fmi2_platoon(tmp_path):
+    """Mixed FMI versions: every plant an FMI 3.0 FMU (pythonfmu3, arrays) under the native controllers
+    and the FMI 2.0 network: the native run's log, byte for byte."""
+    fm = ensure_fmus((5,), fmi3=True)
+    entry = {"name": "plants3", "path": str(fm["UavPlantFmi3"].resolve()), "replaces": "plant_*"}
+    a = run_scenario(load_scenario(_paper_with(tmp_path, [entry], 0.3)), log_path=tmp_path / "fmi3.mcap")
+    b = run_scenario(load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), log_path=tmp_path / "native.mcap")
+    assert a.result.status == b.result.status == "ok"
+    assert _messages(tmp_path / "fmi3.mcap") == _messages(tmp_path / "native.mcap")
 
 
 def test_mixed_platoon_native_and_fmu_backends_agree(tmp_path):

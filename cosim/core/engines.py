@@ -240,7 +240,7 @@ class _AfterEachStep:
 def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = None,
               master: str = "jacobi") -> EngineRun:
     """Our orchestrator on the package's FMUs, every component an FMU (what ``cosim run X.ssp`` steps)."""
-    from .fmu import FmuComponent
+    from .fmu import fmu_component
     from .orchestrator import Orchestrator
     from .ssp import read_ssp
     from .system import instantiate
@@ -249,7 +249,7 @@ def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = No
     pkg = read_ssp(ssp)
     try:
         desc = pkg.description.with_experiment(master=master, **({} if t_stop is None else {"t_stop": t_stop}))
-        system = instantiate(desc, lambda spec: FmuComponent(spec.name, pkg.fmus[spec.name], dict(spec.parameters),
+        system = instantiate(desc, lambda spec: fmu_component(spec.name, pkg.fmus[spec.name], dict(spec.parameters),
                                                              sampled=spec.sampled))
         rec = _AfterEachStep(observe)
         result = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, [rec]).run()

@@ -80,7 +80,7 @@ atexit.register(_cleanup)
 
 
 def open_fmu(path: str | Path):
-    """``(unzip_dir, model_description)`` for an FMI 2.0 co-simulation FMU (extracted once per process)."""
+    """``(unzip_dir, model_description)`` for an FMI 2.0 or 3.0 co-simulation FMU (extracted once per process)."""
     from fmpy import read_model_description
 
     path = Path(path).resolve()
@@ -94,32 +94,66 @@ def open_fmu(path: str | Path):
         version = ET.parse(unzip / "modelDescription.xml").getroot().get("fmiVersion")
     except ET.ParseError as exc:
         raise FMUError(f"{path}: modelDescription.xml is not XML: {exc}") from None
-    if version != "2.0":
-        raise FMUError(f"{path}: FMI version {version}, only FMI 2.0 co-simulation FMUs are supported")
+    if version not in ("2.0", "3.0"):
+        raise FMUError(f"{path}: FMI version {version}, only FMI 2.0 and 3.0 co-simulation FMUs are supported")
     try:
         md = read_model_description(str(unzip), validate=False)
     except Exception as exc:
-        raise FMUError(f"{path}: cannot read its modelDescription.xml: {exc}") from None
-    if md.fmiVersion != "2.0":
-        raise FMUError(f"{path}: FMI version {md.fmiVersion}, only FMI 2.0 co-simulation FMUs are supported")
+        raise FMUError(f"{path}: cannot read its modelDescription.xml (FMI version {version}): {exc}") from None
+    if md.fmiVersion != version:
+        raise FMUError(f"{path}: FMI version {md.fmiVersion}, only FMI 2.0 and 3.0 co-simulation FMUs are supported")
+    if version == "3.0" and ET.parse(unzip / "modelDescription.xml").getroot().find("ModelVariables/ScalarVariable") is not None:
+        raise FMUError(f"{path}: FMI version 3.0 declared, but its variables are FMI 2.0 ScalarVariables")
     if md.coSimulation is None:
         raise FMUError(f"{path}: not a co-simulation FMU (model exchange only)")
     return unzip, md
 
 
+def _is_fmi3(md) -> bool:
+    return str(md.fmiVersion).startswith("3")
+
+
+def _array_size(md, sv) -> int:
+    """The number of entries of an FMI 3.0 array variable (its dimensions' fixed or structural sizes)."""
+    by_vr = {v.valueReference: v for v in md.modelVariables}
+    n = 1
+    for d in sv.dimensions:
+        size = d.start if d.start is not None else getattr(by_vr.get(d.valueReference), "start", None)
+        n *= int(size)
+    return n
+
+
+def _starts(sv, n: int) -> tuple[float, ...] | float:
+    if n == 1:
+        return _start(sv)
+    try:
+        vals = [float(x) for x in str(sv.start).split()] if sv.start not in (None, "") else []
+    except ValueError:
+        vals = []
+    return tuple(vals) if len(vals) == n else 0.0
+
+
 def fmu_variables(md) -> tuple[list[Variable], dict[str, Any]]:
-    """Group scalars ``x[j]`` into vectors: ``(variables, parameters_by_scalar_name)``."""
+    """Group scalars ``x[j]`` into vectors (an FMI 3.0 array is one already):
+    ``(variables, parameters_by_name)``. Inputs and outputs are real-valued (FMI 3.0: ``Float64``)."""
     groups: dict[tuple[str, str], dict[int, Any]] = {}
     params = {}
+    out = []
+    fmi3 = _is_fmi3(md)
     for sv in md.modelVariables:
         if sv.causality == "parameter":
             params[sv.name] = sv
             continue
         if sv.causality not in ("input", "output"):
             continue
+        if fmi3 and sv.type != "Float64":
+            continue  # exchanged values are reals (our masters move Float64 only)
+        if fmi3 and sv.dimensions:
+            n = _array_size(md, sv)
+            out.append(Variable(sv.name, sv.causality, n, sv.unit or "", sv.description or "", _starts(sv, n)))
+            continue
         base, idx = vector_index(sv.name)
         groups.setdefault((base, sv.causality), {})[idx if idx is not None else -1] = sv
-    out = []
     for (base, causality), entries in groups.items():
         if -1 in entries:
             sv = entries[-1]
@@ -148,6 +182,17 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
     params = [sv.name for sv in md.modelVariables if sv.causality == "parameter"]
     out = []
     for key, value in given.items():
+        if key in by_name and getattr(by_name[key], "dimensions", None):  # an FMI 3.0 array parameter
+            sv = by_name[key]
+            n = _array_size(md, sv)
+            vals = list(np.ravel(value)) if np.ndim(value) else [value] * n
+            if len(vals) != n:
+                raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {len(vals)} values")
+            for v in vals:
+                if not _fits(sv.type, v):
+                    raise FMUError(f"{where}: parameter {key!r} = {value!r}: the FMU declares it {sv.type}")
+            out.append((sv, vals))
+            continue
         if key in by_name:
             items = [(key, value)]
         else:
@@ -167,7 +212,7 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
             sv = by_name[scalar]
             if sv.causality not in ("parameter", "input"):
                 raise FMUError(f"{where}: {scalar!r} is a {sv.causality}, not a parameter")
-            choices = choices_in(sv.description) if sv.type == "Integer" else None
+            choices = choices_in(sv.description) if _KIND.get(sv.type) == "Integer" else None
             if choices is not None and isinstance(v, str):  # a choice travels as its index (Param.fmi_kind)
                 if v not in choices:
                     raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: allowed values are "
@@ -179,8 +224,15 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
     return out
 
 
+#: FMI 2.0 and 3.0 type names -> the kind of Python value they take
+_KIND = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer", "Enumeration": "Integer",
+         **{f"{u}Int{b}": "Integer" for u in ("", "U") for b in (8, 16, 32, 64)}, "Boolean": "Boolean",
+         "String": "String"}
+
+
 def _fits(fmi_type: str, v: Any) -> bool:
     """Whether a value is one of an FMI type (strictly: a string is never a number, a bool never a Real)."""
+    fmi_type = _KIND.get(fmi_type, fmi_type)
     if fmi_type == "Real":
         return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
     if fmi_type == "Integer":
@@ -384,3 +436,71 @@ class FmuComponent(Component):
             _GATE.release()
 
 
+
+
+class Fmu3Component(FmuComponent):
+    """One FMI 3.0 co-simulation FMU instance (FMPy's ``FMU3Slave``): arrays are one variable each,
+    parameters are set in initialization mode (FMI 3.0 has no setupExperiment), values move as Float64."""
+
+    def _logger3(self, env, status, category, message):
+        text = message.decode(errors="replace") if message else ""
+        self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+
+    def setup(self, start_time: float) -> None:
+        from fmpy.fmi3 import FMU3Slave
+
+        self._t0 = start_time
+        md = self.md
+        if not self._gated:
+            _GATE.acquire()
+            self._gated = True
+        self._fmu = fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(self.unzip),
+                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._call("fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3,
+                   t=start_time)
+        for sv, v in self.parameters:  # setFloat64, setInt32, setBoolean, setString, ... by the declared type
+            conv = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[_KIND[sv.type]]
+            vals = [conv(x) for x in (v if isinstance(v, list) else [v])]
+            self._call(f"set {sv.name}", getattr(fmu, f"set{sv.type}"), [sv.valueReference], vals, t=start_time)
+        self._call("fmi3EnterInitializationMode", fmu.enterInitializationMode, None, start_time, None, t=start_time)
+        self._vr3_in = [self._by_name[v.name].valueReference for v in self._in_vars]
+        self._vr3_out = [self._by_name[v.name].valueReference for v in self._out_vars]
+        self._n_in = sum(v.size for v in self._in_vars)
+        self._n_out = sum(v.size for v in self._out_vars)
+        self._get(start_time)
+
+    def _set(self, t: float) -> None:
+        if self._n_in:
+            values = np.concatenate([self.inputs[v.name] for v in self._in_vars]).tolist()
+            self._call("fmi3SetFloat64", self._fmu.setFloat64, self._vr3_in, values, t=t)
+
+    def _get(self, t: float) -> None:
+        if self._n_out:
+            got: list = []
+            self._call("fmi3GetFloat64", lambda: got.extend(self._fmu.getFloat64(self._vr3_out, self._n_out)), t=t)
+            vals = np.asarray(got)
+            k = 0
+            for v in self._out_vars:
+                self.outputs[v.name][:] = vals[k:k + v.size]
+                k += v.size
+            if not np.isfinite(vals).all():
+                raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
+
+    def initialize(self, t0: float) -> None:
+        self._set(t0)
+        self._call("fmi3ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
+        self._stepping = True
+        self._get(t0)
+
+    def do_step(self, t: float, h: float) -> None:
+        self._set(t)
+        self._call("fmi3DoStep", self._fmu.doStep, t, h, True, t=t)
+        self._get(t + h)
+
+
+def fmu_component(name: str, path: str | Path, parameters: dict[str, Any] | None = None,
+                  sampled: bool = False) -> FmuComponent:
+    """The component of an FMU file, FMI 2.0 or 3.0 (read from its model description)."""
+    _, md = open_fmu(path)
+    cls = Fmu3Component if _is_fmi3(md) else FmuComponent
+    return cls(name, path, parameters, sampled)

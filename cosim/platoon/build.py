@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable, Literal, Mapping
 
 from ..core.component import Component
-from ..core.fmu import FmuComponent
+from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .components import KINDS, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
@@ -139,7 +139,7 @@ def factory(desc: SystemDescription, backend: Backend, fmu_dir: Path | str = BUI
 
     def make(spec: ComponentSpec) -> Component:
         if spec.kind == "fmu":
-            return FmuComponent(spec.name, fmu_source(spec, fmu_dir), dict(spec.parameters), sampled=spec.sampled)
+            return fmu_component(spec.name, fmu_source(spec, fmu_dir), dict(spec.parameters), sampled=spec.sampled)
         cls = KINDS.get(spec.kind)
         if cls is None:
             raise ScenarioError(f"component {spec.name!r}: unknown kind {spec.kind!r} (known: {', '.join(KINDS)}, fmu)")
