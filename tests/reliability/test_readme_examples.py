@@ -28,6 +28,7 @@ SEQUENCE = [
     ("cosim build-fmus", None),
     ("cosim build-fmus --fmi3", None),
     ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
+    ("cosim run mixed", ["run", "mixed", "--set", "run.t_stop=0.05"]),
     ("cosim layout\nLOG.mcap", ["layout", "runs/paper-ppc_pt.mcap", "-o", "lay.json"]),
 ]
 #: shown in the README but run elsewhere in the suite
@@ -40,6 +41,9 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
                  "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address",
              "cosim sweep": "the name of the command, its examples are above",
              "cosim run --realtime [FACTOR]": "tests/test_realtime.py runs a paced 2 s run and compares its log",
+             "cosim export-ssp": "the name of the command, its example is above",
+             "cosim export-ssp mixed -o mixed.ssp": "tests/test_replace.py exports mixed and runs it in libcosim",
+             "cosim report runs/mixed-ppc_pt.mcap": "tests/test_replace.py reports the 30 s mixed run",
              "cosim run --live": "tests/test_live.py joins a paced --live run with Foxglove's own client",
              "cosim check": "the name of the command; tests/test_multirate.py runs the period check it names",
              "cosim run --set controller.period=0.01":
