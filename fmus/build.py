@@ -47,10 +47,60 @@ def _package_root() -> Path:
 DICT_REFS = 100_000
 
 
+#: The first lines of every Python FMU's script: import our packages from one copy per build in a
+#: cache folder instead of the FMU's extraction folder, which is new in every process and whose files
+#: have fresh times (zip extraction does not keep them), so numba's cache (``cache=True``) would
+#: never hit and each process would compile the law's kernels again (seconds per FMU start-up).
+#: The copy is made once per build (atomically: a complete copy is renamed into place) under
+#: ``$COSIM_CACHE_DIR`` or ``~/.cache/uav-platoon-cosim``; without a writable cache nothing changes.
+STABLE_BUNDLE = '''import json as _json
+import os as _os
+import shutil as _shutil
+import sys as _sys
+import tempfile as _tempfile
+from pathlib import Path as _Path
+
+
+def _stable_bundle(packages={packages!r}):
+    here = _Path(__file__).resolve().parent
+    if not all((here / name).is_dir() for name in packages):
+        return  # not inside an FMU (the builder imports this script to inspect it)
+    try:
+        digest = _json.loads((here / "cosim_bundle.json").read_text())["hash"][:20]
+        cache = _os.environ.get("COSIM_CACHE_DIR") or str(
+            _Path(_os.environ.get("XDG_CACHE_HOME") or _Path.home() / ".cache") / "uav-platoon-cosim")
+        target = _Path(cache) / "fmu-bundles" / digest
+        if not (target / "cosim_bundle.json").is_file():
+            target.parent.mkdir(parents=True, exist_ok=True)
+            tmp = _Path(_tempfile.mkdtemp(prefix=digest + ".", dir=target.parent))
+            try:
+                for name in packages:
+                    _shutil.copytree(here / name, tmp / name, ignore=_shutil.ignore_patterns("__pycache__"))
+                _shutil.copy2(here / "cosim_bundle.json", tmp / "cosim_bundle.json")
+                _os.rename(tmp, target)
+            except OSError:  # another process made it first, or no room: this one stays where it is
+                _shutil.rmtree(tmp, ignore_errors=True)
+        if (target / "cosim_bundle.json").is_file():
+            _sys.path.insert(0, str(target))
+    except (OSError, KeyError, ValueError):
+        pass  # no writable cache: import from the extraction folder
+
+
+_stable_bundle()
+'''
+
+
+def _preamble() -> str:
+    from .slave import BUNDLED_PACKAGES
+
+    return STABLE_BUNDLE.format(packages=tuple(BUNDLED_PACKAGES))
+
+
 def _script(spec: FmuSpec) -> str:
     c = spec.component
     return (f'"""FMU {spec.model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu slave (fmus/slave.py)."""\n\n'
-            f"from fmus.slave import ComponentSlave\nfrom {c.__module__} import {c.__name__}\n\n"
+            + _preamble() +
+            f"\nfrom fmus.slave import ComponentSlave  # noqa: E402\nfrom {c.__module__} import {c.__name__}  # noqa: E402\n\n"
             f"# pythonfmu 0.7.0 drops one reference to this module's dict per fmi2Instantiate (see fmus/build.py)\n"
             f"_DICT_REFS = [globals()] * {DICT_REFS}\n\n\n"
             f"class {spec.model_identifier}(ComponentSlave):\n"
@@ -223,8 +273,9 @@ def _script3(spec: FmuSpec, model_identifier: str) -> str:
     # pythonfmu3's builder finds the slave class by a regex that wants Fmi3Slave among its bases
     return (f'"""FMI 3.0 FMU {model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu3 slave '
             f'(fmus/slave3.py)."""\n\n'
-            f"from pythonfmu3 import Fmi3Slave\n\nfrom fmus.slave3 import ComponentSlave3\n"
-            f"from {c.__module__} import {c.__name__}\n\n\n"
+            + _preamble() +
+            f"\nfrom pythonfmu3 import Fmi3Slave  # noqa: E402\n\nfrom fmus.slave3 import ComponentSlave3  # noqa: E402\n"
+            f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n\n"
             f"class {model_identifier}(ComponentSlave3, Fmi3Slave):\n"
             f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
 
