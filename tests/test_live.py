@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 from mcap.reader import make_reader
 
 from cosim.core.live import LiveError, LiveServer, parse_address
@@ -136,3 +138,14 @@ def test_server_closes_its_port():
     srv.close()
     again = LiveServer(f"127.0.0.1:{port}")  # the port is free again once a run's server is closed
     again.close()
+
+
+@given(st.text(max_size=40))
+def test_parse_address_takes_any_text_without_surprises(text):
+    """Any text is an address with a port in 0..65535, or a LiveError naming it; never another error."""
+    try:
+        host, port = parse_address(text)
+    except LiveError as exc:
+        assert "--live" in str(exc)
+        return
+    assert host and 0 <= port <= 65535 and not any(c.isspace() for c in host)
