@@ -14,7 +14,9 @@ again to every new subscriber.
 from __future__ import annotations
 
 import ipaddress
+import socket
 import threading
+import time
 
 from ..errors import CosimError
 
@@ -118,7 +120,21 @@ class LiveServer:
         ``wait`` s pass (False), so a run can wait for the Foxglove app to connect."""
         return self._subscribed.wait(self.wait) if self.wait > 0 else self._subscribed.is_set()
 
-    def close(self) -> None:
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the server; return once its port can be bound again (foxglove-sdk stops its listener
+        asynchronously), or after ``timeout`` s."""
         for ch in self._channels.values():
             ch.close()
         self._server.stop()
+        deadline = time.monotonic() + timeout
+        family = socket.AF_INET6 if ":" in self.host else socket.AF_INET
+        while True:
+            with socket.socket(family, socket.SOCK_STREAM) as probe:
+                probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as the server binds
+                try:
+                    probe.bind((self.host, self.port))
+                    return
+                except OSError:
+                    if time.monotonic() > deadline:
+                        return
+            time.sleep(0.01)
