@@ -115,10 +115,20 @@ class LiveServer:
     def time(self, t_ns: int) -> None:
         self._server.broadcast_time(t_ns)
 
+    #: after the first subscription, time for the client's others (a client subscribes to its topics
+    #: one message each, right after the advertisement)
+    SETTLE_S = 0.25
+
     def ready(self) -> bool:
-        """Called once every channel is advertised: block until a client subscribes to one (True) or
-        ``wait`` s pass (False), so a run can wait for the Foxglove app to connect."""
-        return self._subscribed.wait(self.wait) if self.wait > 0 else self._subscribed.is_set()
+        """Called once every channel is advertised: block until a client subscribes to one, and
+        :attr:`SETTLE_S` more for its other subscriptions (True), or ``wait`` s pass (False), so a
+        run can wait for the Foxglove app to connect."""
+        if self.wait <= 0:
+            return self._subscribed.is_set()
+        if not self._subscribed.wait(self.wait):
+            return False
+        time.sleep(self.SETTLE_S)
+        return True
 
     def close(self, timeout: float = 5.0) -> None:
         """Stop the server; return once its port can be bound again (foxglove-sdk stops its listener
