@@ -316,7 +316,7 @@ def fix_model_description3(xml_text: str) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-#: headers every C FMU includes (the FMI functions they do not support)
+#: the header every C FMU includes (cosim_fmu.h: the instance base, the shared lifecycle calls, the unsupported FMI functions)
 C_COMMON = C_SOURCES / "common"
 
 

@@ -347,16 +347,21 @@ class FmuComponent(Component):
             raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}"
                                    + (f": {log}" if log else "")) from None
 
-    def setup(self, start_time: float) -> None:
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
-
+    def _new_slave(self, slave_class, start_time: float):
+        """The FMPy slave of this FMU (``FMU2Slave``/``FMU3Slave``), with the signal gate held."""
         self._t0 = start_time
-        md = self.md
         if not self._gated:
             _GATE.acquire()
             self._gated = True
-        self._fmu = fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(self.unzip),
-                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        md = self.md
+        self._fmu = slave_class(guid=md.guid, unzipDirectory=str(self.unzip),
+                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        return self._fmu
+
+    def setup(self, start_time: float) -> None:
+        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+
+        fmu = self._new_slave(FMU2Slave, start_time)
         cb = fmi2CallbackFunctions()
         cb.logger = self._logger_ref = fmi2CallbackLoggerTYPE(self._logger)
         cb.allocateMemory = defaultCallbacks.allocateMemory
@@ -442,20 +447,13 @@ class Fmu3Component(FmuComponent):
     """One FMI 3.0 co-simulation FMU instance (FMPy's ``FMU3Slave``): arrays are one variable each,
     parameters are set in initialization mode (FMI 3.0 has no setupExperiment), values move as Float64."""
 
-    def _logger3(self, env, status, category, message):
-        text = message.decode(errors="replace") if message else ""
-        self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+    def _logger3(self, env, status, category, message):  # FMI 3.0's callback has no instance name
+        self._logger(env, None, status, category, message)
 
     def setup(self, start_time: float) -> None:
         from fmpy.fmi3 import FMU3Slave
 
-        self._t0 = start_time
-        md = self.md
-        if not self._gated:
-            _GATE.acquire()
-            self._gated = True
-        self._fmu = fmu = FMU3Slave(guid=md.guid, unzipDirectory=str(self.unzip),
-                                    modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        fmu = self._new_slave(FMU3Slave, start_time)
         self._call("fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3,
                    t=start_time)
         for sv, v in self.parameters:  # setFloat64, setInt32, setBoolean, setString, ... by the declared type

@@ -12,7 +12,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_unsupported.h"
+#include "cosim_fmu.h"
 
 #ifndef M_PI
 #define M_PI 3.14159265358979323846
@@ -24,29 +24,16 @@ enum { VR_F1 = 0, VR_F2 = 1, VR_F3 = 2, VR_AMPLITUDE = 3, VR_START = 4, VR_DURAT
 #define VR_FAIL_AT 10
 
 typedef struct {
+    FmuBase base; /* first: the shared calls cast the instance to FmuBase */
     fmi2Real r[N_REALS];
     fmi2Real fail_at;
-    fmi2Real time;
-    fmi2CallbackFunctions cb;
-    fmi2String name;
-    int initialized;
 } Gust;
-
-static void logmsg(Gust *g, fmi2Status s, const char *cat, const char *msg) {
-    /* The message is passed as the format string itself, with any '%' replaced: masters written
-       in languages without C varargs (FMPy's Python callback) print the format as it is. */
-    char safe[256];
-    size_t i = 0;
-    for (; msg[i] && i + 1 < sizeof safe; i++) safe[i] = msg[i] == '%' ? '?' : msg[i];
-    safe[i] = '\0';
-    if (g->cb.logger) g->cb.logger(g->cb.componentEnvironment, g->name, s, cat, safe);
-}
 
 static void compute(Gust *g) {
     double a = g->r[VR_AMPLITUDE], t0 = g->r[VR_START], L = g->r[VR_DURATION], P = g->r[VR_PERIOD];
     double d[3] = {g->r[VR_DIR1], g->r[VR_DIR2], g->r[VR_DIR3]};
     double n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
-    double tau = g->time - t0, f = 0.0;
+    double tau = g->base.time - t0, f = 0.0;
     if (tau >= 0.0 && P > 0.0) tau = fmod(tau, P);
     if (tau >= 0.0 && tau < L) f = a * 0.5 * (1.0 - cos(2.0 * M_PI * tau / L));
     for (int i = 0; i < 3; i++) g->r[VR_F1 + i] = n > 0.0 ? f * d[i] / n : 0.0;
@@ -56,12 +43,12 @@ static fmi2Status check(Gust *g) {
     char buf[256];
     if (!(g->r[VR_DURATION] > 0.0)) {
         snprintf(buf, sizeof buf, "duration = %g: must be > 0 [s]", g->r[VR_DURATION]);
-        logmsg(g, fmi2Error, "logStatusError", buf);
+        fmu_log(&g->base, fmi2Error, buf);
         return fmi2Error;
     }
     if (g->r[VR_PERIOD] < 0.0 || (g->r[VR_PERIOD] > 0.0 && g->r[VR_PERIOD] < g->r[VR_DURATION])) {
         snprintf(buf, sizeof buf, "period = %g: must be 0 (no repeat) or >= duration", g->r[VR_PERIOD]);
-        logmsg(g, fmi2Error, "logStatusError", buf);
+        fmu_log(&g->base, fmi2Error, buf);
         return fmi2Error;
     }
     return fmi2OK;
@@ -74,40 +61,25 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (!guid || strcmp(guid, "{5b1d3c1e-6f2a-4a55-9c1e-6a1f0d6a9a01}") != 0) return NULL;
     Gust *g = (Gust *)calloc(1, sizeof(Gust));
     if (!g) return NULL;
-    if (cb) g->cb = *cb;
-    g->name = name;
+    fmu_base_init(&g->base, name, cb);
     g->r[VR_AMPLITUDE] = 4.0; g->r[VR_START] = 5.0; g->r[VR_DURATION] = 2.0; g->r[VR_PERIOD] = 0.0;
     g->r[VR_DIR1] = 0.0; g->r[VR_DIR2] = 1.0; g->r[VR_DIR3] = 0.0;
     g->fail_at = -1.0;
     return g;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
-                               fmi2Boolean stopDef, fmi2Real stop) {
-    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
-    ((Gust *)c)->time = start;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Gust *g = (Gust *)c;
     fmi2Status s = check(g);
     if (s != fmi2OK) return s;
     compute(g);
-    g->initialized = 1;
+    g->base.initialized = 1;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c) { ((Gust *)c)->initialized = 0; return fmi2OK; }
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Gust *g = (Gust *)c;
-    if (!g->initialized) compute(g); /* outputs are valid in initialization mode too */
+    if (!g->base.initialized) compute(g); /* outputs are valid in initialization mode too */
     for (size_t i = 0; i < n; i++) {
         if (vr[i] < N_REALS) v[i] = g->r[vr[i]];
         else if (vr[i] == VR_FAIL_AT) v[i] = g->fail_at;
@@ -122,7 +94,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (vr[i] >= VR_AMPLITUDE && vr[i] < N_REALS) g->r[vr[i]] = v[i];
         else if (vr[i] == VR_FAIL_AT) g->fail_at = v[i];
         else {
-            logmsg(g, fmi2Error, "logStatusError", "fmi2SetReal: not a parameter");
+            fmu_log(&g->base, fmi2Error, "fmi2SetReal: not a parameter");
             return fmi2Error;
         }
     }
@@ -135,16 +107,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (g->fail_at >= 0.0 && t >= g->fail_at) {
         char buf[160];
         snprintf(buf, sizeof buf, "simulated gust sensor failure at t = %.6f s (fail_at = %g)", t, g->fail_at);
-        logmsg(g, fmi2Error, "logStatusError", buf);
+        fmu_log(&g->base, fmi2Error, buf);
         return fmi2Error;
     }
-    g->time = t + h;
+    g->base.time = t + h;
     compute(g);
     return fmi2OK;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    Gust *g = (Gust *)c;
-    if (k == fmi2LastSuccessfulTime) { *v = g->time; return fmi2OK; }
-    return fmi2Discard;
 }

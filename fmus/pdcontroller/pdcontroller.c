@@ -13,18 +13,15 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_unsupported.h"
+#include "cosim_fmu.h"
 
 #define GUID "{3c8a1e7d-92b4-4f6a-8d05-6e1b7c2a4f33}"
 enum { VR_X = 0, VR_V = 6, VR_XP = 12, VR_VP = 18, VR_U = 24, VR_KP = 30, VR_KD = 36, VR_OFFSET = 42,
        VR_MASS = 48, VR_GRAVITY = 49, N_REALS = 50 };
 
 typedef struct {
+    FmuBase base; /* first: the shared calls cast the instance to FmuBase */
     fmi2Real r[N_REALS];
-    fmi2Real time;
-    fmi2CallbackFunctions cb;
-    fmi2String name;
-    int initialized;
 } Pd;
 
 static void compute(Pd *p) {
@@ -41,8 +38,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (type != fmi2CoSimulation || !guid || strcmp(guid, GUID) != 0) return NULL;
     Pd *p = (Pd *)calloc(1, sizeof(Pd));
     if (!p) return NULL;
-    if (cb) p->cb = *cb;
-    p->name = name;
+    fmu_base_init(&p->base, name, cb);
     static const double kp[6] = {40.0, 40.0, 40.0, 40.0, 40.0, 40.0}, kd[6] = {20.0, 20.0, 20.0, 4.0, 4.0, 4.0};
     for (int i = 0; i < 6; i++) { p->r[VR_KP + i] = kp[i]; p->r[VR_KD + i] = kd[i]; }
     p->r[VR_MASS] = 5.0;
@@ -50,30 +46,16 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     return p;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
-                               fmi2Boolean stopDef, fmi2Real stop) {
-    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
-    ((Pd *)c)->time = start;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     Pd *p = (Pd *)c;
     compute(p);
-    p->initialized = 1;
+    p->base.initialized = 1;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c) { ((Pd *)c)->initialized = 0; return fmi2OK; }
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Pd *p = (Pd *)c;
-    if (!p->initialized) compute(p);
+    if (!p->base.initialized) compute(p);
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_REALS) return fmi2Error;
         v[i] = p->r[vr[i]];
@@ -84,10 +66,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     Pd *p = (Pd *)c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= N_REALS || (vr[i] >= VR_U && vr[i] < VR_KP) || (p->initialized && vr[i] >= VR_KP)) {
-            if (p->cb.logger)
-                p->cb.logger(p->cb.componentEnvironment, p->name, fmi2Error, "logStatusError",
-                             "fmi2SetReal: not an input (or a parameter after initialization)");
+        if (vr[i] >= N_REALS || (vr[i] >= VR_U && vr[i] < VR_KP) || (p->base.initialized && vr[i] >= VR_KP)) {
+            fmu_log(&p->base, fmi2Error, "fmi2SetReal: not an input (or a parameter after initialization)");
             return fmi2Error;
         }
         p->r[vr[i]] = v[i];
@@ -99,12 +79,6 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     Pd *p = (Pd *)c;
     (void)noSetPrior;
     compute(p);
-    p->time = t + h;
+    p->base.time = t + h;
     return fmi2OK;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    Pd *p = (Pd *)c;
-    if (k == fmi2LastSuccessfulTime) { *v = p->time; return fmi2OK; }
-    return fmi2Discard;
 }

@@ -22,27 +22,16 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
-#include "fmi2_unsupported.h"
+#include "cosim_fmu.h"
 
 #define GUID "{9d3f0c52-4b7e-4e0b-a7c1-2f7e6b9d1a11}"
 enum { VR_Q = 0, VR_QD = 6, VR_QDD = 12, VR_U = 18, VR_MASS = 24, VR_INERTIA = 25, VR_GRAVITY = 31,
        VR_DLIN = 32, VR_DQUAD = 38, VR_DSCALE = 44, VR_Q0 = 45, VR_QD0 = 51, N_REALS = 57 };
 
 typedef struct {
+    FmuBase base; /* first: the shared calls cast the instance to FmuBase */
     fmi2Real r[N_REALS];
-    fmi2Real time;
-    fmi2CallbackFunctions cb;
-    fmi2String name;
-    int initialized;
 } Body;
-
-static void logmsg(Body *b, fmi2Status s, const char *msg) {
-    char safe[256]; /* '%' replaced: some masters print the message as a format string */
-    size_t i = 0;
-    for (; msg[i] && i + 1 < sizeof safe; i++) safe[i] = msg[i] == '%' ? '?' : msg[i];
-    safe[i] = '\0';
-    if (b->cb.logger) b->cb.logger(b->cb.componentEnvironment, b->name, s, "logStatusError", safe);
-}
 
 /* The paper's Section 5 disturbance (the operator lost in its text taken as a minus). */
 static void disturbance(double t, double scale, double d[6]) {
@@ -110,16 +99,16 @@ static fmi2Status check(Body *b) {
     double inv[3][3];
     if (!(b->r[VR_MASS] > 0.0)) {
         snprintf(buf, sizeof buf, "mass = %g: must be > 0 [kg]", b->r[VR_MASS]);
-        logmsg(b, fmi2Error, buf);
+        fmu_log(&b->base, fmi2Error, buf);
         return fmi2Error;
     }
     if (!inverse3(b->r + VR_INERTIA, inv) || !(b->r[VR_INERTIA] > 0.0 && b->r[VR_INERTIA + 1] > 0.0
                                              && b->r[VR_INERTIA + 2] > 0.0)) {
-        logmsg(b, fmi2Error, "inertia: must be positive definite [kg.m2]");
+        fmu_log(&b->base, fmi2Error, "inertia: must be positive definite [kg.m2]");
         return fmi2Error;
     }
     if (!(cos(b->r[VR_Q0 + 4]) > 1e-6)) {
-        logmsg(b, fmi2Error, "q0[5] (pitch): within 1e-6 of +-pi/2, where ZYX Euler angles are singular");
+        fmu_log(&b->base, fmi2Error, "q0[5] (pitch): within 1e-6 of +-pi/2, where ZYX Euler angles are singular");
         return fmi2Error;
     }
     return fmi2OK;
@@ -131,8 +120,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     if (type != fmi2CoSimulation || !guid || strcmp(guid, GUID) != 0) return NULL;
     Body *b = (Body *)calloc(1, sizeof(Body));
     if (!b) return NULL;
-    if (cb) b->cb = *cb;
-    b->name = name;
+    fmu_base_init(&b->base, name, cb);
     static const double dl[6] = {1.0, 1.0, 1.0, 0.05, 0.05, 0.05}, dq[6] = {0.5, 0.5, 0.5, 0.02, 0.02, 0.02};
     b->r[VR_MASS] = 5.0;
     b->r[VR_INERTIA] = b->r[VR_INERTIA + 1] = b->r[VR_INERTIA + 2] = 0.1;
@@ -142,20 +130,9 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     return b;
 }
 
-void fmi2FreeInstance(fmi2Component c) { free(c); }
-
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
-                               fmi2Boolean stopDef, fmi2Real stop) {
-    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
-    ((Body *)c)->time = start;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
-
 static void start_state(Body *b) {
     for (int i = 0; i < 6; i++) { b->r[VR_Q + i] = b->r[VR_Q0 + i]; b->r[VR_QD + i] = b->r[VR_QD0 + i]; }
-    accel(b, b->time, b->r + VR_Q, b->r + VR_QD, b->r + VR_QDD);
+    accel(b, b->base.time, b->r + VR_Q, b->r + VR_QD, b->r + VR_QDD);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
@@ -163,16 +140,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
     fmi2Status s = check(b);
     if (s != fmi2OK) return s;
     start_state(b);
-    b->initialized = 1;
+    b->base.initialized = 1;
     return fmi2OK;
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
-fmi2Status fmi2Reset(fmi2Component c) { ((Body *)c)->initialized = 0; return fmi2OK; }
-
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
     Body *b = (Body *)c;
-    if (!b->initialized && check(b) == fmi2OK) start_state(b); /* outputs in initialization mode */
+    if (!b->base.initialized && check(b) == fmi2OK) start_state(b); /* outputs in initialization mode */
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= N_REALS) return fmi2Error;
         v[i] = b->r[vr[i]];
@@ -183,8 +157,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]) {
     Body *b = (Body *)c;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] < VR_U || vr[i] >= N_REALS || (b->initialized && vr[i] >= VR_MASS)) {
-            logmsg(b, fmi2Error, "fmi2SetReal: not an input (or a parameter after initialization)");
+        if (vr[i] < VR_U || vr[i] >= N_REALS || (b->base.initialized && vr[i] >= VR_MASS)) {
+            fmu_log(&b->base, fmi2Error, "fmi2SetReal: not an input (or a parameter after initialization)");
             return fmi2Error;
         }
         b->r[vr[i]] = v[i];
@@ -211,16 +185,10 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     if (!(cos(q[4]) > 1e-6)) {
         char buf[160];
         snprintf(buf, sizeof buf, "pitch q[5] = %.6f reached +-pi/2 at t = %.6f s (ZYX Euler singularity)", q[4], t + h);
-        logmsg(b, fmi2Error, buf);
+        fmu_log(&b->base, fmi2Error, buf);
         return fmi2Error;
     }
-    b->time = t + h;
-    accel(b, b->time, q, v, b->r + VR_QDD);
+    b->base.time = t + h;
+    accel(b, b->base.time, q, v, b->r + VR_QDD);
     return fmi2OK;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
-    Body *b = (Body *)c;
-    if (k == fmi2LastSuccessfulTime) { *v = b->time; return fmi2OK; }
-    return fmi2Discard;
 }

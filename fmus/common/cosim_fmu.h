@@ -1,11 +1,61 @@
-/* The FMI 2.0 co-simulation functions our hand-written C FMUs do not support, in one place:
- * included once by each FMU's single source file (each FMU is its own shared library).
- * Integer, Boolean and String variables: none (a call with n > 0 is an error); no FMU state,
- * no derivatives, no asynchronous steps. Each FMU defines fmi2GetRealStatus itself. */
-#ifndef COSIM_FMI2_UNSUPPORTED_H
-#define COSIM_FMI2_UNSUPPORTED_H
+/* What our hand-written C FMUs share, included once by each FMU's single source file (each FMU
+ * is its own shared library):
+ *
+ * - FmuBase, the first member of every FMU's instance struct: time, the master's callbacks, the
+ *   instance name, whether initialization is over; fmu_base_init and fmu_log use it;
+ * - the lifecycle calls that touch only FmuBase (free, setup experiment, enter initialization,
+ *   terminate, reset, last successful time);
+ * - the FMI 2.0 co-simulation functions none of them supports: Integer, Boolean and String
+ *   variables (a call with n > 0 is an error), FMU state, derivatives, asynchronous steps.
+ *
+ * Each FMU defines fmi2Instantiate, fmi2ExitInitializationMode, fmi2GetReal, fmi2SetReal and
+ * fmi2DoStep. */
+#ifndef COSIM_FMU_H
+#define COSIM_FMU_H
+
+#include <stdlib.h>
 
 #include "fmi2Functions.h"
+
+typedef struct {
+    fmi2Real time;
+    fmi2CallbackFunctions cb;
+    fmi2String name;
+    int initialized;
+} FmuBase;
+
+static void fmu_base_init(FmuBase *b, fmi2String name, const fmi2CallbackFunctions *cb) {
+    if (cb) b->cb = *cb;
+    b->name = name;
+}
+
+/* The message is passed as the format string itself, with any '%' replaced: masters written in
+   languages without C varargs (FMPy's Python callback) print the format as it is. */
+static void fmu_log(FmuBase *b, fmi2Status s, const char *msg) {
+    char safe[256];
+    size_t i = 0;
+    for (; msg[i] && i + 1 < sizeof safe; i++) safe[i] = msg[i] == '%' ? '?' : msg[i];
+    safe[i] = '\0';
+    if (b->cb.logger) b->cb.logger(b->cb.componentEnvironment, b->name, s, "logStatusError", safe);
+}
+
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
+                               fmi2Boolean stopDef, fmi2Real stop) {
+    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
+    ((FmuBase *)c)->time = start;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) { ((FmuBase *)c)->initialized = 0; return fmi2OK; }
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    if (k == fmi2LastSuccessfulTime) { *v = ((FmuBase *)c)->time; return fmi2OK; }
+    return fmi2Discard;
+}
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
