@@ -103,8 +103,7 @@ class PlatoonViews:
         self.network = view(p.network)
         self.controllers = [view(c) for c in p.controllers]
         self._plant_derive, self._ctrl_derive, self._net_derive = [], [], False
-        for i, c in enumerate(p.plants):
-            v = self.plants[i]
+        for i, v in enumerate(self.plants):
             if "position" not in v:
                 v["position"] = np.zeros(3)
                 v["quaternion"] = np.array([0.0, 0.0, 0.0, 1.0])
