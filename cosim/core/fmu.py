@@ -413,15 +413,21 @@ class FmuComponent(Component):
             if not np.isfinite(self._np_out[:self._n_out]).all():
                 raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
 
+    #: the FMI functions' prefix in failure messages
+    _fmi = "fmi2"
+
     def initialize(self, t0: float) -> None:
         self._set(t0)
-        self._call("fmi2ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
+        self._call(f"{self._fmi}ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
         self._stepping = True
         self._get(t0)
 
+    def _step_call(self, t: float, h: float) -> None:
+        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1, t=t)
+
     def do_step(self, t: float, h: float) -> None:
         self._set(t)
-        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1, t=t)
+        self._step_call(t, h)
         self._get(t + h)
 
     def terminate(self) -> None:
@@ -446,6 +452,8 @@ class FmuComponent(Component):
 class Fmu3Component(FmuComponent):
     """One FMI 3.0 co-simulation FMU instance (FMPy's ``FMU3Slave``): arrays are one variable each,
     parameters are set in initialization mode (FMI 3.0 has no setupExperiment), values move as Float64."""
+
+    _fmi = "fmi3"
 
     def _logger3(self, env, status, category, message):  # FMI 3.0's callback has no instance name
         self._logger(env, None, status, category, message)
@@ -484,16 +492,8 @@ class Fmu3Component(FmuComponent):
             if not np.isfinite(vals).all():
                 raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
 
-    def initialize(self, t0: float) -> None:
-        self._set(t0)
-        self._call("fmi3ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
-        self._stepping = True
-        self._get(t0)
-
-    def do_step(self, t: float, h: float) -> None:
-        self._set(t)
+    def _step_call(self, t: float, h: float) -> None:
         self._call("fmi3DoStep", self._fmu.doStep, t, h, True, t=t)
-        self._get(t + h)
 
 
 def fmu_component(name: str, path: str | Path, parameters: dict[str, Any] | None = None,
