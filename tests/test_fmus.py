@@ -35,7 +35,8 @@ def fmus():
 
 
 def test_every_fmu_validates_with_zero_problems(fmus):
-    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavNetwork5", "Gust", "PdController", "RigidBody"}
+    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavNetwork5", "Gust", "PdController", "RigidBody",
+                         "Conformance"}
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
 
@@ -196,6 +197,7 @@ def test_python_fmu_exception_is_an_fmi_error_with_its_message(fmus):
     c = FmuComponent("plant_x", fmus["UavPlant"], {"eta0": [0, 0, 0, 0, 1.5, 0]})
     c.setup(0.0)
     c.initialize(0.0)
+    c.exit_initialization(0.0)
     c.inputs["tau"][:] = [0, 0, 49.05, 0, 400.0, 0]
     with pytest.raises(ComponentFailure, match=r"fmi2DoStep returned Discard: .*EulerSingularityError: pitch theta") as info:
         for k in range(100):

@@ -59,6 +59,8 @@ def test_foreign_c_plant_matches_the_pinocchio_plant():
         ours.inputs["tau"][:] = theirs.inputs["u"][:] = tau(0.0)
         ours.initialize(0.0)
         theirs.initialize(0.0)
+        ours.exit_initialization(0.0)
+        theirs.exit_initialization(0.0)
         worst = 0.0
         for k in range(int(round(T / h))):
             t = k * h

@@ -7,8 +7,10 @@ SSP parameter values, the connection checks.
 
 Semantics (docs/architecture.md, "Component protocol"): ``outputs`` after ``do_step(t, h)`` are
 the values at ``t + h``; a *sampled* component (controller, network) computes them from the inputs
-at ``t`` and they hold over the next interval. ``initialize(t0)`` computes the outputs at ``t0``
-from the inputs at ``t0`` without advancing any state (FMI initialization mode).
+at ``t`` and they hold over the next interval. The life cycle is FMI's: ``setup(t0)`` once (an FMU: instantiate, set
+parameters, enter initialization mode); ``initialize(t0)`` computes the outputs at ``t0`` from the
+inputs at ``t0`` without advancing any state, as often as the master's initial exchange repeats it
+(FMI initialization mode); ``exit_initialization(t0)`` once; then ``do_step``; ``terminate`` last.
 """
 
 from __future__ import annotations
@@ -71,7 +73,11 @@ class Component:
         """Prepare for a run starting at ``start_time``; outputs hold their values at that time."""
 
     def initialize(self, t0: float) -> None:
-        """Compute outputs at ``t0`` from the inputs at ``t0`` (no state advance). Default: nothing."""
+        """Compute outputs at ``t0`` from the inputs at ``t0`` (no state advance; may be called several
+        times, inside initialization mode). Default: nothing."""
+
+    def exit_initialization(self, t0: float) -> None:
+        """Leave initialization mode (once, after the initial exchange settled). Default: nothing."""
 
     def do_step(self, t: float, h: float) -> None:
         raise NotImplementedError

@@ -35,3 +35,12 @@ class ComponentFailure(CosimError, RuntimeError):
         self.message = message
         where = f"t = {t:.6f} s" + (f", step {step}" if step is not None else "")
         super().__init__(f"component {component!r} failed at {where}: {message}")
+
+
+class SimulationTerminated(CosimError):
+    """A component asked to end the run (FMI 2.0 ``fmi2Discard`` with ``fmi2Terminated``, FMI 3.0
+    ``terminateSimulation``): the run ends at ``t`` as a success, "terminated by COMPONENT"."""
+
+    def __init__(self, component: str, t: float, message: str = ""):
+        self.component, self.t, self.message = component, t, message
+        super().__init__(f"terminated by {component!r} at t = {t:g} s" + (f": {message}" if message else ""))

@@ -1,20 +1,21 @@
-"""Any FMI 2.0 co-simulation FMU as a component, through FMPy.
+"""Any FMI 2.0 or 3.0 co-simulation FMU as a component, through FMPy.
 
-Scalar variables named ``x[1]..x[n]`` become one vector variable ``x`` of size ``n``, so our own
-FMUs connect exactly like the native components; other FMUs' scalars connect by name.
+The life cycle is the one the standards draw (FMI 2.0 section 4.2.4, FMI 3.0 section 4.1):
+:meth:`~FmuComponent.setup` instantiates, sets up the experiment and the parameters and enters
+initialization mode once; :meth:`~FmuComponent.initialize` sets inputs and gets outputs *inside*
+initialization mode, as often as the master's initial exchange needs; :meth:`~FmuComponent.exit_initialization`
+leaves it once; then ``do_step``. Every numeric type moves (one ctypes buffer per FMI type, viewed
+as numpy); String and Binary outputs are read into :attr:`FmuComponent.text_outputs` for the log.
 Every FMU call goes through :meth:`FmuComponent._call`, which turns a bad status into a
-:class:`~cosim.core.errors.ComponentFailure` naming the FMU, the time and the FMU's own log messages.
+:class:`~cosim.core.errors.ComponentFailure` naming the FMU, the time and the FMU's own log messages;
+a request to end the simulation becomes :class:`~cosim.core.errors.SimulationTerminated`.
 """
 
 from __future__ import annotations
 
-import atexit
-import os
 import signal
-import shutil
-import tempfile
 import threading
-import zipfile
+import weakref
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -22,224 +23,12 @@ from typing import Any
 import numpy as np
 
 from .component import Component
-from .errors import ComponentFailure, FMUError
-from .variables import Variable, choices_in, vector_index
+from .errors import ComponentFailure, FMUError, SimulationTerminated
+from .fmu_archive import open_fmu, safe_extract, single_instance  # noqa: F401  (re-exported)
+from .fmu_variables import expand_parameters, fmu_variables, is_fmi3, text_variables  # noqa: F401
+from .variables import Variable, vector_index
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
-
-
-#: archive limits, checked before anything is extracted (raise them with these environment variables)
-MAX_BYTES = int(os.environ.get("COSIM_MAX_ARCHIVE_BYTES", 512 * 2**20))
-MAX_MEMBERS = int(os.environ.get("COSIM_MAX_ARCHIVE_MEMBERS", 20_000))
-
-
-def safe_extract(path: str | Path, target: Path | None = None, kind: str = "FMU",
-                 required: str = "modelDescription.xml") -> Path:
-    """Unzip an FMU (or SSP), refusing non-zips, absolute paths, ``..`` and links (zip slip), and
-    archives whose members would unpack to more than :data:`MAX_BYTES` or number more than
-    :data:`MAX_MEMBERS` (a zip bomb): nothing is written unless every member passes."""
-    path = Path(path)
-    if not path.is_file():
-        raise FMUError(f"{path}: no such {kind} file")
-    if not zipfile.is_zipfile(path):
-        raise FMUError(f"{path}: not an {kind} (not a zip archive)")
-    with zipfile.ZipFile(path) as z:
-        infos = z.infolist()
-        total = sum(i.file_size for i in infos)
-        if len(infos) > MAX_MEMBERS or total > MAX_BYTES:
-            raise FMUError(f"{path}: refusing to extract: {len(infos)} members, {total / 2**20:.0f} MiB unpacked "
-                           f"(limits {MAX_MEMBERS} members, {MAX_BYTES / 2**20:.0f} MiB; raise "
-                           "COSIM_MAX_ARCHIVE_MEMBERS or COSIM_MAX_ARCHIVE_BYTES if you trust it)")
-    target = Path(tempfile.mkdtemp(prefix="cosim_fmu_")) if target is None else target
-    root = target.resolve()
-    with zipfile.ZipFile(path) as z:
-        for info in z.infolist():
-            name = info.filename
-            dest = (root / name).resolve()
-            is_link = (info.external_attr >> 16) & 0o170000 == 0o120000
-            if name.startswith(("/", "\\")) or ".." in Path(name).parts or not dest.is_relative_to(root) or is_link:
-                shutil.rmtree(target, ignore_errors=True)
-                raise FMUError(f"{path}: refusing to extract {name!r}: it points outside the {kind} folder "
-                               "(zip slip)")
-        if required not in z.namelist():
-            shutil.rmtree(target, ignore_errors=True)
-            raise FMUError(f"{path}: not an {kind} (no {required})")
-        z.extractall(root)
-    return target
-
-
-_extracted: dict[Path, Path] = {}
-
-
-def _cleanup() -> None:
-    for d in _extracted.values():
-        shutil.rmtree(d, ignore_errors=True)
-
-
-atexit.register(_cleanup)
-
-
-def open_fmu(path: str | Path):
-    """``(unzip_dir, model_description)`` for an FMI 2.0 or 3.0 co-simulation FMU (extracted once per process)."""
-    from fmpy import read_model_description
-
-    path = Path(path).resolve()
-    key = path
-    if key not in _extracted or not _extracted[key].exists():
-        _extracted[key] = safe_extract(path)
-    unzip = _extracted[key]
-    import xml.etree.ElementTree as ET
-
-    try:
-        version = ET.parse(unzip / "modelDescription.xml").getroot().get("fmiVersion")
-    except ET.ParseError as exc:
-        raise FMUError(f"{path}: modelDescription.xml is not XML: {exc}") from None
-    if version not in ("2.0", "3.0"):
-        raise FMUError(f"{path}: FMI version {version}, only FMI 2.0 and 3.0 co-simulation FMUs are supported")
-    try:
-        md = read_model_description(str(unzip), validate=False)
-    except Exception as exc:
-        raise FMUError(f"{path}: cannot read its modelDescription.xml (FMI version {version}): {exc}") from None
-    if md.fmiVersion != version:
-        raise FMUError(f"{path}: FMI version {md.fmiVersion}, only FMI 2.0 and 3.0 co-simulation FMUs are supported")
-    if version == "3.0" and ET.parse(unzip / "modelDescription.xml").getroot().find("ModelVariables/ScalarVariable") is not None:
-        raise FMUError(f"{path}: FMI version 3.0 declared, but its variables are FMI 2.0 ScalarVariables")
-    if md.coSimulation is None:
-        raise FMUError(f"{path}: not a co-simulation FMU (model exchange only)")
-    return unzip, md
-
-
-def _is_fmi3(md) -> bool:
-    return str(md.fmiVersion).startswith("3")
-
-
-def _array_size(md, sv) -> int:
-    """The number of entries of an FMI 3.0 array variable (its dimensions' fixed or structural sizes)."""
-    by_vr = {v.valueReference: v for v in md.modelVariables}
-    n = 1
-    for d in sv.dimensions:
-        size = d.start if d.start is not None else getattr(by_vr.get(d.valueReference), "start", None)
-        n *= int(size)
-    return n
-
-
-def _starts(sv, n: int) -> tuple[float, ...] | float:
-    if n == 1:
-        return _start(sv)
-    try:
-        vals = [float(x) for x in str(sv.start).split()] if sv.start not in (None, "") else []
-    except ValueError:
-        vals = []
-    return tuple(vals) if len(vals) == n else 0.0
-
-
-def fmu_variables(md) -> tuple[list[Variable], dict[str, Any]]:
-    """Group scalars ``x[j]`` into vectors (an FMI 3.0 array is one already):
-    ``(variables, parameters_by_name)``. Inputs and outputs are real-valued (FMI 3.0: ``Float64``)."""
-    groups: dict[tuple[str, str], dict[int, Any]] = {}
-    params = {}
-    out = []
-    fmi3 = _is_fmi3(md)
-    for sv in md.modelVariables:
-        if sv.causality == "parameter":
-            params[sv.name] = sv
-            continue
-        if sv.causality not in ("input", "output"):
-            continue
-        if fmi3 and sv.type != "Float64":
-            continue  # exchanged values are reals (our masters move Float64 only)
-        if fmi3 and sv.dimensions:
-            n = _array_size(md, sv)
-            out.append(Variable(sv.name, sv.causality, n, sv.unit or "", sv.description or "", _starts(sv, n)))
-            continue
-        base, idx = vector_index(sv.name)
-        groups.setdefault((base, sv.causality), {})[idx if idx is not None else -1] = sv
-    for (base, causality), entries in groups.items():
-        if -1 in entries:
-            sv = entries[-1]
-            out.append(Variable(base, causality, 1, sv.unit or "", sv.description or "", _start(sv)))
-            continue
-        n = max(entries) + 1
-        if sorted(entries) != list(range(n)):
-            raise FMUError(f"{md.modelName}: vector {base!r} has gaps in its indices {sorted(i + 1 for i in entries)}")
-        svs = [entries[j] for j in range(n)]
-        out.append(Variable(base, causality, n, tuple(s.unit or "" for s in svs), svs[0].description or "",
-                            tuple(_start(s) for s in svs)))
-    return out, params
-
-
-def _start(sv) -> float:
-    try:
-        return float(sv.start) if sv.start not in (None, "") else 0.0
-    except (TypeError, ValueError):
-        return 0.0
-
-
-def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, Any]]:
-    """``(scalar_variable, value)`` for each given parameter: a vector name (``eta0``) expands to
-    its scalars ``eta0[1]..`` (a single value broadcasts), a scalar name (``eta0[2]``) is itself."""
-    by_name = {sv.name: sv for sv in md.modelVariables}
-    params = [sv.name for sv in md.modelVariables if sv.causality == "parameter"]
-    out = []
-    for key, value in given.items():
-        if key in by_name and getattr(by_name[key], "dimensions", None):  # an FMI 3.0 array parameter
-            sv = by_name[key]
-            n = _array_size(md, sv)
-            vals = list(np.ravel(value)) if np.ndim(value) else [value] * n
-            if len(vals) != n:
-                raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {len(vals)} values")
-            for v in vals:
-                if not _fits(sv.type, v):
-                    raise FMUError(f"{where}: parameter {key!r} = {value!r}: the FMU declares it {sv.type}")
-            out.append((sv, vals))
-            continue
-        if key in by_name:
-            items = [(key, value)]
-        else:
-            n = len([k for k in params if vector_index(k)[0] == key])
-            if n == 0:
-                names = sorted({vector_index(k)[0] for k in params})
-                raise FMUError(f"{where}: no parameter {key!r}; parameters: {', '.join(names)}")
-            if isinstance(value, str):
-                vals = [value] * n
-            else:
-                arr = np.asarray(value, dtype=object).ravel() if np.ndim(value) else np.asarray([value] * n, dtype=object)
-                if arr.size != n:
-                    raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {arr.size} values")
-                vals = list(arr)
-            items = [(f"{key}[{j + 1}]", vals[j]) for j in range(n)]
-        for scalar, v in items:
-            sv = by_name[scalar]
-            if sv.causality not in ("parameter", "input"):
-                raise FMUError(f"{where}: {scalar!r} is a {sv.causality}, not a parameter")
-            choices = choices_in(sv.description) if _KIND.get(sv.type) == "Integer" else None
-            if choices is not None and isinstance(v, str):  # a choice travels as its index (Param.fmi_kind)
-                if v not in choices:
-                    raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: allowed values are "
-                                   f"{', '.join(map(repr, choices))}")
-                v = choices.index(v)
-            if not _fits(sv.type, v):
-                raise FMUError(f"{where}: parameter {scalar!r} = {v!r}: the FMU declares it {sv.type}")
-            out.append((sv, v))
-    return out
-
-
-#: FMI 2.0 and 3.0 type names -> the kind of Python value they take
-_KIND = {"Real": "Real", "Float64": "Real", "Float32": "Real", "Integer": "Integer", "Enumeration": "Integer",
-         **{f"{u}Int{b}": "Integer" for u in ("", "U") for b in (8, 16, 32, 64)}, "Boolean": "Boolean",
-         "String": "String"}
-
-
-def _fits(fmi_type: str, v: Any) -> bool:
-    """Whether a value is one of an FMI type (strictly: a string is never a number, a bool never a Real)."""
-    fmi_type = _KIND.get(fmi_type, fmi_type)
-    if fmi_type == "Real":
-        return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
-    if fmi_type == "Integer":
-        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-    if fmi_type == "Boolean":
-        return isinstance(v, (bool, np.bool_))
-    return isinstance(v, str)
 
 
 class _SignalGate:
@@ -297,54 +86,109 @@ class _SignalGate:
 
 _GATE = _SignalGate()
 
+#: FMUs that declare canBeInstantiatedOnlyOncePerProcess: file -> the component holding it
+_SINGLE: "weakref.WeakValueDictionary[Path, FmuComponent]" = weakref.WeakValueDictionary()
+
+
+class _Exchange:
+    """The values of one FMI type moved in one call: value references, a ctypes buffer and its numpy view,
+    and where each variable's entries sit in it."""
+
+    def __init__(self, type_: str, get, set_, ctype, vr_type, refs: list[int], slices: list[tuple[str, int, int]],
+                 n: int, fmi3: bool):
+        self.type, self.get_fn, self.set_fn, self.fmi3 = type_, get, set_, fmi3
+        self.vr = (vr_type * len(refs))(*refs)
+        self.nvr = len(refs)
+        self.buf = (ctype * max(1, n))()
+        self.view = np.ctypeslib.as_array(self.buf)[:n]
+        self.slices = slices
+        self.n = n
+        self.integer = np.issubdtype(self.view.dtype, np.integer)
+        self.boolean = self.view.dtype == np.bool_
+
+    def args(self, component) -> tuple:
+        return (component, self.vr, self.nvr, self.buf) + ((self.n,) if self.fmi3 else ())
+
 
 class FmuComponent(Component):
-    """One FMU instance. ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
-    ``eta0[2]`` for one entry) to values, set before initialization."""
+    """One FMI 2.0 FMU instance. ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
+    ``eta0[2]`` for one entry, an input's name for its value while unconnected) to values, set
+    before initialization. ``label`` is how messages name the file."""
+
+    #: the FMI functions' prefix in failure messages
+    _fmi = "fmi2"
 
     def __init__(self, name: str, path: str | Path, parameters: dict[str, Any] | None = None,
-                 sampled: bool = False):
+                 sampled: bool = False, label: str | None = None):
         self.path = Path(path)
-        self.unzip, self.md = open_fmu(path)
-        variables, self._param_vars = fmu_variables(self.md)
+        self.label = label or self.path.name
+        self.unzip, self.md = open_fmu(path, label)
+        given = dict(parameters or {})
+        variables, self._param_vars = fmu_variables(self.md, given)
+        self.text_variables = {n: sv.type for n, sv in text_variables(self.md).items()}
         super().__init__(name, variables)
         self.sampled = sampled
         self._by_name = {sv.name: sv for sv in self.md.modelVariables}
-        self.parameters = expand_parameters(self.md, parameters or {}, f"{self.path.name} ({name})")
-        self._in_vars = [v for v in variables if v.causality == "input"]
-        self._out_vars = [v for v in variables if v.causality == "output"]
+        values = expand_parameters(self.md, given, f"{self.label} ({name})")
+        # an input given a value holds it until a connection drives it (numbers: its start in our buffer)
+        self.parameters = [(sv, v) for sv, v in values if sv.causality != "input"]
+        self.input_values = [(sv, v) for sv, v in values if sv.causality == "input"]
+        for sv, v in self.input_values:
+            if sv.name in self.inputs:
+                self.inputs[sv.name][:] = v
+            elif sv.name not in self.text_variables:
+                base, idx = vector_index(sv.name)
+                self.inputs[base][idx] = v
+        self.text_outputs: dict[str, Any] = {n: None for n, sv in text_variables(self.md).items()
+                                             if sv.causality == "output"}
+        #: what the FMU logged with Warning status: (t, message), for the run's events
+        self.warnings: list[tuple[float, str]] = []
         self._log: deque[str] = deque(maxlen=20)
         self._fmu = None
         self._stepping = False
         self._gated = False
+        self._done = False
+        self._errors = 0  # Error and Fatal messages logged (a Discard that logged one is a failure)
+        self._t = 0.0
+        if single_instance(self.unzip):
+            holder = _SINGLE.get(self.path.resolve())
+            if holder is not None and not holder._done:
+                raise FMUError(f"{self.label}: canBeInstantiatedOnlyOncePerProcess = true, and component "
+                               f"{holder.name!r} already instantiates it; use it once per run")
+            _SINGLE[self.path.resolve()] = self
 
     # --- FMI calls through one chokepoint --------------------------------------------------------
     def _logger(self, env, instance, status, category, message):
         text = message.decode(errors="replace") if message else ""
         self._log.append(f"[{_STATUS.get(status, status)}] {text}")
+        if status == 1:
+            self.warnings.append((self._t, text))
+        elif status >= 3:
+            self._errors += 1
 
-    def _call(self, what: str, fn, *args, t: float = 0.0) -> None:
+    def _call(self, what: str, fn, *args, t: float = 0.0):
         from fmpy.fmi1 import FMICallException
 
+        self._t = t
         try:
             _GATE.depth += 1
             try:
-                fn(*args)
+                return fn(*args)
             finally:
                 _GATE.depth -= 1
-            if _GATE.pending:
-                _GATE.deliver()
+                if _GATE.pending:  # the signal, not the FMU's answer to it, ends the run
+                    _GATE.deliver()
         except FMICallException as exc:
-            if _GATE.pending:  # the signal, not the FMU's answer to it, ends the run
-                _GATE.deliver()
+            if exc.status == 2 and what.endswith("DoStep"):
+                raise  # Discard: the step's caller asks whether the FMU terminated
             log = "; ".join(self._log) or "no log message"
-            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} returned "
+            raise ComponentFailure(self.name, t, f"FMU {self.label}: {what} returned "
                                    f"{_STATUS.get(exc.status, exc.status)}: {log}") from None
+        except (ComponentFailure, SimulationTerminated):
+            raise
         except Exception as exc:
-            if _GATE.pending:
-                _GATE.deliver()
             log = "; ".join(self._log)
-            raise ComponentFailure(self.name, t, f"FMU {self.path.name}: {what} failed: {exc}"
+            raise ComponentFailure(self.name, t, f"FMU {self.label}: {what} failed: {exc}"
                                    + (f": {log}" if log else "")) from None
 
     def _new_slave(self, slave_class, start_time: float):
@@ -358,8 +202,66 @@ class FmuComponent(Component):
                                 modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
         return self._fmu
 
-    def setup(self, start_time: float) -> None:
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, defaultCallbacks
+    # --- values of every type ----------------------------------------------------------------------
+    #: FMI 2.0 type -> the type of its get/set functions
+    _TYPE = {"Real": "Real", "Integer": "Integer", "Enumeration": "Integer", "Boolean": "Boolean"}
+
+    def _refs(self, v: Variable) -> list[int]:
+        return [self._by_name[s].valueReference for s in v.scalar_names()]
+
+    def _exchanges(self, causality: str) -> list[_Exchange]:
+        from fmpy import fmi2
+
+        ctypes_of = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean}
+        return self._build_exchanges(causality, ctypes_of, fmi2.fmi2ValueReference, "fmi2")
+
+    def _build_exchanges(self, causality: str, ctypes_of: dict, vr_type, prefix: str) -> list[_Exchange]:
+        by: dict[str, tuple[list[int], list[tuple[str, int, int]], list[int]]] = {}
+        for v in self.of(causality):  # type: ignore[arg-type]
+            t = self._TYPE[v.fmi_type]  # type: ignore[index]
+            refs, slices, n = by.setdefault(t, ([], [], [0]))
+            refs += self._refs(v)
+            slices.append((v.name, n[0], n[0] + v.size))
+            n[0] += v.size
+        out = []
+        for t, (refs, slices, n) in by.items():
+            out.append(_Exchange(t, getattr(self._fmu, f"{prefix}Get{t}"), getattr(self._fmu, f"{prefix}Set{t}"),
+                                 ctypes_of[t], vr_type, refs, slices, n[0], prefix == "fmi3"))
+        return out
+
+    def _set(self, t: float) -> None:
+        for ex in self._ins:
+            for name, a, b in ex.slices:
+                x = self.inputs[name]
+                ex.view[a:b] = (x != 0) if ex.boolean else np.rint(x) if ex.integer else x
+            self._call(f"{self._fmi}Set{ex.type}", ex.set_fn,
+                       *ex.args(self._fmu.component), t=t)
+
+    def _get(self, t: float) -> None:
+        for ex in self._outs:
+            self._call(f"{self._fmi}Get{ex.type}", ex.get_fn, *ex.args(self._fmu.component), t=t)
+            for name, a, b in ex.slices:
+                self.outputs[name][:] = ex.view[a:b]
+            if not (ex.integer or ex.boolean) and not np.isfinite(ex.view).all():
+                bad = [name for name, a, b in ex.slices if not np.isfinite(ex.view[a:b]).all()]
+                raise ComponentFailure(self.name, t, f"FMU {self.label}: non-finite output {', '.join(bad)}")
+        if self.text_outputs:
+            self._get_text(t)
+
+    def _get_text(self, t: float) -> None:
+        names = list(self.text_outputs)
+        vals = self._call("get String", self._fmu.getString, [self._by_name[n].valueReference for n in names], t=t)
+        self.text_outputs.update((n, v.decode(errors="replace") if isinstance(v, bytes) else v)
+                                 for n, v in zip(names, vals))
+
+    def _set_value(self, sv, v: Any, t: float) -> None:
+        setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger, "Enumeration": self._fmu.setInteger,
+                  "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[sv.type]
+        self._call(f"set {sv.name}", setter, [sv.valueReference], [v], t=t)
+
+    # --- life cycle --------------------------------------------------------------------------------
+    def _instantiate(self, start_time: float) -> None:
+        from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
         fmu = self._new_slave(FMU2Slave, start_time)
         cb = fmi2CallbackFunctions()
@@ -370,60 +272,60 @@ class FmuComponent(Component):
         self._call("fmi2Instantiate", fmu.instantiate, False, cb, True, t=start_time)
         self._call("fmi2SetupExperiment", fmu.setupExperiment, None, start_time, t=start_time)
         for sv, v in self.parameters:
-            setter = {"Real": fmu.setReal, "Integer": fmu.setInteger, "Boolean": fmu.setBoolean,
-                      "String": fmu.setString}[sv.type]
-            val = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[sv.type](v)
-            self._call(f"set {sv.name}", setter, [sv.valueReference], [val], t=start_time)
+            self._set_value(sv, v, start_time)
         self._call("fmi2EnterInitializationMode", fmu.enterInitializationMode, t=start_time)
-        # fixed arrays for the per-step exchange (no allocation per step)
-        from fmpy.fmi2 import fmi2Real, fmi2ValueReference
 
-        def vrs(vars_):
-            refs = [self._by_name[s].valueReference for v in vars_ for s in v.scalar_names()]
-            return (fmi2ValueReference * len(refs))(*refs), len(refs)
-
-        self._vr_in, self._n_in = vrs(self._in_vars)
-        self._vr_out, self._n_out = vrs(self._out_vars)
-        self._c_in = (fmi2Real * max(1, self._n_in))()
-        self._c_out = (fmi2Real * max(1, self._n_out))()
-        self._np_in = np.ctypeslib.as_array(self._c_in)
-        self._np_out = np.ctypeslib.as_array(self._c_out)
-        self._slices = []
-        k = 0
-        for v in self._out_vars:
-            self._slices.append((self.outputs[v.name], k, k + v.size))
-            k += v.size
+    def setup(self, start_time: float) -> None:
+        """Instantiate, set the parameters, enter initialization mode (once)."""
+        self._instantiate(start_time)
+        for sv, v in self.input_values:  # inputs are set in initialization mode
+            if sv.name in self.text_variables:
+                self._set_value(sv, v, start_time)
+        self._ins = self._exchanges("input")
+        self._outs = self._exchanges("output")
         self._get(start_time)
 
-    def _set(self, t: float) -> None:
-        if self._n_in:
-            k = 0
-            for v in self._in_vars:
-                self._np_in[k:k + v.size] = self.inputs[v.name]
-                k += v.size
-            self._call("fmi2SetReal", self._fmu.fmi2SetReal, self._fmu.component, self._vr_in, self._n_in,
-                       self._c_in, t=t)
-
-    def _get(self, t: float) -> None:
-        if self._n_out:
-            self._call("fmi2GetReal", self._fmu.fmi2GetReal, self._fmu.component, self._vr_out, self._n_out,
-                       self._c_out, t=t)
-            for buf, a, b in self._slices:
-                buf[:] = self._np_out[a:b]
-            if not np.isfinite(self._np_out[:self._n_out]).all():
-                raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
-
-    #: the FMI functions' prefix in failure messages
-    _fmi = "fmi2"
-
     def initialize(self, t0: float) -> None:
+        """Inputs in, outputs out, inside initialization mode (repeatable: no state advances)."""
         self._set(t0)
+        self._get(t0)
+
+    def exit_initialization(self, t0: float) -> None:
         self._call(f"{self._fmi}ExitInitializationMode", self._fmu.exitInitializationMode, t=t0)
         self._stepping = True
         self._get(t0)
 
     def _step_call(self, t: float, h: float) -> None:
-        self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1, t=t)
+        from fmpy.fmi1 import FMICallException
+        from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+        errors = self._errors
+        try:
+            self._call("fmi2DoStep", self._fmu.fmi2DoStep, self._fmu.component, t, h, 1, t=t)
+        except FMICallException:  # fmi2Discard: ended (fmi2Terminated), or a step it cannot take
+            terminated = False
+            if self._errors == errors:  # a Discard that logged an error is a failure, whatever the status says
+                try:
+                    terminated = self._fmu.getBooleanStatus(fmi2Terminated)
+                except Exception:
+                    pass
+            log = "; ".join(self._log)
+            if not terminated:
+                raise ComponentFailure(self.name, t, f"FMU {self.label}: fmi2DoStep returned Discard: "
+                                       f"{log or 'no log message'} (it could not take the step of {h:g} s)") from None
+            try:
+                t_end = float(self._fmu.getRealStatus(fmi2LastSuccessfulTime))
+            except Exception:
+                t_end = t
+            self._read_final(t_end)
+            raise SimulationTerminated(self.name, t_end, log) from None
+
+    def _read_final(self, t: float) -> None:
+        """The outputs where the FMU ended the simulation (as FMPy records them), if it still gives them."""
+        try:
+            self._get(t)
+        except ComponentFailure:
+            pass
 
     def do_step(self, t: float, h: float) -> None:
         self._set(t)
@@ -431,74 +333,85 @@ class FmuComponent(Component):
         self._get(t + h)
 
     def terminate(self) -> None:
-        fmu, self._fmu = self._fmu, None
+        fmu = self._fmu
         if fmu is not None:
             if self._stepping:  # fmi2Terminate is only allowed after initialization (FMI 2.0, 4.2.4)
                 try:
-                    fmu.terminate()
-                except Exception:
+                    self._call(f"{self._fmi}Terminate", fmu.terminate, t=self._t)
+                except ComponentFailure:
                     pass
             try:
-                fmu.freeInstance()
-            except Exception:
+                self._call(f"{self._fmi}FreeInstance", fmu.freeInstance, t=self._t)
+            except ComponentFailure:
                 pass
+            self._fmu = None
+        self._done = True
         if self._gated:
             self._gated = False
             _GATE.release()
 
 
-
-
 class Fmu3Component(FmuComponent):
-    """One FMI 3.0 co-simulation FMU instance (FMPy's ``FMU3Slave``): arrays are one variable each,
-    parameters are set in initialization mode (FMI 3.0 has no setupExperiment), values move as Float64."""
+    """One FMI 3.0 co-simulation FMU instance (FMPy's ``FMU3Slave``): arrays are one variable each;
+    structural parameters are set in configuration mode, the others before initialization mode
+    (FMI 3.0 has no setupExperiment); every Float, Int, Boolean and Enumeration type moves."""
 
     _fmi = "fmi3"
+    _TYPE = {**{t: t for t in ("Float32", "Float64", "Boolean")},
+             **{f"{u}Int{b}": f"{u}Int{b}" for u in ("", "U") for b in (8, 16, 32, 64)},
+             "Enumeration": "Int64"}
 
     def _logger3(self, env, status, category, message):  # FMI 3.0's callback has no instance name
         self._logger(env, None, status, category, message)
 
-    def setup(self, start_time: float) -> None:
+    def _refs(self, v: Variable) -> list[int]:
+        sv = self._by_name.get(v.name)
+        return [sv.valueReference] if sv is not None and sv.dimensions else super()._refs(v)
+
+    def _exchanges(self, causality: str) -> list[_Exchange]:
+        from fmpy import fmi3
+
+        ctypes_of = {t: getattr(fmi3, f"fmi3{t}") for t in set(self._TYPE.values())}
+        return self._build_exchanges(causality, ctypes_of, fmi3.fmi3ValueReference, "fmi3")
+
+    def _get_text(self, t: float) -> None:
+        for name in self.text_outputs:
+            sv = self._by_name[name]
+            get = self._fmu.getString if sv.type == "String" else self._fmu.getBinary
+            self.text_outputs[name] = self._call(f"get {name}", get, [sv.valueReference], t=t)[0]
+
+    def _set_value(self, sv, v: Any, t: float) -> None:
+        setter = getattr(self._fmu, f"set{self._TYPE.get(sv.type, sv.type)}")
+        vals = v if isinstance(v, list) else [v]
+        self._call(f"set {sv.name}", setter, [sv.valueReference], vals, t=t)
+
+    def _instantiate(self, start_time: float) -> None:
         from fmpy.fmi3 import FMU3Slave
 
         fmu = self._new_slave(FMU3Slave, start_time)
         self._call("fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3,
                    t=start_time)
-        for sv, v in self.parameters:  # setFloat64, setInt32, setBoolean, setString, ... by the declared type
-            conv = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[_KIND[sv.type]]
-            vals = [conv(x) for x in (v if isinstance(v, list) else [v])]
-            self._call(f"set {sv.name}", getattr(fmu, f"set{sv.type}"), [sv.valueReference], vals, t=start_time)
+        structural = [(sv, v) for sv, v in self.parameters if sv.causality == "structuralParameter"]
+        if structural:
+            self._call("fmi3EnterConfigurationMode", fmu.enterConfigurationMode, t=start_time)
+            for sv, v in structural:
+                self._set_value(sv, v, start_time)
+            self._call("fmi3ExitConfigurationMode", fmu.exitConfigurationMode, t=start_time)
+        for sv, v in self.parameters:
+            if sv.causality != "structuralParameter":
+                self._set_value(sv, v, start_time)
         self._call("fmi3EnterInitializationMode", fmu.enterInitializationMode, None, start_time, None, t=start_time)
-        self._vr3_in = [self._by_name[v.name].valueReference for v in self._in_vars]
-        self._vr3_out = [self._by_name[v.name].valueReference for v in self._out_vars]
-        self._n_in = sum(v.size for v in self._in_vars)
-        self._n_out = sum(v.size for v in self._out_vars)
-        self._get(start_time)
-
-    def _set(self, t: float) -> None:
-        if self._n_in:
-            values = np.concatenate([self.inputs[v.name] for v in self._in_vars]).tolist()
-            self._call("fmi3SetFloat64", self._fmu.setFloat64, self._vr3_in, values, t=t)
-
-    def _get(self, t: float) -> None:
-        if self._n_out:
-            got: list = []
-            self._call("fmi3GetFloat64", lambda: got.extend(self._fmu.getFloat64(self._vr3_out, self._n_out)), t=t)
-            vals = np.asarray(got)
-            k = 0
-            for v in self._out_vars:
-                self.outputs[v.name][:] = vals[k:k + v.size]
-                k += v.size
-            if not np.isfinite(vals).all():
-                raise ComponentFailure(self.name, t, f"FMU {self.path.name}: non-finite output")
 
     def _step_call(self, t: float, h: float) -> None:
-        self._call("fmi3DoStep", self._fmu.doStep, t, h, True, t=t)
+        _, terminate, _, last = self._call("fmi3DoStep", self._fmu.doStep, t, h, True, t=t)
+        if terminate:
+            self._read_final(float(last))
+            raise SimulationTerminated(self.name, float(last), "; ".join(self._log))
 
 
 def fmu_component(name: str, path: str | Path, parameters: dict[str, Any] | None = None,
-                  sampled: bool = False) -> FmuComponent:
+                  sampled: bool = False, label: str | None = None) -> FmuComponent:
     """The component of an FMU file, FMI 2.0 or 3.0 (read from its model description)."""
-    _, md = open_fmu(path)
-    cls = Fmu3Component if _is_fmi3(md) else FmuComponent
-    return cls(name, path, parameters, sampled)
+    _, md = open_fmu(path, label)
+    cls = Fmu3Component if is_fmi3(md) else FmuComponent
+    return cls(name, path, parameters, sampled, label)

@@ -27,8 +27,8 @@ from typing import Literal, Protocol, Sequence
 import numpy as np
 
 from .component import Batch, Component
-from .errors import ComponentFailure, RunConfigError, WiringError
-from .system import MASTERS, Master, System, validate
+from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
+from .system import MASTERS, Master, System, Transform, validate
 from .variables import vector_index
 
 
@@ -39,6 +39,8 @@ class RunResult:
     t_end: float  # time reached [s]
     wall_time: float  # [s], setup included
     failure: ComponentFailure | None = None
+    #: the component that ended the run before t_stop by asking to (status stays "ok")
+    terminated_by: str | None = None
 
     @property
     def real_time_factor(self) -> float:
@@ -196,29 +198,32 @@ class Orchestrator:
         a, _ = at[(comp, base)]
         return range(a + idx, a + idx + 1)
 
-    def _plan(self, members: list[Component]) -> list[tuple[int, np.ndarray, np.ndarray]]:
-        """``(L, dst, src)``: indices into the flat buffers of every scalar connected into ``members``,
-        by the period ``L`` (in macro steps) at which the connection transfers.
+    def _plan(self, members: list[Component]) -> list[tuple[int, np.ndarray, np.ndarray, Transform | None]]:
+        """``(L, dst, src, transform)``: indices into the flat buffers of every scalar connected into
+        ``members``, by the period ``L`` (in macro steps) at which the connection transfers and the
+        transformation it applies (None: a copy).
 
         A connection transfers when both its ends are at a common point of their grids, every
         ``lcm(m_src, m_dst)`` macro steps (as OSP libcosim's fixed-step algorithm does): a slower
         component's inputs are sampled at its own steps, and its outputs, which hold the values at
         the end of its step, reach the others only once time has caught up with them. With one rate
-        everywhere this is one plan with ``L = 1``."""
+        everywhere and no transformation this is one plan entry with ``L = 1``."""
         names = {m.name for m in members}
-        by: dict[int, tuple[list[int], list[int]]] = {}
+        by: dict[tuple[int, Transform | None], tuple[list[int], list[int]]] = {}
         for con in self.system.connections:
             if con.dst in names:
                 L = math.lcm(self._m[con.src], self._m[con.dst])
-                dst, src = by.setdefault(L, ([], []))
+                dst, src = by.setdefault((L, con.transform), ([], []))
                 dst.extend(self._range(self._in_at, con.dst, con.dst_var))
                 src.extend(self._range(self._out_at, con.src, con.src_var))
-        return [(L, np.array(d, dtype=np.intp), np.array(s, dtype=np.intp)) for L, (d, s) in sorted(by.items())]
+        plain = sorted((k for k in by if k[1] is None), key=lambda k: k[0])
+        return [(L, np.array(by[(L, tr)][0], dtype=np.intp), np.array(by[(L, tr)][1], dtype=np.intp), tr)
+                for L, tr in plain + [k for k in by if k[1] is not None]]
 
-    def _transfer(self, plan: list[tuple[int, np.ndarray, np.ndarray]], k: int) -> None:
-        for L, dst, src in plan:
+    def _transfer(self, plan: list[tuple[int, np.ndarray, np.ndarray, Transform | None]], k: int) -> None:
+        for L, dst, src, tr in plan:
             if k % L == 0 and dst.size:
-                self.inbuf[dst] = self.outbuf[src]
+                self.inbuf[dst] = self.outbuf[src] if tr is None else tr(self.outbuf[src])
 
     def _pull(self, group: Batch, k: int = 0) -> None:
         self._transfer(self._plans[id(group)], k)
@@ -230,7 +235,13 @@ class Orchestrator:
         """FMI initialization mode: pull inputs and ``initialize`` in data-flow order, repeated until no
         output changes (at most one pass per component, as OSP libcosim iterates), so that e.g. a
         follower's first command sees its predecessor's acceleration under the predecessor's first
-        command rather than free fall."""
+        command rather than free fall. Every component is inside initialization mode for the whole
+        exchange and leaves it once, after it settled (FMI 2.0 section 4.2.4, FMI 3.0 section 4.2.2)."""
+        self._settle(t0)
+        for c in self.order:
+            c.exit_initialization(t0)
+
+    def _settle(self, t0: float) -> None:
         before = self._outputs()
         singles = {c.name: _Single(c) for c in self.order}
         for g in singles.values():
@@ -255,6 +266,7 @@ class Orchestrator:
         k, t, current, group = 0, t0, None, None
         status: str = "ok"
         failure = None
+        terminated_by = None
         stop = _StopRequest()
         try:
             stop.install()
@@ -291,6 +303,8 @@ class Orchestrator:
                     group.step(t, m * h)
                 group = None
             k, t = N, t0 + N * h
+        except SimulationTerminated as exc:  # a component asked to end here: a success
+            terminated_by, t = exc.component, exc.t
         except KeyboardInterrupt:
             status = "interrupted"
         except Exception as exc:  # any component error ends the run cleanly
@@ -302,7 +316,8 @@ class Orchestrator:
                 name, t, f"{type(exc).__name__}: {exc}", k)
         finally:
             try:
-                result = RunResult(status, k, t, time.perf_counter() - wall0, failure)  # type: ignore[arg-type]
+                result = RunResult(status, k, t, time.perf_counter() - wall0, failure,  # type: ignore[arg-type]
+                                   terminated_by)
                 with _signals_held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:

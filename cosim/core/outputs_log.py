@@ -1,33 +1,112 @@
-"""A generic MCAP log of any system: one JSON topic ``/{component}`` per component with all its
-outputs (what a run of a foreign SSP gets, where no platoon topics exist)."""
+"""Every component's outputs in a log: one JSON topic ``/components/{name}`` per component, with a
+JSON schema listing exactly its outputs (numbers, integers, booleans, strings; vectors as arrays).
+
+:class:`ComponentChannels` writes them into any MCAP writer (the platoon log has them beside its
+own topics); :class:`OutputsLogger` is the whole log of a system that has no platoon topics (a
+foreign SSP, one FMU run alone). Both log every ``every``-th point and the point where the run ended.
+"""
 
 from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Callable
 
+import orjson
 from mcap.writer import CompressionType, Writer
 
+from .component import Component
 from .orchestrator import RunResult
 from .outputs import AtomicFile
 from .system import System
 
+TOPIC = "/components/{name}"
+_JSON = {"real": "number", "integer": "integer", "boolean": "boolean"}
 
-def _vec(n: int) -> dict:
-    return {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
+
+def _kind(v) -> str:
+    """How an output is written: an FMU's declared Integer/Boolean as JSON integers/booleans; a
+    native variable (a float, 0/1 for flags) as a number, so that a native run and the same run of
+    our FMUs (whose flags are FMI Reals) log the same bytes."""
+    return v.kind if v.fmi_type is not None else "real"
 
 
-def _object(props: dict) -> dict:
-    return {"type": "object", "properties": props, "required": list(props)}
+def _outputs(c: Component) -> list:
+    """The outputs in name order: a component's log does not depend on the order its FMU declares them in."""
+    return sorted(c.of("output"), key=lambda v: v.name)
+
+
+def component_schema(c: Component) -> dict:
+    """The JSON schema of one component's message: ``t`` and every output by name."""
+    props: dict = {"t": {"type": "number"}}
+    for v in _outputs(c):
+        item = {"type": _JSON[_kind(v)]}
+        props[v.name] = item if v.size == 1 else {"type": "array", "items": item, "minItems": v.size,
+                                                  "maxItems": v.size}
+    for name in sorted(getattr(c, "text_outputs", {})):  # String as text, Binary as hex digits
+        props[name] = {"type": ["string", "null"]}
+    return {"type": "object", "title": c.name, "properties": props, "required": list(props)}
+
+
+def _converters(c: Component) -> list[tuple[str, Callable]]:
+    out = []
+    for v in _outputs(c):
+        kind = _kind(v)
+        if kind == "real":
+            conv = (lambda a: float(a[0])) if v.size == 1 else (lambda a: a.tolist())
+        elif kind == "integer":
+            conv = (lambda a: int(a[0])) if v.size == 1 else (lambda a: [int(x) for x in a])
+        else:
+            conv = (lambda a: bool(a[0] != 0)) if v.size == 1 else (lambda a: [bool(x != 0) for x in a])
+        out.append((v.name, conv))
+    return out
+
+
+def _text(x):
+    return x.hex() if isinstance(x, (bytes, bytearray)) else x
+
+
+class ComponentChannels:
+    """The ``/components/{name}`` topics of a system, written through ``channel(topic, schema_name,
+    schema) -> id`` and ``put(id, t, data)`` (a log's own registration, so a live view gets them too)."""
+
+    def __init__(self, system: System, channel: Callable[[str, str, dict], int], put: Callable[[int, float, bytes], None]):
+        self._put = put
+        self._rows = []
+        self._text: dict[int, list[str]] = {}
+        for name, c in system.components.items():
+            ch = channel(TOPIC.format(name=name), f"cosim.components.{name}", component_schema(c))
+            self._rows.append((ch, c, _converters(c)))
+            self._text[ch] = sorted(getattr(c, "text_outputs", {}))
+
+    def write(self, t: float) -> None:
+        for ch, c, convs in self._rows:
+            msg: dict = {"t": t}
+            for name, conv in convs:
+                msg[name] = conv(c.outputs[name])
+            for name in self._text[ch]:
+                msg[name] = _text(c.text_outputs[name])
+            self._put(ch, t, orjson.dumps(msg))
+
+
+def run_metadata(result: RunResult) -> dict[str, str]:
+    """What every log says of how its run ended: status, time reached, the failure or who terminated it."""
+    out = {"status": result.status, "t_end": repr(result.t_end), "steps": str(result.steps),
+           "wall_time_s": repr(result.wall_time)}
+    if result.failure is not None:
+        out["failure"] = str(result.failure)
+    if result.terminated_by is not None:
+        out["terminated_by"] = result.terminated_by
+    return out
 
 
 class OutputsLogger:
-    """Generic log of any system: one JSON topic ``/{component}`` per component with all its outputs."""
+    """Generic log of any system: ``/components/{name}`` for every component, every ``every``-th point
+    and at the end; the FMUs' warnings on ``/events`` as JSON; the run's end in the metadata."""
 
-    every = 1
-
-    def __init__(self, path: str | Path, every: int = 10):
+    def __init__(self, path: str | Path, every: int = 1, metadata: dict[str, dict[str, str]] | None = None):
         self.path, self.every = Path(path), every
+        self.metadata = metadata or {}
         self._writer = None
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
@@ -35,30 +114,49 @@ class OutputsLogger:
         self._file = self._atomic.open()
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-platoon-cosim")
-        self._ch = {}
-        for name, c in system.components.items():
-            props = {"t": {"type": "number"}}
-            for v in c.of("output"):
-                props[v.name] = _vec(v.size) if v.size > 1 else {"type": "number"}
-            sid = self._writer.register_schema(f"cosim.{name}", "jsonschema", json.dumps(_object(props)).encode())
-            self._ch[name] = (self._writer.register_channel(f"/{name}", "json", sid), c)
+        self._system = system
+        self._channels = ComponentChannels(system, self._channel, self._put)
+        self._t_last: float | None = None
+
+    def _channel(self, topic: str, schema_name: str, schema: dict) -> int:
+        sid = self._writer.register_schema(schema_name, "jsonschema", json.dumps(schema).encode())
+        return self._writer.register_channel(topic, "json", sid)
+
+    def _put(self, ch: int, t: float, data: bytes) -> None:
+        ns = int(round(t * 1e9))
+        self._writer.add_message(ch, log_time=ns, data=data, publish_time=ns)
 
     def observe(self, k: int, t: float, system: System) -> None:
-        ns = int(round(t * 1e9))
-        for ch, c in self._ch.values():
-            msg = {"t": t}
-            for name, arr in c.outputs.items():
-                msg[name] = arr.tolist() if arr.size > 1 else float(arr[0])
-            self._writer.add_message(ch, log_time=ns, data=json.dumps(msg).encode(), publish_time=ns)
+        self._channels.write(t)
+        self._t_last = t
 
     def finish(self, result: RunResult) -> None:
-        if self._writer is not None:
-            try:
-                self._writer.add_metadata("run", {"status": result.status, "t_end": repr(result.t_end)})
-                self._writer.finish()
+        if self._writer is None:
+            return
+        try:
+            if result.status == "ok" and (self._t_last is None or result.t_end > self._t_last):
+                self._channels.write(result.t_end)  # the point where the run ended (t_stop or a terminate)
+            events = fmu_events(self._system)
+            if events:
+                ch = self._channel("/events", "cosim.Event", {"type": "object", "properties": {
+                    "t": {"type": "number"}, "level": {"type": "string"}, "component": {"type": "string"},
+                    "message": {"type": "string"}}})
+                for t, level, comp, message in events:
+                    self._put(ch, t, orjson.dumps({"t": t, "level": level, "component": comp, "message": message}))
+            for name, values in self.metadata.items():
+                self._writer.add_metadata(name, values)
+            self._writer.add_metadata("run", run_metadata(result))
+            self._writer.finish()
+            self._file.close()
+            self._atomic.commit()
+        finally:
+            if not self._file.closed:
                 self._file.close()
-                self._atomic.commit()
-            finally:
-                if not self._file.closed:
-                    self._file.close()
-                self._writer = None
+            self._writer = None
+
+
+def fmu_events(system: System) -> list[tuple[float, str, str, str]]:
+    """``(t, level, component, message)`` of what the FMUs logged as warnings, by time."""
+    out = [(t, "WARNING", name, msg) for name, c in system.components.items()
+           for t, msg in getattr(c, "warnings", [])]
+    return sorted(out, key=lambda e: e[0])

@@ -10,7 +10,9 @@ A :class:`System` holds live components (native or FMU) and the same connections
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Callable, Literal, Mapping
+from typing import Any, Callable, Literal, Mapping
+
+import numpy as np
 
 
 from .component import Component
@@ -22,13 +24,56 @@ MASTERS: tuple[str, ...] = ("gauss-seidel", "jacobi")
 
 
 @dataclass(frozen=True)
+class Transform:
+    """What a connection does to the values it carries (SSP 1.0 transformations, unit conversions):
+    ``y = factor x + offset``, or, with ``mapping``, a table of values (SSP's Boolean and Integer
+    mapping transformations; a value the table lacks passes unchanged)."""
+
+    factor: float = 1.0
+    offset: float = 0.0
+    mapping: tuple[tuple[float, float], ...] = ()
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        if self.mapping:
+            out = np.array(x, dtype=float, copy=True)
+            for a, b in self.mapping:
+                out[x == a] = b
+            return out
+        return x * self.factor + self.offset
+
+    def scalar(self, v: Any) -> Any:
+        """One parameter value through the transformation (numbers only; others pass)."""
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            return v
+        return float(self(np.array([float(v)]))[0])
+
+    @staticmethod
+    def compose(first: "Transform | None", then: "Transform | None") -> "Transform | None":
+        """``then(first(x))``; None is the identity."""
+        if first is None or then is None:
+            return first if then is None else then
+        if first.mapping and not then.mapping:
+            return Transform(mapping=tuple((a, then.factor * b + then.offset) for a, b in first.mapping)) \
+                if (then.factor, then.offset) == (1.0, 0.0) else _unsupported()
+        if first.mapping or then.mapping:
+            return _unsupported()
+        return Transform(first.factor * then.factor, first.offset * then.factor + then.offset)
+
+
+def _unsupported():
+    raise WiringError("a value mapping combined with another transformation on one path is not supported")
+
+
+@dataclass(frozen=True)
 class Connection:
-    """``src.output -> dst.input``, whole vectors (``eta``) or single scalars (``eta[3]``)."""
+    """``src.output -> dst.input``, whole vectors (``eta``) or single scalars (``eta[3]``), through an
+    optional :class:`Transform`."""
 
     src: str
     src_var: str
     dst: str
     dst_var: str
+    transform: Transform | None = None
 
     def __str__(self) -> str:
         return f"{self.src}.{self.src_var} -> {self.dst}.{self.dst_var}"
@@ -124,6 +169,10 @@ def _resolve(system: System, comp: str, var: str, causality: Causality) -> tuple
         return f"no component named {comp!r} (components: {', '.join(system.components)})"
     base, idx = vector_index(var)
     v = c.variables.get(var) or c.variables.get(base)
+    if v is None and var in getattr(c, "text_variables", {}):
+        return (f"{comp}.{var} is {c.text_variables[var]}: connections carry numbers only (Real, Integer, "
+                "Boolean, Enumeration and FMI 3.0's Float and Int types); String and Binary variables are "
+                "parameters and logged outputs")
     if v is None or (v.name != var and idx is None):
         names = ", ".join(f"{x.name}" for x in c.of(causality))
         return f"component {comp!r} has no variable {var!r} ({causality}s: {names})"
@@ -157,6 +206,12 @@ def validate(system: System) -> list[str]:
         du = [dv.unit_of(j) for j in ([di] if di is not None else range(dv.size))]
         if len(su) == len(du) and any(a and b and a != b for a, b in zip(su, du)):
             problems.append(f"connection {con}: unit {su} -> {du}")
+        # a native variable is a float and takes any number; two FMU variables must hold one kind of value
+        # (unless a transformation converts it)
+        if sv.fmi_type is not None and dv.fmi_type is not None and sv.kind != dv.kind and con.transform is None:
+            problems.append(f"connection {con}: {con.src}.{con.src_var} is {sv.fmi_type} ({sv.kind}), "
+                            f"{con.dst}.{con.dst_var} is {dv.fmi_type} ({dv.kind}); connect like types "
+                            "or convert with a transformation")
         key = (con.dst, dv.name, di)
         whole = (key[0], key[1], None)
         clash = driven.get(key) or (driven.get(whole) if di is not None else None)

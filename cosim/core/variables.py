@@ -18,7 +18,7 @@ import numpy as np
 from .errors import ParameterError
 
 Causality = Literal["input", "output", "parameter"]
-Kind = Literal["real", "integer", "boolean", "string"]
+Kind = Literal["real", "integer", "boolean", "string", "binary"]
 Unit = str | tuple[str, ...]  # one unit for every entry, or one per entry
 Value = float | int | bool | str | tuple[float, ...]
 
@@ -62,9 +62,30 @@ class Variable(_Scalars):
     description: str = ""
     start: tuple[float, ...] | float = 0.0
     boolean: bool = False  # 0/1 valued (link_up, breach); carried as float natively
+    #: the FMI type of an FMU's variable (``Real``, ``Int32``, ``Enumeration``, ...); None: a native
+    #: variable (real, or boolean where ``boolean``). Every such value travels as a float64 in the
+    #: exchange buffers: exact for every integer type up to 2**53 and for booleans (0/1).
+    fmi_type: str | None = None
 
     def start_array(self) -> np.ndarray:
         return np.broadcast_to(np.asarray(self.start, dtype=float), (self.size,)).copy()
+
+    @property
+    def kind(self) -> Kind:
+        """``real``, ``integer`` or ``boolean``: what a connection must agree on at both ends."""
+        if self.fmi_type is None:
+            return "boolean" if self.boolean else "real"
+        return FMI_KIND[self.fmi_type]  # type: ignore[return-value]
+
+
+#: Every FMI 2.0 and 3.0 variable type -> the kind of value it holds. String and Binary are not
+#: exchanged through connections (the exchange buffers hold numbers); they are parameters and logged outputs.
+FMI_KIND: dict[str, str] = {
+    "Real": "real", "Float64": "real", "Float32": "real",
+    "Integer": "integer", "Enumeration": "integer",
+    **{f"{u}Int{b}": "integer" for u in ("", "U") for b in (8, 16, 32, 64)},
+    "Boolean": "boolean", "String": "string", "Binary": "binary",
+}
 
 
 def _kind_of(default: Any) -> Kind:

@@ -33,6 +33,7 @@ from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
 from foxglove_schemas_protobuf.Log_pb2 import Log
+from foxglove_schemas_protobuf.ModelPrimitive_pb2 import ModelPrimitive
 from foxglove_schemas_protobuf.Point3_pb2 import Point3
 from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
@@ -48,6 +49,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 from ..core.live import LiveServer
 from ..core.orchestrator import RunResult
 from ..core.outputs import AtomicFile
+from ..core.outputs_log import ComponentChannels, run_metadata
 from ..core.system import System
 from ..vehicle.urdf import Airframe
 from .views import PlatoonViews
@@ -122,7 +124,7 @@ def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: floa
             d = 2 * v.size[0]
             e.cylinders.append(CylinderPrimitive(pose=pose, size=Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1,
                                                  top_scale=1, color=_color(v.rgba)))
-        else:
+        elif v.shape == "sphere":
             d = 2 * v.size[0]
             e.spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d), color=_color(v.rgba)))
     # safety sphere: two UAVs collide when their spheres of diameter kappa_a touch
@@ -130,6 +132,19 @@ def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: floa
                                                                           z=safety_distance),
                                      color=Color(r=1, g=0.2, b=0.2, a=0.3)))
     return e
+
+
+def mesh_entity(i: int, airframe: Airframe, t0: float) -> SceneEntity | None:
+    """The mesh visuals of UAV ``i`` (``foxglove.ModelPrimitive`` with the file's bytes and media type),
+    frame-locked to ``uav{i}``; None when it has none. Written once, on ``/airframes``: a mesh can be
+    large (the Crazyflie's is 0.5 MB), and ``/scene`` repeats every airframe in every message."""
+    models = [ModelPrimitive(pose=_pose(v.pose.xyz, v.pose.R), scale=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
+                             color=_color(v.rgba), override_color=False, media_type=v.media_type,
+                             data=v.mesh.read_bytes())
+              for v in airframe.visuals if v.shape == "mesh" and v.mesh is not None]
+    if not models:
+        return None
+    return SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}/mesh", frame_locked=True, models=models)
 
 
 #: ROS 2 ``std_msgs/msg/String`` (schema encoding ``ros2msg``), what Foxglove's URDF layer subscribes to
@@ -252,6 +267,13 @@ class McapLogger:
                                                       rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
         for ch, a in zip(self._ch_urdf, self.airframes):  # once: latched for live clients that join later
             self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")), latch=True)
+        meshes = [m for i, a in enumerate(self.airframes, start=1) if (m := mesh_entity(i, a, t0)) is not None]
+        if meshes:  # once, latched: the airframes' meshes (they move with /tf)
+            self._put(self._proto_channel("/airframes", SceneUpdate), t0,
+                      SceneUpdate(entities=meshes).SerializeToString(), latch=True)
+        # every component's outputs, ours or an FMU's, under /components/{name}
+        self._components = ComponentChannels(system, lambda topic, name, schema: self._json_channel(topic, name, schema),
+                                             self._put)
         self._t_last = t0
         if self.live is not None:
             self.live.time(int(round(t0 * 1e9)))
@@ -297,6 +319,7 @@ class McapLogger:
             self.live.time(int(round(t * 1e9)))
         self._flush_events()
         self._write_tf_and_state(t)
+        self._components.write(t)
         self._t_last = t
         for i, c in enumerate(self._ctrls, start=1):
             self._json(self._ch[(i, "control")], t, _message(t, c, self._fields[(i, "control")]))
@@ -328,6 +351,7 @@ class McapLogger:
             final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
             if result.status == "ok" and result.t_end > self._t_last and final:
                 self._write_tf_and_state(result.t_end)  # the state at t_stop (or where the run ended)
+                self._components.write(result.t_end)
             self._flush_events()
             w = self._writer
             w.add_metadata("scenario", {"toml": self.scenario_toml})
@@ -339,7 +363,7 @@ class McapLogger:
             except Exception as exc:  # metrics of a run that failed before its first point
                 w.add_metadata("metrics", {"error": str(exc)})
             w.add_metadata("versions", dict(self.metadata))
-            w.add_metadata("run", {**self.run_info, "wall_time_s": repr(result.wall_time), "status": result.status})
+            w.add_metadata("run", {**self.run_info, **run_metadata(result)})
             for name, data in self.attachments.items():
                 w.add_attachment(create_time=0, log_time=0, name=name, data=data, media_type=(
                     "application/xml" if name.endswith(".urdf") else "application/toml"))

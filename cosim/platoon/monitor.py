@@ -18,6 +18,7 @@ from numba import njit
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
+from ..core.outputs_log import fmu_events
 from ..core.orchestrator import RunResult
 from ..core.system import System
 from ..core.variables import stacked
@@ -149,6 +150,11 @@ class Monitor:
 
     def finish(self, result: RunResult) -> None:
         self.result = result
+        for t, level, comp, msg in fmu_events(self.platoon.system):  # what the FMUs logged as warnings
+            self.events.append(Event(t, level, "fmu_log", f"{comp}: {msg}"))
+        if result.terminated_by is not None:
+            self.events.append(Event(result.t_end, "INFO", "terminated", f"terminated by {result.terminated_by} "
+                                     f"at t = {result.t_end:.6g} s"))
         if result.failure is not None:
             f = result.failure
             self.events.append(Event(f.t, "ERROR", "component_failure", str(f)))
@@ -209,6 +215,7 @@ class Monitor:
             "steps": r.steps,
             "t_end": r.t_end,
             "failure": str(r.failure) if r.failure else None,
+            "terminated_by": r.terminated_by,
             "wall_time_s": r.wall_time,
             "real_time_factor": r.real_time_factor,
             "platoon": platoon,

@@ -5,8 +5,11 @@
  *   instance name, whether initialization is over; fmu_base_init and fmu_log use it;
  * - the lifecycle calls that touch only FmuBase (free, setup experiment, enter initialization,
  *   terminate, reset, last successful time);
- * - the FMI 2.0 co-simulation functions none of them supports: Integer, Boolean and String
- *   variables (a call with n > 0 is an error), FMU state, derivatives, asynchronous steps.
+ * - the FMI 2.0 co-simulation functions they do not support: Integer, Boolean and String
+ *   variables (a call with n > 0 is an error; COSIM_FMU_TYPED: the FMU defines them), FMU state,
+ *   derivatives, asynchronous steps, the status queries (COSIM_FMU_STATUS: it answers
+ *   fmi2GetBooleanStatus itself). COSIM_FMU_LIFECYCLE: it defines fmi2EnterInitializationMode
+ *   fmi2Terminate, fmi2FreeInstance and fmi2SetupExperiment (to check the call sequence).
  *
  * Each FMU defines fmi2Instantiate, fmi2ExitInitializationMode, fmi2GetReal, fmi2SetReal and
  * fmi2DoStep. */
@@ -39,6 +42,7 @@ static void fmu_log(FmuBase *b, fmi2Status s, const char *msg) {
     if (b->cb.logger) b->cb.logger(b->cb.componentEnvironment, b->name, s, "logStatusError", safe);
 }
 
+#ifndef COSIM_FMU_LIFECYCLE /* an FMU that checks the call sequence defines these itself */
 void fmi2FreeInstance(fmi2Component c) { free(c); }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol, fmi2Real start,
@@ -50,6 +54,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDef, fmi2Real tol
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
 fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+#endif
 fmi2Status fmi2Reset(fmi2Component c) { ((FmuBase *)c)->initialized = 0; return fmi2OK; }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
@@ -65,6 +70,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
     return fmi2OK;
 }
 
+#ifndef COSIM_FMU_TYPED /* an FMU that has Integer, Boolean and String variables defines these itself */
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
@@ -83,6 +89,8 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]) {
     (void)c; (void)vr; (void)v; return n ? fmi2Error : fmi2OK;
 }
+
+#endif
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c; (void)s; return fmi2Error; }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c; (void)s; return fmi2Error; }
@@ -118,9 +126,11 @@ fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v)
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
     (void)c; (void)k; (void)v; return fmi2Discard;
 }
+#ifndef COSIM_FMU_STATUS /* an FMU that can terminate answers fmi2Terminated itself */
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
     (void)c; (void)k; (void)v; return fmi2Discard;
 }
+#endif
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     (void)c; (void)k; (void)v; return fmi2Discard;
 }
