@@ -19,7 +19,7 @@ import pytest
 from fmpy import read_model_description
 
 from cosim.core.fmu import FmuComponent
-from cosim.core.ssp import read_ssp
+from cosim.core.ssp_read import read_ssp
 from cosim.core.system import ComponentSpec
 from cosim.core.variables import choices_in
 from cosim.platoon.build import build_platoon, describe
@@ -73,7 +73,7 @@ def test_fmu_parameters_are_the_declaration(fmus, spec):
 
 def _grouped(comp: FmuComponent) -> dict:
     """An FMU component's scalar parameter values regrouped by declared name."""
-    from cosim.core.ssp import _group_parameters
+    from cosim.core.ssp_read import _group_parameters
 
     def value(sv, v):  # a choice is set as its index (Param.fmi_kind): compare the choice itself
         choices = choices_in(sv.description) if sv.type == "Integer" else None

@@ -197,9 +197,9 @@ def test_run_ssp_reports_its_backend_and_takes_t_stop(paper, tmp_path):
     assert m["backend"] == "ssp" and m["steps"] == 50 and m["t_end"] == pytest.approx(0.05)
 
 
-@pytest.mark.parametrize("item, message", [("controller.T=4", "takes only run.t_stop"),
+@pytest.mark.parametrize("item, message", [("controller.T=4", "takes run.t_start, run.t_stop, run.h"),
                                            ("run.t_stop=-1", "positive number"),
-                                           ("run.t_stop", "takes only run.t_stop")])
+                                           ("run.t_stop", "expected KEY=VALUE")])
 def test_run_ssp_refuses_other_overrides(paper, tmp_path, item, message):
     _, ssp, _ = paper
     res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(ssp), "--set", item,

@@ -12,7 +12,7 @@ import pytest
 from cosim.core.errors import RunConfigError
 from cosim.core.engines import run_in_subprocess
 from cosim.core.orchestrator import Orchestrator
-from cosim.core.ssp import read_ssp
+from cosim.core.ssp_read import read_ssp
 from cosim.core.system import instantiate
 from cosim.platoon.build import build_platoon, describe
 from cosim.platoon.cli import main

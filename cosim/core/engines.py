@@ -242,7 +242,7 @@ def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = No
     """Our orchestrator on the package's FMUs, every component an FMU (what ``cosim run X.ssp`` steps)."""
     from .fmu import fmu_component
     from .orchestrator import Orchestrator
-    from .ssp import read_ssp
+    from .ssp_read import read_ssp
     from .system import instantiate
 
     t0 = time.perf_counter()

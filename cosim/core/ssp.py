@@ -5,34 +5,33 @@
 (components, connectors, connections, inline parameter values, a default experiment with the
 macro step as OSP's ``FixedStepAlgorithm`` annotation) and the FMUs under ``resources/``, zipped.
 Each component's kind, structure and sampling, and the master, travel in our own annotations,
-so :func:`read_ssp` gives back the same description (vectors regrouped from their scalars).
-Other engines ignore those annotations.
+so :func:`cosim.core.ssp_read.read_ssp` gives back the same description (vectors regrouped from
+their scalars). Other engines ignore those annotations.
 """
 
 from __future__ import annotations
 
-import math
-import shutil
 import xml.etree.ElementTree as ET
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from .errors import FMUError, SSPError
-from .fmu import expand_parameters, fmu_variables, open_fmu, safe_extract
+from .errors import SSPError
+from .fmu import expand_parameters, fmu_variables, open_fmu
 from .outputs import AtomicFile
-from .system import MASTERS, ComponentSpec, Connection, SystemDescription, group_connections
-from .variables import choices_in, scalar_names, vector_index
+from .system import ComponentSpec, SystemDescription
+from .variables import scalar_names, vector_index
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
     "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
-    "osp": "https://opensimulationplatform.com/SSP/1.0",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",  # OSP's schema (libcosim, Ecos)
     "cosim": "https://github.com/uav-platoon-cosim/ssp",
 }
 ANNOTATION = "org.uav-platoon-cosim"
+#: OSP annotation namespaces read: OSP's own, and the one our export wrote before it used OSP's
+OSP_URIS = (NS["osp"], "https://opensimulationplatform.com/SSP/1.0")
 #: The name of every component's inline parameter set. SSP 1.0 requires a name; libcosim applies each
 #: component's first set by default, Ecos applies the sets of the one name given to ``init`` (none
 #: without it) and FMPy's ``simulate_ssp`` applies only the set passed to it. One common name makes
@@ -150,155 +149,3 @@ def _sizes(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path]) -> 
         for v in fmu_variables(md)[0]:
             sizes[(spec.name, v.name)] = v.size
     return sizes
-
-
-# --- reading ---------------------------------------------------------------------------------------
-@dataclass
-class SspPackage:
-    """A read SSP: its description, the extracted FMU of each component, and its other resources."""
-
-    description: SystemDescription
-    fmus: dict[str, Path]  # component name -> FMU file inside the extracted folder
-    folder: Path
-    resources: dict[str, bytes]  # resources/ files that are not FMUs (e.g. scenario.toml)
-
-    def cleanup(self) -> None:
-        shutil.rmtree(self.folder, ignore_errors=True)
-
-
-def _value(path: Path, comp: str, p: ET.Element) -> Any:
-    for tag, conv in (("Real", float), ("Integer", int), ("Boolean", lambda s: s.lower() == "true"), ("String", str)):
-        el = p.find(f"ssv:{tag}", NS)
-        if el is not None:
-            try:
-                return conv(el.get("value"))
-            except (TypeError, ValueError):
-                raise SSPError(f"{path}: component {comp!r}: parameter {p.get('name')!r}: value "
-                               f"{el.get('value')!r} is not a valid {tag}") from None
-    raise SSPError(f"{path}: component {comp!r}: parameter {p.get('name')!r}: no ssv:Real/Integer/Boolean/String value")
-
-
-def _group_parameters(scalars: dict[str, Any]) -> dict[str, Any]:
-    """``{"eta0[1]": a, .., "eta0[6]": f} -> {"eta0": (a, .., f)}``; scalars stay."""
-    out: dict[str, Any] = {}
-    vec: dict[str, dict[int, Any]] = {}
-    for name, v in scalars.items():
-        base, idx = vector_index(name)
-        if idx is None:
-            out[name] = v
-        else:
-            vec.setdefault(base, {})[idx] = v
-    for base, entries in vec.items():
-        n = max(entries) + 1
-        if sorted(entries) == list(range(n)):
-            out[base] = tuple(float(entries[j]) for j in range(n))
-        else:
-            out.update({f"{base}[{j + 1}]": v for j, v in entries.items()})
-    return out
-
-
-def _float_attr(path: Path, el: ET.Element, name: str, default: float | None = None) -> float | None:
-    text = el.get(name)
-    if text is None:
-        return default
-    try:
-        return float(text)
-    except ValueError:
-        raise SSPError(f"{path}: {el.tag.split('}')[-1]} {name}={text!r} is not a number") from None
-
-
-def read_ssp(path: Path | str) -> SspPackage:
-    """Read an ``.ssp`` into a :class:`SystemDescription`; its FMUs stay extracted until ``cleanup``."""
-    path = Path(path)
-    try:
-        folder = safe_extract(path, kind="SSP package", required="SystemStructure.ssd")
-    except FMUError as exc:
-        raise SSPError(str(exc)) from None
-    try:
-        return _read(path, folder)
-    except BaseException:
-        shutil.rmtree(folder, ignore_errors=True)
-        raise
-
-
-def _read(path: Path, folder: Path) -> SspPackage:
-    try:
-        root = ET.parse(folder / "SystemStructure.ssd").getroot()
-    except ET.ParseError as exc:
-        raise SSPError(f"{path}: SystemStructure.ssd is not XML: {exc}") from None
-    sys_el = root.find("ssd:System", NS)
-    if sys_el is None:
-        raise SSPError(f"{path}: SystemStructure.ssd has no ssd:System")
-    specs, fmus, sizes = [], {}, {}
-    for el in sys_el.findall("ssd:Elements/ssd:Component", NS):
-        name, source = el.get("name"), el.get("source")
-        if not name or not source:
-            raise SSPError(f"{path}: an ssd:Component needs both name and source attributes")
-        fmu = (folder / source).resolve()
-        if not fmu.is_relative_to(folder.resolve()):
-            raise SSPError(f"{path}: component {name!r}: source {source!r} points outside the package")
-        scalars = {p.get("name"): _value(path, name, p) for p in el.findall(
-            "ssd:ParameterBindings/ssd:ParameterBinding/ssd:ParameterValues/ssv:ParameterSet/ssv:Parameters/"
-            "ssv:Parameter", NS)}
-        flag = el.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Component", NS)
-        kind, sampled, structure = "fmu", False, {}
-        if flag is not None:
-            kind = flag.get("kind", "fmu")
-            sampled = flag.get("sampled") == "true"
-            for k, v in flag.attrib.items():
-                if k not in ("kind", "sampled"):
-                    if not v.isdigit():
-                        raise SSPError(f"{path}: component {name!r}: structure {k}={v!r} is not an integer")
-                    structure[k] = int(v)
-        try:
-            _, md = open_fmu(fmu)
-        except FMUError as exc:
-            raise SSPError(f"{path}: component {name!r}: {exc}") from None
-        for v in fmu_variables(md)[0]:
-            sizes[(name, v.name)] = v.size
-        for sv in md.modelVariables:  # a choice travels as its index: back to its name
-            choices = choices_in(sv.description) if sv.type == "Integer" else None
-            value = scalars.get(sv.name)
-            if choices is not None and isinstance(value, int) and 0 <= value < len(choices):
-                scalars[sv.name] = choices[value]
-        fmus[name] = fmu
-        hint = el.find("ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:StepSizeHint", NS)
-        period = _float_attr(path, hint, "value") if hint is not None else None
-        if period is not None and not (period > 0 and math.isfinite(period)):
-            raise SSPError(f"{path}: component {name!r}: osp:StepSizeHint value={period!r} must be > 0")
-        # an initial value of an input is the input's start (an input no connection feeds), not a parameter
-        inputs = {sv.name for sv in md.modelVariables if sv.causality == "input"}
-        starts = {k: float(v) for k, v in scalars.items() if k in inputs}
-        params = {k: v for k, v in scalars.items() if k not in inputs}
-        specs.append(ComponentSpec(name, kind, _group_parameters(params), structure,
-                                   None if kind != "fmu" else str(fmu), sampled, period, input_starts=starts))
-    scalar_cons = []
-    for c in sys_el.findall("ssd:Connections/ssd:Connection", NS):
-        attrs = [c.get(a) for a in ("startElement", "startConnector", "endElement", "endConnector")]
-        if not all(attrs):
-            raise SSPError(f"{path}: an ssd:Connection needs startElement, startConnector, endElement and "
-                           f"endConnector (got {dict(c.attrib)})")
-        scalar_cons.append(Connection(*attrs))
-    exp = root.find("ssd:DefaultExperiment", NS)
-    t0, t1, h, master = 0.0, None, None, "jacobi"  # an engine's fixed-step master is Jacobi
-    if exp is not None:
-        t0 = _float_attr(path, exp, "startTime", 0.0)
-        t1 = _float_attr(path, exp, "stopTime")
-        fs = exp.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
-        h = _float_attr(path, fs, "baseStepSize") if fs is not None else None
-        ours = exp.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Experiment", NS)
-        if ours is not None and ours.get("master") in MASTERS:
-            master = ours.get("master")
-    if h is None or t1 is None:
-        raise SSPError(f"{path}: the SSP's DefaultExperiment needs stopTime and an osp:FixedStepAlgorithm "
-                       "baseStepSize for a fixed-step run")
-    desc = SystemDescription(root.get("name", path.stem), tuple(specs),
-                             tuple(group_connections(scalar_cons, sizes)), t0, t1, h, master,
-                             sys_el.get("description", ""))
-    res = {}
-    res_dir = folder / "resources"
-    if res_dir.is_dir():
-        for f in res_dir.iterdir():
-            if f.is_file() and f.suffix != ".fmu":
-                res[f.name] = f.read_bytes()
-    return SspPackage(desc, fmus, folder, res)

@@ -10,7 +10,7 @@ from typing import Callable
 from ..core.live import LiveServer
 from ..core.orchestrator import Orchestrator, RunResult
 from ..core.progress import ProgressBar
-from ..core.ssp import read_ssp
+from ..core.ssp_read import read_ssp
 from ..core.system import instantiate
 from .build import Backend, Platoon, build_platoon, describe_with_replacements, factory
 from .checks import check_scenario
@@ -129,20 +129,16 @@ def _extra_metrics(pacer, views, platoon: Platoon) -> dict:
 
 
 def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
-            master: str | None = None, t_stop: float | None = None) -> RunOutput:
+            master: str | None = None, experiment: dict[str, float] | None = None) -> RunOutput:
     """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
-    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log.
-    ``master`` and ``t_stop`` override the package's experiment."""
-    pkg = read_ssp(path)
+    scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log of every
+    component's outputs at every step. ``master`` and ``experiment`` (``t_start``, ``t_stop``, ``h``)
+    override the package's experiment (and give it where the package has none)."""
+    pkg = read_ssp(path, experiment)
     try:
         desc = pkg.description
         if master is not None:
             desc = desc.with_experiment(master=master)
-        if t_stop is not None:
-            if t_stop <= desc.t_start:
-                raise ScenarioError(f"{path}: run.t_stop = {t_stop:g} s is not after the package's start "
-                                    f"time {desc.t_start:g} s")
-            desc = desc.with_experiment(t_stop=t_stop)
         toml = pkg.resources.get("scenario.toml")
         raw = tomllib.loads(toml.decode()) if toml is not None else None
         # a platoon whose components FMUs replace runs as a generic system: the package keeps the
@@ -158,7 +154,7 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
         if log_path is not None:
             from ..core.outputs_log import OutputsLogger
 
-            observers.append(OutputsLogger(log_path))
+            observers.append(OutputsLogger(log_path, every=1))
         if progress:
             observers.append(ProgressBar(desc.name))
         orch = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)

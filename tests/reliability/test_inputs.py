@@ -187,7 +187,7 @@ def test_fuzz_scenario_loader(tmp_path, changes):
                                       b"<a><b/></a>"])))
 def test_fuzz_ssp_reader(tmp_path, ssd):
     from cosim.core.errors import FMUError, SSPError
-    from cosim.core.ssp import read_ssp
+    from cosim.core.ssp_read import read_ssp
 
     p = tmp_path / "fuzz.ssp"
     with zipfile.ZipFile(p, "w") as z:
