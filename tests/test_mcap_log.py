@@ -180,4 +180,4 @@ def test_plot_from_log(log, tmp_path, capsys):
         w.start()
         w.finish()
     assert main(["plot", str(bad), "-o", str(tmp_path / "x.png")]) == 2
-    assert "not a platoon log" in capsys.readouterr().err
+    assert "no platoon topics and no /components topics: nothing to plot" in capsys.readouterr().err

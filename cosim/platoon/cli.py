@@ -20,11 +20,47 @@ from .errors import ScenarioError
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
+def describe_vehicle(path: Path) -> list[str]:
+    """What ``cosim vehicles PATH`` says of one URDF: mass properties, rotors and their limits, the
+    allocation's rank, the hover thrust fraction, and what was imported, locked or ignored."""
+    import numpy as np
+
+    from ..vehicle.allocation import allocation_matrix
+    from ..vehicle.dynamics import VehicleDynamics
+
+    dyn = VehicleDynamics(path)
+    a = dyn.airframe
+    lines = [f"{path}: {a.name}", f"  mass {dyn.mass:.6g} kg, centre of mass {np.round(dyn.com, 6).tolist()} m "
+             "(root link frame)", f"  inertia about the centre of mass [kg m^2]: "
+             f"{np.round(dyn.inertia_com, 9).tolist()}"]
+    if a.rotors:
+        A = allocation_matrix(a.rotors)
+        rank = int(np.linalg.matrix_rank(A))
+        lift = sum(float(r.thrust_max * r.axis[2]) for r in a.rotors)
+        lines.append(f"  {len(a.rotors)} rotors, allocation rank {rank} of 6"
+                     + (" (fully actuated)" if rank == 6 else " (under-actuated: thrust along the body axis)"))
+        for r in a.rotors:
+            lines.append(f"    {r.link}: at {np.round(r.position, 4).tolist()} m, axis {np.round(r.axis, 3).tolist()}, "
+                         f"spin {'+' if r.direction > 0 else '-'}, thrust <= {r.thrust_max:.4g} N, "
+                         f"k_f {r.thrust_coefficient:.4g} N s^2/rad^2, k_m {r.torque_coefficient:.4g} m")
+        weight = dyn.mass * 9.81
+        lines.append(f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, upward thrust <= {lift:.4g} N)"
+                     if lift > 0 else "  no rotor thrusts upward: it cannot hover")
+    else:
+        lines.append("  no rotors (generalized actuation only)")
+    lines += [f"  note: {n}" for n in a.notes] + [f"  warning: {w}" for w in a.warnings]
+    return lines
+
+
 def _cmd_vehicles(args: argparse.Namespace) -> int:
     import robots
 
     from ..vehicle.dynamics import VehicleDynamics
 
+    if args.urdf:
+        for p in args.urdf:
+            print("\n".join(describe_vehicle(Path(p))))
+        return EXIT_OK
     for name in robots.available():
         dyn = VehicleDynamics(robots.path(name))
         print(f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {dyn.inertia_com.diagonal().round(5).tolist()}"
@@ -129,25 +165,71 @@ def layout_path(log: Path) -> Path:
     return log.with_name(log.stem + ".layout.json")
 
 
-#: What ``--set`` may change in an SSP package: the run, not the system (its FMUs and values are fixed).
-SSP_OVERRIDES = ("run.t_stop",)
+#: What ``--set`` may change in an SSP package or a lone FMU's run: the experiment, not the system.
+EXPERIMENT_KEYS = ("run.t_start", "run.t_stop", "run.h")
 
 
-def ssp_run_overrides(overrides: list[str]) -> float | None:
-    """The ``t_stop`` of ``--set run.t_stop=X`` for an SSP run; any other key is an error naming it."""
+def experiment_overrides(overrides: list[str], what: str, parameters: bool = False) -> tuple[dict, dict]:
+    """``({t_start, t_stop, h}, {parameter: value})`` of ``--set`` items for an SSP package (experiment
+    only) or one FMU (``parameters``: any other key is one of its parameters or inputs)."""
     from .scenario import _parse_value
 
-    t_stop = None
+    experiment, params = {}, {}
     for item in overrides:
         key, sep, value = item.partition("=")
-        if not sep or key.strip() not in SSP_OVERRIDES:
-            raise ScenarioError(f"--set {item!r}: an SSP package takes only {', '.join(SSP_OVERRIDES)} "
-                                "(its components and values are fixed; export the scenario again to change them)")
+        key = key.strip()
+        if not sep or not key:
+            raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. run.t_stop=10")
         v = _parse_value(value.strip())
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < float("inf"):
-            raise ScenarioError(f"--set {item!r}: run.t_stop must be a positive number of seconds")
-        t_stop = float(v)
-    return t_stop
+        if key in EXPERIMENT_KEYS:
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (
+                    key != "run.t_start" and v <= 0):
+                raise ScenarioError(f"--set {item!r}: {key} must be a{' positive' if key != 'run.t_start' else ''} "
+                                    "number of seconds")
+            experiment[key.split(".", 1)[1]] = float(v)
+        elif parameters and not key.startswith("run."):
+            params[key] = v
+        else:
+            raise ScenarioError(f"--set {item!r}: {what} takes {', '.join(EXPERIMENT_KEYS)}"
+                                + (" and its parameters and inputs by name" if parameters else
+                                   " (its components and values are fixed; export the scenario again to change them)"))
+    return experiment, params
+
+
+def _cmd_run_fmu(args: argparse.Namespace) -> int:
+    """``cosim run MODEL.fmu``: the FMU alone, like FMPy's simulate_fmu."""
+    from ..core.fmu_run import run_fmu
+    from ..core.outputs_log import OutputsLogger
+    from ..core.progress import ProgressBar
+
+    for flag, given in (("--preset", args.preset), ("--backend", args.backend), ("--master", args.master),
+                        ("--live", args.live), ("--realtime", args.realtime)):
+        if given is not None:
+            raise ScenarioError(f"{flag} does not apply to one FMU run alone")
+    experiment, params = experiment_overrides(args.set or [], "an FMU run", parameters=True)
+    path = Path(args.scenario)
+    out = _log_path(args, Path("runs") / f"{path.stem}.mcap")
+    if args.csv:
+        _check_output(Path(args.csv), "--csv", [path, out])
+    observers: list = [OutputsLogger(out)]
+    if not args.quiet and sys.stderr.isatty():
+        observers.append(ProgressBar(path.stem))
+    result, fmu = run_fmu(path, experiment, params, args.input, observers, args.csv)
+    metrics = {"status": result.status, "steps": result.steps, "t_end": result.t_end, "wall_time_s": result.wall_time,
+               "terminated_by": result.terminated_by, "failure": str(result.failure) if result.failure else None,
+               "outputs": {k: v.tolist() for k, v in fmu.outputs.items()}}
+    if args.metrics_json:
+        import json
+
+        write_atomic(args.metrics_json, json.dumps(metrics, indent=2))
+    if not args.quiet:
+        end = f"terminated by {result.terminated_by}" if result.terminated_by else result.status
+        print(f"{path.name}: {end} at t = {result.t_end:g} s after {result.steps} steps; log: {out}"
+              + (f"; table: {args.csv}" if args.csv else ""))
+    if result.status != "ok":
+        print(f"run {result.status}: {result.failure or result.status} (log closed and valid: {out})", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -170,6 +252,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
         raise ScenarioError("--live serves one scenario run (not --preset all, not an SSP package)")
     if args.live is not None:
         parse_address(args.live)  # a bad address fails before anything is built
+    if args.scenario and str(args.scenario).endswith(".fmu"):
+        return _cmd_run_fmu(args)
+    if args.csv or args.input:
+        raise ScenarioError("--csv and --input apply to one FMU run alone (cosim run MODEL.fmu)")
     if args.preset == "all":
         return _run_all(args)
     if args.scenario and str(args.scenario).endswith(".ssp"):
@@ -179,7 +265,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             raise ScenarioError("--preset and --backend do not apply to an SSP package (its FMUs are fixed)")
         out = _log_path(args, Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap")
         res = run_ssp(args.scenario, out, progress=progress, master=args.master,
-                      t_stop=ssp_run_overrides(args.set or []))
+                      experiment=experiment_overrides(args.set or [], "an SSP package")[0])
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)
         out = _log_path(args, default_log_path(sc, args.preset, args.set))
@@ -295,6 +381,24 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     files = compare(args.logs, out)
     print((out / "compare.md").read_text())
     print(f"wrote {', '.join(str(f) for f in files)}")
+    return EXIT_OK
+
+
+def _cmd_conformance(args: argparse.Namespace) -> int:
+    from .conformance import conformance, features_markdown, markdown, ssp_features, wired
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise ScenarioError(f"{folder}: no such folder (give one holding .fmu files, or fmi2/ and fmi3/ folders)")
+    results = Path(args.results) if args.results else (folder / "results" if (folder / "results").is_dir() else None)
+    rows = conformance(folder, results, engines=not args.no_engines) + wired(folder, engines=not args.no_engines)
+    text = markdown(rows)
+    if not args.no_engines:  # each SSP feature in a package of its own, in every engine installed here
+        text += "\n" + features_markdown(ssp_features())
+    print(text, end="")
+    if args.output:
+        write_atomic(args.output, text)
+        print(f"wrote {args.output}")
     return EXIT_OK
 
 
@@ -414,7 +518,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def scenario_args(sp):
         sp.add_argument("scenario", nargs="?", default=None,
-                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package")
+                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package or one .fmu")
         sp.add_argument("--preset", choices=PRESETS + (("all",) if sp.prog.endswith(" run") else ()),
                         help="controller preset" + (" (all: the four side by side)" if sp.prog.endswith(" run") else ""))
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
@@ -435,6 +539,9 @@ def build_parser() -> argparse.ArgumentParser:
                    f"(default {DEFAULT_ADDRESS}; port 0: any free port); the MCAP log is still written")
     r.add_argument("--live-wait", type=float, default=0.0, metavar="SECONDS",
                    help="with --live: wait up to SECONDS for a Foxglove client to subscribe before stepping")
+    r.add_argument("--input", metavar="FILE.csv", help="with MODEL.fmu: its inputs over time (columns: time, "
+                   "input names; Real inputs interpolated, others held)")
+    r.add_argument("--csv", metavar="FILE", help="with MODEL.fmu: also write its outputs at every step as CSV")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("check", help="validate a scenario (exit 2 with the problems)")
@@ -466,6 +573,14 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("log", help="MCAP log of a run")
     rp.add_argument("-o", "--output", help="folder (default <log>-report next to the log)")
     rp.set_defaults(func=_cmd_report)
+    cf = sub.add_parser("conformance", help="run every FMU of a folder in every mode (alone, in the paper run, "
+                        "wired, in an SSP) against FMPy, its reference results and libcosim: a Markdown table")
+    cf.add_argument("folder", help="folder of .fmu files, or of fmi2/ and fmi3/ folders (the Reference FMUs)")
+    cf.add_argument("--results", help="folder of <Model>_out.csv reference results (default FOLDER/results)")
+    cf.add_argument("--no-engines", action="store_true", help="skip the SSP runs (ours, libcosim, Ecos, FMPy) and "
+                    "the table of SSP features")
+    cf.add_argument("-o", "--output", help="also write the table to this Markdown file")
+    cf.set_defaults(func=_cmd_conformance)
     cp = sub.add_parser("compare", help="runs side by side: overlaid figures and a table (Markdown, CSV)")
     cp.add_argument("logs", nargs="+", help="two or more MCAP logs")
     cp.add_argument("-o", "--output", help="folder (default runs/compare)")
@@ -491,7 +606,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--fmi3", action="store_true", help="also FMI 3.0 FMUs (UavPlantFmi3, ...; vectors as arrays)")
     b.set_defaults(func=_cmd_build_fmus)
-    v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia")
+    v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia, or describe "
+                       "any URDF (mass properties, rotors, allocation rank, hover thrust, what was imported)")
+    v.add_argument("urdf", nargs="*", help="URDF files to describe (default: the shipped ones, listed)")
     v.set_defaults(func=_cmd_vehicles)
     return p
 

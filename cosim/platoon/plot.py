@@ -27,7 +27,7 @@ def plot_run(log: str | Path, out: str | Path) -> Path:
     msgs, metrics = run.messages, run.metrics
     n = sum(1 for t in msgs if t.endswith("/error"))
     if n == 0:
-        raise LogError(f"{log}: no /uav<i>/error topics: not a platoon log")
+        return _plot_components(plt, run, Path(out))
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     colors = plt.cm.viridis(np.linspace(0, 0.9, n))
     for ax, j, label in ((axes[0, 0], 0, "x"), (axes[0, 1], 1, "y"), (axes[1, 0], 2, "z")):
@@ -64,5 +64,27 @@ def plot_run(log: str | Path, out: str | Path) -> Path:
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=90)
+    plt.close(fig)
+    return out
+
+
+def _plot_components(plt, run, out: Path) -> Path:
+    """A log without platoon topics: every component's numeric outputs against time, one row each."""
+    from .component_figures import component_names, component_series
+
+    rows = [(c, k, v, t) for c in component_names(run) for t, s in [component_series(run, c)] for k, v in s.items()]
+    if not rows:
+        raise LogError(f"{run.path}: no platoon topics and no /components topics: nothing to plot")
+    shown = rows[:16]
+    fig, axs = plt.subplots(len(shown), 1, figsize=(10, max(1.8 * len(shown), 3.0)), sharex=True, squeeze=False)
+    for ax, (c, k, v, t) in zip(axs[:, 0], shown):
+        ax.plot(t, v, lw=1.1)
+        ax.set_ylabel(f"{c}.{k}", fontsize=8)
+        ax.grid(alpha=0.3)
+    axs[-1, 0].set_xlabel("t [s]")
+    more = f" (first 16 of {len(rows)} outputs; cosim report draws them all)" if len(rows) > 16 else ""
+    fig.suptitle(f"{run.path.name}: component outputs{more}")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
     plt.close(fig)
     return out

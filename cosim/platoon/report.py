@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CosimError
+from .component_figures import component_figure, component_names, shared_outputs_table
 from .logread import RunLog, read_log
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
@@ -271,16 +272,22 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
         "distances.png": _distance_figure(plt, run, out),
         "paths.png": _paths_figure(plt, run, out),
     }
-    written = [p for p in made.values() if p is not None]
+    platoon = any(p is not None for p in made.values())
+    # every other component's outputs (all of them in a log without platoon topics)
+    comps = [(f"component {c}", component_figure(plt, run, c, out)) for c in component_names(run, foreign_only=platoon)]
+    written = [p for p in made.values() if p is not None] + [p for _, p in comps if p is not None]
     missing = list(run.missing) + [f"figure {name} ({what})" for name, what in FIGURES if made[name] is None]
     if not written and not run.metrics:
-        raise CosimError(f"{log}: no platoon topics and no metrics: nothing to report (missing: {', '.join(run.missing)})")
+        raise CosimError(f"{log}: no platoon topics, no component topics and no metrics: nothing to report "
+                         f"(missing: {', '.join(run.missing)})")
     rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in metrics_rows(run.metrics))
     figs = "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
                    for (name, what) in FIGURES if (p := made[name]) is not None)
+    figs += "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
+                    for what, p in comps if p is not None)
     miss = ("<p><b>Missing from this log:</b> " + html.escape(", ".join(missing)) + "</p>") if missing else ""
     miss += "".join(f"<p><b>Replaced:</b> {html.escape(line)}</p>" for line in replaced_notes(run.metrics))
-    title = f"{run.metrics.get('scenario', run.path.stem)} / {run.metrics.get('preset', '')}"
+    title = f"{run.metrics.get('scenario', run.path.stem)}" + (f" / {run.metrics['preset']}" if run.metrics.get("preset") else "")
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"
             "th,td{border:1px solid #ccc;padding:4px 10px;text-align:left}</style></head><body>"
@@ -292,6 +299,43 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
 
 
 # --- several runs ------------------------------------------------------------------------------------
+def _md_cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _write_tables(out: Path, header: list[str], rows: list[list[str]]) -> list[Path]:
+    md = ["| " + " | ".join(map(_md_cell, header)) + " |", "|" + "---|" * len(header)]
+    md += ["| " + " | ".join(map(_md_cell, r)) + " |" for r in rows]
+    (out / "compare.md").write_text("\n".join(md) + "\n")
+    with open(out / "compare.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
+    return [out / "compare.md", out / "compare.csv"]
+
+
+def _compare_components(plt, runs: list[RunLog], labels: list[str], out: Path) -> list[Path]:
+    """Runs that are not all platoon runs: the component outputs they share, overlaid and tabled."""
+    header, rows = shared_outputs_table(runs, labels)
+    if not rows:
+        raise CosimError("cosim compare: the logs share no component output (" + "; ".join(
+            f"{lab}: {', '.join(component_names(r)) or 'no /components topics'}" for lab, r in zip(labels, runs)) + ")")
+    from .component_figures import component_series
+
+    keys = [r[0] for r in rows][:12]
+    fig, axs = plt.subplots(len(keys), 1, figsize=(SIZE[0], max(2.0 * len(keys), 3.0)), sharex=True, squeeze=False)
+    for ax, key in zip(axs[:, 0], keys):
+        comp, var = key.split(".", 1)
+        for run, lab in zip(runs, labels):
+            t, s = component_series(run, comp)
+            v = s[var]
+            ax.plot(t, v if v.ndim == 1 else v[:, 0], lw=1.1, label=lab)
+        ax.set_ylabel(key, fontsize=8)
+    axs[0, 0].legend(fontsize=8)
+    axs[-1, 0].set_xlabel("t [s]")
+    fig.tight_layout()
+    return [_save(fig, out, "compare.png")] + _write_tables(out, header, rows)
+
 def _labels(runs: list[RunLog]) -> list[str]:
     labels = [r.label for r in runs]
     return [lab if labels.count(lab) == 1 else r.path.stem for lab, r in zip(labels, runs)]
@@ -314,6 +358,8 @@ def compare(logs: list[str | Path], out_dir: str | Path) -> list[Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     labels = _labels(runs)
+    if not all(r.n for r in runs):  # not every run is a platoon run: compare the component outputs they share
+        return _compare_components(plt, runs, labels, out)
     colors = plt.cm.tab10(np.arange(len(runs)) % 10)
     fig, axs = plt.subplots(2, 3, figsize=SIZE)
     (a, b, c), (d, e, f) = axs
@@ -352,10 +398,4 @@ def compare(logs: list[str | Path], out_dir: str | Path) -> list[Path]:
     fig.tight_layout()
     written = [_save(fig, out, "compare.png")]
     header, rows = comparison_table(runs)
-    md = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
-    (out / "compare.md").write_text("\n".join(md) + "\n")
-    with open(out / "compare.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
-    return written + [out / "compare.md", out / "compare.csv"]
+    return written + _write_tables(out, header, rows)
