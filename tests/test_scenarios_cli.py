@@ -43,7 +43,7 @@ def test_paper_scenario_is_default_and_clean(capsys):
         ({"controller": {"K_kap_scale": 2000.0}}, "largest admissible macro step is 0.0005 s"),
         ({"controller": {"gamma_cap": False}}, "gamma_cap = true"),
         ({"platoon": {"vehicle": "missing.urdf"}}, "missing.urdf: no such file"),
-        ({"plant": {"actuation": "rotors"}}, "declares no <cosim_rotor>"),
+        ({"plant": {"actuation": "rotors"}}, "declares no rotors (<cosim_rotor>"),
     ],
     ids=["table1", "same-point", "too-close", "outside-funnel", "remark3", "gain", "observer-gain", "uncapped",
          "missing-urdf", "rotors-without-rotors"],

@@ -17,7 +17,7 @@ from controllers.platoon_errors import wrap_angle
 
 from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
-from ..core.fmu import expand_parameters, fmu_variables, open_fmu
+from ..core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
 from ..core.system import System, validate
 from ..vehicle.allocation import allocate, allocation_matrix
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
@@ -50,13 +50,16 @@ def check_scenario(sc: Scenario) -> list[str]:
 
     # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7
     nominal_M: dict[Path, np.ndarray] = {}
+    refused: set[Path] = set()  # a file's problems are listed once, under the first key that names it
     for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"), (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
         for path in dict.fromkeys(paths):
             try:
                 dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale)
                                       if what.endswith("nominal_vehicle") else None)
             except URDFError as exc:
-                problems.append(f"{where}: {what}: {exc}")
+                if Path(path).resolve() not in refused:
+                    problems.append(f"{where}: {what}: {exc}")
+                refused.add(Path(path).resolve())
                 continue
             if what.endswith("nominal_vehicle"):
                 nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
@@ -76,7 +79,8 @@ def check_scenario(sc: Scenario) -> list[str]:
             except URDFError:
                 continue
             if not rotors:
-                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no <cosim_rotor>")
+                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors (<cosim_rotor>, "
+                                "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
                 continue
             rank = int(np.linalg.matrix_rank(allocation_matrix(rotors)))
             if rank < 6:
@@ -206,13 +210,14 @@ def _check_fmus(sc: Scenario, where: str) -> list[str]:
             else:
                 path = sc.fmu_path(f)
                 _, md = open_fmu(path)
-            variables, _ = fmu_variables(md)
+            variables, _ = fmu_variables(md, dict(f.parameters))
             expand_parameters(md, dict(f.parameters), f"{path.name} ({f.name})")
         except (FMUError, ScenarioError) as exc:
             problems.append(f"{where}: [[fmu]] {f.name}: {exc}")
             continue
         if f.replaces is None:
-            system.add(Component(f.name, variables))
+            stub = system.add(Component(f.name, variables))
+            stub.text_variables = {n: sv.type for n, sv in text_variables(md).items()}  # type: ignore[attr-defined]
         try:
             for con in sc.fmu_connections(f):
                 system.connect(*con)

@@ -415,6 +415,21 @@ def _parse_value(text: str) -> Any:
 ALTERNATIVES = (("platoon.initial_eta", "platoon.initial_spacing"), ("platoon.initial_spacing", "platoon.initial_eta"))
 
 
+#: keys naming URDF files: a relative path given on the command line is relative to the working directory
+VEHICLE_KEYS = ("platoon.vehicle", "platoon.nominal_vehicle")
+
+
+def _cwd_paths(value: Any) -> Any:
+    """A vehicle path (or list of them) from ``--set`` made absolute against the working directory,
+    where such a file exists there (a shipped name stays a name)."""
+    if isinstance(value, list):
+        return [_cwd_paths(v) for v in value]
+    if isinstance(value, str) and (value.endswith(".urdf") or "/" in value) and not Path(value).is_absolute():
+        p = Path.cwd() / value
+        return str(p) if p.is_file() else value
+    return value
+
+
 def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> dict:
     for item in overrides:
         if "=" not in item:
@@ -428,7 +443,10 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
             node = node.setdefault(part, {})
             if not isinstance(node, dict):
                 raise ScenarioError(f"{source} {item!r}: {part!r} is not a table")
-        node[parts[-1]] = _parse_value(value.strip())
+        parsed = _parse_value(value.strip())
+        if source == "--set" and key.strip() in VEHICLE_KEYS:
+            parsed = _cwd_paths(parsed)
+        node[parts[-1]] = parsed
         # an override replaces the alternative it conflicts with
         for a, b in ALTERNATIVES:
             if parts == a.split("."):

@@ -72,7 +72,8 @@ class VehicleDynamics:
         self.singularity_margin = float(singularity_margin)
         path = self.airframe.path
         try:
-            fixed = pin.buildModelFromUrdf(str(path))
+            xml = self.airframe.pinocchio_xml  # rotor joints locked, where the file has moving ones
+            fixed = pin.buildModelFromXML(xml) if xml is not None else pin.buildModelFromUrdf(str(path))
         except Exception as exc:  # pinocchio raises plain RuntimeError / ValueError
             raise URDFError(path, f"Pinocchio could not parse it: {exc}") from None
         # With no moving joint, Pinocchio merges every link's inertial into the universe body:

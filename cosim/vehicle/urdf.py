@@ -3,12 +3,20 @@
 Pinocchio's URDF parser accepts files that cannot be a vehicle (massless links, inertias that
 break the triangle inequality, moving joints) and reports malformed ones from deep inside C++.
 This module parses the XML itself, checks what an airframe must satisfy, and raises one
-:class:`~cosim.vehicle.errors.URDFError` naming the file and the problem. It also collects what
-Pinocchio drops: visuals (for the Foxglove scene) and ``<cosim_rotor>`` rotor parameters.
+:class:`~cosim.vehicle.errors.URDFError` naming the file and every problem it found. It reads the
+URDFs other projects publish as they are: mesh visuals (STL, Collada, OBJ, glTF) through relative,
+``file://`` and ``package://`` paths, zero-mass links as frames, rotor joints (``continuous``,
+``revolute``) locked at zero. It also collects what Pinocchio drops: visuals (for the Foxglove
+scene) and the rotors, from ``<cosim_rotor>`` (ours, explicit; it wins), gym-pybullet-drones'
+``<properties>`` or RotorS/Gazebo motor-model plugins; :attr:`Airframe.notes` says what was
+imported, locked or ignored, :attr:`Airframe.warnings` what could not be read.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,10 +62,22 @@ class Visual:
     """One visual shape, posed in the root link frame."""
 
     link: str
-    shape: str  # "box" | "cylinder" | "sphere"
-    size: tuple[float, ...]  # box (x, y, z); cylinder (radius, length); sphere (radius,)
+    shape: str  # "box" | "cylinder" | "sphere" | "mesh"
+    size: tuple[float, ...]  # box (x, y, z); cylinder (radius, length); sphere (radius,); mesh: scale (x, y, z)
     pose: Pose
     rgba: tuple[float, float, float, float]
+    mesh: Path | None = None  # the resolved mesh file
+    media_type: str = ""  # the mesh's media type (model/stl, model/vnd.collada+xml, model/obj, ...)
+
+
+#: mesh file suffix -> media type (what Foxglove's ModelPrimitive takes)
+MESH_TYPES = {".stl": "model/stl", ".dae": "model/vnd.collada+xml", ".obj": "model/obj",
+              ".glb": "model/gltf-binary", ".gltf": "model/gltf+json"}
+#: where ``package://NAME/...`` is looked up, after the search path given to :func:`load_airframe`
+#: (the ROS convention: folders that hold packages, or are one)
+PACKAGE_PATH_ENV = ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")
+#: a rotor link's name (a leaf link whose moving joint is locked at zero)
+ROTOR_NAME = re.compile(r"prop|rotor|motor", re.IGNORECASE)
 
 
 @dataclass(frozen=True)
@@ -84,6 +104,12 @@ class Airframe:
     link_poses: dict[str, Pose]  # every link, in the root link frame
     visuals: list[Visual] = field(default_factory=list)
     rotors: list[RotorSpec] = field(default_factory=list)
+    #: what was imported, locked or ignored (one line each)
+    notes: list[str] = field(default_factory=list)
+    #: what could not be read and was replaced (a missing mesh)
+    warnings: list[str] = field(default_factory=list)
+    #: the URDF as Pinocchio gets it (rotor joints fixed); None: the file itself
+    pinocchio_xml: str | None = None
 
 
 def _floats(path: Path, elem: ET.Element, attr: str, n: int, default: str | None = None) -> np.ndarray:
@@ -106,20 +132,24 @@ def _origin(path: Path, parent: ET.Element) -> Pose:
     return Pose(_floats(path, o, "xyz", 3, "0 0 0"), rpy_matrix(_floats(path, o, "rpy", 3, "0 0 0")))
 
 
-def _check_inertial(path: Path, link: str, inertial: ET.Element) -> None:
+def _inertial(path: Path, link: str, inertial: ET.Element) -> float:
+    """The mass of a checked ``<inertial>`` [kg]; 0 for a frame (PyBullet's zero mass and zero inertia)."""
     mass_el = inertial.find("mass")
     if mass_el is None:
         raise URDFError(path, f"link {link!r}: <inertial> has no <mass>")
     (mass,) = _floats(path, mass_el, "value", 1)
-    if mass <= 0.0:
-        raise URDFError(path, f"link {link!r}: mass {mass:g} kg, must be > 0")
     inertia_el = inertial.find("inertia")
+    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    vals = {n: 0.0 for n in names}
+    if inertia_el is not None:
+        for n in names:
+            (vals[n],) = _floats(path, inertia_el, n, 1)
+    if mass == 0.0 and not any(vals.values()):
+        return 0.0  # a frame: nothing to merge
+    if mass <= 0.0:
+        raise URDFError(path, f"link {link!r}: mass {mass:g} kg, must be > 0 (or 0 with zero inertia: a frame)")
     if inertia_el is None:
         raise URDFError(path, f"link {link!r}: <inertial> has no <inertia>")
-    names = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    vals = {}
-    for n in names:
-        (vals[n],) = _floats(path, inertia_el, n, 1)
     inertia = np.array(
         [
             [vals["ixx"], vals["ixy"], vals["ixz"]],
@@ -139,6 +169,7 @@ def _check_inertial(path: Path, link: str, inertial: ET.Element) -> None:
             f"link {link!r}: principal moments {np.round(moments, 9).tolist()} break the triangle "
             "inequality (each moment must be <= the sum of the other two)",
         )
+    return float(mass)
 
 
 def _rgba(path: Path, visual: ET.Element, materials: dict[str, tuple[float, ...]]) -> tuple[float, float, float, float]:
@@ -152,14 +183,78 @@ def _rgba(path: Path, visual: ET.Element, materials: dict[str, tuple[float, ...]
     return (0.6, 0.6, 0.6, 1.0)
 
 
-def load_airframe(path: str | Path) -> Airframe:
-    """Parse and check an airframe URDF. Raises :class:`URDFError` naming the file and the problem."""
+def resolve_mesh(path: Path, filename: str, package_path: list[Path] | None = None) -> Path | None:
+    """The file a mesh ``filename`` names: relative to the URDF's folder, ``file://`` absolute (or
+    relative), ``package://NAME/rest`` under the search path (each folder holds NAME, or is NAME),
+    then under :data:`PACKAGE_PATH_ENV`. None where no such file exists."""
+    if filename.startswith("file://"):
+        p = Path(filename[len("file://"):])
+        cands = [p if p.is_absolute() else path.parent / p]
+    elif filename.startswith("package://"):
+        pkg, _, rest = filename[len("package://"):].partition("/")
+        roots = list(package_path or [])
+        for env in PACKAGE_PATH_ENV:
+            roots += [Path(x) for x in os.environ.get(env, "").split(os.pathsep) if x]
+        cands = []
+        for r in roots:
+            cands += [r / pkg / rest, r / rest] if r.name == pkg else [r / pkg / rest, r / "share" / pkg / rest]
+    elif "://" in filename:
+        return None  # http:// and other schemes are not fetched
+    else:
+        p = Path(filename)
+        cands = [p if p.is_absolute() else path.parent / p]
+    return next((c for c in cands if c.is_file()), None)
+
+
+def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, package_path,
+            warnings: list[str]) -> Visual:
+    geom = vis.find("geometry")
+    shape_el = geom[0] if geom is not None and len(geom) else None
+    if shape_el is None:
+        raise URDFError(path, f"link {name!r}: <visual> without a geometry")
+    rgba = _rgba(path, vis, materials)
+    if shape_el.tag == "box":
+        return Visual(name, "box", tuple(_floats(path, shape_el, "size", 3).tolist()), pose, rgba)
+    if shape_el.tag == "cylinder":
+        return Visual(name, "cylinder", (float(_floats(path, shape_el, "radius", 1)[0]),
+                                         float(_floats(path, shape_el, "length", 1)[0])), pose, rgba)
+    if shape_el.tag == "sphere":
+        return Visual(name, "sphere", (float(_floats(path, shape_el, "radius", 1)[0]),), pose, rgba)
+    if shape_el.tag == "mesh":
+        fname = shape_el.get("filename", "")
+        scale = tuple(_floats(path, shape_el, "scale", 3, "1 1 1").tolist())
+        mesh = resolve_mesh(path, fname, package_path)
+        media = MESH_TYPES.get(Path(fname).suffix.lower(), "")
+        why = ("not found" if mesh is None else f"its type {Path(fname).suffix!r} is not one of "
+               f"{', '.join(MESH_TYPES)}" if not media else "")
+        if mesh is not None and media:
+            try:
+                with open(mesh, "rb"):
+                    pass
+            except OSError as exc:
+                why = f"unreadable ({exc.strerror})"
+        if why:
+            warnings.append(f"link {name!r}: mesh {fname!r} {why}; a 5 cm sphere stands in for it in the scene")
+            return Visual(name, "sphere", (0.025,), pose, rgba)
+        return Visual(name, "mesh", scale, pose, rgba, mesh, media)
+    raise URDFError(path, f"link {name!r}: visual geometry <{shape_el.tag}> is not supported (box, cylinder, "
+                    "sphere, mesh)")
+
+
+def _leaves(children: dict[str, list]) -> set[str]:
+    return {n for n, c in children.items() if not c}
+
+
+def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> Airframe:
+    """Parse and check an airframe URDF. Raises one :class:`URDFError` naming the file and every
+    problem found; ``package_path``: folders where ``package://`` meshes are looked up first."""
     path = Path(path)
     if not path.is_file():
         raise URDFError(path, "no such file")
     text = path.read_text(encoding="utf-8", errors="replace")
-    if "<!DOCTYPE" in text or "<!ENTITY" in text:
-        # Entity expansion is the one way plain XML can make a parser do unbounded work.
+    # Entity expansion is the one way plain XML can make a parser do unbounded work (a comment that
+    # mentions a DOCTYPE declares nothing)
+    if re.search(r"<!(DOCTYPE|ENTITY)", re.sub(r"<!--.*?-->", "", text, flags=re.DOTALL)):
         raise URDFError(path, "DOCTYPE/ENTITY declarations are not allowed in a vehicle URDF")
     try:
         root_el = ET.fromstring(text)
@@ -167,12 +262,25 @@ def load_airframe(path: str | Path) -> Airframe:
         raise URDFError(path, f"not XML: {exc}") from None
     if root_el.tag != "robot":
         raise URDFError(path, f"root element is <{root_el.tag}>, expected <robot>")
+    problems: list[str] = []
+    notes: list[str] = []
+    warnings: list[str] = []
+
+    def attempt(fn, *args):
+        try:
+            return fn(*args)
+        except URDFError as exc:
+            if exc.problem not in problems:
+                problems.append(exc.problem)
+            return None
 
     materials: dict[str, tuple[float, ...]] = {}
     for mat in root_el.findall("material"):
         color = mat.find("color")
         if mat.get("name") and color is not None:
-            materials[mat.get("name")] = tuple(_floats(path, color, "rgba", 4).tolist())  # type: ignore[index]
+            rgba = attempt(_floats, path, color, "rgba", 4)
+            if rgba is not None:
+                materials[mat.get("name")] = tuple(rgba.tolist())  # type: ignore[index]
 
     links = root_el.findall("link")
     if not links:
@@ -181,46 +289,79 @@ def load_airframe(path: str | Path) -> Airframe:
     for el in links:
         name = el.get("name")
         if not name:
-            raise URDFError(path, "a <link> has no name")
-        if name in link_els:
-            raise URDFError(path, f"link {name!r} is defined twice")
-        link_els[name] = el
+            problems.append("a <link> has no name")
+        elif name in link_els:
+            problems.append(f"link {name!r} is defined twice")
+        else:
+            link_els[name] = el
 
     total_mass = 0.0
+    frames = []
+    inertial_origin: dict[str, Pose] = {}
     for name, el in link_els.items():
         inertial = el.find("inertial")
         if inertial is not None:
-            _check_inertial(path, name, inertial)
-            total_mass += float(inertial.find("mass").get("value"))  # type: ignore[union-attr]
-    if total_mass <= 0.0:
-        raise URDFError(path, "no link has an <inertial>: the airframe has no mass")
+            m = attempt(_inertial, path, name, inertial)
+            if m == 0.0:
+                frames.append(name)
+            total_mass += m or 0.0
+            o = attempt(_origin, path, inertial)
+            if o is not None:
+                inertial_origin[name] = o
+    if frames:
+        notes.append(f"zero-mass links taken as frames: {', '.join(frames)}")
+    if total_mass <= 0.0 and not problems:
+        problems.append("no link has a mass: the airframe has no mass")
 
+    rotor_links = {el.get("link") for el in root_el.findall("cosim_rotor")}
+    gazebo = _gazebo_motors(root_el)
+    rotor_links |= {m["link"] for m in gazebo}
     children: dict[str, list[tuple[str, Pose]]] = {n: [] for n in link_els}
     child_of: dict[str, str] = {}
+    moving: list[tuple[ET.Element, str, str, str]] = []  # joint, name, type, child
     for joint in root_el.findall("joint"):
         jname = joint.get("name", "?")
         jtype = joint.get("type")
-        if jtype != "fixed":
-            raise URDFError(
-                path,
-                f"joint {jname!r} is of type {jtype!r}: an airframe is one rigid body, every joint "
-                "inside it must be 'fixed' (cosim attaches the six eta coordinates itself)",
-            )
         parent_el, child_el = joint.find("parent"), joint.find("child")
         if parent_el is None or child_el is None:
-            raise URDFError(path, f"joint {jname!r} needs <parent link=...> and <child link=...>")
+            problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
+            continue
         parent, child = parent_el.get("link"), child_el.get("link")
-        for role, lk in (("parent", parent), ("child", child)):
-            if lk not in link_els:
-                raise URDFError(path, f"joint {jname!r}: {role} link {lk!r} is not defined")
+        bad = [f"joint {jname!r}: {role} link {lk!r} is not defined" for role, lk in (("parent", parent), ("child", child))
+               if lk not in link_els]
+        if bad:
+            problems.extend(bad)
+            continue
         if child in child_of:
-            raise URDFError(path, f"link {child!r} is the child of two joints")
+            problems.append(f"link {child!r} is the child of two joints")
+            continue
+        if jtype != "fixed":
+            moving.append((joint, jname, str(jtype), child))  # type: ignore[arg-type]
         child_of[child] = parent  # type: ignore[index]
-        children[parent].append((child, _origin(path, joint)))  # type: ignore[index,arg-type]
+        origin = attempt(_origin, path, joint)
+        children[parent].append((child, origin or Pose.identity()))  # type: ignore[index,arg-type]
+    locked = []
+    leaves = _leaves(children)
+    for joint, jname, jtype, child in moving:
+        rotor = child in leaves and (child in rotor_links or ROTOR_NAME.search(child) or ROTOR_NAME.search(jname))
+        if jtype in ("continuous", "revolute") and rotor:
+            locked.append(jname)
+            joint.set("type", "fixed")  # for Pinocchio: its mass merges into the body
+            for tag in ("axis", "limit", "dynamics", "mimic", "safety_controller", "calibration"):
+                for sub in joint.findall(tag):
+                    joint.remove(sub)
+        else:
+            problems.append(f"joint {jname!r} is of type {jtype!r} and moves link {child!r}: an airframe is one "
+                            "rigid body; only the continuous or revolute joints of rotor links (leaf links named "
+                            "prop/rotor/motor or given a rotor model) are locked at zero")
+    if locked:
+        notes.append(f"rotor joints locked at zero (their links' masses merged into the body): {', '.join(locked)}")
 
     roots = [n for n in link_els if n not in child_of]
     if len(roots) != 1:
-        raise URDFError(path, f"expected one root link, found {len(roots)}: {roots} (links must form one tree)")
+        problems.append(f"expected one root link, found {len(roots)}: {roots} (links must form one tree)")
+    if problems:
+        raise URDFError(path, _listed(problems))
     root = roots[0]
 
     link_poses: dict[str, Pose] = {root: Pose.identity()}
@@ -236,42 +377,124 @@ def load_airframe(path: str | Path) -> Airframe:
     visuals: list[Visual] = []
     for name, el in link_els.items():
         for vis in el.findall("visual"):
-            geom = vis.find("geometry")
-            shape_el = geom[0] if geom is not None and len(geom) else None
-            if shape_el is None:
-                raise URDFError(path, f"link {name!r}: <visual> without a geometry")
-            pose = link_poses[name].compose(_origin(path, vis))
-            if shape_el.tag == "box":
-                size = tuple(_floats(path, shape_el, "size", 3).tolist())
-            elif shape_el.tag == "cylinder":
-                size = (float(_floats(path, shape_el, "radius", 1)[0]), float(_floats(path, shape_el, "length", 1)[0]))
-            elif shape_el.tag == "sphere":
-                size = (float(_floats(path, shape_el, "radius", 1)[0]),)
-            else:
-                raise URDFError(
-                    path, f"link {name!r}: visual geometry <{shape_el.tag}> is not supported (box, cylinder, sphere)"
-                )
-            visuals.append(Visual(name, shape_el.tag, size, pose, _rgba(path, vis, materials)))
+            o = attempt(_origin, path, vis)
+            v = attempt(_visual, path, name, vis, link_poses[name].compose(o or Pose.identity()), materials,
+                        package_path, warnings)
+            if v is not None:
+                visuals.append(v)
 
     rotors: list[RotorSpec] = []
     for el in root_el.findall("cosim_rotor"):
-        link = el.get("link")
-        if link not in link_poses:
-            raise URDFError(path, f"<cosim_rotor link={link!r}>: no such link")
-        try:
-            direction = int(el.get("direction", "1"))
-        except ValueError:
-            direction = 0
-        if direction not in (1, -1):
-            raise URDFError(path, f"<cosim_rotor link={link!r}>: direction must be 1 or -1, got {el.get('direction')!r}")
-        (thrust_max,) = _floats(path, el, "thrust_max", 1)
-        (k_f,) = _floats(path, el, "thrust_coefficient", 1)
-        (k_m,) = _floats(path, el, "torque_coefficient", 1)
-        if thrust_max <= 0 or k_f <= 0 or k_m < 0:
-            raise URDFError(
-                path, f"<cosim_rotor link={link!r}>: need thrust_max > 0, thrust_coefficient > 0, torque_coefficient >= 0"
-            )
-        pose = link_poses[link]
-        rotors.append(RotorSpec(link, pose.xyz.copy(), pose.R[:, 2].copy(), direction, thrust_max, k_f, k_m))
+        r = attempt(_cosim_rotor, path, el, link_poses)
+        if r is not None:
+            rotors.append(r)
+    imported = []
+    if gazebo:
+        imported = attempt(_gazebo_rotors, path, gazebo, link_poses) or []
+        what = "RotorS/Gazebo motor-model plugins"
+    else:
+        props = root_el.find("properties")
+        what = "gym-pybullet-drones <properties>"
+        if props is not None:
+            imported = attempt(_pybullet_rotors, path, props, link_els, link_poses, inertial_origin, total_mass) or []
+            used = {"arm", "kf", "km", "thrust2weight", "max_speed_kmh"}
+            ignored = sorted(set(props.attrib) - used)
+            if ignored and imported:
+                notes.append(f"<properties> ignored (no counterpart here: drag, ground effect, downwash): "
+                             f"{', '.join(ignored)}")
+    if imported and rotors:
+        notes.append(f"{len(imported)} rotors from {what} ignored: <cosim_rotor> gives the rotors")
+    elif imported:
+        rotors = imported
+        notes.append(f"{len(imported)} rotors imported from {what}")
+    if problems:
+        raise URDFError(path, _listed(problems))
+    xml = ET.tostring(root_el, encoding="unicode") if locked else None
+    return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors, notes,
+                    warnings, xml)
 
-    return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors)
+
+def _listed(problems: list[str]) -> str:
+    return problems[0] if len(problems) == 1 else f"{len(problems)} problems: " + "; ".join(problems)
+
+
+def _cosim_rotor(path: Path, el: ET.Element, link_poses: dict[str, Pose]) -> RotorSpec:
+    link = el.get("link")
+    if link not in link_poses:
+        raise URDFError(path, f"<cosim_rotor link={link!r}>: no such link")
+    try:
+        direction = int(el.get("direction", "1"))
+    except ValueError:
+        direction = 0
+    if direction not in (1, -1):
+        raise URDFError(path, f"<cosim_rotor link={link!r}>: direction must be 1 or -1, got {el.get('direction')!r}")
+    (thrust_max,) = _floats(path, el, "thrust_max", 1)
+    (k_f,) = _floats(path, el, "thrust_coefficient", 1)
+    (k_m,) = _floats(path, el, "torque_coefficient", 1)
+    if thrust_max <= 0 or k_f <= 0 or k_m < 0:
+        raise URDFError(
+            path, f"<cosim_rotor link={link!r}>: need thrust_max > 0, thrust_coefficient > 0, torque_coefficient >= 0"
+        )
+    pose = link_poses[link]
+    return RotorSpec(link, pose.xyz.copy(), pose.R[:, 2].copy(), direction, thrust_max, k_f, k_m)
+
+
+#: gym-pybullet-drones' kf and km are per (revolution per minute)^2; ours per (rad/s)^2
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+G0 = 9.81
+
+
+def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inertial_origin, mass: float) -> list[RotorSpec]:
+    """gym-pybullet-drones' rotor model: ``kf``, ``km`` [N/rpm^2, N m/rpm^2], ``thrust2weight``; the
+    propellers are the links ``prop{i}_link``, placed by their (massless) inertial origins. Their
+    spin alternates as its dynamics' yaw torque has it (``-t0 + t1 - t2 + t3``: props 0 and 2 react
+    about -z, direction +1; props 1 and 3 about +z, direction -1)."""
+    try:
+        kf, km, t2w = (float(props.get(k)) for k in ("kf", "km", "thrust2weight"))
+    except (TypeError, ValueError):
+        raise URDFError(path, "<properties> needs numbers kf, km and thrust2weight for its rotor model") from None
+    if not (kf > 0 and km >= 0 and t2w > 0):
+        raise URDFError(path, f"<properties>: need kf > 0, km >= 0, thrust2weight > 0 (got {kf}, {km}, {t2w})")
+    props_links = sorted((n for n in link_els if re.fullmatch(r"prop\d+_link", n)), key=lambda n: int(n[4:-5]))
+    if not props_links:
+        raise URDFError(path, "<properties> gives a rotor model but no links prop0_link, prop1_link, ... place the rotors")
+    thrust_max = t2w * mass * G0 / len(props_links)
+    out = []
+    for k, n in enumerate(props_links):
+        pose = link_poses[n].compose(inertial_origin.get(n, Pose.identity()))
+        out.append(RotorSpec(n, pose.xyz.copy(), link_poses[n].R[:, 2].copy(), 1 if k % 2 == 0 else -1, thrust_max,
+                             kf / RPM_TO_RAD_S**2, km / kf))
+    return out
+
+
+def _gazebo_motors(root_el: ET.Element) -> list[dict[str, str]]:
+    """The RotorS motor-model plugin blocks (``<gazebo><plugin filename="...motor_model...">``)."""
+    out = []
+    for plugin in root_el.iter("plugin"):
+        if "motor_model" not in (plugin.get("filename", "") + plugin.get("name", "")):
+            continue
+        out.append({child.tag: (child.text or "").strip() for child in plugin} | {"link": (plugin.findtext("linkName") or "").strip()})
+    return out
+
+
+def _gazebo_rotors(path: Path, motors: list[dict[str, str]], link_poses: dict[str, Pose]) -> list[RotorSpec]:
+    """RotorS's motor model: thrust = motorConstant omega^2, reaction torque = momentConstant thrust,
+    omega <= maxRotVelocity [rad/s], turningDirection cw/ccw."""
+    out = []
+    for m in motors:
+        link = m["link"]
+        if link not in link_poses:
+            raise URDFError(path, f"motor-model plugin: linkName {link!r} is not a link")
+        try:
+            kf, km, wmax = float(m["motorConstant"]), float(m["momentConstant"]), float(m["maxRotVelocity"])
+        except (KeyError, ValueError):
+            raise URDFError(path, f"motor-model plugin of {link!r}: needs motorConstant, momentConstant and "
+                            "maxRotVelocity as numbers") from None
+        turning = m.get("turningDirection", "ccw").lower()
+        if turning not in ("cw", "ccw") or not (kf > 0 and km >= 0 and wmax > 0):
+            raise URDFError(path, f"motor-model plugin of {link!r}: turningDirection cw or ccw, motorConstant > 0, "
+                            "momentConstant >= 0, maxRotVelocity > 0")
+        pose = link_poses[link]
+        out.append(RotorSpec(link, pose.xyz.copy(), pose.R[:, 2].copy(), 1 if turning == "ccw" else -1,
+                             kf * wmax**2, kf, km))
+    return out

@@ -1,0 +1,165 @@
+"""Drone URDFs as other projects publish them: meshes, zero-mass frames, rotor joints, rotor models.
+
+The suite writes URDFs of its own with the same features (so it stands alone) and reads the
+published gym-pybullet-drones files from ``../shared/foreign-urdf`` where that folder exists.
+"""
+
+from __future__ import annotations
+
+import struct
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.vehicle.errors import URDFError
+from cosim.vehicle.urdf import RPM_TO_RAD_S, load_airframe
+
+GYM = Path(__file__).resolve().parents[2] / "shared" / "foreign-urdf" / "gym-pybullet-drones"
+needs_gym = pytest.mark.skipif(not GYM.is_dir(), reason=f"the published drone URDFs are not here ({GYM})")
+
+
+def _stl(path: Path) -> bytes:
+    """A binary STL of one triangle."""
+    data = b"\0" * 80 + struct.pack("<I", 1) + struct.pack("<12fH", 0, 0, 1, 0, 0, 0, 0.1, 0, 0, 0, 0.1, 0, 0)
+    path.write_bytes(data)
+    return data
+
+
+def _prop(i: int, x: float, y: float, joint: str = "fixed") -> str:
+    axis = '<axis xyz="0 0 1"/>' if joint != "fixed" else ""
+    return f"""
+  <link name="prop{i}_link">
+    <inertial><origin xyz="{x} {y} 0"/><mass value="0"/>
+      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+  </link>
+  <joint name="prop{i}_joint" type="{joint}"><parent link="base_link"/><child link="prop{i}_link"/>{axis}</joint>"""
+
+
+def _quad(tmp: Path, mesh: str, joint: str = "fixed", extra: str = "", props: bool = True) -> Path:
+    """A 0.5 kg quadrotor in gym-pybullet-drones' form (mesh visual, massless propeller frames)."""
+    p = tmp / "quad.urdf"
+    arms = "".join(_prop(i, x, y, joint) for i, (x, y) in enumerate([(0.1, -0.1), (-0.1, -0.1), (-0.1, 0.1), (0.1, 0.1)]))
+    properties = ('<properties arm="0.14" kf="3.16e-10" km="7.94e-12" thrust2weight="2.5" max_speed_kmh="30" '
+                  'prop_radius="0.02"/>') if props else ""
+    p.write_text(f"""<?xml version="1.0"?>
+<!-- this file has no <!DOCTYPE ...> declaration, only a comment that mentions one -->
+<robot name="quad">
+  {properties}
+  <link name="base_link">
+    <inertial><mass value="0.5"/><inertia ixx="0.002" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.003"/></inertial>
+    <visual><geometry><mesh filename="{mesh}" scale="2 2 2"/></geometry></visual>
+  </link>{arms}
+  {extra}
+</robot>
+""")
+    return p
+
+
+@pytest.mark.parametrize("kind", ["relative", "file", "package"])
+def test_mesh_paths_resolve_and_the_log_carries_the_mesh(tmp_path, kind, monkeypatch):
+    (tmp_path / "meshes").mkdir()
+    data = _stl(tmp_path / "meshes" / "body.stl")
+    if kind == "package":
+        pkg = tmp_path / "ws" / "quad_description" / "meshes"
+        pkg.mkdir(parents=True)
+        _stl(pkg / "body.stl")
+        monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
+    name = {"relative": "meshes/body.stl", "file": f"file://{tmp_path}/meshes/body.stl",
+            "package": "package://quad_description/meshes/body.stl"}[kind]
+    urdf = _quad(tmp_path, name)
+    a = load_airframe(urdf)
+    (mesh,) = [v for v in a.visuals if v.shape == "mesh"]
+    assert mesh.media_type == "model/stl" and mesh.mesh.read_bytes() == data and mesh.size == (2.0, 2.0, 2.0)
+    assert a.warnings == []
+    if kind != "relative":
+        return
+    # a short run: the mesh travels into the log as a foxglove.ModelPrimitive on /airframes
+    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
+
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "paper", "--quiet", "--set",
+                        f"platoon.vehicle={urdf.name}", "--set", "run.t_stop=0.01", "-o", "q.mcap"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert (tmp_path / "q.mcap").is_file(), r.stderr
+    with open(tmp_path / "q.mcap", "rb") as f:
+        msgs = [(s, m) for s, c, m in make_reader(f).iter_messages(topics=["/airframes"])]
+    assert len(msgs) == 1 and msgs[0][0].name == "foxglove.SceneUpdate"
+    update = SceneUpdate.FromString(msgs[0][1].data)
+    assert [e.id for e in update.entities] == [f"uav{i}/mesh" for i in range(1, 6)]
+    model = update.entities[0].models[0]
+    assert model.media_type == "model/stl" and model.data == data and update.entities[0].frame_locked
+
+
+def test_a_missing_mesh_is_a_warning_with_a_shape_in_its_place(tmp_path):
+    a = load_airframe(_quad(tmp_path, "meshes/nowhere.dae"))
+    assert [v.shape for v in a.visuals] == ["sphere"]
+    assert len(a.warnings) == 1 and "'meshes/nowhere.dae' not found" in a.warnings[0]
+
+
+def test_frames_rotor_joints_and_the_properties_rotor_model(tmp_path):
+    _stl(tmp_path / "b.stl")
+    a = load_airframe(_quad(tmp_path, "b.stl", joint="continuous"))
+    assert any("zero-mass links taken as frames: prop0_link" in n for n in a.notes)
+    assert any("rotor joints locked at zero" in n and "prop3_joint" in n for n in a.notes)
+    assert any("4 rotors imported from gym-pybullet-drones <properties>" in n for n in a.notes)
+    assert [r.link for r in a.rotors] == [f"prop{i}_link" for i in range(4)]
+    np.testing.assert_array_equal(a.rotors[2].position, [-0.1, 0.1, 0.0])  # the massless inertial origin
+    assert [r.direction for r in a.rotors] == [1, -1, 1, -1]
+    r = a.rotors[0]
+    assert r.thrust_max == pytest.approx(2.5 * 0.5 * 9.81 / 4)
+    assert r.thrust_coefficient == pytest.approx(3.16e-10 / RPM_TO_RAD_S**2)
+    assert r.torque_coefficient == pytest.approx(7.94e-12 / 3.16e-10)
+    dyn = VehicleDynamics(tmp_path / "quad.urdf")  # Pinocchio gets the file with the rotor joints fixed
+    assert dyn.mass == pytest.approx(0.5) and dyn.model.nq == 6
+
+
+def test_gazebo_motor_model_and_cosim_rotor_wins(tmp_path):
+    _stl(tmp_path / "b.stl")
+    motors = "".join(f"""
+  <gazebo><plugin name="motor_{i}" filename="librotors_gazebo_motor_model.so">
+    <jointName>prop{i}_joint</jointName><linkName>prop{i}_link</linkName>
+    <turningDirection>{'ccw' if i % 2 == 0 else 'cw'}</turningDirection>
+    <motorConstant>8.54858e-06</motorConstant><momentConstant>0.016</momentConstant>
+    <maxRotVelocity>838</maxRotVelocity></plugin></gazebo>""" for i in range(4))
+    a = load_airframe(_quad(tmp_path, "b.stl", joint="continuous", extra=motors, props=False))
+    assert any("4 rotors imported from RotorS/Gazebo motor-model plugins" in n for n in a.notes)
+    assert [r.direction for r in a.rotors] == [1, -1, 1, -1]
+    assert a.rotors[0].thrust_max == pytest.approx(8.54858e-06 * 838**2) and a.rotors[0].torque_coefficient == 0.016
+    ours = '<cosim_rotor link="prop0_link" thrust_max="3" thrust_coefficient="1e-6" torque_coefficient="0.01"/>'
+    b = load_airframe(_quad(tmp_path, "b.stl", extra=ours))
+    assert len(b.rotors) == 1 and b.rotors[0].thrust_max == 3
+    assert any("4 rotors from gym-pybullet-drones <properties> ignored: <cosim_rotor> gives the rotors" in n
+               for n in b.notes)
+
+
+def test_every_problem_of_a_file_is_listed_once(tmp_path):
+    bad = _quad(tmp_path, "b.stl", extra="""
+  <link name="arm"><inertial><mass value="-1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="slide" type="prismatic"><parent link="base_link"/><child link="arm"/></joint>""")
+    with pytest.raises(URDFError) as exc:
+        load_airframe(bad)
+    msg = str(exc.value)
+    assert "2 problems" in msg and "link 'arm': mass -1 kg" in msg and "joint 'slide' is of type 'prismatic'" in msg
+    assert msg.count("prismatic") == 1
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
+                        f"platoon.vehicle={bad.name}"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.count("prismatic") == 1, r.stderr
+
+
+@needs_gym
+@pytest.mark.parametrize("name,mass,inertia,rotors", [
+    ("cf2x", 0.027, (1.4e-5, 1.4e-5, 2.17e-5), 4), ("cf2p", 0.027, None, 4), ("racer", 0.83, None, 4)])
+def test_published_gym_pybullet_drones_urdfs_load_as_they_are(name, mass, inertia, rotors):
+    dyn = VehicleDynamics(GYM / f"{name}.urdf")
+    assert dyn.mass == pytest.approx(mass, rel=1e-15) and len(dyn.airframe.rotors) == rotors
+    if inertia is not None:
+        np.testing.assert_allclose(dyn.inertia_com.diagonal(), inertia, rtol=1e-15)
+    (mesh,) = [v for v in dyn.airframe.visuals if v.shape == "mesh"]  # ./cf2.dae, next to the file
+    assert mesh.media_type == "model/vnd.collada+xml" and mesh.mesh == GYM / "cf2.dae"
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "vehicles", str(GYM / f"{name}.urdf")],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and "allocation rank 4 of 6" in r.stdout and "hover thrust fraction" in r.stdout
