@@ -163,3 +163,19 @@ def test_published_gym_pybullet_drones_urdfs_load_as_they_are(name, mass, inerti
     r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "vehicles", str(GYM / f"{name}.urdf")],
                        capture_output=True, text=True)
     assert r.returncode == 0 and "allocation rank 4 of 6" in r.stdout and "hover thrust fraction" in r.stdout
+
+
+def test_check_predicts_the_rk4_instability_of_a_small_vehicle_under_the_paper_drag(tmp_path):
+    """A 27 g body with the Crazyflie's inertia: the paper's angular drag over 1.4e-5 kg m^2 is a rate
+    of 3.6e3 1/s, beyond RK4's limit at h = 1 ms; check says so (exit 2) and which substeps the drag needs."""
+    (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
+<robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
+  <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
+                        "platoon.vehicle=small.urdf"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and "beyond RK4's stability limit 2.785" in r.stderr and "plant.substeps >= 2" in r.stderr
+    assert r.stderr.count("small.urdf): the plant's fastest rate 3.57e+03 1/s") == 1
+    ok = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
+                         "platoon.vehicle=small.urdf", "--set", "plant.substeps=2"], cwd=tmp_path, capture_output=True,
+                        text=True)
+    assert ok.returncode == 0, ok.stderr

@@ -90,6 +90,7 @@ def check_scenario(sc: Scenario) -> list[str]:
                                 "'generalized')")
 
     problems += _check_fmus(sc, where)
+    problems += integration_problems(sc, where)
 
     # the log's size, before any work: points x UAVs x bytes measured per UAV and point
     steps = round((sc.run.t_stop - sc.run.t_start) / sc.run.h)
@@ -180,6 +181,42 @@ def scenario_warnings(sc: Scenario) -> list[str]:
             out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
                        f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
                        "smaller initial error, smaller gains or a larger T asks for less")
+    return out
+
+
+#: RK4's stability limit on the negative real axis: a decay rate lambda is integrated stably while
+#: lambda h <= 2.785 (the root of |1 - z + z^2/2 - z^3/6 + z^4/24| = 1)
+RK4_LIMIT = 2.785
+
+
+def integration_problems(sc: Scenario, where: str) -> list[str]:
+    """The plants' fastest rate against RK4's stability limit, before anything runs: the drag's rate
+    ``lambda_max(M^-1 (D_lin + 2 D_quad |eta_dot0|))`` at the initial state times the plant's step
+    ``h / substeps``. Beyond the limit the first steps diverge (a 27 g Crazyflie under the paper
+    UAV's angular drag: 3.6e3 1/s at h = 1 ms); the message says the substeps or ``h`` the drag
+    needs. (A necessary condition only: the disturbance and the command at the vehicle's scale are
+    not predicted here.)"""
+    pp = sc.plant
+    h = sc.run.h / pp.substeps
+    D_lin, D_quad = np.asarray(pp.D_lin, dtype=float), np.asarray(pp.D_quad, dtype=float)
+    worst: dict[Path, tuple[float, int]] = {}
+    for i, (path, eta0, v0) in enumerate(zip(sc.vehicle_paths(), sc.initial_eta(), sc.initial_eta_dot())):
+        try:
+            M = VehicleDynamics(path, InertiaOverride(pp.mass_scale)).M(eta0)
+        except (URDFError, CosimError, ValueError):
+            continue  # reported by the URDF check
+        rate = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, np.diag(D_lin + 2 * D_quad * np.abs(v0)))))))
+        if rate > worst.get(path, (-1.0, 0))[0]:
+            worst[path] = (rate, i + 1)
+    out = []
+    for path, (rate, uav) in worst.items():
+        if rate * h > RK4_LIMIT:
+            need = int(np.ceil(rate * sc.run.h / RK4_LIMIT))
+            out.append(f"{where}: UAV {uav} ({path.name}): the plant's fastest rate {rate:.3g} 1/s (its drag over its "
+                       f"inertia) times its step run.h / plant.substeps = {h:g} s is {rate * h:.3g}, beyond RK4's "
+                       f"stability limit {RK4_LIMIT}: it would diverge in its first steps; the drag alone needs plant.substeps "
+                       f">= {need} or run.h <= {RK4_LIMIT / rate * pp.substeps:.3g} s, or D_lin and D_quad at this "
+                       "vehicle's own scale (the paper's are the 5 kg paper UAV's)")
     return out
 
 

@@ -49,7 +49,10 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim run --set controller.period=0.01":
                  "tests/test_multirate.py runs the 30 s multi-rate paper platoon (slow)",
              "cosim sweep predefined_time": "a 200-run sweep (8.6 min here); tests/test_sweep.py expands it",
-             "cosim sweep robustness": "a 100-run sweep; tests/test_sweep.py expands it"}
+             "cosim sweep robustness": "a 100-run sweep; tests/test_sweep.py expands it",
+             "cosim conformance ../shared/reference-fmus":
+                 "tests/test_fmi_conformance.py runs cosim conformance on a folder and each Reference FMU in every mode",
+             "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf"}
 
 
 def _documented() -> set[str]:
