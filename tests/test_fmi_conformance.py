@@ -319,3 +319,33 @@ def test_conformance_command_and_ssp_features_in_ours(conformance, tmp_path):
     assert cells[1] == "ok" and cells[2].startswith("0 (") and cells[4] == "ok"
     rows = ssp_features(("cosim",))
     assert len(rows) == 6 and all(r["cosim"] == "as the standard says" for _, r in rows), rows
+
+
+@needs_ref
+def test_structural_parameters_resize_the_arrays_and_are_set_in_configuration_mode(tmp_path):
+    """StateSpace with m = n = r = 2: its arrays take the sizes the given structural parameters make
+    (checked against the values given), and the values go to the FMU in configuration mode. That
+    build's own fmi3SetUInt64 refuses every call ("Expected nValues >= 2 but was 1", even for the
+    start value 3, from FMPy's FMU3Slave too): the FMU's message comes back as it is."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi3 import FMU3Slave
+
+    from cosim.core.errors import ComponentFailure
+
+    path = REF / "fmi3" / "StateSpace.fmu"
+    params = {"m": 2, "n": 2, "r": 2, "A": [0.0] * 4, "B": [0.0] * 4, "C": [1.0, 0.0, 0.0, 1.0],
+              "D": [1.0, 0.0, 0.0, 1.0], "x0": [1.0, 2.0], "u": [3.0, 4.0]}
+    fmu = fmu_component("s", path, params)
+    assert fmu.variables["y"].size == 2 and fmu.variables["u"].size == 2
+    with pytest.raises(FMUError, match="parameter 'A' has 4 entries, got 9 values"):
+        fmu_component("s2", path, {**params, "A": [0.0] * 9})
+    with pytest.raises(ComponentFailure, match=r"set m returned Error: \[Error\] Expected nValues >= 2 but was 1"):
+        fmu.setup(0.0)
+    fmu.terminate()
+    md = read_model_description(str(path))
+    f = FMU3Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier="StateSpace", instanceName="x")
+    f.instantiate()
+    f.enterConfigurationMode()
+    with pytest.raises(Exception, match="fmi3SetUInt64 failed"):
+        f.setUInt64([1], [3])  # its own start value
+    f.freeInstance()

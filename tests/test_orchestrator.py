@@ -158,3 +158,30 @@ def test_initial_exchange_is_consistent(tmp_path):
     assert min(rec_tau[0]) > 45.0, rec_tau[0]  # hover is 49 N; the glitch gave -1 N
     p2 = pl.system.components["plant_2"]
     assert p2.outputs["eta_ddot"][2] > -1.0  # not falling
+
+
+def test_an_initial_algebraic_loop_is_named():
+    """Two components whose outputs are their inputs plus one, wired in a loop: no fixed point."""
+    from cosim.core.component import Component
+    from cosim.core.orchestrator import Orchestrator
+    from cosim.core.system import System
+    from cosim.core.variables import Variable
+
+    class Inc(Component):
+        def __init__(self, name):
+            super().__init__(name, [Variable("u", "input"), Variable("y", "output")])
+
+        def initialize(self, t0):
+            self.outputs["y"][0] = self.inputs["u"][0] + 1.0
+
+        def do_step(self, t, h):
+            self.initialize(t)
+
+    s = System()
+    s.add(Inc("a"))
+    s.add(Inc("b"))
+    s.connect("a", "y", "b", "u")
+    s.connect("b", "y", "a", "u")
+    r = Orchestrator(s, 0.1, 0.0, 1.0).run()
+    assert r.status == "failed" and "WiringError" in str(r.failure)
+    assert "still changing after 3 passes: a.y, b.y" in str(r.failure)

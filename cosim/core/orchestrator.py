@@ -253,8 +253,10 @@ class Orchestrator:
             after = self._outputs()
             if np.array_equal(after, before):
                 return
-            before = after
-        raise WiringError("initial values do not settle: an algebraic loop in the initialization data flow")
+            changed, before = after != before, after
+        moving = [f"{c}.{v}" for (c, v), (a, b) in self._out_at.items() if changed[a:b].any()]
+        raise WiringError("initial values do not settle: an algebraic loop in the initialization data flow; still "
+                          f"changing after {len(self.order) + 1} passes: {', '.join(moving)}")
 
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
