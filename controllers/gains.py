@@ -29,6 +29,10 @@ class ResolvedGains:
     lam_kap: float  # lambda_max(M^-1 K_kap)
     lam_s: float  # lambda_max(M^-1) K_s / phi (baseline sliding term, linearised in its boundary layer)
     Gamma_max: float  # cap on Gamma (inf if the cap is off)
+    Lambda: np.ndarray  # (6,) the adaptation gain per axis: Lambda m_ratio
+    #: (6,) diag(M_nominal) / M_ref: what the paper's unit gains become on another vehicle (the observer's
+    #: eps term, eq. 22, and Lambda); 1.0 exactly for the paper UAV
+    m_ratio: np.ndarray
 
 
 def _lam_max(M: np.ndarray, K: np.ndarray) -> float:
@@ -38,7 +42,8 @@ def _lam_max(M: np.ndarray, K: np.ndarray) -> float:
 
 
 def resolve_gains(p: ControllerParams, M_nominal: np.ndarray, h: float) -> ResolvedGains:
-    """Resolve ``K_eps``, ``K_kap`` (default ``scale * diag(M(eta_nominal))``) and ``Gamma_max`` for step ``h``."""
+    """Resolve ``K_eps``, ``K_kap`` (default ``scale * diag(M(eta_nominal))``), ``Gamma_max`` for step ``h``
+    and the per-axis adaptation gain ``Lambda diag(M(eta_nominal)) / M_ref``."""
     if not (h > 0 and math.isfinite(h)):
         raise ParameterError(f"macro step h = {h!r}: must be > 0 [s]")
     d = np.diag(M_nominal)
@@ -48,7 +53,8 @@ def resolve_gains(p: ControllerParams, M_nominal: np.ndarray, h: float) -> Resol
     K_s = per_axis(p.K_s, "K_s")
     lam_s = float(np.max(np.linalg.eigvalsh(np.linalg.inv(M_nominal)))) * float(np.max(K_s)) / p.phi
     cap = p.g_c / (h * lam_eps) if p.gamma_cap else math.inf
-    return ResolvedGains(K_eps, K_kap, lam_eps, lam_kap, lam_s, cap)
+    m_ratio = d / per_axis(p.M_ref, "M_ref")  # the paper UAV: 1.0 exactly
+    return ResolvedGains(K_eps, K_kap, lam_eps, lam_kap, lam_s, cap, p.Lambda * m_ratio, m_ratio)
 
 
 def gamma(t: float, p: ControllerParams, Gamma_max: float) -> float:

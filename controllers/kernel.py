@@ -29,7 +29,7 @@ OUTPUTS = ("tau", "delta", "s", "zeta", "lower", "upper", "eps", "tau_hat", "bre
 
 @njit(cache=True)
 def _step_batch(t, h, Gamma, ppc, relative, observer, standard, lambda1, H, rho_0, rho_inf, l, mu, K_s, K_eps, K_kap,
-                Lambda, sigma_w, phi, e, centres, widths, offset, own, pred, link_up, M, C_eta_dot, G,
+                Lambda, m_ratio, sigma_w, phi, e, centres, widths, offset, own, pred, link_up, M, C_eta_dot, G,
                 kappa, kappa_set, W, held, held_set, advance, tau_out, delta_out, s_out, zeta_out, lower_out,
                 upper_out, eps_out, tau_hat_out, breach_out, wnorm_out, held_out):  # pragma: no cover (compiled)
     n = own.shape[0]
@@ -137,7 +137,7 @@ def _step_batch(t, h, Gamma, ppc, relative, observer, standard, lambda1, H, rho_
             if standard:
                 for j in range(m):
                     for k in range(6):
-                        W[i, j, k] = W[i, j, k] + h * (-Lambda * (S[j] * eps[k] + sigma_w * W[i, j, k]))
+                        W[i, j, k] = W[i, j, k] + h * (-Lambda[k] * (S[j] * eps[k] + sigma_w * W[i, j, k]))
             else:
                 for k in range(6):  # r := eps + M eps', eps' = eta'' - a_ref + mu L
                     acc = 0.0
@@ -146,11 +146,11 @@ def _step_batch(t, h, Gamma, ppc, relative, observer, standard, lambda1, H, rho_
                     r[k] = eps[k] + acc
                 for j in range(m):
                     for k in range(6):
-                        W[i, j, k] = W[i, j, k] + h * (-Lambda * (S[j] * r[k]))
+                        W[i, j, k] = W[i, j, k] + h * (-Lambda[k] * (S[j] * r[k]))
             if observer:
                 for k in range(6):
                     kap = kappa[i, k] if kappa_set[i] else K_kap[k] * eps[k]
-                    kappa[i, k] = kap + h * (-eps[k] + K_kap[k] * x[k])
+                    kappa[i, k] = kap + h * (-(m_ratio[k] * eps[k]) + K_kap[k] * x[k])
                 kappa_set[i] = True
             for q in range(3):
                 for k in range(6):
@@ -170,7 +170,8 @@ class LawBatch:
                        p.adaptive_law == "standard")
         g = law.gains
         self._params = (law.lambda1, law.H, law.rho_0, law.rho_inf, law.l, law.mu, law.K_s, g.K_eps, g.K_kap,
-                        float(p.Lambda), float(p.sigma_w), float(p.phi), float(p.clamp_margin),
+                        np.ascontiguousarray(g.Lambda, dtype=float), np.ascontiguousarray(g.m_ratio, dtype=float),
+                        float(p.sigma_w), float(p.phi), float(p.clamp_margin),
                         np.ascontiguousarray(law.rbf.centres), np.ascontiguousarray(law.rbf.widths))
         self.reset()
 

@@ -155,7 +155,8 @@ def step(
         tau_hat = observer.tau_hat(kappa, law.gains.K_kap, eps)  # eq. 19
         # eqs. 23/25: tau = -Gamma K_eps eps - M nu + C eta' + W_hat^T S + tau_hat + G
         tau = -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + tau_hat + G
-        kappa_next = kappa + h * observer.kappa_dot(eps, law.gains.K_kap, M, tau, C_eta_dot, Z_hat, G, tau_hat, M_nu)
+        kappa_next = kappa + h * observer.kappa_dot(law.gains.m_ratio * eps, law.gains.K_kap, M, tau, C_eta_dot,
+                                                    Z_hat, G, tau_hat, M_nu)
     else:  # baseline: boundary-layer sliding term instead of the observer
         tau_hat = np.zeros(6)
         tau = -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + G - law.K_s * np.clip(eps / p.phi, -1.0, 1.0)
@@ -163,10 +164,10 @@ def step(
 
     # adaptive law (eqs. 24/26)
     if p.adaptive_law == "standard":
-        W_dot = adaptive.W_hat_dot_standard(S, eps, W_hat, p.Lambda, p.sigma_w)
+        W_dot = adaptive.W_hat_dot_standard(S, eps, W_hat, law.gains.Lambda, p.sigma_w)
     else:
         eps_dot = own.eta_ddot - a_ref + law.mu * L
-        W_dot = adaptive.W_hat_dot_paper(S, eps, eps_dot, M, p.Lambda)
+        W_dot = adaptive.W_hat_dot_paper(S, eps, eps_dot, M, law.gains.Lambda)
     W_next = W_hat + h * W_dot
 
     diag = Diagnostics(delta, s, zeta, lower, upper, eps, Gamma, tau_hat, float(np.linalg.norm(W_hat)), breach, is_held)

@@ -15,6 +15,10 @@ import numpy as np
 
 PerAxis = float | Sequence[float]
 
+#: diag(M) of the paper's UAV at hover (5 kg, inertia 0.1 kg m^2): the vehicle the paper's gains,
+#: drag and disturbance are stated for; another vehicle gets them in proportion to its own diag(M)
+PAPER_DIAG_M = (5.0, 5.0, 5.0, 0.1, 0.1, 0.1)
+
 ERROR_MAPS = ("ppc", "linear")
 SCHEDULES = ("constant", "predefined")
 COMPENSATIONS = ("observer", "sliding")
@@ -151,7 +155,11 @@ class ControllerParams:
     rbf_low: float = spec(-2.0, "lowest RBF centre (eq. 13)")
     rbf_high: float = spec(2.0, "highest RBF centre, > rbf_low (eq. 13)")
     rbf_width: float = spec(1.5, "RBF width b (eq. 13)", gt=0.0)
-    Lambda: float = spec(5.0, "adaptation gain Lambda (eqs. 24/26)", gt=0.0)
+    Lambda: float = spec(5.0, "adaptation gain Lambda (eqs. 24/26) for a vehicle whose diag(M(eta_nominal)) is "
+                         "M_ref; on axis k the law uses Lambda diag(M)_k / M_ref_k", gt=0.0)
+    M_ref: PerAxis = spec(PAPER_DIAG_M, "diag(M) of the vehicle Lambda is stated for (the paper UAV's, 5 kg and "
+                          "0.1 kg m^2): Lambda follows M like K_eps and K_kap", ("kg",) * 3 + ("kg.m2",) * 3,
+                          size=6, gt=0.0)
     sigma_w: float = spec(0.05, "sigma-modification of the standard adaptive law (§7)", ge=0.0)
     # baseline sliding term (ref. [20])
     K_s: PerAxis = spec(2.0, "sliding gain K_s of the baseline (ref. [20])", ("N",) * 3 + ("N.m",) * 3, size=6,

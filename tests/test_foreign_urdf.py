@@ -166,16 +166,73 @@ def test_published_gym_pybullet_drones_urdfs_load_as_they_are(name, mass, inerti
 
 
 def test_check_predicts_the_rk4_instability_of_a_small_vehicle_under_the_paper_drag(tmp_path):
-    """A 27 g body with the Crazyflie's inertia: the paper's angular drag over 1.4e-5 kg m^2 is a rate
-    of 3.6e3 1/s, beyond RK4's limit at h = 1 ms; check says so (exit 2) and which substeps the drag needs."""
+    """A 27 g body with the Crazyflie's inertia under the paper UAV's drag as given: 0.05 N m s over
+    1.4e-5 kg m^2 is a rate of 3.6e3 1/s, beyond RK4's limit at h = 1 ms; check says so (exit 2) and
+    which substeps the drag needs. At the vehicle's own scale (the default) it is 0.5 1/s."""
     (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
 <robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
   <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
     r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-                        "platoon.vehicle=small.urdf"], cwd=tmp_path, capture_output=True, text=True)
+                        "platoon.vehicle=small.urdf", "--set", "plant.vehicle_scale=false"], cwd=tmp_path,
+                       capture_output=True, text=True)
     assert r.returncode == 2 and "beyond RK4's stability limit 2.785" in r.stderr and "plant.substeps >= 2" in r.stderr
     assert r.stderr.count("small.urdf): the plant's fastest rate 3.57e+03 1/s") == 1
-    ok = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-                         "platoon.vehicle=small.urdf", "--set", "plant.substeps=2"], cwd=tmp_path, capture_output=True,
-                        text=True)
-    assert ok.returncode == 0, ok.stderr
+    for fix in (["--set", "plant.vehicle_scale=false", "--set", "plant.substeps=2"], []):  # the drag at its scale
+        ok = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
+                             "platoon.vehicle=small.urdf", *fix], cwd=tmp_path, capture_output=True, text=True)
+        assert ok.returncode == 0, ok.stderr
+
+
+# --- at the vehicle's own scale ------------------------------------------------------------------------
+def test_the_paper_uav_is_its_own_reference_scale():
+    """The paper's values are the paper UAV's: its plant scale and the law's m_ratio are 1.0 exactly
+    (so the paper run is unchanged to the last bit), another vehicle's are its diag(M) over the paper's."""
+    import robots
+    from controllers.gains import resolve_gains
+    from controllers.params import PAPER_DIAG_M, ControllerParams
+    from cosim.platoon.components import PlantComponent
+
+    assert PlantComponent("p").plant_params.axis_scale == (1.0,) * 6
+    d = VehicleDynamics(robots.path("paper_uav"))
+    g = resolve_gains(ControllerParams(), d.M(np.zeros(6)), 1e-3)
+    assert g.m_ratio.tolist() == [1.0] * 6 and g.Lambda.tolist() == [5.0] * 6
+    quad = VehicleDynamics(robots.path("quad_x"))
+    gq = resolve_gains(ControllerParams(), quad.M(np.zeros(6)), 1e-3)
+    np.testing.assert_allclose(gq.m_ratio, np.diag(quad.M(np.zeros(6))) / np.array(PAPER_DIAG_M), rtol=0)
+    plant = PlantComponent("q", {"vehicle": "quad_x"})
+    np.testing.assert_allclose(plant.plant_params.axis_scale, gq.m_ratio, rtol=0)
+    as_given = PlantComponent("q", {"vehicle": "quad_x", "vehicle_scale": False})
+    assert as_given.plant_params.axis_scale == (1.0,) * 6
+
+
+def test_a_27_gram_body_flies_the_paper_task_at_its_own_scale(tmp_path):
+    """The Crazyflie's mass and inertia in a URDF of our own: the drag, the disturbance and the law's
+    unit gains follow its diag(M); it neither diverges nor breaches a funnel (3 s here; the 30 s
+    runs of the published files are the slow tests below)."""
+    from cosim.platoon.run import run_scenario
+    from cosim.platoon.scenario import load_scenario
+
+    (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
+<robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
+  <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
+    sc = load_scenario("paper", [f"platoon.vehicle={tmp_path / 'small.urdf'}", "run.t_stop=3"])
+    out = run_scenario(sc, log_path=None)
+    assert out.result.status == "ok", out.result.failure
+    p = out.metrics["platoon"]
+    assert p["breach_events"] == 0 and p["max_funnel_ratio"] < 0.6
+
+
+@needs_gym
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["cf2x", "cf2p", "racer"])
+def test_published_drones_fly_the_paper_task_as_published(name, tmp_path):
+    """cosim run paper --set platoon.vehicle=PATH, 30 s, no hand-tuned value: no breach, converged by T."""
+    import json
+
+    out = tmp_path / "m.json"
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "paper", "--quiet", "--set",
+                        f"platoon.vehicle={GYM / (name + '.urdf')}", "-o", str(tmp_path / "r.mcap"),
+                        "--metrics-json", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    p = json.loads(out.read_text())["platoon"]
+    assert p["breach_events"] == 0 and p["converged_after_s"] < 20.0 and p["delta_norm_end"] < 5e-3

@@ -12,7 +12,7 @@ import numpy as np
 
 import controllers as ctl
 from controllers import funnel
-from controllers.params import ParameterError as LawParameterError, per_axis
+from controllers.params import PAPER_DIAG_M, ParameterError as LawParameterError, per_axis
 from controllers.platoon_errors import wrap_angle
 
 from ..core.component import Component
@@ -202,10 +202,14 @@ def integration_problems(sc: Scenario, where: str) -> list[str]:
     worst: dict[Path, tuple[float, int]] = {}
     for i, (path, eta0, v0) in enumerate(zip(sc.vehicle_paths(), sc.initial_eta(), sc.initial_eta_dot())):
         try:
-            M = VehicleDynamics(path, InertiaOverride(pp.mass_scale)).M(eta0)
+            dyn = VehicleDynamics(path, InertiaOverride(pp.mass_scale))
+            M = dyn.M(eta0)
         except (URDFError, CosimError, ValueError):
             continue  # reported by the URDF check
-        rate = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, np.diag(D_lin + 2 * D_quad * np.abs(v0)))))))
+        # the plant's own drag: the given one at the vehicle's scale (plant.vehicle_scale, as the plant does)
+        k = np.diag(dyn.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M) if pp.vehicle_scale else np.ones(6)
+        D = k * (D_lin + 2 * D_quad * np.abs(v0))
+        rate = float(np.max(np.real(np.linalg.eigvals(np.linalg.solve(M, np.diag(D))))))
         if rate > worst.get(path, (-1.0, 0))[0]:
             worst[path] = (rate, i + 1)
     out = []

@@ -29,16 +29,17 @@ PAPER_D_QUAD = (0.5, 0.5, 0.5, 0.02, 0.02, 0.02)
 
 
 @lru_cache(maxsize=16)
-def _paper_disturbance_q(t: float, scale: float) -> np.ndarray:
+def _paper_disturbance_q(t: float, scale: float | tuple[float, ...]) -> np.ndarray:
     """``paper_disturbance`` in Pinocchio order, memoised: every UAV of a platoon asks for the same
     few times per step. Read-only (shared between callers)."""
-    d = paper_disturbance(t, scale)[PERM]
+    d = paper_disturbance(t, np.asarray(scale) if isinstance(scale, tuple) else scale)[PERM]
     d.flags.writeable = False
     return d
 
 
-def paper_disturbance(t: float, scale: float = 1.0) -> np.ndarray:
-    """The paper's Section 5 disturbance ``tau_dist(t)`` (6,), eta order [N, N m].
+def paper_disturbance(t: float, scale: float | np.ndarray = 1.0) -> np.ndarray:
+    """The paper's Section 5 disturbance ``tau_dist(t)`` (6,), eta order [N, N m]; ``scale`` a number or
+    one per axis (6,).
 
     The operator between ``sin(t)`` and ``cos(0.2 t)`` is lost in the paper's text; a minus is
     taken (docs/control-law.md §1, [choice]).
@@ -68,6 +69,18 @@ class PlantParams:
     D_quad: tuple[float, ...] = PAPER_D_QUAD
     disturbance_scale: float = 1.0
     substeps: int = 1  # RK4 steps per macro step
+    #: per axis (eta order), the factor on D_lin, D_quad and the disturbance: a vehicle's own scale
+    #: against the one the values are stated for (1: as given)
+    axis_scale: tuple[float, ...] = (1.0,) * 6
+
+    def drag_coefficients(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(D_lin, D_quad)`` (6,) eta order, at the vehicle's scale."""
+        k = np.asarray(self.axis_scale, dtype=float)
+        return np.asarray(self.D_lin, dtype=float) * k, np.asarray(self.D_quad, dtype=float) * k
+
+    def disturbance_axes(self) -> np.ndarray:
+        """The disturbance's amplitude per axis (6,) eta order: ``disturbance_scale`` at the vehicle's scale."""
+        return self.disturbance_scale * np.asarray(self.axis_scale, dtype=float)
 
 
 class RigidBodyPlant:
@@ -80,8 +93,9 @@ class RigidBodyPlant:
         self.dyn = dynamics
         self.params = params
         self._model, self._data = dynamics.model, dynamics.data
-        self._D_lin = np.asarray(params.D_lin, dtype=float)[PERM]
-        self._D_quad = np.asarray(params.D_quad, dtype=float)[PERM]
+        D_lin, D_quad = params.drag_coefficients()
+        self._D_lin, self._D_quad = D_lin[PERM], D_quad[PERM]
+        self._dist = tuple(params.disturbance_axes().tolist())
         self.q = np.asarray(eta0, dtype=float)[PERM].copy()
         self.v = np.asarray(eta_dot0, dtype=float)[PERM].copy()
         self.tau_q = np.zeros(6)  # held input, q order
@@ -90,10 +104,10 @@ class RigidBodyPlant:
 
     def disturbance(self, t: float) -> np.ndarray:
         """``tau_dist(t)`` (6,) eta order, including the held external part."""
-        return paper_disturbance(t, self.params.disturbance_scale) + self.extra_q[PERM]
+        return paper_disturbance(t, np.asarray(self._dist)) + self.extra_q[PERM]
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        d_q = _paper_disturbance_q(t, self.params.disturbance_scale) if self.params.disturbance_scale else 0.0
+        d_q = _paper_disturbance_q(t, self._dist) if self.params.disturbance_scale else 0.0
         f = self.tau_q - drag(v, self._D_lin, self._D_quad) - d_q - self.extra_q
         return pin.aba(self._model, self._data, q, v, f, pin.Convention.WORLD)
 
@@ -142,11 +156,11 @@ class RigidBodyPlant:
 @njit(cache=True)
 def _forces(tau, v, D_lin, D_quad, base, scale, extra, out):  # pragma: no cover (compiled)
     """``out = tau - drag(v) - tau_dist - extra``, (6, n), in the reference's operation order;
-    ``tau_dist`` of body ``j`` is ``scale[j] * base`` (``base``: the unscaled disturbance, q order),
-    or nothing at all where ``scale[j] == 0`` (as the reference skips it)."""
+    ``tau_dist`` of body ``j`` is ``scale[:, j] * base`` (``base``: the unscaled disturbance, q order),
+    or nothing at all where the scale is 0 (as the reference skips it)."""
     for j in range(v.shape[1]):
-        s = scale[j]
         for r in range(6):
+            s = scale[r, j]
             x = v[r, j]
             f = tau[r, j] - (D_lin[r, j] * x + D_quad[r, j] * abs(x) * x)
             if s != 0.0:
@@ -193,9 +207,9 @@ class PlantBatch:
         def F(a) -> np.ndarray:
             return np.asfortranarray(a, dtype=float)
 
-        self.D_lin = F(np.array([np.asarray(p.D_lin, float)[PERM] for p in params]).T)
-        self.D_quad = F(np.array([np.asarray(p.D_quad, float)[PERM] for p in params]).T)
-        self.scale = np.array([p.disturbance_scale for p in params])
+        self.D_lin = F(np.array([p.drag_coefficients()[0][PERM] for p in params]).T)
+        self.D_quad = F(np.array([p.drag_coefficients()[1][PERM] for p in params]).T)
+        self.scale = F(np.array([p.disturbance_axes()[PERM] for p in params]).T)  # (6, n)
         self.q = F(np.asarray(eta0, float)[:, PERM].T)  # (6, n)
         self.v = F(np.asarray(eta_dot0, float)[:, PERM].T)
         self.tau_q = F(np.zeros((6, n)))

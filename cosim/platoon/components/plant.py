@@ -11,6 +11,7 @@ import numpy as np
 from numba import njit
 
 import robots
+from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
@@ -51,6 +52,9 @@ class PlantComponent(Component):
         Param("disturbance_scale", _PAPER.disturbance_scale, "amplitude scale of the paper's disturbance tau_dist(t)",
               ge=0.0),
         Param("substeps", _PAPER.substeps, "RK4 steps per macro step", ge=1, le=1000),
+        Param("vehicle_scale", True, "D_lin, D_quad and the disturbance are the paper UAV's (diag M = 5, 5, 5, 0.1, "
+              "0.1, 0.1): true gives another vehicle them times its own diag(M(0)) / that, axis by axis (per unit "
+              "mass and inertia; 1 for the paper UAV); false applies them as given"),
         Param("actuation", "generalized", "generalized force (the paper) or through the URDF's rotors",
               choices=("generalized", "rotors")),
         Param("singularity_margin", 0.05, "the plant stops when pitch comes this close to +-pi/2 (ZYX Euler "
@@ -85,7 +89,9 @@ class PlantComponent(Component):
         p = self.p = self.resolve(parameters, f"{name}: ")
         self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
                                         singularity_margin=p["singularity_margin"])
-        self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"])
+        axis = np.diag(self.dynamics.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M) if p["vehicle_scale"] else np.ones(6)
+        self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"],
+                                        tuple(axis.tolist()))
         self.eta0 = np.array(p["eta0"], dtype=float)
         self.eta_dot0 = np.array(p["eta_dot0"], dtype=float)
         self.actuation = p["actuation"]
@@ -110,7 +116,7 @@ class PlantComponent(Component):
         self.dynamics.check_attitude(self.eta0)
         self.plant = PlantBatch(self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :],
                                 start_time)
-        self.scale = np.array([self.plant_params.disturbance_scale])
+        self.scale = self.plant_params.disturbance_axes()[None, :]  # (1, 6) eta order
         self.outputs["valid"][0] = 1.0
         self._publish(start_time)
 
@@ -161,7 +167,8 @@ def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: fl
 
 @njit(cache=True)
 def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, position, quat):  # pragma: no cover
-    """Rows of the outputs from the (6, n) q-order state; ``tau_dist = scale * base + tau_ext``
+    """Rows of the outputs from the (6, n) q-order state; ``tau_dist = scale * base + tau_ext`` (``scale``
+    (n, 6) eta order)
     (``paper_disturbance(t, s)`` is ``s * base`` element by element); the quaternion as
     :meth:`VehicleDynamics.quaternion` (compiled trigonometry: equal to it to about 1e-16)."""
     for j in range(q.shape[1]):
@@ -170,7 +177,7 @@ def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, posi
             eta[j, r] = q[p, j]
             eta_dot[j, r] = v[p, j]
             eta_ddot[j, r] = a[p, j]
-            tau_dist[j, r] = scale[j] * base[r] + extra[p, j]
+            tau_dist[j, r] = scale[j, r] * base[r] + extra[p, j]
         for r in range(3):
             position[j, r] = q[r, j]
         hf, ht, hp = 0.5 * eta[j, 3], 0.5 * eta[j, 4], 0.5 * eta[j, 5]
@@ -221,7 +228,7 @@ class PlantGroup(Batch):
         m = self.members
         self.pb = PlantBatch(m[0].dynamics, [c.plant_params for c in m], np.array([c.eta0 for c in m]),
                              np.array([c.eta_dot0 for c in m]), t0)
-        self.scale = np.array([c.plant_params.disturbance_scale for c in m])
+        self.scale = np.array([c.plant_params.disturbance_axes() for c in m])  # (n, 6) eta order
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]
