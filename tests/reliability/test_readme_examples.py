@@ -52,7 +52,9 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim sweep robustness": "a 100-run sweep; tests/test_sweep.py expands it",
              "cosim conformance ../shared/reference-fmus":
                  "tests/test_fmi_conformance.py runs cosim conformance on a folder and each Reference FMU in every mode",
-             "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf"}
+             "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf",
+             "cosim run paper --set platoon.vehicle=cf2x.urdf":
+                 "tests/test_foreign_urdf.py flies each published gym-pybullet-drones file for 30 s (slow)"}
 
 
 def _documented() -> set[str]:
