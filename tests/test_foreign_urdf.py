@@ -236,3 +236,26 @@ def test_published_drones_fly_the_paper_task_as_published(name, tmp_path):
     assert r.returncode == 0, r.stderr
     p = json.loads(out.read_text())["platoon"]
     assert p["breach_events"] == 0 and p["converged_after_s"] < 20.0 and p["delta_norm_end"] < 5e-3
+
+
+def test_a_divergence_names_the_component_and_prints_its_whole_state_before_and_after(tmp_path):
+    from cosim.platoon.run import run_scenario
+    from cosim.platoon.scenario import load_scenario
+
+    (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
+<robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
+  <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
+    sc = load_scenario("paper", [f"platoon.vehicle={tmp_path / 'small.urdf'}", "run.t_stop=0.1",
+                                 "plant.vehicle_scale=false"])
+    out = run_scenario(sc, log_path=None, check=False)  # cosim check refuses it (the RK4 test above)
+    f = out.result.failure
+    assert out.result.status == "failed" and f.component.startswith("plant_")
+    msg = str(f)
+    import re
+
+    m = re.search(r"state went non-finite in the step from t = ([\d.e-]+) s to [\d.e-]+ s; before it eta = "
+                  r"\[([^\]]*)\], eta_dot = \[([^\]]*)\]; after it eta = \[[^\]]*\], eta_dot = \[", msg)
+    assert m is not None, msg
+    before = [float(x) for x in (m.group(2) + ", " + m.group(3)).split(", ")]
+    assert len(before) == 12 and np.isfinite(before).all()  # the last finite state, whole
+    assert f"at t = {float(m.group(1)):.6f} s" in msg

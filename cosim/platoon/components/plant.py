@@ -190,7 +190,9 @@ def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, posi
 
 def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     """Step the bodies; the first that nears the Euler singularity or goes non-finite stops the run,
-    named by its component."""
+    named by its component, with its whole state before and after the step (the step replaces the
+    state arrays, so the ones from before it are still there to report)."""
+    q_before, v_before = pb.q, pb.v
     pb.step(t, h)
     margin = members[0].dynamics.singularity_margin
     bad = np.abs(np.cos(pb.q[4])) < np.sin(margin)  # q[4] is theta in Pinocchio's order too
@@ -200,8 +202,10 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0)
     if not finite.all():
         i = int(np.argmin(finite))
-        raise _named(members[i], None, pb.q[PERM, i], FloatingPointError(f"state is not finite: eta = "
-                                                                         f"{pb.q[PERM, i].tolist()}"))
+        raise _named(members[i], None, pb.q[PERM, i], FloatingPointError(
+            f"state went non-finite in the step from t = {t:.6g} s to {t + h:.6g} s; before it eta = "
+            f"{q_before[PERM, i].tolist()}, eta_dot = {v_before[PERM, i].tolist()}; after it eta = "
+            f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}"))
 
 
 def _named(member, check, eta, exc: Exception | None = None) -> Exception:
