@@ -6,6 +6,12 @@ published gym-pybullet-drones files from ``../shared/foreign-urdf`` where that f
 
 from __future__ import annotations
 
+import base64
+import hashlib
+import json
+import os
+import re
+import shutil
 import struct
 import subprocess
 import sys
@@ -13,13 +19,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from mcap.reader import make_reader
 
 from cosim.vehicle.dynamics import VehicleDynamics
 from cosim.vehicle.errors import URDFError
 from cosim.vehicle.urdf import RPM_TO_RAD_S, load_airframe
 
 GYM = Path(__file__).resolve().parents[2] / "shared" / "foreign-urdf" / "gym-pybullet-drones"
+JS = Path(__file__).parent / "js"
 needs_gym = pytest.mark.skipif(not GYM.is_dir(), reason=f"the published drone URDFs are not here ({GYM})")
 
 
@@ -61,7 +67,7 @@ def _quad(tmp: Path, mesh: str, joint: str = "fixed", extra: str = "", props: bo
 
 
 @pytest.mark.parametrize("kind", ["relative", "file", "package"])
-def test_mesh_paths_resolve_and_the_log_carries_the_mesh(tmp_path, kind, monkeypatch):
+def test_mesh_paths_resolve(tmp_path, kind, monkeypatch):
     (tmp_path / "meshes").mkdir()
     data = _stl(tmp_path / "meshes" / "body.stl")
     if kind == "package":
@@ -71,27 +77,63 @@ def test_mesh_paths_resolve_and_the_log_carries_the_mesh(tmp_path, kind, monkeyp
         monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
     name = {"relative": "meshes/body.stl", "file": f"file://{tmp_path}/meshes/body.stl",
             "package": "package://quad_description/meshes/body.stl"}[kind]
-    urdf = _quad(tmp_path, name)
-    a = load_airframe(urdf)
+    a = load_airframe(_quad(tmp_path, name))
     (mesh,) = [v for v in a.visuals if v.shape == "mesh"]
     assert mesh.media_type == "model/stl" and mesh.mesh.read_bytes() == data and mesh.size == (2.0, 2.0, 2.0)
     assert a.warnings == []
-    if kind != "relative":
-        return
-    # a short run: the mesh travels into the log as a foxglove.ModelPrimitive on /airframes
-    from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 
+
+def _foxglove_read(log: Path, topics: list[str]) -> list[dict]:
+    """The log's messages on ``topics`` as Foxglove's own readers decode them (tests/js/read_log.mjs)."""
+    if shutil.which("node") is None or not (JS / "node_modules" / "@mcap" / "core").is_dir():
+        pytest.fail("node and tests/js/node_modules are needed: run the README's test command "
+                    "(it runs npm ci --prefix tests/js)")
+    r = subprocess.run(["node", str(JS / "read_log.mjs"), str(log), ",".join(topics)], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    return [json.loads(line) for line in r.stdout.splitlines()]
+
+
+def _data_urls(urdf: str) -> list[tuple[str, bytes]]:
+    """(media type, bytes) of every mesh ``filename`` of a URDF that is a ``data:`` URL."""
+    out = []
+    for f in re.findall(r'filename="([^"]*)"', urdf):
+        head, _, body = f.partition(",")
+        assert head.startswith("data:") and head.endswith(";base64"), f[:60]
+        out.append((head[len("data:"):-len(";base64")], base64.b64decode(body)))
+    return out
+
+
+def test_the_log_carries_the_meshes_as_foxglove_reads_them(tmp_path):
+    """Scene (foxglove.ModelPrimitive with the bytes) and URDF layer (the mesh as a data: URL), one
+    mesh found through platoon.mesh_path (a package:// path, no ROS_PACKAGE_PATH), one missing."""
+    pkg = tmp_path / "ws" / "quad_description" / "meshes"
+    pkg.mkdir(parents=True)
+    data = _stl(pkg / "body.stl")
+    urdf = _quad(tmp_path, "package://quad_description/meshes/body.stl",
+                 extra='<link name="cam"><visual><geometry><mesh filename="gone.obj"/></geometry></visual></link>'
+                       '<joint name="cam_joint" type="fixed"><parent link="base_link"/><child link="cam"/></joint>')
+    env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
     r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "paper", "--quiet", "--set",
-                        f"platoon.vehicle={urdf.name}", "--set", "run.t_stop=0.01", "-o", "q.mcap"],
-                       cwd=tmp_path, capture_output=True, text=True)
-    assert (tmp_path / "q.mcap").is_file(), r.stderr
-    with open(tmp_path / "q.mcap", "rb") as f:
-        msgs = [(s, m) for s, c, m in make_reader(f).iter_messages(topics=["/airframes"])]
-    assert len(msgs) == 1 and msgs[0][0].name == "foxglove.SceneUpdate"
-    update = SceneUpdate.FromString(msgs[0][1].data)
-    assert [e.id for e in update.entities] == [f"uav{i}/mesh" for i in range(1, 6)]
-    model = update.entities[0].models[0]
-    assert model.media_type == "model/stl" and model.data == data and update.entities[0].frame_locked
+                        f"platoon.vehicle={urdf.name}", "--set", "platoon.mesh_path=ws", "--set", "run.t_stop=0.01",
+                        "-o", "q.mcap"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    msgs = _foxglove_read(tmp_path / "q.mcap", ["/airframes", "/uav1/robot_description", "/uav5/robot_description"])
+    scene = [m for m in msgs if m["topic"] == "/airframes"]
+    assert len(scene) == 1 and scene[0]["schema"] == "foxglove.SceneUpdate"
+    entities = scene[0]["message"]["entities"]
+    assert [e["id"] for e in entities] == [f"uav{i}/mesh" for i in range(1, 6)]
+    (model,) = entities[0]["models"]
+    assert model["media_type"] == "model/stl" and entities[0]["frame_locked"] and entities[0]["frame_id"] == "uav1"
+    assert model["data"] == {"bytes": len(data), "sha256": hashlib.sha256(data).hexdigest()}
+    assert model["scale"] == {"x": 2, "y": 2, "z": 2}
+    urdfs = [m for m in msgs if m["topic"].endswith("/robot_description")]
+    assert [m["schema"] for m in urdfs] == ["std_msgs/msg/String"] * 2
+    for m in urdfs:
+        text = m["message"]["data"]
+        assert _data_urls(text) == [("model/stl", data)]  # found; the missing one became a sphere
+        assert '<sphere radius="0.025"' in text and "gone.obj" not in text
+        assert 'name="prop3_joint"' in text  # the rest of the file as it was
 
 
 def test_a_missing_mesh_is_a_warning_with_a_shape_in_its_place(tmp_path):

@@ -10,6 +10,7 @@ controllers and network for the monitor and the log, so nothing looks components
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Literal, Mapping
@@ -19,7 +20,7 @@ from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .components import KINDS, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
-from .components.plant import vehicle_path
+from .components.plant import mesh_folders, vehicle_path
 from .errors import ScenarioError
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
 from .scenario import AXES, Scenario
@@ -78,6 +79,7 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     ]
     law = sc.controller_given()
     plant = sc.plant.model_dump()
+    mesh_path = os.pathsep.join(str(p) for p in sc.mesh_folders())
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
         ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
@@ -85,7 +87,7 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
                                    ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
                                    period=sc.controller.period))
-        pl = {**plant, "vehicle": vehicle, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
+        pl = {**plant, "vehicle": vehicle, "mesh_path": mesh_path, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
               **plant_faults.get(i, {})}
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
     cons = platoon_connections(n)
@@ -181,6 +183,7 @@ def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir:
     for i in range(1, n + 1):
         spec = desc.component(f"plant_{i}")
         p = (spec.replaced or spec).parameters  # a foreign plant: the vehicle the scenario says it is
-        vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"])))
+        vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
+                                        package_path=mesh_folders(p.get("mesh_path", ""))))
     return Platoon(desc, system, backend, c["reference"], c["network"],
                    [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles)

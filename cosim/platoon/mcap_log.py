@@ -10,7 +10,8 @@ file always has its summary and index.
 Seeking: Foxglove restores the latest message of each topic before the seek time, so every
 ``/scene`` message carries every airframe (and the links), and each UAV's URDF is on
 ``/uav{i}/robot_description`` (``std_msgs/msg/String``, ROS 2 CDR: what Foxglove's URDF layer
-reads), written once at the start with the frame prefix ``uav{i}/``; ``/tf`` carries
+reads), written once at the start with the frame prefix ``uav{i}/`` and its meshes embedded as
+``data:`` URLs (so the URDF layer shows them on any machine); ``/tf`` carries
 ``uav{i} -> uav{i}/<root link>`` so the URDF layer's frames hang below the moving body frame.
 
 Live view: given a :class:`~cosim.core.live.LiveServer`, every channel is also advertised there and
@@ -51,7 +52,7 @@ from ..core.orchestrator import RunResult
 from ..core.outputs import AtomicFile
 from ..core.outputs_log import ComponentChannels, run_metadata
 from ..core.system import System
-from ..vehicle.urdf import Airframe
+from ..vehicle.urdf import Airframe, self_contained_description
 from .views import PlatoonViews
 from .build import Platoon
 from .monitor import Event, Monitor
@@ -266,7 +267,7 @@ class McapLogger:
                                                       translation=Vector3(x=0.0, y=0.0, z=0.0),
                                                       rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
         for ch, a in zip(self._ch_urdf, self.airframes):  # once: latched for live clients that join later
-            self._put(ch, t0, cdr_string(a.path.read_text(encoding="utf-8")), latch=True)
+            self._put(ch, t0, cdr_string(self_contained_description(a)), latch=True)
         meshes = [m for i, a in enumerate(self.airframes, start=1) if (m := mesh_entity(i, a, t0)) is not None]
         if meshes:  # once, latched: the airframes' meshes (they move with /tf)
             self._put(self._proto_channel("/airframes", SceneUpdate), t0,

@@ -112,6 +112,9 @@ class PlatoonSection(_Section):
     vehicle: str | list[str] = "paper_uav"  # shipped name or URDF path (relative to the scenario)
     nominal_vehicle: str | list[str] | None = None  # the controllers' copy; default: same as vehicle
     nominal_mass_scale: Finite = Field(1.0, gt=0)  # mismatch of the controllers' copy
+    #: folders where package:// meshes are looked up first (relative to the scenario file), then the
+    #: folders of ROS_PACKAGE_PATH and AMENT_PREFIX_PATH; the scene only
+    mesh_path: list[str] = []
     offset: Vec6 = [2.0, 0.0, 0.0, 0.0, 0.0, 0.0]  # kappa_{i,i-1} for i >= 2 (kappa_{1,0} = 0)
     initial_eta: list[Vec6] | None = None  # (count, 6)
     initial_spacing: Finite | None = None  # or: UAV i at x = initial_spacing (i - 1), rest zero
@@ -140,7 +143,7 @@ ControllerSection = section_model(
     exclude=("vehicle", "nominal_mass_scale", "h", "offset"), period=(Finite | None, Field(None, gt=0, le=1.0)))
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
 PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(
-    "vehicle", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
+    "vehicle", "mesh_path", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
 #: [network]: the network component's parameters and the safety distance kappa_a of the checks
 NetworkSection = section_model("NetworkSection", NetworkComponent.params, exclude=(
     "fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
@@ -345,6 +348,11 @@ class Scenario(_Section):
                 out.append(name)
         return out
 
+    def mesh_folders(self) -> list[Path]:
+        """``platoon.mesh_path`` as absolute folders (relative ones against the scenario file)."""
+        base = self.source.parent if self.source is not None else Path.cwd()
+        return [(base / p).resolve() for p in self.platoon.mesh_path]
+
     def vehicle_paths(self, nominal: bool = False) -> list[Path]:
         """URDF path of each UAV's plant (or, ``nominal``, of its controller's copy)."""
         return [self._urdf(n) for n in self._names("nominal_vehicle" if nominal else "vehicle")]
@@ -417,6 +425,8 @@ ALTERNATIVES = (("platoon.initial_eta", "platoon.initial_spacing"), ("platoon.in
 
 #: keys naming URDF files: a relative path given on the command line is relative to the working directory
 VEHICLE_KEYS = ("platoon.vehicle", "platoon.nominal_vehicle")
+#: keys naming folders, likewise
+FOLDER_KEYS = ("platoon.mesh_path",)
 
 
 def _cwd_paths(value: Any) -> Any:
@@ -446,6 +456,9 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
         parsed = _parse_value(value.strip())
         if source == "--set" and key.strip() in VEHICLE_KEYS:
             parsed = _cwd_paths(parsed)
+        elif source == "--set" and key.strip() in FOLDER_KEYS:  # one folder or a list of them
+            parsed = [str(Path.cwd() / v) if isinstance(v, str) else v
+                      for v in (parsed if isinstance(parsed, list) else [parsed])]
         node[parts[-1]] = parsed
         # an override replaces the alternative it conflicts with
         for a, b in ALTERNATIVES:

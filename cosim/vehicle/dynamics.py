@@ -58,6 +58,7 @@ class VehicleDynamics:
     gravity : magnitude of gravity along world -z [m/s^2].
     singularity_margin : pitch within this angle [rad] of +-pi/2 is refused by
         :meth:`check_attitude`.
+    package_path : folders searched first for ``package://`` meshes (the scene only).
     """
 
     def __init__(
@@ -66,8 +67,9 @@ class VehicleDynamics:
         override: InertiaOverride | None = None,
         gravity: float = 9.81,
         singularity_margin: float = 0.05,
+        package_path: list[Path] | None = None,
     ):
-        self.airframe: Airframe = load_airframe(urdf)
+        self.airframe: Airframe = load_airframe(urdf, package_path)
         self.override = override or InertiaOverride()
         self.singularity_margin = float(singularity_margin)
         path = self.airframe.path

@@ -14,6 +14,7 @@ imported, locked or ignored, :attr:`Airframe.warnings` what could not be read.
 
 from __future__ import annotations
 
+import base64
 import math
 import os
 import re
@@ -110,6 +111,8 @@ class Airframe:
     warnings: list[str] = field(default_factory=list)
     #: the URDF as Pinocchio gets it (rotor joints fixed); None: the file itself
     pinocchio_xml: str | None = None
+    #: folders searched first for ``package://`` meshes (then :data:`PACKAGE_PATH_ENV`)
+    package_path: tuple[Path, ...] = ()
 
 
 def _floats(path: Path, elem: ET.Element, attr: str, n: int, default: str | None = None) -> np.ndarray:
@@ -411,7 +414,42 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
         raise URDFError(path, _listed(problems))
     xml = ET.tostring(root_el, encoding="unicode") if locked else None
     return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors, notes,
-                    warnings, xml)
+                    warnings, xml, tuple(package_path or ()))
+
+
+def self_contained_description(airframe: Airframe) -> str:
+    """The airframe's URDF with every mesh it can read embedded as a ``data:`` URL (base64, with the
+    mesh's media type) and every mesh it cannot replaced by the 5 cm sphere the scene shows; a file
+    without meshes as it is.
+
+    This is the URDF the log carries on ``/uav{i}/robot_description``: Foxglove's URDF layer resolves a
+    mesh's ``filename`` as a URL (``new URL(filename, base)``) and fetches it, and a ``data:`` URL
+    needs neither the files nor a ``ROS_PACKAGE_PATH`` on the machine that opens the log. Comments
+    and the XML declaration are not kept; links, joints and everything else are.
+    """
+    path = airframe.path
+    text = path.read_text(encoding="utf-8", errors="replace")
+    root_el = ET.fromstring(text)
+    if root_el.find(".//mesh") is None:
+        return text
+    for holder in root_el.iter():
+        geom = holder.find("geometry") if holder.tag in ("visual", "collision") else None
+        mesh = geom.find("mesh") if geom is not None else None
+        if mesh is None:
+            continue
+        fname = mesh.get("filename", "")
+        found = resolve_mesh(path, fname, list(airframe.package_path))
+        media = MESH_TYPES.get(Path(fname).suffix.lower(), "")
+        try:
+            data = found.read_bytes() if found is not None and media else None
+        except OSError:
+            data = None
+        if data is None:
+            geom.remove(mesh)
+            ET.SubElement(geom, "sphere", radius="0.025")
+        else:
+            mesh.set("filename", f"data:{media};base64,{base64.b64encode(data).decode('ascii')}")
+    return ET.tostring(root_el, encoding="unicode")
 
 
 def _listed(problems: list[str]) -> str:

@@ -4,6 +4,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -33,6 +34,11 @@ def vehicle_path(name: str) -> Path:
     return robots.path(name)
 
 
+def mesh_folders(mesh_path: str) -> list[Path]:
+    """The ``mesh_path`` parameter as folders (``os.pathsep``-separated, empty parts skipped)."""
+    return [Path(x) for x in mesh_path.split(os.pathsep) if x]
+
+
 class PlantComponent(Component):
     """Inputs ``tau`` (commanded generalized force) and ``tau_ext`` (extra disturbance force, e.g. a
     gust FMU); outputs the state at ``t + h``, the true disturbance, and the pose for display.
@@ -44,6 +50,8 @@ class PlantComponent(Component):
     kind = "plant"
     params = (
         Param("vehicle", "paper_uav", "shipped URDF name (robots/) or a .urdf file path"),
+        Param("mesh_path", "", "folders searched first for package:// meshes, separated by the platform's path "
+              "separator (then ROS_PACKAGE_PATH, AMENT_PREFIX_PATH); the scene only"),
         Param("mass_scale", 1.0, "scale of the airframe's mass and inertia (plant-controller mismatch)", gt=0.0),
         Param("D_lin", _PAPER.D_lin, "linear drag D_lin per axis (Z = D_lin eta' + D_quad |eta'| eta')",
               ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, size=6, ge=0.0),
@@ -88,7 +96,8 @@ class PlantComponent(Component):
         super().__init__(name, self.declare())
         p = self.p = self.resolve(parameters, f"{name}: ")
         self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
-                                        singularity_margin=p["singularity_margin"])
+                                        singularity_margin=p["singularity_margin"],
+                                        package_path=mesh_folders(p["mesh_path"]))
         axis = np.diag(self.dynamics.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M) if p["vehicle_scale"] else np.ones(6)
         self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"],
                                         tuple(axis.tolist()))
