@@ -3,6 +3,10 @@
 Each file describes one airframe (a root link and links fixed to it, with inertials and box /
 cylinder visuals, optionally rotor frames). ``cosim.vehicle.dynamics`` attaches the six generalized
 coordinates ``eta = [x, y, z, phi, theta, psi]`` to it.
+
+``cf2x.urdf`` and its mesh ``cf2.dae`` are the Bitcraze Crazyflie 2.x as gym-pybullet-drones
+publishes them (utiasDSL/gym-pybullet-drones, commit 90b178a, ``gym_pybullet_drones/assets/``,
+unchanged; MIT licence in ``LICENSE-gym-pybullet-drones``).
 """
 
 from __future__ import annotations

@@ -19,18 +19,21 @@ from ..core.component import Component
 from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
-from .components import KINDS, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components import KINDS, AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.plant import mesh_folders, vehicle_path
 from .errors import ScenarioError
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
 from .scenario import AXES, Scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")
+#: the axes the law controls under the cascade: x, y, z and yaw (roll and pitch are the attitude loop's)
+CASCADE_AXES = (1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
 Backend = Literal["native", "fmu", "ssp"]
 
 
-def platoon_connections(n: int) -> list[Connection]:
-    """The platoon's connections (the same for every backend)."""
+def platoon_connections(n: int, cascade: tuple[int, ...] | list[int] = ()) -> list[Connection]:
+    """The platoon's connections (the same for every backend); the UAVs in ``cascade`` have an
+    ``attitude_i`` between controller and plant (docs/control-law.md §9)."""
     cons = [Connection("reference", q, "network", f"{q}_0") for q in STATE]
     cons.append(Connection("reference", "valid", "network", "valid_0"))
     for i in range(1, n + 1):
@@ -42,7 +45,12 @@ def platoon_connections(n: int) -> list[Connection]:
         cons.append(Connection(f"plant_{i}", "valid", "network", f"valid_{i}"))
         cons.append(Connection(f"plant_{i}", "valid", f"controller_{i}", "valid"))
         cons.append(Connection("network", f"pred_valid_{i}", f"controller_{i}", "pred_valid"))
-        cons.append(Connection(f"controller_{i}", "tau", f"plant_{i}", "tau"))
+        if i in cascade:
+            cons.append(Connection(f"controller_{i}", "tau", f"attitude_{i}", "tau_cmd"))
+            cons += [Connection(f"plant_{i}", q, f"attitude_{i}", q) for q in ("eta", "eta_dot")]
+            cons.append(Connection(f"attitude_{i}", "tau", f"plant_{i}", "tau"))
+        else:
+            cons.append(Connection(f"controller_{i}", "tau", f"plant_{i}", "tau"))
     return cons
 
 
@@ -79,18 +87,27 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     ]
     law = sc.controller_given()
     plant = sc.plant.model_dump()
+    cascade = sc.cascade_uavs()
+    att = sc.attitude.model_dump()
     mesh_path = os.pathsep.join(str(p) for p in sc.mesh_folders())
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
         ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
-                "h": sc.controller_period(), "offset": offsets[i - 1].tolist()}
+                "h": sc.controller_period(), "offset": offsets[i - 1].tolist(),
+                **({"axes": CASCADE_AXES} if i in cascade else {})}
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
                                    ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
                                    period=sc.controller.period))
         pl = {**plant, "vehicle": vehicle, "mesh_path": mesh_path, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
               **plant_faults.get(i, {})}
+        if i in cascade:  # the attitude loop between the law and the rotors, at the law's rate
+            a = {**att, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
+                 "h": sc.controller_period()}
+            comps.append(ComponentSpec(f"attitude_{i}", AttitudeComponent.kind,
+                                       AttitudeComponent.resolve(a, f"attitude_{i}: "), sampled=True,
+                                       period=sc.controller.period))
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
-    cons = platoon_connections(n)
+    cons = platoon_connections(n, cascade)
     for f in sc.fmu:
         if f.replaces is None:
             source = f.path if f.path.startswith("builtin:") else str(sc.fmu_path(f).resolve())
@@ -118,7 +135,9 @@ class Platoon:
     controllers: list[Component]
     plants: list[Component]
     vehicles: list[VehicleDynamics]  # the plants' true models (G(eta) for the monitor, airframes for the log)
-    replacements: list = field(default_factory=list)  # ReplacementInfo of each component an FMU replaces
+    replacements: list = field(default_factory=list)
+    #: UAV i -> its attitude loop (the cascade's UAVs only: the law there controls position and yaw)
+    attitudes: dict[int, Component] = field(default_factory=dict)  # ReplacementInfo of each component an FMU replaces
 
     @property
     def n(self) -> int:
@@ -185,5 +204,6 @@ def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir:
         p = (spec.replaced or spec).parameters  # a foreign plant: the vehicle the scenario says it is
         vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
                                         package_path=mesh_folders(p.get("mesh_path", ""))))
+    attitudes = {i: c[f"attitude_{i}"] for i in range(1, n + 1) if f"attitude_{i}" in c}
     return Platoon(desc, system, backend, c["reference"], c["network"],
-                   [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles)
+                   [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles, attitudes=attitudes)

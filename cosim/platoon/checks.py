@@ -19,7 +19,8 @@ from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
 from ..core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
 from ..core.system import System, validate
-from ..vehicle.allocation import allocate, allocation_matrix
+from ..vehicle import attitude
+from ..vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.errors import URDFError
 from ..errors import CosimError
@@ -82,12 +83,13 @@ def check_scenario(sc: Scenario) -> list[str]:
                 problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors (<cosim_rotor>, "
                                 "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
                 continue
-            rank = int(np.linalg.matrix_rank(allocation_matrix(rotors)))
-            if rank < 6:
+            A = allocation_matrix(rotors)
+            if actuation_class(A) == "none":
                 problems.append(f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
-                                f"only a rank-{rank} wrench space, so the law's 6-DoF generalized force cannot be "
-                                "realised (use a fully actuated airframe such as hex_tilted, or actuation = "
-                                "'generalized')")
+                                f"a rank-{int(np.linalg.matrix_rank(A))} wrench space that is neither every wrench "
+                                "(a fully actuated airframe such as hex_tilted) nor a body-z thrust and three "
+                                "torques (a multirotor, flown through the attitude loop of docs/control-law.md "
+                                "§9): use such an airframe, or actuation = 'generalized'")
 
     problems += _check_fmus(sc, where)
     problems += integration_problems(sc, where)
@@ -168,6 +170,10 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     p = sc.controller_params()
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     ref, ref_dot, ref_ddot = reference_path(sc)(sc.run.t_start)
+    cascade = sc.cascade_uavs()
+    if cascade:
+        out += timescale_problems(sc)
+    seen: set[Path] = set()
     for i, (path, nominal) in enumerate(zip(sc.vehicle_paths(), sc.vehicle_paths(nominal=True))):
         plant = VehicleDynamics(path, InertiaOverride(sc.plant.mass_scale))
         ctrl = ctl.PlatoonController(p, VehicleDynamics(nominal, InertiaOverride(sc.platoon.nominal_mass_scale)),
@@ -176,11 +182,76 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         tau, _ = ctrl.step(sc.run.t_start, Measurement(eta0[i], eta_dot0[i], np.zeros(6)), pred, advance=False)
         rotors = plant.airframe.rotors
         J = plant.body_jacobian(eta0[i])
-        res = allocate(allocation_matrix(rotors), np.linalg.solve(J.T, tau), np.array([r.thrust_max for r in rotors]))
+        A, f_max, weights = allocation_matrix(rotors), np.array([r.thrust_max for r in rotors]), None
+        if i + 1 in cascade:  # through the attitude loop, as the run does
+            a = sc.attitude
+            J_in = ctrl.dynamics.M(np.zeros(6))[3:6, 3:6]
+            tau = attitude.command(tau, eta0[i], (J @ eta_dot0[i])[3:6], J, J_in, a.omega_n, a.damping,
+                                   a.max_tilt).tau
+            weights = axis_weights(A, f_max)
+        res = allocate(A, np.linalg.solve(J.T, tau), f_max, weights=weights)
+        if path not in seen:
+            seen.add(path)
+            out += disturbance_authority(sc, plant, A, f_max, weights)
         if not res.feasible:
             out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
                        f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
                        "smaller initial error, smaller gains or a larger T asks for less")
+    return out
+
+
+#: the cascade's time-scale separation: the law's fastest rate at most omega_n over this
+CASCADE_SEPARATION = 5.0
+
+
+def timescale_problems(sc: Scenario) -> list[str]:
+    """The cascade's outer loop against its inner one: the law's fastest rate, ``Gamma``'s peak times
+    ``lambda_max(M^-1 K_eps)``, should stay below the attitude loop's ``omega_n`` / 5, or the law asks for
+    force directions faster than the vehicle can tilt to them (docs/control-law.md §9)."""
+    from controllers.gains import peak_gamma, resolve_gains
+
+    p = sc.controller_params()
+    out = []
+    for path in dict.fromkeys(sc.vehicle_paths(nominal=True)):
+        dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale))
+        M = dyn.M(np.zeros(6))
+        g = resolve_gains(p, M, sc.controller_period())
+        rate = peak_gamma(p, g.Gamma_max) * float(np.max(np.asarray(g.K_eps)[:3] / np.diag(M)[:3]))
+        limit = sc.attitude.omega_n / CASCADE_SEPARATION
+        if rate > limit:
+            out.append(f"{path.name}: the law's fastest rate on position, {rate:.3g} 1/s (Gamma's peak "
+                       f"{peak_gamma(p, g.Gamma_max):.3g} times K_eps / m), is more than the attitude loop's "
+                       f"omega_n = {sc.attitude.omega_n:g} rad/s / {CASCADE_SEPARATION:g}: the cascade may "
+                       "oscillate near and after T (lower controller.g_c and k_tau, or raise attitude.omega_n)")
+    return out
+
+
+def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f_max: np.ndarray,
+                          weights: np.ndarray | None) -> list[str]:
+    """The disturbance's peak on each torque axis, at the vehicle's scale as the plant applies it,
+    against the most torque the rotors give on that axis while they hold the hover thrust: beyond it
+    no controller can reject the disturbance (a quadrotor's yaw torque is its rotors' drag, about
+    k_m m g)."""
+    from ..vehicle.plant import paper_disturbance
+
+    pp = sc.plant
+    if not pp.disturbance_scale:
+        return []
+    k = np.diag(plant.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M) if pp.vehicle_scale else np.ones(6)
+    ts = np.arange(sc.run.t_start, sc.run.t_stop, 0.005)
+    peak = pp.disturbance_scale * k * np.max(np.abs([paper_disturbance(t) for t in ts]), axis=0)
+    mg = plant.airframe.mass * 9.81
+    out = []
+    for j, axis in ((3, "phi"), (4, "theta"), (5, "psi")):
+        w = np.zeros(6)
+        w[2], w[j] = mg, 1e3 * peak[j] + 1.0  # far more than any rotor gives: the achieved is the limit
+        cap = min(abs(allocate(A, s * w, f_max, weights=weights).wrench[j]) for s in (np.array([1, 1, 1, 1, 1, 1]),
+                                                                                      np.array([1, 1, 1, -1, -1, -1])))
+        if peak[j] > cap:
+            out.append(f"{plant.airframe.path.name}: the disturbance's peak torque about {axis}, {peak[j]:.3g} N m at the "
+                       f"vehicle's scale, exceeds the most its rotors give about that axis while holding hover "
+                       f"thrust, {cap:.3g} N m: no controller rejects it, expect saturation and breaches "
+                       f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} fits)")
     return out
 
 

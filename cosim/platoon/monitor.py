@@ -69,6 +69,16 @@ class Monitor:
                           ("eta", [o["eta"] for o in self._plant]), ("dist", self._dist), ("up", self._up),
                           ("sat", [o["saturated"] for o in self._plant])):
             self._read[key] = _reader(rows)
+        # the axes the law controls: all six, but roll and pitch of a UAV flown through the cascade
+        # (there the attitude loop sets them; docs/control-law.md §9)
+        self.active = np.ones((n, 6), bool)
+        for i in self.platoon.attitudes:
+            self.active[i - 1, 3:5] = False
+        self._att = {i: c.outputs for i, c in self.platoon.attitudes.items()}
+        self.max_att_error = np.full(n, np.nan)
+        self.tilt_limited_time = np.zeros(n)
+        self._margin = [o.get("thrust_margin") for o in self._plant]
+        self.min_margin = np.full(n, np.nan)
         desc = self.platoon.description
         same = all("G" in o for o in self._ctrl) and _nominal_is_true_model(desc, n)
         self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
@@ -119,10 +129,18 @@ class Monitor:
             self.delta_T = delta.copy()
         n_rising, n_up, n_coll, any_outside = _accumulate(
             t, self.h, self.safety_distance, delta, s, r["breach"](), r["tau"](), G, r["dist"](), r["up"](),
-            r["sat"](), self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events, self.last_outside,
+            r["sat"](), self.active, self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events, self.last_outside,
             self.max_tau, self.max_tau_G, self.min_dist, self.max_dist, self.link_down_time, self.saturated_time,
             self.collisions, self._breach_prev, self._up_prev, self._coll_prev, self.delta_end, self._rising,
             self._up_changed, self._coll_new)
+        for i, o in self._att.items():
+            e = float(o["attitude_error"][0])
+            self.max_att_error[i - 1] = e if not e <= self.max_att_error[i - 1] else self.max_att_error[i - 1]
+            if o["tilt_limited"][0] > 0.5:
+                self.tilt_limited_time[i - 1] += self.h
+        for i, m in enumerate(self._margin):
+            if m is not None and not m[0] >= self.min_margin[i]:
+                self.min_margin[i] = m[0]
         if n_rising:
             for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(Event(t, "WARNING", "funnel_breach",
@@ -166,6 +184,10 @@ class Monitor:
         r = self.result
         converged_after = np.where(np.isfinite(self.last_outside), self.last_outside + self.h, self.t0)
         converged_after = np.where(self.last_outside >= self.t_last, np.nan, converged_after)  # still outside
+        off = ~self.active  # not the law's axes: no entry (None in the JSON)
+        conv_active = converged_after[self.active]
+        delta_T, delta_end = np.where(off, 0.0, self.delta_T), np.where(off, 0.0, self.delta_end)
+        converged_after = np.where(off, np.nan, converged_after)
         neigh = slice(1, self.n)  # distances between vehicles (entry 1 is to the reference)
 
         def lst(a):  # non-finite entries become None in the final _finite_or_none pass
@@ -175,11 +197,11 @@ class Monitor:
         for i in range(self.n):
             per_uav.append({
                 "uav": i + 1,
-                "max_funnel_ratio": lst(self.max_ratio[i]),
+                "max_funnel_ratio": lst(np.where(off[i], np.nan, self.max_ratio[i])),
                 "breach_events": self.breach_events[i].tolist(),
                 "breach_steps": self.breach_steps[i].tolist(),
-                "delta_at_T": lst(self.delta_T[i]),
-                "delta_end": lst(self.delta_end[i]),
+                "delta_at_T": lst(np.where(off[i], np.nan, self.delta_T[i])),
+                "delta_end": lst(np.where(off[i], np.nan, self.delta_end[i])),
                 "converged_after_s": lst(converged_after[i]),
                 "max_abs_tau": lst(self.max_tau[i]),
                 "max_abs_tau_minus_G": lst(self.max_tau_G[i]),
@@ -188,11 +210,14 @@ class Monitor:
                 "link_down_time_s": float(self.link_down_time[i]),
                 "saturated_time_s": float(self.saturated_time[i]),
                 "collisions": int(self.collisions[i]),
+                "min_thrust_margin": float(self.min_margin[i]),
+                **({"attitude_loop": True, "max_attitude_error": float(self.max_att_error[i]),
+                    "tilt_limited_time_s": float(self.tilt_limited_time[i])} if (i + 1) in self._att else {}),
             })
-        conv = float(np.nanmax(converged_after)) if not np.isnan(converged_after).any() else None
+        conv = float(np.max(conv_active)) if conv_active.size and not np.isnan(conv_active).any() else None
         platoon = {
-            "delta_norm_at_T": float(np.linalg.norm(self.delta_T)) if not np.isnan(self.delta_T).any() else None,
-            "delta_norm_end": float(np.linalg.norm(self.delta_end)) if self.points else None,
+            "delta_norm_at_T": float(np.linalg.norm(delta_T)) if not np.isnan(delta_T).any() else None,
+            "delta_norm_end": float(np.linalg.norm(delta_end)) if self.points else None,
             "max_funnel_ratio": float(np.max(self.max_ratio)) if self.points else None,
             "breach_events": int(self.breach_events.sum()),
             "converged_after_s": conv,
@@ -202,6 +227,8 @@ class Monitor:
             "max_neighbour_distance": float(np.max(self.max_dist[neigh])) if self.n > 1 else None,
             "link_down_time_s": float(self.link_down_time.sum()),
             "saturated_time_s": float(self.saturated_time.sum()),
+            "min_thrust_margin": float(np.nanmin(self.min_margin)) if not np.isnan(self.min_margin).all() else None,
+            "attitude_loops": len(self._att),
             "collisions": int(self.collisions.sum()),
             "faults": [{k: v for k, v in f.items() if k != "what"} for f in self.faults],
             "fault_time_s": float(sum(max(0.0, min(f["stop"], self.t_last + self.h) - f["start"])
@@ -224,17 +251,20 @@ class Monitor:
 
 
 @njit(cache=True)
-def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, H, bound_T, max_ratio, breach_steps,
+def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, active, H, bound_T, max_ratio, breach_steps,
                 breach_events, last_outside, max_tau, max_tau_G, min_dist, max_dist, link_down, sat_time, collisions,
                 breach_prev, up_prev, coll_prev, delta_end, rising, up_changed, coll_new):  # pragma: no cover
     """One point's statistics, updated in place (compiled: the monitor's per-step cost). Returns the
     numbers of rising breaches, link changes and new collisions, and whether any |delta| is outside
-    lambda1 rho(T); the caller writes their events."""
+    lambda1 rho(T); the caller writes their events. Axes not ``active`` (n, 6) are not the law's (roll and
+    pitch under the cascade) and are left out."""
     n = delta.shape[0]
     n_rising = n_up = n_coll = 0
     outside_any = False
     for i in range(n):
         for j in range(6):
+            if not active[i, j]:
+                continue
             r = s[i, j]
             m = -r / H[j]
             ratio = r if (r > m or r != r) else m
@@ -352,10 +382,14 @@ def format_table(m: dict) -> str:
         f"{'max|tau|':>9} {'max|tau-G|':>10} {'min dist':>9} {'max dist':>9} {'link down':>9}",
     ]
     for u in m["per_uav"]:
+        law_axes = (0, 1, 2, 5) if u.get("attitude_loop") else range(6)  # the cascade's law: no roll, pitch
+
         def vmax(v):
+            v = [v[k] for k in law_axes]
             return None if None in v else max(v)
 
         def vnorm(v):
+            v = [v[k] for k in law_axes]
             return None if None in v else float(np.linalg.norm(v))
 
         rows.append(
@@ -376,6 +410,12 @@ def format_table(m: dict) -> str:
         f"T = {p['T']} s, lambda1 rho(T) = {np.round(p['lambda1_rho_T'], 4).tolist()}; collisions {p['collisions']}; "
         f"wall {m['wall_time_s']:.2f} s, real-time factor {f(m['real_time_factor'], '{:.2f}')}"
     )
+    loops = [u for u in m["per_uav"] if u.get("attitude_loop")]
+    if loops:  # the cascade: the law's funnels are on x, y, z, psi; the attitude loop's own figures
+        rows.append("cascade (roll and pitch set by the attitude loop): " + "; ".join(
+            f"UAV {u['uav']} max Psi {f(u['max_attitude_error'], '{:.2e}')}, rotors saturated "
+            f"{u['saturated_time_s']:.3f} s, tilt limited {u['tilt_limited_time_s']:.3f} s, min thrust margin "
+            f"{f(u['min_thrust_margin'], '{:.3f}')}" for u in loops))
     return "\n".join(rows)
 
 

@@ -29,7 +29,7 @@ ABSENT_OK = {"plant": {"valid": 1.0}, "reference": {"valid": 1.0}}
 
 def kind_of(name: str) -> str:
     """``controller_3 -> controller``, ``network -> network``."""
-    return name.rsplit("_", 1)[0] if name.startswith(("controller_", "plant_")) else name
+    return name.rsplit("_", 1)[0] if name.startswith(("controller_", "plant_", "attitude_")) else name
 
 
 def fmu_model(sc: Scenario, f: FmuSection):

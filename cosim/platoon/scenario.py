@@ -25,9 +25,9 @@ from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Fie
 import robots
 from controllers.params import ControllerParams, ParameterError as LawParameterError
 
-from ..core.errors import ParameterError
+from ..core.errors import CosimError, ParameterError
 from ..core.variables import Param
-from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.controller import controller_params as _law_params
 from .errors import ScenarioError
 from .fmu_backend import builtin_path
@@ -140,10 +140,13 @@ class PlatoonSection(_Section):
 #: law's discrete-time gain bounds are checked against it
 ControllerSection = section_model(
     "ControllerSection", ControllerComponent.params, optional=True,
-    exclude=("vehicle", "nominal_mass_scale", "h", "offset"), period=(Finite | None, Field(None, gt=0, le=1.0)))
+    exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"), period=(Finite | None, Field(None, gt=0, le=1.0)))
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
 PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(
     "vehicle", "mesh_path", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
+#: [attitude]: the cascade's attitude loop (an under-actuated vehicle flown through its rotors)
+AttitudeSection = section_model("AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale",
+                                                                                      "h"))
 #: [network]: the network component's parameters and the safety distance kappa_a of the checks
 NetworkSection = section_model("NetworkSection", NetworkComponent.params, exclude=(
     "fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
@@ -227,6 +230,7 @@ class Scenario(_Section):
     controller: ControllerSection = ControllerSection(preset="ppc_pt")  # type: ignore[valid-type]
     plant: PlantSection = PlantSection()  # type: ignore[valid-type]
     network: NetworkSection = NetworkSection()  # type: ignore[valid-type]
+    attitude: AttitudeSection = AttitudeSection()  # type: ignore[valid-type]
     log: LogSection = LogSection()
     fmu: list[FmuSection] = []
     faults: list[FaultSection] = []
@@ -273,6 +277,8 @@ class Scenario(_Section):
     def _fmu_names(self) -> "Scenario":
         n = self.platoon.count
         ours = ["reference", "network"] + [f"{k}_{i}" for k in ("controller", "plant") for i in range(1, n + 1)]
+        cascade = self.cascade_uavs()
+        ours += [f"attitude_{i}" for i in cascade]
         seen = set()
         replaced: dict[str, str] = {}
         for f in self.fmu:
@@ -285,7 +291,9 @@ class Scenario(_Section):
             for r in f.targets(n):
                 if r not in ours:
                     raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}: unknown component (the platoon has "
-                                     f"reference, network, controller_1..{n}, plant_1..{n}; _* for every UAV)")
+                                     f"reference, network, controller_1..{n}, plant_1..{n}"
+                                     + (f", attitude_{', attitude_'.join(map(str, cascade))}" if cascade else "")
+                                     + "; _* for every UAV)")
                 if r in replaced:
                     raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}, which [[fmu]] {replaced[r]} already "
                                      "replaces (one FMU per component)")
@@ -346,6 +354,26 @@ class Scenario(_Section):
             else:
                 self._urdf(name)  # an unknown shipped name is an error here
                 out.append(name)
+        return out
+
+    def cascade_uavs(self) -> list[int]:
+        """The UAVs (1-based) flown through the cascade: ``plant.actuation = "rotors"`` on a vehicle whose
+        rotors give a body-z thrust and three torques but not a 6-DoF force (a quadrotor)."""
+        if self.plant.actuation != "rotors":
+            return []
+        from ..vehicle.allocation import actuation_class, allocation_matrix
+        from ..vehicle.urdf import load_airframe
+
+        out, seen = [], {}
+        for i, path in enumerate(self.vehicle_paths(), start=1):
+            if path not in seen:
+                try:
+                    rotors = load_airframe(path).rotors
+                    seen[path] = bool(rotors) and actuation_class(allocation_matrix(rotors)) == "thrust_torque"
+                except CosimError:
+                    seen[path] = False  # reported by the checks
+            if seen[path]:
+                out.append(i)
         return out
 
     def mesh_folders(self) -> list[Path]:

@@ -27,6 +27,33 @@ def allocation_matrix(rotors: list[RotorSpec]) -> np.ndarray:
     return np.column_stack(cols)
 
 
+def actuation_class(A: np.ndarray, tol: float = 1e-9) -> str:
+    """What rotors with allocation ``A`` (6, n) can fly: ``"full"`` (rank 6, any wrench: the law's
+    force directly), ``"thrust_torque"`` (a force along body z and every body torque, as a quadrotor:
+    the cascade with an attitude loop), or ``"none"`` (neither)."""
+    scale = max(1.0, float(np.abs(A).max()))
+    if np.linalg.matrix_rank(A, tol * scale) == 6:
+        return "full"
+    if np.abs(A[0:2]).max() <= tol * scale and np.linalg.matrix_rank(A[2:6], tol * scale) == 4:
+        return "thrust_torque"
+    return "none"
+
+
+#: the cascade's priorities when the rotors saturate (multiples of each axis's capacity share):
+#: the collective thrust first (the law's position channel), then roll and pitch torque (the thrust
+#: axis), then yaw torque; the in-plane forces no multirotor gives keep weight 1
+PRIORITY = np.array([1.0, 1.0, 10.0, 1.0, 1.0, 0.1])
+
+
+def axis_weights(A: np.ndarray, thrust_max: np.ndarray) -> np.ndarray:
+    """Per wrench axis (6,), :data:`PRIORITY` over the most the rotors can give on the axis,
+    ``sum_j |A_kj| f_max,j`` (a capacity of 0 counts as 1): the allocation's residual weighed as a share
+    of each axis's capacity (unweighted, a Crazyflie's 1e-4 N m torques would count for nothing
+    against its 0.3 N thrust), and a saturated multirotor keeps its thrust before its torques."""
+    cap = np.abs(A) @ np.asarray(thrust_max, dtype=float)
+    return PRIORITY / np.where(cap > 0, cap, 1.0)
+
+
 @dataclass(frozen=True)
 class Allocation:
     """Result of :func:`allocate`."""
@@ -44,12 +71,14 @@ def allocate(
     thrust_max: np.ndarray,
     thrust_min: np.ndarray | float = 0.0,
     tol: float = 1e-8,
+    weights: np.ndarray | None = None,
 ) -> Allocation:
     """Thrusts that best reproduce ``wrench`` (6,) within bounds: ``min ||A f - w||``, bounded least squares.
 
     ``feasible`` is False when the wrench is outside what the rotors can produce (the paper's
     Remark 6: the predefined-time gain asking for more than the airframe has); ``saturated``
-    says which rotors sit at a limit.
+    says which rotors sit at a limit. ``weights`` (6,): minimise ``||diag(weights) (A f - w)||``
+    instead (the same solution wherever the wrench is feasible and ``A`` has full row rank on it).
     """
     from scipy.optimize import lsq_linear  # imported here: 0.25 s of start-up the plain runs don't need
 
@@ -57,7 +86,16 @@ def allocate(
     w = np.asarray(wrench, dtype=float)
     hi = np.broadcast_to(np.asarray(thrust_max, dtype=float), (A.shape[1],))
     lo = np.broadcast_to(np.asarray(thrust_min, dtype=float), (A.shape[1],))
-    res = lsq_linear(A, w, bounds=(lo, hi), method="bvls", tol=1e-12)
+    if weights is not None:  # the exact solution, where it is within the bounds, needs no search
+        f, *_ = np.linalg.lstsq(A, w, rcond=None)
+        if np.all(f >= lo) and np.all(f <= hi):
+            achieved = A @ f
+            residual = float(np.linalg.norm(achieved - w))
+            if residual <= tol * max(1.0, float(np.linalg.norm(w))):
+                span = hi - lo
+                return Allocation(f, achieved, residual, (f <= lo + 1e-9 * span) | (f >= hi - 1e-9 * span), True)
+    Wt = np.ones(6) if weights is None else np.asarray(weights, dtype=float)
+    res = lsq_linear(Wt[:, None] * A, Wt * w, bounds=(lo, hi), method="bvls", tol=1e-12)
     f = np.clip(res.x, lo, hi)
     achieved = A @ f
     residual = float(np.linalg.norm(achieved - w))

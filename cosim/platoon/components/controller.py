@@ -18,6 +18,7 @@ from controllers.kernel import LawBatch
 from controllers.params import PRESETS, ControllerParams
 
 from ...core.component import Batch, Component
+from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
@@ -84,6 +85,8 @@ class ControllerComponent(Component):
         Param("nominal_mass_scale", 1.0, "mass scale of the nominal copy", gt=0.0),
         Param("h", 0.001, "step the law runs at; its gains are checked against it", "s", gt=0.0),
         Param("offset", (0.0,) * 6, "desired offset kappa_{i,i-1} to the predecessor", ETA_UNITS["eta"], size=6),
+        Param("axes", (1.0,) * 6, "1 on the axes the law controls; on a 0 axis it sees own and predecessor "
+              "state at 0 (the cascade's roll and pitch, set by the attitude loop)", size=6, ge=0.0, le=1.0),
     ) + law_params()
 
     @classmethod
@@ -116,11 +119,15 @@ class ControllerComponent(Component):
         # compiled batch form (controllers.kernel), alone or with the platoon's other controllers
         self.controller = ctl.PlatoonController(self.params_law, self.dynamics, p["h"], np.array(p["offset"]))
         self.law = LawBatch(self.controller.law, p["h"], np.array(p["offset"])[None, :])
+        self.axes = np.array(p["axes"]) > 0.5
+        if set(p["axes"]) - {0.0, 1.0}:
+            raise ParameterError(f"{name}: axes = {list(p['axes'])}: each entry is 0 or 1")
 
     def batch_key(self) -> object | None:
         """Controllers with one law (parameters, nominal model, step) batch; offsets are per UAV."""
         p = self.p
-        return (self.params_law, str(vehicle_path(p["vehicle"]).resolve()), p["nominal_mass_scale"], p["h"])
+        return (self.params_law, str(vehicle_path(p["vehicle"]).resolve()), p["nominal_mass_scale"], p["h"],
+                tuple(p["axes"]))
 
     @classmethod
     def make_batch(cls, members, inputs, outputs):
@@ -134,7 +141,7 @@ class ControllerComponent(Component):
         own = np.array([[i["eta"], i["eta_dot"], i["eta_ddot"]]])
         pred = np.array([[i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"]]])
         valid = (i["valid"] > 0.5) & (i["pred_valid"] > 0.5)
-        evaluate(self.law, [self], t, own, pred, i["link_up"][None, :] > 0.5,
+        evaluate(self.law, [self], t, masked(own, self.axes), masked(pred, self.axes), i["link_up"][None, :] > 0.5,
                  {k: v[None, :] for k, v in self.outputs.items()}, advance, valid)
 
     def initialize(self, t0: float) -> None:
@@ -142,6 +149,14 @@ class ControllerComponent(Component):
 
     def do_step(self, t: float, h: float) -> None:
         self._evaluate(t, advance=True)
+
+
+def masked(x: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """``x`` (n, 3, 6) with the axes the law does not control (``axes`` (6,) false) at 0; ``x`` itself
+    when it controls all six."""
+    if axes.all():
+        return x
+    return np.where(axes, x, 0.0)
 
 
 def evaluate(law: LawBatch, members: list[ControllerComponent], t: float, own: np.ndarray, pred: np.ndarray,
@@ -193,7 +208,8 @@ class ControllerGroup(Batch):
 
     def step(self, t: float, h: float) -> None:
         try:
-            evaluate(self.law, self.members, t, self.own, self.pred, self.link_up > 0.5, self.out, True,
+            axes = self.members[0].axes
+            evaluate(self.law, self.members, t, masked(self.own, axes), masked(self.pred, axes), self.link_up > 0.5, self.out, True,
                      (self.valid > 0.5) & (self.pred_valid > 0.5))
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)

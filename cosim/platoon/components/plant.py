@@ -16,7 +16,7 @@ from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
-from ...vehicle.allocation import allocate, allocation_matrix
+from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
 from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
@@ -87,6 +87,8 @@ class PlantComponent(Component):
             Variable("tau_dist", "output", 6, ETA_UNITS["tau"], "true disturbance tau_dist(t) + tau_ext"),
             Variable("tau_applied", "output", 6, ETA_UNITS["tau"], "generalized force actually applied"),
             Variable("saturated", "output", 1, "", "rotor allocation could not realise tau", boolean=True),
+            Variable("thrust_margin", "output", 1, "", "1 - the largest rotor thrust over its limit (1: generalized "
+                     "actuation; 0: a rotor at its limit)", 1.0),
             Variable("position", "output", 3, "m", "body origin in the world frame"),
             Variable("quaternion", "output", 4, "", "body attitude [x, y, z, w]"),
             Variable("valid", "output", 1, "", VALID_DOC, 1.0, boolean=True),
@@ -108,6 +110,8 @@ class PlantComponent(Component):
             rotors = self.dynamics.airframe.rotors
             self._A = allocation_matrix(rotors)
             self._f_max = np.array([r.thrust_max for r in rotors])
+            # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
+            self._weights = (axis_weights(self._A, self._f_max) if actuation_class(self._A) != "full" else None)
         self.plant: PlantBatch | None = None  # one body; a PlantGroup steps several in one batch
 
     def batch_key(self) -> object | None:
@@ -127,6 +131,7 @@ class PlantComponent(Component):
                                 start_time)
         self.scale = self.plant_params.disturbance_axes()[None, :]  # (1, 6) eta order
         self.outputs["valid"][0] = 1.0
+        self.outputs["thrust_margin"][0] = 1.0
         self._publish(start_time)
 
     def _rows(self) -> dict[str, np.ndarray]:
@@ -149,8 +154,9 @@ class PlantComponent(Component):
             applied, saturated = tau, False
         else:
             J = self.dynamics.body_jacobian(self.plant.q[PERM, 0])
-            res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max)
+            res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max, weights=self._weights)
             applied, saturated = J.T @ res.wrench, not res.feasible
+            self.outputs["thrust_margin"][0] = float(np.min(1.0 - res.thrusts / self._f_max))
         self.outputs["saturated"][0] = 1.0 if saturated else 0.0
         self.outputs["tau_applied"][:] = applied
         self.plant.tau_q[:, 0] = applied[PERM]
@@ -242,6 +248,7 @@ class PlantGroup(Batch):
         self.pb = PlantBatch(m[0].dynamics, [c.plant_params for c in m], np.array([c.eta0 for c in m]),
                              np.array([c.eta_dot0 for c in m]), t0)
         self.scale = np.array([c.plant_params.disturbance_axes() for c in m])  # (n, 6) eta order
+        self.out["thrust_margin"][:] = 1.0  # generalized actuation: no rotor limit
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]

@@ -1,0 +1,186 @@
+"""The cascade for under-actuated multirotors (docs/control-law.md §9): the attitude loop alone against
+its closed form, the force direction it realises, honest saturation, and Crazyflie platoons."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import robots
+from cosim.platoon.components.attitude import AttitudeComponent
+from cosim.platoon.components.plant import PlantComponent
+from cosim.vehicle import attitude as att
+from cosim.vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
+from cosim.vehicle.dynamics import VehicleDynamics
+
+CF = str(robots.path("cf2x"))
+QUIET = {"D_lin": (0.0,) * 6, "D_quad": (0.0,) * 6, "disturbance_scale": 0.0}
+
+
+def _loop(F: np.ndarray, steps: int, actuation: str, omega_n: float = 20.0, eta0=(0.0,) * 6, yaw_pd: bool = False):
+    """The attitude loop alone on a Crazyflie with no drag or disturbance, under a held law command
+    ``F`` (6,) (``yaw_pd``: its yaw force a PD on psi, as the law's yaw channel would; else yaw is
+    free); returns (t, eta, attitude outputs, plant outputs) per step."""
+    pl = PlantComponent("p", {"vehicle": CF, "actuation": actuation, "eta0": tuple(eta0), **QUIET})
+    at = AttitudeComponent("a", {"vehicle": CF, "omega_n": omega_n})
+    pl.setup(0.0)
+    at.setup(0.0)
+    h, out = 0.001, []
+    J_zz = pl.dynamics.M(np.zeros(6))[5, 5]
+    for k in range(steps):
+        at.inputs["tau_cmd"][:] = F
+        if yaw_pd:
+            at.inputs["tau_cmd"][5] = -J_zz * (100.0 * pl.outputs["eta"][5] + 20.0 * pl.outputs["eta_dot"][5])
+        at.inputs["eta"][:] = pl.outputs["eta"]
+        at.inputs["eta_dot"][:] = pl.outputs["eta_dot"]
+        at.do_step(k * h, h)
+        pl.inputs["tau"][:] = at.outputs["tau"]
+        pl.do_step(k * h, h)
+        out.append(((k + 1) * h, pl.outputs["eta"].copy(), {n: v.copy() for n, v in at.outputs.items()},
+                    {n: v.copy() for n, v in pl.outputs.items()}))
+    return out
+
+
+def test_the_crazyflie_is_a_thrust_and_torque_vehicle():
+    A = allocation_matrix(VehicleDynamics(CF).airframe.rotors)
+    assert actuation_class(A) == "thrust_torque"
+    assert actuation_class(allocation_matrix(VehicleDynamics(robots.path("hex_tilted")).airframe.rotors)) == "full"
+
+
+@pytest.mark.parametrize("actuation", ["generalized", "rotors"])
+def test_hover(actuation):
+    m = VehicleDynamics(CF).airframe.mass
+    F = np.array([0.0, 0.0, m * 9.81, 0.0, 0.0, 0.0])
+    for t, eta, a, p in _loop(F, 300, actuation):
+        assert a["wrench"][2] == pytest.approx(m * 9.81, rel=1e-12)
+        np.testing.assert_allclose(a["wrench"][3:], 0.0, atol=1e-15)
+    np.testing.assert_allclose(eta, 0.0, atol=1e-12)
+    margin = 1 - 1 / 2.25 if actuation == "rotors" else 1.0  # each rotor at m g / 4 of 2.25 m g / 4
+    assert p["saturated"][0] == 0.0 and p["thrust_margin"][0] == pytest.approx(margin, rel=1e-9)
+
+
+@pytest.mark.parametrize("actuation", ["generalized", "rotors"])
+def test_roll_step_follows_the_closed_form(actuation):
+    """A small tilt of the commanded force: roll obeys phi'' = -omega_n^2 (phi - a) - 2 omega_n phi'
+    (critically damped), phi(t) = a (1 - (1 + omega_n t) e^(-omega_n t)), to the loop's discretisation."""
+    m, a, wn = VehicleDynamics(CF).airframe.mass, 0.05, 20.0
+    F = np.array([0.0, -m * 9.81 * np.tan(a), m * 9.81, 0.0, 0.0, 0.0])  # b3_d tilted by a about x
+    run = _loop(F, 400, actuation, wn)
+    t = np.array([r[0] for r in run])
+    phi = np.array([r[1][3] for r in run])
+    closed = a * (1 - (1 + wn * t) * np.exp(-wn * t))
+    assert np.max(np.abs(phi - closed)) < 0.02 * a  # 2 % of the step (h = 1 ms against 1 / omega_n = 50 ms)
+    assert abs(phi[-1] - closed[-1]) < 1e-3 * a and run[-1][2]["attitude_d"][0] == pytest.approx(a, abs=1e-9)
+
+
+def test_the_realised_force_is_along_the_commanded_direction():
+    """Once the attitude has settled, the generalized force the plant gets points along the law's force
+    (with the law's yaw held: the roll and pitch torques' share of the yaw force is the law's to take)."""
+    m = VehicleDynamics(CF).airframe.mass
+    F = np.array([0.05, -0.03, m * 9.81, 0.0, 0.0, 0.0])
+    t, eta, a, p = _loop(F, 1000, "rotors", yaw_pd=True)[-1]
+    applied = p["tau_applied"][:3]
+    cos = applied @ F[:3] / (np.linalg.norm(applied) * np.linalg.norm(F[:3]))
+    assert cos > 1 - 1e-8 and a["attitude_error"][0] < 1e-9
+    assert np.linalg.norm(applied) == pytest.approx(np.linalg.norm(F[:3]), rel=1e-6)
+
+
+def test_saturation_is_honest():
+    """A force beyond the rotors: the realised thrusts never exceed their limits and the plant says so."""
+    dyn = VehicleDynamics(CF)
+    rotors = dyn.airframe.rotors
+    A, f_max = allocation_matrix(rotors), np.array([r.thrust_max for r in rotors])
+    F = np.array([0.0, 0.0, 3.0 * dyn.airframe.mass * 9.81, 0.0, 0.0, 0.0])  # 3 g, thrust-to-weight 2.25
+    run = _loop(F, 50, "rotors")
+    assert all(r[3]["saturated"][0] == 1.0 for r in run) and all(r[3]["thrust_margin"][0] >= 0.0 for r in run)
+    w = np.array([0.0, 0.0, 1.0, 1e-3, 0.0, 1e-3])  # far beyond: every thrust at a bound, none above
+    res = allocate(A, w, f_max, weights=axis_weights(A, f_max))
+    assert not res.feasible and np.all(res.thrusts <= f_max) and np.all(res.thrusts >= 0.0)
+    # thrust first: the collective thrust is kept closer than the torques
+    assert abs(res.wrench[2] - min(1.0, f_max.sum())) < 1e-9 or res.wrench[2] > 0.9 * f_max.sum()
+
+
+def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
+    from cosim.platoon.build import build_platoon, describe
+    from cosim.platoon.scenario import load_scenario
+
+    sc = load_scenario("crazyflie")
+    assert sc.cascade_uavs() == [1, 2, 3, 4, 5]
+    desc = describe(sc)
+    names = [c.name for c in desc.components]
+    assert [n for n in names if n.startswith("attitude_")] == [f"attitude_{i}" for i in range(1, 6)]
+    cons = {(c.src, c.src_var, c.dst, c.dst_var) for c in desc.connections}
+    assert ("controller_3", "tau", "attitude_3", "tau_cmd") in cons and ("attitude_3", "tau", "plant_3", "tau") in cons
+    assert ("controller_3", "tau", "plant_3", "tau") not in cons
+    assert desc.component("controller_3").parameters["axes"] == (1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
+    p = build_platoon(desc)
+    try:
+        assert sorted(p.attitudes) == [1, 2, 3, 4, 5]
+    finally:
+        for c in p.system.components.values():
+            c.terminate()
+
+
+def _run(tmp_path, *args: str) -> dict:
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", *args, "--quiet", "-o", "c.mcap",
+                        "--metrics-json", "m.json"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return json.loads((tmp_path / "m.json").read_text())
+
+
+def _assert_flies(m: dict, converged_by: float | None) -> None:
+    p = m["platoon"]
+    assert m["status"] == "ok" and p["breach_events"] == 0 and p["max_funnel_ratio"] < 1.0, p
+    assert p["attitude_loops"] == 5 and p["collisions"] == 0
+    for u in m["per_uav"]:
+        assert u["attitude_loop"] and u["max_funnel_ratio"][3] is None and u["max_funnel_ratio"][4] is None
+        assert u["max_attitude_error"] < 0.5 and 0.0 <= u["min_thrust_margin"] <= 1.0
+    if converged_by is not None:
+        assert p["converged_after_s"] is not None and p["converged_after_s"] <= converged_by
+
+
+def test_crazyflie_platoon_5s(tmp_path):
+    m = _run(tmp_path, "crazyflie", "--set", "run.t_stop=5")
+    _assert_flies(m, None)
+    assert m["platoon"]["saturated_time_s"] < 0.5  # the first command's saturation, then none
+
+
+@pytest.mark.slow
+def test_crazyflie_platoon_30s(tmp_path):
+    m = _run(tmp_path, "crazyflie")
+    _assert_flies(m, 20.0)
+
+
+def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
+    """Every attitude loop replaced by the UavAttitude FMU (``replaces = "attitude_*"``): every message
+    of the attitude loops, the plants and the controllers equals the native run's, byte for byte."""
+    import tomllib
+
+    import tomli_w
+    from mcap.reader import make_reader
+
+    from cosim.platoon.fmu_backend import ensure_fmus
+    from cosim.platoon.run import run_scenario
+    from cosim.platoon.scenario import load_scenario, resolve_path
+
+    fm = ensure_fmus((5,))
+    raw = tomllib.loads(resolve_path("crazyflie").read_text())
+    raw["run"]["t_stop"] = 0.2
+    raw["platoon"]["vehicle"] = CF
+    raw["fmu"] = [{"name": "att", "path": str(fm["UavAttitude"].resolve()), "replaces": "attitude_*"}]
+    (tmp_path / "fmu.toml").write_text(tomli_w.dumps(raw))
+    del raw["fmu"]
+    (tmp_path / "native.toml").write_text(tomli_w.dumps(raw))
+    runs = {}
+    for name in ("native", "fmu"):
+        r = run_scenario(load_scenario(tmp_path / f"{name}.toml"), log_path=tmp_path / f"{name}.mcap")
+        assert r.result.status == "ok"
+        with open(tmp_path / f"{name}.mcap", "rb") as f:
+            runs[name] = [(c.topic, m.log_time, m.data) for s, c, m in make_reader(f).iter_messages()
+                          if c.topic.startswith(("/components/attitude_", "/components/plant_",
+                                                 "/components/controller_", "/uav"))]
+    assert len(runs["native"]) > 200 and runs["fmu"] == runs["native"]
