@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+import robots
+
 from ..scenario_helpers import paper_raw, write_scenario
 
 
@@ -200,9 +202,16 @@ def test_fuzz_ssp_reader(tmp_path, ssd):
 
 
 # --- vehicle variants ---------------------------------------------------------------------------------
-def test_under_actuated_rotors_are_refused(tmp_path):
-    _one_line_exit_2(_cosim(tmp_path, "check", "--set", 'platoon.vehicle="quad_x"', "--set", 'plant.actuation="rotors"'),
-                     "quad_x.urdf", "rank-4", lines=None)
+def test_rotors_that_give_neither_every_wrench_nor_thrust_and_torques_are_refused(tmp_path):
+    """A quadrotor flies through the cascade (docs/control-law.md §9); two rotors cannot (rank 2)."""
+    r = _cosim(tmp_path, "check", "--set", 'platoon.vehicle="quad_x"', "--set", 'plant.actuation="rotors"')
+    assert r.returncode == 0, r.stderr
+    quad = robots.path("quad_x").read_text()
+    two = "\n".join(line for line in quad.splitlines()
+                    if not any(f'<cosim_rotor link="rotor_{k}"' in line for k in (3, 4)))
+    (tmp_path / "bi.urdf").write_text(two)
+    _one_line_exit_2(_cosim(tmp_path, "check", "--set", 'platoon.vehicle="bi.urdf"', "--set",
+                            'plant.actuation="rotors"'), "bi.urdf", "rank-2", "neither", lines=None)
 
 
 def test_rotor_saturation_is_predicted_with_a_warning(tmp_path):
