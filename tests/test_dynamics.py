@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 import robots
+from controllers.params import PAPER_DIAG_M
 from cosim.vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from cosim.vehicle.errors import EulerSingularityError
 
@@ -50,7 +51,11 @@ def test_C_and_G_match_rnea(dyn):
 
 
 def test_aba_matches_inverse_mass(dyn):
+    # forces at the vehicle's own scale (as for its drag and disturbance): the paper UAV's random forces
+    # times diag(M(0)) / its diag(M), so a 27 g Crazyflie gets accelerations of the same order, not 1e6
+    scale = np.diag(dyn.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M)
     for eta, v, tau in random_states(4):
+        tau = tau * scale
         a = dyn.forward_dynamics(eta, v, tau)
         ref = np.linalg.solve(dyn.M(eta), tau - dyn.C(eta, v) @ v - dyn.G(eta))
         assert_close(a, ref, 1e-10, "aba vs M^-1 (tau - C v - G)")

@@ -35,8 +35,8 @@ def fmus():
 
 
 def test_every_fmu_validates_with_zero_problems(fmus):
-    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavNetwork5", "Gust", "PdController", "RigidBody",
-                         "Conformance"}
+    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavAttitude", "UavNetwork5", "Gust",
+                         "PdController", "RigidBody", "Conformance"}
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
 
