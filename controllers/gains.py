@@ -53,22 +53,26 @@ def resolve_gains(p: ControllerParams, M_nominal: np.ndarray, h: float) -> Resol
     K_s = per_axis(p.K_s, "K_s")
     lam_s = float(np.max(np.linalg.eigvalsh(np.linalg.inv(M_nominal)))) * float(np.max(K_s)) / p.phi
     cap = p.g_c / (h * lam_eps) if p.gamma_cap else math.inf
+    if p.rate_cap > 0:  # the cascade's time-scale separation (§9): the law slower than the attitude loop
+        cap = min(cap, p.rate_cap / lam_eps)
     m_ratio = d / per_axis(p.M_ref, "M_ref")  # the paper UAV: 1.0 exactly
     return ResolvedGains(K_eps, K_kap, lam_eps, lam_kap, lam_s, cap, p.Lambda * m_ratio, m_ratio)
 
 
 def gamma(t: float, p: ControllerParams, Gamma_max: float) -> float:
     """``Gamma(t)``: ``k_const`` (constant, eq. 23) or ``min(k_tau / (T - t), Gamma_max)`` for ``t < T``,
-    ``k_tau`` after (eq. 25)."""
+    ``k_tau`` after (eq. 25); with a ``rate_cap`` (§9) never above ``Gamma_max``, after ``T`` too."""
     if p.schedule == "constant":
-        return p.k_const
+        return min(p.k_const, Gamma_max) if p.rate_cap > 0 else p.k_const
     if t >= p.T:
-        return p.k_tau
+        return min(p.k_tau, Gamma_max) if p.rate_cap > 0 else p.k_tau
     return min(p.k_tau / (p.T - t), Gamma_max)
 
 
 def peak_gamma(p: ControllerParams, Gamma_max: float) -> float:
     """Largest ``Gamma`` over a run (inf for an uncapped predefined-time gain)."""
+    if p.rate_cap > 0:
+        return min(p.k_const if p.schedule == "constant" else max(p.k_tau, Gamma_max), Gamma_max)
     if p.schedule == "constant":
         return p.k_const
     return max(p.k_tau, Gamma_max)

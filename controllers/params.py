@@ -142,6 +142,8 @@ class ControllerParams:
     T: float = spec(20.0, "predefined time T (eq. 25)", "s", gt=0.0)
     gamma_cap: bool = spec(True, "cap Gamma at Gamma_max = g_c / (h lambda_max(M^-1 K_eps)) (§7)")
     g_c: float = spec(0.5, "gain cap fraction g_c (§7)", gt=0.0, le=1.0)
+    rate_cap: float = spec(0.0, "cap on the law's fastest rate Gamma lambda_max(M^-1 K_eps), before and after T "
+                           "(0: none); the cascade sets it to its attitude loop's omega_n / 6 (§9)", "1/s", ge=0.0)
     K_eps: PerAxis | None = spec(None, "diagonal of K_eps (eq. 23); None: K_eps_scale diag(M(eta_nominal))",
                                  size=6, gt=0.0, optional=True)
     K_eps_scale: float = spec(5.0, "K_eps = K_eps_scale diag(M(eta_nominal)) when K_eps is not given", gt=0.0)

@@ -117,6 +117,7 @@ def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
     assert ("controller_3", "tau", "attitude_3", "tau_cmd") in cons and ("attitude_3", "tau", "plant_3", "tau") in cons
     assert ("controller_3", "tau", "plant_3", "tau") not in cons
     assert desc.component("controller_3").parameters["axes"] == (1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
+    assert desc.component("controller_3").parameters["rate_cap"] == pytest.approx(60.0 / 6)  # omega_n / 6
     p = build_platoon(desc)
     try:
         assert sorted(p.attitudes) == [1, 2, 3, 4, 5]
@@ -184,3 +185,31 @@ def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
                           if c.topic.startswith(("/components/attitude_", "/components/plant_",
                                                  "/components/controller_", "/uav"))]
     assert len(runs["native"]) > 200 and runs["fmu"] == runs["native"]
+
+
+def test_the_rate_cap_holds_gamma_before_and_after_T():
+    """controller.rate_cap (set by the cascade to omega_n / 5): Gamma lambda_max(M^-1 K_eps) never above it,
+    after T too; without it the paper's schedule is untouched (k_tau after T)."""
+    import controllers as ctl
+    from controllers.gains import gamma, peak_gamma, resolve_gains
+
+    M = VehicleDynamics(CF).M(np.zeros(6))
+    plain = ctl.preset("ppc_pt", T=20.0)
+    capped = plain.with_(rate_cap=12.0)
+    g0, g1 = resolve_gains(plain, M, 0.001), resolve_gains(capped, M, 0.001)
+    assert g1.Gamma_max * g1.lam_eps == pytest.approx(12.0, rel=1e-12) and g0.Gamma_max * g0.lam_eps == pytest.approx(500.0)
+    for t in (0.0, 10.0, 19.99, 20.0, 25.0):
+        assert gamma(t, capped, g1.Gamma_max) * g1.lam_eps <= 12.0 * (1 + 1e-12)
+    assert gamma(25.0, plain, g0.Gamma_max) == 12.0  # the paper's k_tau after T
+    assert peak_gamma(capped, g1.Gamma_max) == g1.Gamma_max
+
+
+def test_the_report_draws_the_cascade(tmp_path):
+    from cosim.platoon.report import report
+
+    _run(tmp_path, "crazyflie", "--set", "run.t_stop=0.5")
+    written, missing = report(tmp_path / "c.mcap", tmp_path / "rep")
+    names = {p.name for p in written}
+    assert "cascade.png" in names and not any(n.startswith("component_attitude") for n in names)
+    page = (tmp_path / "rep" / "index.html").read_text()
+    assert "attitude loops (cascade)" in page and "min thrust margin" in page

@@ -123,7 +123,36 @@ def test_bad_sweep_file_exits_2_with_one_line(tmp_path, capsys, body, message):
 
 
 def test_shipped_sweeps_expand():
-    for name, n in (("predefined_time", 200), ("robustness", 100)):
+    for name, n in (("predefined_time", 200), ("robustness", 100), ("crazyflie", 15)):
         sweep = load_sweep(name)
         assert len(sweep.runs) == n
     assert Path(load_sweep("predefined_time").path).name == "predefined_time.toml"
+
+
+def test_dry_run_lists_and_limit_spreads(tmp_path, capsys):
+    """``--dry-run`` lists the runs and runs none; ``--limit N`` runs N of them spread over the sweep
+    (first and last included), and a later full run skips those."""
+    path = tiny(tmp_path)
+    assert main(["sweep", str(path), "--dry-run", "-o", str(tmp_path / "out")]) == 0
+    out = capsys.readouterr().out.splitlines()
+    ids = [r.run_id for r in load_sweep(path).runs]
+    assert [line.split()[0] for line in out[:-1]] == ids and "controller.T = 4.0" in out[0]
+    assert out[-1] == "tiny: 4 runs (dry run: nothing ran)" and not (tmp_path / "out").exists()
+    assert main(["sweep", str(path), "--limit", "2", "--workers", "0", "--quiet", "-o", str(tmp_path / "out")]) == 0
+    rows = [json.loads(line) for line in (tmp_path / "out" / "rows.jsonl").read_text().splitlines()]
+    assert [r["run_id"] for r in rows] == [ids[0], ids[-1]]
+    rows = run_sweep(load_sweep(path), tmp_path / "out", workers=0)
+    lines = (tmp_path / "out" / "rows.jsonl").read_text().splitlines()
+    assert [r["run_id"] for r in rows] == ids and len(lines) == 4  # the two limited runs did not run again
+
+
+def test_the_failure_map_marks_saturated_runs(tmp_path):
+    """Rows of rotor-actuated runs: the failure map draws those whose rotors saturated (saturated_time_s)."""
+    from cosim.platoon.sweep import _saturated, plot_sweep
+
+    rows = [{"run_id": str(k), "status": "ok", "claim": k < 2, "plant.disturbance_scale": float(k), "T": 20.0,
+             "converged_after_s": 5.0 if k < 2 else None, "breach_events": 0 if k < 2 else 3, "max_funnel_ratio": 0.5,
+             "max_abs_tau_minus_G": 1.0, "saturated_time_s": [0.0, 0.01, 2.0, 5.0][k]} for k in range(4)]
+    assert [_saturated(r) for r in rows] == [False, False, True, True]
+    files = plot_sweep(rows, ["plant.disturbance_scale"], tmp_path)
+    assert tmp_path / "failure_map.png" in files

@@ -18,6 +18,7 @@ from typing import Any, Callable, Literal, Mapping
 from ..core.component import Component
 from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
+from ..vehicle.attitude import SEPARATION
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .components import KINDS, AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.plant import mesh_folders, vehicle_path
@@ -94,7 +95,8 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
         ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
                 "h": sc.controller_period(), "offset": offsets[i - 1].tolist(),
-                **({"axes": CASCADE_AXES} if i in cascade else {})}
+                **({"axes": CASCADE_AXES, "rate_cap": law.get("rate_cap") or att["omega_n"] / SEPARATION}
+                   if i in cascade else {})}
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
                                    ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
                                    period=sc.controller.period))

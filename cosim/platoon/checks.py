@@ -171,8 +171,6 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     ref, ref_dot, ref_ddot = reference_path(sc)(sc.run.t_start)
     cascade = sc.cascade_uavs()
-    if cascade:
-        out += timescale_problems(sc)
     seen: set[Path] = set()
     for i, (path, nominal) in enumerate(zip(sc.vehicle_paths(), sc.vehicle_paths(nominal=True))):
         plant = VehicleDynamics(path, InertiaOverride(sc.plant.mass_scale))
@@ -197,32 +195,6 @@ def scenario_warnings(sc: Scenario) -> list[str]:
             out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
                        f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
                        "smaller initial error, smaller gains or a larger T asks for less")
-    return out
-
-
-#: the cascade's time-scale separation: the law's fastest rate at most omega_n over this
-CASCADE_SEPARATION = 5.0
-
-
-def timescale_problems(sc: Scenario) -> list[str]:
-    """The cascade's outer loop against its inner one: the law's fastest rate, ``Gamma``'s peak times
-    ``lambda_max(M^-1 K_eps)``, should stay below the attitude loop's ``omega_n`` / 5, or the law asks for
-    force directions faster than the vehicle can tilt to them (docs/control-law.md §9)."""
-    from controllers.gains import peak_gamma, resolve_gains
-
-    p = sc.controller_params()
-    out = []
-    for path in dict.fromkeys(sc.vehicle_paths(nominal=True)):
-        dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale))
-        M = dyn.M(np.zeros(6))
-        g = resolve_gains(p, M, sc.controller_period())
-        rate = peak_gamma(p, g.Gamma_max) * float(np.max(np.asarray(g.K_eps)[:3] / np.diag(M)[:3]))
-        limit = sc.attitude.omega_n / CASCADE_SEPARATION
-        if rate > limit:
-            out.append(f"{path.name}: the law's fastest rate on position, {rate:.3g} 1/s (Gamma's peak "
-                       f"{peak_gamma(p, g.Gamma_max):.3g} times K_eps / m), is more than the attitude loop's "
-                       f"omega_n = {sc.attitude.omega_n:g} rad/s / {CASCADE_SEPARATION:g}: the cascade may "
-                       "oscillate near and after T (lower controller.g_c and k_tau, or raise attitude.omega_n)")
     return out
 
 

@@ -445,12 +445,22 @@ def _cmd_engines(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from .sweep import load_sweep, plot_sweep, run_sweep
+    from .sweep import load_sweep, plot_sweep, run_sweep, spread
 
     if args.workers is not None and not 0 <= args.workers <= 256:
         raise ScenarioError(f"--workers {args.workers}: allowed 0 (serial, no Dask) to 256")
     sweep = load_sweep(args.sweep)
     out = Path(args.output or Path("runs") / f"sweep-{sweep.spec.sweep.name}")
+    if args.limit is not None:
+        if args.limit < 1:
+            raise ScenarioError(f"--limit {args.limit}: give at least 1 run")
+        sweep.runs = spread(sweep.runs, args.limit)
+    if args.dry_run:
+        for r in sweep.runs:
+            values = ", ".join(f"{k} = {v}" for k, v in r.values.items())
+            print(f"{r.run_id}  {values}" + (f"  (bad input: {r.error})" if r.error else ""))
+        print(f"{sweep.spec.sweep.name}: {len(sweep.runs)} runs (dry run: nothing ran)")
+        return EXIT_OK
     bad = sum(r.error is not None for r in sweep.runs)
     print(f"{sweep.spec.sweep.name}: {len(sweep.runs)} runs ({bad} refused as bad input), results in {out}")
     t0 = time.perf_counter()
@@ -558,12 +568,15 @@ def build_parser() -> argparse.ArgumentParser:
     en.add_argument("--json", help="also write the table as JSON to this file")
     en.set_defaults(func=_cmd_engines)
     sw = sub.add_parser("sweep", help="many runs of a base scenario on Dask (grids, seeded draws), one row each")
-    sw.add_argument("sweep", help="sweep TOML file or shipped sweep name (predefined_time, robustness)")
+    sw.add_argument("sweep", help="sweep TOML file or shipped sweep name (crazyflie, predefined_time, robustness)")
     sw.add_argument("--scheduler", help="address of a Dask scheduler (default: a local cluster)")
     sw.add_argument("--workers", type=int, help="local cluster workers (default 2; 0: serial, no Dask)")
     sw.add_argument("-o", "--output", help="results folder (default runs/sweep-<name>); a rerun skips finished runs")
     sw.add_argument("--logs", action="store_true", help="also write every run's MCAP log into OUTPUT/logs")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    sw.add_argument("--limit", type=int, metavar="N", help="run only N of the runs, spread evenly over the sweep's "
+                    "order (the grid's ends included): try a sweep in a minute; a later full run skips them")
+    sw.add_argument("--dry-run", action="store_true", help="list the runs (id and values) and run none")
     sw.set_defaults(func=_cmd_sweep)
     pl = sub.add_parser("plot", help="plot a run's spacing errors, funnels, distances and Gamma from its MCAP log")
     pl.add_argument("log", help="MCAP log of a platoon run")

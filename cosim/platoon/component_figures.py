@@ -11,7 +11,7 @@ from .logread import RunLog
 
 PREFIX = "/components/"
 #: the platoon's own components, drawn by the paper's figures instead
-PLATOON = ("reference", "network", "plant_", "controller_")
+PLATOON = ("reference", "network", "plant_", "controller_", "attitude_")
 
 
 def component_series(run: RunLog, name: str) -> tuple[np.ndarray, dict[str, np.ndarray]]:

@@ -216,6 +216,44 @@ FIGURES = (
 )
 
 
+def _cascade_figure(plt, run: RunLog, out: Path) -> Path | None:
+    """The attitude loops of a cascade run (docs/control-law.md §9): desired against actual roll and
+    pitch, the attitude error Psi, each plant's thrust margin and its saturated steps."""
+    loops = [i for i in range(1, run.n + 1) if f"/components/attitude_{i}" in run.topics]
+    if not loops:
+        return None
+    from .component_figures import component_series
+
+    fig, axs = plt.subplots(2, 2, figsize=SIZE, sharex=True)
+    colors = _colors(plt, run.n)
+    for i in loops:
+        t_a, a = component_series(run, f"attitude_{i}")
+        t_p, p = component_series(run, f"plant_{i}")
+        c = colors[i - 1]
+        if "attitude_d" in a and "eta" in p:
+            axs[0, 0].plot(t_a, a["attitude_d"][:, 0], color=c, lw=0.8, ls="--")
+            axs[0, 0].plot(t_p, p["eta"][:, 3], color=c, lw=1.0, label=f"UAV {i}")
+            axs[0, 1].plot(t_a, a["attitude_d"][:, 1], color=c, lw=0.8, ls="--")
+            axs[0, 1].plot(t_p, p["eta"][:, 4], color=c, lw=1.0)
+        if "attitude_error" in a:
+            axs[1, 0].semilogy(t_a, np.maximum(a["attitude_error"], 1e-12), color=c, lw=1.0)
+        if "thrust_margin" in p:
+            axs[1, 1].plot(t_p, p["thrust_margin"], color=c, lw=1.0)
+            if "saturated" in p:
+                sat = p["saturated"] > 0.5
+                axs[1, 1].plot(t_p[sat], np.zeros(int(sat.sum())), "x", color=c, ms=4)
+    axs[0, 0].set(ylabel="roll phi [rad] (dashed: desired)")
+    axs[0, 1].set(ylabel="pitch theta [rad] (dashed: desired)")
+    axs[1, 0].set(ylabel="attitude error Psi", xlabel="t [s]")
+    axs[1, 1].set(ylabel="thrust margin (x: saturated)", xlabel="t [s]", ylim=(-0.05, 1.05))
+    axs[0, 0].legend(fontsize=8)
+    for ax in axs.flat:
+        _mark_T(ax, _T(run))
+    fig.suptitle("The cascade's attitude loops: the law sets position and yaw, the loops roll and pitch")
+    fig.tight_layout()
+    return _save(fig, out, "cascade.png")
+
+
 def _fmt(x, spec: str = "{:.3g}") -> str:
     return "-" if x is None else spec.format(x)
 
@@ -232,7 +270,13 @@ def metrics_rows(m: dict) -> list[tuple[str, str]]:
         ("max |tau - G| [N]", _fmt(p.get("max_abs_tau_minus_G"), "{:.2f}")),
         ("min neighbour distance [m]", _fmt(p.get("min_neighbour_distance"), "{:.3f}")),
         ("funnel breaches", _fmt(p.get("breach_events"), "{:d}")),
-    ]
+    ] + ([  # the cascade (docs/control-law.md §9): funnels on x, y, z, psi; the attitude loops' own figures
+        ("attitude loops (cascade)", _fmt(p.get("attitude_loops"), "{:d}")),
+        ("rotors saturated [s, all UAVs]", _fmt(p.get("saturated_time_s"), "{:.3f}")),
+        ("min thrust margin", _fmt(p.get("min_thrust_margin"), "{:.3f}")),
+        ("max attitude error Psi", _fmt(max((u.get("max_attitude_error") or 0.0 for u in m.get("per_uav", [])),
+                                            default=None), "{:.2e}")),
+    ] if p.get("attitude_loops") else [])
 
 
 def replaced_notes(m: dict) -> list[str]:
@@ -272,10 +316,14 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
         "distances.png": _distance_figure(plt, run, out),
         "paths.png": _paths_figure(plt, run, out),
     }
+    cascade = _cascade_figure(plt, run, out)
     platoon = any(p is not None for p in made.values())
     # every other component's outputs (all of them in a log without platoon topics)
     comps = [(f"component {c}", component_figure(plt, run, c, out)) for c in component_names(run, foreign_only=platoon)]
     written = [p for p in made.values() if p is not None] + [p for _, p in comps if p is not None]
+    if cascade is not None:
+        written.append(cascade)
+        comps.insert(0, ("the cascade's attitude loops: roll and pitch against desired, Psi, thrust margin", cascade))
     missing = list(run.missing) + [f"figure {name} ({what})" for name, what in FIGURES if made[name] is None]
     if not written and not run.metrics:
         raise CosimError(f"{log}: no platoon topics, no component topics and no metrics: nothing to report "

@@ -50,7 +50,7 @@ SHIPPED = Path(__file__).resolve().parent / "sweeps"
 #: the platoon metrics every row carries (scalars of ``metrics["platoon"]``)
 METRICS = ("max_funnel_ratio", "breach_events", "converged_after_s", "delta_norm_end", "max_abs_tau",
            "max_abs_tau_minus_G", "min_neighbour_distance", "max_neighbour_distance", "link_down_time_s",
-           "saturated_time_s", "collisions")
+           "saturated_time_s", "min_thrust_margin", "collisions")
 
 
 class _Strict(BaseModel):
@@ -185,6 +185,16 @@ def load_sweep(name: str | Path) -> Sweep:
         raise ScenarioError(f"{path}: {str(exc).splitlines()[-1].strip()}") from None
     sweep.runs = list(_expand(sweep))
     return sweep
+
+
+def spread(runs: list[Run], n: int) -> list[Run]:
+    """``n`` of ``runs`` spread evenly over their order, first and last included (all if fewer)."""
+    if n >= len(runs):
+        return list(runs)
+    if n == 1:
+        return [runs[0]]
+    picks = sorted({round(k * (len(runs) - 1) / (n - 1)) for k in range(n)})
+    return [runs[k] for k in picks]
 
 
 def _override(key: str, value: Any) -> str:
@@ -368,6 +378,15 @@ def write_table(rows: list[dict], varied: list[str], path: Path) -> Path:
 
 
 # --- plots ----------------------------------------------------------------------------------------
+#: a run "saturated" when its rotors sat at their thrust limits longer than this, all UAVs together [s]
+#: (more than a first command's few steps: the Crazyflie platoon's UAV 1 saturates 15 ms at the start)
+SATURATED_S = 0.1
+
+
+def _saturated(row: dict[str, Any]) -> bool:
+    """The run's rotors sat at their thrust limits longer than :data:`SATURATED_S`."""
+    sat = row.get("saturated_time_s")
+    return sat is not None and sat > SATURATED_S
 def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list[Path]:
     """The summary figures: convergence time against T (with t = T), the funnel ratio's
     distribution, max |tau - G| against T (Remark 6), and where the claim fails."""
@@ -431,9 +450,15 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
         a = numeric[0]
         xs = sorted({r[a] for r in rows})
         share = [np.mean([bool(r.get("claim")) for r in rows if r[a] == x]) for x in xs]
+        sat = [np.mean([_saturated(r) for r in rows if r[a] == x]) for x in xs]
         fig, ax = plt.subplots(figsize=(5.5, 4))
-        ax.bar([str(x) for x in xs], share, color="tab:blue")
-        ax.set(xlabel=a, ylabel="share of runs holding the claim", ylim=(0, 1.05), title="where the claim fails")
+        pos = np.arange(len(xs))
+        ax.bar(pos - 0.2, share, width=0.4, color="tab:blue", label="hold the claim")
+        if any(sat):  # rotor-actuated runs: where the thrust limits were reached
+            ax.bar(pos + 0.2, sat, width=0.4, color="tab:orange", label=f"rotors saturated > {SATURATED_S:g} s")
+            ax.legend(fontsize=8)
+        ax.set_xticks(pos, [str(x) for x in xs])
+        ax.set(xlabel=a, ylabel="share of runs", ylim=(0, 1.05), title="where the claim fails")
         save(fig, "failure_map.png")
     elif len(numeric) >= 2:
         a, b = numeric[0], numeric[1]
@@ -441,8 +466,12 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
         hold = np.array([r.get("claim", False) for r in rows])
         xa = np.array([r[a] for r in rows], dtype=float)
         xb = np.array([r[b] for r in rows], dtype=float)
+        sat = np.array([_saturated(r) for r in rows], dtype=bool)
         ax.scatter(xa[hold], xb[hold], s=12, c="tab:blue", label="claim holds")
-        ax.scatter(xa[~hold], xb[~hold], s=16, c="tab:red", marker="x", label="claim fails or run failed")
+        ax.scatter(xa[~hold & ~sat], xb[~hold & ~sat], s=16, c="tab:red", marker="x", label="claim fails or run failed")
+        if (~hold & sat).any():
+            ax.scatter(xa[~hold & sat], xb[~hold & sat], s=22, c="tab:orange", marker="^",
+                       label="claim fails, rotors saturated")
         ax.set(xlabel=a, ylabel=b, title="where the claim fails")
         ax.legend(fontsize=8)
         save(fig, "failure_map.png")

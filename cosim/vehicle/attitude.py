@@ -31,6 +31,8 @@ import numpy as np
 from .urdf import rpy_matrix
 
 E3 = np.array([0.0, 0.0, 1.0])
+#: the cascade's time-scale separation: the law's fastest rate is capped at omega_n / SEPARATION
+SEPARATION = 6.0
 
 
 def hat(v: np.ndarray) -> np.ndarray:
