@@ -403,13 +403,15 @@ def format_table(m: dict) -> str:
         f"{'all':>4} {f(p['max_funnel_ratio'], '{:.3f}'):>10} {p['breach_events']:>8d} "
         f"{f(p['delta_norm_at_T'], '{:.3e}'):>11} {f(p['delta_norm_end'], '{:.3e}'):>12} "
         f"{f(p['converged_after_s'], '{:.3f}'):>9} {f(p['max_abs_tau'], '{:.2f}'):>9} "
-        f"{f(p['max_abs_tau_minus_G'], '{:.2f}'):>10} {f(p['min_neighbour_distance']):>9} "
-        f"{f(p['max_neighbour_distance']):>9} {p['link_down_time_s']:>9.3f}"
+        f"{f(p['max_abs_tau_minus_G'], '{:.2f}'):>10} {f(p['min_neighbour_distance'], '{:.3f}'):>9} "
+        f"{f(p['max_neighbour_distance'], '{:.3f}'):>9} {p['link_down_time_s']:>9.3f}"
     )
     rows.append(
         f"T = {p['T']} s, lambda1 rho(T) = {np.round(p['lambda1_rho_T'], 4).tolist()}; collisions {p['collisions']}; "
         f"wall {m['wall_time_s']:.2f} s, real-time factor {f(m['real_time_factor'], '{:.2f}')}"
     )
+    rows.append("dist: UAV i to UAV i-1; UAV 1's is to the reference point it tracks (0 once there), so the "
+                "'all' row's neighbour distances are over UAVs 2..n")
     loops = [u for u in m["per_uav"] if u.get("attitude_loop")]
     if loops:  # the cascade: the law's funnels are on x, y, z, psi; the attitude loop's own figures
         rows.append("cascade (roll and pitch set by the attitude loop): " + "; ".join(

@@ -495,21 +495,54 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
     return raw
 
 
-def _format_errors(path: Path | str, exc: ValidationError) -> str:
-    lines = []
+def _known_keys(loc: tuple) -> list[str]:
+    """The keys a scenario allows where ``loc`` (a validation error's location) points: the fields of
+    the section (or the top level) above its last part; empty where that is not a model."""
+    model: Any = Scenario
+    for part in loc[:-1]:
+        if isinstance(part, int):
+            continue  # an [[fmu]] or [[faults]] entry: the list's item model
+        field = getattr(model, "model_fields", {}).get(part)
+        if field is None:
+            return []
+        ann = field.annotation
+        args = [a for a in getattr(ann, "__args__", ()) if isinstance(a, type) and issubclass(a, BaseModel)]
+        model = args[0] if args else ann
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return []
+    return [k for k in getattr(model, "model_fields", {}) if k != "source"]
+
+
+def did_you_mean(key: str, known: list[str]) -> str:
+    """`` (did you mean 'x'?)`` for the nearest known key (a case-insensitive match first), or ""."""
+    import difflib
+
+    same = [k for k in known if k.lower() == key.lower()]
+    near = same or difflib.get_close_matches(key, known, n=1, cutoff=0.6)
+    return f" (did you mean {near[0]!r}?)" if near else ""
+
+
+def _format_errors(path: Path | str, exc: ValidationError, overrides: list[str] | None = None) -> str:
+    """One line per problem, under the file's name, or under the ``--set`` option that caused it."""
+    lines, from_set = [], []
     for e in exc.errors():
         loc = ".".join(str(x) for x in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         if not loc:
             lines.append(msg)
         elif e["type"] == "extra_forbidden":
-            lines.append(f"unknown key {loc!r} (check the spelling; see the shipped paper scenario for all keys)")
+            hint = did_you_mean(str(e["loc"][-1]), _known_keys(tuple(e["loc"])))
+            lines.append(f"unknown key {loc!r}{hint or ' (check the spelling; see the shipped paper scenario for all keys)'}")
         elif e["type"] == "missing":
             lines.append(f"key {loc!r} is required")
         else:
             inp = e.get("input")
             shown = f" = {inp!r}" if not isinstance(inp, dict) and len(repr(inp)) < 120 else ""
             lines.append(f"key {loc!r}{shown}: {msg}")
+        given = [o for o in overrides or [] if loc and (o.split("=", 1)[0].strip() + ".").startswith(loc + ".")]
+        from_set.append(given[0] if given else None)
+    if lines and all(from_set):  # every problem is an option's: name the options, not the file
+        return "\n".join(f"--set {o}: {line}" for o, line in zip(from_set, lines))
     return f"{path}: " + ("\n  ".join(lines) if len(lines) == 1 else "\n  " + "\n  ".join(lines))
 
 
@@ -533,7 +566,7 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
     except RecursionError:
         raise ScenarioError(f"{path}: values nested too deep") from None
     except ValidationError as exc:
-        raise ScenarioError(_format_errors(path, exc)) from None
+        raise ScenarioError(_format_errors(path, exc, list(overrides or []))) from None
     except (ParameterError, LawParameterError) as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 

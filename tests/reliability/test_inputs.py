@@ -318,3 +318,24 @@ def test_export_ssp_never_writes_onto_its_scenario(tmp_path):
     before = scen.read_bytes()
     _one_line_exit_2(_cosim(tmp_path, "export-ssp", str(scen), "-o", str(scen)), "-o", "input")
     assert scen.read_bytes() == before
+
+
+def test_a_misspelt_set_key_names_the_option_and_the_nearest_key(tmp_path):
+    """A typo in --set is the option's, not the shipped file's, with the declared name it nearly is."""
+    for opt, want in (("controler.T=15", "unknown key 'controler' (did you mean 'controller'?)"),
+                      ("controller.t=15", "unknown key 'controller.t' (did you mean 'T'?)"),
+                      ("plant.substep=2", "unknown key 'plant.substep' (did you mean 'substeps'?)")):
+        r = _cosim(tmp_path, "check", "--set", opt)
+        _one_line_exit_2(r, f"--set {opt}: {want}")
+        assert "paper.toml" not in r.stderr, r.stderr
+
+
+def test_the_metrics_table_rounds_alike_and_says_what_uav_1s_distance_is(tmp_path):
+    r = _cosim(tmp_path, "run", "--set", "run.t_stop=0.2", "-o", "t.mcap")
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    rows = [ln.split() for ln in lines if ln.split() and (ln.split()[0].isdigit() or ln.split()[0] == "all")]
+    assert len(rows) == 6
+    for cells in rows:  # min dist and max dist: three decimals in every row, 'all' included
+        assert all(len(c.split(".")[1]) == 3 for c in cells[8:10]), cells
+    assert any("UAV 1's is to the reference point it tracks" in ln for ln in lines)
