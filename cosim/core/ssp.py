@@ -118,13 +118,12 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
     # boost::property_tree (libcosim) matches the literal prefixes ssd:, ssc:, ssv:, osp:
     ssd = '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode")
     target = AtomicFile(out)  # never a half-written package under its name
-    with target.open() as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
+    with target.writing() as fh, zipfile.ZipFile(fh, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", ssd)
         for fname, path in files.items():
             z.write(path, f"resources/{fname}")
         for name, data in (extra_files or {}).items():
             z.writestr(f"resources/{name}", data)
-    target.commit()
     return out
 
 

@@ -13,7 +13,7 @@ from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
 from ..core.live import DEFAULT_ADDRESS, LiveServer, parse_address
-from ..core.outputs import partial_path, write_atomic
+from ..core.outputs import in_place, partial_path, write_atomic
 from ..errors import CosimError
 from .errors import ScenarioError
 
@@ -116,18 +116,30 @@ def _free_path(p: Path) -> Path:
 
 
 def _check_output(p: Path, what: str, inputs: list[Path]) -> None:
-    """An output path must not be an input, a folder, or in a folder that cannot be written."""
+    """An output path must not be an input, a folder, or in a folder that cannot be written or created
+    (the folders are made here, before any work); one that exists and is not a regular file is
+    written in place (:class:`~cosim.core.outputs.AtomicFile`)."""
     rp = p.resolve()
     for i in inputs:
         if i.exists() and rp == i.resolve():
             raise ScenarioError(f"{what} {p}: that is an input of this run ({i}); choose another file")
-    if p.is_dir():
-        raise ScenarioError(f"{what} {p}: is a folder; give a file name")
+    try:
+        if in_place(p):  # a device, FIFO or standard output: written in place, as it is (never renamed over)
+            if not os.access(p, os.W_OK):
+                raise ScenarioError(f"{what} {p}: cannot be written (not a regular file, and not writable)")
+            return
+    except IsADirectoryError:
+        raise ScenarioError(f"{what} {p}: is a folder; give a file name") from None
     parent = rp.parent
     while not parent.exists():
         parent = parent.parent
     if not os.access(parent, os.W_OK):
         raise ScenarioError(f"{what} {p}: {parent} is not writable")
+    if not rp.parent.exists():  # the folders the output needs: made now, or refused before any work
+        try:
+            rp.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ScenarioError(f"{what} {p}: cannot create the folder {rp.parent}: {exc.strerror}") from None
     if rp.parent.exists():  # try it: permissions say little to root, a read-only file system says no
         probe = partial_path(rp)
         try:
@@ -632,14 +644,66 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_OK
+    saved = sys.stdout
+    if saved is not None and not isinstance(saved, _NamedStdout):
+        sys.stdout = _NamedStdout(saved)
     try:
-        return int(args.func(args))
+        return _main(args)
+    finally:
+        if isinstance(sys.stdout, _NamedStdout):  # (after a failed write it is os.devnull: left so)
+            sys.stdout = saved
+
+
+def _main(args: argparse.Namespace) -> int:
+    try:
+        code = int(args.func(args))
     except (CosimError, LawParameterError) as exc:
         print(f"cosim {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return EXIT_FAILED
+    except OSError as exc:  # an output that could not be written (every file output names its path)
+        return _write_failed(args, exc.filename if exc.filename is not None else "an output", exc)
+    try:  # a standard output that cannot take what was printed fails here, not at exit
+        sys.stdout.flush()
+    except OSError as exc:
+        return _write_failed(args, "standard output", exc)
+    return code
+
+
+class _NamedStdout:
+    """Standard output whose write errors name it (a failed print names no file of its own)."""
+
+    def __init__(self, stream):
+        self._stream = stream
+
+    def _call(self, name: str, *a):
+        try:
+            return getattr(self._stream, name)(*a)
+        except OSError as exc:
+            if exc.filename is not None:
+                raise
+            raise OSError(exc.errno, exc.strerror, "standard output") from None
+
+    def write(self, text: str) -> int:
+        return self._call("write", text)
+
+    def flush(self) -> None:
+        self._call("flush")
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
+
+
+def _write_failed(args: argparse.Namespace, where: str, exc: OSError) -> int:
+    """One line naming the output and the reason; exit 1 (what could not be flushed is not tried again)."""
+    print(f"cosim {args.command}: cannot write {where}: {exc.strerror or exc}", file=sys.stderr)
+    try:
+        sys.stdout = open(os.devnull, "w")
+    except OSError:
+        pass
+    return EXIT_FAILED
 
 
 if __name__ == "__main__":

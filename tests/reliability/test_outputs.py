@@ -1,0 +1,95 @@
+"""Outputs and the destinations they meet (coreutils' install and rsync --inplace as the model): a
+path that is not a regular file is written in place, never renamed over; a symlink is followed and
+stays; a destination that cannot take the output ends the command with one line naming it."""
+
+from __future__ import annotations
+
+import json
+import os
+import stat
+import subprocess
+import sys
+import threading
+from pathlib import Path
+
+import pytest
+
+
+def _cosim(cwd: Path, *args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "cosim.platoon.cli", *args], cwd=cwd, capture_output=True,
+                          text=True, **kw)
+
+
+def _one_line(r: subprocess.CompletedProcess, code: int, *needles: str) -> None:
+    err = r.stderr.strip()
+    assert r.returncode == code, (r.returncode, r.stderr)
+    assert "Traceback" not in err and len(err.splitlines()) == 1, err
+    for n in needles:
+        assert n in err, err
+
+
+SHORT = ("--set", "run.t_stop=0.02", "--quiet")
+
+
+def test_metrics_into_a_fifo_are_written_in_place(tmp_path):
+    fifo = tmp_path / "metrics.fifo"
+    os.mkfifo(fifo)
+    got: list[bytes] = []
+    reader = threading.Thread(target=lambda: got.append(fifo.read_bytes()), daemon=True)
+    reader.start()
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", str(fifo))
+    reader.join(timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)  # still the FIFO, not a file renamed over it
+    assert json.loads(got[0])["status"] == "ok"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["metrics.fifo", "r.layout.json", "r.mcap"]
+
+
+def test_a_symlink_is_followed_and_stays(tmp_path):
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "m.json").write_text("old")
+    (elsewhere / "other").write_text("untouched")
+    link = tmp_path / "m.json"
+    link.symlink_to(elsewhere / "m.json")
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", "m.json")
+    assert r.returncode == 0, r.stderr
+    assert link.is_symlink() and os.readlink(link) == str(elsewhere / "m.json")
+    assert json.loads((elsewhere / "m.json").read_text())["status"] == "ok"
+    assert sorted(p.name for p in elsewhere.iterdir()) == ["m.json", "other"]  # no partial left there
+    assert (elsewhere / "other").read_text() == "untouched"
+
+
+def test_metrics_to_standard_output(tmp_path):
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", "/dev/stdout")
+    assert r.returncode == 0, r.stderr
+    start = r.stdout.index("{")
+    assert json.loads(r.stdout[start:r.stdout.rindex("}") + 1])["status"] == "ok"
+
+
+@pytest.mark.skipif(not os.access("/dev/full", os.W_OK), reason="/dev/full cannot be written here")
+def test_a_full_device_is_an_error_and_stays_a_device(tmp_path):
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", "/dev/full")
+    _one_line(r, 1, "/dev/full", "No space left on device")
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    r = _cosim(tmp_path, "export-ssp", "-o", "/dev/full", "--set", "run.t_stop=0.05")
+    _one_line(r, 1, "/dev/full", "No space left on device")
+    assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
+    with open("/dev/full", "w") as full:  # standard output that cannot take a listing
+        r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "vehicles"], cwd=tmp_path, stdout=full,
+                           stderr=subprocess.PIPE, text=True)
+    _one_line(r, 1, "standard output", "No space left on device")
+
+
+def test_an_uncreatable_folder_is_refused_before_the_run(tmp_path):
+    r = _cosim(tmp_path, "run", "-o", "/proc/nosuch/run.mcap")
+    _one_line(r, 2, "/proc/nosuch/run.mcap")
+    assert "failed at t" not in r.stderr
+
+
+def test_an_unknown_image_format_is_refused_in_one_line(tmp_path):
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap")
+    assert r.returncode == 0, r.stderr
+    r = _cosim(tmp_path, "plot", "r.mcap", "-o", "p.nosuchext")
+    _one_line(r, 2, "p.nosuchext", "png")
+    assert not (tmp_path / "p.nosuchext").exists()
