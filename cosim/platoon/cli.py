@@ -93,11 +93,31 @@ def _checked_scenario(args: argparse.Namespace):
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
+    if args.scenario and str(args.scenario).endswith(".ssp"):
+        return _check_ssp(Path(args.scenario))
     sc, code = _checked_scenario(args)
     if sc is None:
         return code
     print(f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
           f"at h = {sc.run.h:g} s)")
+    return EXIT_OK
+
+
+def _check_ssp(path: Path) -> int:
+    """An SSP package as a run would read it (its SSD, parameters, FMUs, and the scenario an exported
+    package carries, against its system); nothing is instantiated."""
+    from ..core.ssp_read import read_ssp
+    from .run import embedded_scenario
+
+    pkg = read_ssp(path)
+    try:
+        desc = pkg.description
+        sc = embedded_scenario(path, pkg.resources, desc)
+    finally:
+        pkg.cleanup()
+    what = f"a platoon of {sc.platoon.count} UAVs, " if sc is not None else ""
+    print(f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
+          f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)")
     return EXIT_OK
 
 

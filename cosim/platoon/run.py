@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
@@ -128,6 +129,38 @@ def _extra_metrics(pacer, views, platoon: Platoon) -> dict:
     return out
 
 
+def embedded_scenario(path: Path | str, resources: dict[str, bytes], desc) -> Scenario | None:
+    """The platoon scenario a package written by ``cosim export-ssp`` carries (``resources/scenario.toml``),
+    checked against the package's system; None for any other package, and for a platoon whose
+    components FMUs replace (it runs as a generic system: the package keeps the FMUs' own variable
+    names, not the scenario's variable maps). Raises :class:`ScenarioError` naming the resource."""
+    from pydantic import ValidationError
+
+    from .scenario import _format_errors
+
+    toml = resources.get("scenario.toml")
+    if toml is None:
+        return None
+    where = f"{path}:resources/scenario.toml"
+    try:
+        raw = tomllib.loads(toml.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{where}: not valid TOML: {exc}") from None
+    if any("replaces" in f for f in raw.get("fmu", [])):
+        return None
+    raw.pop("source", None)  # a package names no local file to read or attach
+    raw.setdefault("run", {})["t_stop"] = desc.t_stop  # the monitor's horizon is the run's
+    try:
+        sc = Scenario.model_validate(raw)
+    except ValidationError as exc:
+        raise ScenarioError(_format_errors(where, exc)) from None
+    plants = sum(1 for c in desc.components if re.fullmatch(r"plant_\d+", c.name))
+    if sc.platoon.count != plants:
+        raise ScenarioError(f"{where}: platoon.count = {sc.platoon.count}, but the package's system holds {plants} "
+                            f"plants (plant_1..plant_{plants}); the scenario is not this package's")
+    return sc
+
+
 def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
             master: str | None = None, experiment: dict[str, float] | None = None) -> RunOutput:
     """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
@@ -139,14 +172,8 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
         desc = pkg.description
         if master is not None:
             desc = desc.with_experiment(master=master)
-        toml = pkg.resources.get("scenario.toml")
-        raw = tomllib.loads(toml.decode()) if toml is not None else None
-        # a platoon whose components FMUs replace runs as a generic system: the package keeps the
-        # FMUs' own variable names and not the scenario's variable maps
-        if raw is not None and not any("replaces" in f for f in raw.get("fmu", [])):
-            raw.pop("source", None)  # a package names no local file to read or attach
-            raw.setdefault("run", {})["t_stop"] = desc.t_stop  # the monitor's horizon is the run's
-            sc = Scenario.model_validate(raw)
+        sc = embedded_scenario(path, pkg.resources, desc)
+        if sc is not None:
             backend: Backend = "ssp"
             return run_platoon(sc, build_platoon(desc, backend, fmu_files=pkg.fmus), log_path, progress)
         system = instantiate(desc, factory(desc, "ssp", fmu_files=pkg.fmus))

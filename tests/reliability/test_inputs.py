@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 
 import robots
+from cosim.platoon.scenario import resolve_path
 
 from ..scenario_helpers import paper_raw, write_scenario
 
@@ -339,3 +340,50 @@ def test_the_metrics_table_rounds_alike_and_says_what_uav_1s_distance_is(tmp_pat
     for cells in rows:  # min dist and max dist: three decimals in every row, 'all' included
         assert all(len(c.split(".")[1]) == 3 for c in cells[8:10]), cells
     assert any("UAV 1's is to the reference point it tracks" in ln for ln in lines)
+
+
+def _repacked(src: Path, dst: Path, rename: dict[str, str] | None = None, drop: str | None = None) -> Path:
+    """A copy of a zip archive with member names renamed by prefix and (``drop``) members left out."""
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            name = info.filename
+            if drop is not None and name.startswith(drop):
+                continue
+            for a, b in (rename or {}).items():
+                if name.startswith(a):
+                    name = b + name[len(a):]
+            zout.writestr(name, zin.read(info))
+    return dst
+
+
+def test_check_refuses_an_fmu_without_a_binary_for_this_platform(tmp_path):
+    from cosim.platoon.fmu_backend import builtin_path
+
+    fmu = _repacked(builtin_path("Gust"), tmp_path / "GustWin.fmu", {"binaries/linux64/": "binaries/win64/"})
+    text = resolve_path("gust").read_text().replace('path = "builtin:Gust"', f'path = "{fmu}"')
+    (tmp_path / "g.toml").write_text(text)
+    r = _cosim(tmp_path, "check", "g.toml")
+    _one_line_exit_2(r, "GustWin.fmu", "no binary for this platform, linux64", "it has win64", lines=None)
+    assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_check_sees_an_ssp_whose_embedded_scenario_is_not_its_own(tmp_path):
+    """cosim check X.ssp reads the package as a run would: an embedded scenario.toml that is not TOML, or
+    says 7 UAVs where the package's system holds 5, is one line each (exit 2); the package itself is ok."""
+    r = _cosim(tmp_path, "export-ssp", "-o", "p.ssp", "--set", "run.t_stop=0.05")
+    assert r.returncode == 0, r.stderr
+    r = _cosim(tmp_path, "check", "p.ssp")
+    assert r.returncode == 0 and "p.ssp: ok (a platoon of 5 UAVs" in r.stdout, r.stderr
+    with zipfile.ZipFile(tmp_path / "p.ssp") as z:
+        toml = z.read("resources/scenario.toml").decode()
+    for name, text, needles in (("bad.ssp", "[run\\nname = ", ("resources/scenario.toml: not valid TOML",)),
+                                ("seven.ssp", toml.replace("count = 5", "count = 7"),
+                                 ("platoon.count = 7", "holds 5 plants"))):
+        _repacked(tmp_path / "p.ssp", tmp_path / "tmp.ssp", drop="resources/scenario.toml")
+        with zipfile.ZipFile(tmp_path / "tmp.ssp", "a") as z:
+            z.writestr("resources/scenario.toml", text)
+        (tmp_path / "tmp.ssp").rename(tmp_path / name)
+        for cmd in (["check", name], ["run", name, "-o", f"{name}.mcap"]):
+            _one_line_exit_2(_cosim(tmp_path, *cmd), name, *needles)
