@@ -11,7 +11,7 @@ import json
 from pathlib import Path
 
 from ..core.outputs import write_atomic
-from .logread import log_channels
+from .logread import log_channels, log_fields
 
 AXES = ("x", "y", "z", "phi", "theta", "psi")
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -21,13 +21,20 @@ def _series(topic: str, field: str, label: str) -> dict:
     return {"value": f"{topic}.{field}", "enabled": True, "timestampMethod": "receiveTime", "label": label}
 
 
+def _holds(fields: dict[str, set[str]] | None, topic: str, field: str) -> bool:
+    """The topic's schema declares the field (``tau_hat[0]``: ``tau_hat``); no schemas given: yes."""
+    return fields is None or topic not in fields or field.split("[", 1)[0] in fields[topic]
+
+
 def _plot(title: str, paths: list[dict]) -> dict:
     return {"title": title, "paths": paths, "showLegend": True, "legendDisplay": "floating", "xAxisVal": "timestamp",
             "isSynced": True}
 
 
-def layout_for(topics: set[str], n: int) -> dict:
-    """The layout of a log with these ``topics`` and ``n`` UAVs (only paths on topics that exist)."""
+def layout_for(topics: set[str], n: int, fields: dict[str, set[str]] | None = None) -> dict:
+    """The layout of a log with these ``topics`` and ``n`` UAVs: only paths on topics that exist, and
+    (``fields``: each JSON topic's schema fields) on fields those topics hold (a foreign controller
+    publishes no ``gamma``: no empty series for it)."""
     uavs = range(1, n + 1)
     cfg: dict[str, dict] = {}
     layers = {"grid": {"layerId": "foxglove.Grid", "visible": True, "frameId": "world", "size": 20, "divisions": 20}}
@@ -66,6 +73,12 @@ def layout_for(topics: set[str], n: int) -> dict:
             _series("/platoon/links", f"distance[{i}]", f"UAV {i}-{i + 1}") for i in range(1, n)])
     if "/events" in topics:
         cfg["RosOut!events"] = {"topicToRender": "/events", "searchTerms": [], "minLogLevel": 1}
+    for key in [k for k in cfg if k.startswith("Plot!")]:  # only series the log's schemas hold
+        kept = [p for p in cfg[key]["paths"] if _holds(fields, *p["value"].rsplit(".", 1))]
+        if kept and any(not p["label"].startswith(("funnel", "true")) for p in kept):
+            cfg[key]["paths"] = kept
+        else:
+            del cfg[key]
     plots = [k for k in cfg if k.startswith("Plot!")]
     columns = [plots[i::3] for i in range(3)]
 
@@ -90,4 +103,4 @@ def layout_for(topics: set[str], n: int) -> dict:
 def write_layout(log: str | Path, out: str | Path) -> Path:
     """The layout of the log ``log``, written to ``out``."""
     topics, n = log_channels(log)
-    return write_atomic(out, json.dumps(layout_for(topics, n), indent=2) + "\n")
+    return write_atomic(out, json.dumps(layout_for(topics, n, log_fields(log)), indent=2) + "\n")

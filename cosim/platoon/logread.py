@@ -29,6 +29,26 @@ def _open(path: str | Path):
     return path
 
 
+def log_fields(path: str | Path) -> dict[str, set[str]]:
+    """Per JSON topic, the fields its schema declares (``properties``): what a plot of it can show."""
+    import json
+
+    from mcap.reader import make_reader
+
+    path = _open(path)
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+    out: dict[str, set[str]] = {}
+    for c in summary.channels.values() if summary is not None else ():
+        schema = summary.schemas.get(c.schema_id)
+        if schema is not None and schema.encoding == "jsonschema":
+            try:
+                out[c.topic] = set(json.loads(schema.data).get("properties", {}))
+            except ValueError:
+                continue
+    return out
+
+
 def log_channels(path: str | Path) -> tuple[set[str], int]:
     """The topics of a log and its number of UAVs (from ``/uav{i}/...`` topics)."""
     from mcap.reader import make_reader
