@@ -46,7 +46,7 @@ def test_foreign_c_plant_matches_the_pinocchio_plant():
     h, T = 1e-3, 2.0
     eta0, v0 = [0.3, -0.2, 1.0, 0.1, -0.15, 0.4], [0.5, 0.1, -0.2, 0.3, -0.2, 0.5]
     ours = PlantComponent("plant", {"eta0": eta0, "eta_dot0": v0})
-    theirs = FmuComponent("body", builtin_path("RigidBody"), {"q0": eta0, "qd0": v0})
+    theirs = FmuComponent("body", builtin_path("RigidBody"), {"q0": eta0, "qd0": v0, "disturbance_scale": 1.0})
     G = np.array([0.0, 0.0, 5.0 * 9.81, 0.0, 0.0, 0.0])
 
     def tau(t):

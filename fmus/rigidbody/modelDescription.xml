@@ -155,8 +155,8 @@
     <ScalarVariable name="d_quad[6]" valueReference="43" causality="parameter" variability="fixed" initial="exact" description="quadratic drag coefficient, psi">
       <Real start="0.02"/>
     </ScalarVariable>
-    <ScalarVariable name="disturbance_scale" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="scale of the paper's Section 5 disturbance (0: none)">
-      <Real start="1.0"/>
+    <ScalarVariable name="disturbance_scale" valueReference="44" causality="parameter" variability="fixed" initial="exact" description="scale of the paper's Section 5 disturbance (0, the default: none; the default experiment is then a 10 s fall under drag from rest, which runs to its end)">
+      <Real start="0.0"/>
     </ScalarVariable>
     <ScalarVariable name="q0[1]" valueReference="45" causality="parameter" variability="fixed" initial="exact" description="initial coordinate, x">
       <Real unit="m" start="0.0"/>

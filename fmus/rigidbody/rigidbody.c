@@ -25,6 +25,9 @@
 #include "cosim_fmu.h"
 
 #define GUID "{9d3f0c52-4b7e-4e0b-a7c1-2f7e6b9d1a11}"
+#define SINGULARITY_MARGIN 0.05 /* rad, as the Pinocchio plant's singularity_margin */
+#define HALF_PI 1.57079632679489661923
+
 enum { VR_Q = 0, VR_QD = 6, VR_QDD = 12, VR_U = 18, VR_MASS = 24, VR_INERTIA = 25, VR_GRAVITY = 31,
        VR_DLIN = 32, VR_DQUAD = 38, VR_DSCALE = 44, VR_Q0 = 45, VR_QD0 = 51, N_REALS = 57 };
 
@@ -126,7 +129,7 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid, f
     b->r[VR_INERTIA] = b->r[VR_INERTIA + 1] = b->r[VR_INERTIA + 2] = 0.1;
     b->r[VR_GRAVITY] = 9.81;
     for (int i = 0; i < 6; i++) { b->r[VR_DLIN + i] = dl[i]; b->r[VR_DQUAD + i] = dq[i]; }
-    b->r[VR_DSCALE] = 1.0;
+    b->r[VR_DSCALE] = 0.0; /* the modelDescription's start: no disturbance unless asked */
     return b;
 }
 
@@ -171,6 +174,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     (void)noSetPrior;
     double *q = b->r + VR_Q, *v = b->r + VR_QD;
     double a1[6], a2[6], a3[6], a4[6], q2[6], v2[6], q3[6], v3[6], q4[6], v4[6];
+    double qn[6], vn[6];
     accel(b, t, q, v, a1);
     for (int i = 0; i < 6; i++) { q2[i] = q[i] + 0.5 * h * v[i]; v2[i] = v[i] + 0.5 * h * a1[i]; }
     accel(b, t + 0.5 * h, q2, v2, a2);
@@ -178,16 +182,26 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet
     accel(b, t + 0.5 * h, q3, v3, a3);
     for (int i = 0; i < 6; i++) { q4[i] = q[i] + h * v3[i]; v4[i] = v[i] + h * a3[i]; }
     accel(b, t + h, q4, v4, a4);
+    int finite = 1;
     for (int i = 0; i < 6; i++) {
-        q[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-        v[i] = v[i] + (h / 6.0) * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+        qn[i] = q[i] + (h / 6.0) * (v[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+        vn[i] = v[i] + (h / 6.0) * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+        finite = finite && isfinite(qn[i]) && isfinite(vn[i]);
     }
-    if (!(cos(q[4]) > 1e-6)) {
-        char buf[160];
-        snprintf(buf, sizeof buf, "pitch q[5] = %.6f reached +-pi/2 at t = %.6f s (ZYX Euler singularity)", q[4], t + h);
+    /* the step that first leaves the coordinates' bounds (pitch within 0.05 rad of +-pi/2, where ZYX
+       Euler angles are singular, or a non-finite state) is refused with the state before and after it;
+       the state stays the one before */
+    if (!finite || !(fabs(qn[4]) < HALF_PI - SINGULARITY_MARGIN)) {
+        char buf[512];
+        snprintf(buf, sizeof buf, "%s in the step from t = %.6f s to %.6f s: before it q = [%.6g, %.6g, %.6g, %.6g, "
+                 "%.6g, %.6g], q' = [%.6g, %.6g, %.6g, %.6g, %.6g, %.6g]; after it q = [%.6g, %.6g, %.6g, %.6g, %.6g, "
+                 "%.6g]", finite ? "pitch came within 0.05 rad of +-pi/2 (ZYX Euler singularity)" : "state went non-finite",
+                 t, t + h, q[0], q[1], q[2], q[3], q[4], q[5], v[0], v[1], v[2], v[3], v[4], v[5],
+                 qn[0], qn[1], qn[2], qn[3], qn[4], qn[5]);
         fmu_log(&b->base, fmi2Error, buf);
         return fmi2Error;
     }
+    for (int i = 0; i < 6; i++) { q[i] = qn[i]; v[i] = vn[i]; }
     b->base.time = t + h;
     accel(b, b->base.time, q, v, b->r + VR_QDD);
     return fmi2OK;
