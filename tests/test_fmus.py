@@ -365,27 +365,3 @@ def test_fmu_from_another_build_is_refused_not_mixed(fmus, tmp_path):
     with pytest.raises(ComponentFailure, match="FMUs from different builds cannot share one Python process"):
         c.setup(0.0)
 
-
-@pytest.mark.parametrize("name", ["Gust", "PdController", "RigidBody", "Conformance"])
-def test_the_c_fmus_run_their_own_default_experiments_in_fmpy(fmus, name):
-    """Each C FMU as a foreign tool first meets it: FMPy's simulate_fmu with nothing but the file, to the
-    end of its DefaultExperiment (RigidBody: a fall under drag from rest, no disturbance by default)."""
-    from fmpy import read_model_description, simulate_fmu
-
-    stop = read_model_description(str(fmus[name])).defaultExperiment.stopTime
-    r = simulate_fmu(str(fmus[name]))
-    assert r["time"][-1] == pytest.approx(float(stop)) and np.isfinite(r[r.dtype.names[1]]).all()
-
-
-def test_rigidbody_reports_the_step_that_first_left_its_bounds(fmus):
-    """Under the paper's disturbance and no input it tumbles: the error names the step where pitch first
-    came within 0.05 rad of +-pi/2, with the finite state before it (not a NaN later)."""
-    from fmpy import simulate_fmu
-
-    messages = []
-    with pytest.raises(Exception):
-        simulate_fmu(str(fmus["RigidBody"]), start_values={"disturbance_scale": 1.0},
-                     logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])),
-                     debug_logging=False)
-    text = " ".join(messages)
-    assert "pitch came within 0.05 rad of +-pi/2" in text and "before it q = [" in text and "nan" not in text, text

@@ -10,6 +10,7 @@ import shutil
 import socket
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -56,9 +57,27 @@ def test_live_run_serves_the_logs_channels_and_messages(tmp_path):
     assert first.startswith("live view: ws://127.0.0.1:"), first + run.stderr.read()
     url = first.split()[2]
     watcher = _client(url, ["/uav1/state", "/tf", "/events"], 60)
-    time.sleep(1.5)  # the run waits for the first subscriber, then flies 3 s in real time
+    # the run waits for the first subscriber, then flies 3 s in real time: the second client joins 1 s
+    # after the first message reached the first one (not after a fixed delay from its start, which a
+    # slow client start-up or a loaded machine eats into)
+    a = []
+    while not a or a[-1]["event"] != "message":
+        line = watcher.stdout.readline()
+        assert line, watcher.stderr.read()
+        a.append(json.loads(line))
+    joined = time.monotonic()
+    # the rest of the first client's events, drained as they come (a client blocked on a full pipe
+    # would lose what node still holds when it exits), through the same buffered reader (communicate()
+    # would read the pipe underneath it and lose what readline had buffered)
+    rest: list[str] = []
+    drain = threading.Thread(target=lambda: rest.append(watcher.stdout.read()), daemon=True)
+    drain.start()
+    time.sleep(1.0)
     late = _client(url, ["/uav2/robot_description", "/uav1/state"], 60)
-    a, b = _events(watcher, 90), _events(late, 90)
+    b = _events(late, 90)
+    drain.join(timeout=90)
+    a += [json.loads(line) for line in rest[0].splitlines()]
+    assert watcher.wait(timeout=90) == 0, watcher.stderr.read()
     rest, err = run.communicate(timeout=60)
     assert run.returncode == 0, err
 
@@ -93,7 +112,9 @@ def test_live_run_serves_the_logs_channels_and_messages(tmp_path):
     want = [m for m in messages if m[0] == "/uav2/robot_description"]
     assert len(urdf) == 1 and base64.b64decode(urdf[0]["data"]) == want[0][2]
     late_states = [int(e["logTime"]) for e in b if e["event"] == "message" and e["topic"] == "/uav1/state"]
-    assert late_states and 0.5e9 < late_states[0] < 2.5e9  # joined mid-run: at wall-clock speed
+    # joined mid-run, 1 s (wall) after the first message: at wall-clock speed, about 1 s of simulated time
+    # later (its own start-up adds a little)
+    assert late_states and 0.5e9 < late_states[0] < 2.5e9, (late_states[:3], time.monotonic() - joined)
 
 
 def _run_exit(args: list[str]):

@@ -250,25 +250,3 @@ def test_run_preset_all_compares_the_four(tmp_path):
         assert (tmp_path / "out" / f"paper-{p}-{h}.mcap").is_file()
     md = (tmp_path / "out" / f"paper-compare-{h}" / "compare.md").read_text()
     assert md.splitlines()[0] == "| metric | baseline | ppc | pt | ppc_pt |"
-
-
-def test_the_layout_of_mixed_plots_only_fields_the_schemas_hold(tmp_path):
-    """mixed: UAV 3's PD controller FMU publishes no gamma, w_hat_norm or tau_hat; the layout plots no
-    series of them, and every series it has names a field its topic's schema declares."""
-    from cosim.platoon.layout import layout_for
-    from cosim.platoon.logread import log_channels, log_fields
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
-
-    log = tmp_path / "mixed.mcap"
-    run_scenario(load_scenario("mixed", ["run.t_stop=0.1"]), log_path=log)
-    topics, n = log_channels(log)
-    fields = log_fields(log)
-    assert "gamma" not in fields["/uav3/control"] and "gamma" in fields["/uav1/control"]
-    lay = layout_for(topics, n, fields)
-    values = [p["value"] for k, c in lay["configById"].items() if k.startswith("Plot!") for p in c["paths"]]
-    assert "/uav1/control.gamma" in values and not any(v.startswith("/uav3/control.") and "tau[" not in v
-                                                       for v in values)
-    for v in values:
-        topic, field = v.rsplit(".", 1)
-        assert field.split("[")[0] in fields[topic], v

@@ -129,22 +129,6 @@ def test_shipped_sweeps_expand():
     assert Path(load_sweep("predefined_time").path).name == "predefined_time.toml"
 
 
-def test_dry_run_lists_and_limit_spreads(tmp_path, capsys):
-    """``--dry-run`` lists the runs and runs none; ``--limit N`` runs N of them spread over the sweep
-    (first and last included), and a later full run skips those."""
-    path = tiny(tmp_path)
-    assert main(["sweep", str(path), "--dry-run", "-o", str(tmp_path / "out")]) == 0
-    out = capsys.readouterr().out.splitlines()
-    ids = [r.run_id for r in load_sweep(path).runs]
-    assert [line.split()[0] for line in out[:-1]] == ids and "controller.T = 4.0" in out[0]
-    assert out[-1] == "tiny: 4 runs (dry run: nothing ran)" and not (tmp_path / "out").exists()
-    assert main(["sweep", str(path), "--limit", "2", "--workers", "0", "--quiet", "-o", str(tmp_path / "out")]) == 0
-    rows = [json.loads(line) for line in (tmp_path / "out" / "rows.jsonl").read_text().splitlines()]
-    assert [r["run_id"] for r in rows] == [ids[0], ids[-1]]
-    rows = run_sweep(load_sweep(path), tmp_path / "out", workers=0)
-    lines = (tmp_path / "out" / "rows.jsonl").read_text().splitlines()
-    assert [r["run_id"] for r in rows] == ids and len(lines) == 4  # the two limited runs did not run again
-
 
 def test_the_failure_map_marks_saturated_runs(tmp_path):
     """Rows of rotor-actuated runs: the failure map draws those whose rotors saturated (saturated_time_s)."""

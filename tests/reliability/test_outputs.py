@@ -93,3 +93,20 @@ def test_an_unknown_image_format_is_refused_in_one_line(tmp_path):
     r = _cosim(tmp_path, "plot", "r.mcap", "-o", "p.nosuchext")
     _one_line(r, 2, "p.nosuchext", "png")
     assert not (tmp_path / "p.nosuchext").exists()
+
+
+def test_every_other_output_that_cannot_be_written_is_one_line(tmp_path):
+    """layout, report, compare and build-fmus into a destination that cannot take them: non-zero exit,
+    one line naming the path and the reason, no traceback."""
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap")
+    assert r.returncode == 0, r.stderr
+    cases = [(["report", "r.mcap", "-o", "/proc/nosuch/rep"], "/proc/nosuch"),
+             (["compare", "r.mcap", "r.mcap", "-o", "/proc/nosuch/cmp"], "/proc/nosuch"),
+             (["build-fmus", "-o", "/proc/nosuch/fmus"], "/proc/nosuch")]
+    if os.access("/dev/full", os.W_OK):
+        cases.append((["layout", "r.mcap", "-o", "/dev/full"], "/dev/full"))
+    for args, where in cases:
+        r = _cosim(tmp_path, *args)
+        err = r.stderr.strip()
+        assert r.returncode != 0 and "Traceback" not in err and len(err.splitlines()) == 1, (args, err)
+        assert where in err and ("No such file" in err or "No space left" in err), (args, err)
