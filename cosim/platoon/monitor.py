@@ -77,7 +77,9 @@ class Monitor:
         self._att = {i: c.outputs for i, c in self.platoon.attitudes.items()}
         self.max_att_error = np.full(n, np.nan)
         self.tilt_limited_time = np.zeros(n)
-        self._margin = [o.get("thrust_margin") for o in self._plant]
+        margins = [o.get("thrust_margin") for o in self._plant]  # a foreign plant may not publish one
+        self._margin = _reader(margins) if all(m is not None for m in margins) else None
+        self._some_margins = [(i, m) for i, m in enumerate(margins) if m is not None] if self._margin is None else []
         self.min_margin = np.full(n, np.nan)
         desc = self.platoon.description
         same = all("G" in o for o in self._ctrl) and _nominal_is_true_model(desc, n)
@@ -138,9 +140,10 @@ class Monitor:
             self.max_att_error[i - 1] = e if not e <= self.max_att_error[i - 1] else self.max_att_error[i - 1]
             if o["tilt_limited"][0] > 0.5:
                 self.tilt_limited_time[i - 1] += self.h
-        for i, m in enumerate(self._margin):
-            if m is not None and not m[0] >= self.min_margin[i]:
-                self.min_margin[i] = m[0]
+        if self._margin is not None:  # fmin: the first point replaces the initial NaN
+            np.fmin(self.min_margin, self._margin()[:, 0], out=self.min_margin)
+        for i, m in self._some_margins:
+            self.min_margin[i] = np.fmin(self.min_margin[i], m[0])
         if n_rising:
             for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(Event(t, "WARNING", "funnel_breach",
