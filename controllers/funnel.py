@@ -17,6 +17,17 @@ def rho(t: float, rho_0: np.ndarray, rho_inf: np.ndarray, l: np.ndarray) -> tupl
     return decay + rho_inf, -l * decay, l * l * decay
 
 
+def funnel_rate(mu: np.ndarray, H: np.ndarray, lambda1: np.ndarray, rho_t: np.ndarray) -> np.ndarray:
+    """The law's rate on the funnel's error map near ``delta = 0`` [1/s]: ``mu (1 + H) / (H lambda1 rho)``.
+
+    Small ``delta`` (``zeta ~ (1 + H) / H * delta / (lambda1 rho)``, ``rho'`` neglected), the law with the
+    absolute lumped error closes ``M delta'' = -Gamma K_eps eps - M mu L`` into
+    ``(s + Gamma lambda(M^-1 K_eps)) (s + mu (1 + H) / (H lambda1 rho))``: the first rate is the gain
+    schedule's (``rate_cap`` bounds it), this second one grows as the funnel narrows (docs/control-law.md §9).
+    """
+    return mu * (1.0 + H) / (H * lambda1 * rho_t)
+
+
 def normalized_error(delta: np.ndarray, rho_t: np.ndarray, lambda1: np.ndarray) -> np.ndarray:
     """``s = delta / (lambda1 rho)`` (eq. 10)."""
     return delta / (lambda1 * rho_t)

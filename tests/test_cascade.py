@@ -213,3 +213,52 @@ def test_the_report_draws_the_cascade(tmp_path):
     assert "cascade.png" in names and not any(n.startswith("component_attitude") for n in names)
     page = (tmp_path / "rep" / "index.html").read_text()
     assert "attitude loops (cascade)" in page and "min thrust margin" in page
+
+
+def test_the_position_zero_is_where_pinocchio_swings_the_root_origin():
+    """quad_x's centre of mass is c = 6 mm above its root link origin: a pure roll torque at hover
+    accelerates the origin sideways by c phi'' (Pinocchio's ABA), against the tilt's g phi, so the
+    position measured there has the zeros s^2 = g / c (``position_zero``); the Crazyflie's is at its
+    origin (no zero)."""
+    quad = VehicleDynamics(robots.path("quad_x"))
+    c = quad.com[2]
+    assert c == pytest.approx(0.006, abs=1e-9)
+    mg = quad.mass * 9.81
+    eta, zero = np.zeros(6), np.zeros(6)
+    J_b = quad.body_jacobian(eta)
+    hover = quad.forward_dynamics(eta, zero, J_b.T @ np.array([0, 0, mg, 0, 0, 0]))
+    rolled = quad.forward_dynamics(eta, zero, J_b.T @ np.array([0, 0, mg, 0.01, 0, 0]))
+    phi_dd, y_dd = rolled[3] - hover[3], rolled[1] - hover[1]
+    assert phi_dd > 0 and y_dd / phi_dd == pytest.approx(c, rel=1e-6)
+    # tilted by phi at rest, the thrust accelerates the origin the other way: y'' = -g phi
+    tilted = np.array([0, 0, 0, 0.01, 0, 0])
+    J_t = quad.body_jacobian(tilted)
+    a = quad.forward_dynamics(tilted, zero, J_t.T @ np.array([0, 0, mg, 0, 0, 0]))
+    assert a[1] / 0.01 == pytest.approx(-9.81, rel=1e-3)
+    assert att.position_zero(quad.com) == pytest.approx(np.sqrt(9.81 / c), rel=1e-12)
+    assert att.position_zero(VehicleDynamics(CF).com) == np.inf
+
+
+def test_check_warns_when_the_funnel_outruns_the_position_zero():
+    """`cosim check` on a quad_x cascade: the shipped scenario (rho_inf 0.2 m on x, y, z) passes quietly;
+    rho_inf 0.1 m (a funnel rate of 0.52 of the zero at 40 rad/s) is warned with the rho_inf that fits,
+    and that rho_inf passes; the Crazyflie (centre of mass at its origin) never gets it."""
+    from cosim.platoon.checks import scenario_warnings
+    from cosim.platoon.scenario import load_scenario
+
+    def zero_warnings(name: str, rho: float | None = None) -> list[str]:
+        over = [] if rho is None else [f"controller.rho_inf={[rho] * 3 + [0.05] * 3}"]
+        return [w for w in scenario_warnings(load_scenario(name, overrides=over)) if "right-half-plane" in w]
+
+    assert zero_warnings("quad_x") == []
+    (w,) = zero_warnings("quad_x", 0.1)
+    assert "quad_x.urdf" in w and "6.0 mm" in w and "40 rad/s" in w and "20.8 1/s" in w
+    fits = float(w.split("controller.rho_inf >= ")[1].split(" m")[0])
+    assert fits == pytest.approx(3 * 1.0 * 2.5 / (1.5 * 0.8 * np.sqrt(9.81 / 0.006)), rel=1e-2)
+    assert zero_warnings("quad_x", fits * 1.001) == []
+    assert zero_warnings("crazyflie", 0.001) == []
+
+
+def test_quad_x_platoon_3s(tmp_path):
+    m = _run(tmp_path, "quad_x", "--set", "run.t_stop=3")
+    _assert_flies(m, None)

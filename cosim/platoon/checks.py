@@ -191,11 +191,31 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         if path not in seen:
             seen.add(path)
             out += disturbance_authority(sc, plant, A, f_max, weights)
+            if i + 1 in cascade:
+                out += position_zero_margin(p, plant)
         if not res.feasible:
             out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
                        f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
                        "smaller initial error, smaller gains or a larger T asks for less")
     return out
+
+
+def position_zero_margin(p: ctl.ControllerParams, plant: VehicleDynamics) -> list[str]:
+    """The funnel's rate at ``rho_inf`` on the position axes against the right-half-plane zero of a
+    cascade whose centre of mass is above the root link origin the law measures (§9): past a third of
+    it the position loop goes unstable as the funnel narrows (measured on quad_x: stable at 0.34 of
+    the zero, unstable from 0.41)."""
+    z = attitude.position_zero(plant.com)
+    mu, H, lambda1, rho_inf = (per_axis(getattr(p, k), k)[:3] for k in ("mu", "H", "lambda1", "rho_inf"))
+    rate = funnel.funnel_rate(mu, H, lambda1, rho_inf)
+    if not np.isfinite(z) or rate.max() <= z / attitude.ZERO_MARGIN:
+        return []
+    fits = float(np.max(rho_inf * rate * attitude.ZERO_MARGIN / z))  # the rate is inverse in rho_inf
+    return [f"{plant.airframe.path.name}: its centre of mass is {1e3 * plant.com[2]:.1f} mm above the root link origin "
+            f"the law measures, so the cascade's position has a right-half-plane zero at sqrt(g / c) = {z:.0f} rad/s; "
+            f"the funnel's rate at rho_inf, mu (1 + H) / (H lambda1 rho_inf) = {rate.max():.1f} 1/s, exceeds a third "
+            f"of it: expect the position loop to go unstable as the funnel narrows (controller.rho_inf >= {fits:.3g} m "
+            "on x, y, z fits)"]
 
 
 def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f_max: np.ndarray,

@@ -24,6 +24,7 @@ All functions are pure; arrays are float64.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -33,6 +34,20 @@ from .urdf import rpy_matrix
 E3 = np.array([0.0, 0.0, 1.0])
 #: the cascade's time-scale separation: the law's fastest rate is capped at omega_n / SEPARATION
 SEPARATION = 6.0
+#: the funnel's rate is kept below the position's right-half-plane zero divided by this (measured, §9)
+ZERO_MARGIN = 3.0
+
+
+def position_zero(com: np.ndarray, g: float = 9.81) -> float:
+    """The right-half-plane zero [rad/s] of the cascade's position, measured at the root link origin,
+    ``com`` (3,) the centre of mass in the body frame: ``sqrt(g / c)`` with ``c = com[2] > 0`` the height
+    of the centre of mass above the origin (inf when it is not above it).
+
+    Tilting by ``phi`` to accelerate the centre of mass by ``g phi`` swings the origin ``c`` below it the
+    other way: ``y'' = -g phi + c phi''``, zeros at ``s = +-sqrt(g / c)``, which bound the bandwidth any
+    position loop measuring the origin can have (docs/control-law.md §9)."""
+    c = float(com[2])
+    return math.sqrt(g / c) if c > 1e-9 else math.inf
 
 
 def hat(v: np.ndarray) -> np.ndarray:
