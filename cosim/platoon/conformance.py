@@ -20,6 +20,7 @@ import numpy as np
 from ..core.fmu import open_fmu
 from ..core.fmu_run import default_experiment, run_fmu
 from ..core.fmu_variables import fmu_variables
+from . import markdown as md
 
 #: beyond any fixed-step run here: their default experiment takes too many steps (Roberts: 1e8 s at an
 #: internal step of 1e-3 s, 1e11 steps), so they run to this stop time instead
@@ -236,14 +237,13 @@ def wired(folder: Path, engines: bool = True) -> list[Row]:
 def markdown(rows: list[Row]) -> str:
     head = ["FMU", "alone", "alone vs FMPy", "alone vs reference CSV", "[[fmu]] in the paper run",
             "SSP (ours) vs alone", "SSP (libcosim) vs alone"]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    cells = []
     for r in rows:
         name = f"{r.version}/{r.model}" if r.version else r.model
         if r.notes:
             name += f" ({'; '.join(r.notes)})"
-        cells = [name, r.alone, r.vs_fmpy, r.vs_reference, r.in_paper, r.in_ssp, r.libcosim]
-        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
-    return "\n".join(lines) + "\n"
+        cells.append([name, r.alone, r.vs_fmpy, r.vs_reference, r.in_paper, r.in_ssp, r.libcosim])
+    return md.table(head, cells)
 
 
 # --- SSP features, engine by engine -------------------------------------------------------------------
@@ -361,7 +361,5 @@ def ssp_features(engines: tuple[str, ...] = ("cosim", "libcosim", "ecos", "fmpy"
 def features_markdown(rows: list[tuple[str, dict[str, str]]]) -> str:
     engines = list(rows[0][1]) if rows else []
     names = {"cosim": "ours", "libcosim": "OSP libcosim", "ecos": "Ecos", "fmpy": "FMPy simulate_ssp"}
-    lines = ["| SSP feature | " + " | ".join(names.get(e, e) for e in engines) + " |", "|" + "---|" * (len(engines) + 1)]
-    for feature, row in rows:
-        lines.append(f"| {feature} | " + " | ".join(row[e].replace("|", "\\|") for e in engines) + " |")
-    return "\n".join(lines) + "\n"
+    return md.table(["SSP feature", *(names.get(e, e) for e in engines)],
+                    [[feature, *(row[e] for e in engines)] for feature, row in rows])

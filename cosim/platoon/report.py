@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CosimError
+from . import markdown
 from .component_figures import component_figure, component_names, shared_outputs_table
 from .logread import RunLog, read_log
 
@@ -347,14 +348,8 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
 
 
 # --- several runs ------------------------------------------------------------------------------------
-def _md_cell(text: str) -> str:
-    return text.replace("|", "\\|")
-
-
 def _write_tables(out: Path, header: list[str], rows: list[list[str]]) -> list[Path]:
-    md = ["| " + " | ".join(map(_md_cell, header)) + " |", "|" + "---|" * len(header)]
-    md += ["| " + " | ".join(map(_md_cell, r)) + " |" for r in rows]
-    (out / "compare.md").write_text("\n".join(md) + "\n")
+    (out / "compare.md").write_text(markdown.table(header, rows))
     with open(out / "compare.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)

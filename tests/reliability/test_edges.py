@@ -84,3 +84,38 @@ def test_dry_run_lists_and_limit_spreads(tmp_path, capsys):
     rows = run_sweep(load_sweep(path), tmp_path / "out", workers=0)
     lines = (tmp_path / "out" / "rows.jsonl").read_text().splitlines()
     assert [r["run_id"] for r in rows] == ids and len(lines) == 4  # the two limited runs did not run again
+
+
+def _gfm_rows(text: str) -> list[list[str]]:
+    """Every row of every GFM table in ``text`` as markdown-it-py parses it (inline text per cell)."""
+    from markdown_it import MarkdownIt
+
+    rows, row = [], []
+    for t in MarkdownIt("commonmark").enable("table").parse(text):
+        if t.type == "tr_open":
+            row = []
+        elif t.type in ("th_open", "td_open"):
+            row.append("")
+        elif t.type == "inline":
+            row[-1] = "".join(c.content for c in t.children)  # as rendered: escapes undone, <br> kept
+        elif t.type == "tr_close":
+            rows.append(row)
+    return rows
+
+
+def test_the_markdown_tables_the_tools_write_parse_cell_for_cell():
+    """compare.md and the two conformance tables (``cosim conformance``) through a Markdown parser: a cell
+    with pipes, backslashes and a line break stays one cell, its text whole, and every row keeps its
+    column count."""
+    from cosim.platoon import conformance
+    from cosim.platoon.markdown import table
+
+    nasty = "|delta| at T \\ x|y\nsecond line"
+    rows = _gfm_rows(table(["metric", "a|b"], [[nasty, "1"], ["plain", ""]]))
+    assert rows == [["metric", "a|b"], ["|delta| at T \\ x|y<br>second line", "1"], ["plain", ""]]
+    r = conformance.Row("2.0", "Feed|through", alone="ok | 0", notes=["a|b", "line\nbreak"])
+    rows = _gfm_rows(conformance.markdown([r, conformance.Row("3.0", "BouncingBall")]))
+    assert len(rows) == 3 and {len(x) for x in rows} == {7}
+    assert rows[1][0] == "2.0/Feed|through (a|b; line<br>break)" and rows[1][1] == "ok | 0"
+    rows = _gfm_rows(conformance.features_markdown([("units | ssc:Unit", {"cosim": "applied", "fmpy": "fails:\nx|y"})]))
+    assert rows == [["SSP feature", "ours", "FMPy simulate_ssp"], ["units | ssc:Unit", "applied", "fails:<br>x|y"]]
