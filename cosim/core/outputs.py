@@ -87,3 +87,13 @@ def write_atomic(path: str | Path, data: bytes | str) -> Path:
     with f.writing() as fh:
         fh.write(data.encode() if isinstance(data, str) else data)
     return f.path
+
+
+def save_figure(fig, path: str | Path, **savefig_kwargs) -> Path:
+    """``fig.savefig`` into ``path`` through :class:`AtomicFile` (the format from its suffix): a failed
+    write leaves no partial figure, replaces nothing that is not a regular file, and names ``path``."""
+    path = Path(path)
+    fmt = path.suffix.lstrip(".").lower() or "png"
+    with AtomicFile(path).writing() as fh:
+        fig.savefig(fh, format=fmt, **savefig_kwargs)
+    return path

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.outputs import save_figure
 from .logread import RunLog
 
 PREFIX = "/components/"
@@ -60,7 +61,7 @@ def component_figure(plt, run: RunLog, name: str, out: Path, size=(12.0, 7.5), d
     fig.suptitle(f"{name}: outputs ({run.path.name})")
     fig.tight_layout()
     path = out / f"component_{name}.png"
-    fig.savefig(path, dpi=dpi)
+    save_figure(fig, path, dpi=dpi)
     plt.close(fig)
     return path
 

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.outputs import save_figure
 from ..errors import CosimError
 from .errors import LogError
 from .logread import read_log
@@ -69,8 +70,7 @@ def plot_run(log: str | Path, out: str | Path) -> Path:
     fig.suptitle(title + (f"{dT:.2e}" if dT is not None else "-"), fontsize=10)
     fig.tight_layout()
     out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=90)
+    save_figure(fig, out, dpi=90)
     plt.close(fig)
     return out
 
@@ -92,6 +92,6 @@ def _plot_components(plt, run, out: Path) -> Path:
     more = f" (first 16 of {len(rows)} outputs; cosim report draws them all)" if len(rows) > 16 else ""
     fig.suptitle(f"{run.path.name}: component outputs{more}")
     fig.tight_layout()
-    fig.savefig(out, dpi=100)
+    save_figure(fig, out, dpi=100)
     plt.close(fig)
     return out

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core.outputs import save_figure
 from ..errors import CosimError
 from . import markdown
 from .component_figures import component_figure, component_names, shared_outputs_table
@@ -52,7 +53,7 @@ def _mark_T(ax, T: float | None) -> None:
 
 def _save(fig, out: Path, name: str) -> Path:
     path = out / name
-    fig.savefig(path, dpi=DPI)
+    save_figure(fig, path, dpi=DPI)
     import matplotlib.pyplot as plt
 
     plt.close(fig)

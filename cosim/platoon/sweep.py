@@ -395,17 +395,14 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..core.outputs import AtomicFile
+    from ..core.outputs import save_figure
 
     out = Path(out_dir)
     ran = [r for r in rows if r.get("status") == "ok"]
     files = []
 
     def save(fig, name):
-        target = AtomicFile(out / name)
-        with target.open() as fh:
-            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
-        target.commit()
+        save_figure(fig, out / name, dpi=110, bbox_inches="tight")
         plt.close(fig)
         files.append(out / name)
 

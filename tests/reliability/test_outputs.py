@@ -110,3 +110,27 @@ def test_every_other_output_that_cannot_be_written_is_one_line(tmp_path):
         err = r.stderr.strip()
         assert r.returncode != 0 and "Traceback" not in err and len(err.splitlines()) == 1, (args, err)
         assert where in err and ("No such file" in err or "No space left" in err), (args, err)
+
+
+@pytest.mark.skipif(not os.access("/dev/full", os.W_OK), reason="needs a writable /dev/full")
+def test_figures_and_tables_that_cannot_be_written_are_one_line(tmp_path):
+    """A sweep's table and figures, a report's figure, a plot: each into a symlink to /dev/full (a
+    destination that takes nothing): exit 1, one line naming the path and the reason, the link kept."""
+    from ..test_sweep import tiny
+
+    sweep = tiny(tmp_path)
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap")
+    assert r.returncode == 0, r.stderr
+    cases = [(["sweep", str(sweep), "--limit", "1", "-o", "s1"], "s1/results.csv"),
+             (["sweep", str(sweep), "--limit", "1", "-o", "s2"], "s2/failure_map.png"),
+             (["report", "r.mcap", "-o", "rep"], "rep/disturbance.png"),
+             (["plot", "r.mcap", "-o", "p.png"], "p.png")]
+    for args, full in cases:
+        (tmp_path / full).parent.mkdir(exist_ok=True)
+        (tmp_path / full).symlink_to("/dev/full")
+        r = _cosim(tmp_path, *args)
+        out = r.stderr.strip().splitlines()
+        assert r.returncode == 1 and "Traceback" not in r.stderr, (args, r.stderr)
+        assert len(out) == 1 and full in out[0] and "No space left" in out[0], (args, r.stderr)
+        assert (tmp_path / full).is_symlink() and os.readlink(tmp_path / full) == "/dev/full"
+        assert not list((tmp_path / full).parent.glob("*.partial")), args
