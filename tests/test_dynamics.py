@@ -136,3 +136,39 @@ def test_euler_singularity_detected():
     for theta in (np.pi / 2 - 0.01, -np.pi / 2 + 0.02, np.pi / 2):
         with pytest.raises(EulerSingularityError, match="pitch"):
             d.check_attitude(np.array([0, 0, 0, 0, theta, 0]))
+
+
+def test_the_two_joints_equal_the_six_joint_chain(dyn):
+    """Translation + SphericalZYX (the model every component uses) against the six single-DoF joints
+    with massless bodies between (the reference): M, C eta' + G, G, the matrix C, ABA, RNEA and the
+    body Jacobian agree on 200 random states; and the two-joint model has two joints, the chain six."""
+    chain = VehicleDynamics(dyn.airframe.path, joints="chain")
+    assert dyn.model.njoints == 3 and chain.model.njoints == 7 and dyn.model.nq == dyn.model.nv == 6
+    scale = np.diag(dyn.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        eta = rng.uniform(-1.0, 1.0, 6) * [3, 3, 3, 3, 1.4, 3]
+        v, tau = rng.normal(size=6), rng.normal(size=6) * scale
+        M = chain.M(eta)
+        tol = 1e-12 * max(1.0, np.abs(M).max())
+        assert_close(dyn.M(eta), M, tol, "M")
+        for a, b, what in zip(dyn.terms(eta, v), chain.terms(eta, v), ("M", "C eta'", "G")):
+            assert_close(a, b, tol * (1 + np.abs(v).max() ** 2), f"terms: {what}")
+        assert_close(dyn.C(eta, v), chain.C(eta, v), tol * (1 + np.abs(v).max()), "C")
+        assert_close(dyn.nonlinear_effects(eta, v), chain.nonlinear_effects(eta, v), tol * 10, "nle")
+        acc = chain.forward_dynamics(eta, v, tau)
+        assert_close(dyn.forward_dynamics(eta, v, tau), acc, 1e-10 * max(1.0, np.abs(acc).max()), "aba")
+        assert_close(dyn.body_jacobian(eta), chain.body_jacobian(eta), 1e-14, "body Jacobian")
+
+
+def test_pinocchio_s_coriolis_matrix_of_spherical_zyx_is_not_used():
+    """Why C comes from the chain: pin 4.1's computeCoriolisMatrix on SphericalZYX breaks C v + g = rnea
+    (upstream issue 2053's family). If a new pin fixes it, this fails and the chain can go."""
+    d = VehicleDynamics(robots.path("paper_uav"))
+    eta, v = np.array([0.1, -0.2, 0.3, 0.4, -0.5, 0.6]), np.array([0.3, -0.1, 0.2, 1.0, -0.7, 0.5])
+    q, vq = eta[PERM], v[PERM]
+    C_sph = pin.computeCoriolisMatrix(d.model, d.data, q, vq)
+    rnea = pin.rnea(d.model, d.data, q, vq, np.zeros(6))
+    g = pin.computeGeneralizedGravity(d.model, d.data, q)
+    assert np.abs(C_sph @ vq + g - rnea).max() > 1e-3
+    assert_close(d.C(eta, v) @ v + d.G(eta), rnea[PERM], 1e-12, "C from the chain")

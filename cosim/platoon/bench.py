@@ -5,8 +5,8 @@ table shows medians. Cases:
 
 (a) the main job (``cosim run`` of the paper scenario as a subprocess, log on, start-up included):
     wall time, real-time factor, and its ratio to the bare Pinocchio floor, a plain loop of the calls
-    one UAV-step needs by the reference formulation (``crba``, ``computeCoriolisMatrix``,
-    ``computeGeneralizedGravity``, four ``aba``) for the same number of UAVs and steps;
+    one UAV-step needs (``computeAllTerms`` for the law's ``M``, ``C eta'`` and ``G``, four ``aba`` for
+    the plant's RK4) on the same model for the same number of UAVs and steps;
 (b) the cost per UAV-step at several platoon sizes (log off, start-up excluded);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
 (d) the run with the MCAP log on and off;
@@ -58,9 +58,7 @@ def pinocchio_floor(n: int, steps: int) -> float:
     t0 = time.perf_counter()
     for _ in range(steps):
         for i in range(n):
-            pin.crba(m, d, q[i])
-            pin.computeCoriolisMatrix(m, d, q[i], v[i])
-            pin.computeGeneralizedGravity(m, d, q[i])
+            pin.computeAllTerms(m, d, q[i], v[i])  # the law's M, C eta' + G and G (VehicleDynamics.terms)
             for _ in range(4):
                 pin.aba(m, d, q[i], v[i], tau[i])
     return time.perf_counter() - t0

@@ -5,13 +5,17 @@ The paper (docs/control-law.md §1, eq. 3) writes the UAV as
     M(eta) eta'' + C(eta, eta') eta' + G(eta) = tau        eta = [x, y, z, phi, theta, psi]
 
 with ZYX Euler angles (R = Rz(psi) Ry(theta) Rx(phi)). The airframe URDF is attached to the world
-by a chain of six single-DoF joints PX, PY, PZ, RZ(psi), RY(theta), RX(phi) with massless
-intermediate bodies, so Pinocchio's ``crba``, ``computeCoriolisMatrix``,
-``computeGeneralizedGravity`` and ``aba`` give exactly those terms. Pinocchio's configuration is
-``q = [x, y, z, psi, theta, phi]``; the API takes and returns the paper's order.
+by a Translation joint and a SphericalZYX joint (Pinocchio's configuration of the latter is the ZYX
+Euler angles ``[psi, theta, phi]``, its velocity their rates), so Pinocchio's ``crba``,
+``computeCoriolisMatrix``, ``computeGeneralizedGravity`` and ``aba`` give exactly those terms; the
+chain of six single-DoF joints PX, PY, PZ, RZ(psi), RY(theta), RX(phi) with massless intermediate
+bodies gives the same (``joints="chain"``, the reference the tests hold it to). Pinocchio's
+configuration is ``q = [x, y, z, psi, theta, phi]``; the API takes and returns the paper's order.
 
-``pin.JointModelComposite`` is deliberately not used: in pin 4.1 its Coriolis matrix is wrong
-(``C v + g != rnea(q, v, 0)``; upstream pinocchio issue 2053).
+``pin.JointModelComposite`` is deliberately not used, and the matrix ``C`` alone comes from the chain:
+in pin 4.1 ``computeCoriolisMatrix`` is wrong for both Composite and SphericalZYX joints
+(``C v + g != rnea(q, v, 0)``; upstream pinocchio issue 2053). The law needs ``C eta'`` only, which
+``nonLinearEffects`` gives right for every joint.
 """
 
 from __future__ import annotations
@@ -30,6 +34,32 @@ PERM = np.array([0, 1, 2, 5, 4, 3])
 _PERM_2D = np.ix_(PERM, PERM)
 #: flat indices into Pinocchio's upper-triangular ``data.M`` of the full, permuted ``M(eta)``
 _SYM_PERM = np.array([[min(PERM[r], PERM[c]) * 6 + max(PERM[r], PERM[c]) for c in range(6)] for r in range(6)])
+
+
+def _spherical() -> tuple:
+    return ((pin.JointModelTranslation(), "xyz"), (pin.JointModelSphericalZYX(), "psi_theta_phi"))
+
+
+def _chain() -> tuple:
+    return ((pin.JointModelPX(), "x"), (pin.JointModelPY(), "y"), (pin.JointModelPZ(), "z"),
+            (pin.JointModelRZ(), "psi"), (pin.JointModelRY(), "theta"), (pin.JointModelRX(), "phi"))
+
+
+def _attach(model: pin.Model, joints: str, body: pin.Inertia) -> int:
+    """Add the ``joints`` chain and the airframe's body to ``model``; the body's joint id."""
+    jid = 0
+    for joint, name in JOINTS[joints]():
+        jid = model.addJoint(jid, joint, pin.SE3.Identity(), name)
+    model.appendBodyToJoint(jid, body, pin.SE3.Identity())
+    return jid
+
+
+#: The joints between the world and the airframe, both with ``q = [x, y, z, psi, theta, phi]`` and
+#: ``v = q'``: Translation + SphericalZYX (whose configuration is the ZYX Euler angles and whose
+#: velocity is their rates: exactly the paper's eta and eta', in two joints) or the six-joint chain
+#: with five massless bodies between (the same dynamics; computeAllTerms 4.1 us against 1.6 us, aba
+#: 2.8 us against 1.55 us through the bindings, docs/control-law.md §1).
+JOINTS = {"spherical": _spherical, "chain": _chain}
 
 
 @dataclass(frozen=True)
@@ -59,6 +89,9 @@ class VehicleDynamics:
     singularity_margin : pitch within this angle [rad] of +-pi/2 is refused by
         :meth:`check_attitude`.
     package_path : folders searched first for ``package://`` meshes (the scene only).
+    joints : how the airframe is attached to the world, a key of :data:`JOINTS`: ``"spherical"``
+        (Translation + SphericalZYX, the default) or ``"chain"`` (six single-DoF joints, the reference
+        the tests hold it to).
     """
 
     def __init__(
@@ -68,6 +101,7 @@ class VehicleDynamics:
         gravity: float = 9.81,
         singularity_margin: float = 0.05,
         package_path: list[Path] | None = None,
+        joints: str = "spherical",
     ):
         self.airframe: Airframe = load_airframe(urdf, package_path)
         self.override = override or InertiaOverride()
@@ -92,25 +126,26 @@ class VehicleDynamics:
             raise URDFError(path, f"extra_inertia {extra.tolist()} makes the inertia not positive definite")
         body_inertia = pin.Inertia(ov.mass_scale * inertia.mass, inertia.lever.copy(), I_com)
 
+        if joints not in JOINTS:
+            raise ValueError(f"joints must be one of {sorted(JOINTS)}, got {joints!r}")
+        self.joints = joints
         model = pin.Model()
         model.name = self.airframe.name
-        jid = 0
-        for joint, name in (
-            (pin.JointModelPX(), "x"),
-            (pin.JointModelPY(), "y"),
-            (pin.JointModelPZ(), "z"),
-            (pin.JointModelRZ(), "psi"),
-            (pin.JointModelRY(), "theta"),
-            (pin.JointModelRX(), "phi"),
-        ):
-            jid = model.addJoint(jid, joint, pin.SE3.Identity(), name)
-        model.appendBodyToJoint(jid, body_inertia, pin.SE3.Identity())
+        jid = _attach(model, joints, body_inertia)
         self.body_joint = jid
         for link, pose in self.airframe.link_poses.items():
             model.addFrame(pin.Frame(link, jid, 0, pin.SE3(pose.R, pose.xyz), pin.FrameType.OP_FRAME))
         model.gravity = pin.Motion(np.array([0.0, 0.0, -float(gravity), 0.0, 0.0, 0.0]))
         self.model = model
         self.data = model.createData()
+        # computeCoriolisMatrix is wrong for SphericalZYX in pin 4.1 (C v + g != rnea(q, v, 0), as for
+        # JointModelComposite, upstream issue 2053): the matrix C alone comes from the chain
+        self._chain = model
+        if joints != "chain":
+            self._chain = pin.Model()
+            _attach(self._chain, "chain", body_inertia)
+            self._chain.gravity = model.gravity
+        self._chain_data = self._chain.createData()
         self.mass = float(body_inertia.mass)
         self.com = np.array(body_inertia.lever)  # (3,) in the body frame [m]
         self.inertia_com = np.array(body_inertia.inertia)  # (3, 3) about the com [kg m^2]
@@ -124,7 +159,7 @@ class VehicleDynamics:
 
     def C(self, eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
         """Coriolis matrix with ``M' - 2C`` skew-symmetric, (6,), (6,) -> (6, 6)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, eta[PERM], eta_dot[PERM])[_PERM_2D]
+        return pin.computeCoriolisMatrix(self._chain, self._chain_data, eta[PERM], eta_dot[PERM])[_PERM_2D]
 
     def G(self, eta: np.ndarray) -> np.ndarray:
         """Generalized gravity ``G(eta)``, (6,) -> (6,)."""

@@ -214,13 +214,13 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     if bad.any():
         i = int(np.argmax(bad))
         raise _named(members[i], members[i].dynamics.check_attitude, pb.q[PERM, i])
-    finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0)
+    finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0) & np.isfinite(pb.a).all(axis=0)
     if not finite.all():
         i = int(np.argmin(finite))
         raise _named(members[i], None, pb.q[PERM, i], FloatingPointError(
             f"state went non-finite in the step from t = {t:.6g} s to {t + h:.6g} s; before it eta = "
             f"{q_before[PERM, i].tolist()}, eta_dot = {v_before[PERM, i].tolist()}; after it eta = "
-            f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}"))
+            f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}, eta_ddot = {pb.a[PERM, i].tolist()}"))
 
 
 def _named(member, check, eta, exc: Exception | None = None) -> Exception:
