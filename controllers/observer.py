@@ -24,7 +24,8 @@ def kappa_dot(
     """``kappa' = -eps + K_kap M^{-1} (tau - C eta' - W_hat^T S - G - tau_hat + M nu)`` (eqs. 19/22).
 
     ``kappa_eps`` is ``eps`` times the paper's unit gain at the vehicle's scale (``m_ratio eps``,
-    :class:`~controllers.gains.ResolvedGains`: ``eps`` itself for the paper UAV); ``C_eta_dot = C eta'``, ``Z_hat = W_hat^T S``, ``M_nu = M nu``.
+    :class:`~controllers.gains.ResolvedGains`: ``eps`` itself for the paper UAV); ``C_eta_dot = C eta'``,
+    ``Z_hat = W_hat^T S``, ``M_nu = M nu``.
     With these signs ``tau_tilde' = tau_w' + eps - K_kap M^{-1} (W_tilde^T S + tau_tilde)``.
     """
     return -kappa_eps + K_kap * np.linalg.solve(M, tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu)

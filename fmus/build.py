@@ -1,11 +1,11 @@
 """Build FMUs: any declared component class with pythonfmu, and the C FMUs shipped as sources.
 
 What to build is the caller's (the platoon's catalogue is ``cosim.platoon.fmu_backend``); this
-module knows only :mod:`cosim.core`. pythonfmu writes ``ModelStructure/Outputs`` without dependencies and no ``InitialUnknowns``, and has
-no units; :func:`fix_model_description` adds them from the same declarations the components use, so
-every FMU passes ``fmpy validate`` with zero problems. FMUs are rebuilt only when their sources
-changed (a stamp next to each file). A C FMU (``fmus/gust``) is compiled with gcc against the
-FMI 2.0 headers that FMPy ships.
+module knows only :mod:`cosim.core`. pythonfmu writes ``ModelStructure/Outputs`` without dependencies
+and no ``InitialUnknowns``, and has no units; :func:`fix_model_description` adds them from the same
+declarations the components use, so every FMU passes ``fmpy validate`` with zero problems. FMUs are
+rebuilt only when their sources changed (a stamp next to each file). A C FMU (``fmus/gust``) is
+compiled with gcc against the FMI 2.0 headers that FMPy ships.
 """
 
 from __future__ import annotations
@@ -100,7 +100,8 @@ def _script(spec: FmuSpec) -> str:
     c = spec.component
     return (f'"""FMU {spec.model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu slave (fmus/slave.py)."""\n\n'
             + _preamble() +
-            f"\nfrom fmus.slave import ComponentSlave  # noqa: E402\nfrom {c.__module__} import {c.__name__}  # noqa: E402\n\n"
+            "\nfrom fmus.slave import ComponentSlave  # noqa: E402\n"
+            f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n"
             f"# pythonfmu 0.7.0 drops one reference to this module's dict per fmi2Instantiate (see fmus/build.py)\n"
             f"_DICT_REFS = [globals()] * {DICT_REFS}\n\n\n"
             f"class {spec.model_identifier}(ComponentSlave):\n"
@@ -108,10 +109,10 @@ def _script(spec: FmuSpec) -> str:
 
 
 def bundle_hash() -> str:
-    from .slave import source_hash
-
     import pythonfmu
     import pythonfmu3
+
+    from .slave import source_hash
 
     return hashlib.sha256((source_hash(_package_root()) + pythonfmu.__version__ + pythonfmu3.__version__)
                           .encode()).hexdigest()
@@ -213,9 +214,11 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
 #: becomes ``ret``). Applied only to the exact binary analysed (its SHA-256) with the expected bytes.
 EXIT_FIX = {
     # sha256 of libpythonfmu-export.so: (file offset, bytes expected there, bytes written)
-    "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9": (0x2F7E4, b"\x55\x66\x0f\xef", b"\xc3\x66\x0f\xef"),
+    "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9":
+        (0x2F7E4, b"\x55\x66\x0f\xef", b"\xc3\x66\x0f\xef"),
     # pythonfmu3 0.3.4 (x86_64-linux) has the same code: finalizePythonInterpreter starts with push %rbx
-    "53fd71ba834c18dea2df15d7e67b3a42441e7a607757cb5ac825ff98b505b580": (0x1B7C0, b"\x53\x48\x8b\x1d", b"\xc3\x48\x8b\x1d"),
+    "53fd71ba834c18dea2df15d7e67b3a42441e7a607757cb5ac825ff98b505b580":
+        (0x1B7C0, b"\x53\x48\x8b\x1d", b"\xc3\x48\x8b\x1d"),
 }
 
 
@@ -274,7 +277,8 @@ def _script3(spec: FmuSpec, model_identifier: str) -> str:
     return (f'"""FMI 3.0 FMU {model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu3 slave '
             f'(fmus/slave3.py)."""\n\n'
             + _preamble() +
-            f"\nfrom pythonfmu3 import Fmi3Slave  # noqa: E402\n\nfrom fmus.slave3 import ComponentSlave3  # noqa: E402\n"
+            "\nfrom pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
+            "from fmus.slave3 import ComponentSlave3  # noqa: E402\n"
             f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n\n"
             f"class {model_identifier}(ComponentSlave3, Fmi3Slave):\n"
             f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
@@ -316,7 +320,8 @@ def fix_model_description3(xml_text: str) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-#: the header every C FMU includes (cosim_fmu.h: the instance base, the shared lifecycle calls, the unsupported FMI functions)
+#: the header every C FMU includes (cosim_fmu.h: the instance base, the shared lifecycle calls, the
+#: unsupported FMI functions)
 C_COMMON = C_SOURCES / "common"
 
 

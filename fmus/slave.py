@@ -45,7 +45,8 @@ def source_hash(root: Path) -> str:
     h = hashlib.sha256()
     for pkg in BUNDLED_PACKAGES:
         for f in sorted((root / pkg).rglob("*")):
-            if f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".xml") and "__pycache__" not in f.parts:
+            if (f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".xml")
+                    and "__pycache__" not in f.parts):
                 h.update(str(f.relative_to(root)).encode())
                 h.update(f.read_bytes())
     return h.hexdigest()

@@ -11,8 +11,18 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from pythonfmu3 import Boolean, Dimension, Float64, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3Variability, Int32, String
-from pythonfmu3 import Fmi3StepResult
+from pythonfmu3 import (
+    Boolean,
+    Dimension,
+    Float64,
+    Fmi3Causality,
+    Fmi3Slave,
+    Fmi3Status,
+    Fmi3StepResult,
+    Fmi3Variability,
+    Int32,
+    String,
+)
 
 from cosim.core.variables import Param, Variable
 

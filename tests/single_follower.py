@@ -60,7 +60,8 @@ def run(params: ctl.ControllerParams, t_end: float, h: float = 1e-3, check_gains
 
 
 if __name__ == "__main__":
-    print(f"{'preset':10s} {'|delta|(20 s)':>14s} {'|delta|(30 s)':>14s} {'max ratio':>10s} {'max |tau| per axis':>40s}")
+    print(f"{'preset':10s} {'|delta|(20 s)':>14s} {'|delta|(30 s)':>14s} {'max ratio':>10s} "
+          f"{'max |tau| per axis':>40s}")
     for name in ctl.PRESETS:
         hist = run(ctl.preset(name, lumped_error="absolute"), 30.0)
         k20 = int(round(20.0 / 1e-3))

@@ -17,7 +17,8 @@ def test_bench_quick_reports_every_case(tmp_path):
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
     assert lines[0].startswith("cosim bench --quick")
-    for tag in ("(a) main job", "(b) per UAV-step", "(c) per step at n = 5", "(d) log on", "(e) FMU backend", "(f) MuJoCo"):
+    for tag in ("(a) main job", "(b) per UAV-step", "(c) per step at n = 5", "(d) log on", "(e) FMU backend",
+                "(f) MuJoCo"):
         assert any(line.startswith(tag) for line in lines), (tag, res.stdout)
     data = json.loads(out.read_text())
     assert {"machine", "main_job", "per_uav_step_us", "breakdown_us_per_step", "log", "fmu_backend",

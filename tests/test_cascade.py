@@ -197,7 +197,8 @@ def test_the_rate_cap_holds_gamma_before_and_after_T():
     plain = ctl.preset("ppc_pt", T=20.0)
     capped = plain.with_(rate_cap=12.0)
     g0, g1 = resolve_gains(plain, M, 0.001), resolve_gains(capped, M, 0.001)
-    assert g1.Gamma_max * g1.lam_eps == pytest.approx(12.0, rel=1e-12) and g0.Gamma_max * g0.lam_eps == pytest.approx(500.0)
+    assert g1.Gamma_max * g1.lam_eps == pytest.approx(12.0, rel=1e-12)
+    assert g0.Gamma_max * g0.lam_eps == pytest.approx(500.0)
     for t in (0.0, 10.0, 19.99, 20.0, 25.0):
         assert gamma(t, capped, g1.Gamma_max) * g1.lam_eps <= 12.0 * (1 + 1e-12)
     assert gamma(25.0, plain, g0.Gamma_max) == 12.0  # the paper's k_tau after T

@@ -7,9 +7,9 @@ import pytest
 
 from cosim.platoon.cli import main
 from cosim.platoon.components import NetworkComponent, ReferenceComponent, ReferencePath
+from cosim.platoon.run import run_scenario
 
 from .scenario_helpers import scenario
-from cosim.platoon.run import run_scenario
 
 
 def _network(n=3, **kw):

@@ -126,7 +126,8 @@ def test_one_uav_alone_and_in_a_batch_are_bit_identical():
         G = rng.normal(size=(n, 6))
         batch.step(k * 1e-3, own, pred, up, M, Ce, G, ob)
         for i in range(n):
-            alone[i].step(k * 1e-3, own[i:i + 1], pred[i:i + 1], up[i:i + 1], M[i:i + 1], Ce[i:i + 1], G[i:i + 1], oa[i])
+            alone[i].step(k * 1e-3, own[i:i + 1], pred[i:i + 1], up[i:i + 1], M[i:i + 1], Ce[i:i + 1], G[i:i + 1],
+                          oa[i])
             for key in OUTPUTS:
                 np.testing.assert_array_equal(ob[key][i], oa[i][key][0], key)
 
@@ -164,7 +165,8 @@ def test_batched_run_is_bit_identical_to_per_component_run(tmp_path, master):
 
 def test_mixed_platoon_batches_by_vehicle(tmp_path):
     sc = scenario(tmp_path, {"run": {"t_stop": 0.05},
-                             "platoon": {"count": 4, "vehicle": ["paper_uav", "paper_uav", "hex_tilted", "hex_tilted"]}})
+                             "platoon": {"count": 4,
+                                         "vehicle": ["paper_uav", "paper_uav", "hex_tilted", "hex_tilted"]}})
     pl = build(sc)
     orch = Orchestrator(pl.system, sc.run.h, 0.0, 0.05, observers=[])
     sizes = [len(g.members) for g in orch._continuous if type(g).__name__ == "PlantGroup"]

@@ -149,7 +149,8 @@ def test_capabilities_are_checked_at_load(conformance, tmp_path):
     first.terminate()
     fmu_component("b", once).terminate()  # once the first is done, another may come
     tool = _edited(conformance, tmp_path / "Tool.fmu", lambda t: t.replace(
-        'canHandleVariableCommunicationStepSize="true"', 'needsExecutionTool="true" canHandleVariableCommunicationStepSize="true"'))
+        'canHandleVariableCommunicationStepSize="true"',
+        'needsExecutionTool="true" canHandleVariableCommunicationStepSize="true"'))
     with pytest.raises(FMUError, match="needsExecutionTool = true"):
         fmu_component("t", tool)
     me = _edited(conformance, tmp_path / "Me.fmu", lambda t: t.replace("<CoSimulation ", "<ModelExchange "))
@@ -164,8 +165,9 @@ def test_cosim_run_one_fmu_with_inputs_and_csv(conformance, tmp_path):
     inputs = tmp_path / "in.csv"
     inputs.write_text("time,real_in,int_in\n0,0,1\n0.5,1,5\n1,2,5\n")
     out = tmp_path / "c.csv"
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance), "-o", str(tmp_path / "c.mcap"),
-                        "--input", str(inputs), "--csv", str(out), "--set", "run.h=0.25", "--set", "offset=1.0"],
+    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance),
+                        "-o", str(tmp_path / "c.mcap"), "--input", str(inputs), "--csv", str(out),
+                        "--set", "run.h=0.25", "--set", "offset=1.0"],
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     rows = np.genfromtxt(out, delimiter=",", names=True)
@@ -175,8 +177,9 @@ def test_cosim_run_one_fmu_with_inputs_and_csv(conformance, tmp_path):
     # t_0 from the initial exchange
     assert rows["real_out"].tolist() == [1.0, 1.0, 1.5, 2.0, 2.5]
     assert rows["int_out"].tolist() == [2, 2, 2, 6, 6]
-    bad = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance), "-o", str(tmp_path / "d.mcap"),
-                          "--set", "nosuch=1"], capture_output=True, text=True, cwd=tmp_path)
+    bad = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance),
+                          "-o", str(tmp_path / "d.mcap"), "--set", "nosuch=1"],
+                         capture_output=True, text=True, cwd=tmp_path)
     assert bad.returncode == 2 and "no parameter 'nosuch'" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 

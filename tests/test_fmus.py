@@ -10,19 +10,18 @@ import pytest
 from fmpy import simulate_fmu
 from fmpy.validation import validate_fmu
 
-from cosim.platoon.cli import main
-from cosim.vehicle.dynamics import VehicleDynamics
+import robots
 from cosim.core.errors import ComponentFailure, FMUError
 from cosim.core.fmu import FmuComponent, safe_extract
-from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.core.orchestrator import Orchestrator
-from cosim.vehicle.plant import PlantParams, RigidBodyPlant, paper_disturbance
-from cosim.platoon.run import run_scenario, run_ssp
 from cosim.platoon.checks import check_scenario
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.cli import main
 from cosim.platoon.export import export_ssp
-
-import robots
+from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.run import run_scenario, run_ssp
+from cosim.platoon.scenario import load_scenario
+from cosim.vehicle.dynamics import VehicleDynamics
+from cosim.vehicle.plant import PlantParams, RigidBodyPlant, paper_disturbance
 
 from .scenario_helpers import build, write_scenario
 
@@ -199,7 +198,8 @@ def test_python_fmu_exception_is_an_fmi_error_with_its_message(fmus):
     c.initialize(0.0)
     c.exit_initialization(0.0)
     c.inputs["tau"][:] = [0, 0, 49.05, 0, 400.0, 0]
-    with pytest.raises(ComponentFailure, match=r"fmi2DoStep returned Discard: .*EulerSingularityError: pitch theta") as info:
+    with pytest.raises(ComponentFailure,
+                       match=r"fmi2DoStep returned Discard: .*EulerSingularityError: pitch theta") as info:
         for k in range(100):
             c.do_step(k * 1e-3, 1e-3)
     assert info.value.component == "plant_x"

@@ -49,7 +49,8 @@ def _prop(i: int, x: float, y: float, joint: str = "fixed") -> str:
 def _quad(tmp: Path, mesh: str, joint: str = "fixed", extra: str = "", props: bool = True) -> Path:
     """A 0.5 kg quadrotor in gym-pybullet-drones' form (mesh visual, massless propeller frames)."""
     p = tmp / "quad.urdf"
-    arms = "".join(_prop(i, x, y, joint) for i, (x, y) in enumerate([(0.1, -0.1), (-0.1, -0.1), (-0.1, 0.1), (0.1, 0.1)]))
+    corners = [(0.1, -0.1), (-0.1, -0.1), (-0.1, 0.1), (0.1, 0.1)]
+    arms = "".join(_prop(i, x, y, joint) for i, (x, y) in enumerate(corners))
     properties = ('<properties arm="0.14" kf="3.16e-10" km="7.94e-12" thrust2weight="2.5" max_speed_kmh="30" '
                   'prop_radius="0.02"/>') if props else ""
     p.write_text(f"""<?xml version="1.0"?>
@@ -180,7 +181,8 @@ def test_gazebo_motor_model_and_cosim_rotor_wins(tmp_path):
 
 def test_every_problem_of_a_file_is_listed_once(tmp_path):
     bad = _quad(tmp_path, "b.stl", extra="""
-  <link name="arm"><inertial><mass value="-1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <link name="arm"><inertial><mass value="-1"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
   <joint name="slide" type="prismatic"><parent link="base_link"/><child link="arm"/></joint>""")
     with pytest.raises(URDFError) as exc:
         load_airframe(bad)

@@ -118,7 +118,8 @@ def test_metadata_and_attachments(log):
 
 @pytest.mark.parametrize("sig, twice, backend",
                          [(signal.SIGINT, False, "native"), (signal.SIGTERM, False, "native"),
-                          (signal.SIGINT, True, "native"), (signal.SIGINT, False, "fmu"), (signal.SIGTERM, False, "fmu")],
+                          (signal.SIGINT, True, "native"), (signal.SIGINT, False, "fmu"),
+                          (signal.SIGTERM, False, "fmu")],
                          ids=["SIGINT", "SIGTERM", "SIGINT-twice", "SIGINT-fmu", "SIGTERM-fmu"])
 def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
     """Also with FMUs, whose Python code the signal interrupts (cosim.core.fmu._SignalGate)."""

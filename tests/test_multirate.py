@@ -9,8 +9,8 @@ import zipfile
 import numpy as np
 import pytest
 
-from cosim.core.errors import RunConfigError
 from cosim.core.engines import run_in_subprocess
+from cosim.core.errors import RunConfigError
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.ssp_read import read_ssp
 from cosim.core.system import instantiate

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from cosim.core.component import Component
-from cosim.core.system import System, validate
-from cosim.core.variables import Variable
 from cosim.core.errors import RunConfigError, WiringError
 from cosim.core.orchestrator import Orchestrator
+from cosim.core.system import System, validate
+from cosim.core.variables import Variable
 from cosim.platoon.run import run_scenario
 
 from .scenario_helpers import build, scenario

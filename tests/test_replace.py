@@ -19,7 +19,7 @@ from cosim.core.replace import ReplacementError, expand_map, replace_component
 from cosim.core.system import ComponentSpec, Connection, SystemDescription
 from cosim.core.variables import Variable
 from cosim.platoon.cli import main
-from cosim.platoon.components import ControllerComponent, PlantComponent
+from cosim.platoon.components import PlantComponent
 from cosim.platoon.export import export_ssp
 from cosim.platoon.fmu_backend import builtin_path, ensure_fmus
 from cosim.platoon.report import report
@@ -96,8 +96,8 @@ def test_our_fmus_replacing_every_component_equal_the_fmu_backend(tmp_path):
     a = run_scenario(sc, log_path=tmp_path / "replaced.mcap", notes=notes.append)
     assert a.result.status == "ok" and len(notes) == 12
     assert all(r["missing"] == [] and r["derived"] == [] for r in a.metrics["replaced"].values())
-    b = run_scenario(load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), backend="fmu",
-                     log_path=tmp_path / "fmu.mcap")
+    run_scenario(load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), backend="fmu",
+                 log_path=tmp_path / "fmu.mcap")
     ma, mb = _messages(tmp_path / "replaced.mcap"), _messages(tmp_path / "fmu.mcap")
     assert len(ma) > 300 and ma == mb  # every message, byte for byte
 

@@ -20,7 +20,7 @@ import robots
 from cosim.platoon.cli import main
 from cosim.platoon.layout import layout_for, write_layout
 from cosim.platoon.logread import log_channels
-from cosim.platoon.report import FIGURES, SIZE, DPI, compare, metrics_rows, report
+from cosim.platoon.report import DPI, FIGURES, SIZE, compare, metrics_rows, report
 from cosim.platoon.run import run_scenario
 
 from .scenario_helpers import scenario

@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
+from cosim.platoon.checks import check_scenario
 from cosim.platoon.cli import main
 from cosim.platoon.errors import ScenarioError
 from cosim.platoon.run import run_scenario
-from cosim.platoon.checks import check_scenario
 from cosim.platoon.scenario import load_scenario
 
 from .scenario_helpers import scenario, write_scenario
@@ -97,7 +97,8 @@ def test_set_overrides(tmp_path, capsys):
     code, text = _check(capsys, "paper", "--set", "controller.T")
     assert code == 2 and "expected key=value" in text
     sc = load_scenario(overrides=["controller.T=15", "reference.kind=line", "run.name=\"x\""])
-    assert sc.controller.T == 15 and sc.controller_params().T == 15 and sc.reference.kind == "line" and sc.run.name == "x"
+    assert sc.controller.T == 15 and sc.controller_params().T == 15
+    assert sc.reference.kind == "line" and sc.run.name == "x"
 
 
 def test_set_value_is_data_not_code(tmp_path):

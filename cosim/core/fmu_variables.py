@@ -182,7 +182,8 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
             if isinstance(value, str):
                 vals = [value] * n
             else:
-                arr = np.asarray(value, dtype=object).ravel() if np.ndim(value) else np.asarray([value] * n, dtype=object)
+                arr = (np.asarray(value, dtype=object).ravel() if np.ndim(value)
+                       else np.asarray([value] * n, dtype=object))
                 if arr.size != n:
                     raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {arr.size} values")
                 vals = list(arr)

@@ -70,7 +70,8 @@ class ComponentChannels:
     """The ``/components/{name}`` topics of a system, written through ``channel(topic, schema_name,
     schema) -> id`` and ``put(id, t, data)`` (a log's own registration, so a live view gets them too)."""
 
-    def __init__(self, system: System, channel: Callable[[str, str, dict], int], put: Callable[[int, float, bytes], None]):
+    def __init__(self, system: System, channel: Callable[[str, str, dict], int],
+                 put: Callable[[int, float, bytes], None]):
         self._put = put
         self._rows = []
         self._text: dict[int, list[str]] = {}

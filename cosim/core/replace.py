@@ -127,7 +127,6 @@ def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list
     where = where or f"replacing {name}"
     desc.component(name)  # the replaced component exists
     smap = expand_map(theirs, ours, given_map, where)
-    o_sc = _scalars(ours)
     o_vec = {v.name: v for v in ours}
     rep = Replacement(desc, name)
     cons: list[Connection] = []

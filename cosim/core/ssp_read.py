@@ -87,7 +87,8 @@ def _value(path: Path, where: str, p: ET.Element) -> Any:
             except (TypeError, ValueError):
                 raise SSPError(f"{path}: {where}: parameter {p.get('name')!r}: value {el.get('value')!r} is not a "
                                f"valid {tag}") from None
-    raise SSPError(f"{path}: {where}: parameter {p.get('name')!r}: no ssv:Real/Integer/Boolean/String/Enumeration value")
+    raise SSPError(f"{path}: {where}: parameter {p.get('name')!r}: "
+                   "no ssv:Real/Integer/Boolean/String/Enumeration value")
 
 
 def _group_parameters(scalars: dict[str, Any]) -> dict[str, Any]:

@@ -14,7 +14,6 @@ from typing import Any, Callable, Literal, Mapping
 
 import numpy as np
 
-
 from .component import Component
 from .errors import WiringError
 from .variables import Causality, Value, Variable, vector_index

@@ -47,6 +47,7 @@ def _timed(fn, repeat: int) -> float:
 def pinocchio_floor(n: int, steps: int) -> float:
     """Seconds for ``n * steps`` UAV-steps of the bare Pinocchio calls (the reference formulation)."""
     import pinocchio as pin
+
     import robots
 
     from ..vehicle.dynamics import VehicleDynamics
@@ -213,7 +214,8 @@ def _mujoco(n: int, t_stop: float, repeat: int) -> float | None:
             for i in range(n):
                 p = data.qpos[7 * i:7 * i + 3]
                 v = data.qvel[6 * i:6 * i + 3]
-                data.xfrc_applied[i + 1, :3] = 5 * 9.81 * np.array([0, 0, 1.0]) + 4 * (target[7 * i:7 * i + 3] - p) - 2 * v
+                pd = 4 * (target[7 * i:7 * i + 3] - p) - 2 * v
+                data.xfrc_applied[i + 1, :3] = 5 * 9.81 * np.array([0, 0, 1.0]) + pd
             mujoco.mj_step(model, data)
 
     return _timed(once, repeat)

@@ -20,7 +20,14 @@ from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ..vehicle.attitude import SEPARATION
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
-from .components import KINDS, AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components import (
+    KINDS,
+    AttitudeComponent,
+    ControllerComponent,
+    NetworkComponent,
+    PlantComponent,
+    ReferenceComponent,
+)
 from .components.plant import mesh_folders, vehicle_path
 from .errors import ScenarioError
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
@@ -100,7 +107,8 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
         comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
                                    ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
                                    period=sc.controller.period))
-        pl = {**plant, "vehicle": vehicle, "mesh_path": mesh_path, "eta0": eta0[i - 1].tolist(), "eta_dot0": eta_dot0[i - 1].tolist(),
+        pl = {**plant, "vehicle": vehicle, "mesh_path": mesh_path, "eta0": eta0[i - 1].tolist(),
+              "eta_dot0": eta_dot0[i - 1].tolist(),
               **plant_faults.get(i, {})}
         if i in cascade:  # the attitude loop between the law and the rotors, at the law's rate
             a = {**att, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,

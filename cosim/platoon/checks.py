@@ -12,18 +12,19 @@ import numpy as np
 
 import controllers as ctl
 from controllers import funnel
-from controllers.params import PAPER_DIAG_M, ParameterError as LawParameterError, per_axis
+from controllers.params import PAPER_DIAG_M, per_axis
+from controllers.params import ParameterError as LawParameterError
 from controllers.platoon_errors import wrap_angle
 
 from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
 from ..core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
 from ..core.system import System, validate
+from ..errors import CosimError
 from ..vehicle import attitude
 from ..vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.errors import URDFError
-from ..errors import CosimError
 from .build import describe_with_replacements, platoon_connections
 from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .errors import ScenarioError
@@ -52,7 +53,8 @@ def check_scenario(sc: Scenario) -> list[str]:
     # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7
     nominal_M: dict[Path, np.ndarray] = {}
     refused: set[Path] = set()  # a file's problems are listed once, under the first key that names it
-    for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"), (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
+    for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"),
+                        (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
         for path in dict.fromkeys(paths):
             try:
                 dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale)
@@ -80,7 +82,8 @@ def check_scenario(sc: Scenario) -> list[str]:
             except URDFError:
                 continue
             if not rotors:
-                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors (<cosim_rotor>, "
+                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors "
+                                "(<cosim_rotor>, "
                                 "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
                 continue
             A = allocation_matrix(rotors)
@@ -118,7 +121,8 @@ def check_scenario(sc: Scenario) -> list[str]:
         problems.append(f"{where}: network.safety_distance = {ka} must be < network.range = {kc}")
     if n > 1 and np.allclose(eta0[:, :3], eta0[0, :3]):
         problems.append(
-            f"{where}: the initial state (platoon.initial_eta / initial_spacing) puts all {n} UAVs at the same point {eta0[0, :3].tolist()} "
+            f"{where}: the initial state (platoon.initial_eta / initial_spacing) puts all {n} UAVs at the same "
+            f"point {eta0[0, :3].tolist()} "
             f"(the literal Table 1 state): neighbour distance 0 violates Assumption 2 (> safety_distance = {ka} m), "
             "and no funnel can hold delta_x(0) = -offset with collision avoidance; start them apart, "
             "e.g. initial_spacing = 1.5"
@@ -240,7 +244,8 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
         cap = min(abs(allocate(A, s * w, f_max, weights=weights).wrench[j]) for s in (np.array([1, 1, 1, 1, 1, 1]),
                                                                                       np.array([1, 1, 1, -1, -1, -1])))
         if peak[j] > cap:
-            out.append(f"{plant.airframe.path.name}: the disturbance's peak torque about {axis}, {peak[j]:.3g} N m at the "
+            out.append(f"{plant.airframe.path.name}: the disturbance's peak torque about {axis}, {peak[j]:.3g} N m "
+                       "at the "
                        f"vehicle's scale, exceeds the most its rotors give about that axis while holding hover "
                        f"thrust, {cap:.3g} N m: no controller rejects it, expect saturation and breaches "
                        f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} fits)")
@@ -281,7 +286,8 @@ def integration_problems(sc: Scenario, where: str) -> list[str]:
             need = int(np.ceil(rate * sc.run.h / RK4_LIMIT))
             out.append(f"{where}: UAV {uav} ({path.name}): the plant's fastest rate {rate:.3g} 1/s (its drag over its "
                        f"inertia) times its step run.h / plant.substeps = {h:g} s is {rate * h:.3g}, beyond RK4's "
-                       f"stability limit {RK4_LIMIT}: it would diverge in its first steps; the drag alone needs plant.substeps "
+                       f"stability limit {RK4_LIMIT}: it would diverge in its first steps; the drag alone needs "
+                       "plant.substeps "
                        f">= {need} or run.h <= {RK4_LIMIT / rate * pp.substeps:.3g} s, or D_lin and D_quad at this "
                        "vehicle's own scale (the paper's are the 5 kg paper UAV's)")
     return out

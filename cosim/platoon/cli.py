@@ -44,8 +44,8 @@ def describe_vehicle(path: Path) -> list[str]:
                          f"spin {'+' if r.direction > 0 else '-'}, thrust <= {r.thrust_max:.4g} N, "
                          f"k_f {r.thrust_coefficient:.4g} N s^2/rad^2, k_m {r.torque_coefficient:.4g} m")
         weight = dyn.mass * 9.81
-        lines.append(f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, upward thrust <= {lift:.4g} N)"
-                     if lift > 0 else "  no rotor thrusts upward: it cannot hover")
+        lines.append(f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, "
+                     f"upward thrust <= {lift:.4g} N)" if lift > 0 else "  no rotor thrusts upward: it cannot hover")
     else:
         lines.append("  no rotors (generalized actuation only)")
     lines += [f"  note: {n}" for n in a.notes] + [f"  warning: {w}" for w in a.warnings]
@@ -560,9 +560,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     def scenario_args(sp):
         sp.add_argument("scenario", nargs="?", default=None,
-                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package or one .fmu")
-        sp.add_argument("--preset", choices=PRESETS + (("all",) if sp.prog.endswith(" run") else ()),
-                        help="controller preset" + (" (all: the four side by side)" if sp.prog.endswith(" run") else ""))
+                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp "
+                             "package or one .fmu")
+        is_run = sp.prog.endswith(" run")
+        sp.add_argument("--preset", choices=PRESETS + (("all",) if is_run else ()),
+                        help="controller preset" + (" (all: the four side by side)" if is_run else ""))
         sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a scenario value, e.g. --set controller.T=15 (repeatable)")
 

@@ -264,7 +264,8 @@ def _params(values: dict[str, float]) -> str:
 
 
 def _connector(name: str, kind: str, unit: str = "") -> str:
-    return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:Real{f" unit={chr(34)}{unit}{chr(34)}" if unit else ""}/></ssd:Connector>'
+    unit_attr = f' unit="{unit}"' if unit else ""
+    return f'<ssd:Connector name="{name}" kind="{kind}"><ssc:Real{unit_attr}/></ssd:Connector>'
 
 
 def _features() -> list[tuple[str, str, dict[str, str], float]]:
@@ -306,11 +307,13 @@ def _features() -> list[tuple[str, str, dict[str, str], float]]:
            f'{con("", "u", "b", "real_in")}{con("b", "real_out", "", "y")}</ssd:Connections></ssd:System>')
     return [
         ("inline parameter values, OSP annotations in OSP's namespace", ssd(abc, chain), {}, 2.75),
-        ("external .ssv parameter set", ssd(A.format(conn=plain, params=ext.format(m="/>")) + B.format(name="b", conn=ins)
-                                            + B.format(name="c", conn=ins), chain), {"a.ssv": ssv}, 4.25),
+        ("external .ssv parameter set", ssd(A.format(conn=plain, params=ext.format(m="/>"))
+                                            + B.format(name="b", conn=ins) + B.format(name="c", conn=ins), chain),
+         {"a.ssv": ssv}, 4.25),
         (".ssm parameter mapping", ssd(A.format(conn=plain, params=ext.format(
-            m='><ssd:ParameterMapping source="resources/a.ssm"/></ssd:ParameterBinding>')) + B.format(name="b", conn=ins)
-            + B.format(name="c", conn=ins), chain), {"a.ssv": ssv_gain, "a.ssm": ssm}, 4.25),
+            m='><ssd:ParameterMapping source="resources/a.ssm"/></ssd:ParameterBinding>'))
+            + B.format(name="b", conn=ins) + B.format(name="c", conn=ins), chain),
+         {"a.ssv": ssv_gain, "a.ssm": ssm}, 4.25),
         ("ssc:LinearTransformation (factor 2, offset 1)", ssd(abc, con("a", "real_out", "b", "real_in",
             '<ssc:LinearTransformation factor="2" offset="1"/>') + con("b", "real_out", "c", "real_in")), {}, 5.5),
         ("connector units km/h -> m/s", ssd(A.format(conn=a_kmh, params=a_params) + B.format(name="b", conn=b_ms)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..core.ssp import write_ssp
 from ..core.system import ComponentSpec
-from .build import fmu_source, describe
+from .build import describe, fmu_source
 from .fmu_backend import BUILD_DIR, ensure_fmus, model_identifier
 from .scenario import Scenario
 

@@ -53,9 +53,9 @@ from ..core.outputs import AtomicFile
 from ..core.outputs_log import ComponentChannels, run_metadata
 from ..core.system import System
 from ..vehicle.urdf import Airframe, self_contained_description
-from .views import PlatoonViews
 from .build import Platoon
 from .monitor import Event, Monitor
+from .views import PlatoonViews
 
 VEC = {"type": "array", "items": {"type": "number"}}
 
@@ -273,8 +273,7 @@ class McapLogger:
             self._put(self._proto_channel("/airframes", SceneUpdate), t0,
                       SceneUpdate(entities=meshes).SerializeToString(), latch=True)
         # every component's outputs, ours or an FMU's, under /components/{name}
-        self._components = ComponentChannels(system, lambda topic, name, schema: self._json_channel(topic, name, schema),
-                                             self._put)
+        self._components = ComponentChannels(system, self._json_channel, self._put)
         self._t_last = t0
         if self.live is not None:
             self.live.time(int(round(t0 * 1e9)))

@@ -1,9 +1,9 @@
 """Run metrics and events, computed at every communication point (never decimated).
 
 The monitor is an observer: it reads component outputs through the platoon's handles, never
-changes them. Metrics follow the paper's claims (docs/control-law.md §8): funnel ratio against the *enforced* bounds (< 1 inside),
-breaches, ``|delta|`` at ``T`` and at the end, the time after which ``|delta|`` stays inside
-``lambda1 rho(T)``, input bounds, neighbour distances, link-down time, collisions.
+changes them. Metrics follow the paper's claims (docs/control-law.md §8): funnel ratio against the
+*enforced* bounds (< 1 inside), breaches, ``|delta|`` at ``T`` and at the end, the time after which
+``|delta|`` stays inside ``lambda1 rho(T)``, input bounds, neighbour distances, link-down time, collisions.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ from numba import njit
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
-from ..core.outputs_log import fmu_events
 from ..core.orchestrator import RunResult
+from ..core.outputs_log import fmu_events
 from ..core.system import System
 from ..core.variables import stacked
 from .build import Platoon
@@ -131,7 +131,8 @@ class Monitor:
             self.delta_T = delta.copy()
         n_rising, n_up, n_coll, any_outside = _accumulate(
             t, self.h, self.safety_distance, delta, s, r["breach"](), r["tau"](), G, r["dist"](), r["up"](),
-            r["sat"](), self.active, self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events, self.last_outside,
+            r["sat"](), self.active, self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events,
+            self.last_outside,
             self.max_tau, self.max_tau_G, self.min_dist, self.max_dist, self.link_down_time, self.saturated_time,
             self.collisions, self._breach_prev, self._up_prev, self._coll_prev, self.delta_end, self._rising,
             self._up_changed, self._coll_new)
@@ -147,7 +148,8 @@ class Monitor:
         if n_rising:
             for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(Event(t, "WARNING", "funnel_breach",
-                                         f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel (s = {s[i, j]:.4g})",
+                                         f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel "
+                                         f"(s = {s[i, j]:.4g})",
                                          int(i + 1)))
         if self.converged_at is None and t >= self.t0 and not any_outside:
             self.converged_at = t

@@ -308,8 +308,9 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     made = {
-        "position_errors.png": _errors_figure(plt, run, out, range(0, 3), "position_errors.png",
-                                              "Position errors in their enforced funnels (-H lambda1 rho, lambda1 rho)"),
+        "position_errors.png": _errors_figure(
+            plt, run, out, range(0, 3), "position_errors.png",
+            "Position errors in their enforced funnels (-H lambda1 rho, lambda1 rho)"),
         "attitude_errors.png": _errors_figure(plt, run, out, range(3, 6), "attitude_errors.png",
                                               "Attitude errors in their enforced funnels"),
         "control_inputs.png": _control_figure(plt, run, out),
@@ -337,7 +338,8 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
                     for what, p in comps if p is not None)
     miss = ("<p><b>Missing from this log:</b> " + html.escape(", ".join(missing)) + "</p>") if missing else ""
     miss += "".join(f"<p><b>Replaced:</b> {html.escape(line)}</p>" for line in replaced_notes(run.metrics))
-    title = f"{run.metrics.get('scenario', run.path.stem)}" + (f" / {run.metrics['preset']}" if run.metrics.get("preset") else "")
+    preset = run.metrics.get("preset")
+    title = f"{run.metrics.get('scenario', run.path.stem)}" + (f" / {preset}" if preset else "")
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"
             "th,td{border:1px solid #ccc;padding:4px 10px;text-align:left}</style></head><body>"

@@ -20,10 +20,20 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import tomli_w
-from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    ValidationError,
+    create_model,
+    model_validator,
+)
 
 import robots
-from controllers.params import ControllerParams, ParameterError as LawParameterError
+from controllers.params import ControllerParams
+from controllers.params import ParameterError as LawParameterError
 
 from ..core.errors import CosimError, ParameterError
 from ..core.variables import Param
@@ -100,7 +110,8 @@ class RunSection(_Section):
             raise ValueError(f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
                              "raise run.max_steps if you mean it")
         if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
-            raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of h = {self.h}")
+            raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of "
+                             f"h = {self.h}")
         return self
 
 
@@ -142,8 +153,8 @@ ControllerSection = section_model(
     "ControllerSection", ControllerComponent.params, optional=True,
     exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"), period=(Finite | None, Field(None, gt=0, le=1.0)))
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
-PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(
-    "vehicle", "mesh_path", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))  # faults: [[faults]]
+PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(  # the faults are [[faults]]
+    "vehicle", "mesh_path", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))
 #: [attitude]: the cascade's attitude loop (an under-actuated vehicle flown through its rotors)
 AttitudeSection = section_model("AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale",
                                                                                       "h"))
@@ -532,7 +543,8 @@ def _format_errors(path: Path | str, exc: ValidationError, overrides: list[str] 
             lines.append(msg)
         elif e["type"] == "extra_forbidden":
             hint = did_you_mean(str(e["loc"][-1]), _known_keys(tuple(e["loc"])))
-            lines.append(f"unknown key {loc!r}{hint or ' (check the spelling; see the shipped paper scenario for all keys)'}")
+            hint = hint or " (check the spelling; see the shipped paper scenario for all keys)"
+            lines.append(f"unknown key {loc!r}{hint}")
         elif e["type"] == "missing":
             lines.append(f"key {loc!r} is required")
         else:

@@ -330,8 +330,8 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
             problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
             continue
         parent, child = parent_el.get("link"), child_el.get("link")
-        bad = [f"joint {jname!r}: {role} link {lk!r} is not defined" for role, lk in (("parent", parent), ("child", child))
-               if lk not in link_els]
+        bad = [f"joint {jname!r}: {role} link {lk!r} is not defined"
+               for role, lk in (("parent", parent), ("child", child)) if lk not in link_els]
         if bad:
             problems.extend(bad)
             continue
@@ -482,7 +482,8 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 G0 = 9.81
 
 
-def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inertial_origin, mass: float) -> list[RotorSpec]:
+def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inertial_origin,
+                     mass: float) -> list[RotorSpec]:
     """gym-pybullet-drones' rotor model: ``kf``, ``km`` [N/rpm^2, N m/rpm^2], ``thrust2weight``; the
     propellers are the links ``prop{i}_link``, placed by their (massless) inertial origins. Their
     spin alternates as its dynamics' yaw torque has it (``-t0 + t1 - t2 + t3``: props 0 and 2 react
@@ -495,7 +496,8 @@ def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inerti
         raise URDFError(path, f"<properties>: need kf > 0, km >= 0, thrust2weight > 0 (got {kf}, {km}, {t2w})")
     props_links = sorted((n for n in link_els if re.fullmatch(r"prop\d+_link", n)), key=lambda n: int(n[4:-5]))
     if not props_links:
-        raise URDFError(path, "<properties> gives a rotor model but no links prop0_link, prop1_link, ... place the rotors")
+        raise URDFError(path, "<properties> gives a rotor model but no links prop0_link, prop1_link, ... "
+                              "place the rotors")
     thrust_max = t2w * mass * G0 / len(props_links)
     out = []
     for k, n in enumerate(props_links):
@@ -511,7 +513,8 @@ def _gazebo_motors(root_el: ET.Element) -> list[dict[str, str]]:
     for plugin in root_el.iter("plugin"):
         if "motor_model" not in (plugin.get("filename", "") + plugin.get("name", "")):
             continue
-        out.append({child.tag: (child.text or "").strip() for child in plugin} | {"link": (plugin.findtext("linkName") or "").strip()})
+        out.append({child.tag: (child.text or "").strip() for child in plugin}
+                   | {"link": (plugin.findtext("linkName") or "").strip()})
     return out
 
 

@@ -77,7 +77,8 @@ def test_actuator_failure_zeroes_the_axis_and_is_an_event(tmp_path):
 
     dec = DecoderFactory()
     with open(tmp_path / "f.mcap", "rb") as f:
-        events = [dec.decoder_for("protobuf", s)(m.data) for s, ch, m in make_reader(f).iter_messages(topics=["/events"])]
+        events = [dec.decoder_for("protobuf", s)(m.data)
+                  for s, ch, m in make_reader(f).iter_messages(topics=["/events"])]
     faults = [e.message for e in events if e.name == "fault"]
     assert faults == ["fault actuator begins: UAV 2's z axis gives 0 of its command",
                       "fault actuator ends: UAV 2's z axis gives 0 of its command"]

@@ -40,7 +40,8 @@ def _one_line_exit_2(r: subprocess.CompletedProcess, *needles: str, lines: int |
     ({"controller": {"rbf_count": 1_000_000_000}}, ["controller.rbf_count", "[1, 1000]"]),
     ({"controller": {"preset": {}}}, ["controller.preset", "not a string"]),
     ({"run": {"name": "../../x"}}, ["run.name", "pattern"]),
-    ({"platoon": {"initial_spacing": None, "initial_eta": [[1.5 * i, 0, 0, 0, -1.75 if i else 0.0, 0] for i in range(5)]}},
+    ({"platoon": {"initial_spacing": None,
+                  "initial_eta": [[1.5 * i, 0, 0, 0, -1.75 if i else 0.0, 0] for i in range(5)]}},
      ["UAV 2: initial pitch theta = -1.75", "singular"]),
 ])
 def test_bad_scenarios_are_refused_by_check(tmp_path, changes, needles):

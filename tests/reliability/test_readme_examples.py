@@ -24,7 +24,8 @@ SEQUENCE = [
     ("cosim export-ssp -o paper.ssp", ["export-ssp", "-o", "paper.ssp", "--set", "run.t_stop=0.05"]),
     ("cosim run paper.ssp", None),
     ("cosim engines --set run.t_stop=5", ["engines", "--set", "run.t_stop=0.05", "--engine", "libcosim"]),
-    ("cosim check --set controller.T=15 --set platoon.count=2 --set platoon.vehicle='[\"paper_uav\",\"quad_x\"]'", None),
+    ("cosim check --set controller.T=15 --set platoon.count=2 "
+     "--set platoon.vehicle='[\"paper_uav\",\"quad_x\"]'", None),
     ("cosim build-fmus", None),
     ("cosim build-fmus --fmi3", None),
     ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
@@ -38,7 +39,8 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim sweep NAME --dry-run": "tests/test_sweep.py::test_dry_run_lists_and_limit_spreads",
              "cosim sweep NAME --limit 2": "tests/test_sweep.py::test_dry_run_lists_and_limit_spreads",
              "cosim sweep\ncrazyflie": "a 15-run sweep of 25 s runs; tests/test_sweep.py expands it",
-             "cosim recover runs/X.mcap.PID.partial": "tests/reliability/test_crash_safety.py kills a run and recovers it",
+             "cosim recover runs/X.mcap.PID.partial":
+                 "tests/reliability/test_crash_safety.py kills a run and recovers it",
              "cosim compare": "the name of the command, its example is above",
              "cosim engines": "the name of the command, its example is above; tests/test_engines.py runs every engine",
              "cosim run X.ssp": "tests/test_engines.py runs an exported SSP with --set run.t_stop",
@@ -56,7 +58,8 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim sweep predefined_time": "a 200-run sweep (8.6 min here); tests/test_sweep.py expands it",
              "cosim sweep robustness": "a 100-run sweep; tests/test_sweep.py expands it",
              "cosim conformance ../shared/reference-fmus":
-                 "tests/test_fmi_conformance.py runs cosim conformance on a folder and each Reference FMU in every mode",
+                 "tests/test_fmi_conformance.py runs cosim conformance on a folder and each Reference FMU "
+                 "in every mode",
              "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf",
              "cosim run paper --set platoon.vehicle=cf2x.urdf":
                  "tests/test_foreign_urdf.py flies each published gym-pybullet-drones file for 30 s (slow)"}

@@ -13,5 +13,5 @@ from .reference import ReferenceComponent, ReferencePath
 KINDS = {c.kind: c for c in (ReferenceComponent, NetworkComponent, PlantComponent, ControllerComponent,
                              AttitudeComponent)}
 
-__all__ = ["KINDS", "AttitudeComponent", "ControllerComponent", "NetworkComponent", "PlantComponent", "ReferenceComponent",
-           "ReferencePath"]
+__all__ = ["KINDS", "AttitudeComponent", "ControllerComponent", "NetworkComponent", "PlantComponent",
+           "ReferenceComponent", "ReferencePath"]

@@ -209,8 +209,8 @@ class ControllerGroup(Batch):
     def step(self, t: float, h: float) -> None:
         try:
             axes = self.members[0].axes
-            evaluate(self.law, self.members, t, masked(self.own, axes), masked(self.pred, axes), self.link_up > 0.5, self.out, True,
-                     (self.valid > 0.5) & (self.pred_valid > 0.5))
+            evaluate(self.law, self.members, t, masked(self.own, axes), masked(self.pred, axes), self.link_up > 0.5,
+                     self.out, True, (self.valid > 0.5) & (self.pred_valid > 0.5))
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise

@@ -16,8 +16,8 @@ QUANTITIES = ("eta", "eta_dot", "eta_ddot")
 class NetworkComponent(Component):
     """Inputs: the reference (``eta_0``, ...) and every UAV state (``eta_1``, ...), and their
     ``valid_i`` flags. Outputs per UAV ``i``: the predecessor state as received (``pred_eta_i``,
-    ...), ``link_up_i``, ``distance_i`` and ``pred_valid_i`` (the received sample's flag) (true distance to the predecessor at ``t``; ``i = 1``: to the reference,
-    informative only, that link never drops).
+    ...), ``link_up_i``, ``distance_i`` and ``pred_valid_i`` (the received sample's flag) (true distance
+    to the predecessor at ``t``; ``i = 1``: to the reference, informative only, that link never drops).
 
     A link is up while the distance between a UAV and its predecessor is at most ``range``
     (``kappa_c``); ``latency_steps`` delays every sample by that many macro steps;
@@ -53,7 +53,8 @@ class NetworkComponent(Component):
                                boolean=True))
         for i in range(1, n + 1):
             for q in QUANTITIES:
-                vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q], f"{q} of UAV {i}'s predecessor, as received"))
+                vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q],
+                                   f"{q} of UAV {i}'s predecessor, as received"))
             vs.append(Variable(f"link_up_{i}", "output", 1, "", f"UAV {i} receives its predecessor", 1.0, boolean=True))
             vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
             vs.append(Variable(f"pred_valid_{i}", "output", 1, "", f"UAV {i}'s predecessor sample, as received, came "

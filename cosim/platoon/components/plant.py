@@ -20,9 +20,9 @@ from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, 
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
 from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
+from .units import ETA_UNITS, VALID_DOC
 
 PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
-from .units import ETA_UNITS, VALID_DOC
 
 _PAPER = PlantParams()  # the paper scenario's plant values (docs/control-law.md §8), declared there once
 
