@@ -1,4 +1,4 @@
-"""Control laws for UAV platoons, pure numpy: no FMI, no logging, no I/O.
+"""Control laws for UAV platoons, numpy (numba for the batched kernel): no FMI, no logging, no I/O.
 
 Implements Wang, Fang, Li, "Predefined-Time Platoon Control of Unmanned Aerial Vehicle with
 Range-Limited Communication" (Drones 2024, 8, 263) as reconstructed in docs/control-law.md.

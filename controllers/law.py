@@ -2,7 +2,7 @@
 
 ``step`` is pure: parameters + state + measurements in, new state + command + diagnostics out.
 :class:`PlatoonController` holds the state and the controller's own nominal dynamics (anything with
-``M(eta)``, ``C(eta, eta_dot)``, ``G(eta)``; e.g. ``cosim.dynamics.VehicleDynamics`` on a URDF).
+``M(eta)``, ``C(eta, eta_dot)``, ``G(eta)``; e.g. ``cosim.vehicle.dynamics.VehicleDynamics`` on a URDF).
 
 Integration rule: the command ``tau_k`` is computed from the measurements at ``t_k`` and held over
 ``[t_k, t_k + h)``; the internal states ``kappa`` and ``W_hat`` advance by explicit Euler,

@@ -303,3 +303,18 @@ def test_a_divergence_names_the_component_and_prints_its_whole_state_before_and_
     before = [float(x) for x in (m.group(2) + ", " + m.group(3)).split(", ")]
     assert len(before) == 12 and np.isfinite(before).all()  # the last finite state, whole
     assert f"at t = {float(m.group(1)):.6f} s" in msg
+
+
+@needs_gym
+def test_check_says_the_racer_cannot_reject_the_papers_yaw_disturbance(tmp_path):
+    """cosim check on the racer through its rotors: the paper's yaw disturbance at its scale (peak
+    0.0622 N m) exceeds its rotors' yaw authority at hover (0.0268 N m), with the scale that is the
+    limit; the paper UAV (no rotors) and the racer without the disturbance get no such warning."""
+    base = [sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
+            f"platoon.vehicle={GYM / 'racer.urdf'}", "--set", "plant.actuation=rotors"]
+    r = subprocess.run(base, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (w,) = [line for line in r.stderr.splitlines() if "rotors give about that axis" in line]
+    assert "about psi, 0.0622 N m" in w and "0.0268 N m" in w and "disturbance_scale <= 0.43" in w, w
+    quiet = subprocess.run(base + ["--set", "plant.disturbance_scale=0"], capture_output=True, text=True)
+    assert quiet.returncode == 0 and "rotors give about that axis" not in quiet.stderr

@@ -111,7 +111,8 @@ class _Exchange:
 
 
 class FmuComponent(Component):
-    """One FMI 2.0 FMU instance. ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
+    """One FMU instance: FMI 2.0 here, FMI 3.0 in :class:`Fmu3Component` (which overrides only the calls
+    that differ). ``parameters`` maps names (``amplitude``, ``eta0`` for a vector,
     ``eta0[2]`` for one entry, an input's name for its value while unconnected) to values, set
     before initialization. ``label`` is how messages name the file."""
 

@@ -248,7 +248,8 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
                        "at the "
                        f"vehicle's scale, exceeds the most its rotors give about that axis while holding hover "
                        f"thrust, {cap:.3g} N m: no controller rejects it, expect saturation and breaches "
-                       f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} fits)")
+                       f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} is the rotors' "
+                       "limit with nothing left for the law: leave it a margin, about half of that)")
     return out
 
 

@@ -4,7 +4,7 @@ Each rotor ``j`` pushes with thrust ``f_j`` along its unit axis ``a_j`` at posit
 frame) and reacts with torque ``-d_j k_m,j f_j a_j`` (``d_j = +1`` spins about ``+a_j``). The body
 wrench at the root link origin is ``w = A f`` with column ``A[:, j] = [a_j; p_j x a_j - d_j k_m,j a_j]``.
 A generalized force in eta coordinates is ``tau = J^T w`` with ``J`` from
-:meth:`cosim.dynamics.VehicleDynamics.body_jacobian`.
+:meth:`cosim.vehicle.dynamics.VehicleDynamics.body_jacobian`.
 """
 
 from __future__ import annotations

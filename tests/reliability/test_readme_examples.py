@@ -1,4 +1,4 @@
-"""Every command the README shows inline runs as documented (runs shortened with run.t_stop)."""
+"""Every command the README and the docs show inline runs as documented (runs shortened with run.t_stop)."""
 
 from __future__ import annotations
 
@@ -61,12 +61,26 @@ ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
                  "tests/test_fmi_conformance.py runs cosim conformance on a folder and each Reference FMU "
                  "in every mode",
              "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf",
+             "cosim conformance": "the name of the command; tests/test_fmi_conformance.py runs it",
+             "cosim run X.fmu": "tests/test_fmi_conformance.py runs single FMUs (cosim run MODEL.fmu)",
+             "cosim run MODEL.fmu": "tests/test_fmi_conformance.py runs each Reference FMU alone",
+             "cosim run PACKAGE.ssp": "tests/test_engines.py and tests/test_ssp_foreign.py run SSP packages",
+             "cosim sweep crazyflie": "a 15-run sweep of 25 s runs; tests/test_sweep.py expands it",
+             "cosim plot": "the name of the command, its example is above",
+             "cosim report": "the name of the command, its example is above",
+             "cosim vehicles PATH": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf",
+             "cosim run paper --set platoon.vehicle=PATH --metrics-json m.json":
+                 "tests/test_foreign_urdf.py flies each published gym-pybullet-drones file for 30 s (slow)",
+             "cosim run paper --set platoon.vehicle=racer.urdf --set plant.actuation=rotors":
+                 "tests/test_foreign_urdf.py checks the warning it gets (the 30 s runs are measured in the page)",
              "cosim run paper --set platoon.vehicle=cf2x.urdf":
                  "tests/test_foreign_urdf.py flies each published gym-pybullet-drones file for 30 s (slow)"}
 
 
 def _documented() -> set[str]:
-    return set(re.findall(r"`(cosim [^`]*)`", (ROOT / "README.md").read_text()))
+    """Every inline ``cosim ...`` of the README and of the docs pages it leads to."""
+    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    return {c for p in pages for c in re.findall(r"`(cosim [^`]*)`", p.read_text())}
 
 
 def test_every_inline_command_is_covered():
