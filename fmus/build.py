@@ -11,8 +11,11 @@ compiled with gcc against the FMI 2.0 headers that FMPy ships.
 from __future__ import annotations
 
 import hashlib
+import importlib.metadata
 import json
+import re
 import subprocess
+import sys
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -233,9 +236,49 @@ def fix_exit(binary: bytes) -> bytes:
     return binary[:offset] + patched + binary[offset + len(patched):]
 
 
+# --- what a host needs ---------------------------------------------------------------------------
+#: this project's distribution, whose pinned requirements the FMUs' host requirements are taken from
+DISTRIBUTION = "uav-platoon-cosim"
+_IMPORTED = ("import importlib, json, sys\n"
+             "for m in sys.argv[1:]: importlib.import_module(m)\n"
+             "top = {n.split('.')[0] for n in list(sys.modules)}\n"
+             "print(json.dumps({t: getattr(sys.modules.get(t), '__file__', None) for t in sorted(top)}))")
+
+
+def _canonical(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name).lower()
+
+
+def host_requirements(modules: tuple[str, ...]) -> list[str]:
+    """What a host Python needs installed to run an FMU whose slave imports ``modules``: the
+    distributions that provide every top-level package importing them loads (measured in a fresh
+    interpreter, mapped by :func:`importlib.metadata.packages_distributions`), as this project pins
+    them (its own requirements; a package it does not require, like the standard library, is not
+    listed). Sorted requirement strings, e.g. ``"numba==0.68.1"``."""
+    out = subprocess.run([sys.executable, "-c", _IMPORTED, *modules], capture_output=True, text=True, check=True)
+    top = json.loads(out.stdout)  # top-level module -> its file
+    provided = importlib.metadata.packages_distributions()
+    unmapped = {Path(f).resolve(): t for t, f in top.items() if t not in provided and f}
+    if unmapped:  # installed below a prefix of their own (pin's cmeel.prefix): found by their files
+        for dist in importlib.metadata.distributions():
+            for f in dist.files or ():
+                t = unmapped.get(Path(dist.locate_file(f)).resolve()) if f.name == "__init__.py" else None
+                if t is not None:
+                    provided = {**provided, t: [dist.metadata["Name"]]}
+    pins = {}
+    for req in importlib.metadata.requires(DISTRIBUTION) or []:
+        if "extra ==" in req:
+            continue
+        name = re.match(r"[A-Za-z0-9._-]+", req)
+        if name:
+            pins[_canonical(name.group())] = req.split(";")[0].split("#")[0].strip()
+    needed = {_canonical(d) for t in top for d in provided.get(t, ())} & pins.keys()
+    return sorted(pins[n] for n in needed)
+
+
 # --- building ----------------------------------------------------------------------------------
 def _build_bundled(builder, ident: str, script_text: str, out_dir: Path, binary: str,
-                   fix_md: Callable[[str], str]) -> Path:
+                   fix_md: Callable[[str], str], modules: tuple[str, ...]) -> Path:
     """Build ``ident``'s FMU with a pythonfmu builder from ``script_text``, our packages and their
     hash stamp; then rewrite its model description with ``fix_md`` and fix its ``binary``'s exit."""
     from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
@@ -248,8 +291,7 @@ def _build_bundled(builder, ident: str, script_text: str, out_dir: Path, binary:
         script = tmp / f"{ident.lower()}.py"  # module name unique per FMU
         script.write_text(script_text)
         stamp = tmp / BUNDLE_FILE
-        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": ["numpy", "pin", "scipy", "pydantic",
-                                                                                "tomli-w"]}))
+        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": host_requirements(modules)}))
         builder.build_FMU(script, dest=out_dir, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
     with zipfile.ZipFile(dest) as z:
         md = z.read("modelDescription.xml").decode()
@@ -268,7 +310,8 @@ def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
     units, params = _declared(spec)
     ident = spec.model_identifier
     return _build_bundled(FmuBuilder, ident, _script(spec), out_dir, f"binaries/linux64/{ident}.so",
-                          lambda md: fix_model_description(md, units, bool(spec.component.sampled), params))
+                          lambda md: fix_model_description(md, units, bool(spec.component.sampled), params),
+                          ("pythonfmu", "fmus.slave", spec.component.__module__))
 
 
 def _script3(spec: FmuSpec, model_identifier: str) -> str:
@@ -295,7 +338,7 @@ def build_python_fmu3(spec: FmuSpec, out_dir: Path) -> Path:
 
     ident = fmi3_identifier(spec)
     return _build_bundled(Fmu3Builder, ident, _script3(spec, ident), out_dir, f"binaries/x86_64-linux/{ident}.so",
-                          fix_model_description3)
+                          fix_model_description3, ("pythonfmu3", "fmus.slave3", spec.component.__module__))
 
 
 def fix_model_description3(xml_text: str) -> str:

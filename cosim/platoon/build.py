@@ -20,6 +20,7 @@ from ..core.fmu import FmuComponent, fmu_component
 from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ..vehicle.attitude import SEPARATION
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
+from ..vehicle.eta import AXES
 from .components import (
     KINDS,
     AttitudeComponent,
@@ -31,7 +32,7 @@ from .components import (
 from .components.plant import mesh_folders, vehicle_path
 from .errors import ScenarioError
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
-from .scenario import AXES, Scenario
+from .scenario import Scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")
 #: the axes the law controls under the cascade: x, y, z and yaw (roll and pitch are the attitude loop's)

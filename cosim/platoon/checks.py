@@ -25,6 +25,7 @@ from ..vehicle import attitude
 from ..vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.errors import URDFError
+from ..vehicle.eta import AXES
 from .build import describe_with_replacements, platoon_connections
 from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .errors import ScenarioError
@@ -140,7 +141,7 @@ def check_scenario(sc: Scenario) -> list[str]:
     ref_eta, _, _ = reference_path(sc)(sc.run.t_start)
     offsets = sc.offsets()
 
-    names = ("x", "y", "z", "phi", "theta", "psi")
+    names = AXES
     for i in range(n):
         pred = ref_eta if i == 0 else eta0[i - 1]
         delta = eta0[i] - pred - offsets[i]
@@ -238,7 +239,7 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
     peak = pp.disturbance_scale * k * np.max(np.abs([paper_disturbance(t) for t in ts]), axis=0)
     mg = plant.airframe.mass * 9.81
     out = []
-    for j, axis in ((3, "phi"), (4, "theta"), (5, "psi")):
+    for j, axis in ((j, AXES[j]) for j in (3, 4, 5)):
         w = np.zeros(6)
         w[2], w[j] = mg, 1e3 * peak[j] + 1.0  # far more than any rotor gives: the achieved is the limit
         cap = min(abs(allocate(A, s * w, f_max, weights=weights).wrench[j]) for s in (np.array([1, 1, 1, 1, 1, 1]),

@@ -12,15 +12,13 @@ from pathlib import Path
 from fmus.build import DEFAULT_DIR, FmuSpec, build_all, c_fmus, c_source_dir
 
 from ..core.errors import FMUError
-from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from .components import KINDS, NetworkComponent
 from .errors import ScenarioError
 
 BUILD_DIR = DEFAULT_DIR
 #: model identifier of each kind's FMU (the network's carries its platoon size)
 MODEL_IDENTIFIERS = {"plant": "UavPlant", "controller": "UavController", "reference": "UavReference",
                      "attitude": "UavAttitude", "network": "UavNetwork{n}"}
-_CLASSES = {"plant": PlantComponent, "controller": ControllerComponent, "reference": ReferenceComponent,
-            "attitude": AttitudeComponent, "network": NetworkComponent}
 
 
 def model_identifier(kind: str, structure: dict[str, int] | None = None) -> str:
@@ -29,7 +27,7 @@ def model_identifier(kind: str, structure: dict[str, int] | None = None) -> str:
 
 def catalogue(network_sizes: tuple[int, ...] = (5,)) -> list[FmuSpec]:
     """Every Python FMU of the platoon (a network FMU per platoon size: its variables depend on it)."""
-    out = [FmuSpec(model_identifier(k), _CLASSES[k]) for k in ("plant", "controller", "reference", "attitude")]
+    out = [FmuSpec(model_identifier(k), KINDS[k]) for k in ("plant", "controller", "reference", "attitude")]
     for n in sorted(set(network_sizes)):
         if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= 1000:
             raise ScenarioError(f"network size {n!r}: must be an integer in [1, 1000]")

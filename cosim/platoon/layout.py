@@ -11,9 +11,9 @@ import json
 from pathlib import Path
 
 from ..core.outputs import write_atomic
+from ..vehicle.eta import AXES
 from .logread import log_channels, log_fields
 
-AXES = ("x", "y", "z", "phi", "theta", "psi")
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
 

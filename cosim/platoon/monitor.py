@@ -22,12 +22,12 @@ from ..core.orchestrator import RunResult
 from ..core.outputs_log import fmu_events
 from ..core.system import System
 from ..core.variables import stacked
+from ..vehicle.eta import AXES
 from .build import Platoon
 
 if False:  # typing only
     from .views import PlatoonViews
 
-AXES = ("x", "y", "z", "phi", "theta", "psi")
 
 
 @dataclass

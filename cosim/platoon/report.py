@@ -21,11 +21,11 @@ import numpy as np
 
 from ..core.outputs import save_figure
 from ..errors import CosimError
+from ..vehicle.eta import AXES
 from . import markdown
 from .component_figures import component_figure, component_names, shared_outputs_table
 from .logread import RunLog, read_log
 
-AXES = ("x", "y", "z", "phi", "theta", "psi")
 DPI = 100
 SIZE = (12.0, 7.5)  # inches: 1200 x 750 pixels at DPI
 

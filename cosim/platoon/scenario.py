@@ -37,6 +37,7 @@ from controllers.params import ParameterError as LawParameterError
 
 from ..core.errors import CosimError, ParameterError
 from ..core.variables import Param
+from ..vehicle.eta import AXES
 from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.controller import controller_params as _law_params
 from .errors import ScenarioError
@@ -208,9 +209,6 @@ class FmuSection(_Section):
         return out
 
 
-AXES = ("x", "y", "z", "phi", "theta", "psi")
-
-
 class FaultSection(_Section):
     """A fault injected into the run: a link forced down, a loss burst, or an actuator axis that
     gives only ``scale`` of its command (0: failed), each over ``[start, stop)``."""
@@ -219,7 +217,7 @@ class FaultSection(_Section):
     start: Finite = Field(ge=0)
     stop: Finite
     uav: int | None = Field(None, ge=1)  # link_down, actuator
-    axis: Literal["x", "y", "z", "phi", "theta", "psi"] | None = None  # actuator
+    axis: Literal[AXES] | None = None  # actuator
     scale: Finite = Field(0.0, ge=0)  # actuator
     probability: Finite = Field(0.5, ge=0, le=1)  # loss_burst
 

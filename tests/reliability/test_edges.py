@@ -33,6 +33,43 @@ def test_the_c_fmus_run_their_own_default_experiments_in_fmpy(fmus, name):
     assert r["time"][-1] == pytest.approx(float(stop)) and np.isfinite(r[r.dtype.names[1]]).all()
 
 
+@pytest.mark.parametrize("name", ["Gust", "PdController", "RigidBody", "Conformance"])
+def test_the_c_fmus_defaults_are_their_xml_start_values(fmus, name):
+    """What ties each C FMU's defaults (set in C at fmi2Instantiate) to its modelDescription.xml: in
+    initialization mode, with nothing set, every parameter and input reads back its XML start value."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmus[name]))
+    unzipped = extract(str(fmus[name]))
+    try:
+        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
+                        instanceName="defaults")
+        fmu.instantiate()
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        checked = 0
+        for v in md.modelVariables:
+            if v.causality not in ("parameter", "input") or v.start is None:
+                continue
+            get = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger,
+                   "Boolean": fmu.getBoolean}.get(v.type)
+            if get is None:  # String: not compared here
+                continue
+            parse = {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda x: x in ("true", "1"))
+            start = parse(v.start)
+            assert get([v.valueReference])[0] == start, (name, v.name, get([v.valueReference])[0], v.start)
+            checked += 1
+        assert checked > 0
+        fmu.exitInitializationMode()
+        fmu.terminate()
+        fmu.freeInstance()
+    finally:
+        shutil.rmtree(unzipped, ignore_errors=True)
+
+
 def test_rigidbody_reports_the_step_that_first_left_its_bounds(fmus):
     """Under the paper's disturbance and no input it tumbles: the error names the step where pitch first
     came within 0.05 rad of +-pi/2, with the finite state before it (not a NaN later)."""
