@@ -6,10 +6,11 @@ Range-Limited Communication" (Drones 2024, 8, 263) as reconstructed in docs/cont
 
 from .gains import gain_problems, gamma, max_admissible_step, resolve_gains
 from .law import Diagnostics, Law, Measurement, PlatoonController, State, step
-from .params import PRESETS, ControllerParams, ParameterError, preset
+from .params import DEFAULT_PRESET, PRESETS, ControllerParams, ParameterError, preset
 from .rbf import RBFNetwork
 
 __all__ = [
-    "PRESETS", "ControllerParams", "Diagnostics", "Law", "Measurement", "ParameterError", "PlatoonController",
-    "RBFNetwork", "State", "gain_problems", "gamma", "max_admissible_step", "preset", "resolve_gains", "step",
+    "DEFAULT_PRESET", "PRESETS", "ControllerParams", "Diagnostics", "Law", "Measurement", "ParameterError",
+    "PlatoonController", "RBFNetwork", "State", "gain_problems", "gamma", "max_admissible_step", "preset",
+    "resolve_gains", "step",
 ]

@@ -195,6 +195,8 @@ PRESETS: dict[str, dict[str, str]] = {
     "pt": {"error_map": "linear", "schedule": "predefined", "compensation": "observer"},
     "ppc_pt": {"error_map": "ppc", "schedule": "predefined", "compensation": "observer"},
 }
+#: the paper's method, the preset a scenario gets when it names none
+DEFAULT_PRESET = "ppc_pt"
 
 
 def preset(name: str, **overrides) -> ControllerParams:

@@ -17,6 +17,7 @@ from .fmu import FmuComponent, fmu_component, open_fmu
 from .orchestrator import Orchestrator, RunResult
 from .outputs import write_atomic
 from .system import System
+from .timegrid import whole_steps
 from .variables import Variable, scalar_names
 
 
@@ -149,7 +150,7 @@ def run_fmu(path: str | Path, experiment: dict[str, float] | None = None, parame
     n = (t1 - t0) / h
     if not (math.isfinite(n) and n >= 1):
         raise RunConfigError(f"{Path(path).name}: t_stop - t_start = {t1 - t0:g} s and h = {h:g} s make no step")
-    if abs(n - round(n)) > 1e-6:  # FMPy's last step is shorter; a fixed-step master stops on the grid
+    if whole_steps(t1 - t0, h) is None:  # FMPy's last step is shorter; a fixed-step master stops on the grid
         t1 = t0 + math.floor(n) * h
     obs = list(observers or [])
     if csv_path is not None:

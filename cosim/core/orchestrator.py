@@ -29,6 +29,7 @@ import numpy as np
 from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
 from .system import MASTERS, Master, System, Transform, validate
+from .timegrid import whole_steps
 from .variables import vector_index
 
 
@@ -107,14 +108,14 @@ class Orchestrator:
             raise RunConfigError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
         if not (h > 0 and math.isfinite(h)):
             raise RunConfigError(f"macro step h = {h!r}: must be > 0")
-        n = (t_stop - t_start) / h
-        if not (math.isfinite(n) and n >= 1 and abs(n - round(n)) < 1e-6):
+        n = whole_steps(t_stop - t_start, h)
+        if n is None:
             raise RunConfigError(f"t_stop - t_start = {t_stop - t_start} s must be a positive multiple of h = {h} s")
         problems = validate(system)
         if problems:
             raise WiringError("the system's wiring is wrong:\n  " + "\n  ".join(problems))
         self.system, self.h, self.t0, self.master = system, float(h), float(t_start), master
-        self.n_steps = int(round(n))
+        self.n_steps = n
         self.observers = list(observers)
         self.order = gauss_seidel_order(system)
         self._m = {c.name: self._decimation(c) for c in self.order}
@@ -134,11 +135,11 @@ class Orchestrator:
         p = getattr(c, "period", None)
         if p is None:
             return 1
-        m = p / self.h
-        if not (math.isfinite(m) and m >= 1 - 1e-9 and abs(m - round(m)) <= 1e-9 * max(1.0, m)):
+        m = whole_steps(p, self.h)
+        if m is None:
             raise RunConfigError(f"component {c.name!r}: period {p!r} s is not a whole multiple of the macro "
                                  f"step h = {self.h} s")
-        return int(round(m))
+        return m
 
     # --- flat buffers and batches ---------------------------------------------------------------
     def _bind_flat(self) -> None:

@@ -10,7 +10,7 @@ A :class:`System` holds live components (native or FMU) and the same connections
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Literal, Mapping
+from typing import Any, Callable, Literal, Mapping, get_args
 
 import numpy as np
 
@@ -19,7 +19,7 @@ from .errors import WiringError
 from .variables import Causality, Value, Variable, vector_index
 
 Master = Literal["gauss-seidel", "jacobi"]
-MASTERS: tuple[str, ...] = ("gauss-seidel", "jacobi")
+MASTERS: tuple[str, ...] = get_args(Master)
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Literal, Mapping
+from typing import Any, Callable, Mapping
 
 from ..core.component import Component
 from ..core.fmu import FmuComponent, fmu_component
@@ -21,6 +21,7 @@ from ..core.system import ComponentSpec, Connection, System, SystemDescription, 
 from ..vehicle.attitude import SEPARATION
 from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ..vehicle.eta import AXES
+from .backends import Backend
 from .components import (
     KINDS,
     AttitudeComponent,
@@ -37,7 +38,6 @@ from .scenario import Scenario
 STATE = ("eta", "eta_dot", "eta_ddot")
 #: the axes the law controls under the cascade: x, y, z and yaw (roll and pitch are the attitude loop's)
 CASCADE_AXES = (1.0, 1.0, 1.0, 0.0, 0.0, 1.0)
-Backend = Literal["native", "fmu", "ssp"]
 
 
 def platoon_connections(n: int, cascade: tuple[int, ...] | list[int] = ()) -> list[Connection]:

@@ -20,6 +20,7 @@ from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
 from ..core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
 from ..core.system import System, validate
+from ..core.timegrid import whole_steps
 from ..errors import CosimError
 from ..vehicle import attitude
 from ..vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
@@ -68,10 +69,9 @@ def check_scenario(sc: Scenario) -> list[str]:
             if what.endswith("nominal_vehicle"):
                 nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
     h_c = sc.controller_period()  # the step the controllers run at: their gains are checked against it
-    m = h_c / sc.run.h
-    if abs(m - round(m)) > 1e-9 * max(1.0, m) or round(m) < 1:
+    if whole_steps(h_c, sc.run.h) is None:
         problems.append(f"{where}: [controller] period = {h_c:g} s is not a whole multiple of run.h = {sc.run.h:g} s "
-                        f"(it is {m:.6g} macro steps)")
+                        f"(it is {h_c / sc.run.h:.6g} macro steps)")
     what_h = f"run.h = {sc.run.h}" if sc.controller.period is None else f"[controller] period = {h_c}"
     for path, M in nominal_M.items():
         for msg in ctl.gain_problems(p, M, h_c):

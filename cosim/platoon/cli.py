@@ -9,12 +9,15 @@ import signal
 import sys
 from pathlib import Path
 
+from controllers.params import PRESETS as LAW_PRESETS
 from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
 from ..core.live import DEFAULT_ADDRESS, LiveServer, parse_address
 from ..core.outputs import in_place, partial_path, write_atomic
+from ..core.system import MASTERS
 from ..errors import CosimError
+from .backends import BACKENDS
 from .errors import ScenarioError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -343,7 +346,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-PRESETS = ("baseline", "ppc", "pt", "ppc_pt")
+PRESETS = tuple(LAW_PRESETS)
 
 
 def _run_one(scenario: str | None, overrides: list[str], preset: str, out: str, backend: str | None,
@@ -574,8 +577,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "with --preset all: the folder)")
     r.add_argument("--force", action="store_true", help="replace an existing log")
     r.add_argument("--metrics-json", metavar="FILE", help="also write the metrics as JSON")
-    r.add_argument("--backend", choices=("native", "fmu"), help="override run.backend")
-    r.add_argument("--master", choices=("gauss-seidel", "jacobi"), help="override run.master")
+    r.add_argument("--backend", choices=BACKENDS, help="override run.backend")
+    r.add_argument("--master", choices=MASTERS, help="override run.master")
     r.add_argument("--realtime", nargs="?", const=1.0, type=float, metavar="FACTOR",
                    help="keep simulated time at FACTOR x wall time (default 1); late steps are counted as overruns")
     r.add_argument("--live", nargs="?", const=DEFAULT_ADDRESS, metavar="HOST:PORT",

@@ -32,12 +32,15 @@ from pydantic import (
 )
 
 import robots
-from controllers.params import ControllerParams
+from controllers.params import DEFAULT_PRESET, ControllerParams
 from controllers.params import ParameterError as LawParameterError
 
 from ..core.errors import CosimError, ParameterError
+from ..core.system import Master
+from ..core.timegrid import whole_steps
 from ..core.variables import Param
 from ..vehicle.eta import AXES
+from .backends import RunBackend
 from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.controller import controller_params as _law_params
 from .errors import ScenarioError
@@ -98,8 +101,8 @@ class RunSection(_Section):
     t_start: Finite = 0.0
     t_stop: Finite = Field(30.0, gt=0)
     h: Finite = Field(0.001, gt=0, le=1.0)
-    master: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
-    backend: Literal["native", "fmu"] = "native"
+    master: Master = "gauss-seidel"
+    backend: RunBackend = "native"
     max_steps: int = Field(MAX_STEPS, ge=1)  # a guard against h = 1e-9 over 30 s; raise it on purpose
 
     @model_validator(mode="after")
@@ -110,7 +113,7 @@ class RunSection(_Section):
         if n > self.max_steps or not math.isfinite(n):  # before round(): 1e308 / h is inf
             raise ValueError(f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
                              "raise run.max_steps if you mean it")
-        if abs(n - round(n)) > 1e-6 * max(1.0, n) or round(n) < 1:
+        if whole_steps(self.t_stop - self.t_start, self.h) is None:
             raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of "
                              f"h = {self.h}")
         return self
@@ -236,7 +239,7 @@ class Scenario(_Section):
     run: RunSection = RunSection()
     reference: ReferenceSection = ReferenceSection()  # type: ignore[valid-type]
     platoon: PlatoonSection = PlatoonSection(initial_spacing=1.5)
-    controller: ControllerSection = ControllerSection(preset="ppc_pt")  # type: ignore[valid-type]
+    controller: ControllerSection = ControllerSection(preset=DEFAULT_PRESET)  # type: ignore[valid-type]
     plant: PlantSection = PlantSection()  # type: ignore[valid-type]
     network: NetworkSection = NetworkSection()  # type: ignore[valid-type]
     attitude: AttitudeSection = AttitudeSection()  # type: ignore[valid-type]
@@ -265,7 +268,7 @@ class Scenario(_Section):
 
     def controller_params(self, preset: str | None = None) -> ControllerParams:
         given = self.controller_given()
-        given["preset"] = preset or given.get("preset", "ppc_pt")
+        given["preset"] = preset or given.get("preset", DEFAULT_PRESET)
         given["h"] = self.controller_period()
         return _law_params(ControllerComponent.resolve(given))
 
@@ -345,7 +348,7 @@ class Scenario(_Section):
 
     @property
     def preset(self) -> str:
-        return str(self.controller.preset or "ppc_pt")
+        return str(self.controller.preset or DEFAULT_PRESET)
 
     def _names(self, key: str) -> list[str]:
         v = getattr(self.platoon, key)

@@ -15,7 +15,7 @@ import numpy as np
 import controllers as ctl
 from controllers.gains import gamma
 from controllers.kernel import LawBatch
-from controllers.params import PRESETS, ControllerParams
+from controllers.params import DEFAULT_PRESET, PRESETS, ControllerParams
 
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
@@ -80,7 +80,7 @@ class ControllerComponent(Component):
     kind = "controller"
     sampled = True
     params = (
-        Param("preset", "ppc_pt", "controller preset (the paper's Section 5)", choices=tuple(PRESETS)),
+        Param("preset", DEFAULT_PRESET, "controller preset (the paper's Section 5)", choices=tuple(PRESETS)),
         Param("vehicle", "paper_uav", "the controller's nominal URDF (shipped name or a .urdf file path)"),
         Param("nominal_mass_scale", 1.0, "mass scale of the nominal copy", gt=0.0),
         Param("h", 0.001, "step the law runs at; its gains are checked against it", "s", gt=0.0),
