@@ -122,7 +122,7 @@ def test_metadata_and_attachments(log):
                           (signal.SIGTERM, False, "fmu")],
                          ids=["SIGINT", "SIGTERM", "SIGINT-twice", "SIGINT-fmu", "SIGTERM-fmu"])
 def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
-    """Also with FMUs, whose Python code the signal interrupts (cosim.core.fmu._SignalGate)."""
+    """Also with FMUs, whose Python code the signal interrupts (cosim.core.signals.SignalGate)."""
     if backend == "fmu":
         ensure_fmus((5,), BUILD_DIR)
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})

@@ -13,8 +13,6 @@ a request to end the simulation becomes :class:`~cosim.core.errors.SimulationTer
 
 from __future__ import annotations
 
-import signal
-import threading
 import weakref
 from collections import deque
 from pathlib import Path
@@ -26,65 +24,12 @@ from .component import Component
 from .errors import ComponentFailure, FMUError, SimulationTerminated
 from .fmu_archive import open_fmu, safe_extract, single_instance  # noqa: F401  (re-exported)
 from .fmu_variables import expand_parameters, fmu_variables, is_fmi3, text_variables  # noqa: F401
+from .signals import GATE
 from .variables import Variable, vector_index
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
-class _SignalGate:
-    """Ctrl-C (SIGINT) and SIGTERM are held while an FMU call runs, and raised when it returns.
-
-    A pythonfmu slave runs in our own interpreter: a KeyboardInterrupt raised inside its Python code
-    reaches pythonfmu's C++ side, which ends the call with fmi2Fatal (and a later call into that
-    instance can crash the process). Held, the signal is delivered to the handler that was in place
-    (the CLI's: KeyboardInterrupt) in our code right after the FMU returns, so the run ends as
-    interrupted with its log closed. Installed while FMU components exist, in the main thread only."""
-
-    def __init__(self) -> None:
-        self.depth = 0
-        self.pending: list[int] = []
-        self.users = 0
-        self.saved: dict[int, object] = {}
-
-    def _hold(self, signum, frame) -> None:
-        if self.depth > 0:
-            self.pending.append(signum)
-            return
-        handler = self.saved.get(signum, signal.SIG_DFL)
-        if callable(handler):
-            handler(signum, frame)
-        elif handler != signal.SIG_IGN:  # the default action (SIGTERM: end the process)
-            signal.signal(signum, signal.SIG_DFL)
-            signal.raise_signal(signum)
-
-    def acquire(self) -> None:
-        if threading.current_thread() is not threading.main_thread():
-            return
-        if self.users == 0:
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.saved[sig] = signal.getsignal(sig)
-                signal.signal(sig, self._hold)
-        self.users += 1
-
-    def release(self) -> None:
-        if self.users == 0 or threading.current_thread() is not threading.main_thread():
-            return
-        self.users -= 1
-        if self.users == 0:
-            for sig, handler in self.saved.items():
-                if signal.getsignal(sig) == self._hold:
-                    signal.signal(sig, handler)
-            self.saved.clear()
-
-    def deliver(self) -> None:
-        """After an FMU call: raise what arrived during it."""
-        if self.pending and self.depth == 0:
-            signum = self.pending[0]
-            self.pending.clear()
-            self._hold(signum, None)
-
-
-_GATE = _SignalGate()
 
 #: FMUs that declare canBeInstantiatedOnlyOncePerProcess: file -> the component holding it
 _SINGLE: "weakref.WeakValueDictionary[Path, FmuComponent]" = weakref.WeakValueDictionary()
@@ -172,13 +117,13 @@ class FmuComponent(Component):
 
         self._t = t
         try:
-            _GATE.depth += 1
+            GATE.depth += 1
             try:
                 return fn(*args)
             finally:
-                _GATE.depth -= 1
-                if _GATE.pending:  # the signal, not the FMU's answer to it, ends the run
-                    _GATE.deliver()
+                GATE.depth -= 1
+                if GATE.pending:  # the signal, not the FMU's answer to it, ends the run
+                    GATE.deliver()
         except FMICallException as exc:
             if exc.status == 2 and what.endswith("DoStep"):
                 raise  # Discard: the step's caller asks whether the FMU terminated
@@ -196,7 +141,7 @@ class FmuComponent(Component):
         """The FMPy slave of this FMU (``FMU2Slave``/``FMU3Slave``), with the signal gate held."""
         self._t0 = start_time
         if not self._gated:
-            _GATE.acquire()
+            GATE.acquire()
             self._gated = True
         md = self.md
         self._fmu = slave_class(guid=md.guid, unzipDirectory=str(self.unzip),
@@ -349,7 +294,7 @@ class FmuComponent(Component):
         self._done = True
         if self._gated:
             self._gated = False
-            _GATE.release()
+            GATE.release()
 
 
 class Fmu3Component(FmuComponent):

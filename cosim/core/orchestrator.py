@@ -16,10 +16,7 @@ A failing component stops the run; observers are always finished (logs closed an
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
-import threading
 import time
 from dataclasses import dataclass
 from typing import Literal, Protocol, Sequence
@@ -28,6 +25,7 @@ import numpy as np
 
 from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
+from .signals import StopRequest, held
 from .system import MASTERS, Master, System, Transform, validate
 from .timegrid import whole_steps
 from .variables import vector_index
@@ -270,7 +268,7 @@ class Orchestrator:
         status: str = "ok"
         failure = None
         terminated_by = None
-        stop = _StopRequest()
+        stop = StopRequest()
         try:
             stop.install()
             for o, _ in watchers:  # first, so a log exists even when setup fails
@@ -321,7 +319,7 @@ class Orchestrator:
             try:
                 result = RunResult(status, k, t, time.perf_counter() - wall0, failure,  # type: ignore[arg-type]
                                    terminated_by)
-                with _signals_held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
+                with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:
                             o.finish(result)
@@ -336,50 +334,6 @@ class Orchestrator:
             finally:
                 stop.restore()  # after the logs are closed: no signal can cut them short
         return result
-
-
-class _StopRequest:
-    """SIGINT and SIGTERM during a run ask it to stop at the next step boundary instead of raising
-    wherever the program happens to be (a KeyboardInterrupt inside an observer could cut an MCAP
-    record in half). A signal that the run has not answered within 2 s (a component stuck in one
-    step) raises at once. Main thread only; the previous handlers come back after the run."""
-
-    PATIENCE = 2.0  # s
-
-    def __init__(self) -> None:
-        self.requested: float | None = None
-        self.saved: dict[int, object] = {}
-
-    def _handle(self, signum, frame) -> None:
-        now = time.monotonic()
-        if self.requested is None:
-            self.requested = now
-        elif now - self.requested > self.PATIENCE:
-            raise KeyboardInterrupt
-
-    def install(self) -> None:
-        if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGINT, signal.SIGTERM):
-                self.saved[sig] = signal.signal(sig, self._handle)
-
-    def restore(self) -> None:
-        for sig, handler in self.saved.items():
-            signal.signal(sig, handler)
-        self.saved.clear()
-
-
-@contextlib.contextmanager
-def _signals_held():
-    """Ignore SIGINT and SIGTERM while observers finish (main thread only), then restore them."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    saved = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
 
 
 class _Single(Batch):

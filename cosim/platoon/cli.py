@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import sys
 from pathlib import Path
 
@@ -13,6 +12,7 @@ from controllers.params import PRESETS as LAW_PRESETS
 from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
+from ..core import signals
 from ..core.live import DEFAULT_ADDRESS, LiveServer, parse_address
 from ..core.outputs import in_place, partial_path, write_atomic
 from ..core.system import MASTERS
@@ -122,10 +122,6 @@ def _check_ssp(path: Path) -> int:
     print(f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
           f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)")
     return EXIT_OK
-
-
-def _raise_interrupt(signum, frame):
-    raise KeyboardInterrupt
 
 
 def _free_path(p: Path) -> Path:
@@ -274,7 +270,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .scenario import load_scenario
 
     progress = not args.quiet and sys.stderr.isatty()
-    signal.signal(signal.SIGTERM, _raise_interrupt)
+    signals.sigterm_interrupts()
     if args.realtime is not None and not (math.isfinite(args.realtime) and args.realtime > 0):
         raise ScenarioError(f"--realtime {args.realtime!r}: the factor must be a number > 0 (1: wall-clock speed)")
     if args.realtime is not None and (args.preset == "all" or str(args.scenario or "").endswith(".ssp")):
@@ -317,8 +313,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             if live is not None:
                 live.close()
     if res.result.status == "interrupted":  # the user asked to stop: a second Ctrl-C changes nothing now
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        signals.ignore()
     m = res.metrics
     if not args.quiet:
         print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
