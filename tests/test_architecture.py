@@ -242,3 +242,19 @@ def test_check_with_an_fmu_leaves_the_file_system_unchanged(fmus, tmp_path, targ
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     assert _tree(work) == before_work and _tree(tmp) == before_tmp
+
+
+def test_loading_a_scenario_builds_nothing(tmp_path):
+    """Loading and checking a scenario with a builtin C FMU (gust) in a fresh process, in an empty
+    folder: the FMU builder is not even imported and no build/ folder appears."""
+    import subprocess
+    import sys
+
+    code = ("import sys\n"
+            "from cosim.platoon.scenario import load_scenario\n"
+            "sc = load_scenario('gust')\n"
+            "assert sc.fmu and sc.fmu[0].path == 'builtin:Gust'\n"
+            "print(sorted(m for m in sys.modules if m.startswith(('fmus', 'cosim.platoon.fmu_backend', 'pythonfmu'))))")
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "[]" and not (tmp_path / "build").exists()

@@ -86,7 +86,7 @@ def test_fmpy_parameter_set_is_typed_and_prefixed(paper):
 
 
 def test_libcosim_exits_cleanly_in_fresh_processes(paper, tmp_path):
-    """pythonfmu 0.7.0 corrupted the heap at process exit (fmus/build.py EXIT_FIX); 20 processes,
+    """pythonfmu 0.7.0 corrupted the heap at process exit (fmus/exit_fix.py); 20 processes,
     each loading the SSP, stepping it and exiting, end with status 0."""
     _, ssp, _ = paper
     script = ("import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
@@ -125,6 +125,26 @@ def test_pythonfmu_exit_fix_is_applied_to_every_python_fmu(fmus):
             continue
         # finalizePythonInterpreter: endbr64, then ret (was push %rbp)
         assert binary[0x2F7E0:0x2F7E5] == bytes.fromhex("f30f1efac3"), name
+
+
+def test_the_exit_fix_patches_only_the_analysed_library_and_can_be_turned_off(monkeypatch):
+    """fmus/exit_fix.py on pythonfmu's own library: the five bytes at finalizePythonInterpreter become
+    endbr64 + ret and nothing else changes; another binary is left alone; COSIM_PYTHONFMU_EXIT_FIX=0
+    leaves even the analysed one as shipped."""
+    from pathlib import Path
+
+    import pythonfmu
+
+    from fmus.exit_fix import SWITCH, fix_exit
+
+    lib = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
+           / "libpythonfmu-export.so").read_bytes()
+    fixed = fix_exit(lib)
+    assert fixed[0x2F7E0:0x2F7E5] == bytes.fromhex("f30f1efac3") and len(fixed) == len(lib)
+    assert sum(a != b for a, b in zip(fixed, lib)) == 1
+    assert fix_exit(lib + b"x") == lib + b"x"  # another binary (another hash): left alone
+    monkeypatch.setenv(SWITCH, "0")
+    assert fix_exit(lib) == lib
 
 
 # --- a master that skips initialization --------------------------------------------------------

@@ -44,7 +44,6 @@ from .backends import RunBackend
 from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from .components.controller import controller_params as _law_params
 from .errors import ScenarioError
-from .fmu_backend import builtin_path
 
 DEFAULT_SCENARIO = "paper"
 #: largest number of macro steps a run may take unless ``run.max_steps`` raises it
@@ -324,9 +323,10 @@ class Scenario(_Section):
         return {r: f for f in self.fmu for r in f.targets(self.platoon.count)}
 
     def fmu_path(self, f: FmuSection) -> Path:
-        """The FMU file of an ``[[fmu]]`` entry (``builtin:NAME``: where ``cosim build-fmus`` puts it)."""
+        """The FMU file of an ``[[fmu]]`` entry, relative to the scenario file. A ``builtin:NAME`` entry
+        has none here: the builder makes it when a run needs it (loading a scenario builds nothing)."""
         if f.path.startswith("builtin:"):
-            return builtin_path(f.path.split(":", 1)[1], where=f"[[fmu]] {f.name}: path = {f.path!r}")
+            raise ScenarioError(f"[[fmu]] {f.name}: path = {f.path!r} is a builtin FMU, built by the run, not a file")
         p = Path(f.path)
         if not p.is_absolute() and self.source is not None:
             p = Path(self.source).parent / p
