@@ -1,4 +1,4 @@
-"""GitHub-flavoured Markdown tables, as the tools write them (compare.md, the conformance tables).
+"""GitHub-flavoured Markdown tables, as the tools write them (`cosim compare`'s table, the conformance tables).
 
 A cell holds any text: a ``|`` would end the cell and a line break the row, so both are escaped
 (``\\|``; ``<br>``, which GFM renders inside a cell). Tested with a Markdown parser (markdown-it-py).

@@ -15,11 +15,12 @@ from __future__ import annotations
 import base64
 import csv
 import html
+import io
 from pathlib import Path
 
 import numpy as np
 
-from ..core.outputs import save_figure
+from ..core.outputs import save_figure, write_atomic
 from ..errors import CosimError
 from ..vehicle.eta import AXES
 from . import markdown
@@ -346,17 +347,18 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
             f"<h1>{html.escape(title)}</h1><p>log: {html.escape(str(run.path))}</p><table>{rows}</table>"
             f"{miss}{figs}</body></html>")
     index = out / "index.html"
-    index.write_text(page, encoding="utf-8")
+    write_atomic(index, page)
     return written + [index], missing
 
 
 # --- several runs ------------------------------------------------------------------------------------
 def _write_tables(out: Path, header: list[str], rows: list[list[str]]) -> list[Path]:
-    (out / "compare.md").write_text(markdown.table(header, rows))
-    with open(out / "compare.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
+    write_atomic(out / "compare.md", markdown.table(header, rows))
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(header)
+    w.writerows(rows)
+    write_atomic(out / "compare.csv", text.getvalue())
     return [out / "compare.md", out / "compare.csv"]
 
 
