@@ -10,6 +10,7 @@ compiled with gcc against the FMI 2.0 headers that FMPy ships.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.metadata
 import json
@@ -218,7 +219,8 @@ def _canonical(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name).lower()
 
 
-def host_requirements(modules: tuple[str, ...]) -> list[str]:
+@functools.lru_cache(maxsize=None)  # one fresh interpreter per set of modules and process
+def host_requirements(modules: tuple[str, ...]) -> tuple[str, ...]:
     """What a host Python needs installed to run an FMU whose slave imports ``modules``: the
     distributions that provide every top-level package importing them loads (measured in a fresh
     interpreter, mapped by :func:`importlib.metadata.packages_distributions`), as this project pins
@@ -242,7 +244,7 @@ def host_requirements(modules: tuple[str, ...]) -> list[str]:
         if name:
             pins[_canonical(name.group())] = req.split(";")[0].split("#")[0].strip()
     needed = {_canonical(d) for t in top for d in provided.get(t, ())} & pins.keys()
-    return sorted(pins[n] for n in needed)
+    return tuple(sorted(pins[n] for n in needed))
 
 
 # --- building ----------------------------------------------------------------------------------
@@ -260,7 +262,7 @@ def _build_bundled(builder, ident: str, script_text: str, out_dir: Path, binary:
         script = tmp / f"{ident.lower()}.py"  # module name unique per FMU
         script.write_text(script_text)
         stamp = tmp / BUNDLE_FILE
-        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": host_requirements(modules)}))
+        stamp.write_text(json.dumps({"hash": source_hash(root), "requires": list(host_requirements(modules))}))
         builder.build_FMU(script, dest=out_dir, project_files=[root / p for p in BUNDLED_PACKAGES] + [stamp])
     with zipfile.ZipFile(dest) as z:
         md = z.read("modelDescription.xml").decode()
