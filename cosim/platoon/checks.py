@@ -239,7 +239,8 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
     peak = pp.disturbance_scale * k * np.max(np.abs([paper_disturbance(t) for t in ts]), axis=0)
     mg = plant.airframe.mass * 9.81
     out = []
-    for j, axis in ((j, AXES[j]) for j in (3, 4, 5)):
+    for j in (3, 4, 5):
+        axis = AXES[j]
         w = np.zeros(6)
         w[2], w[j] = mg, 1e3 * peak[j] + 1.0  # far more than any rotor gives: the achieved is the limit
         cap = min(abs(allocate(A, s * w, f_max, weights=weights).wrench[j]) for s in (np.array([1, 1, 1, 1, 1, 1]),

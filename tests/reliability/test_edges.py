@@ -141,9 +141,9 @@ def _gfm_rows(text: str) -> list[list[str]]:
 
 
 def test_the_markdown_tables_the_tools_write_parse_cell_for_cell():
-    """compare.md and the two conformance tables (``cosim conformance``) through a Markdown parser: a cell
-    with pipes, backslashes and a line break stays one cell, its text whole, and every row keeps its
-    column count."""
+    """The table ``cosim compare`` writes and the two conformance tables (``cosim conformance``) through
+    a Markdown parser: a cell with pipes, backslashes and a line break stays one cell, its text whole,
+    and every row keeps its column count."""
     from cosim.platoon import conformance
     from cosim.platoon.markdown import table
 
