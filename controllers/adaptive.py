@@ -1,22 +1,34 @@
 """Adaptive law of the RBF weights (docs/control-law.md §7, paper eqs. 24/26).
 
-``W_hat`` is (m, 6): ``Z_hat = W_hat^T S`` estimates the unknown drag ``Z(eta')``.
+``W_hat`` is (m, 6): ``Z_hat = W_hat^T S`` estimates the unknown drag ``Z(eta')``. Compiled (numba) and
+element-wise, entry ``(j, k)`` from ``S_j`` and axis ``k``'s values: the readable law passes ``S`` as a column
+(m, 1) beside (6,) rows, the batched kernel one entry at a time; both call these same functions.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
+
+from .ordered import matvec
 
 
-def W_hat_dot_standard(S: np.ndarray, eps: np.ndarray, W_hat: np.ndarray, Lambda: np.ndarray | float,
+@njit(cache=True)
+def W_hat_dot_standard(S: np.ndarray, eps: np.ndarray, W_hat: np.ndarray, Lambda: np.ndarray,
                        sigma_w: float) -> np.ndarray:
-    """``W_hat' = -Lambda (S eps^T + sigma_w W_hat)`` (default: sigma-modification keeps W_hat bounded);
-    ``Lambda`` (6,) scales column ``k`` (axis ``k``), or a scalar all."""
-    return -Lambda * (np.outer(S, eps) + sigma_w * W_hat)
+    """``W_hat' = -Lambda (S eps^T + sigma_w W_hat)`` (default: sigma-modification keeps ``W_hat`` bounded);
+    ``Lambda`` per axis scales column ``k``."""
+    return -Lambda * (S * eps + sigma_w * W_hat)
 
 
-def W_hat_dot_paper(S: np.ndarray, eps: np.ndarray, eps_dot: np.ndarray, M: np.ndarray,
-                    Lambda: np.ndarray | float) -> np.ndarray:
-    """``W_hat' = -Lambda S (eps + M eps')^T`` (the printed eq. 24 with signs restored; needs ``eps'``);
-    ``Lambda`` (6,) per axis, or a scalar."""
-    return -Lambda * np.outer(S, eps + M @ eps_dot)
+@njit(cache=True)
+def paper_error(eps: np.ndarray, M: np.ndarray, eps_dot: np.ndarray) -> np.ndarray:
+    """``eps + M eps'`` (6,), what the printed adaptive law feeds back; ``M`` (6, 6)."""
+    return eps + matvec(M, eps_dot)
+
+
+@njit(cache=True)
+def W_hat_dot_paper(S: np.ndarray, r: np.ndarray, Lambda: np.ndarray) -> np.ndarray:
+    """``W_hat' = -Lambda S r^T`` with ``r = eps + M eps'`` (:func:`paper_error`): the printed eq. 24 with
+    signs restored (it needs ``eps'``)."""
+    return -Lambda * (S * r)

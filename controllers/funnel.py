@@ -1,13 +1,18 @@
 """Prescribed performance (docs/control-law.md §3, paper eqs. 6, 7, 10).
 
-All functions are element-wise over arrays of any shape (one entry per axis, or per UAV and axis).
+All functions are element-wise over scalars or arrays of any shape (one entry per axis, or per UAV
+and axis), and compiled (numba, ``cache=True``): the readable law (:func:`controllers.law.step`, on (6,)
+arrays) and the batched kernel (:mod:`controllers.kernel`, on one axis's scalars) call these same
+functions, which is why the two are bit-identical (tests/test_fast_paths.py).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def rho(t: float, rho_0: np.ndarray, rho_inf: np.ndarray, l: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Performance function and its derivatives (eq. 6): ``(rho, rho', rho'')`` at time ``t``.
 
@@ -17,6 +22,7 @@ def rho(t: float, rho_0: np.ndarray, rho_inf: np.ndarray, l: np.ndarray) -> tupl
     return decay + rho_inf, -l * decay, l * l * decay
 
 
+@njit(cache=True)
 def funnel_rate(mu: np.ndarray, H: np.ndarray, lambda1: np.ndarray, rho_t: np.ndarray) -> np.ndarray:
     """The law's rate on the funnel's error map near ``delta = 0`` [1/s]: ``mu (1 + H) / (H lambda1 rho)``.
 
@@ -28,11 +34,13 @@ def funnel_rate(mu: np.ndarray, H: np.ndarray, lambda1: np.ndarray, rho_t: np.nd
     return mu * (1.0 + H) / (H * lambda1 * rho_t)
 
 
+@njit(cache=True)
 def normalized_error(delta: np.ndarray, rho_t: np.ndarray, lambda1: np.ndarray) -> np.ndarray:
     """``s = delta / (lambda1 rho)`` (eq. 10)."""
     return delta / (lambda1 * rho_t)
 
 
+@njit(cache=True)
 def normalized_error_rate(
     delta: np.ndarray, delta_dot: np.ndarray, rho_t: np.ndarray, rho_dot: np.ndarray, lambda1: np.ndarray
 ) -> np.ndarray:
@@ -40,6 +48,7 @@ def normalized_error_rate(
     return (delta_dot * rho_t - delta * rho_dot) / (lambda1 * rho_t * rho_t)
 
 
+@njit(cache=True)
 def normalized_error_accel(
     delta: np.ndarray,
     delta_ddot: np.ndarray,
@@ -53,48 +62,57 @@ def normalized_error_accel(
     return (delta_ddot * rho_t - delta * rho_ddot) / (lambda1 * rho_t * rho_t) - 2.0 * rho_dot * s_dot / rho_t
 
 
+@njit(cache=True)
 def zeta(s: np.ndarray, H: np.ndarray) -> np.ndarray:
     """Transformed error ``zeta = ln((H + s) / (H (1 - s)))`` (eq. 10), finite on ``-H < s < 1``."""
     return np.log((H + s) / (H * (1.0 - s)))
 
 
+@njit(cache=True)
 def dzeta_ds(s: np.ndarray, H: np.ndarray) -> np.ndarray:
     """``dzeta/ds = 1/(H + s) + 1/(1 - s) = (1 + H) / ((H + s)(1 - s))`` (> 0 on the domain)."""
     return (1.0 + H) / ((H + s) * (1.0 - s))
 
 
+@njit(cache=True)
 def d2zeta_ds2(s: np.ndarray, H: np.ndarray) -> np.ndarray:
     """``d2zeta/ds2 = 1/(1 - s)^2 - 1/(H + s)^2``."""
     return 1.0 / (1.0 - s) ** 2 - 1.0 / (H + s) ** 2
 
 
+@njit(cache=True)
 def L(s: np.ndarray, s_dot: np.ndarray, H: np.ndarray) -> np.ndarray:
     """``L = zeta' = dzeta/ds * s'`` (used by the control law)."""
     return dzeta_ds(s, H) * s_dot
 
 
+@njit(cache=True)
 def L_dot(s: np.ndarray, s_dot: np.ndarray, s_ddot: np.ndarray, H: np.ndarray) -> np.ndarray:
     """``L' = zeta'' = d2zeta/ds2 s'^2 + dzeta/ds s''`` (a test oracle; the law does not use it)."""
     return d2zeta_ds2(s, H) * s_dot * s_dot + dzeta_ds(s, H) * s_ddot
 
 
+@njit(cache=True)
 def bounds(rho_t: np.ndarray, lambda1: np.ndarray, H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The funnel actually enforced by ``zeta``: ``(-H lambda1 rho, lambda1 rho)``."""
     upper = lambda1 * rho_t
     return -H * upper, upper
 
 
+@njit(cache=True)
 def funnel_ratio(s: np.ndarray, H: np.ndarray) -> np.ndarray:
     """``delta`` over the enforced bound on its side: ``max(s, -s/H)``; < 1 means inside the funnel."""
     return np.maximum(s, -s / H)
 
 
+@njit(cache=True)
 def clamp(s: np.ndarray, H: np.ndarray, e: float = 1e-6) -> tuple[np.ndarray, np.ndarray]:
     """Clamp ``s`` into ``[-H + e, 1 - e]`` so ``zeta`` stays finite; returns ``(s_clamped, breach)``.
 
     ``breach`` (bool, same shape) marks axes where ``s`` had left ``(-H + e, 1 - e)``, or was NaN.
+    ``e = 0`` gives the linear map's breach test, ``s`` outside ``(-H, 1)``.
     """
     lo, hi = -H + e, 1.0 - e
-    breach = ~((s > lo) & (s < hi))
+    breach = np.logical_not((s > lo) & (s < hi))
     s_c = np.fmax(np.fmin(s, hi), lo)  # fmin/fmax drop NaN: a NaN s maps to the upper bound, flagged
     return s_c, breach

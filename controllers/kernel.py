@@ -1,161 +1,190 @@
 """The control law compiled (numba) for ``n`` UAVs at once: the fast path of :func:`controllers.law.step`.
 
-:func:`controllers.law.step` stays the readable specification; :func:`step_batch` computes the
-same equations, in the same order, for every UAV of a batch in one call. It equals the reference
-to about 1e-13, not bit for bit: numba's ``exp``/``log`` (LLVM/libm) and its LAPACK ``dgesv``
-round the last bit differently from numpy's SIMD ``exp``/``log`` and numpy's bundled LAPACK
-(measured on this build: 744 of 3000 random ``exp`` vectors and 91 of 3000 solves differ in
-the last bit). Within the fast path, one UAV stepped alone and the same UAV stepped in a batch are
-bit-identical (the per-UAV arithmetic does not depend on the batch), which is what lets the
-orchestrator batch identical components without changing any result.
+:func:`controllers.law.step` stays the readable specification. Both are compositions of the same
+compiled equations (``funnel``, ``lumped``, ``rbf``, ``observer``, ``command``, ``adaptive``,
+``platoon_errors``): the law calls them on (6,) arrays, :func:`_step_batch` on one axis's scalars
+inside its loop over UAVs (the element-wise arithmetic is the same either way), so the two are
+bit-identical on every preset, and one UAV stepped alone equals the same UAV stepped in a batch
+(tests/test_fast_paths.py). That is what lets the orchestrator batch identical components without
+changing any result.
 
-:class:`LawBatch` holds what persists between steps for the ``n`` UAVs (observer state ``kappa``,
-weights ``W_hat``, the held predecessor sample) as arrays.
+:class:`Coefficients` is a :class:`~controllers.law.Law` as the compiled code reads it;
+:class:`LawBatch` holds what persists between steps for the ``n`` UAVs (:class:`BatchState`).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.experimental import structref
 
+from . import adaptive, command, funnel, lumped, observer, rbf
 from .gains import gamma
 from .law import Law
+from .ordered import frobenius, matvec
+from .platoon_errors import spacing_errors
 
-#: diagnostics written by :func:`step_batch`, each (n, 6) but the last two (n,)
+
+# The records are numba structrefs: a call passes each as one pointer (a NamedTuple of 20 fields costs
+# about 15 us per call to type and unbox). Each needs its type class and its proxy at module level, so
+# that numba's cache can name them.
+class _Record(types.StructRef):
+    def preprocess_fields(self, fields):
+        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+
+
+@structref.register
+class _CoefficientsType(_Record):
+    pass
+
+
+@structref.register
+class _BatchStateType(_Record):
+    pass
+
+
+@structref.register
+class _OutputsType(_Record):
+    pass
+
+
+#: :class:`Coefficients`' fields: the choices as flags, per-axis values (6,), scalars, the RBF layout
+COEFFICIENTS = (
+    "ppc",  # error_map == "ppc"
+    "relative",  # lumped_error == "relative"
+    "observer",  # compensation == "observer"
+    "standard",  # adaptive_law == "standard"
+    "lambda1", "H", "rho_0", "rho_inf", "l", "mu", "K_s", "K_eps", "K_kap", "Lambda", "m_ratio",
+    "sigma_w", "phi", "clamp_margin",
+    "centres",  # (m, 6)
+    "widths",  # (m,)
+)
+#: :class:`BatchState`' fields, first axis the UAV: the observer state ``kappa`` (n, 6) and whether it is set
+#: (n,) (else ``K_kap eps`` at the next step), the weights ``W_hat`` (n, m, 6), the last predecessor sample
+#: received ``held`` (n, 3, 6) and whether there is one (n,)
+BATCH_STATE = ("kappa", "kappa_set", "W_hat", "held", "held_set")
+#: :class:`Outputs`' fields: the command and its diagnostics, each (n, 6) but the last two (n, 1);
+#: ``breach`` is 1.0 where ``s`` left the funnel, ``held`` 1.0 where the link was down
 OUTPUTS = ("tau", "delta", "s", "zeta", "lower", "upper", "eps", "tau_hat", "breach", "w_hat_norm", "held")
 
 
+class Coefficients(structref.StructRefProxy):
+    """A :class:`Law` resolved for the compiled step (fields :data:`COEFFICIENTS`)."""
+
+    @staticmethod
+    def of(law: Law) -> "Coefficients":
+        p, g = law.p, law.gains
+        value = dict(
+            ppc=p.error_map == "ppc", relative=p.lumped_error == "relative", observer=p.compensation == "observer",
+            standard=p.adaptive_law == "standard", lambda1=law.lambda1, H=law.H, rho_0=law.rho_0,
+            rho_inf=law.rho_inf, l=law.l, mu=law.mu, K_s=law.K_s, K_eps=g.K_eps, K_kap=g.K_kap, Lambda=g.Lambda,
+            m_ratio=g.m_ratio, sigma_w=float(p.sigma_w), phi=float(p.phi), clamp_margin=float(p.clamp_margin),
+            centres=law.rbf.centres, widths=law.rbf.widths)
+        return Coefficients(*(v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float)
+                              for v in (value[f] for f in COEFFICIENTS)))
+
+
+class BatchState(structref.StructRefProxy):
+    """What persists between macro steps (fields :data:`BATCH_STATE`); shares the arrays it was made of."""
+
+
+class Outputs(structref.StructRefProxy):
+    """Where one step writes (fields :data:`OUTPUTS`); shares the arrays it was made of."""
+
+
+structref.define_proxy(Coefficients, _CoefficientsType, list(COEFFICIENTS))
+structref.define_proxy(BatchState, _BatchStateType, list(BATCH_STATE))
+structref.define_proxy(Outputs, _OutputsType, list(OUTPUTS))
+
+
 @njit(cache=True)
-def _step_batch(t, h, Gamma, ppc, relative, observer, standard, lambda1, H, rho_0, rho_inf, l, mu, K_s, K_eps, K_kap,
-                Lambda, m_ratio, sigma_w, phi, e, centres, widths, offset, own, pred, link_up, M, C_eta_dot, G,
-                kappa, kappa_set, W, held, held_set, advance, tau_out, delta_out, s_out, zeta_out, lower_out,
-                upper_out, eps_out, tau_hat_out, breach_out, wnorm_out, held_out):  # pragma: no cover (compiled)
+def _step_batch(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out,
+                advance):  # pragma: no cover (compiled)
+    """One macro step of ``n`` UAVs (:meth:`LawBatch.step`): ``c`` :class:`Coefficients`, ``state``
+    :class:`BatchState` (advanced in place), ``out`` :class:`Outputs` (written)."""
     n = own.shape[0]
-    m = centres.shape[0]
-    dim = centres.shape[1]
-    two_pi = 2.0 * math.pi
-    # per-UAV scratch, allocated once per call (scalar loops below: no temporaries per operation)
     hs = np.empty((3, 6))
     eps = np.empty(6)
     nu = np.empty(6)
     L = np.empty(6)
     a_ref = np.empty(6)
-    M_nu = np.empty(6)
-    Z_hat = np.empty(6)
-    S = np.empty(m)
     tau = np.empty(6)
     tau_hat = np.empty(6)
-    r = np.empty(6)
     for i in range(n):
         # the predecessor sample: fresh when the link is up (or nothing was received yet), else held
-        fresh = link_up[i] or not held_set[i]
+        fresh = link_up[i] or not state.held_set[i]
         for q in range(3):
             for k in range(6):
-                hs[q, k] = pred[i, q, k] if fresh else held[i, q, k]
+                hs[q, k] = pred[i, q, k] if fresh else state.held[i, q, k]
+        # platoon errors (eqs. 5-9)
+        delta, delta_dot, _ = spacing_errors(own[i, 0], own[i, 1], own[i, 2], hs[0], hs[1], hs[2], offset[i])
         for k in range(6):
-            # platoon errors (eqs. 5-9), angles wrapped to (-pi, pi]
-            delta = own[i, 0, k] - hs[0, k] - offset[i, k]
-            if k >= 3:
-                delta = math.pi - np.mod(math.pi - delta, two_pi)
-            delta_dot = own[i, 1, k] - hs[1, k]
             # prescribed performance (eqs. 6, 7, 10)
-            decay = (rho_0[k] - rho_inf[k]) * np.exp(-l[k] * t)
-            rho = decay + rho_inf[k]
-            rho_dot = -l[k] * decay
-            upper = lambda1[k] * rho
-            s = delta / (lambda1[k] * rho)
-            if ppc:
-                lo = -H[k] + e
-                hi = 1.0 - e
-                breach = not (s > lo and s < hi)
-                s_c = max(min(s, hi), lo) if s == s else hi  # fmin/fmax: a NaN s maps to the upper bound
-                s_dot = (delta_dot * rho - delta * rho_dot) / (lambda1[k] * rho * rho)
-                zeta = np.log((H[k] + s_c) / (H[k] * (1.0 - s_c)))
-                L[k] = (1.0 + H[k]) / ((H[k] + s_c) * (1.0 - s_c)) * s_dot
-            else:
-                breach = not (s > -H[k] and s < 1.0)
-                zeta = delta
-                L[k] = delta_dot
+            rho, rho_dot, _ = funnel.rho(t, c.rho_0[k], c.rho_inf[k], c.l[k])
+            lower, upper = funnel.bounds(rho, c.lambda1[k], c.H[k])
+            s = funnel.normalized_error(delta[k], rho, c.lambda1[k])
+            if c.ppc:
+                s_c, breach = funnel.clamp(s, c.H[k], c.clamp_margin)
+                s_dot = funnel.normalized_error_rate(delta[k], delta_dot[k], rho, rho_dot, c.lambda1[k])
+                zeta = funnel.zeta(s_c, c.H[k])
+                L[k] = funnel.L(s_c, s_dot, c.H[k])
+            else:  # linear map: zeta = delta, L = delta'
+                _, breach = funnel.clamp(s, c.H[k], 0.0)
+                zeta = delta[k]
+                L[k] = delta_dot[k]
             # lumped error (eq. 11)
-            if relative:
-                eps[k] = delta_dot + mu[k] * zeta
+            if c.relative:
+                eps[k] = lumped.lumped_error(delta_dot[k], c.mu[k], zeta)
                 a_ref[k] = hs[2, k]
             else:
-                eps[k] = own[i, 1, k] + mu[k] * zeta
+                eps[k] = lumped.lumped_error(own[i, 1, k], c.mu[k], zeta)
                 a_ref[k] = 0.0
-            nu[k] = mu[k] * L[k] - a_ref[k]
-            delta_out[i, k] = delta
-            s_out[i, k] = s
-            zeta_out[i, k] = zeta
-            upper_out[i, k] = upper
-            lower_out[i, k] = -H[k] * upper
-            eps_out[i, k] = eps[k]
-            breach_out[i, k] = 1.0 if breach else 0.0
-        for k in range(6):
-            acc = 0.0
-            for j in range(6):
-                acc += M[i, k, j] * nu[j]
-            M_nu[k] = acc
+            nu[k] = lumped.feed_forward(c.mu[k], L[k], a_ref[k])
+            out.delta[i, k] = delta[k]
+            out.s[i, k] = s
+            out.zeta[i, k] = zeta
+            out.upper[i, k] = upper
+            out.lower[i, k] = lower
+            out.eps[i, k] = eps[k]
+            out.breach[i, k] = 1.0 if breach else 0.0
+        M_nu = matvec(M[i], nu)
         # RBF estimate of the drag (eqs. 13-16)
-        for j in range(m):
-            d = own[i, 1, 0] - centres[j, 0]
-            acc = d * d
-            for k in range(1, dim):
-                d = own[i, 1, k] - centres[j, k]
-                acc = acc + d * d
-            S[j] = np.exp(-acc / (2.0 * widths[j] * widths[j]))
+        S = rbf.activations(own[i, 1], c.centres, c.widths)
+        W_hat = state.W_hat[i]
+        Z_hat = rbf.estimate(W_hat, S)
         for k in range(6):
-            acc = 0.0
-            for j in range(m):
-                acc += W[i, j, k] * S[j]
-            Z_hat[k] = acc
-        if observer:
-            for k in range(6):
-                kap = kappa[i, k] if kappa_set[i] else K_kap[k] * eps[k]
-                tau_hat[k] = kap - K_kap[k] * eps[k]  # eq. 19
-                tau[k] = -Gamma * K_eps[k] * eps[k] - M_nu[k] + C_eta_dot[i, k] + Z_hat[k] + tau_hat[k] + G[i, k]
-                r[k] = tau[k] - C_eta_dot[i, k] - Z_hat[k] - G[i, k] - tau_hat[k] + M_nu[k]
-            x = np.linalg.solve(M[i], r)
-        else:
-            for k in range(6):
-                tau_hat[k] = 0.0
-                sat = min(max(eps[k] / phi, -1.0), 1.0)
-                tau[k] = -Gamma * K_eps[k] * eps[k] - M_nu[k] + C_eta_dot[i, k] + Z_hat[k] + G[i, k] - K_s[k] * sat
-        wn = 0.0
-        for j in range(m):
-            for k in range(6):
-                wn += W[i, j, k] * W[i, j, k]
-        for k in range(6):
-            tau_out[i, k] = tau[k]
-            tau_hat_out[i, k] = tau_hat[k]
-        wnorm_out[i] = math.sqrt(wn)
-        held_out[i] = 0.0 if link_up[i] else 1.0
-        if advance:
-            # adaptive law (eqs. 24/26), explicit Euler
-            if standard:
-                for j in range(m):
-                    for k in range(6):
-                        W[i, j, k] = W[i, j, k] + h * (-Lambda[k] * (S[j] * eps[k] + sigma_w * W[i, j, k]))
+            if c.observer:
+                kap = state.kappa[i, k] if state.kappa_set[i] else observer.kappa_initial(c.K_kap[k], eps[k])
+                tau_hat[k] = observer.tau_hat(kap, c.K_kap[k], eps[k])  # eq. 19
+                tau[k] = command.tau_observer(Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k],
+                                              tau_hat[k], G[i, k])  # eqs. 23/25
             else:
-                for k in range(6):  # r := eps + M eps', eps' = eta'' - a_ref + mu L
-                    acc = 0.0
-                    for j in range(6):
-                        acc += M[i, k, j] * (own[i, 2, j] - a_ref[j] + mu[j] * L[j])
-                    r[k] = eps[k] + acc
-                for j in range(m):
+                tau_hat[k] = 0.0
+                tau[k] = command.tau_sliding(Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], G[i, k],
+                                             c.K_s[k], c.phi)
+            out.tau[i, k] = tau[k]
+            out.tau_hat[i, k] = tau_hat[k]
+        out.w_hat_norm[i, 0] = frobenius(W_hat)
+        out.held[i, 0] = 0.0 if link_up[i] else 1.0
+        if advance:
+            # adaptive law (eqs. 24/26), explicit Euler, entry by entry in place
+            if c.standard:
+                for j in range(S.shape[0]):
                     for k in range(6):
-                        W[i, j, k] = W[i, j, k] + h * (-Lambda[k] * (S[j] * r[k]))
-            if observer:
-                for k in range(6):
-                    kap = kappa[i, k] if kappa_set[i] else K_kap[k] * eps[k]
-                    kappa[i, k] = kap + h * (-(m_ratio[k] * eps[k]) + K_kap[k] * x[k])
-                kappa_set[i] = True
-            for q in range(3):
-                for k in range(6):
-                    held[i, q, k] = hs[q, k]
-            held_set[i] = True
+                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_standard(S[j], eps[k], W_hat[j, k],
+                                                                                     c.Lambda[k], c.sigma_w)
+            else:
+                r = adaptive.paper_error(eps, M[i], lumped.lumped_error_rate(own[i, 2], a_ref, c.mu, L))
+                for j in range(S.shape[0]):
+                    for k in range(6):
+                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_paper(S[j], r[k], c.Lambda[k])
+            if c.observer:
+                kappa = state.kappa[i] if state.kappa_set[i] else observer.kappa_initial(c.K_kap, eps)
+                state.kappa[i] = kappa + h * observer.kappa_dot(c.m_ratio * eps, c.K_kap, M[i], tau, C_eta_dot[i],
+                                                                Z_hat, G[i], tau_hat, M_nu)
+                state.kappa_set[i] = True
+            state.held[i] = hs
+            state.held_set[i] = True
 
 
 class LawBatch:
@@ -165,34 +194,31 @@ class LawBatch:
         self.law, self.h = law, float(h)
         self.n = n = len(offsets)
         self.offset = np.ascontiguousarray(offsets, dtype=float).reshape(n, 6)
-        p = law.p
-        self._flags = (p.error_map == "ppc", p.lumped_error == "relative", p.compensation == "observer",
-                       p.adaptive_law == "standard")
-        g = law.gains
-        self._params = (law.lambda1, law.H, law.rho_0, law.rho_inf, law.l, law.mu, law.K_s, g.K_eps, g.K_kap,
-                        np.ascontiguousarray(g.Lambda, dtype=float), np.ascontiguousarray(g.m_ratio, dtype=float),
-                        float(p.sigma_w), float(p.phi), float(p.clamp_margin),
-                        np.ascontiguousarray(law.rbf.centres), np.ascontiguousarray(law.rbf.widths))
+        self.coefficients = Coefficients.of(law)
+        self._out: tuple[dict[str, np.ndarray], list[np.ndarray], Outputs] | None = None
         self.reset()
 
     def reset(self) -> None:
         n, m = self.n, self.law.rbf.count
-        self.kappa = np.zeros((n, 6))
-        self.kappa_set = np.zeros(n, np.bool_)
-        self.W_hat = np.zeros((n, m, 6))
-        self.held = np.zeros((n, 3, 6))
-        self.held_set = np.zeros(n, np.bool_)
+        self.kappa, self.kappa_set = np.zeros((n, 6)), np.zeros(n, np.bool_)
+        self.W_hat, self.held, self.held_set = np.zeros((n, m, 6)), np.zeros((n, 3, 6)), np.zeros(n, np.bool_)
+        self._state = BatchState(self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set)
 
     def state(self) -> tuple[np.ndarray, ...]:
-        """The law's state arrays, first axis the UAV: ``kappa``, ``W_hat``, the held sample and flags."""
+        """The law's state arrays (:data:`BATCH_STATE`), first axis the UAV, in place."""
         return self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set
+
+    def _outputs(self, out: dict[str, np.ndarray]) -> Outputs:
+        arrays = [out[k] for k in OUTPUTS]
+        if self._out is None or self._out[0] is not out or any(a is not b for a, b in zip(arrays, self._out[1])):
+            self._out = (out, arrays, Outputs(*arrays))  # the record is made once per set of output arrays
+        return self._out[2]
 
     def step(self, t: float, own: np.ndarray, pred: np.ndarray, link_up: np.ndarray, M: np.ndarray,
              C_eta_dot: np.ndarray, G: np.ndarray, out: dict[str, np.ndarray], advance: bool = True) -> None:
         """One macro step of every UAV. ``own``, ``pred`` (n, 3, 6): ``eta, eta', eta''``; ``link_up`` (n,)
         bool; ``M`` (n, 6, 6), ``C_eta_dot``, ``G`` (n, 6): each UAV's nominal model at its own state.
-        Writes the command and diagnostics into ``out`` (:data:`OUTPUTS`, (n, 6) or (n,))."""
+        Writes the command and diagnostics into ``out`` (:data:`OUTPUTS`, (n, 6) or (n, 1))."""
         Gamma = gamma(t, self.law.p, self.law.gains.Gamma_max)
-        _step_batch(float(t), self.h, float(Gamma), *self._flags, *self._params, self.offset, own, pred, link_up, M,
-                    C_eta_dot, G, self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set, advance,
-                    *(out[k] for k in OUTPUTS))
+        _step_batch(self.coefficients, float(t), self.h, float(Gamma), self.offset, own, pred, link_up, M, C_eta_dot,
+                    G, self._state, self._outputs(out), advance)

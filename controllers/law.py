@@ -4,6 +4,10 @@
 :class:`PlatoonController` holds the state and the controller's own nominal dynamics (anything with
 ``M(eta)``, ``C(eta, eta_dot)``, ``G(eta)``; e.g. ``cosim.vehicle.dynamics.VehicleDynamics`` on a URDF).
 
+Every equation is one compiled function of the modules it imports (``funnel``, ``lumped``, ``rbf``,
+``observer``, ``command``, ``adaptive``), which the batched kernel (:mod:`controllers.kernel`) calls
+too, axis by axis: the two are bit-identical by construction (tests/test_fast_paths.py).
+
 Integration rule: the command ``tau_k`` is computed from the measurements at ``t_k`` and held over
 ``[t_k, t_k + h)``; the internal states ``kappa`` and ``W_hat`` advance by explicit Euler,
 ``x_{k+1} = x_k + h x'(t_k)``, consistent with that zero-order hold.
@@ -16,8 +20,9 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from . import adaptive, funnel, observer
+from . import adaptive, command, funnel, lumped, observer, rbf
 from .gains import ResolvedGains, gain_problems, gamma, resolve_gains
+from .ordered import frobenius, matvec
 from .params import ControllerParams, ParameterError, per_axis
 from .platoon_errors import spacing_errors
 from .rbf import RBFNetwork
@@ -82,9 +87,9 @@ class Law:
     @staticmethod
     def build(p: ControllerParams, M_nominal: np.ndarray, h: float, offset: np.ndarray | None = None) -> "Law":
         off = np.zeros(6) if offset is None else per_axis(offset, "offset")
-        rbf = RBFNetwork.diagonal(p.rbf_count, p.rbf_low, p.rbf_high, p.rbf_width)
+        network = RBFNetwork.diagonal(p.rbf_count, p.rbf_low, p.rbf_high, p.rbf_width)
         return Law(
-            p, resolve_gains(p, M_nominal, h), rbf, off,
+            p, resolve_gains(p, M_nominal, h), network, off,
             per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H"), per_axis(p.rho_0, "rho_0"),
             per_axis(p.rho_inf, "rho_inf"), per_axis(p.l, "l"), per_axis(p.mu, "mu"), per_axis(p.K_s, "K_s"),
         )
@@ -117,7 +122,7 @@ def step(
     is_held = not link_up
 
     # platoon errors (eqs. 5-9)
-    delta, delta_dot, delta_ddot = spacing_errors(
+    delta, delta_dot, _ = spacing_errors(
         own.eta, own.eta_dot, own.eta_ddot, held.eta, held.eta_dot, held.eta_ddot, law.offset
     )
     # prescribed performance (eqs. 6, 7, 10)
@@ -130,47 +135,46 @@ def step(
         zeta = funnel.zeta(s_c, law.H)
         L = funnel.L(s_c, s_dot, law.H)
     else:  # linear map of ref. [20]: zeta = delta, L = delta'
-        breach = ~((s > -law.H) & (s < 1.0))
+        _, breach = funnel.clamp(s, law.H, 0.0)
         zeta, L = delta, delta_dot
 
     # lumped error (eq. 11, §4)
     if p.lumped_error == "relative":
-        eps = delta_dot + law.mu * zeta
+        eps = lumped.lumped_error(delta_dot, law.mu, zeta)
         a_ref = held.eta_ddot
     else:
-        eps = own.eta_dot + law.mu * zeta
+        eps = lumped.lumped_error(own.eta_dot, law.mu, zeta)
         a_ref = np.zeros(6)
-    nu = law.mu * L - a_ref
-    M_nu = M @ nu
+    nu = lumped.feed_forward(law.mu, L, a_ref)
+    M_nu = matvec(M, nu)
 
     # RBF estimate of the drag (eqs. 13-16)
-    S = law.rbf(own.eta_dot)
+    S = rbf.activations(own.eta_dot, law.rbf.centres, law.rbf.widths)
     W_hat = state.W_hat
-    Z_hat = W_hat.T @ S
+    Z_hat = rbf.estimate(W_hat, S)
 
     Gamma = gamma(t, p, law.gains.Gamma_max)
     K_eps = law.gains.K_eps
     if p.compensation == "observer":
         kappa = observer.kappa_initial(law.gains.K_kap, eps) if state.kappa is None else state.kappa
         tau_hat = observer.tau_hat(kappa, law.gains.K_kap, eps)  # eq. 19
-        # eqs. 23/25: tau = -Gamma K_eps eps - M nu + C eta' + W_hat^T S + tau_hat + G
-        tau = -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + tau_hat + G
+        tau = command.tau_observer(Gamma, K_eps, eps, M_nu, C_eta_dot, Z_hat, tau_hat, G)  # eqs. 23/25
         kappa_next = kappa + h * observer.kappa_dot(law.gains.m_ratio * eps, law.gains.K_kap, M, tau, C_eta_dot,
                                                     Z_hat, G, tau_hat, M_nu)
     else:  # baseline: boundary-layer sliding term instead of the observer
         tau_hat = np.zeros(6)
-        tau = -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + G - law.K_s * np.clip(eps / p.phi, -1.0, 1.0)
+        tau = command.tau_sliding(Gamma, K_eps, eps, M_nu, C_eta_dot, Z_hat, G, law.K_s, p.phi)
         kappa_next = None
 
     # adaptive law (eqs. 24/26)
     if p.adaptive_law == "standard":
-        W_dot = adaptive.W_hat_dot_standard(S, eps, W_hat, law.gains.Lambda, p.sigma_w)
+        W_dot = adaptive.W_hat_dot_standard(S[:, None], eps, W_hat, law.gains.Lambda, p.sigma_w)  # (m, 6)
     else:
-        eps_dot = own.eta_ddot - a_ref + law.mu * L
-        W_dot = adaptive.W_hat_dot_paper(S, eps, eps_dot, M, law.gains.Lambda)
+        eps_dot = lumped.lumped_error_rate(own.eta_ddot, a_ref, law.mu, L)
+        W_dot = adaptive.W_hat_dot_paper(S[:, None], adaptive.paper_error(eps, M, eps_dot), law.gains.Lambda)
     W_next = W_hat + h * W_dot
 
-    diag = Diagnostics(delta, s, zeta, lower, upper, eps, Gamma, tau_hat, float(np.linalg.norm(W_hat)), breach, is_held)
+    diag = Diagnostics(delta, s, zeta, lower, upper, eps, Gamma, tau_hat, frobenius(W_hat), breach, is_held)
     return State(kappa_next, W_next, held), tau, diag
 
 

@@ -1,15 +1,21 @@
-"""Disturbance observer (docs/control-law.md §6, paper eqs. 19-22)."""
+"""Disturbance observer (docs/control-law.md §6, paper eqs. 19-22).
+
+Compiled (numba): the readable law and the batched kernel call these same functions.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def tau_hat(kappa: np.ndarray, K_kap: np.ndarray, eps: np.ndarray) -> np.ndarray:
-    """Disturbance estimate ``tau_hat = kappa - K_kap eps`` (eq. 19), all (6,), ``K_kap`` diagonal (6,)."""
+    """Disturbance estimate ``tau_hat = kappa - K_kap eps`` (eq. 19), element-wise (``K_kap`` diagonal)."""
     return kappa - K_kap * eps
 
 
+@njit(cache=True)
 def kappa_dot(
     kappa_eps: np.ndarray,
     K_kap: np.ndarray,
@@ -21,16 +27,22 @@ def kappa_dot(
     tau_hat_: np.ndarray,
     M_nu: np.ndarray,
 ) -> np.ndarray:
-    """``kappa' = -eps + K_kap M^{-1} (tau - C eta' - W_hat^T S - G - tau_hat + M nu)`` (eqs. 19/22).
+    """``kappa' = -eps + K_kap M^{-1} (tau - C eta' - W_hat^T S - G - tau_hat + M nu)`` (eqs. 19/22), (6,).
 
     ``kappa_eps`` is ``eps`` times the paper's unit gain at the vehicle's scale (``m_ratio eps``,
     :class:`~controllers.gains.ResolvedGains`: ``eps`` itself for the paper UAV); ``C_eta_dot = C eta'``,
-    ``Z_hat = W_hat^T S``, ``M_nu = M nu``.
+    ``Z_hat = W_hat^T S``, ``M_nu = M nu``; ``M`` (6, 6).
     With these signs ``tau_tilde' = tau_w' + eps - K_kap M^{-1} (W_tilde^T S + tau_tilde)``.
+    A non-finite input gives NaN (numba's ``solve`` would raise instead of propagating it as numpy's does;
+    the command is then non-finite too, which the caller reports).
     """
-    return -kappa_eps + K_kap * np.linalg.solve(M, tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu)
+    r = tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu
+    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(M))):
+        return np.full(r.shape[0], np.nan)
+    return -kappa_eps + K_kap * np.linalg.solve(M, r)
 
 
+@njit(cache=True)
 def kappa_initial(K_kap: np.ndarray, eps0: np.ndarray) -> np.ndarray:
     """``kappa(0) = K_kap eps(0)``, so ``tau_hat(0) = 0`` (no jump in the first command)."""
     return K_kap * eps0

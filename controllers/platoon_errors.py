@@ -1,17 +1,29 @@
-"""Platoon errors (docs/control-law.md §2, paper eqs. 5-9), predecessor-following topology."""
+"""Platoon errors (docs/control-law.md §2, paper eqs. 5-9), predecessor-following topology.
+
+Compiled (numba): the readable law and the batched kernel call these same functions.
+"""
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
-ANGLES = slice(3, 6)
 
-
+@njit(cache=True)
 def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Wrap angles to ``(-pi, pi]``."""
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
+@njit(cache=True)
+def spacing_error(eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` (eq. 5), (6,), the angle components wrapped to ``(-pi, pi]``."""
+    delta = eta - eta_pred - offset
+    delta[3:6] = wrap_angle(delta[3:6])
+    return delta
+
+
+@njit(cache=True)
 def spacing_errors(
     eta: np.ndarray,
     eta_dot: np.ndarray,
@@ -26,7 +38,5 @@ def spacing_errors(
     ``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` with the angle components wrapped to
     ``(-pi, pi]``; ``delta' = eta_i' - eta_{i-1}'``, ``delta'' = eta_i'' - eta_{i-1}''``.
     """
-    delta = eta - eta_pred - offset
-    delta[ANGLES] = wrap_angle(delta[ANGLES])
-    return delta, eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
+    return spacing_error(eta, eta_pred, offset), eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
 

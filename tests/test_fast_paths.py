@@ -2,8 +2,8 @@
 
 - the batched plant (``PlantBatch``: ``abaInParallel``, compiled RK4 arithmetic) is bit-identical to
   ``RigidBodyPlant``, one body or many, with and without substeps and disturbance;
-- the compiled law (``controllers.kernel``) equals ``controllers.law.step`` to 1e-12 (not bit for bit:
-  numba's exp/log and LAPACK differ from numpy's in the last bit), for every preset and mode;
+- the compiled law (``controllers.kernel``) is bit-identical to ``controllers.law.step`` for every preset
+  and mode (both compose the same compiled equations);
 - ``VehicleDynamics.terms`` (one ``computeAllTerms``) equals ``M``, ``C eta'``, ``G`` to 1e-13;
 - a run with batched components is bit-identical to the same run stepping each component alone,
   under both masters, and the flat exchange is checked by every orchestrator test.
@@ -70,7 +70,8 @@ CASES = [(p, {}) for p in ctl.PRESETS] + [
 
 @pytest.mark.parametrize("preset, changes", CASES, ids=[f"{p}-{'-'.join(c) or 'default'}" for p, c in CASES])
 def test_compiled_law_equals_the_reference(preset, changes):
-    """Random states and link drops over 300 steps (state carried): the kernel follows the numpy law."""
+    """Random states and link drops over 300 steps (state carried): the kernel equals the readable law bit for
+    bit (the same compiled equations, per axis there, on (6,) arrays here)."""
     dyn = VehicleDynamics(robots.path("paper_uav"))
     p = ctl.preset(preset, **changes)
     n = 4
@@ -92,14 +93,16 @@ def test_compiled_law_equals_the_reference(preset, changes):
         batch.step(t, own, pred, up, M, Ce, G, out)
         for i in range(n):
             tau, d = refs[i].step(t, Measurement(*own[i]), Measurement(*pred[i]), bool(up[i]))
-            scale = max(1.0, float(np.abs(tau).max()))
-            assert_close(out["tau"][i] / scale, tau / scale, 1e-12, f"tau, step {k}, UAV {i}")
+            np.testing.assert_array_equal(out["tau"][i], tau, f"tau, step {k}, UAV {i}")
             for name in ("delta", "s", "zeta", "eps", "tau_hat", "lower", "upper"):
-                assert_close(out[name][i], getattr(d, name), 1e-12 * max(1.0, float(np.abs(getattr(d, name)).max())),
-                             f"{name}, step {k}")
+                np.testing.assert_array_equal(out[name][i], getattr(d, name), f"{name}, step {k}, UAV {i}")
             np.testing.assert_array_equal(out["breach"][i] > 0.5, d.breach)
             assert out["held"][i, 0] == (1.0 if d.held else 0.0)
-            assert out["w_hat_norm"][i, 0] == pytest.approx(d.W_hat_norm, rel=1e-12, abs=1e-15)
+            assert out["w_hat_norm"][i, 0] == d.W_hat_norm
+        for i in range(n):  # and the state carried to the next step
+            np.testing.assert_array_equal(batch.W_hat[i], refs[i].state.W_hat, f"W_hat, step {k}, UAV {i}")
+            if refs[i].state.kappa is not None:
+                np.testing.assert_array_equal(batch.kappa[i], refs[i].state.kappa, f"kappa, step {k}, UAV {i}")
 
 
 def test_one_uav_alone_and_in_a_batch_are_bit_identical():

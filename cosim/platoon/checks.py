@@ -14,7 +14,7 @@ import controllers as ctl
 from controllers import funnel
 from controllers.params import PAPER_DIAG_M, per_axis
 from controllers.params import ParameterError as LawParameterError
-from controllers.platoon_errors import wrap_angle
+from controllers.platoon_errors import spacing_error
 
 from ..core.component import Component
 from ..core.errors import FMUError, ParameterError
@@ -144,8 +144,7 @@ def check_scenario(sc: Scenario) -> list[str]:
     names = AXES
     for i in range(n):
         pred = ref_eta if i == 0 else eta0[i - 1]
-        delta = eta0[i] - pred - offsets[i]
-        delta[3:] = wrap_angle(delta[3:])
+        delta = spacing_error(eta0[i], pred, offsets[i])
         bad = [j for j in range(6) if not lower[j] < delta[j] < upper[j]]
         for j in bad:
             problems.append(f"{where}: UAV {i + 1}: initial delta_{names[j]} = {delta[j]:.4g} is outside its funnel "

@@ -25,6 +25,7 @@ import numpy as np
 
 from controllers import funnel
 from controllers.params import per_axis
+from controllers.platoon_errors import spacing_error
 
 from ..core.system import ComponentSpec
 from ..core.variables import vector_index
@@ -152,14 +153,13 @@ class PlatoonViews:
         for i, offset, rho_0, rho_inf, l, lambda1, H in self._ctrl_derive:
             v = self.controllers[i]
             pred = self.reference["eta"] if i == 0 else self.plants[i - 1]["eta"]
-            delta = self.plants[i]["eta"] - pred - offset  # eq. 5, the true predecessor state
+            delta = spacing_error(self.plants[i]["eta"], pred, offset)  # eq. 5, the true predecessor state
             rho, _, _ = funnel.rho(t, rho_0, rho_inf, l)  # eq. 6
             s = funnel.normalized_error(delta, rho, lambda1)  # eq. 10
             v["delta"][:] = delta
             v["s"][:] = s
-            v["lower"][:] = -H * lambda1 * rho
-            v["upper"][:] = lambda1 * rho
-            v["breach"][:] = ~((s > -H) & (s < 1.0))
+            v["lower"][:], v["upper"][:] = funnel.bounds(rho, lambda1, H)
+            v["breach"][:] = funnel.clamp(s, H, 0.0)[1]  # s outside (-H, 1)
 
     def finish(self, result) -> None:
         pass
