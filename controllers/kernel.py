@@ -8,15 +8,22 @@ bit-identical on every preset, and one UAV stepped alone equals the same UAV ste
 (tests/test_fast_paths.py). That is what lets the orchestrator batch identical components without
 changing any result.
 
-:class:`Coefficients` is a :class:`~controllers.law.Law` as the compiled code reads it;
-:class:`LawBatch` holds what persists between steps for the ``n`` UAVs (:class:`BatchState`).
+:class:`Coefficients` is a :class:`~controllers.law.Law` as the compiled code reads it, one typed
+record (a NamedTuple, typed by numba) instead of its fields by position; :class:`BatchState` holds
+what persists between steps for the ``n`` UAVs and :class:`Outputs` where a step writes. Typing and
+unboxing the three records, and the (6,) temporaries of the shared functions, cost about 9 us per call
+and 0.85 us per UAV more than the former kernel of hand-inlined loops and 46 positional arguments
+(5 UAVs: 4.4 against 2.6 us per UAV-step; 100: 2.2 against 1.35), about 2 % of the main job. A numba
+structref would pass each record as one pointer, but its constructor is compiled again in every
+process (about 3 s of start-up), so the records are NamedTuples.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from numba import njit, types
-from numba.experimental import structref
+from numba import njit
 
 from . import adaptive, command, funnel, lumped, observer, rbf
 from .gains import gamma
@@ -25,51 +32,29 @@ from .ordered import frobenius, matvec
 from .platoon_errors import spacing_errors
 
 
-# The records are numba structrefs: a call passes each as one pointer (a NamedTuple of 20 fields costs
-# about 15 us per call to type and unbox). Each needs its type class and its proxy at module level, so
-# that numba's cache can name them.
-class _Record(types.StructRef):
-    def preprocess_fields(self, fields):
-        return tuple((name, types.unliteral(typ)) for name, typ in fields)
+class Coefficients(NamedTuple):
+    """A :class:`Law` resolved for the compiled step: the choices as flags, per-axis values (6,)."""
 
-
-@structref.register
-class _CoefficientsType(_Record):
-    pass
-
-
-@structref.register
-class _BatchStateType(_Record):
-    pass
-
-
-@structref.register
-class _OutputsType(_Record):
-    pass
-
-
-#: :class:`Coefficients`' fields: the choices as flags, per-axis values (6,), scalars, the RBF layout
-COEFFICIENTS = (
-    "ppc",  # error_map == "ppc"
-    "relative",  # lumped_error == "relative"
-    "observer",  # compensation == "observer"
-    "standard",  # adaptive_law == "standard"
-    "lambda1", "H", "rho_0", "rho_inf", "l", "mu", "K_s", "K_eps", "K_kap", "Lambda", "m_ratio",
-    "sigma_w", "phi", "clamp_margin",
-    "centres",  # (m, 6)
-    "widths",  # (m,)
-)
-#: :class:`BatchState`' fields, first axis the UAV: the observer state ``kappa`` (n, 6) and whether it is set
-#: (n,) (else ``K_kap eps`` at the next step), the weights ``W_hat`` (n, m, 6), the last predecessor sample
-#: received ``held`` (n, 3, 6) and whether there is one (n,)
-BATCH_STATE = ("kappa", "kappa_set", "W_hat", "held", "held_set")
-#: :class:`Outputs`' fields: the command and its diagnostics, each (n, 6) but the last two (n, 1);
-#: ``breach`` is 1.0 where ``s`` left the funnel, ``held`` 1.0 where the link was down
-OUTPUTS = ("tau", "delta", "s", "zeta", "lower", "upper", "eps", "tau_hat", "breach", "w_hat_norm", "held")
-
-
-class Coefficients(structref.StructRefProxy):
-    """A :class:`Law` resolved for the compiled step (fields :data:`COEFFICIENTS`)."""
+    ppc: bool  # error_map == "ppc"
+    relative: bool  # lumped_error == "relative"
+    observer: bool  # compensation == "observer"
+    standard: bool  # adaptive_law == "standard"
+    lambda1: np.ndarray
+    H: np.ndarray
+    rho_0: np.ndarray
+    rho_inf: np.ndarray
+    l: np.ndarray
+    mu: np.ndarray
+    K_s: np.ndarray
+    K_eps: np.ndarray
+    K_kap: np.ndarray
+    Lambda: np.ndarray
+    m_ratio: np.ndarray
+    sigma_w: float
+    phi: float
+    clamp_margin: float
+    centres: np.ndarray  # (m, 6) RBF centres
+    widths: np.ndarray  # (m,)
 
     @staticmethod
     def of(law: Law) -> "Coefficients":
@@ -80,21 +65,38 @@ class Coefficients(structref.StructRefProxy):
             rho_inf=law.rho_inf, l=law.l, mu=law.mu, K_s=law.K_s, K_eps=g.K_eps, K_kap=g.K_kap, Lambda=g.Lambda,
             m_ratio=g.m_ratio, sigma_w=float(p.sigma_w), phi=float(p.phi), clamp_margin=float(p.clamp_margin),
             centres=law.rbf.centres, widths=law.rbf.widths)
-        return Coefficients(*(v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float)
-                              for v in (value[f] for f in COEFFICIENTS)))
+        return Coefficients(**{k: v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float)
+                               for k, v in value.items()})
 
 
-class BatchState(structref.StructRefProxy):
-    """What persists between macro steps (fields :data:`BATCH_STATE`); shares the arrays it was made of."""
+class BatchState(NamedTuple):
+    """What persists between macro steps, first axis the UAV (the arrays are advanced in place)."""
+
+    kappa: np.ndarray  # (n, 6) observer state
+    kappa_set: np.ndarray  # (n,) bool: kappa holds a value (else K_kap eps at the next step)
+    W_hat: np.ndarray  # (n, m, 6) RBF weights
+    held: np.ndarray  # (n, 3, 6) the last predecessor sample received
+    held_set: np.ndarray  # (n,) bool
 
 
-class Outputs(structref.StructRefProxy):
-    """Where one step writes (fields :data:`OUTPUTS`); shares the arrays it was made of."""
+class Outputs(NamedTuple):
+    """Where one step writes the command and its diagnostics, (n, 6) but the last two (n, 1)."""
+
+    tau: np.ndarray
+    delta: np.ndarray
+    s: np.ndarray
+    zeta: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    eps: np.ndarray
+    tau_hat: np.ndarray
+    breach: np.ndarray  # 1.0 where s left the funnel
+    w_hat_norm: np.ndarray
+    held: np.ndarray  # 1.0 where the link was down (a held sample)
 
 
-structref.define_proxy(Coefficients, _CoefficientsType, list(COEFFICIENTS))
-structref.define_proxy(BatchState, _BatchStateType, list(BATCH_STATE))
-structref.define_proxy(Outputs, _OutputsType, list(OUTPUTS))
+#: the names of :class:`Outputs`
+OUTPUTS = Outputs._fields
 
 
 @njit(cache=True)
@@ -195,7 +197,7 @@ class LawBatch:
         self.n = n = len(offsets)
         self.offset = np.ascontiguousarray(offsets, dtype=float).reshape(n, 6)
         self.coefficients = Coefficients.of(law)
-        self._out: tuple[dict[str, np.ndarray], list[np.ndarray], Outputs] | None = None
+        self._out: tuple[dict[str, np.ndarray], Outputs] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -204,15 +206,14 @@ class LawBatch:
         self.W_hat, self.held, self.held_set = np.zeros((n, m, 6)), np.zeros((n, 3, 6)), np.zeros(n, np.bool_)
         self._state = BatchState(self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set)
 
-    def state(self) -> tuple[np.ndarray, ...]:
-        """The law's state arrays (:data:`BATCH_STATE`), first axis the UAV, in place."""
-        return self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set
+    def state(self) -> BatchState:
+        """The law's state arrays, first axis the UAV, in place."""
+        return self._state
 
     def _outputs(self, out: dict[str, np.ndarray]) -> Outputs:
-        arrays = [out[k] for k in OUTPUTS]
-        if self._out is None or self._out[0] is not out or any(a is not b for a, b in zip(arrays, self._out[1])):
-            self._out = (out, arrays, Outputs(*arrays))  # the record is made once per set of output arrays
-        return self._out[2]
+        if self._out is None or self._out[0] is not out or any(out[k] is not a for k, a in zip(OUTPUTS, self._out[1])):
+            self._out = (out, Outputs(*(out[k] for k in OUTPUTS)))  # made once per set of output arrays
+        return self._out[1]
 
     def step(self, t: float, own: np.ndarray, pred: np.ndarray, link_up: np.ndarray, M: np.ndarray,
              C_eta_dot: np.ndarray, G: np.ndarray, out: dict[str, np.ndarray], advance: bool = True) -> None:

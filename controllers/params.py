@@ -2,16 +2,22 @@
 
 Every **[choice]** of docs/control-law.md is a field here, so the literal paper variant stays reachable.
 A field that is "per axis" takes a scalar (broadcast) or six values in eta order
-``[x, y, z, phi, theta, psi]``.
+``[x, y, z, phi, theta, psi]``. Each field is declared once as a :class:`cosim.core.variables.Param`
+(:data:`PARAMS`), the project's one parameter declaration and validator: the law, its component,
+the FMU and the scenario's ``[controller]`` section all check against it, and raise its one
+:class:`~cosim.core.errors.ParameterError`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import Field, dataclass, field, fields, replace
-from typing import Literal, Sequence
+from dataclasses import dataclass, field, fields, replace
+from typing import Sequence
 
 import numpy as np
+
+from cosim.core.errors import ParameterError
+from cosim.core.variables import Param
 
 PerAxis = float | Sequence[float]
 
@@ -24,58 +30,6 @@ SCHEDULES = ("constant", "predefined")
 COMPENSATIONS = ("observer", "sliding")
 ADAPTIVE_LAWS = ("standard", "paper")
 LUMPED_MODES = ("relative", "absolute")
-
-
-class ParameterError(ValueError):
-    """A controller parameter outside its allowed range (names the parameter and the range)."""
-
-
-def allowed(meta: dict) -> str:
-    """A field's allowed values in words (from its :func:`spec` metadata)."""
-    if meta["choices"]:
-        return "one of " + ", ".join(meta["choices"])
-    lo = f"> {meta['gt']:g}" if meta["gt"] is not None else f">= {meta['ge']:g}" if meta["ge"] is not None else ""
-    hi = f"< {meta['lt']:g}" if meta["lt"] is not None else f"<= {meta['le']:g}" if meta["le"] is not None else ""
-    if lo and hi:
-        a = "(" if meta["gt"] is not None else "["
-        b = ")" if meta["lt"] is not None else "]"
-        return f"in {a}{lo.split()[1]}, {hi.split()[1]}{b}"
-    return lo or hi or "finite"
-
-
-def _check_field(f: Field, v) -> None:
-    """Type and bounds of one field against its declaration."""
-    m = f.metadata
-    name = f.name
-    if v is None and m["optional"]:
-        return
-    if m["choices"]:
-        if v not in m["choices"]:
-            raise ParameterError(f"{name} = {v!r}: allowed values are {', '.join(m['choices'])}")
-        return
-    if isinstance(f.default, bool):
-        if not isinstance(v, bool):
-            raise ParameterError(f"{name} = {v!r}: must be true or false")
-        return
-    if isinstance(f.default, int):
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-            raise ParameterError(f"{name} = {v!r}: must be an integer")
-        arr = np.array([float(v)])
-    elif m["size"] > 1:
-        arr = per_axis(v, name, m["size"])
-    else:
-        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
-            raise ParameterError(f"{name} = {v!r}: must be a number")
-        arr = np.array([float(v)])
-        if not np.isfinite(arr).all():
-            raise ParameterError(f"{name} = {v!r}: must be finite")
-    ok = np.ones(arr.shape, bool)
-    for key, op in (("gt", np.greater), ("ge", np.greater_equal), ("lt", np.less), ("le", np.less_equal)):
-        if m[key] is not None:
-            ok &= op(arr, m[key])
-    if not ok.all():
-        shown = arr.tolist() if m["size"] > 1 else v
-        raise ParameterError(f"{name} = {shown!r}: must be {allowed(m)}")
 
 
 def per_axis(value: PerAxis, name: str, n: int = 6) -> np.ndarray:
@@ -93,11 +47,12 @@ def per_axis(value: PerAxis, name: str, n: int = 6) -> np.ndarray:
 def spec(default, doc: str, unit: str | tuple[str, ...] = "", *, size: int = 1, gt: float | None = None,
          ge: float | None = None, lt: float | None = None, le: float | None = None,
          choices: tuple[str, ...] | None = None, optional: bool = False):
-    """A field of :class:`ControllerParams` with its declaration in ``metadata``: description, unit,
-    size (6: per axis, a scalar broadcasts), bounds (every entry), choices. ``optional``: ``None``
-    is allowed and means "derived" (see the description). Components and FMUs read these."""
-    return field(default=default, metadata={"doc": doc, "unit": unit, "size": size, "gt": gt, "ge": ge, "lt": lt,
-                                            "le": le, "choices": choices, "optional": optional})
+    """A field of :class:`ControllerParams`: its default, and in ``metadata`` what :data:`PARAMS` declares
+    of it (description, unit, size (6: per axis, a scalar broadcasts), bounds on every entry, choices;
+    ``optional``: ``None`` is allowed and means "derived", see the description)."""
+    declared = dict(description=doc, unit=unit, size=size, gt=gt, ge=ge, lt=lt, le=le, choices=choices,
+                    optional=optional)
+    return field(default=default, metadata={"declared": declared})
 
 
 #: per-axis units of a spacing quantity ``[x, y, z, phi, theta, psi]``
@@ -108,21 +63,21 @@ ETA_UNIT = ("m",) * 3 + ("rad",) * 3
 class ControllerParams:
     """All parameters of the platoon control law (docs/control-law.md §§3-7; defaults from §8).
 
-    Each field is declared once with :func:`spec`: its default, description, unit and bounds; the
-    checks below, the controller component, its FMU and the scenario's ``[controller]`` section
-    all read that declaration.
+    Each field is declared once with :func:`spec`, which :data:`PARAMS` turns into a
+    :class:`~cosim.core.variables.Param`; the checks below, the controller component, its FMU and the
+    scenario's ``[controller]`` section all read that declaration.
     """
 
     # structure (which preset, see PRESETS)
-    error_map: Literal["ppc", "linear"] = spec("ppc", "PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])",
+    error_map: str = spec("ppc", "PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])",
                                                choices=ERROR_MAPS)
-    schedule: Literal["constant", "predefined"] = spec("predefined", "Gamma(t): constant (eq. 23) or predefined "
+    schedule: str = spec("predefined", "Gamma(t): constant (eq. 23) or predefined "
                                                        "time (eq. 25)", choices=SCHEDULES)
-    compensation: Literal["observer", "sliding"] = spec("observer", "disturbance observer tau_hat (eq. 19) or "
+    compensation: str = spec("observer", "disturbance observer tau_hat (eq. 19) or "
                                                         "sliding term -K_s sat(eps/phi)", choices=COMPENSATIONS)
-    adaptive_law: Literal["standard", "paper"] = spec("standard", "W_hat' (§7): sigma-modified or the literal "
+    adaptive_law: str = spec("standard", "W_hat' (§7): sigma-modified or the literal "
                                                       "paper reading", choices=ADAPTIVE_LAWS)
-    lumped_error: Literal["relative", "absolute"] = spec("relative", "eps from delta' (relative) or eta' "
+    lumped_error: str = spec("relative", "eps from delta' (relative) or eta' "
                                                          "(absolute, as printed) (eq. 11, §4)", choices=LUMPED_MODES)
     # prescribed performance (§3)
     lambda1: PerAxis = spec(0.8, "funnel scale lambda1 (eq. 7)", size=6, gt=0.0, lt=1.0)
@@ -169,8 +124,8 @@ class ControllerParams:
     phi: float = spec(0.05, "boundary layer phi of the baseline's sat(eps/phi)", gt=0.0)
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            _check_field(f, getattr(self, f.name))
+        for name, declared in PARAMS.items():
+            declared.check(getattr(self, name))
         rho_0, rho_inf = per_axis(self.rho_0, "rho_0"), per_axis(self.rho_inf, "rho_inf")
         if np.any(rho_0 < rho_inf):
             raise ParameterError(f"rho_0 = {rho_0.tolist()}: must be >= rho_inf = {rho_inf.tolist()}")
@@ -187,6 +142,11 @@ class ControllerParams:
             raise ParameterError(f"unknown controller parameter(s) {unknown}; known: {sorted(known)}")
         return replace(self, **changes)
 
+
+#: every field's declaration, in field order: the one validator of the law's parameters
+PARAMS: dict[str, Param] = {
+    f.name: Param(f.name, f.default, **f.metadata["declared"]) for f in fields(ControllerParams)
+}
 
 #: The four controllers of the paper's Section 5 (docs/control-law.md §7 table), as structural choices.
 PRESETS: dict[str, dict[str, str]] = {

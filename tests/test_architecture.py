@@ -169,7 +169,7 @@ def _layer(mod: str) -> str:
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
-    "controllers": {"controllers"},
+    "controllers": {"controllers", "cosim.core", "cosim.errors", "cosim"},  # of the core: DECLARATIONS alone
     "robots": {"robots"},
     "cosim.errors": {"cosim.errors"},
     "cosim": {"cosim"},
@@ -181,10 +181,16 @@ ALLOWED = {
 }
 
 
+#: the law takes of the core only how parameters are declared and checked, and their error
+DECLARATIONS = {"cosim.core", "cosim.core.variables", "cosim.core.errors"}
+
+
 def test_layers_import_one_way_and_without_cycles():
     mods = _modules()
     graph = {m: _imports(m, p, set(mods)) for m, p in mods.items()}
     bad = [f"{m} imports {t}" for m, ts in graph.items() for t in ts if _layer(t) not in ALLOWED[_layer(m)]]
+    bad += [f"{m} imports {t}" for m, ts in graph.items() if _layer(m) == "controllers"
+            for t in ts if _layer(t) == "cosim.core" and t not in DECLARATIONS]
     assert bad == []
     # no cycle between modules (a package's __init__ counts as the module it is)
     state: dict[str, int] = {}

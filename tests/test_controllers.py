@@ -155,7 +155,7 @@ def test_uncapped_predefined_gain_is_rejected():
         ({"K_eps": [1, 1, 1, 1, 1, -1]}, "K_eps"),
         ({"K_kap": 0.0}, "K_kap"),
         ({"Lambda": 0.0}, "Lambda"),
-        ({"mu": [1, 2]}, "mu: expected"),
+        ({"mu": [1, 2]}, r"mu = \[1, 2\]: 2 values; allowed: a number or 6 numbers > 0"),
         ({"g_c": 1.5}, "g_c"),
         ({"error_map": "quadratic"}, "error_map"),
         ({"rbf_count": 0}, "rbf_count"),

@@ -108,7 +108,8 @@ class Param(_Scalars):
     ``kind`` follows the default's Python type (``float`` real, ``int`` integer, ``bool``
     boolean, ``str`` string) unless given. Vectors (``size > 1``) are real, take one number
     (broadcast) or ``size`` numbers, and are normalised to a tuple of floats. Bounds apply to
-    every entry; ``choices`` restricts a string.
+    every entry; ``choices`` restricts a string. ``optional``: ``None`` is allowed too (and may be
+    the default), meaning "derived" as the description says.
     """
 
     name: str
@@ -122,6 +123,7 @@ class Param(_Scalars):
     lt: float | None = None
     le: float | None = None
     choices: tuple[str, ...] | None = None
+    optional: bool = False
 
     def __post_init__(self) -> None:
         if self.kind is None:
@@ -178,7 +180,7 @@ class Param(_Scalars):
             return 0, len(self.choices) - 1
         return self.minimum(), self.maximum()
 
-    def check(self, value: Any, where: str = "") -> Value:
+    def check(self, value: Any, where: str = "") -> Value | None:
         """``value`` normalised to this parameter's kind, or :class:`ParameterError` naming it.
 
         Types are strict: a string is never a number, a bool never a number, a float never an
@@ -187,6 +189,9 @@ class Param(_Scalars):
 
         def bad(why: str) -> ParameterError:
             return ParameterError(f"{where}{self.name} = {value!r}: {why}; allowed: {self.allowed()}")
+
+        if value is None and self.optional:
+            return None  # "derived": only an optional parameter takes it
 
         def number(x: Any) -> float:
             if isinstance(x, bool) or not isinstance(x, (int, float, np.integer, np.floating)):

@@ -13,7 +13,6 @@ import numpy as np
 import controllers as ctl
 from controllers import funnel
 from controllers.params import PAPER_DIAG_M, per_axis
-from controllers.params import ParameterError as LawParameterError
 from controllers.platoon_errors import spacing_error
 
 from ..core.component import Component
@@ -49,7 +48,7 @@ def check_scenario(sc: Scenario) -> list[str]:
     n = sc.platoon.count
     try:
         p = sc.controller_params()
-    except (ParameterError, LawParameterError) as exc:
+    except ParameterError as exc:
         return [f"{where}: [controller] {exc}"]
 
     # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7

@@ -9,7 +9,6 @@ import sys
 from pathlib import Path
 
 from controllers.params import PRESETS as LAW_PRESETS
-from controllers.params import ParameterError as LawParameterError
 
 from .. import __version__
 from ..core import signals
@@ -677,7 +676,7 @@ def main(argv: list[str] | None = None) -> int:
 def _main(args: argparse.Namespace) -> int:
     try:
         code = int(args.func(args))
-    except (CosimError, LawParameterError) as exc:
+    except CosimError as exc:
         print(f"cosim {args.command}: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:

@@ -33,7 +33,6 @@ from pydantic import (
 
 import robots
 from controllers.params import DEFAULT_PRESET, ControllerParams
-from controllers.params import ParameterError as LawParameterError
 
 from ..core.errors import CosimError, ParameterError
 from ..core.system import Master
@@ -253,7 +252,7 @@ class Scenario(_Section):
     def _controller(self) -> "Scenario":
         try:
             self.controller_params()  # cross-field rules of the law (rho_0 >= rho_inf, ...)
-        except LawParameterError as exc:
+        except ParameterError as exc:
             raise ValueError(f"[controller] {exc}") from None
         return self
 
@@ -580,7 +579,7 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
         raise ScenarioError(f"{path}: values nested too deep") from None
     except ValidationError as exc:
         raise ScenarioError(_format_errors(path, exc, list(overrides or []))) from None
-    except (ParameterError, LawParameterError) as exc:
+    except ParameterError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
 
 

@@ -7,7 +7,6 @@ vehicle, the step the gains are checked against, and the desired offset.
 
 from __future__ import annotations
 
-from dataclasses import fields
 from typing import Any, Mapping
 
 import numpy as np
@@ -15,7 +14,7 @@ import numpy as np
 import controllers as ctl
 from controllers.gains import gamma
 from controllers.kernel import LawBatch
-from controllers.params import DEFAULT_PRESET, PRESETS, ControllerParams
+from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
@@ -39,37 +38,30 @@ PRESET_FIELDS = tuple(sorted({k for v in PRESETS.values() for k in v}))
 
 
 def law_params() -> tuple[Param, ...]:
-    """One :class:`Param` per field of :class:`ControllerParams`, from the field's declaration.
-
-    Preset-set fields default to ``""`` (from the preset); an optional per-axis gain
-    (``K_eps``) defaults to zeros, meaning "derived" (its scale times ``diag(M)``).
-    """
+    """The component's parameters: the law's own declarations (:data:`controllers.params.PARAMS`), but that
+    preset-set fields default to ``""`` (from the preset) and an optional per-axis gain (``K_eps``)
+    defaults to zeros, meaning "derived" (its scale times ``diag(M)``): an FMU has no ``None``."""
     out = []
-    for f in fields(ControllerParams):
-        m = f.metadata
-        bounds = {k: m[k] for k in ("gt", "ge", "lt", "le")}
-        if f.name in PRESET_FIELDS:
-            out.append(Param(f.name, "", f"{m['doc']} (empty: from the preset)", choices=("",) + m["choices"]))
-        elif m["choices"]:
-            out.append(Param(f.name, f.default, m["doc"], choices=m["choices"]))
-        elif m["optional"]:
-            out.append(Param(f.name, (0.0,) * m["size"], f"{m['doc']} (all 0: derived)", m["unit"], size=m["size"],
-                             ge=0.0))
+    for name, d in PARAMS.items():
+        if name in PRESET_FIELDS:
+            out.append(Param(name, "", f"{d.description} (empty: from the preset)", choices=("",) + d.choices))
+        elif d.optional:
+            out.append(Param(name, (0.0,) * d.size, f"{d.description} (all 0: derived)", d.unit, size=d.size, ge=0.0))
         else:
-            out.append(Param(f.name, f.default, m["doc"], m["unit"], size=m["size"], **bounds))
+            out.append(d)
     return tuple(out)
 
 
 def controller_params(p: Mapping[str, Any]) -> ControllerParams:
     """The law's parameters from resolved component parameters ``p``."""
     overrides: dict[str, Any] = {}
-    for f in fields(ControllerParams):
-        v = p[f.name]
-        if f.name in PRESET_FIELDS and v == "":
+    for name, d in PARAMS.items():
+        v = p[name]
+        if name in PRESET_FIELDS and v == "":
             continue
-        if f.metadata["optional"] and not any(v):
+        if d.optional and not any(v):
             continue  # zeros: scale * diag(M)
-        overrides[f.name] = v
+        overrides[name] = v
     return ctl.preset(p["preset"], **overrides)
 
 
