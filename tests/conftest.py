@@ -7,6 +7,18 @@ import pytest
 
 import robots
 
+
+@pytest.hookimpl(trylast=True)  # after -m has deselected: ``items`` is what runs
+def pytest_collection_modifyitems(config, items):
+    """A test marked ``covered_by_slow("name")`` is the short twin of the slow test ``name`` (the same run,
+    shorter, the same assertions): it runs where that slow test does not (``-m "not slow"``), and is
+    skipped, naming it, where both would run (CI), since the slow one asserts everything it does."""
+    selected = {item.name for item in items}
+    for item in items:
+        m = item.get_closest_marker("covered_by_slow")
+        if m and m.args[0] in selected:
+            item.add_marker(pytest.mark.skip(reason=f"{m.args[0]} runs too and asserts what this short twin does"))
+
 ALL_URDFS = robots.available()
 
 

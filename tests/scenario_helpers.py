@@ -7,7 +7,7 @@ from pathlib import Path
 
 import tomli_w
 
-from cosim.platoon.scenario import load_scenario, resolve_path
+from cosim.platoon.scenario.model import load_scenario, resolve_path
 
 
 def paper_raw() -> dict:
@@ -38,6 +38,6 @@ def scenario(tmp_path: Path, changes: dict, **kw):
 
 def build(sc, backend: str = "native"):
     """The platoon of ``sc`` made live with ``backend`` (native classes or FMUs)."""
-    from cosim.platoon.build import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon, describe
 
     return build_platoon(describe(sc), backend)

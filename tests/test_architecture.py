@@ -22,11 +22,11 @@ from cosim.core.fmu import FmuComponent
 from cosim.core.ssp_read import read_ssp
 from cosim.core.system import ComponentSpec
 from cosim.core.variables import choices_in
-from cosim.platoon.build import build_platoon, describe
 from cosim.platoon.components import KINDS
-from cosim.platoon.export import export_ssp
-from cosim.platoon.fmu_backend import BUILD_DIR, catalogue, ensure_fmus
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.interop.ssp_export import export_ssp
+from cosim.platoon.running.assembly import build_platoon, describe
+from cosim.platoon.running.fmu_backend import BUILD_DIR, catalogue, ensure_fmus
+from cosim.platoon.scenario.model import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -216,9 +216,10 @@ def test_layers_import_one_way_and_without_cycles():
 def test_layer_test_sees_a_violation(tmp_path):
     """The layer rule would catch a core module importing the platoon (the test can fail)."""
     f = tmp_path / "x.py"
-    f.write_text("from ..platoon.scenario import Scenario\n")
-    assert _imports("cosim.core.x", f, {"cosim.platoon.scenario", "cosim.platoon"}) == {"cosim.platoon.scenario"}
-    assert _layer("cosim.platoon.scenario") not in ALLOWED["cosim.core"]
+    f.write_text("from ..platoon.scenario.model import Scenario\n")
+    found = _imports("cosim.core.x", f, {"cosim.platoon.scenario.model", "cosim.platoon"})
+    assert found == {"cosim.platoon.scenario.model"}
+    assert _layer("cosim.platoon.scenario.model") not in ALLOWED["cosim.core"]
 
 
 # --- a check writes nothing ------------------------------------------------------------------------
@@ -257,10 +258,11 @@ def test_loading_a_scenario_builds_nothing(tmp_path):
     import sys
 
     code = ("import sys\n"
-            "from cosim.platoon.scenario import load_scenario\n"
+            "from cosim.platoon.scenario.model import load_scenario\n"
             "sc = load_scenario('gust')\n"
             "assert sc.fmu and sc.fmu[0].path == 'builtin:Gust'\n"
-            "print(sorted(m for m in sys.modules if m.startswith(('fmus', 'cosim.platoon.fmu_backend', 'pythonfmu'))))")
+            "print(sorted(m for m in sys.modules\n"
+            "             if m.startswith(('fmus', 'cosim.platoon.running.fmu_backend', 'pythonfmu'))))")
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]" and not (tmp_path / "build").exists()

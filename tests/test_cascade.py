@@ -105,8 +105,8 @@ def test_saturation_is_honest():
 
 
 def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
-    from cosim.platoon.build import build_platoon, describe
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.scenario.model import load_scenario
 
     sc = load_scenario("crazyflie")
     assert sc.cascade_uavs() == [1, 2, 3, 4, 5]
@@ -144,6 +144,7 @@ def _assert_flies(m: dict, converged_by: float | None) -> None:
         assert p["converged_after_s"] is not None and p["converged_after_s"] <= converged_by
 
 
+@pytest.mark.covered_by_slow("test_crazyflie_platoon_30s")
 def test_crazyflie_platoon_5s(tmp_path):
     m = _run(tmp_path, "crazyflie", "--set", "run.t_stop=5")
     _assert_flies(m, None)
@@ -154,6 +155,7 @@ def test_crazyflie_platoon_5s(tmp_path):
 def test_crazyflie_platoon_30s(tmp_path):
     m = _run(tmp_path, "crazyflie")
     _assert_flies(m, 20.0)
+    assert m["platoon"]["saturated_time_s"] < 0.5  # the first command's saturation, then none
 
 
 def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
@@ -164,9 +166,9 @@ def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
     import tomli_w
     from mcap.reader import make_reader
 
-    from cosim.platoon.fmu_backend import ensure_fmus
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario, resolve_path
+    from cosim.platoon.running.fmu_backend import ensure_fmus
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario, resolve_path
 
     fm = ensure_fmus((5,))
     raw = tomllib.loads(resolve_path("crazyflie").read_text())
@@ -206,7 +208,7 @@ def test_the_rate_cap_holds_gamma_before_and_after_T():
 
 
 def test_the_report_draws_the_cascade(tmp_path):
-    from cosim.platoon.report import report
+    from cosim.platoon.review.report import report
 
     _run(tmp_path, "crazyflie", "--set", "run.t_stop=0.5")
     written, missing = report(tmp_path / "c.mcap", tmp_path / "rep")
@@ -244,8 +246,8 @@ def test_check_warns_when_the_funnel_outruns_the_position_zero():
     """`cosim check` on a quad_x cascade: the shipped scenario (rho_inf 0.2 m on x, y, z) passes quietly;
     rho_inf 0.1 m (a funnel rate of 0.52 of the zero at 40 rad/s) is warned with the rho_inf that fits,
     and that rho_inf passes; the Crazyflie (centre of mass at its origin) never gets it."""
-    from cosim.platoon.checks import scenario_warnings
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.scenario.checks import scenario_warnings
+    from cosim.platoon.scenario.model import load_scenario
 
     def zero_warnings(name: str, rho: float | None = None) -> list[str]:
         over = [] if rho is None else [f"controller.rho_inf={[rho] * 3 + [0.05] * 3}"]

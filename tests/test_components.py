@@ -7,7 +7,7 @@ import pytest
 
 from cosim.platoon.cli import main
 from cosim.platoon.components import NetworkComponent, ReferenceComponent, ReferencePath
-from cosim.platoon.run import run_scenario
+from cosim.platoon.running.run import run_scenario
 
 from .scenario_helpers import scenario
 

@@ -192,7 +192,7 @@ def test_stacked_views_and_refusals():
 def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_scale):
     """With the nominal model the plant's own, the monitor reuses the controller's G; with a mismatch
     it evaluates the plant's: either way max |tau - G_true(eta)| over the run, recomputed here."""
-    from cosim.platoon.monitor import Monitor
+    from cosim.platoon.running.monitor import Monitor
 
     sc = scenario(tmp_path, {"run": {"t_stop": 0.2}, "platoon": {"count": 2, "nominal_mass_scale": nominal_scale}})
     pl = build(sc)

@@ -25,7 +25,7 @@ from cosim.core.fmu_run import default_experiment, run_fmu
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.outputs_log import OutputsLogger
 from cosim.core.system import System
-from cosim.platoon.fmu_backend import builtin_path
+from cosim.platoon.running.fmu_backend import builtin_path
 
 REF = Path(__file__).resolve().parents[2] / "shared" / "reference-fmus"
 needs_ref = pytest.mark.skipif(not REF.is_dir(), reason=f"the Reference FMUs are not here ({REF})")
@@ -216,8 +216,8 @@ def test_reference_fmu_alone_equals_fmpy(version, model, tmp_path):
 @pytest.mark.parametrize("version", ["fmi2", "fmi3"])
 def test_reference_fmus_in_the_paper_scenario_wired_and_logged(version, tmp_path):
     """Dahlquist into Feedthrough beside the platoon: no illegal call, and both FMUs' outputs in the log."""
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     for m in ("Dahlquist", "Feedthrough", "Stair"):
         shutil.copy(REF / version / f"{m}.fmu", tmp_path / f"{m}.fmu")
@@ -310,7 +310,7 @@ connect = [["a.int_out", "b.real_in"], ["a.str_out", "b.str_in"], ["a.bool_out",
 
 
 def test_conformance_command_and_ssp_features_in_ours(conformance, tmp_path):
-    from cosim.platoon.conformance import ssp_features
+    from cosim.platoon.interop.conformance import ssp_features
 
     (tmp_path / "fmus").mkdir()
     shutil.copy(conformance, tmp_path / "fmus" / "Conformance.fmu")

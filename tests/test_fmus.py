@@ -14,12 +14,12 @@ import robots
 from cosim.core.errors import ComponentFailure, FMUError
 from cosim.core.fmu import FmuComponent, safe_extract
 from cosim.core.orchestrator import Orchestrator
-from cosim.platoon.checks import check_scenario
 from cosim.platoon.cli import main
-from cosim.platoon.export import export_ssp
-from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
-from cosim.platoon.run import run_scenario, run_ssp
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.interop.ssp_export import export_ssp
+from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.running.run import run_scenario, run_ssp
+from cosim.platoon.scenario.checks import check_scenario
+from cosim.platoon.scenario.model import load_scenario
 from cosim.vehicle.dynamics import VehicleDynamics
 from cosim.vehicle.plant import PlantParams, RigidBodyPlant, paper_disturbance
 

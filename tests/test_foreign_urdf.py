@@ -253,8 +253,8 @@ def test_a_27_gram_body_flies_the_paper_task_at_its_own_scale(tmp_path):
     """The Crazyflie's mass and inertia in a URDF of our own: the drag, the disturbance and the law's
     unit gains follow its diag(M); it neither diverges nor breaches a funnel (3 s here; the 30 s
     runs of the published files are the slow tests below)."""
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
 <robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
@@ -283,8 +283,8 @@ def test_published_drones_fly_the_paper_task_as_published(name, tmp_path):
 
 
 def test_a_divergence_names_the_component_and_prints_its_whole_state_before_and_after(tmp_path):
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
 <robot name="small"><link name="base_link"><inertial><mass value="0.027"/>

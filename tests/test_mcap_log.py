@@ -16,8 +16,8 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
-from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
-from cosim.platoon.run import run_scenario
+from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.running.run import run_scenario
 
 from .scenario_helpers import scenario, write_scenario
 

@@ -10,7 +10,7 @@ from cosim.core.errors import RunConfigError, WiringError
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.system import System, validate
 from cosim.core.variables import Variable
-from cosim.platoon.run import run_scenario
+from cosim.platoon.running.run import run_scenario
 
 from .scenario_helpers import build, scenario
 

@@ -8,8 +8,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cosim.platoon.run import run_scenario
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.model import load_scenario
 
 from .scenario_helpers import scenario
 

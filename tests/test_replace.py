@@ -20,11 +20,11 @@ from cosim.core.system import ComponentSpec, Connection, SystemDescription
 from cosim.core.variables import Variable
 from cosim.platoon.cli import main
 from cosim.platoon.components import PlantComponent
-from cosim.platoon.export import export_ssp
-from cosim.platoon.fmu_backend import builtin_path, ensure_fmus
-from cosim.platoon.report import report
-from cosim.platoon.run import run_scenario
-from cosim.platoon.scenario import load_scenario, resolve_path
+from cosim.platoon.interop.ssp_export import export_ssp
+from cosim.platoon.review.report import report
+from cosim.platoon.running.fmu_backend import builtin_path, ensure_fmus
+from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.model import load_scenario, resolve_path
 
 from .scenario_helpers import paper_raw
 

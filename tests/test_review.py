@@ -18,10 +18,10 @@ from mcap_ros2.decoder import DecoderFactory as Ros2Decoders
 
 import robots
 from cosim.platoon.cli import main
-from cosim.platoon.layout import layout_for, write_layout
-from cosim.platoon.logread import log_channels
-from cosim.platoon.report import DPI, FIGURES, SIZE, compare, metrics_rows, report
-from cosim.platoon.run import run_scenario
+from cosim.platoon.review.layout import layout_for, write_layout
+from cosim.platoon.review.logread import log_channels
+from cosim.platoon.review.report import DPI, FIGURES, SIZE, compare, metrics_rows, report
+from cosim.platoon.running.run import run_scenario
 
 from .scenario_helpers import scenario
 
@@ -237,7 +237,7 @@ def test_log_names_carry_preset_and_overrides_and_never_replace_silently(tmp_pat
 
 
 def _hash(overrides):
-    from cosim.platoon.provenance import overrides_hash
+    from cosim.platoon.running.provenance import overrides_hash
 
     return overrides_hash(overrides)
 

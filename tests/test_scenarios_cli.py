@@ -7,11 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from cosim.platoon.checks import check_scenario
 from cosim.platoon.cli import main
 from cosim.platoon.errors import ScenarioError
-from cosim.platoon.run import run_scenario
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.checks import check_scenario
+from cosim.platoon.scenario.model import load_scenario
 
 from .scenario_helpers import scenario, write_scenario
 

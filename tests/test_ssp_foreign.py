@@ -13,8 +13,8 @@ import pytest
 
 from cosim.core.errors import SSPError
 from cosim.core.ssp_read import read_ssp
-from cosim.platoon.fmu_backend import builtin_path
-from cosim.platoon.run import run_ssp
+from cosim.platoon.running.fmu_backend import builtin_path
+from cosim.platoon.running.run import run_ssp
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
 SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
@@ -131,7 +131,7 @@ def test_foreign_package_runs_with_ssv_ssm_transformations_units_and_a_nested_sy
         pkg.cleanup()
     out = run_ssp(_package(tmp_path, _ssd(), "run.ssp"), tmp_path / "run.mcap")
     assert out.result.status == "ok", out.result.failure
-    from cosim.platoon.logread import read_log
+    from cosim.platoon.review.logread import read_log
 
     log = read_log(tmp_path / "run.mcap")
     last = {name: log.messages[f"/components/{name}"][-1] for name in ("a", "b2", "sub.b")}

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from cosim.platoon.cli import main
-from cosim.platoon.sweep import load_sweep, run_sweep
+from cosim.platoon.studies.sweep import load_sweep, run_sweep
 
 TINY = """
 [sweep]
@@ -132,7 +132,7 @@ def test_shipped_sweeps_expand():
 
 def test_the_failure_map_marks_saturated_runs(tmp_path):
     """Rows of rotor-actuated runs: the failure map draws those whose rotors saturated (saturated_time_s)."""
-    from cosim.platoon.sweep import _saturated, plot_sweep
+    from cosim.platoon.studies.sweep import _saturated, plot_sweep
 
     rows = [{"run_id": str(k), "status": "ok", "claim": k < 2, "plant.disturbance_scale": float(k), "T": 20.0,
              "converged_after_s": 5.0 if k < 2 else None, "breach_events": 0 if k < 2 else 3, "max_funnel_ratio": 0.5,

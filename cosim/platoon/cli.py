@@ -16,8 +16,8 @@ from ..core.live import DEFAULT_ADDRESS, LiveServer, parse_address
 from ..core.outputs import in_place, partial_path, write_atomic
 from ..core.system import MASTERS
 from ..errors import CosimError
-from .backends import BACKENDS
 from .errors import ScenarioError
+from .scenario.backends import BACKENDS
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
@@ -71,7 +71,7 @@ def _cmd_vehicles(args: argparse.Namespace) -> int:
 
 
 def _cmd_scenarios(args: argparse.Namespace) -> int:
-    from .scenario import load_scenario, shipped_scenarios
+    from .scenario.model import load_scenario, shipped_scenarios
 
     for name, path in sorted(shipped_scenarios().items()):
         sc = load_scenario(path)
@@ -81,8 +81,8 @@ def _cmd_scenarios(args: argparse.Namespace) -> int:
 
 def _checked_scenario(args: argparse.Namespace):
     """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
-    from .checks import check_scenario, scenario_warnings
-    from .scenario import load_scenario
+    from .scenario.checks import check_scenario, scenario_warnings
+    from .scenario.model import load_scenario
 
     sc = load_scenario(args.scenario, args.set, args.preset)
     problems = check_scenario(sc)
@@ -109,7 +109,7 @@ def _check_ssp(path: Path) -> int:
     """An SSP package as a run would read it (its SSD, parameters, FMUs, and the scenario an exported
     package carries, against its system); nothing is instantiated."""
     from ..core.ssp_read import read_ssp
-    from .run import embedded_scenario
+    from .running.run import embedded_scenario
 
     pkg = read_ssp(path)
     try:
@@ -202,7 +202,7 @@ EXPERIMENT_KEYS = ("run.t_start", "run.t_stop", "run.h")
 def experiment_overrides(overrides: list[str], what: str, parameters: bool = False) -> tuple[dict, dict]:
     """``({t_start, t_stop, h}, {parameter: value})`` of ``--set`` items for an SSP package (experiment
     only) or one FMU (``parameters``: any other key is one of its parameters or inputs)."""
-    from .scenario import _parse_value
+    from .scenario.model import _parse_value
 
     experiment, params = {}, {}
     for item in overrides:
@@ -263,10 +263,10 @@ def _cmd_run_fmu(args: argparse.Namespace) -> int:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .layout import write_layout
-    from .monitor import format_table, to_json
-    from .run import default_log_path, run_scenario
-    from .scenario import load_scenario
+    from .review.layout import write_layout
+    from .running.monitor import format_table, to_json
+    from .running.run import default_log_path, run_scenario
+    from .scenario.model import load_scenario
 
     progress = not args.quiet and sys.stderr.isatty()
     signals.sigterm_interrupts()
@@ -289,7 +289,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.preset == "all":
         return _run_all(args)
     if args.scenario and str(args.scenario).endswith(".ssp"):
-        from .run import run_ssp
+        from .running.run import run_ssp
 
         if args.preset or args.backend:
             raise ScenarioError("--preset and --backend do not apply to an SSP package (its FMUs are fixed)")
@@ -346,9 +346,9 @@ PRESETS = tuple(LAW_PRESETS)
 def _run_one(scenario: str | None, overrides: list[str], preset: str, out: str, backend: str | None,
              master: str | None) -> tuple[str, str, str | None]:
     """One preset of ``cosim run --preset all``, in its own process: ``(preset, status, failure)``."""
-    from .layout import write_layout
-    from .run import run_scenario
-    from .scenario import load_scenario
+    from .review.layout import write_layout
+    from .running.run import run_scenario
+    from .scenario.model import load_scenario
 
     sc = load_scenario(scenario, overrides, preset)
     res = run_scenario(sc, preset, out, backend=backend, master=master,
@@ -362,10 +362,10 @@ def _run_all(args: argparse.Namespace) -> int:
     import os
     from concurrent.futures import ProcessPoolExecutor
 
-    from .provenance import overrides_hash
-    from .report import compare
-    from .run import default_log_path
-    from .scenario import load_scenario
+    from .review.report import compare
+    from .running.provenance import overrides_hash
+    from .running.run import default_log_path
+    from .scenario.model import load_scenario
 
     if args.metrics_json:
         raise ScenarioError("--metrics-json does not apply to --preset all (each log holds its metrics)")
@@ -392,7 +392,7 @@ def _run_all(args: argparse.Namespace) -> int:
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
-    from .report import report
+    from .review.report import report
 
     out = Path(args.output) if args.output else Path(args.log).with_name(Path(args.log).stem + "-report")
     written, missing = report(args.log, out)
@@ -404,7 +404,7 @@ def _cmd_report(args: argparse.Namespace) -> int:
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
-    from .report import compare
+    from .review.report import compare
 
     out = Path(args.output) if args.output else Path("runs") / "compare"
     files = compare(args.logs, out)
@@ -414,7 +414,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_conformance(args: argparse.Namespace) -> int:
-    from .conformance import conformance, features_markdown, markdown, ssp_features, wired
+    from .interop.conformance import conformance, features_markdown, markdown, ssp_features, wired
 
     folder = Path(args.folder)
     if not folder.is_dir():
@@ -432,14 +432,14 @@ def _cmd_conformance(args: argparse.Namespace) -> int:
 
 
 def _cmd_layout(args: argparse.Namespace) -> int:
-    from .layout import write_layout
+    from .review.layout import write_layout
 
     print(f"wrote {write_layout(args.log, args.output or layout_path(Path(args.log)))}")
     return EXIT_OK
 
 
 def _cmd_export_ssp(args: argparse.Namespace) -> int:
-    from .export import export_ssp
+    from .interop.ssp_export import export_ssp
 
     sc, code = _checked_scenario(args)
     if sc is None:
@@ -453,7 +453,7 @@ def _cmd_export_ssp(args: argparse.Namespace) -> int:
 
 def _cmd_engines(args: argparse.Namespace) -> int:
     from ..core.engines import ENGINES
-    from .engines import compare, format_table
+    from .interop.engine_comparison import compare, format_table
 
     unknown = [e for e in args.engine or [] if e not in ENGINES]
     if unknown:
@@ -474,7 +474,7 @@ def _cmd_engines(args: argparse.Namespace) -> int:
 def _cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from .sweep import load_sweep, plot_sweep, run_sweep, spread
+    from .studies.sweep import load_sweep, plot_sweep, run_sweep, spread
 
     if args.workers is not None and not 0 <= args.workers <= 256:
         raise ScenarioError(f"--workers {args.workers}: allowed 0 (serial, no Dask) to 256")
@@ -505,14 +505,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from .plot import plot_run
+    from .review.plot import plot_run
 
     print(f"wrote {plot_run(args.log, args.output)}")
     return EXIT_OK
 
 
 def _cmd_build_fmus(args: argparse.Namespace) -> int:
-    from .fmu_backend import ensure_fmus
+    from .running.fmu_backend import ensure_fmus
 
     sizes = []
     for x in args.network_sizes.split(","):
@@ -543,7 +543,7 @@ def _cmd_recover(args: argparse.Namespace) -> int:
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .bench import main as bench
+    from .studies.bench import main as bench
 
     print(f"cosim bench{' --quick' if args.quick else ''} ({__version__})")
     return bench(args.quick, args.json)

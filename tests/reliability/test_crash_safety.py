@@ -13,8 +13,8 @@ from pathlib import Path
 from mcap.exceptions import McapError
 from mcap.reader import make_reader
 
-from cosim.platoon.run import run_scenario
-from cosim.platoon.scenario import load_scenario
+from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.model import load_scenario
 
 
 def _cosim(cwd: Path, *args: str, **kw):
@@ -98,8 +98,8 @@ def test_native_and_fmu_logs_carry_the_same_bytes(tmp_path):
 
 def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
     from cosim.core.orchestrator import Orchestrator
-    from cosim.platoon.mcap_log import McapLogger
-    from cosim.platoon.monitor import Monitor
+    from cosim.platoon.review.mcap_log import McapLogger
+    from cosim.platoon.running.monitor import Monitor
 
     from ..scenario_helpers import build
 

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from cosim.platoon.cli import main
-from cosim.platoon.fmu_backend import BUILD_DIR, ensure_fmus
-from cosim.platoon.sweep import load_sweep, run_sweep
+from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.studies.sweep import load_sweep, run_sweep
 
 from ..test_sweep import tiny
 
@@ -87,10 +87,10 @@ def test_rigidbody_reports_the_step_that_first_left_its_bounds(fmus):
 def test_the_layout_of_mixed_plots_only_fields_the_schemas_hold(tmp_path):
     """mixed: UAV 3's PD controller FMU publishes no gamma, w_hat_norm or tau_hat; the layout plots no
     series of them, and every series it has names a field its topic's schema declares."""
-    from cosim.platoon.layout import layout_for
-    from cosim.platoon.logread import log_channels, log_fields
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.review.layout import layout_for
+    from cosim.platoon.review.logread import log_channels, log_fields
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     log = tmp_path / "mixed.mcap"
     run_scenario(load_scenario("mixed", ["run.t_stop=0.1"]), log_path=log)
@@ -144,8 +144,8 @@ def test_the_markdown_tables_the_tools_write_parse_cell_for_cell():
     """The table ``cosim compare`` writes and the two conformance tables (``cosim conformance``) through
     a Markdown parser: a cell with pipes, backslashes and a line break stays one cell, its text whole,
     and every row keeps its column count."""
-    from cosim.platoon import conformance
-    from cosim.platoon.markdown import table
+    from cosim.platoon.interop import conformance
+    from cosim.platoon.review.markdown import table
 
     nasty = "|delta| at T \\ x|y\nsecond line"
     rows = _gfm_rows(table(["metric", "a|b"], [[nasty, "1"], ["plain", ""]]))

@@ -7,7 +7,7 @@ import pytest
 
 from cosim.core.orchestrator import Orchestrator
 from cosim.platoon.errors import ScenarioError
-from cosim.platoon.run import run_scenario
+from cosim.platoon.running.run import run_scenario
 
 from ..scenario_helpers import build, paper_raw, write_scenario
 
@@ -16,7 +16,7 @@ def _with_faults(tmp_path, faults, **run):
     raw = paper_raw()
     raw["run"].update({"t_stop": 3.0, **run})
     raw["faults"] = faults
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     return load_scenario(write_scenario(tmp_path, {}, base=raw))
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import robots
-from cosim.platoon.scenario import resolve_path
+from cosim.platoon.scenario.model import resolve_path
 
 from ..scenario_helpers import paper_raw, write_scenario
 
@@ -128,7 +128,7 @@ def test_zip_bomb_is_refused_before_extraction(tmp_path):
 
 
 def test_metrics_table_prints_huge_and_missing_values_cleanly():
-    from cosim.platoon.monitor import format_table
+    from cosim.platoon.running.monitor import format_table
 
     u = {"uav": 1, "max_funnel_ratio": [9.3e21] * 6, "breach_events": [0] * 6, "delta_at_T": [None] * 6,
          "delta_end": [1e30] * 6, "converged_after_s": [None] * 6, "max_abs_tau": [3.7e286] * 6,
@@ -162,9 +162,9 @@ _fields = st.sampled_from(["t_stop", "h", "count", "preset", "T", "range", "seed
 def test_fuzz_scenario_loader(tmp_path, changes):
     import tomli_w
 
-    from cosim.platoon.checks import check_scenario
     from cosim.platoon.errors import ScenarioError
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.scenario.checks import check_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     raw = paper_raw()
     for section, fields in changes.items():
@@ -229,8 +229,8 @@ def test_hexarotor_platoon_flies_the_task_through_its_rotors_within_limits():
     """The shipped hex_rotors scenario: every command realised by the rotors (never saturated), the
     funnel kept, every error inside lambda1 rho(T) by T (measured: converged after 5.8 s, max funnel
     ratio 0.33, |delta|(T) = 3.5e-4)."""
-    from cosim.platoon.run import run_scenario
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     m = run_scenario(load_scenario("hex_rotors", ["run.t_stop=22"]), log_path=None).metrics
     p = m["platoon"]
@@ -276,7 +276,7 @@ def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_
 def test_a_string_fmu_parameter_is_refused_by_check(tmp_path):
     import tomli_w
 
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.scenario.model import load_scenario
 
     raw = load_scenario("gust").model_dump(exclude={"source"}, exclude_none=True)
     raw["fmu"][0]["parameters"]["amplitude"] = "strong"
@@ -289,8 +289,8 @@ def test_an_ssp_cannot_name_a_local_file_to_attach(tmp_path):
     """A package's embedded scenario with a source path: the file is neither read nor attached."""
     from mcap.reader import make_reader
 
-    from cosim.platoon.export import export_ssp
-    from cosim.platoon.scenario import load_scenario
+    from cosim.platoon.interop.ssp_export import export_ssp
+    from cosim.platoon.scenario.model import load_scenario
 
     secret = tmp_path / "secret.toml"
     secret.write_text("password = 'x'\n")
@@ -360,7 +360,7 @@ def _repacked(src: Path, dst: Path, rename: dict[str, str] | None = None, drop: 
 
 
 def test_check_refuses_an_fmu_without_a_binary_for_this_platform(tmp_path):
-    from cosim.platoon.fmu_backend import builtin_path
+    from cosim.platoon.running.fmu_backend import builtin_path
 
     fmu = _repacked(builtin_path("Gust"), tmp_path / "GustWin.fmu", {"binaries/linux64/": "binaries/win64/"})
     text = resolve_path("gust").read_text().replace('path = "builtin:Gust"', f'path = "{fmu}"')

@@ -10,8 +10,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..core.outputs import write_atomic
-from ..vehicle.eta import AXES
+from ...core.outputs import write_atomic
+from ...vehicle.eta import AXES
 from .logread import log_channels, log_fields
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")

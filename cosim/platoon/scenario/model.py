@@ -2,7 +2,7 @@
 
 Parsed with ``tomllib``, validated with pydantic (unknown keys are errors, types are strict, so a
 typo or a string where a number belongs never passes silently), then checked against the paper's
-assumptions (:mod:`cosim.platoon.checks`). A scenario file is data only: nothing in it is ever
+assumptions (:mod:`cosim.platoon.scenario.checks`). A scenario file is data only: nothing in it is ever
 executed, and loading or checking it writes no file.
 
 The ``[reference]``, ``[plant]``, ``[network]`` and ``[controller]`` sections are generated from the
@@ -34,15 +34,15 @@ from pydantic import (
 import robots
 from controllers.params import DEFAULT_PRESET, ControllerParams
 
-from ..core.errors import CosimError, ParameterError
-from ..core.system import Master
-from ..core.timegrid import whole_steps
-from ..core.variables import Param
-from ..vehicle.eta import AXES
+from ...core.errors import CosimError, ParameterError
+from ...core.system import Master
+from ...core.timegrid import whole_steps
+from ...core.variables import Param
+from ...vehicle.eta import AXES
+from ..components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from ..components.controller import controller_params as _law_params
+from ..errors import ScenarioError
 from .backends import RunBackend
-from .components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
-from .components.controller import controller_params as _law_params
-from .errors import ScenarioError
 
 DEFAULT_SCENARIO = "paper"
 #: largest number of macro steps a run may take unless ``run.max_steps`` raises it
@@ -372,8 +372,8 @@ class Scenario(_Section):
         rotors give a body-z thrust and three torques but not a 6-DoF force (a quadrotor)."""
         if self.plant.actuation != "rotors":
             return []
-        from ..vehicle.allocation import actuation_class, allocation_matrix
-        from ..vehicle.urdf import load_airframe
+        from ...vehicle.allocation import actuation_class, allocation_matrix
+        from ...vehicle.urdf import load_airframe
 
         out, seen = [], {}
         for i, path in enumerate(self.vehicle_paths(), start=1):

@@ -17,10 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.fmu import open_fmu
-from ..core.fmu_run import default_experiment, run_fmu
-from ..core.fmu_variables import fmu_variables
-from . import markdown as md
+from ...core.fmu import open_fmu
+from ...core.fmu_run import default_experiment, run_fmu
+from ...core.fmu_variables import fmu_variables
+from ..review import markdown as md
 
 #: beyond any fixed-step run here: their default experiment takes too many steps (Roberts: 1e8 s at an
 #: internal step of 1e-3 s, 1e11 steps), so they run to this stop time instead
@@ -86,8 +86,8 @@ def _fmpy_table(path: Path, h: float, t_stop: float) -> dict[str, np.ndarray]:
 
 def conformance(folder: Path, results: Path | None = None, engines: bool = True) -> list[Row]:
     """One row per FMU of ``folder`` (``fmi2/*.fmu``, ``fmi3/*.fmu`` or ``*.fmu``)."""
-    from .run import run_scenario
-    from .scenario import load_scenario
+    from ..running.run import run_scenario
+    from ..scenario.model import load_scenario
 
     files = sorted(folder.glob("fmi*/*.fmu")) or sorted(folder.glob("*.fmu"))
     rows = []
@@ -138,9 +138,9 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
 def _ssp_modes(path: Path, work: Path, ours: dict[str, np.ndarray], t0: float, h: float,
                t_stop: float) -> tuple[str, str]:
     """The FMU alone in an SSP package: our run of it, and libcosim's, against our run alone."""
-    from ..core.engines import run_in_subprocess
-    from ..core.ssp import write_ssp
-    from ..core.system import ComponentSpec, SystemDescription
+    from ...core.engines import run_in_subprocess
+    from ...core.ssp import write_ssp
+    from ...core.system import ComponentSpec, SystemDescription
 
     _, md = open_fmu(path)
     reals = [s for v in fmu_variables(md)[0] if v.causality == "output" and v.kind == "real"
@@ -168,11 +168,11 @@ def _ssp_modes(path: Path, work: Path, ours: dict[str, np.ndarray], t0: float, h
 def wired(folder: Path, engines: bool = True) -> list[Row]:
     """Dahlquist's ``x`` into Feedthrough's ``Float64_continuous_input`` (each FMI version present):
     our run of the two FMUs against libcosim's run of the same SSP package (Jacobi, both)."""
-    from ..core.engines import run_in_subprocess
-    from ..core.fmu import fmu_component
-    from ..core.orchestrator import Orchestrator
-    from ..core.ssp import write_ssp
-    from ..core.system import ComponentSpec, Connection, System, SystemDescription
+    from ...core.engines import run_in_subprocess
+    from ...core.fmu import fmu_component
+    from ...core.orchestrator import Orchestrator
+    from ...core.ssp import write_ssp
+    from ...core.system import ComponentSpec, Connection, System, SystemDescription
 
     rows = []
     work = Path(tempfile.mkdtemp(prefix="cosim_conformance_"))
@@ -331,8 +331,8 @@ def ssp_features(engines: tuple[str, ...] = ("cosim", "libcosim", "ecos", "fmpy"
     ``c.real_out`` at t = 1 s against the value the feature implies)."""
     import zipfile
 
-    from ..core.engines import run_in_subprocess
-    from .fmu_backend import builtin_path
+    from ...core.engines import run_in_subprocess
+    from ..running.fmu_backend import builtin_path
 
     fmu = builtin_path("Conformance")
     out = []

@@ -8,17 +8,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
-from ..core.live import LiveServer
-from ..core.orchestrator import Orchestrator, RunResult
-from ..core.progress import ProgressBar
-from ..core.ssp_read import read_ssp
-from ..core.system import instantiate
-from .build import Backend, Platoon, build_platoon, describe_with_replacements, factory
-from .checks import check_scenario
-from .errors import ScenarioError
+from ...core.live import LiveServer
+from ...core.orchestrator import Orchestrator, RunResult
+from ...core.progress import ProgressBar
+from ...core.ssp_read import read_ssp
+from ...core.system import instantiate
+from ..errors import ScenarioError
+from ..scenario.checks import check_scenario
+from ..scenario.model import Scenario
+from .assembly import Backend, Platoon, build_platoon, describe_with_replacements, factory
 from .monitor import Event, Monitor
 from .provenance import overrides_hash, run_info, versions
-from .scenario import Scenario
 
 
 @dataclass
@@ -89,14 +89,14 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
     observers: list = [monitor] if views is None else [views, monitor]
     pacer = None
     if realtime is not None:
-        from ..core.pacing import RealTimePacer
+        from ...core.pacing import RealTimePacer
 
         def overrun(t: float, late: float) -> None:
             events.append(Event(t, "WARNING", "overrun", f"{late * 1e3:.1f} ms behind real time (x{realtime:g})"))
 
         pacer = RealTimePacer(realtime, overrun)
     if log_path is not None:
-        from .mcap_log import McapLogger
+        from ..review.mcap_log import McapLogger
 
         attachments = {}
         if sc.source is not None and Path(sc.source).is_file() and Path(sc.source).suffix == ".toml":
@@ -136,7 +136,7 @@ def embedded_scenario(path: Path | str, resources: dict[str, bytes], desc) -> Sc
     names, not the scenario's variable maps). Raises :class:`ScenarioError` naming the resource."""
     from pydantic import ValidationError
 
-    from .scenario import _format_errors
+    from ..scenario.model import _format_errors
 
     toml = resources.get("scenario.toml")
     if toml is None:
@@ -179,7 +179,7 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
         system = instantiate(desc, factory(desc, "ssp", fmu_files=pkg.fmus))
         observers: list = []
         if log_path is not None:
-            from ..core.outputs_log import OutputsLogger
+            from ...core.outputs_log import OutputsLogger
 
             observers.append(OutputsLogger(log_path, every=1))
         if progress:

@@ -15,22 +15,22 @@ from controllers import funnel
 from controllers.params import PAPER_DIAG_M, per_axis
 from controllers.platoon_errors import spacing_error
 
-from ..core.component import Component
-from ..core.errors import FMUError, ParameterError
-from ..core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
-from ..core.system import System, validate
-from ..core.timegrid import whole_steps
-from ..errors import CosimError
-from ..vehicle import attitude
-from ..vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
-from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
-from ..vehicle.errors import URDFError
-from ..vehicle.eta import AXES
-from .build import describe_with_replacements, platoon_connections
-from .components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
-from .errors import ScenarioError
-from .fmu_backend import builtin_model_description
-from .scenario import LOG_BYTES_PER_UAV_POINT, Scenario
+from ...core.component import Component
+from ...core.errors import FMUError, ParameterError
+from ...core.fmu import expand_parameters, fmu_variables, open_fmu, text_variables
+from ...core.system import System, validate
+from ...core.timegrid import whole_steps
+from ...errors import CosimError
+from ...vehicle import attitude
+from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
+from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
+from ...vehicle.errors import URDFError
+from ...vehicle.eta import AXES
+from ..components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from ..errors import ScenarioError
+from ..running.assembly import describe_with_replacements, platoon_connections
+from ..running.fmu_backend import builtin_model_description
+from .model import LOG_BYTES_PER_UAV_POINT, Scenario
 
 
 def _box_distance_range(center: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[float, float]:
@@ -227,7 +227,7 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
     against the most torque the rotors give on that axis while they hold the hover thrust: beyond it
     no controller can reject the disturbance (a quadrotor's yaw torque is its rotors' drag, about
     k_m m g)."""
-    from ..vehicle.plant import paper_disturbance
+    from ...vehicle.plant import paper_disturbance
 
     pp = sc.plant
     if not pp.disturbance_scale:

@@ -18,12 +18,12 @@ from numba import njit
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
-from ..core.orchestrator import RunResult
-from ..core.outputs_log import fmu_events
-from ..core.system import System
-from ..core.variables import stacked
-from ..vehicle.eta import AXES
-from .build import Platoon
+from ...core.orchestrator import RunResult
+from ...core.outputs_log import fmu_events
+from ...core.system import System
+from ...core.variables import stacked
+from ...vehicle.eta import AXES
+from .assembly import Platoon
 
 if False:  # typing only
     from .views import PlatoonViews

@@ -50,7 +50,7 @@ def pinocchio_floor(n: int, steps: int) -> float:
 
     import robots
 
-    from ..vehicle.dynamics import VehicleDynamics
+    from ...vehicle.dynamics import VehicleDynamics
 
     dyn = VehicleDynamics(robots.path("paper_uav"))
     m, d = dyn.model, dyn.data
@@ -75,9 +75,9 @@ def _main_job(t_stop: float) -> float:
 
 
 def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
-    from .build import build_platoon, describe
-    from .run import run_platoon
-    from .scenario import load_scenario
+    from ..running.assembly import build_platoon, describe
+    from ..running.run import run_platoon
+    from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"platoon.count={n}", f"run.t_stop={t_stop}"])
     steps = int(round(t_stop / sc.run.h))
@@ -93,11 +93,11 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
 
 def breakdown(t_stop: float) -> dict[str, float]:
     """Microseconds per step at n = 5, by part (one run, each part timed around its call)."""
-    from ..core.orchestrator import Orchestrator
-    from .build import build_platoon, describe
-    from .mcap_log import McapLogger
-    from .monitor import Monitor
-    from .scenario import load_scenario
+    from ...core.orchestrator import Orchestrator
+    from ..review.mcap_log import McapLogger
+    from ..running.assembly import build_platoon, describe
+    from ..running.monitor import Monitor
+    from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
     pl = build_platoon(describe(sc))
@@ -143,7 +143,7 @@ def breakdown(t_stop: float) -> dict[str, float]:
         parts["monitor"] += b - a
         parts["log"] += clock() - b
         step(o._continuous, t)
-    from ..core.orchestrator import RunResult
+    from ...core.orchestrator import RunResult
 
     mon.finish(RunResult("ok", N, t_stop, 0.0))
     log.finish(RunResult("ok", N, t_stop, 0.0))
@@ -152,8 +152,8 @@ def breakdown(t_stop: float) -> dict[str, float]:
 
 
 def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
-    from .run import run_scenario
-    from .scenario import load_scenario
+    from ..running.run import run_scenario
+    from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
     tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
@@ -164,8 +164,8 @@ def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
 
 
 def _fmu_backend(t_stop: float, repeat: int) -> float:
-    from .run import run_scenario
-    from .scenario import load_scenario
+    from ..running.run import run_scenario
+    from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
     return _timed(lambda: run_scenario(sc, backend="fmu", log_path=None), repeat)
@@ -178,8 +178,8 @@ def _libcosim(t_stop: float, repeat: int) -> float | None:
     except ImportError:
         return None
     log_output_level(CosimLogLevel.WARNING)
-    from .export import export_ssp
-    from .scenario import load_scenario
+    from ..interop.ssp_export import export_ssp
+    from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
     tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")

@@ -47,15 +47,15 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from ..core.live import LiveServer
-from ..core.orchestrator import RunResult
-from ..core.outputs import AtomicFile
-from ..core.outputs_log import ComponentChannels, run_metadata
-from ..core.system import System
-from ..vehicle.urdf import Airframe, self_contained_description
-from .build import Platoon
-from .monitor import Event, Monitor
-from .views import PlatoonViews
+from ...core.live import LiveServer
+from ...core.orchestrator import RunResult
+from ...core.outputs import AtomicFile
+from ...core.outputs_log import ComponentChannels, run_metadata
+from ...core.system import System
+from ...vehicle.urdf import Airframe, self_contained_description
+from ..running.assembly import Platoon
+from ..running.monitor import Event, Monitor
+from ..running.views import PlatoonViews
 
 VEC = {"type": "array", "items": {"type": "number"}}
 

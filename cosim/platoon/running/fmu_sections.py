@@ -6,7 +6,7 @@ connections are rewritten into the FMU's variable names (through the ``map``), a
 component's parameter values go to the FMU's parameters of the same (mapped) name unless
 ``inherit_parameters = false``. A plant or reference that publishes no ``valid`` flag is taken as
 valid from the start (the flag's destinations hold 1). What the FMU does not read or publish is
-collected here, said once at load time, and reported in the metrics (:mod:`cosim.platoon.views`
+collected here, said once at load time, and reported in the metrics (:mod:`cosim.platoon.running.views`
 derives what it can for the monitor and the log).
 """
 
@@ -15,13 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..core.fmu import fmu_variables, open_fmu
-from ..core.replace import Replacement, ReplacementError, replace_component
-from ..core.system import ComponentSpec, SystemDescription
-from ..core.variables import vector_index
-from .components import KINDS
+from ...core.fmu import fmu_variables, open_fmu
+from ...core.replace import Replacement, ReplacementError, replace_component
+from ...core.system import ComponentSpec, SystemDescription
+from ...core.variables import vector_index
+from ..components import KINDS
+from ..scenario.model import FmuSection, Scenario
 from .fmu_backend import builtin_model_description
-from .scenario import FmuSection, Scenario
 
 #: outputs a replacement may lack although they feed others: their destinations hold this value
 ABSENT_OK = {"plant": {"valid": 1.0}, "reference": {"valid": 1.0}}

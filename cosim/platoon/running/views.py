@@ -1,7 +1,7 @@
 """What the monitor and the log read of each UAV, in our variable names, whoever computes it.
 
 For our own components a view is the component's ``outputs``. For an FMU that replaces one
-(:mod:`cosim.platoon.replacements`) it is built from the FMU's outputs through the variable map
+(:mod:`cosim.platoon.running.fmu_sections`) it is built from the FMU's outputs through the variable map
 (the FMU's array itself when our vector is a whole vector of the FMU's, else gathered at each
 point), and what the FMU does not publish is derived where the platoon's own state defines it:
 
@@ -27,11 +27,11 @@ from controllers import funnel
 from controllers.params import per_axis
 from controllers.platoon_errors import spacing_error
 
-from ..core.system import ComponentSpec
-from ..core.variables import vector_index
-from .build import Platoon
-from .components import KINDS
-from .components.controller import controller_params
+from ...core.system import ComponentSpec
+from ...core.variables import vector_index
+from ..components import KINDS
+from ..components.controller import controller_params
+from .assembly import Platoon
 
 DERIVED = {"controller": ("delta", "s", "lower", "upper", "breach"),
            "plant": ("position", "quaternion", "saturated"),

@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.outputs import save_figure, write_atomic
-from ..errors import CosimError
-from ..vehicle.eta import AXES
+from ...core.outputs import save_figure, write_atomic
+from ...errors import CosimError
+from ...vehicle.eta import AXES
 from . import markdown
 from .component_figures import component_figure, component_names, shared_outputs_table
 from .logread import RunLog, read_log

@@ -43,10 +43,10 @@ from typing import Any, Callable, Iterable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .errors import ScenarioError
+from ..errors import ScenarioError
 
 SweepValue = bool | int | float | str | list[float]
-SHIPPED = Path(__file__).resolve().parent / "sweeps"
+SHIPPED = Path(__file__).resolve().parents[1] / "sweeps"
 #: the platoon metrics every row carries (scalars of ``metrics["platoon"]``)
 METRICS = ("max_funnel_ratio", "breach_events", "converged_after_s", "delta_norm_end", "max_abs_tau",
            "max_abs_tau_minus_G", "min_neighbour_distance", "max_neighbour_distance", "link_down_time_s",
@@ -157,7 +157,7 @@ def _one_line(path: Path, exc: ValidationError) -> str:
 
 def load_sweep(name: str | Path) -> Sweep:
     """Read and validate a sweep file and expand it into its runs (each validated as a scenario)."""
-    from .scenario import load_scenario, resolve_path
+    from ..scenario.model import load_scenario, resolve_path
 
     path = resolve_sweep(name)
     try:
@@ -202,8 +202,8 @@ def _override(key: str, value: Any) -> str:
 
 
 def _expand(sweep: Sweep) -> Iterable[Run]:
-    from .checks import check_scenario
-    from .scenario import load_scenario
+    from ..scenario.checks import check_scenario
+    from ..scenario.model import load_scenario
 
     spec = sweep.spec
     base_text = sweep.base_path.read_text(encoding="utf-8")
@@ -253,8 +253,8 @@ def run_task(run_id: str, toml: str, log_dir: str | None = None) -> dict[str, An
     """Run one scenario given as TOML text; never raises: a failure is a row with its error."""
     import time
 
-    from .run import run_scenario
-    from .scenario import Scenario
+    from ..running.run import run_scenario
+    from ..scenario.model import Scenario
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {"run_id": run_id}
@@ -367,7 +367,7 @@ def columns(varied: list[str]) -> list[str]:
 def write_table(rows: list[dict], varied: list[str], path: Path) -> Path:
     import io
 
-    from ..core.outputs import write_atomic
+    from ...core.outputs import write_atomic
 
     text = io.StringIO()
     w = csv.DictWriter(text, fieldnames=columns(varied), extrasaction="ignore", lineterminator="\n")
@@ -395,7 +395,7 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from ..core.outputs import save_figure
+    from ...core.outputs import save_figure
 
     out = Path(out_dir)
     ran = [r for r in rows if r.get("status") == "ok"]

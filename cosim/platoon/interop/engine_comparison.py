@@ -19,11 +19,11 @@ from typing import Sequence
 
 import numpy as np
 
-from ..core.engines import ENGINES, _AfterEachStep, run_in_subprocess
-from ..core.orchestrator import Orchestrator
-from .build import build_platoon, describe
-from .export import export_ssp
-from .scenario import Scenario
+from ...core.engines import ENGINES, _AfterEachStep, run_in_subprocess
+from ...core.orchestrator import Orchestrator
+from ..running.assembly import build_platoon, describe
+from ..scenario.model import Scenario
+from .ssp_export import export_ssp
 
 #: What each engine is and which package carries it.
 PACKAGES = {"cosim": "uav-platoon-cosim", "libcosim": "libcosimpy", "ecos": "ecospy", "fmpy": "fmpy"}

@@ -1,6 +1,6 @@
 """``cosim export-ssp``: a scenario's system description as an SSP package for other engines.
 
-The package is :func:`cosim.core.ssp.write_ssp` of :func:`cosim.platoon.build.describe`, with each
+The package is :func:`cosim.core.ssp.write_ssp` of :func:`cosim.platoon.running.assembly.describe`, with each
 component's FMU (built on demand) and the scenario itself (``resources/scenario.toml``), so that
 ``cosim run X.ssp`` gets the platoon's metrics and log back.
 """
@@ -9,11 +9,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..core.ssp import write_ssp
-from ..core.system import ComponentSpec
-from .build import describe, fmu_source
-from .fmu_backend import BUILD_DIR, ensure_fmus, model_identifier
-from .scenario import Scenario
+from ...core.ssp import write_ssp
+from ...core.system import ComponentSpec
+from ..running.assembly import describe, fmu_source
+from ..running.fmu_backend import BUILD_DIR, ensure_fmus, model_identifier
+from ..scenario.model import Scenario
 
 
 def export_ssp(sc: Scenario, out: Path | str, fmu_dir: Path | str = BUILD_DIR) -> Path:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import LogError
+from ..errors import LogError
 
 MAGIC = b"\x89MCAP0\r\n"
 PLATOON_TOPICS = ("state", "control", "error")

@@ -15,14 +15,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping
 
-from ..core.component import Component
-from ..core.fmu import FmuComponent, fmu_component
-from ..core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
-from ..vehicle.attitude import SEPARATION
-from ..vehicle.dynamics import InertiaOverride, VehicleDynamics
-from ..vehicle.eta import AXES
-from .backends import Backend
-from .components import (
+from ...core.component import Component
+from ...core.fmu import FmuComponent, fmu_component
+from ...core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
+from ...vehicle.attitude import SEPARATION
+from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
+from ...vehicle.eta import AXES
+from ..components import (
     KINDS,
     AttitudeComponent,
     ControllerComponent,
@@ -30,10 +29,11 @@ from .components import (
     PlantComponent,
     ReferenceComponent,
 )
-from .components.plant import mesh_folders, vehicle_path
-from .errors import ScenarioError
+from ..components.plant import mesh_folders, vehicle_path
+from ..errors import ScenarioError
+from ..scenario.backends import Backend
+from ..scenario.model import Scenario
 from .fmu_backend import BUILD_DIR, builtin_path, ensure_fmus, model_identifier
-from .scenario import Scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")
 #: the axes the law controls under the cascade: x, y, z and yaw (roll and pitch are the attitude loop's)
@@ -74,7 +74,7 @@ def describe(sc: Scenario) -> SystemDescription:
 
 def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     """:func:`describe`, and what each ``[[fmu]] replaces`` changed
-    (:class:`~cosim.platoon.replacements.ReplacementInfo`, empty without replacements)."""
+    (:class:`~cosim.platoon.running.fmu_sections.ReplacementInfo`, empty without replacements)."""
     n = sc.platoon.count
     names = {p.name for p in NetworkComponent.params}
     net_faults: dict = {}
@@ -129,7 +129,7 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     desc = SystemDescription(r.name, tuple(comps), tuple(cons), r.t_start, r.t_stop, r.h, r.master, r.description)
     if not any(f.replaces is not None for f in sc.fmu):
         return desc, []
-    from .replacements import apply_replacements
+    from .fmu_sections import apply_replacements
 
     return apply_replacements(sc, desc)
 

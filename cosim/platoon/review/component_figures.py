@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.outputs import save_figure
+from ...core.outputs import save_figure
 from .logread import RunLog
 
 PREFIX = "/components/"

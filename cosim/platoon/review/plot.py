@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.outputs import save_figure
-from ..errors import CosimError
-from .errors import LogError
+from ...core.outputs import save_figure
+from ...errors import CosimError
+from ..errors import LogError
 from .logread import read_log
 
 

@@ -1,0 +1,1 @@
+"""Scenario files: the scenario model and its loading, the load-time checks, the backends."""
