@@ -1,0 +1,7 @@
+"""``python -m cosim.platoon.cli``."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

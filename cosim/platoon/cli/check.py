@@ -1,0 +1,110 @@
+"""``cosim check``, ``cosim scenarios``, ``cosim vehicles``: what is there and whether it is valid."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .codes import EXIT_BAD_INPUT, EXIT_OK
+
+
+def describe_vehicle(path: Path) -> list[str]:
+    """What ``cosim vehicles PATH`` says of one URDF: mass properties, rotors and their limits, the
+    allocation's rank, the hover thrust fraction, and what was imported, locked or ignored."""
+    import numpy as np
+
+    from ...vehicle.allocation import allocation_matrix
+    from ...vehicle.dynamics import VehicleDynamics
+
+    dyn = VehicleDynamics(path)
+    a = dyn.airframe
+    lines = [f"{path}: {a.name}", f"  mass {dyn.mass:.6g} kg, centre of mass {np.round(dyn.com, 6).tolist()} m "
+             "(root link frame)", f"  inertia about the centre of mass [kg m^2]: "
+             f"{np.round(dyn.inertia_com, 9).tolist()}"]
+    if a.rotors:
+        A = allocation_matrix(a.rotors)
+        rank = int(np.linalg.matrix_rank(A))
+        lift = sum(float(r.thrust_max * r.axis[2]) for r in a.rotors)
+        lines.append(f"  {len(a.rotors)} rotors, allocation rank {rank} of 6"
+                     + (" (fully actuated)" if rank == 6 else " (under-actuated: thrust along the body axis)"))
+        for r in a.rotors:
+            lines.append(f"    {r.link}: at {np.round(r.position, 4).tolist()} m, axis {np.round(r.axis, 3).tolist()}, "
+                         f"spin {'+' if r.direction > 0 else '-'}, thrust <= {r.thrust_max:.4g} N, "
+                         f"k_f {r.thrust_coefficient:.4g} N s^2/rad^2, k_m {r.torque_coefficient:.4g} m")
+        weight = dyn.mass * 9.81
+        lines.append(f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, "
+                     f"upward thrust <= {lift:.4g} N)" if lift > 0 else "  no rotor thrusts upward: it cannot hover")
+    else:
+        lines.append("  no rotors (generalized actuation only)")
+    lines += [f"  note: {n}" for n in a.notes] + [f"  warning: {w}" for w in a.warnings]
+    return lines
+
+
+def cmd_vehicles(args: argparse.Namespace) -> int:
+    import robots
+
+    from ...vehicle.dynamics import VehicleDynamics
+
+    if args.urdf:
+        for p in args.urdf:
+            print("\n".join(describe_vehicle(Path(p))))
+        return EXIT_OK
+    for name in robots.available():
+        dyn = VehicleDynamics(robots.path(name))
+        print(f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {dyn.inertia_com.diagonal().round(5).tolist()}"
+              f"  rotors {len(dyn.airframe.rotors)}")
+    return EXIT_OK
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from ..scenario.model import load_scenario, shipped_scenarios
+
+    for name, path in sorted(shipped_scenarios().items()):
+        sc = load_scenario(path)
+        print(f"{name:16s} {sc.run.description}")
+    return EXIT_OK
+
+
+def checked_scenario(args: argparse.Namespace):
+    """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
+    from ..scenario.checks import check_scenario, scenario_warnings
+    from ..scenario.model import load_scenario
+
+    sc = load_scenario(args.scenario, args.set, args.preset)
+    problems = check_scenario(sc)
+    for p in problems:
+        print(p, file=sys.stderr)
+    if not problems:
+        for w in scenario_warnings(sc):
+            print(f"{sc.source}: warning: {w}", file=sys.stderr)
+    return (None, EXIT_BAD_INPUT) if problems else (sc, None)
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    if args.scenario and str(args.scenario).endswith(".ssp"):
+        return check_ssp(Path(args.scenario))
+    sc, code = checked_scenario(args)
+    if sc is None:
+        return code
+    print(f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
+          f"at h = {sc.run.h:g} s)")
+    return EXIT_OK
+
+
+def check_ssp(path: Path) -> int:
+    """An SSP package as a run would read it (its SSD, parameters, FMUs, and the scenario an exported
+    package carries, against its system); nothing is instantiated."""
+    from ...core.ssp_read import read_ssp
+    from ..running.run import embedded_scenario
+
+    pkg = read_ssp(path)
+    try:
+        desc = pkg.description
+        sc = embedded_scenario(path, pkg.resources, desc)
+    finally:
+        pkg.cleanup()
+    what = f"a platoon of {sc.platoon.count} UAVs, " if sc is not None else ""
+    print(f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
+          f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)")
+    return EXIT_OK
