@@ -42,16 +42,31 @@ def _box_distance_range(center: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> t
 
 
 def check_scenario(sc: Scenario) -> list[str]:
-    """Every load-time problem: URDFs, Assumption 2, the funnel geometry of Remark 3, gain bounds."""
+    """Every load-time problem: URDFs, Assumption 2, the funnel geometry of Remark 3, gain bounds (each
+    check below names what it holds; the problems come in this order)."""
     where = str(sc.source) if sc.source else "scenario"
-    problems: list[str] = []
-    n = sc.platoon.count
     try:
         p = sc.controller_params()
     except ParameterError as exc:
         return [f"{where}: [controller] {exc}"]
+    problems, nominal_M = _vehicle_problems(sc, p, where)
+    problems += _gain_problems(sc, p, nominal_M, where)
+    problems += _rotor_problems(sc, where)
+    problems += _check_fmus(sc, where)
+    problems += integration_problems(sc, where)
+    problems += _log_size_problems(sc, where)
+    problems += _singularity_problems(sc, where)
+    problems += _distance_problems(sc, where)  # Assumption 2, distances
+    lower, upper = _initial_funnel(sc, p)
+    problems += _initial_error_problems(sc, lower, upper, where)  # Assumption 2, errors
+    problems += _remark3_problems(sc, lower, upper, where)
+    return problems
 
-    # URDFs (plant copies and the controllers' nominal copies) and the gain bound of §7
+
+def _vehicle_problems(sc: Scenario, p: ctl.ControllerParams, where: str) -> tuple[list[str], dict[Path, np.ndarray]]:
+    """The URDFs (the plants' copies and the controllers' nominal copies), and each nominal ``M`` at
+    ``eta_nominal`` for the gain bound."""
+    problems: list[str] = []
     nominal_M: dict[Path, np.ndarray] = {}
     refused: set[Path] = set()  # a file's problems are listed once, under the first key that names it
     for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"),
@@ -67,6 +82,12 @@ def check_scenario(sc: Scenario) -> list[str]:
                 continue
             if what.endswith("nominal_vehicle"):
                 nominal_M[path] = dyn.M(per_axis(p.eta_nominal, "eta_nominal"))
+    return problems, nominal_M
+
+
+def _gain_problems(sc: Scenario, p: ctl.ControllerParams, nominal_M: dict[Path, np.ndarray], where: str) -> list[str]:
+    """The controllers' period on the macro grid, and the discrete-time gain bound of §7 at that period."""
+    problems = []
     h_c = sc.controller_period()  # the step the controllers run at: their gains are checked against it
     if whole_steps(h_c, sc.run.h) is None:
         problems.append(f"{where}: [controller] period = {h_c:g} s is not a whole multiple of run.h = {sc.run.h:g} s "
@@ -75,47 +96,60 @@ def check_scenario(sc: Scenario) -> list[str]:
     for path, M in nominal_M.items():
         for msg in ctl.gain_problems(p, M, h_c):
             problems.append(f"{where}: [controller] gains for {path.name} at {what_h}: {msg}")
-    if sc.plant.actuation == "rotors":
-        for path in dict.fromkeys(sc.vehicle_paths()):
-            try:
-                rotors = VehicleDynamics(path).airframe.rotors
-            except URDFError:
-                continue
-            if not rotors:
-                problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors "
-                                "(<cosim_rotor>, "
-                                "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
-                continue
-            A = allocation_matrix(rotors)
-            if actuation_class(A) == "none":
-                problems.append(f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
-                                f"a rank-{int(np.linalg.matrix_rank(A))} wrench space that is neither every wrench "
-                                "(a fully actuated airframe such as hex_tilted) nor a body-z thrust and three "
-                                "torques (a multirotor, flown through the attitude loop of docs/control-law.md "
-                                "§9): use such an airframe, or actuation = 'generalized'")
+    return problems
 
-    problems += _check_fmus(sc, where)
-    problems += integration_problems(sc, where)
 
-    # the log's size, before any work: points x UAVs x bytes measured per UAV and point
+def _rotor_problems(sc: Scenario, where: str) -> list[str]:
+    """With ``actuation = "rotors"``: each airframe has rotors, and they are fully actuated or a multirotor."""
+    problems: list[str] = []
+    if sc.plant.actuation != "rotors":
+        return problems
+    for path in dict.fromkeys(sc.vehicle_paths()):
+        try:
+            rotors = VehicleDynamics(path).airframe.rotors
+        except URDFError:
+            continue
+        if not rotors:
+            problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors "
+                            "(<cosim_rotor>, "
+                            "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
+            continue
+        A = allocation_matrix(rotors)
+        if actuation_class(A) == "none":
+            problems.append(f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
+                            f"a rank-{int(np.linalg.matrix_rank(A))} wrench space that is neither every wrench "
+                            "(a fully actuated airframe such as hex_tilted) nor a body-z thrust and three "
+                            "torques (a multirotor, flown through the attitude loop of docs/control-law.md "
+                            "§9): use such an airframe, or actuation = 'generalized'")
+    return problems
+
+
+def _log_size_problems(sc: Scenario, where: str) -> list[str]:
+    """The log's size, before any work: points x UAVs x bytes measured per UAV and point."""
+    n = sc.platoon.count
     steps = round((sc.run.t_stop - sc.run.t_start) / sc.run.h)
     estimate = (steps // sc.log.log_every + 1) * (n * LOG_BYTES_PER_UAV_POINT + 200)
-    if estimate > sc.log.max_bytes:
-        problems.append(f"{where}: the log would take about {estimate / 2**30:.1f} GiB ({steps} steps, log.log_every = "
-                        f"{sc.log.log_every}, {n} UAVs), more than log.max_bytes = {sc.log.max_bytes / 2**30:.1f} GiB; "
-                        "log less often (log.log_every) or raise log.max_bytes")
+    if estimate <= sc.log.max_bytes:
+        return []
+    return [f"{where}: the log would take about {estimate / 2**30:.1f} GiB ({steps} steps, log.log_every = "
+            f"{sc.log.log_every}, {n} UAVs), more than log.max_bytes = {sc.log.max_bytes / 2**30:.1f} GiB; "
+            "log less often (log.log_every) or raise log.max_bytes"]
 
-    # the Euler singularity: eta describes pitch in (-pi/2, pi/2); a UAV starting beyond (or within
-    # plant.singularity_margin of) +-pi/2 must cross the singularity to reach its place
-    eta0 = sc.initial_eta()
+
+def _singularity_problems(sc: Scenario, where: str) -> list[str]:
+    """The Euler singularity: eta describes pitch in (-pi/2, pi/2); a UAV starting beyond (or within
+    plant.singularity_margin of) +-pi/2 must cross the singularity to reach its place."""
     margin = sc.plant.singularity_margin
-    for i, theta in enumerate(eta0[:, 4], start=1):
-        if not abs(theta) < math.pi / 2 - margin:
-            problems.append(f"{where}: UAV {i}: initial pitch theta = {theta:.4g} rad is not inside "
-                            f"(-pi/2 + {margin}, pi/2 - {margin}) (plant.singularity_margin): the ZYX Euler angles "
-                            "of eta are singular at +-pi/2")
+    return [f"{where}: UAV {i}: initial pitch theta = {theta:.4g} rad is not inside "
+            f"(-pi/2 + {margin}, pi/2 - {margin}) (plant.singularity_margin): the ZYX Euler angles "
+            "of eta are singular at +-pi/2"
+            for i, theta in enumerate(sc.initial_eta()[:, 4], start=1) if not abs(theta) < math.pi / 2 - margin]
 
-    # Assumption 2: neighbour distances inside (kappa_a, kappa_c), initial errors inside the funnel
+
+def _distance_problems(sc: Scenario, where: str) -> list[str]:
+    """Assumption 2, distances: neighbours start inside (kappa_a, kappa_c), and not all at one point."""
+    problems = []
+    n, eta0 = sc.platoon.count, sc.initial_eta()
     ka, kc = sc.network.safety_distance, sc.network.range
     if ka >= kc:
         problems.append(f"{where}: network.safety_distance = {ka} must be < network.range = {kc}")
@@ -133,31 +167,44 @@ def check_scenario(sc: Scenario) -> list[str]:
             if not ka < d < kc:
                 problems.append(f"{where}: UAV {i + 1} starts {d:.4g} m from UAV {i}: Assumption 2 needs "
                                 f"{ka} < distance < {kc} (network.safety_distance, network.range)")
-    lam, H = per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H")
+    return problems
+
+
+def _initial_funnel(sc: Scenario, p: ctl.ControllerParams) -> tuple[np.ndarray, np.ndarray]:
+    """The enforced funnel at the start, ``(-H lambda1 rho_0, lambda1 rho_0)`` (6,) each (eqs. 6, 7)."""
     rho0, _, _ = funnel.rho(sc.run.t_start, per_axis(p.rho_0, "rho_0"), per_axis(p.rho_inf, "rho_inf"),
                             per_axis(p.l, "l"))
-    lower, upper = funnel.bounds(rho0, lam, H)
+    return funnel.bounds(rho0, per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H"))
+
+
+def _initial_error_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, where: str) -> list[str]:
+    """Assumption 2, errors: every UAV's initial spacing error inside its funnel."""
+    problems = []
+    eta0 = sc.initial_eta()
     ref_eta, _, _ = reference_path(sc)(sc.run.t_start)
     offsets = sc.offsets()
-
-    names = AXES
-    for i in range(n):
+    for i in range(sc.platoon.count):
         pred = ref_eta if i == 0 else eta0[i - 1]
         delta = spacing_error(eta0[i], pred, offsets[i])
-        bad = [j for j in range(6) if not lower[j] < delta[j] < upper[j]]
-        for j in bad:
-            problems.append(f"{where}: UAV {i + 1}: initial delta_{names[j]} = {delta[j]:.4g} is outside its funnel "
+        for j in (j for j in range(6) if not lower[j] < delta[j] < upper[j]):
+            problems.append(f"{where}: UAV {i + 1}: initial delta_{AXES[j]} = {delta[j]:.4g} is outside its funnel "
                             f"({lower[j]:.4g}, {upper[j]:.4g}) = (-H lambda1 rho_0, lambda1 rho_0) (Assumption 2)")
+    return problems
 
-    # Remark 3: the funnel keeps neighbour distances inside (kappa_a, kappa_c) for all t
-    if n > 1:
-        dmin, dmax = _box_distance_range(np.array(sc.platoon.offset[:3]), lower[:3], upper[:3])
-        if dmin <= ka:
-            problems.append(f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
-                            "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)")
-        if dmax >= kc:
-            problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
-                            "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
+
+def _remark3_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, where: str) -> list[str]:
+    """Remark 3: the funnel keeps neighbour distances inside (kappa_a, kappa_c) for all t."""
+    problems: list[str] = []
+    if sc.platoon.count <= 1:
+        return problems
+    ka, kc = sc.network.safety_distance, sc.network.range
+    dmin, dmax = _box_distance_range(np.array(sc.platoon.offset[:3]), lower[:3], upper[:3])
+    if dmin <= ka:
+        problems.append(f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
+                        "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)")
+    if dmax >= kc:
+        problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
+                        "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
     return problems
 
 
