@@ -250,8 +250,59 @@ def _leaves(children: dict[str, list]) -> set[str]:
 
 def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> Airframe:
     """Parse and check an airframe URDF. Raises one :class:`URDFError` naming the file and every
-    problem found; ``package_path``: folders where ``package://`` meshes are looked up first."""
+    problem found; ``package_path``: folders where ``package://`` meshes are looked up first.
+
+    In steps, each collecting its problems before the next that needs its result: the document, the
+    links and their masses, the joints (rotor joints locked), the tree and its poses, then the
+    visuals and the rotors."""
     path = Path(path)
+    root_el = _document(path)
+    f = _Findings(path)
+    materials = _materials(root_el, f)
+    link_els = _links(root_el, f)
+    total_mass, inertial_origin = _masses(link_els, f)
+    gazebo = _gazebo_motors(root_el)
+    children, child_of, locked = _joints(root_el, link_els, {m["link"] for m in gazebo}, f)
+    roots = [n for n in link_els if n not in child_of]
+    if len(roots) != 1:
+        f.problems.append(f"expected one root link, found {len(roots)}: {roots} (links must form one tree)")
+    f.raise_if_any()
+    root = roots[0]
+    link_poses = _poses(root, children, len(link_els), path)
+    visuals = _visuals(link_els, link_poses, materials, package_path, f)
+    rotors = _rotors(root_el, gazebo, link_els, link_poses, inertial_origin, total_mass, f)
+    f.raise_if_any()
+    xml = ET.tostring(root_el, encoding="unicode") if locked else None
+    return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors, f.notes,
+                    f.warnings, xml, tuple(package_path or ()))
+
+
+@dataclass
+class _Findings:
+    """What reading one URDF found: problems (raised together), notes (what was imported, locked,
+    ignored), warnings (what could not be read)."""
+
+    path: Path
+    problems: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+    def attempt(self, fn, *args):
+        """``fn(*args)``, or None with its problem recorded (once)."""
+        try:
+            return fn(*args)
+        except URDFError as exc:
+            if exc.problem not in self.problems:
+                self.problems.append(exc.problem)
+            return None
+
+    def raise_if_any(self) -> None:
+        if self.problems:
+            raise URDFError(self.path, _listed(self.problems))
+
+
+def _document(path: Path) -> ET.Element:
+    """The ``<robot>`` element of a plain XML file (no DOCTYPE or ENTITY)."""
     if not path.is_file():
         raise URDFError(path, "no such file")
     text = path.read_text(encoding="utf-8", errors="replace")
@@ -265,60 +316,66 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
         raise URDFError(path, f"not XML: {exc}") from None
     if root_el.tag != "robot":
         raise URDFError(path, f"root element is <{root_el.tag}>, expected <robot>")
-    problems: list[str] = []
-    notes: list[str] = []
-    warnings: list[str] = []
+    return root_el
 
-    def attempt(fn, *args):
-        try:
-            return fn(*args)
-        except URDFError as exc:
-            if exc.problem not in problems:
-                problems.append(exc.problem)
-            return None
 
+def _materials(root_el: ET.Element, f: _Findings) -> dict[str, tuple[float, ...]]:
+    """The document's named ``<material>`` colours."""
     materials: dict[str, tuple[float, ...]] = {}
     for mat in root_el.findall("material"):
         color = mat.find("color")
         if mat.get("name") and color is not None:
-            rgba = attempt(_floats, path, color, "rgba", 4)
+            rgba = f.attempt(_floats, f.path, color, "rgba", 4)
             if rgba is not None:
                 materials[mat.get("name")] = tuple(rgba.tolist())  # type: ignore[index]
+    return materials
 
+
+def _links(root_el: ET.Element, f: _Findings) -> dict[str, ET.Element]:
+    """The ``<link>`` elements by name (each named once)."""
     links = root_el.findall("link")
     if not links:
-        raise URDFError(path, "no <link> elements: an airframe needs at least one link")
+        raise URDFError(f.path, "no <link> elements: an airframe needs at least one link")
     link_els: dict[str, ET.Element] = {}
     for el in links:
         name = el.get("name")
         if not name:
-            problems.append("a <link> has no name")
+            f.problems.append("a <link> has no name")
         elif name in link_els:
-            problems.append(f"link {name!r} is defined twice")
+            f.problems.append(f"link {name!r} is defined twice")
         else:
             link_els[name] = el
+    return link_els
 
+
+def _masses(link_els: dict[str, ET.Element], f: _Findings) -> tuple[float, dict[str, Pose]]:
+    """The total mass and each link's inertial origin; zero-mass links are frames (noted)."""
     total_mass = 0.0
     frames = []
     inertial_origin: dict[str, Pose] = {}
     for name, el in link_els.items():
         inertial = el.find("inertial")
         if inertial is not None:
-            m = attempt(_inertial, path, name, inertial)
+            m = f.attempt(_inertial, f.path, name, inertial)
             if m == 0.0:
                 frames.append(name)
             total_mass += m or 0.0
-            o = attempt(_origin, path, inertial)
+            o = f.attempt(_origin, f.path, inertial)
             if o is not None:
                 inertial_origin[name] = o
     if frames:
-        notes.append(f"zero-mass links taken as frames: {', '.join(frames)}")
-    if total_mass <= 0.0 and not problems:
-        problems.append("no link has a mass: the airframe has no mass")
+        f.notes.append(f"zero-mass links taken as frames: {', '.join(frames)}")
+    if total_mass <= 0.0 and not f.problems:
+        f.problems.append("no link has a mass: the airframe has no mass")
+    return total_mass, inertial_origin
 
-    rotor_links = {el.get("link") for el in root_el.findall("cosim_rotor")}
-    gazebo = _gazebo_motors(root_el)
-    rotor_links |= {m["link"] for m in gazebo}
+
+def _joints(root_el: ET.Element, link_els: dict[str, ET.Element], motor_links: set[str],
+            f: _Findings) -> tuple[dict[str, list[tuple[str, Pose]]], dict[str, str], list[str]]:
+    """The tree (each link's children with their joint origins, each child's parent) and the rotor
+    joints locked at zero: a continuous or revolute joint of a leaf link named prop/rotor/motor or given
+    a rotor model (``<cosim_rotor>``, a motor-model plugin); any other moving joint is a problem."""
+    rotor_links = {el.get("link") for el in root_el.findall("cosim_rotor")} | motor_links
     children: dict[str, list[tuple[str, Pose]]] = {n: [] for n in link_els}
     child_of: dict[str, str] = {}
     moving: list[tuple[ET.Element, str, str, str]] = []  # joint, name, type, child
@@ -327,21 +384,21 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
         jtype = joint.get("type")
         parent_el, child_el = joint.find("parent"), joint.find("child")
         if parent_el is None or child_el is None:
-            problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
+            f.problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
             continue
         parent, child = parent_el.get("link"), child_el.get("link")
         bad = [f"joint {jname!r}: {role} link {lk!r} is not defined"
                for role, lk in (("parent", parent), ("child", child)) if lk not in link_els]
         if bad:
-            problems.extend(bad)
+            f.problems.extend(bad)
             continue
         if child in child_of:
-            problems.append(f"link {child!r} is the child of two joints")
+            f.problems.append(f"link {child!r} is the child of two joints")
             continue
         if jtype != "fixed":
             moving.append((joint, jname, str(jtype), child))  # type: ignore[arg-type]
         child_of[child] = parent  # type: ignore[index]
-        origin = attempt(_origin, path, joint)
+        origin = f.attempt(_origin, f.path, joint)
         children[parent].append((child, origin or Pose.identity()))  # type: ignore[index,arg-type]
     locked = []
     leaves = _leaves(children)
@@ -354,19 +411,16 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
                 for sub in joint.findall(tag):
                     joint.remove(sub)
         else:
-            problems.append(f"joint {jname!r} is of type {jtype!r} and moves link {child!r}: an airframe is one "
-                            "rigid body; only the continuous or revolute joints of rotor links (leaf links named "
-                            "prop/rotor/motor or given a rotor model) are locked at zero")
+            f.problems.append(f"joint {jname!r} is of type {jtype!r} and moves link {child!r}: an airframe is one "
+                              "rigid body; only the continuous or revolute joints of rotor links (leaf links named "
+                              "prop/rotor/motor or given a rotor model) are locked at zero")
     if locked:
-        notes.append(f"rotor joints locked at zero (their links' masses merged into the body): {', '.join(locked)}")
+        f.notes.append(f"rotor joints locked at zero (their links' masses merged into the body): {', '.join(locked)}")
+    return children, child_of, locked
 
-    roots = [n for n in link_els if n not in child_of]
-    if len(roots) != 1:
-        problems.append(f"expected one root link, found {len(roots)}: {roots} (links must form one tree)")
-    if problems:
-        raise URDFError(path, _listed(problems))
-    root = roots[0]
 
+def _poses(root: str, children: dict[str, list[tuple[str, Pose]]], n_links: int, path: Path) -> dict[str, Pose]:
+    """Each link's pose in the root link's frame."""
     link_poses: dict[str, Pose] = {root: Pose.identity()}
     stack = [root]
     while stack:
@@ -374,47 +428,56 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
         for child, origin in children[parent]:
             link_poses[child] = link_poses[parent].compose(origin)
             stack.append(child)
-    if len(link_poses) != len(link_els):
+    if len(link_poses) != n_links:
         raise URDFError(path, "the joints contain a cycle")
+    return link_poses
 
+
+def _visuals(link_els: dict[str, ET.Element], link_poses: dict[str, Pose], materials: dict[str, tuple[float, ...]],
+             package_path: list[Path] | None, f: _Findings) -> list[Visual]:
+    """Every link's visuals, posed in the root link's frame (a mesh that cannot be found is a warning)."""
     visuals: list[Visual] = []
     for name, el in link_els.items():
         for vis in el.findall("visual"):
-            o = attempt(_origin, path, vis)
-            v = attempt(_visual, path, name, vis, link_poses[name].compose(o or Pose.identity()), materials,
-                        package_path, warnings)
+            o = f.attempt(_origin, f.path, vis)
+            v = f.attempt(_visual, f.path, name, vis, link_poses[name].compose(o or Pose.identity()), materials,
+                          package_path, f.warnings)
             if v is not None:
                 visuals.append(v)
+    return visuals
 
+
+def _rotors(root_el: ET.Element, gazebo: list[dict[str, str]], link_els: dict[str, ET.Element],
+            link_poses: dict[str, Pose], inertial_origin: dict[str, Pose], total_mass: float,
+            f: _Findings) -> list[RotorSpec]:
+    """The rotors: ``<cosim_rotor>`` elements, else imported from RotorS/Gazebo motor-model plugins or
+    gym-pybullet-drones ``<properties>`` (what was imported or ignored is noted)."""
     rotors: list[RotorSpec] = []
     for el in root_el.findall("cosim_rotor"):
-        r = attempt(_cosim_rotor, path, el, link_poses)
+        r = f.attempt(_cosim_rotor, f.path, el, link_poses)
         if r is not None:
             rotors.append(r)
     imported = []
     if gazebo:
-        imported = attempt(_gazebo_rotors, path, gazebo, link_poses) or []
+        imported = f.attempt(_gazebo_rotors, f.path, gazebo, link_poses) or []
         what = "RotorS/Gazebo motor-model plugins"
     else:
         props = root_el.find("properties")
         what = "gym-pybullet-drones <properties>"
         if props is not None:
-            imported = attempt(_pybullet_rotors, path, props, link_els, link_poses, inertial_origin, total_mass) or []
+            imported = f.attempt(_pybullet_rotors, f.path, props, link_els, link_poses, inertial_origin,
+                                 total_mass) or []
             used = {"arm", "kf", "km", "thrust2weight", "max_speed_kmh"}
             ignored = sorted(set(props.attrib) - used)
             if ignored and imported:
-                notes.append(f"<properties> ignored (no counterpart here: drag, ground effect, downwash): "
-                             f"{', '.join(ignored)}")
+                f.notes.append(f"<properties> ignored (no counterpart here: drag, ground effect, downwash): "
+                               f"{', '.join(ignored)}")
     if imported and rotors:
-        notes.append(f"{len(imported)} rotors from {what} ignored: <cosim_rotor> gives the rotors")
+        f.notes.append(f"{len(imported)} rotors from {what} ignored: <cosim_rotor> gives the rotors")
     elif imported:
         rotors = imported
-        notes.append(f"{len(imported)} rotors imported from {what}")
-    if problems:
-        raise URDFError(path, _listed(problems))
-    xml = ET.tostring(root_el, encoding="unicode") if locked else None
-    return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors, notes,
-                    warnings, xml, tuple(package_path or ()))
+        f.notes.append(f"{len(imported)} rotors imported from {what}")
+    return rotors
 
 
 def self_contained_description(airframe: Airframe) -> str:
