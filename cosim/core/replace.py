@@ -129,7 +129,6 @@ def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list
     smap = expand_map(theirs, ours, given_map, where)
     o_vec = {v.name: v for v in ours}
     rep = Replacement(desc, name)
-    cons: list[Connection] = []
 
     def scalars_of(var: str) -> list[str]:
         base, idx = vector_index(var)
@@ -137,41 +136,62 @@ def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list
             return o_vec[base].scalar_names()
         return [var]
 
-    fed_missing: dict[str, list[Connection]] = {}
+    cons: list[Connection] = []
+    fed_missing: dict[str, list[Connection]] = {}  # our outputs the FMU lacks -> the connections they fed
     for c in desc.connections:
         if c.dst == name:
-            ours_s = scalars_of(c.dst_var)
-            theirs_s = [smap.theirs(s) for s in ours_s]
-            if all(t is None for t in theirs_s):
-                if c.dst_var not in rep.dropped_inputs:
-                    rep.dropped_inputs.append(c.dst_var)
-                continue
-            if any(t is None for t in theirs_s):
-                raise ReplacementError(f"{where}: the FMU reads only part of our input {c.dst_var} "
-                                       f"({', '.join(s for s, t in zip(ours_s, theirs_s) if t)}); map all of it")
-            src_s = [c.src_var] if len(ours_s) == 1 else [f"{vector_index(c.src_var)[0]}[{j + 1}]"
-                                                           for j in range(len(ours_s))]
-            vec = _vector_of(theirs_s)
-            if vec is not None and len(theirs_s) > 1:
-                cons.append(Connection(c.src, c.src_var, name, vec))
-            else:
-                cons += [Connection(c.src, a, name, b) for a, b in zip(src_s, theirs_s)]
+            cons += _into_fmu(c, scalars_of(c.dst_var), smap, rep, where)
         elif c.src == name:
-            ours_s = scalars_of(c.src_var)
-            theirs_s = [smap.theirs(s) for s in ours_s]
-            if any(t is None for t in theirs_s):
+            out = _out_of_fmu(c, scalars_of(c.src_var), smap)
+            if out is None:
                 fed_missing.setdefault(c.src_var, []).append(c)
-                continue
-            dst_s = [c.dst_var] if len(ours_s) == 1 else [f"{vector_index(c.dst_var)[0]}[{j + 1}]"
-                                                           for j in range(len(ours_s))]
-            vec = _vector_of(theirs_s)
-            if vec is not None and len(theirs_s) > 1:
-                cons.append(Connection(name, vec, c.dst, c.dst_var))
             else:
-                cons += [Connection(name, a, c.dst, b) for a, b in zip(theirs_s, dst_s)]
+                cons += out
         else:
             cons.append(c)
-    absent = dict(absent_outputs or {})
+    _hold_absent_outputs(fed_missing, dict(absent_outputs or {}), rep, where)
+    rep.missing_outputs += [v.name for v in ours if v.causality == "output"
+                            and any(smap.theirs(s) is None for s in v.scalar_names())]
+    rep.description = _with_fmu(desc, replace(spec, replaced=desc.component(name),
+                                              variable_map=dict(smap.ours_to_theirs)), rep.held_inputs, cons)
+    return rep
+
+
+def _into_fmu(c: Connection, ours_s: list[str], smap: ScalarMap, rep: Replacement, where: str) -> list[Connection]:
+    """A connection into the replaced component, to the FMU's inputs (``[]``: the FMU reads none of it,
+    recorded as a dropped input); ``ours_s`` the scalars of our input it feeds."""
+    theirs_s = [smap.theirs(s) for s in ours_s]
+    if all(t is None for t in theirs_s):
+        if c.dst_var not in rep.dropped_inputs:
+            rep.dropped_inputs.append(c.dst_var)
+        return []
+    if any(t is None for t in theirs_s):
+        raise ReplacementError(f"{where}: the FMU reads only part of our input {c.dst_var} "
+                               f"({', '.join(s for s, t in zip(ours_s, theirs_s) if t)}); map all of it")
+    src_s = [c.src_var] if len(ours_s) == 1 else [f"{vector_index(c.src_var)[0]}[{j + 1}]"
+                                                   for j in range(len(ours_s))]
+    vec = _vector_of(theirs_s)
+    if vec is not None and len(theirs_s) > 1:
+        return [Connection(c.src, c.src_var, c.dst, vec)]
+    return [Connection(c.src, a, c.dst, b) for a, b in zip(src_s, theirs_s)]
+
+
+def _out_of_fmu(c: Connection, ours_s: list[str], smap: ScalarMap) -> list[Connection] | None:
+    """A connection out of the replaced component, from the FMU's outputs; None where the FMU lacks one."""
+    theirs_s = [smap.theirs(s) for s in ours_s]
+    if any(t is None for t in theirs_s):
+        return None
+    dst_s = [c.dst_var] if len(ours_s) == 1 else [f"{vector_index(c.dst_var)[0]}[{j + 1}]"
+                                                   for j in range(len(ours_s))]
+    vec = _vector_of(theirs_s)
+    if vec is not None and len(theirs_s) > 1:
+        return [Connection(c.src, vec, c.dst, c.dst_var)]
+    return [Connection(c.src, a, c.dst, b) for a, b in zip(theirs_s, dst_s)]
+
+
+def _hold_absent_outputs(fed_missing: dict[str, list[Connection]], absent: dict[str, float], rep: Replacement,
+                         where: str) -> None:
+    """Each of our outputs the FMU lacks: its destinations hold the value ``absent`` gives, else an error."""
     for var, lost in fed_missing.items():
         if var not in absent:
             feeds = ", ".join(f"{c.dst}.{c.dst_var}" for c in lost)
@@ -179,21 +199,21 @@ def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list
                                    f"map one of its outputs to {var!r}")
         for c in lost:
             rep.held_inputs[f"{c.dst}.{c.dst_var}"] = absent[var]
-    for v in ours:
-        if v.causality == "output" and any(smap.theirs(s) is None for s in v.scalar_names()):
-            rep.missing_outputs.append(v.name)
+
+
+def _with_fmu(desc: SystemDescription, spec: ComponentSpec, held_inputs: dict[str, float],
+              cons: list[Connection]) -> SystemDescription:
+    """``desc`` with ``spec`` in place of the component of its name, the held inputs as starts, ``cons``."""
     held: dict[str, dict[str, float]] = {}
-    for key, value in rep.held_inputs.items():
+    for key, value in held_inputs.items():
         comp, var = key.split(".", 1)
         held.setdefault(comp, {})[var] = value
-    spec = replace(spec, replaced=desc.component(name), variable_map=dict(smap.ours_to_theirs))
     comps = []
     for c in desc.components:
-        if c.name == name:
+        if c.name == spec.name:
             c = spec
         if c.name in held:
             c = replace(c, input_starts={**c.input_starts, **held[c.name]})
         comps.append(c)
-    rep.description = replace(desc, components=tuple(comps), connections=tuple(cons))
-    return rep
+    return replace(desc, components=tuple(comps), connections=tuple(cons))
 
