@@ -104,6 +104,44 @@ def test_saturation_is_honest():
     assert abs(res.wrench[2] - min(1.0, f_max.sum())) < 1e-9 or res.wrench[2] > 0.9 * f_max.sum()
 
 
+def test_a_wrench_off_the_rotors_span_within_their_limits_is_not_a_saturation():
+    """1 % of the thrust sideways on a level Crazyflie (what a thrust computed on the attitude of the step
+    before asks, under the Jacobi master): the rotors cannot give it and the plant drops it, but no rotor is
+    at a limit, so it is not a saturation; 3 g is one (test_saturation_is_honest)."""
+    m = VehicleDynamics(CF).airframe.mass
+    pl = PlantComponent("p", {"vehicle": CF, "actuation": "rotors", **QUIET})
+    pl.setup(0.0)
+    pl.inputs["tau"][:] = [0.01 * m * 9.81, 0.0, m * 9.81, 0.0, 0.0, 0.0]
+    pl.do_step(0.0, 1e-3)
+    assert pl.outputs["saturated"][0] == 0.0 and pl.outputs["thrust_margin"][0] > 0.5
+    assert abs(pl.outputs["tau_applied"][0]) < 1e-12
+    assert pl.outputs["tau_applied"][2] == pytest.approx(m * 9.81, rel=1e-9)
+
+
+def test_the_cascade_under_jacobi_is_warned_and_its_rotors_are_not_flagged(tmp_path):
+    """`cosim check` and `cosim run` say that under Jacobi the attitude loop acts one step late; the
+    quad_x platoon under Jacobi (0.3 s) flags its rotors only where they are at a limit: measured 0.53 s
+    of its 1.5 UAV-seconds (Gauss-Seidel 0.45 s, the first commands); before, every step was flagged, its
+    thrust being off the body axis by one step's rotation within every limit."""
+    from cosim.platoon.scenario.checks import master_warnings, scenario_warnings
+    from cosim.platoon.scenario.model import load_scenario
+
+    (w,) = master_warnings(load_scenario("crazyflie", overrides=["run.master=jacobi"]))
+    assert "UAVs 1, 2, 3, 4, 5" in w and "60 rad/s" in w and "gauss-seidel" in w
+    assert w in scenario_warnings(load_scenario("crazyflie", overrides=["run.master=jacobi"]))
+    assert master_warnings(load_scenario("crazyflie")) == []
+    assert master_warnings(load_scenario("paper", overrides=["run.master=jacobi"])) == []
+    m = {}
+    for master in ("gauss-seidel", "jacobi"):
+        r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "quad_x", "--quiet", "--master", master,
+                            "--set", "run.t_stop=0.3", "-o", "q.mcap", "--force", "--metrics-json", "q.json"],
+                           cwd=tmp_path, capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        assert ("note: run.master = 'jacobi'" in r.stderr) == (master == "jacobi")
+        m[master] = json.loads((tmp_path / "q.json").read_text())["platoon"]["saturated_time_s"]
+    assert m["gauss-seidel"] < 0.6 and m["jacobi"] < 0.5 * 5 * 0.3
+
+
 def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
     from cosim.platoon.running.assembly import build_platoon, describe
     from cosim.platoon.scenario.model import load_scenario

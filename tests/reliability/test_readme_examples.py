@@ -36,6 +36,8 @@ SEQUENCE = [
 ELSEWHERE = {"cosim bench": "tests/test_bench.py runs cosim bench --quick",
              "cosim run crazyflie": "tests/test_cascade.py runs it for 5 s and (slow) 30 s",
              "cosim run quad_x": "tests/test_cascade.py runs it for 3 s",
+             "cosim run crazyflie --master jacobi": "the run the docs say tumbles at 1.14 s; tests/test_cascade.py "
+                                                    "checks the warning cosim check and cosim run give for it",
              "cosim sweep NAME --dry-run": "tests/test_sweep.py::test_dry_run_lists_and_limit_spreads",
              "cosim sweep NAME --limit 2": "tests/test_sweep.py::test_dry_run_lists_and_limit_spreads",
              "cosim sweep\ncrazyflie": "a 15-run sweep of 25 s runs; tests/test_sweep.py expands it",

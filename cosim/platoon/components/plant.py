@@ -44,7 +44,8 @@ class PlantComponent(Component):
     gust FMU); outputs the state at ``t + h``, the true disturbance, and the pose for display.
 
     ``actuation = "rotors"`` realises ``tau`` through the URDF's rotors with thrust limits
-    (``tau_applied`` is what the rotors achieved, ``saturated`` flags a wrench they could not give).
+    (``tau_applied`` is what the rotors achieved, ``saturated`` flags a wrench they could not give because a
+    rotor is at its thrust limit).
     """
 
     kind = "plant"
@@ -86,7 +87,8 @@ class PlantComponent(Component):
             Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "generalized acceleration under the held input"),
             Variable("tau_dist", "output", 6, ETA_UNITS["tau"], "true disturbance tau_dist(t) + tau_ext"),
             Variable("tau_applied", "output", 6, ETA_UNITS["tau"], "generalized force actually applied"),
-            Variable("saturated", "output", 1, "", "rotor allocation could not realise tau", boolean=True),
+            Variable("saturated", "output", 1, "", "a rotor at its limit: the allocation could not realise tau",
+                     boolean=True),
             Variable("thrust_margin", "output", 1, "", "1 - the largest rotor thrust over its limit (1: generalized "
                      "actuation; 0: a rotor at its limit)", 1.0),
             Variable("position", "output", 3, "m", "body origin in the world frame"),
@@ -155,7 +157,10 @@ class PlantComponent(Component):
         else:
             J = self.dynamics.body_jacobian(self.plant.q[PERM, 0])
             res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max, weights=self._weights)
-            applied, saturated = J.T @ res.wrench, not res.feasible
+            # saturated: a rotor at its limit left the wrench unreproduced. A wrench off the rotors' span with
+            # every rotor inside its limits (a multirotor's thrust computed on the attitude of the step before,
+            # as under the Jacobi master) is not a saturation: tau_applied says what was realised.
+            applied, saturated = J.T @ res.wrench, not res.feasible and bool(res.saturated.any())
             self.outputs["thrust_margin"][0] = float(np.min(1.0 - res.thrusts / self._f_max))
         self.outputs["saturated"][0] = 1.0 if saturated else 0.0
         self.outputs["tau_applied"][:] = applied

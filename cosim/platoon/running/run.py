@@ -14,7 +14,7 @@ from ...core.progress import ProgressBar
 from ...core.ssp_read import read_ssp
 from ...core.system import instantiate
 from ..errors import ScenarioError
-from ..scenario.checks import check_scenario
+from ..scenario.checks import check_scenario, master_warnings
 from ..scenario.model import Scenario
 from .assembly import Backend, Platoon, build_platoon, describe_with_replacements, factory
 from .monitor import Event, Monitor
@@ -58,6 +58,9 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
         problems = check_scenario(sc)
         if problems:
             raise ScenarioError("\n".join(problems))
+    if notes is not None:
+        for w in master_warnings(sc):
+            notes(w)
     desc, replacements = describe_with_replacements(sc)
     for r in replacements:
         if notes is not None:

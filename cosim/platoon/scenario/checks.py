@@ -216,7 +216,7 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         return []
     from controllers.law import Measurement
 
-    out = []
+    out = master_warnings(sc)
     p = sc.controller_params()
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     ref, ref_dot, ref_ddot = reference_path(sc)(sc.run.t_start)
@@ -248,6 +248,19 @@ def scenario_warnings(sc: Scenario) -> list[str]:
                        f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
                        "smaller initial error, smaller gains or a larger T asks for less")
     return out
+
+
+def master_warnings(sc: Scenario) -> list[str]:
+    """The attitude cascade under the Jacobi master: every connection is one macro step late, so the attitude
+    loop acts on the plant's state of the step before, a delay a stiff inner loop may not stand."""
+    cascade = sc.cascade_uavs()
+    if sc.run.master != "jacobi" or not cascade:
+        return []
+    return [f"run.master = 'jacobi' with the attitude cascade (UAVs {', '.join(map(str, cascade))}): each "
+            f"connection is one macro step late, so the attitude loop (omega_n = {sc.attitude.omega_n:g} rad/s) "
+            f"acts on the plant's state of the step before (h = {sc.run.h:g} s); the crazyflie scenario "
+            "(60 rad/s) tumbles at 1.14 s so at h = 0.001 s and flies at 0.0005 s: use gauss-seidel, or a "
+            "smaller run.h"]
 
 
 def position_zero_margin(p: ctl.ControllerParams, plant: VehicleDynamics) -> list[str]:
