@@ -10,7 +10,20 @@ from .params import DEFAULT_PRESET, PRESETS, ControllerParams, ParameterError, p
 from .rbf import RBFNetwork
 
 __all__ = [
-    "DEFAULT_PRESET", "PRESETS", "ControllerParams", "Diagnostics", "Law", "Measurement", "ParameterError",
-    "PlatoonController", "RBFNetwork", "State", "gain_problems", "gamma", "max_admissible_step", "preset",
-    "resolve_gains", "step",
+    "DEFAULT_PRESET",
+    "PRESETS",
+    "ControllerParams",
+    "Diagnostics",
+    "Law",
+    "Measurement",
+    "ParameterError",
+    "PlatoonController",
+    "RBFNetwork",
+    "State",
+    "gain_problems",
+    "gamma",
+    "max_admissible_step",
+    "preset",
+    "resolve_gains",
+    "step",
 ]

@@ -14,8 +14,9 @@ from .ordered import matvec
 
 
 @njit(cache=True)
-def W_hat_dot_standard(S: np.ndarray, eps: np.ndarray, W_hat: np.ndarray, Lambda: np.ndarray,
-                       sigma_w: float) -> np.ndarray:
+def W_hat_dot_standard(
+    S: np.ndarray, eps: np.ndarray, W_hat: np.ndarray, Lambda: np.ndarray, sigma_w: float
+) -> np.ndarray:
     """``W_hat' = -Lambda (S eps^T + sigma_w W_hat)`` (default: sigma-modification keeps ``W_hat`` bounded);
     ``Lambda`` per axis scales column ``k``."""
     return -Lambda * (S * eps + sigma_w * W_hat)

@@ -11,14 +11,31 @@ from numba import njit
 
 
 @njit(cache=True)
-def tau_observer(Gamma: float, K_eps: np.ndarray, eps: np.ndarray, M_nu: np.ndarray, C_eta_dot: np.ndarray,
-                 Z_hat: np.ndarray, tau_hat: np.ndarray, G: np.ndarray) -> np.ndarray:
+def tau_observer(
+    Gamma: float,
+    K_eps: np.ndarray,
+    eps: np.ndarray,
+    M_nu: np.ndarray,
+    C_eta_dot: np.ndarray,
+    Z_hat: np.ndarray,
+    tau_hat: np.ndarray,
+    G: np.ndarray,
+) -> np.ndarray:
     """``tau = -Gamma K_eps eps - M nu + C eta' + W_hat^T S + tau_hat + G`` (eqs. 23/25)."""
     return -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + tau_hat + G
 
 
 @njit(cache=True)
-def tau_sliding(Gamma: float, K_eps: np.ndarray, eps: np.ndarray, M_nu: np.ndarray, C_eta_dot: np.ndarray,
-                Z_hat: np.ndarray, G: np.ndarray, K_s: np.ndarray, phi: float) -> np.ndarray:
+def tau_sliding(
+    Gamma: float,
+    K_eps: np.ndarray,
+    eps: np.ndarray,
+    M_nu: np.ndarray,
+    C_eta_dot: np.ndarray,
+    Z_hat: np.ndarray,
+    G: np.ndarray,
+    K_s: np.ndarray,
+    phi: float,
+) -> np.ndarray:
     """The baseline (no observer): ``... + G - K_s sat(eps / phi)``, a boundary-layer sliding term."""
     return -Gamma * K_eps * eps - M_nu + C_eta_dot + Z_hat + G - K_s * np.minimum(np.maximum(eps / phi, -1.0), 1.0)

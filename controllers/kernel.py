@@ -60,13 +60,30 @@ class Coefficients(NamedTuple):
     def of(law: Law) -> "Coefficients":
         p, g = law.p, law.gains
         value = dict(
-            ppc=p.error_map == "ppc", relative=p.lumped_error == "relative", observer=p.compensation == "observer",
-            standard=p.adaptive_law == "standard", lambda1=law.lambda1, H=law.H, rho_0=law.rho_0,
-            rho_inf=law.rho_inf, l=law.l, mu=law.mu, K_s=law.K_s, K_eps=g.K_eps, K_kap=g.K_kap, Lambda=g.Lambda,
-            m_ratio=g.m_ratio, sigma_w=float(p.sigma_w), phi=float(p.phi), clamp_margin=float(p.clamp_margin),
-            centres=law.rbf.centres, widths=law.rbf.widths)
-        return Coefficients(**{k: v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float)
-                               for k, v in value.items()})
+            ppc=p.error_map == "ppc",
+            relative=p.lumped_error == "relative",
+            observer=p.compensation == "observer",
+            standard=p.adaptive_law == "standard",
+            lambda1=law.lambda1,
+            H=law.H,
+            rho_0=law.rho_0,
+            rho_inf=law.rho_inf,
+            l=law.l,
+            mu=law.mu,
+            K_s=law.K_s,
+            K_eps=g.K_eps,
+            K_kap=g.K_kap,
+            Lambda=g.Lambda,
+            m_ratio=g.m_ratio,
+            sigma_w=float(p.sigma_w),
+            phi=float(p.phi),
+            clamp_margin=float(p.clamp_margin),
+            centres=law.rbf.centres,
+            widths=law.rbf.widths,
+        )
+        return Coefficients(
+            **{k: v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float) for k, v in value.items()}
+        )
 
 
 class BatchState(NamedTuple):
@@ -100,8 +117,9 @@ OUTPUTS = Outputs._fields
 
 
 @njit(cache=True)
-def _step_batch(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out,
-                advance):  # pragma: no cover (compiled)
+def _step_batch(
+    c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out, advance
+):  # pragma: no cover (compiled)
     """One macro step of ``n`` UAVs (:meth:`LawBatch.step`): ``c`` :class:`Coefficients`, ``state``
     :class:`BatchState` (advanced in place), ``out`` :class:`Outputs` (written)."""
     n = own.shape[0]
@@ -158,12 +176,14 @@ def _step_batch(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, sta
             if c.observer:
                 kap = state.kappa[i, k] if state.kappa_set[i] else observer.kappa_initial(c.K_kap[k], eps[k])
                 tau_hat[k] = observer.tau_hat(kap, c.K_kap[k], eps[k])  # eq. 19
-                tau[k] = command.tau_observer(Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k],
-                                              tau_hat[k], G[i, k])  # eqs. 23/25
+                tau[k] = command.tau_observer(
+                    Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], tau_hat[k], G[i, k]
+                )  # eqs. 23/25
             else:
                 tau_hat[k] = 0.0
-                tau[k] = command.tau_sliding(Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], G[i, k],
-                                             c.K_s[k], c.phi)
+                tau[k] = command.tau_sliding(
+                    Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], G[i, k], c.K_s[k], c.phi
+                )
             out.tau[i, k] = tau[k]
             out.tau_hat[i, k] = tau_hat[k]
         out.w_hat_norm[i, 0] = frobenius(W_hat)
@@ -173,8 +193,9 @@ def _step_batch(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, sta
             if c.standard:
                 for j in range(S.shape[0]):
                     for k in range(6):
-                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_standard(S[j], eps[k], W_hat[j, k],
-                                                                                     c.Lambda[k], c.sigma_w)
+                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_standard(
+                            S[j], eps[k], W_hat[j, k], c.Lambda[k], c.sigma_w
+                        )
             else:
                 r = adaptive.paper_error(eps, M[i], lumped.lumped_error_rate(own[i, 2], a_ref, c.mu, L))
                 for j in range(S.shape[0]):
@@ -182,8 +203,9 @@ def _step_batch(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, sta
                         W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_paper(S[j], r[k], c.Lambda[k])
             if c.observer:
                 kappa = state.kappa[i] if state.kappa_set[i] else observer.kappa_initial(c.K_kap, eps)
-                state.kappa[i] = kappa + h * observer.kappa_dot(c.m_ratio * eps, c.K_kap, M[i], tau, C_eta_dot[i],
-                                                                Z_hat, G[i], tau_hat, M_nu)
+                state.kappa[i] = kappa + h * observer.kappa_dot(
+                    c.m_ratio * eps, c.K_kap, M[i], tau, C_eta_dot[i], Z_hat, G[i], tau_hat, M_nu
+                )
                 state.kappa_set[i] = True
             state.held[i] = hs
             state.held_set[i] = True
@@ -215,11 +237,35 @@ class LawBatch:
             self._out = (out, Outputs(*(out[k] for k in OUTPUTS)))  # made once per set of output arrays
         return self._out[1]
 
-    def step(self, t: float, own: np.ndarray, pred: np.ndarray, link_up: np.ndarray, M: np.ndarray,
-             C_eta_dot: np.ndarray, G: np.ndarray, out: dict[str, np.ndarray], advance: bool = True) -> None:
+    def step(
+        self,
+        t: float,
+        own: np.ndarray,
+        pred: np.ndarray,
+        link_up: np.ndarray,
+        M: np.ndarray,
+        C_eta_dot: np.ndarray,
+        G: np.ndarray,
+        out: dict[str, np.ndarray],
+        advance: bool = True,
+    ) -> None:
         """One macro step of every UAV. ``own``, ``pred`` (n, 3, 6): ``eta, eta', eta''``; ``link_up`` (n,)
         bool; ``M`` (n, 6, 6), ``C_eta_dot``, ``G`` (n, 6): each UAV's nominal model at its own state.
         Writes the command and diagnostics into ``out`` (:data:`OUTPUTS`, (n, 6) or (n, 1))."""
         Gamma = gamma(t, self.law.p, self.law.gains.Gamma_max)
-        _step_batch(self.coefficients, float(t), self.h, float(Gamma), self.offset, own, pred, link_up, M, C_eta_dot,
-                    G, self._state, self._outputs(out), advance)
+        _step_batch(
+            self.coefficients,
+            float(t),
+            self.h,
+            float(Gamma),
+            self.offset,
+            own,
+            pred,
+            link_up,
+            M,
+            C_eta_dot,
+            G,
+            self._state,
+            self._outputs(out),
+            advance,
+        )

@@ -89,9 +89,17 @@ class Law:
         off = np.zeros(6) if offset is None else per_axis(offset, "offset")
         network = RBFNetwork.diagonal(p.rbf_count, p.rbf_low, p.rbf_high, p.rbf_width)
         return Law(
-            p, resolve_gains(p, M_nominal, h), network, off,
-            per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H"), per_axis(p.rho_0, "rho_0"),
-            per_axis(p.rho_inf, "rho_inf"), per_axis(p.l, "l"), per_axis(p.mu, "mu"), per_axis(p.K_s, "K_s"),
+            p,
+            resolve_gains(p, M_nominal, h),
+            network,
+            off,
+            per_axis(p.lambda1, "lambda1"),
+            per_axis(p.H, "H"),
+            per_axis(p.rho_0, "rho_0"),
+            per_axis(p.rho_inf, "rho_inf"),
+            per_axis(p.l, "l"),
+            per_axis(p.mu, "mu"),
+            per_axis(p.K_s, "K_s"),
         )
 
     def initial_state(self) -> State:
@@ -159,8 +167,9 @@ def step(
         kappa = observer.kappa_initial(law.gains.K_kap, eps) if state.kappa is None else state.kappa
         tau_hat = observer.tau_hat(kappa, law.gains.K_kap, eps)  # eq. 19
         tau = command.tau_observer(Gamma, K_eps, eps, M_nu, C_eta_dot, Z_hat, tau_hat, G)  # eqs. 23/25
-        kappa_next = kappa + h * observer.kappa_dot(law.gains.m_ratio * eps, law.gains.K_kap, M, tau, C_eta_dot,
-                                                    Z_hat, G, tau_hat, M_nu)
+        kappa_next = kappa + h * observer.kappa_dot(
+            law.gains.m_ratio * eps, law.gains.K_kap, M, tau, C_eta_dot, Z_hat, G, tau_hat, M_nu
+        )
     else:  # baseline: boundary-layer sliding term instead of the observer
         tau_hat = np.zeros(6)
         tau = command.tau_sliding(Gamma, K_eps, eps, M_nu, C_eta_dot, Z_hat, G, law.K_s, p.phi)
@@ -221,7 +230,12 @@ class PlatoonController:
         self.state = self.law.initial_state()
 
     def step(
-        self, t: float, own: Measurement, pred: Measurement, link_up: bool = True, validate: bool = True,
+        self,
+        t: float,
+        own: Measurement,
+        pred: Measurement,
+        link_up: bool = True,
+        validate: bool = True,
         advance: bool = True,
     ) -> tuple[np.ndarray, Diagnostics]:
         """Command ``tau`` (6,) to hold over ``[t, t + h)`` and the step's diagnostics.

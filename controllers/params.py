@@ -44,14 +44,25 @@ def per_axis(value: PerAxis, name: str, n: int = 6) -> np.ndarray:
     return arr
 
 
-def spec(default, doc: str, unit: str | tuple[str, ...] = "", *, size: int = 1, gt: float | None = None,
-         ge: float | None = None, lt: float | None = None, le: float | None = None,
-         choices: tuple[str, ...] | None = None, optional: bool = False):
+def spec(
+    default,
+    doc: str,
+    unit: str | tuple[str, ...] = "",
+    *,
+    size: int = 1,
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    optional: bool = False,
+):
     """A field of :class:`ControllerParams`: its default, and in ``metadata`` what :data:`PARAMS` declares
     of it (description, unit, size (6: per axis, a scalar broadcasts), bounds on every entry, choices;
     ``optional``: ``None`` is allowed and means "derived", see the description)."""
-    declared = dict(description=doc, unit=unit, size=size, gt=gt, ge=ge, lt=lt, le=le, choices=choices,
-                    optional=optional)
+    declared = dict(
+        description=doc, unit=unit, size=size, gt=gt, ge=ge, lt=lt, le=le, choices=choices, optional=optional
+    )
     return field(default=default, metadata={"declared": declared})
 
 
@@ -69,20 +80,22 @@ class ControllerParams:
     """
 
     # structure (which preset, see PRESETS)
-    error_map: str = spec("ppc", "PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])",
-                                               choices=ERROR_MAPS)
-    schedule: str = spec("predefined", "Gamma(t): constant (eq. 23) or predefined "
-                                                       "time (eq. 25)", choices=SCHEDULES)
-    compensation: str = spec("observer", "disturbance observer tau_hat (eq. 19) or "
-                                                        "sliding term -K_s sat(eps/phi)", choices=COMPENSATIONS)
-    adaptive_law: str = spec("standard", "W_hat' (§7): sigma-modified or the literal "
-                                                      "paper reading", choices=ADAPTIVE_LAWS)
-    lumped_error: str = spec("relative", "eps from delta' (relative) or eta' "
-                                                         "(absolute, as printed) (eq. 11, §4)", choices=LUMPED_MODES)
+    error_map: str = spec("ppc", "PPC zeta(s) (eq. 10) or zeta = delta (ref. [20])", choices=ERROR_MAPS)
+    schedule: str = spec("predefined", "Gamma(t): constant (eq. 23) or predefined time (eq. 25)", choices=SCHEDULES)
+    compensation: str = spec(
+        "observer", "disturbance observer tau_hat (eq. 19) or sliding term -K_s sat(eps/phi)", choices=COMPENSATIONS
+    )
+    adaptive_law: str = spec(
+        "standard", "W_hat' (§7): sigma-modified or the literal paper reading", choices=ADAPTIVE_LAWS
+    )
+    lumped_error: str = spec(
+        "relative", "eps from delta' (relative) or eta' (absolute, as printed) (eq. 11, §4)", choices=LUMPED_MODES
+    )
     # prescribed performance (§3)
     lambda1: PerAxis = spec(0.8, "funnel scale lambda1 (eq. 7)", size=6, gt=0.0, lt=1.0)
-    H: PerAxis = spec(1.5, "asymmetry H of zeta (eq. 10); enforced funnel (-H lambda1 rho, lambda1 rho)",
-                      size=6, ge=1.0)
+    H: PerAxis = spec(
+        1.5, "asymmetry H of zeta (eq. 10); enforced funnel (-H lambda1 rho, lambda1 rho)", size=6, ge=1.0
+    )
     rho_0: PerAxis = spec(1.5, "rho(0) (eq. 6), >= rho_inf", ETA_UNIT, size=6, gt=0.0)
     rho_inf: PerAxis = spec(0.05, "rho(inf) (eq. 6)", ETA_UNIT, size=6, gt=0.0)
     l: PerAxis = spec(0.2, "decay rate l of rho (eq. 6)", "1/s", size=6, gt=0.0)
@@ -97,30 +110,48 @@ class ControllerParams:
     T: float = spec(20.0, "predefined time T (eq. 25)", "s", gt=0.0)
     gamma_cap: bool = spec(True, "cap Gamma at Gamma_max = g_c / (h lambda_max(M^-1 K_eps)) (§7)")
     g_c: float = spec(0.5, "gain cap fraction g_c (§7)", gt=0.0, le=1.0)
-    rate_cap: float = spec(0.0, "cap on the law's fastest rate Gamma lambda_max(M^-1 K_eps), before and after T "
-                           "(0: none); the cascade sets it to its attitude loop's omega_n / 6 (§9)", "1/s", ge=0.0)
-    K_eps: PerAxis | None = spec(None, "diagonal of K_eps (eq. 23); None: K_eps_scale diag(M(eta_nominal))",
-                                 size=6, gt=0.0, optional=True)
+    rate_cap: float = spec(
+        0.0,
+        "cap on the law's fastest rate Gamma lambda_max(M^-1 K_eps), before and after T "
+        "(0: none); the cascade sets it to its attitude loop's omega_n / 6 (§9)",
+        "1/s",
+        ge=0.0,
+    )
+    K_eps: PerAxis | None = spec(
+        None, "diagonal of K_eps (eq. 23); None: K_eps_scale diag(M(eta_nominal))", size=6, gt=0.0, optional=True
+    )
     K_eps_scale: float = spec(5.0, "K_eps = K_eps_scale diag(M(eta_nominal)) when K_eps is not given", gt=0.0)
-    K_kap: PerAxis | None = spec(None, "diagonal of the observer gain K_kap (eq. 19); None: K_kap_scale "
-                                 "diag(M(eta_nominal))", size=6, gt=0.0, optional=True)
+    K_kap: PerAxis | None = spec(
+        None,
+        "diagonal of the observer gain K_kap (eq. 19); None: K_kap_scale diag(M(eta_nominal))",
+        size=6,
+        gt=0.0,
+        optional=True,
+    )
     K_kap_scale: float = spec(20.0, "K_kap = K_kap_scale diag(M(eta_nominal)) when K_kap is not given", gt=0.0)
-    eta_nominal: PerAxis = spec(0.0, "pose where M is evaluated for the default K_eps, K_kap (hover)", ETA_UNIT,
-                                size=6)
+    eta_nominal: PerAxis = spec(0.0, "pose where M is evaluated for the default K_eps, K_kap (hover)", ETA_UNIT, size=6)
     # RBF network and adaptive law (§5, §7)
     rbf_count: int = spec(9, "number m of RBF centres (eq. 13)", ge=1, le=1000)
     rbf_low: float = spec(-2.0, "lowest RBF centre (eq. 13)")
     rbf_high: float = spec(2.0, "highest RBF centre, > rbf_low (eq. 13)")
     rbf_width: float = spec(1.5, "RBF width b (eq. 13)", gt=0.0)
-    Lambda: float = spec(5.0, "adaptation gain Lambda (eqs. 24/26) for a vehicle whose diag(M(eta_nominal)) is "
-                         "M_ref; on axis k the law uses Lambda diag(M)_k / M_ref_k", gt=0.0)
-    M_ref: PerAxis = spec(PAPER_DIAG_M, "diag(M) of the vehicle Lambda is stated for (the paper UAV's, 5 kg and "
-                          "0.1 kg m^2): Lambda follows M like K_eps and K_kap", ("kg",) * 3 + ("kg.m2",) * 3,
-                          size=6, gt=0.0)
+    Lambda: float = spec(
+        5.0,
+        "adaptation gain Lambda (eqs. 24/26) for a vehicle whose diag(M(eta_nominal)) is "
+        "M_ref; on axis k the law uses Lambda diag(M)_k / M_ref_k",
+        gt=0.0,
+    )
+    M_ref: PerAxis = spec(
+        PAPER_DIAG_M,
+        "diag(M) of the vehicle Lambda is stated for (the paper UAV's, 5 kg and "
+        "0.1 kg m^2): Lambda follows M like K_eps and K_kap",
+        ("kg",) * 3 + ("kg.m2",) * 3,
+        size=6,
+        gt=0.0,
+    )
     sigma_w: float = spec(0.05, "sigma-modification of the standard adaptive law (§7)", ge=0.0)
     # baseline sliding term (ref. [20])
-    K_s: PerAxis = spec(2.0, "sliding gain K_s of the baseline (ref. [20])", ("N",) * 3 + ("N.m",) * 3, size=6,
-                        ge=0.0)
+    K_s: PerAxis = spec(2.0, "sliding gain K_s of the baseline (ref. [20])", ("N",) * 3 + ("N.m",) * 3, size=6, ge=0.0)
     phi: float = spec(0.05, "boundary layer phi of the baseline's sat(eps/phi)", gt=0.0)
 
     def __post_init__(self) -> None:

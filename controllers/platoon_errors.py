@@ -39,4 +39,3 @@ def spacing_errors(
     ``(-pi, pi]``; ``delta' = eta_i' - eta_{i-1}'``, ``delta'' = eta_i'' - eta_{i-1}''``.
     """
     return spacing_error(eta, eta_pred, offset), eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
-

@@ -44,8 +44,9 @@ class RBFNetwork:
     widths: np.ndarray
 
     @staticmethod
-    def diagonal(count: int = 9, low: float = -2.0, high: float = 2.0, width: float = 1.5,
-                 dim: int = 6) -> "RBFNetwork":
+    def diagonal(
+        count: int = 9, low: float = -2.0, high: float = 2.0, width: float = 1.5, dim: int = 6
+    ) -> "RBFNetwork":
         """Default layout: ``count`` centres ``c_j [1, ..., 1]`` with ``c_j`` evenly spaced in ``[low, high]``."""
         if count < 1:
             raise ValueError(f"rbf_count must be >= 1, got {count}")

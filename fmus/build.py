@@ -59,7 +59,7 @@ DICT_REFS = 100_000
 #: never hit and each process would compile the law's kernels again (seconds per FMU start-up).
 #: The copy is made once per build (atomically: a complete copy is renamed into place) under
 #: ``$COSIM_CACHE_DIR`` or ``~/.cache/uav-platoon-cosim``; without a writable cache nothing changes.
-STABLE_BUNDLE = '''import json as _json
+STABLE_BUNDLE = """import json as _json
 import os as _os
 import shutil as _shutil
 import sys as _sys
@@ -93,7 +93,7 @@ def _stable_bundle(packages={packages!r}):
 
 
 _stable_bundle()
-'''
+"""
 
 
 def _preamble() -> str:
@@ -104,14 +104,16 @@ def _preamble() -> str:
 
 def _script(spec: FmuSpec) -> str:
     c = spec.component
-    return (f'"""FMU {spec.model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu slave (fmus/slave.py)."""\n\n'
-            + _preamble() +
-            "\nfrom fmus.slave import ComponentSlave  # noqa: E402\n"
-            f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n"
-            f"# pythonfmu 0.7.0 drops one reference to this module's dict per fmi2Instantiate (see fmus/build.py)\n"
-            f"_DICT_REFS = [globals()] * {DICT_REFS}\n\n\n"
-            f"class {spec.model_identifier}(ComponentSlave):\n"
-            f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
+    return (
+        f'"""FMU {spec.model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu slave (fmus/slave.py)."""\n\n'
+        + _preamble()
+        + "\nfrom fmus.slave import ComponentSlave  # noqa: E402\n"
+        f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n"
+        f"# pythonfmu 0.7.0 drops one reference to this module's dict per fmi2Instantiate (see fmus/build.py)\n"
+        f"_DICT_REFS = [globals()] * {DICT_REFS}\n\n\n"
+        f"class {spec.model_identifier}(ComponentSlave):\n"
+        f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n"
+    )
 
 
 def bundle_hash() -> str:
@@ -120,13 +122,18 @@ def bundle_hash() -> str:
 
     from .slave import source_hash
 
-    return hashlib.sha256((source_hash(_package_root()) + pythonfmu.__version__ + pythonfmu3.__version__)
-                          .encode()).hexdigest()
+    return hashlib.sha256(
+        (source_hash(_package_root()) + pythonfmu.__version__ + pythonfmu3.__version__).encode()
+    ).hexdigest()
 
 
 # --- model description -------------------------------------------------------------------------
-def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool,
-                          declared: dict[str, tuple[Any, float | None, float | None]] | None = None) -> str:
+def fix_model_description(
+    xml_text: str,
+    units: dict[str, str],
+    sampled: bool,
+    declared: dict[str, tuple[Any, float | None, float | None]] | None = None,
+) -> str:
     """Add ``InitialUnknowns``, output dependencies and units to a pythonfmu model description, and
     give each parameter its exact start (``repr``; pythonfmu writes 16 digits) and ``min``/``max``
     (``declared``: scalar name -> (start, min, max))."""
@@ -161,9 +168,11 @@ def fix_model_description(xml_text: str, units: dict[str, str], sampled: bool,
             ET.SubElement(ud, "Unit", name=u)
         # UnitDefinitions come right after CoSimulation/LogCategories, before DefaultExperiment/ModelVariables
         children = list(root)
-        pos = next(i for i, c in enumerate(children) if c.tag in ("TypeDefinitions", "LogCategories",
-                                                                  "DefaultExperiment", "VendorAnnotations",
-                                                                  "ModelVariables"))
+        pos = next(
+            i
+            for i, c in enumerate(children)
+            if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables")
+        )
         root.insert(pos, ud)
     ms = root.find("ModelStructure")
     for child in list(ms):
@@ -209,10 +218,12 @@ def _rewrite_zip(path: Path, replace: dict[str, bytes]) -> None:
 # --- what a host needs ---------------------------------------------------------------------------
 #: this project's distribution, whose pinned requirements the FMUs' host requirements are taken from
 DISTRIBUTION = "uav-platoon-cosim"
-_IMPORTED = ("import importlib, json, sys\n"
-             "for m in sys.argv[1:]: importlib.import_module(m)\n"
-             "top = {n.split('.')[0] for n in list(sys.modules)}\n"
-             "print(json.dumps({t: getattr(sys.modules.get(t), '__file__', None) for t in sorted(top)}))")
+_IMPORTED = (
+    "import importlib, json, sys\n"
+    "for m in sys.argv[1:]: importlib.import_module(m)\n"
+    "top = {n.split('.')[0] for n in list(sys.modules)}\n"
+    "print(json.dumps({t: getattr(sys.modules.get(t), '__file__', None) for t in sorted(top)}))"
+)
 
 
 def _canonical(name: str) -> str:
@@ -248,8 +259,15 @@ def host_requirements(modules: tuple[str, ...]) -> tuple[str, ...]:
 
 
 # --- building ----------------------------------------------------------------------------------
-def _build_bundled(builder, ident: str, script_text: str, out_dir: Path, binary: str,
-                   fix_md: Callable[[str], str], modules: tuple[str, ...]) -> Path:
+def _build_bundled(
+    builder,
+    ident: str,
+    script_text: str,
+    out_dir: Path,
+    binary: str,
+    fix_md: Callable[[str], str],
+    modules: tuple[str, ...],
+) -> Path:
     """Build ``ident``'s FMU with a pythonfmu builder from ``script_text``, our packages and their
     hash stamp; then rewrite its model description with ``fix_md`` and fix its ``binary``'s exit."""
     from .slave import BUNDLE_FILE, BUNDLED_PACKAGES, source_hash
@@ -280,22 +298,28 @@ def build_python_fmu(spec: FmuSpec, out_dir: Path) -> Path:
 
     units, params = _declared(spec)
     ident = spec.model_identifier
-    return _build_bundled(FmuBuilder, ident, _script(spec), out_dir, f"binaries/linux64/{ident}.so",
-                          lambda md: fix_model_description(md, units, bool(spec.component.sampled), params),
-                          ("pythonfmu", "fmus.slave", spec.component.__module__))
+    return _build_bundled(
+        FmuBuilder,
+        ident,
+        _script(spec),
+        out_dir,
+        f"binaries/linux64/{ident}.so",
+        lambda md: fix_model_description(md, units, bool(spec.component.sampled), params),
+        ("pythonfmu", "fmus.slave", spec.component.__module__),
+    )
 
 
 def _script3(spec: FmuSpec, model_identifier: str) -> str:
     c = spec.component
     # pythonfmu3's builder finds the slave class by a regex that wants Fmi3Slave among its bases
-    return (f'"""FMI 3.0 FMU {model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu3 slave '
-            f'(fmus/slave3.py)."""\n\n'
-            + _preamble() +
-            "\nfrom pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
-            "from fmus.slave3 import ComponentSlave3  # noqa: E402\n"
-            f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n\n"
-            f"class {model_identifier}(ComponentSlave3, Fmi3Slave):\n"
-            f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n")
+    return (
+        f'"""FMI 3.0 FMU {model_identifier}: {c.__module__}.{c.__name__} as a pythonfmu3 slave '
+        f'(fmus/slave3.py)."""\n\n' + _preamble() + "\nfrom pythonfmu3 import Fmi3Slave  # noqa: E402\n\n"
+        "from fmus.slave3 import ComponentSlave3  # noqa: E402\n"
+        f"from {c.__module__} import {c.__name__}  # noqa: E402\n\n\n"
+        f"class {model_identifier}(ComponentSlave3, Fmi3Slave):\n"
+        f"    component = {c.__name__}\n    structure = {dict(spec.structure)!r}\n"
+    )
 
 
 def fmi3_identifier(spec: FmuSpec) -> str:
@@ -308,8 +332,15 @@ def build_python_fmu3(spec: FmuSpec, out_dir: Path) -> Path:
     from pythonfmu3.builder import FmuBuilder as Fmu3Builder
 
     ident = fmi3_identifier(spec)
-    return _build_bundled(Fmu3Builder, ident, _script3(spec, ident), out_dir, f"binaries/x86_64-linux/{ident}.so",
-                          fix_model_description3, ("pythonfmu3", "fmus.slave3", spec.component.__module__))
+    return _build_bundled(
+        Fmu3Builder,
+        ident,
+        _script3(spec, ident),
+        out_dir,
+        f"binaries/x86_64-linux/{ident}.so",
+        fix_model_description3,
+        ("pythonfmu3", "fmus.slave3", spec.component.__module__),
+    )
 
 
 def fix_model_description3(xml_text: str) -> str:
@@ -319,16 +350,29 @@ def fix_model_description3(xml_text: str) -> str:
     mv = root.find("ModelVariables")
     if not any(el.get("causality") == "independent" for el in mv):
         vr = 1 + max((int(el.get("valueReference")) for el in mv), default=-1)
-        mv.insert(0, ET.Element("Float64", name="time", valueReference=str(vr), causality="independent",
-                                variability="continuous", description="simulation time", unit="s"))
+        mv.insert(
+            0,
+            ET.Element(
+                "Float64",
+                name="time",
+                valueReference=str(vr),
+                causality="independent",
+                variability="continuous",
+                description="simulation time",
+                unit="s",
+            ),
+        )
     used = sorted({el.get("unit") for el in root.iter("Float64") if el.get("unit")})
     if used and root.find("UnitDefinitions") is None:
         ud = ET.Element("UnitDefinitions")
         for u in used:
             ET.SubElement(ud, "Unit", name=u)
         children = list(root)
-        pos = next(i for i, c in enumerate(children) if c.tag in ("TypeDefinitions", "LogCategories",
-                                                                  "DefaultExperiment", "ModelVariables"))
+        pos = next(
+            i
+            for i, c in enumerate(children)
+            if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "ModelVariables")
+        )
         root.insert(pos, ud)
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
@@ -366,8 +410,21 @@ def build_c_fmu(name: str, out_dir: Path) -> Path:
     with tempfile.TemporaryDirectory(prefix="cosim_cfmu_") as tmp:
         so = Path(tmp) / f"{name}.so"
         sources = sorted(src.glob("*.c"))
-        cmd = ["gcc", "-shared", "-fPIC", "-O2", "-Wall", "-Werror", "-std=c99", f"-I{headers}",
-               f"-I{C_COMMON}", *map(str, sources), "-o", str(so), "-lm"]
+        cmd = [
+            "gcc",
+            "-shared",
+            "-fPIC",
+            "-O2",
+            "-Wall",
+            "-Werror",
+            "-std=c99",
+            f"-I{headers}",
+            f"-I{C_COMMON}",
+            *map(str, sources),
+            "-o",
+            str(so),
+            "-lm",
+        ]
         res = subprocess.run(cmd, capture_output=True, text=True)
         if res.returncode != 0:
             raise RuntimeError(f"gcc failed on {src}:\n{res.stderr}")
@@ -384,8 +441,13 @@ def _stamp_ok(fmu: Path, digest: str) -> bool:
     return fmu.is_file() and stamp.is_file() and stamp.read_text() == digest
 
 
-def build_all(specs: list[FmuSpec], out_dir: Path | str = DEFAULT_DIR, force: bool = False,
-              log=print, fmi3: list[FmuSpec] | None = None) -> dict[str, Path]:
+def build_all(
+    specs: list[FmuSpec],
+    out_dir: Path | str = DEFAULT_DIR,
+    force: bool = False,
+    log=print,
+    fmi3: list[FmuSpec] | None = None,
+) -> dict[str, Path]:
     """Build the Python FMUs of ``specs`` (FMI 2.0), of ``fmi3`` (FMI 3.0, ``<id>Fmi3``) and every C
     FMU into ``out_dir``, reusing up-to-date ones (a stamp next to each file); returns model
     identifier -> path."""
@@ -394,8 +456,9 @@ def build_all(specs: list[FmuSpec], out_dir: Path | str = DEFAULT_DIR, force: bo
     digest = bundle_hash()
     built = {}
     jobs = [(spec, spec.model_identifier, _script(spec), build_python_fmu) for spec in specs]
-    jobs += [(spec, fmi3_identifier(spec), _script3(spec, fmi3_identifier(spec)), build_python_fmu3)
-             for spec in fmi3 or []]
+    jobs += [
+        (spec, fmi3_identifier(spec), _script3(spec, fmi3_identifier(spec)), build_python_fmu3) for spec in fmi3 or []
+    ]
     for spec, ident, script, build in jobs:
         dest = out_dir / f"{ident}.fmu"
         d = hashlib.sha256((digest + script).encode()).hexdigest()

@@ -27,11 +27,17 @@ SWITCH = "COSIM_PYTHONFMU_EXIT_FIX"
 
 EXIT_FIX = {
     # sha256 of libpythonfmu-export.so: (file offset, bytes expected there, bytes written)
-    "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9":
-        (0x2F7E4, b"\x55\x66\x0f\xef", b"\xc3\x66\x0f\xef"),
+    "4be156a552c16f30eb4395805c59855d8d4086056d0f165442565f6c5fbac0c9": (
+        0x2F7E4,
+        b"\x55\x66\x0f\xef",
+        b"\xc3\x66\x0f\xef",
+    ),
     # pythonfmu3 0.3.4 (x86_64-linux) has the same code: finalizePythonInterpreter starts with push %rbx
-    "53fd71ba834c18dea2df15d7e67b3a42441e7a607757cb5ac825ff98b505b580":
-        (0x1B7C0, b"\x53\x48\x8b\x1d", b"\xc3\x48\x8b\x1d"),
+    "53fd71ba834c18dea2df15d7e67b3a42441e7a607757cb5ac825ff98b505b580": (
+        0x1B7C0,
+        b"\x53\x48\x8b\x1d",
+        b"\xc3\x48\x8b\x1d",
+    ),
 }
 
 
@@ -44,6 +50,6 @@ def fix_exit(binary: bytes) -> bytes:
     if fix is None:
         return binary
     offset, expected, patched = fix
-    if binary[offset:offset + len(expected)] != expected:
+    if binary[offset : offset + len(expected)] != expected:
         return binary
-    return binary[:offset] + patched + binary[offset + len(patched):]
+    return binary[:offset] + patched + binary[offset + len(patched) :]

@@ -45,8 +45,11 @@ def source_hash(root: Path) -> str:
     h = hashlib.sha256()
     for pkg in BUNDLED_PACKAGES:
         for f in sorted((root / pkg).rglob("*")):
-            if (f.is_file() and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".xml")
-                    and "__pycache__" not in f.parts):
+            if (
+                f.is_file()
+                and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".xml")
+                and "__pycache__" not in f.parts
+            ):
                 h.update(str(f.relative_to(root)).encode())
                 h.update(f.read_bytes())
     return h.hexdigest()
@@ -85,9 +88,11 @@ class ComponentRunner:
     def _runner_init(self) -> list:
         _check_bundle(self.resources)
         comp = self.component
-        self.description = ((comp.__doc__ or comp.__name__).strip().splitlines()[0]
-                            + " Needs a host Python 3.11 with numpy, pin (Pinocchio) and the packages listed in "
-                            "resources/cosim_bundle.json installed.")
+        self.description = (
+            (comp.__doc__ or comp.__name__).strip().splitlines()[0]
+            + " Needs a host Python 3.11 with numpy, pin (Pinocchio) and the packages listed in "
+            "resources/cosim_bundle.json installed."
+        )
         self._p: dict[str, Any] = {p.name: (list(p.default) if p.size > 1 else p.default) for p in comp.params}
         self._in: dict[str, np.ndarray] = {}
         self._out: dict[str, np.ndarray] = {}
@@ -101,13 +106,14 @@ class ComponentRunner:
         # inputs and outputs live in two flat arrays (the component's own arrays become views of them,
         # so a step copies nothing); a get or set of inputs or outputs is one indexed access
         self._in_flat = np.concatenate([v.start_array() for v in variables if v.causality == "input"] or [np.zeros(0)])
-        self._out_flat = np.concatenate([v.start_array() for v in variables if v.causality == "output"]
-                                        or [np.zeros(0)])
+        self._out_flat = np.concatenate(
+            [v.start_array() for v in variables if v.causality == "output"] or [np.zeros(0)]
+        )
         a = {"input": 0, "output": 0}
         self._offset: dict[str, int] = {}
         for v in variables:
             flat = self._in_flat if v.causality == "input" else self._out_flat
-            (self._in if v.causality == "input" else self._out)[v.name] = flat[a[v.causality]:a[v.causality] + v.size]
+            (self._in if v.causality == "input" else self._out)[v.name] = flat[a[v.causality] : a[v.causality] + v.size]
             self._offset[v.name] = a[v.causality]
             a[v.causality] += v.size
         return variables
@@ -224,24 +230,43 @@ class ComponentSlave(ComponentRunner, Fmi2Slave):
         names = [p.name] if scalars == [None] else p.scalar_names()
         for j, scalar in zip(scalars, names):
             start = p.to_fmi(p.default) if j is None else p.default[j]
-            self.register_variable(cls(scalar, causality=Fmi2Causality.parameter, variability=Fmi2Variability.fixed,
-                                       initial=Fmi2Initial.exact, description=p.fmi_description(),
-                                       getter=lambda p=p, j=j: self._param_get(p, j),
-                                       setter=lambda value, p=p, j=j: self._param_set(p, value, j), start=start))
+            self.register_variable(
+                cls(
+                    scalar,
+                    causality=Fmi2Causality.parameter,
+                    variability=Fmi2Variability.fixed,
+                    initial=Fmi2Initial.exact,
+                    description=p.fmi_description(),
+                    getter=lambda p=p, j=j: self._param_get(p, j),
+                    setter=lambda value, p=p, j=j: self._param_set(p, value, j),
+                    start=start,
+                )
+            )
 
     def _register_vector_entry(self, name: str, causality: str, scalar: str, j: int, description: str) -> int:
         if causality == "input":
+
             def set_(value, name=name, j=j):
                 self._in[name][j] = value
                 self._inputs_dirty = True
 
-            var = Real(scalar, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous,
-                       description=description, getter=lambda name=name, j=j: float(self._in[name][j]),
-                       setter=set_, start=float(self._in[name][j]))
+            var = Real(
+                scalar,
+                causality=Fmi2Causality.input,
+                variability=Fmi2Variability.continuous,
+                description=description,
+                getter=lambda name=name, j=j: float(self._in[name][j]),
+                setter=set_,
+                start=float(self._in[name][j]),
+            )
         else:
-            var = Real(scalar, causality=Fmi2Causality.output, variability=Fmi2Variability.continuous,
-                       description=description, getter=lambda name=name, j=j: float(
-                           self._outputs_now()[self._offset[name] + j]))
+            var = Real(
+                scalar,
+                causality=Fmi2Causality.output,
+                variability=Fmi2Variability.continuous,
+                description=description,
+                getter=lambda name=name, j=j: float(self._outputs_now()[self._offset[name] + j]),
+            )
         self.register_variable(var)
         return var.value_reference
 

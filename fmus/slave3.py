@@ -48,9 +48,13 @@ class ComponentSlave3(ComponentRunner, Fmi3Slave):
 
     def _register_param(self, p: Param) -> None:
         cls = _FMI3_TYPE[p.fmi_kind]
-        kw: dict[str, Any] = dict(causality=Fmi3Causality.parameter, variability=Fmi3Variability.fixed,
-                                  description=p.fmi_description(), getter=lambda p=p: self._param_get(p),
-                                  setter=lambda value, p=p: self._param_set(p, value))
+        kw: dict[str, Any] = dict(
+            causality=Fmi3Causality.parameter,
+            variability=Fmi3Variability.fixed,
+            description=p.fmi_description(),
+            getter=lambda p=p: self._param_get(p),
+            setter=lambda value, p=p: self._param_set(p, value),
+        )
         if p.size > 1:
             kw["dimensions"] = [Dimension(start=str(p.size))]
             kw["start"] = np.array(p.default, dtype=float)
@@ -63,26 +67,31 @@ class ComponentSlave3(ComponentRunner, Fmi3Slave):
     def _register_io(self, v: Variable) -> None:
         a, size = self._offset[v.name], v.size
         if v.causality == "input":
+
             def set_(value, a=a, size=size):
-                self._in_flat[a:a + size] = value
+                self._in_flat[a : a + size] = value
                 self._inputs_dirty = True
 
-            kw: dict[str, Any] = dict(causality=Fmi3Causality.input, setter=set_,
-                                      getter=lambda a=a, size=size: self._get_flat(self._in_flat, a, size))
-            kw["start"] = self._in_flat[a:a + size].copy() if size > 1 else float(self._in_flat[a])
+            kw: dict[str, Any] = dict(
+                causality=Fmi3Causality.input,
+                setter=set_,
+                getter=lambda a=a, size=size: self._get_flat(self._in_flat, a, size),
+            )
+            kw["start"] = self._in_flat[a : a + size].copy() if size > 1 else float(self._in_flat[a])
         else:
-            kw = dict(causality=Fmi3Causality.output,
-                      getter=lambda a=a, size=size: self._get_flat(self._outputs_now(), a, size))
+            kw = dict(
+                causality=Fmi3Causality.output,
+                getter=lambda a=a, size=size: self._get_flat(self._outputs_now(), a, size),
+            )
         if size > 1:
             kw["dimensions"] = [Dimension(start=str(size))]
         if isinstance(v.unit, str) and v.unit:
             kw["unit"] = v.unit
-        self.register_variable(Float64(v.name, variability=Fmi3Variability.continuous, description=v.description,
-                                       **kw))
+        self.register_variable(Float64(v.name, variability=Fmi3Variability.continuous, description=v.description, **kw))
 
     @staticmethod
     def _get_flat(flat: np.ndarray, a: int, size: int):
-        return flat[a:a + size].tolist() if size > 1 else float(flat[a])
+        return flat[a : a + size].tolist() if size > 1 else float(flat[a])
 
     # --- lifecycle ------------------------------------------------------------------------------
     def setup_experiment(self, start_time: float):

@@ -19,6 +19,7 @@ def pytest_collection_modifyitems(config, items):
         if m and m.args[0] in selected:
             item.add_marker(pytest.mark.skip(reason=f"{m.args[0]} runs too and asserts what this short twin does"))
 
+
 ALL_URDFS = robots.available()
 
 
@@ -26,8 +27,14 @@ def random_states(seed: int, n: int = 5, pitch_max: float = 1.2):
     """Seeded random (eta, eta_dot, tau) triples, pitch kept away from the Euler singularity."""
     rng = np.random.default_rng(seed)
     for _ in range(n):
-        eta = np.concatenate([rng.uniform(-3, 3, 3), rng.uniform(-np.pi, np.pi, 1),
-                              rng.uniform(-pitch_max, pitch_max, 1), rng.uniform(-np.pi, np.pi, 1)])
+        eta = np.concatenate(
+            [
+                rng.uniform(-3, 3, 3),
+                rng.uniform(-np.pi, np.pi, 1),
+                rng.uniform(-pitch_max, pitch_max, 1),
+                rng.uniform(-np.pi, np.pi, 1),
+            ]
+        )
         yield eta, rng.normal(0, 2, 6), rng.normal(0, 10, 6)
 
 

@@ -31,8 +31,15 @@ class History:
     finite: bool
 
 
-def run(params: ctl.ControllerParams, t_end: float, h: float = 1e-3, check_gains: bool = True,
-        plant_params: PlantParams = PlantParams(), extra=None, eta_init=None) -> History:
+def run(
+    params: ctl.ControllerParams,
+    t_end: float,
+    h: float = 1e-3,
+    check_gains: bool = True,
+    plant_params: PlantParams = PlantParams(),
+    extra=None,
+    eta_init=None,
+) -> History:
     dyn = VehicleDynamics(robots.path("paper_uav"))
     c = ctl.PlatoonController(params, VehicleDynamics(robots.path("paper_uav")), h, check_gains=check_gains)
     plant = RigidBodyPlant(dyn, plant_params, np.zeros(6) if eta_init is None else eta_init, np.zeros(6))
@@ -55,15 +62,19 @@ def run(params: ctl.ControllerParams, t_end: float, h: float = 1e-3, check_gains
         if not (np.all(np.isfinite(plant.q)) and np.all(np.isfinite(tau))):
             finite = False
             break
-    return History(np.arange(N) * h, out["delta"], out["ratio"], out["upper"], out["tau"], out["tau_hat"], W, breach,
-                   finite)
+    return History(
+        np.arange(N) * h, out["delta"], out["ratio"], out["upper"], out["tau"], out["tau_hat"], W, breach, finite
+    )
 
 
 if __name__ == "__main__":
-    print(f"{'preset':10s} {'|delta|(20 s)':>14s} {'|delta|(30 s)':>14s} {'max ratio':>10s} "
-          f"{'max |tau| per axis':>40s}")
+    print(
+        f"{'preset':10s} {'|delta|(20 s)':>14s} {'|delta|(30 s)':>14s} {'max ratio':>10s} {'max |tau| per axis':>40s}"
+    )
     for name in ctl.PRESETS:
         hist = run(ctl.preset(name, lumped_error="absolute"), 30.0)
         k20 = int(round(20.0 / 1e-3))
-        print(f"{name:10s} {np.linalg.norm(hist.delta[k20]):14.3e} {np.linalg.norm(hist.delta[-1]):14.3e} "
-              f"{np.nanmax(hist.ratio):10.3f} {str(np.round(np.nanmax(np.abs(hist.tau), axis=0), 1).tolist()):>40s}")
+        print(
+            f"{name:10s} {np.linalg.norm(hist.delta[k20]):14.3e} {np.linalg.norm(hist.delta[-1]):14.3e} "
+            f"{np.nanmax(hist.ratio):10.3f} {str(np.round(np.nanmax(np.abs(hist.tau), axis=0), 1).tolist()):>40s}"
+        )

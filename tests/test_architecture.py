@@ -96,8 +96,9 @@ def test_native_fmu_and_ssp_builds_are_one_description(fmus, tmp_path, name):
             assert isinstance(f, FmuComponent)
             if spec.kind != "fmu":
                 assert n.p == dict(spec.parameters), spec.name  # the native component runs these values
-            assert _grouped(f) == {k: (tuple(float(x) for x in v) if isinstance(v, tuple) else v)
-                                   for k, v in spec.parameters.items()}, spec.name
+            assert _grouped(f) == {
+                k: (tuple(float(x) for x in v) if isinstance(v, tuple) else v) for k, v in spec.parameters.items()
+            }, spec.name
             assert n.sampled == f.sampled == (spec.sampled or KINDS.get(spec.kind, FmuComponent).sampled)
         assert native.system.connections == fmu.system.connections == list(desc.connections)
     finally:
@@ -108,16 +109,33 @@ def test_native_fmu_and_ssp_builds_are_one_description(fmus, tmp_path, name):
         back = pkg.description
 
         def norm(c: ComponentSpec) -> ComponentSpec:  # a foreign FMU's file is the package's copy
-            return c if c.kind != "fmu" else ComponentSpec(c.name, c.kind, c.parameters, c.structure,
-                                                           Path(c.source).name, c.sampled)
+            return (
+                c
+                if c.kind != "fmu"
+                else ComponentSpec(c.name, c.kind, c.parameters, c.structure, Path(c.source).name, c.sampled)
+            )
 
         assert [norm(c) for c in back.components] == [
-            norm(ComponentSpec(c.name, c.kind, c.parameters, c.structure,
-                               c.source.split(":")[-1] + ".fmu" if c.source and c.source.startswith("builtin:")
-                               else c.source, c.sampled)) for c in desc.components]
+            norm(
+                ComponentSpec(
+                    c.name,
+                    c.kind,
+                    c.parameters,
+                    c.structure,
+                    c.source.split(":")[-1] + ".fmu" if c.source and c.source.startswith("builtin:") else c.source,
+                    c.sampled,
+                )
+            )
+            for c in desc.components
+        ]
         assert back.connections == desc.connections
         assert (back.t_start, back.t_stop, back.h, back.master, back.name) == (
-            desc.t_start, desc.t_stop, desc.h, desc.master, desc.name)
+            desc.t_start,
+            desc.t_stop,
+            desc.h,
+            desc.master,
+            desc.name,
+        )
     finally:
         pkg.cleanup()
 
@@ -176,8 +194,16 @@ ALLOWED = {
     "cosim.core": {"cosim.core", "cosim.errors"},
     "cosim.vehicle": {"cosim.vehicle", "cosim.errors"},
     "fmus": {"fmus", "cosim.core", "cosim.errors", "cosim"},
-    "cosim.platoon": {"cosim.platoon", "cosim.core", "cosim.vehicle", "cosim.errors", "cosim", "controllers",
-                      "robots", "fmus"},
+    "cosim.platoon": {
+        "cosim.platoon",
+        "cosim.core",
+        "cosim.vehicle",
+        "cosim.errors",
+        "cosim",
+        "controllers",
+        "robots",
+        "fmus",
+    },
 }
 
 
@@ -189,8 +215,13 @@ def test_layers_import_one_way_and_without_cycles():
     mods = _modules()
     graph = {m: _imports(m, p, set(mods)) for m, p in mods.items()}
     bad = [f"{m} imports {t}" for m, ts in graph.items() for t in ts if _layer(t) not in ALLOWED[_layer(m)]]
-    bad += [f"{m} imports {t}" for m, ts in graph.items() if _layer(m) == "controllers"
-            for t in ts if _layer(t) == "cosim.core" and t not in DECLARATIONS]
+    bad += [
+        f"{m} imports {t}"
+        for m, ts in graph.items()
+        if _layer(m) == "controllers"
+        for t in ts
+        if _layer(t) == "cosim.core" and t not in DECLARATIONS
+    ]
     assert bad == []
     # no cycle between modules (a package's __init__ counts as the module it is)
     state: dict[str, int] = {}
@@ -200,7 +231,7 @@ def test_layers_import_one_way_and_without_cycles():
         state[m] = 1
         for t in sorted(graph[m]):
             if state.get(t) == 1:
-                cycle.extend(stack[stack.index(t):] + [t] if t in stack else [m, t])
+                cycle.extend(stack[stack.index(t) :] + [t] if t in stack else [m, t])
                 return True
             if state.get(t) is None and visit(t, stack + [t]):
                 return True
@@ -245,8 +276,13 @@ def test_check_with_an_fmu_leaves_the_file_system_unchanged(fmus, tmp_path, targ
         scenario = "s.toml"
     before_work, before_tmp = _tree(work), _tree(tmp)
     env = {**os.environ, "TMPDIR": str(tmp)}
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", scenario], cwd=work, env=env,
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "check", scenario],
+        cwd=work,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     assert _tree(work) == before_work and _tree(tmp) == before_tmp
 
@@ -257,12 +293,14 @@ def test_loading_a_scenario_builds_nothing(tmp_path):
     import subprocess
     import sys
 
-    code = ("import sys\n"
-            "from cosim.platoon.scenario.model import load_scenario\n"
-            "sc = load_scenario('gust')\n"
-            "assert sc.fmu and sc.fmu[0].path == 'builtin:Gust'\n"
-            "print(sorted(m for m in sys.modules\n"
-            "             if m.startswith(('fmus', 'cosim.platoon.running.fmu_backend', 'pythonfmu'))))")
+    code = (
+        "import sys\n"
+        "from cosim.platoon.scenario.model import load_scenario\n"
+        "sc = load_scenario('gust')\n"
+        "assert sc.fmu and sc.fmu[0].path == 'builtin:Gust'\n"
+        "print(sorted(m for m in sys.modules\n"
+        "             if m.startswith(('fmus', 'cosim.platoon.running.fmu_backend', 'pythonfmu'))))"
+    )
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip() == "[]" and not (tmp_path / "build").exists()

@@ -11,21 +11,46 @@ import time
 def test_bench_quick_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
     t0 = time.perf_counter()
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "bench", "--quick", "--json", str(out)],
-                         cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "bench", "--quick", "--json", str(out)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     wall = time.perf_counter() - t0
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
     assert lines[0].startswith("cosim bench --quick")
-    for tag in ("(a) main job", "(b) per UAV-step", "(c) per step at n = 5", "(d) log on", "(e) FMU backend",
-                "(f) MuJoCo"):
+    for tag in (
+        "(a) main job",
+        "(b) per UAV-step",
+        "(c) per step at n = 5",
+        "(d) log on",
+        "(e) FMU backend",
+        "(f) MuJoCo",
+    ):
         assert any(line.startswith(tag) for line in lines), (tag, res.stdout)
     data = json.loads(out.read_text())
-    assert {"machine", "main_job", "per_uav_step_us", "breakdown_us_per_step", "log", "fmu_backend",
-            "peer_mujoco"} <= set(data)
+    assert {
+        "machine",
+        "main_job",
+        "per_uav_step_us",
+        "breakdown_us_per_step",
+        "log",
+        "fmu_backend",
+        "peer_mujoco",
+    } <= set(data)
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
     assert set(data["per_uav_step_us"]) == {"5", "20"}
-    assert set(data["breakdown_us_per_step"]) == {"network", "controllers", "reference", "plants", "exchange",
-                                                  "monitor", "log"}
+    assert set(data["breakdown_us_per_step"]) == {
+        "network",
+        "controllers",
+        "reference",
+        "plants",
+        "exchange",
+        "monitor",
+        "log",
+    }
     assert wall < 120  # the quick bench is meant to take well under a minute on a quiet machine

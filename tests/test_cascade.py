@@ -40,8 +40,14 @@ def _loop(F: np.ndarray, steps: int, actuation: str, omega_n: float = 20.0, eta0
         at.do_step(k * h, h)
         pl.inputs["tau"][:] = at.outputs["tau"]
         pl.do_step(k * h, h)
-        out.append(((k + 1) * h, pl.outputs["eta"].copy(), {n: v.copy() for n, v in at.outputs.items()},
-                    {n: v.copy() for n, v in pl.outputs.items()}))
+        out.append(
+            (
+                (k + 1) * h,
+                pl.outputs["eta"].copy(),
+                {n: v.copy() for n, v in at.outputs.items()},
+                {n: v.copy() for n, v in pl.outputs.items()},
+            )
+        )
     return out
 
 
@@ -133,9 +139,28 @@ def test_the_cascade_under_jacobi_is_warned_and_its_rotors_are_not_flagged(tmp_p
     assert master_warnings(load_scenario("paper", overrides=["run.master=jacobi"])) == []
     m = {}
     for master in ("gauss-seidel", "jacobi"):
-        r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "quad_x", "--quiet", "--master", master,
-                            "--set", "run.t_stop=0.3", "-o", "q.mcap", "--force", "--metrics-json", "q.json"],
-                           cwd=tmp_path, capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "cosim.platoon.cli",
+                "run",
+                "quad_x",
+                "--quiet",
+                "--master",
+                master,
+                "--set",
+                "run.t_stop=0.3",
+                "-o",
+                "q.mcap",
+                "--force",
+                "--metrics-json",
+                "q.json",
+            ],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+        )
         assert r.returncode == 0, r.stderr
         assert ("note: run.master = 'jacobi'" in r.stderr) == (master == "jacobi")
         m[master] = json.loads((tmp_path / "q.json").read_text())["platoon"]["saturated_time_s"]
@@ -165,8 +190,23 @@ def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
 
 
 def _run(tmp_path, *args: str) -> dict:
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", *args, "--quiet", "-o", "c.mcap",
-                        "--metrics-json", "m.json"], cwd=tmp_path, capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            *args,
+            "--quiet",
+            "-o",
+            "c.mcap",
+            "--metrics-json",
+            "m.json",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     return json.loads((tmp_path / "m.json").read_text())
 
@@ -221,9 +261,13 @@ def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
         r = run_scenario(load_scenario(tmp_path / f"{name}.toml"), log_path=tmp_path / f"{name}.mcap")
         assert r.result.status == "ok"
         with open(tmp_path / f"{name}.mcap", "rb") as f:
-            runs[name] = [(c.topic, m.log_time, m.data) for s, c, m in make_reader(f).iter_messages()
-                          if c.topic.startswith(("/components/attitude_", "/components/plant_",
-                                                 "/components/controller_", "/uav"))]
+            runs[name] = [
+                (c.topic, m.log_time, m.data)
+                for s, c, m in make_reader(f).iter_messages()
+                if c.topic.startswith(
+                    ("/components/attitude_", "/components/plant_", "/components/controller_", "/uav")
+                )
+            ]
     assert len(runs["native"]) > 200 and runs["fmu"] == runs["native"]
 
 

@@ -69,18 +69,27 @@ def test_network_loss_is_seeded_and_holds_last_sample():
 
 
 def test_lossy_platoon_still_converges(tmp_path):
-    sc = scenario(tmp_path, {"run": {"t_stop": 22.0}, "platoon": {"count": 3},
-                             "network": {"loss_probability": 0.3, "latency_steps": 2, "seed": 4}})
+    sc = scenario(
+        tmp_path,
+        {
+            "run": {"t_stop": 22.0},
+            "platoon": {"count": 3},
+            "network": {"loss_probability": 0.3, "latency_steps": 2, "seed": 4},
+        },
+    )
     m = run_scenario(sc, log_path=None).metrics
     pl = m["platoon"]
     assert m["status"] == "ok" and pl["link_down_time_s"] > 1.0
     assert pl["breach_events"] == 0 and pl["converged_after_s"] is not None and pl["converged_after_s"] < 20.0
 
 
-@pytest.mark.parametrize("path", [
-    ReferencePath("line", (1, 2, 3, 0, 0, 0.1), (2, 0, 0.5, 0, 0, 0)),
-    ReferencePath("circle", (0, 0, 5, 0, 0, 0), center=(1.0, -1.0), radius=3.0, speed=1.5),
-])
+@pytest.mark.parametrize(
+    "path",
+    [
+        ReferencePath("line", (1, 2, 3, 0, 0, 0.1), (2, 0, 0.5, 0, 0, 0)),
+        ReferencePath("circle", (0, 0, 5, 0, 0, 0), center=(1.0, -1.0), radius=3.0, speed=1.5),
+    ],
+)
 def test_reference_derivatives(path):
     e = 1e-5
     for t in (0.0, 1.3, 7.0):

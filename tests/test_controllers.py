@@ -99,8 +99,11 @@ def test_angle_errors_are_wrapped():
 def test_first_command_has_no_observer_jump():
     dyn = VehicleDynamics(robots.path("paper_uav"))
     c = ctl.PlatoonController(ctl.preset("ppc_pt"), dyn, 1e-3)
-    _, d = c.step(0.0, Measurement(np.zeros(6), np.zeros(6), np.zeros(6)),
-                  Measurement(single_follower.ETA_0, np.zeros(6), np.zeros(6)))
+    _, d = c.step(
+        0.0,
+        Measurement(np.zeros(6), np.zeros(6), np.zeros(6)),
+        Measurement(single_follower.ETA_0, np.zeros(6), np.zeros(6)),
+    )
     np.testing.assert_array_equal(d.tau_hat, np.zeros(6))
 
 

@@ -96,8 +96,9 @@ def test_single_body_matches_analytic_newton_euler():
             wdot = np.linalg.solve(Jb, tau_body - np.cross(w, Jb @ w))
             ang_dd = np.linalg.solve(W, wdot - Wdot @ v[3:])
             lin_dd = tau[:3] / m - np.array([0, 0, g])
-            assert_close(d.forward_dynamics(eta, v, tau), np.concatenate([lin_dd, ang_dd]), 1e-10,
-                         "aba vs analytic Newton-Euler")
+            assert_close(
+                d.forward_dynamics(eta, v, tau), np.concatenate([lin_dd, ang_dd]), 1e-10, "aba vs analytic Newton-Euler"
+            )
 
 
 def test_body_jacobian_maps_wrench_power(dyn):

@@ -89,10 +89,13 @@ def test_libcosim_exits_cleanly_in_fresh_processes(paper, tmp_path):
     """pythonfmu 0.7.0 corrupted the heap at process exit (fmus/exit_fix.py); 20 processes,
     each loading the SSP, stepping it and exiting, end with status 0."""
     _, ssp, _ = paper
-    script = ("import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
-              "ex = CosimExecution.from_ssp_file(sys.argv[1])\nassert ex.step(10)\n")
-    codes = [subprocess.run([sys.executable, "-c", script, str(ssp)], capture_output=True).returncode
-             for _ in range(20)]
+    script = (
+        "import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
+        "ex = CosimExecution.from_ssp_file(sys.argv[1])\nassert ex.step(10)\n"
+    )
+    codes = [
+        subprocess.run([sys.executable, "-c", script, str(ssp)], capture_output=True).returncode for _ in range(20)
+    ]
     assert codes == [0] * 20
 
 
@@ -103,12 +106,15 @@ def test_a_foreign_host_compiles_the_law_once_per_build(paper, tmp_path):
 
     _, ssp, _ = paper
     env = {**os.environ, "COSIM_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DEBUG_CACHE": "1"}
-    script = ("import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
-              "ex = CosimExecution.from_ssp_file(sys.argv[1])\nassert ex.step(3)\n")
+    script = (
+        "import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
+        "ex = CosimExecution.from_ssp_file(sys.argv[1])\nassert ex.step(3)\n"
+    )
     logs = []
     for _ in range(2):
-        r = subprocess.run([sys.executable, "-c", script, str(ssp)], capture_output=True, text=True, env=env,
-                           cwd=tmp_path)
+        r = subprocess.run(
+            [sys.executable, "-c", script, str(ssp)], capture_output=True, text=True, env=env, cwd=tmp_path
+        )
         assert r.returncode == 0, r.stderr[-2000:]
         logs.append(r.stdout + r.stderr)
     bundles = list((tmp_path / "cache" / "fmu-bundles").iterdir())
@@ -137,8 +143,9 @@ def test_the_exit_fix_patches_only_the_analysed_library_and_can_be_turned_off(mo
 
     from fmus.exit_fix import SWITCH, fix_exit
 
-    lib = (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
-           / "libpythonfmu-export.so").read_bytes()
+    lib = (
+        Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64" / "libpythonfmu-export.so"
+    ).read_bytes()
     fixed = fix_exit(lib)
     assert fixed[0x2F7E0:0x2F7E5] == bytes.fromhex("f30f1efac3") and len(fixed) == len(lib)
     assert sum(a != b for a, b in zip(fixed, lib)) == 1
@@ -153,8 +160,9 @@ def test_fmu_fed_zeros_without_initialization_exchange_stays_finite(fmus, name):
     path = str(fmus[name])
     md = read_model_description(path)
     unzip = extract(path)
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="zeros")
+    fmu = FMU2Slave(
+        guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="zeros"
+    )
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
@@ -209,19 +217,42 @@ def test_invalid_inputs_command_the_gravity_term_and_keep_the_law_state():
 def test_run_ssp_reports_its_backend_and_takes_t_stop(paper, tmp_path):
     _, ssp, _ = paper
     out = tmp_path / "m.json"
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(ssp), "--set", "run.t_stop=0.05",
-                          "-o", str(tmp_path / "r.mcap"), "--metrics-json", str(out), "--quiet"],
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            str(ssp),
+            "--set",
+            "run.t_stop=0.05",
+            "-o",
+            str(tmp_path / "r.mcap"),
+            "--metrics-json",
+            str(out),
+            "--quiet",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     m = json.loads(out.read_text())
     assert m["backend"] == "ssp" and m["steps"] == 50 and m["t_end"] == pytest.approx(0.05)
 
 
-@pytest.mark.parametrize("item, message", [("controller.T=4", "takes run.t_start, run.t_stop, run.h"),
-                                           ("run.t_stop=-1", "positive number"),
-                                           ("run.t_stop", "expected KEY=VALUE")])
+@pytest.mark.parametrize(
+    "item, message",
+    [
+        ("controller.T=4", "takes run.t_start, run.t_stop, run.h"),
+        ("run.t_stop=-1", "positive number"),
+        ("run.t_stop", "expected KEY=VALUE"),
+    ],
+)
 def test_run_ssp_refuses_other_overrides(paper, tmp_path, item, message):
     _, ssp, _ = paper
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(ssp), "--set", item,
-                          "-o", str(tmp_path / "r.mcap")], capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", str(ssp), "--set", item, "-o", str(tmp_path / "r.mcap")],
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr

@@ -33,8 +33,15 @@ def test_plant_batch_is_bit_identical_to_the_reference(n, substeps):
     dyn = VehicleDynamics(robots.path("paper_uav"))
     rng = np.random.default_rng(n * 10 + substeps)
     eta0, v0 = rng.normal(size=(n, 6)) * 0.3, rng.normal(size=(n, 6)) * 0.5
-    params = [PlantParams(D_lin=tuple(rng.uniform(0, 1, 6)), D_quad=tuple(rng.uniform(0, 0.5, 6)),
-                          disturbance_scale=[1.0, 0.0, 2.5][i % 3], substeps=substeps) for i in range(n)]
+    params = [
+        PlantParams(
+            D_lin=tuple(rng.uniform(0, 1, 6)),
+            D_quad=tuple(rng.uniform(0, 0.5, 6)),
+            disturbance_scale=[1.0, 0.0, 2.5][i % 3],
+            substeps=substeps,
+        )
+        for i in range(n)
+    ]
     refs = [RigidBodyPlant(dyn, p, eta0[i], v0[i]) for i, p in enumerate(params)]
     batch = PlantBatch(dyn, params, eta0, v0)
     for k in range(300):
@@ -113,7 +120,7 @@ def test_one_uav_alone_and_in_a_batch_are_bit_identical():
     n = 6
     offsets = rng.normal(size=(n, 6))
     batch = LawBatch(law, 1e-3, offsets)
-    alone = [LawBatch(law, 1e-3, offsets[i:i + 1]) for i in range(n)]
+    alone = [LawBatch(law, 1e-3, offsets[i : i + 1]) for i in range(n)]
 
     def outs(m):
         o = {k: np.zeros((m, 6)) for k in OUTPUTS}
@@ -129,8 +136,16 @@ def test_one_uav_alone_and_in_a_batch_are_bit_identical():
         G = rng.normal(size=(n, 6))
         batch.step(k * 1e-3, own, pred, up, M, Ce, G, ob)
         for i in range(n):
-            alone[i].step(k * 1e-3, own[i:i + 1], pred[i:i + 1], up[i:i + 1], M[i:i + 1], Ce[i:i + 1], G[i:i + 1],
-                          oa[i])
+            alone[i].step(
+                k * 1e-3,
+                own[i : i + 1],
+                pred[i : i + 1],
+                up[i : i + 1],
+                M[i : i + 1],
+                Ce[i : i + 1],
+                G[i : i + 1],
+                oa[i],
+            )
             for key in OUTPUTS:
                 np.testing.assert_array_equal(ob[key][i], oa[i][key][0], key)
 
@@ -142,8 +157,7 @@ class Trace:
         self.system, self.rows = system, []
 
     def observe(self, k, t, system):
-        self.rows.append(np.concatenate([np.concatenate(list(c.outputs.values()))
-                                         for c in system.components.values()]))
+        self.rows.append(np.concatenate([np.concatenate(list(c.outputs.values())) for c in system.components.values()]))
 
     def finish(self, result):
         self.result = result
@@ -151,8 +165,10 @@ class Trace:
 
 @pytest.mark.parametrize("master", ["gauss-seidel", "jacobi"])
 def test_batched_run_is_bit_identical_to_per_component_run(tmp_path, master):
-    sc = scenario(tmp_path, {"run": {"t_stop": 0.4}, "network": {"loss_probability": 0.2, "latency_steps": 2},
-                             "controller": {"T": 0.3}})
+    sc = scenario(
+        tmp_path,
+        {"run": {"t_stop": 0.4}, "network": {"loss_probability": 0.2, "latency_steps": 2}, "controller": {"T": 0.3}},
+    )
     rows = {}
     for batch in (False, True):
         pl = build(sc)
@@ -167,9 +183,13 @@ def test_batched_run_is_bit_identical_to_per_component_run(tmp_path, master):
 
 
 def test_mixed_platoon_batches_by_vehicle(tmp_path):
-    sc = scenario(tmp_path, {"run": {"t_stop": 0.05},
-                             "platoon": {"count": 4,
-                                         "vehicle": ["paper_uav", "paper_uav", "hex_tilted", "hex_tilted"]}})
+    sc = scenario(
+        tmp_path,
+        {
+            "run": {"t_stop": 0.05},
+            "platoon": {"count": 4, "vehicle": ["paper_uav", "paper_uav", "hex_tilted", "hex_tilted"]},
+        },
+    )
     pl = build(sc)
     orch = Orchestrator(pl.system, sc.run.h, 0.0, 0.05, observers=[])
     sizes = [len(g.members) for g in orch._continuous if type(g).__name__ == "PlantGroup"]
@@ -213,6 +233,5 @@ def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_sc
 
     assert Orchestrator(pl.system, sc.run.h, 0.0, 0.2, observers=[mon, Rec()]).run().status == "ok"
     assert (mon._read["G"] is None) == (nominal_scale != 1.0)
-    expected = max(float(np.max(np.abs(tau - dyn.G(eta)))) for row in seen
-                   for (tau, eta), dyn in zip(row, pl.vehicles))
+    expected = max(float(np.max(np.abs(tau - dyn.G(eta)))) for row in seen for (tau, eta), dyn in zip(row, pl.vehicles))
     assert mon.metrics()["platoon"]["max_abs_tau_minus_G"] == pytest.approx(expected, rel=1e-12)

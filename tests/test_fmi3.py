@@ -27,8 +27,12 @@ def fmus():
 def _slave(path, name):
     md = read_model_description(str(path))
     cls = FMU3Slave if md.fmiVersion.startswith("3") else FMU2Slave
-    fmu = cls(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier,
-              instanceName=name)
+    fmu = cls(
+        guid=md.guid,
+        unzipDirectory=extract(str(path)),
+        modelIdentifier=md.coSimulation.modelIdentifier,
+        instanceName=name,
+    )
     fmu.instantiate()
     return md, fmu
 
@@ -50,8 +54,11 @@ class Pair:
         self.f3.exitInitializationMode()
 
     def _scalars2(self, name, n):
-        return [self.v2[name].valueReference] if n == 1 else [self.v2[f"{name}[{j}]"].valueReference
-                                                              for j in range(1, n + 1)]
+        return (
+            [self.v2[name].valueReference]
+            if n == 1
+            else [self.v2[f"{name}[{j}]"].valueReference for j in range(1, n + 1)]
+        )
 
     def set(self, name, value):
         value = np.atleast_1d(np.asarray(value, dtype=float)).tolist()
@@ -123,11 +130,23 @@ def test_fmi3_controller_equals_fmi2_controller(fmus):
 
 
 def test_fmpy_simulates_the_fmi3_plant(fmus):
-    res = simulate_fmu(str(fmus["UavPlantFmi3"]), stop_time=0.5, step_size=H, output_interval=H,
-                       output=["eta"], start_values={"eta0": [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]})
+    res = simulate_fmu(
+        str(fmus["UavPlantFmi3"]),
+        stop_time=0.5,
+        step_size=H,
+        output_interval=H,
+        output=["eta"],
+        start_values={"eta0": [0.0, 0.0, 10.0, 0.0, 0.0, 0.0]},
+    )
     assert len(res) >= 500 and np.isfinite(res["eta"]).all()
-    two = simulate_fmu(str(fmus["UavPlant"]), stop_time=0.5, step_size=H, output_interval=H,
-                       output=["eta[3]"], start_values={"eta0[3]": 10.0})
+    two = simulate_fmu(
+        str(fmus["UavPlant"]),
+        stop_time=0.5,
+        step_size=H,
+        output_interval=H,
+        output=["eta[3]"],
+        start_values={"eta0[3]": 10.0},
+    )
     assert res["eta"][-1, 2] < 9.0  # it falls (tau = 0)
     assert np.max(np.abs(res["eta"][:, 2] - two["eta[3]"])) <= 1e-12
 
@@ -149,8 +168,9 @@ with EcosSimulation(structure=ss, step_size=1e-3) as sim:
 
 
 def test_ecos_steps_the_fmi3_plant_but_reads_an_array_as_its_first_element(fmus):
-    res = subprocess.run([sys.executable, "-c", ECOS, str(fmus["UavPlantFmi3"])], capture_output=True, text=True,
-                         timeout=300)
+    res = subprocess.run(
+        [sys.executable, "-c", ECOS, str(fmus["UavPlantFmi3"])], capture_output=True, text=True, timeout=300
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     ecos_eta = float(res.stdout.strip().splitlines()[-1])
     md, fmu = _slave(fmus["UavPlantFmi3"], "ref")

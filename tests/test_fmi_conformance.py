@@ -47,8 +47,20 @@ def _read_topics(path: Path) -> dict[str, list[dict]]:
 
 def _pair(conformance: Path, tmp_path: Path, **b_params):
     s = System()
-    a = s.add(fmu_component("a", conformance, {"trace": str(tmp_path / "a.trace"), "int_in": 4, "bool_in": True,
-                                               "enum_in": "third", "str_in": "there", "real_in": 1.25}))
+    a = s.add(
+        fmu_component(
+            "a",
+            conformance,
+            {
+                "trace": str(tmp_path / "a.trace"),
+                "int_in": 4,
+                "bool_in": True,
+                "enum_in": "third",
+                "str_in": "there",
+                "real_in": 1.25,
+            },
+        )
+    )
     b = s.add(fmu_component("b", conformance, {"trace": str(tmp_path / "b.trace"), **b_params}))
     for x, y in (("real_out", "real_in"), ("int_out", "int_in"), ("bool_out", "bool_in"), ("enum_out", "enum_in")):
         s.connect("a", x, "b", y)
@@ -67,7 +79,7 @@ def test_call_sequence_is_the_fmi2_state_machine(conformance, tmp_path, master):
         first_step = calls.index("fmi2DoStep")
         assert enter < exit_ < first_step
         # the initial exchange happens inside initialization mode: gets and sets between enter and exit
-        inside = calls[enter + 1:exit_]
+        inside = calls[enter + 1 : exit_]
         assert "fmi2GetReal" in inside and "fmi2GetInteger" in inside and "fmi2GetBoolean" in inside
         if name == "b":
             assert "fmi2SetReal" in inside and "fmi2SetInteger" in inside and "fmi2SetBoolean" in inside
@@ -141,16 +153,26 @@ def _edited(src: Path, dest: Path, edit) -> Path:
 
 
 def test_capabilities_are_checked_at_load(conformance, tmp_path):
-    once = _edited(conformance, tmp_path / "Once.fmu", lambda t: t.replace(
-        'canBeInstantiatedOnlyOncePerProcess="false"', 'canBeInstantiatedOnlyOncePerProcess="true"'))
+    once = _edited(
+        conformance,
+        tmp_path / "Once.fmu",
+        lambda t: t.replace(
+            'canBeInstantiatedOnlyOncePerProcess="false"', 'canBeInstantiatedOnlyOncePerProcess="true"'
+        ),
+    )
     first = fmu_component("a", once)
     with pytest.raises(FMUError, match="canBeInstantiatedOnlyOncePerProcess = true, and component 'a'"):
         fmu_component("b", once)
     first.terminate()
     fmu_component("b", once).terminate()  # once the first is done, another may come
-    tool = _edited(conformance, tmp_path / "Tool.fmu", lambda t: t.replace(
-        'canHandleVariableCommunicationStepSize="true"',
-        'needsExecutionTool="true" canHandleVariableCommunicationStepSize="true"'))
+    tool = _edited(
+        conformance,
+        tmp_path / "Tool.fmu",
+        lambda t: t.replace(
+            'canHandleVariableCommunicationStepSize="true"',
+            'needsExecutionTool="true" canHandleVariableCommunicationStepSize="true"',
+        ),
+    )
     with pytest.raises(FMUError, match="needsExecutionTool = true"):
         fmu_component("t", tool)
     me = _edited(conformance, tmp_path / "Me.fmu", lambda t: t.replace("<CoSimulation ", "<ModelExchange "))
@@ -165,10 +187,28 @@ def test_cosim_run_one_fmu_with_inputs_and_csv(conformance, tmp_path):
     inputs = tmp_path / "in.csv"
     inputs.write_text("time,real_in,int_in\n0,0,1\n0.5,1,5\n1,2,5\n")
     out = tmp_path / "c.csv"
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance),
-                        "-o", str(tmp_path / "c.mcap"), "--input", str(inputs), "--csv", str(out),
-                        "--set", "run.h=0.25", "--set", "offset=1.0"],
-                       capture_output=True, text=True, cwd=tmp_path)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            str(conformance),
+            "-o",
+            str(tmp_path / "c.mcap"),
+            "--input",
+            str(inputs),
+            "--csv",
+            str(out),
+            "--set",
+            "run.h=0.25",
+            "--set",
+            "offset=1.0",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 0, r.stderr
     rows = np.genfromtxt(out, delimiter=",", names=True)
     assert rows["time"].tolist() == [0.0, 0.25, 0.5, 0.75, 1.0]
@@ -177,15 +217,31 @@ def test_cosim_run_one_fmu_with_inputs_and_csv(conformance, tmp_path):
     # t_0 from the initial exchange
     assert rows["real_out"].tolist() == [1.0, 1.0, 1.5, 2.0, 2.5]
     assert rows["int_out"].tolist() == [2, 2, 2, 6, 6]
-    bad = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(conformance),
-                          "-o", str(tmp_path / "d.mcap"), "--set", "nosuch=1"],
-                         capture_output=True, text=True, cwd=tmp_path)
+    bad = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            str(conformance),
+            "-o",
+            str(tmp_path / "d.mcap"),
+            "--set",
+            "nosuch=1",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert bad.returncode == 2 and "no parameter 'nosuch'" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
 # --- the Reference FMUs ----------------------------------------------------------------------------
-REFERENCE = [(v, m) for v in ("fmi2", "fmi3") for m in ("BouncingBall", "Dahlquist", "Feedthrough", "Resource",
-                                                          "Stair", "VanDerPol")] + [("fmi3", "StateSpace")]
+REFERENCE = [
+    (v, m)
+    for v in ("fmi2", "fmi3")
+    for m in ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol")
+] + [("fmi3", "StateSpace")]
 
 
 @needs_ref
@@ -265,15 +321,25 @@ def test_conformance_defaults_in_c_equal_its_model_description(conformance):
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    get = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger, "Boolean": fmu.getBoolean,
-           "String": fmu.getString}
+    get = {
+        "Real": fmu.getReal,
+        "Integer": fmu.getInteger,
+        "Enumeration": fmu.getInteger,
+        "Boolean": fmu.getBoolean,
+        "String": fmu.getString,
+    }
     checked = 0
     for sv in md.modelVariables:
         if sv.start is None:
             continue
         value = get[sv.type]([sv.valueReference])[0]
-        start = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": lambda s: s == "true",
-                 "String": lambda s: s.encode()}[sv.type](sv.start)
+        start = {
+            "Real": float,
+            "Integer": int,
+            "Enumeration": int,
+            "Boolean": lambda s: s == "true",
+            "String": lambda s: s.encode(),
+        }[sv.type](sv.start)
         assert value == start, (sv.name, value, sv.start)
         checked += 1
     fmu.exitInitializationMode()
@@ -299,8 +365,9 @@ name = "b"
 path = "C.fmu"
 connect = [["a.int_out", "b.real_in"], ["a.str_out", "b.str_in"], ["a.bool_out", "b.bool_in"]]
 """)
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "t.toml"], cwd=tmp_path,
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "check", "t.toml"], cwd=tmp_path, capture_output=True, text=True
+    )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert any("a.int_out is Integer (integer), b.real_in is Real (real)" in ln for ln in lines)
@@ -314,8 +381,20 @@ def test_conformance_command_and_ssp_features_in_ours(conformance, tmp_path):
 
     (tmp_path / "fmus").mkdir()
     shutil.copy(conformance, tmp_path / "fmus" / "Conformance.fmu")
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "conformance", str(tmp_path / "fmus"),
-                        "--no-engines", "-o", str(tmp_path / "table.md")], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "conformance",
+            str(tmp_path / "fmus"),
+            "--no-engines",
+            "-o",
+            str(tmp_path / "table.md"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     (row,) = [ln for ln in (tmp_path / "table.md").read_text().splitlines() if ln.startswith("| Conformance")]
     cells = [c.strip() for c in row.strip("|").split("|")]
@@ -336,8 +415,17 @@ def test_structural_parameters_resize_the_arrays_and_are_set_in_configuration_mo
     from cosim.core.errors import ComponentFailure
 
     path = REF / "fmi3" / "StateSpace.fmu"
-    params = {"m": 2, "n": 2, "r": 2, "A": [0.0] * 4, "B": [0.0] * 4, "C": [1.0, 0.0, 0.0, 1.0],
-              "D": [1.0, 0.0, 0.0, 1.0], "x0": [1.0, 2.0], "u": [3.0, 4.0]}
+    params = {
+        "m": 2,
+        "n": 2,
+        "r": 2,
+        "A": [0.0] * 4,
+        "B": [0.0] * 4,
+        "C": [1.0, 0.0, 0.0, 1.0],
+        "D": [1.0, 0.0, 0.0, 1.0],
+        "x0": [1.0, 2.0],
+        "u": [3.0, 4.0],
+    }
     fmu = fmu_component("s", path, params)
     assert fmu.variables["y"].size == 2 and fmu.variables["u"].size == 2
     with pytest.raises(FMUError, match="parameter 'A' has 4 entries, got 9 values"):

@@ -34,8 +34,17 @@ def fmus():
 
 
 def test_every_fmu_validates_with_zero_problems(fmus):
-    assert set(fmus) == {"UavPlant", "UavController", "UavReference", "UavAttitude", "UavNetwork5", "Gust",
-                         "PdController", "RigidBody", "Conformance"}
+    assert set(fmus) == {
+        "UavPlant",
+        "UavController",
+        "UavReference",
+        "UavAttitude",
+        "UavNetwork5",
+        "Gust",
+        "PdController",
+        "RigidBody",
+        "Conformance",
+    }
     for name, path in fmus.items():
         assert validate_fmu(str(path)) == [], name
 
@@ -62,10 +71,21 @@ def test_plant_fmu_standalone_matches_native_plant(fmus):
     start = {f"tau[{j + 1}]": float(tau[j]) for j in range(6)}
     start.update({f"D_lin[{j + 1}]": 0.5 for j in range(6)})
     start.update({f"D_quad[{j + 1}]": 0.0 for j in range(6)})
-    res = simulate_fmu(str(fmus["UavPlant"]), start_time=0.0, stop_time=1.0, step_size=1e-3, output_interval=1e-3,
-                       start_values=start, output=[f"eta[{j}]" for j in range(1, 7)])
-    plant = RigidBodyPlant(VehicleDynamics(robots.path("paper_uav")),
-                           PlantParams(D_lin=(0.5,) * 6, D_quad=(0.0,) * 6), np.zeros(6), np.zeros(6))
+    res = simulate_fmu(
+        str(fmus["UavPlant"]),
+        start_time=0.0,
+        stop_time=1.0,
+        step_size=1e-3,
+        output_interval=1e-3,
+        start_values=start,
+        output=[f"eta[{j}]" for j in range(1, 7)],
+    )
+    plant = RigidBodyPlant(
+        VehicleDynamics(robots.path("paper_uav")),
+        PlantParams(D_lin=(0.5,) * 6, D_quad=(0.0,) * 6),
+        np.zeros(6),
+        np.zeros(6),
+    )
     plant.set_input(tau)
     for k in range(1000):
         plant.step(k * 1e-3, 1e-3)
@@ -82,8 +102,15 @@ def test_plant_fmu_with_default_parameters_is_the_native_default_plant(fmus):
 
     tau = np.array([0.5, -0.2, 49.05, 0.01, -0.02, 0.03])
     start = {f"tau[{j + 1}]": float(tau[j]) for j in range(6)}
-    res = simulate_fmu(str(fmus["UavPlant"]), start_time=0.0, stop_time=2.0, step_size=1e-3, output_interval=1e-3,
-                       start_values=start, output=[f"{q}[{j}]" for q in STATE for j in range(1, 7)])
+    res = simulate_fmu(
+        str(fmus["UavPlant"]),
+        start_time=0.0,
+        stop_time=2.0,
+        step_size=1e-3,
+        output_interval=1e-3,
+        start_values=start,
+        output=[f"{q}[{j}]" for q in STATE for j in range(1, 7)],
+    )
     native = PlantComponent("plant")
     native.setup(0.0)
     native.inputs["tau"][:] = tau
@@ -113,9 +140,12 @@ class Trajectory:
 
     def observe(self, k, t, system):
         c = system.components
-        self.rows.append(np.concatenate(
-            [c[f"plant_{i}"].outputs[q] for i in range(1, 6) for q in STATE]
-            + [c[f"controller_{i}"].outputs[q] for i in range(1, 6) for q in ("tau", "delta", "tau_hat", "eps")]))
+        self.rows.append(
+            np.concatenate(
+                [c[f"plant_{i}"].outputs[q] for i in range(1, 6) for q in STATE]
+                + [c[f"controller_{i}"].outputs[q] for i in range(1, 6) for q in ("tau", "delta", "tau_hat", "eps")]
+            )
+        )
 
     def finish(self, result):
         self.result = result
@@ -158,6 +188,7 @@ def test_gust_fmu_in_the_loop(fmus, tmp_path):
     assert Orchestrator(pl.system, 1e-3, 0.0, 6.5, observers=[rec]).run().status == "ok"
     t = np.array(rec.t)
     d = np.array(rec.d)
+
     def gust(tt):  # amplitude 4 N, start 5 s, duration 2 s (gust.toml)
         return 4.0 * 0.5 * (1 - np.cos(2 * np.pi * (tt - 5.0) / 2.0)) if 5.0 <= tt < 7.0 else 0.0
 
@@ -198,8 +229,9 @@ def test_python_fmu_exception_is_an_fmi_error_with_its_message(fmus):
     c.initialize(0.0)
     c.exit_initialization(0.0)
     c.inputs["tau"][:] = [0, 0, 49.05, 0, 400.0, 0]
-    with pytest.raises(ComponentFailure,
-                       match=r"fmi2DoStep returned Discard: .*EulerSingularityError: pitch theta") as info:
+    with pytest.raises(
+        ComponentFailure, match=r"fmi2DoStep returned Discard: .*EulerSingularityError: pitch theta"
+    ) as info:
         for k in range(100):
             c.do_step(k * 1e-3, 1e-3)
     assert info.value.component == "plant_x"
@@ -364,7 +396,6 @@ def test_fmu_from_another_build_is_refused_not_mixed(fmus, tmp_path):
     c = FmuComponent("old_reference", other)
     with pytest.raises(ComponentFailure, match="FMUs from different builds cannot share one Python process"):
         c.setup(0.0)
-
 
 
 def test_each_fmu_lists_what_its_host_needs_as_the_project_pins_it(fmus):

@@ -51,8 +51,14 @@ def _quad(tmp: Path, mesh: str, joint: str = "fixed", extra: str = "", props: bo
     p = tmp / "quad.urdf"
     corners = [(0.1, -0.1), (-0.1, -0.1), (-0.1, 0.1), (0.1, 0.1)]
     arms = "".join(_prop(i, x, y, joint) for i, (x, y) in enumerate(corners))
-    properties = ('<properties arm="0.14" kf="3.16e-10" km="7.94e-12" thrust2weight="2.5" max_speed_kmh="30" '
-                  'prop_radius="0.02"/>') if props else ""
+    properties = (
+        (
+            '<properties arm="0.14" kf="3.16e-10" km="7.94e-12" thrust2weight="2.5" max_speed_kmh="30" '
+            'prop_radius="0.02"/>'
+        )
+        if props
+        else ""
+    )
     p.write_text(f"""<?xml version="1.0"?>
 <!-- this file has no <!DOCTYPE ...> declaration, only a comment that mentions one -->
 <robot name="quad">
@@ -76,8 +82,11 @@ def test_mesh_paths_resolve(tmp_path, kind, monkeypatch):
         pkg.mkdir(parents=True)
         _stl(pkg / "body.stl")
         monkeypatch.setenv("ROS_PACKAGE_PATH", str(tmp_path / "ws"))
-    name = {"relative": "meshes/body.stl", "file": f"file://{tmp_path}/meshes/body.stl",
-            "package": "package://quad_description/meshes/body.stl"}[kind]
+    name = {
+        "relative": "meshes/body.stl",
+        "file": f"file://{tmp_path}/meshes/body.stl",
+        "package": "package://quad_description/meshes/body.stl",
+    }[kind]
     a = load_airframe(_quad(tmp_path, name))
     (mesh,) = [v for v in a.visuals if v.shape == "mesh"]
     assert mesh.media_type == "model/stl" and mesh.mesh.read_bytes() == data and mesh.size == (2.0, 2.0, 2.0)
@@ -87,10 +96,13 @@ def test_mesh_paths_resolve(tmp_path, kind, monkeypatch):
 def _foxglove_read(log: Path, topics: list[str]) -> list[dict]:
     """The log's messages on ``topics`` as Foxglove's own readers decode them (tests/js/read_log.mjs)."""
     if shutil.which("node") is None or not (JS / "node_modules" / "@mcap" / "core").is_dir():
-        pytest.fail("node and tests/js/node_modules are needed: run the README's test command "
-                    "(it runs npm ci --prefix tests/js)")
-    r = subprocess.run(["node", str(JS / "read_log.mjs"), str(log), ",".join(topics)], capture_output=True,
-                       text=True, timeout=120)
+        pytest.fail(
+            "node and tests/js/node_modules are needed: run the README's test command "
+            "(it runs npm ci --prefix tests/js)"
+        )
+    r = subprocess.run(
+        ["node", str(JS / "read_log.mjs"), str(log), ",".join(topics)], capture_output=True, text=True, timeout=120
+    )
     assert r.returncode == 0, r.stderr
     return [json.loads(line) for line in r.stdout.splitlines()]
 
@@ -101,7 +113,7 @@ def _data_urls(urdf: str) -> list[tuple[str, bytes]]:
     for f in re.findall(r'filename="([^"]*)"', urdf):
         head, _, body = f.partition(",")
         assert head.startswith("data:") and head.endswith(";base64"), f[:60]
-        out.append((head[len("data:"):-len(";base64")], base64.b64decode(body)))
+        out.append((head[len("data:") : -len(";base64")], base64.b64decode(body)))
     return out
 
 
@@ -111,13 +123,35 @@ def test_the_log_carries_the_meshes_as_foxglove_reads_them(tmp_path):
     pkg = tmp_path / "ws" / "quad_description" / "meshes"
     pkg.mkdir(parents=True)
     data = _stl(pkg / "body.stl")
-    urdf = _quad(tmp_path, "package://quad_description/meshes/body.stl",
-                 extra='<link name="cam"><visual><geometry><mesh filename="gone.obj"/></geometry></visual></link>'
-                       '<joint name="cam_joint" type="fixed"><parent link="base_link"/><child link="cam"/></joint>')
+    urdf = _quad(
+        tmp_path,
+        "package://quad_description/meshes/body.stl",
+        extra='<link name="cam"><visual><geometry><mesh filename="gone.obj"/></geometry></visual></link>'
+        '<joint name="cam_joint" type="fixed"><parent link="base_link"/><child link="cam"/></joint>',
+    )
     env = {k: v for k, v in os.environ.items() if k not in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")}
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "paper", "--quiet", "--set",
-                        f"platoon.vehicle={urdf.name}", "--set", "platoon.mesh_path=ws", "--set", "run.t_stop=0.01",
-                        "-o", "q.mcap"], cwd=tmp_path, capture_output=True, text=True, env=env)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            "paper",
+            "--quiet",
+            "--set",
+            f"platoon.vehicle={urdf.name}",
+            "--set",
+            "platoon.mesh_path=ws",
+            "--set",
+            "run.t_stop=0.01",
+            "-o",
+            "q.mcap",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     assert r.returncode == 0, r.stderr
     msgs = _foxglove_read(tmp_path / "q.mcap", ["/airframes", "/uav1/robot_description", "/uav5/robot_description"])
     scene = [m for m in msgs if m["topic"] == "/airframes"]
@@ -162,12 +196,15 @@ def test_frames_rotor_joints_and_the_properties_rotor_model(tmp_path):
 
 def test_gazebo_motor_model_and_cosim_rotor_wins(tmp_path):
     _stl(tmp_path / "b.stl")
-    motors = "".join(f"""
+    motors = "".join(
+        f"""
   <gazebo><plugin name="motor_{i}" filename="librotors_gazebo_motor_model.so">
     <jointName>prop{i}_joint</jointName><linkName>prop{i}_link</linkName>
-    <turningDirection>{'ccw' if i % 2 == 0 else 'cw'}</turningDirection>
+    <turningDirection>{"ccw" if i % 2 == 0 else "cw"}</turningDirection>
     <motorConstant>8.54858e-06</motorConstant><momentConstant>0.016</momentConstant>
-    <maxRotVelocity>838</maxRotVelocity></plugin></gazebo>""" for i in range(4))
+    <maxRotVelocity>838</maxRotVelocity></plugin></gazebo>"""
+        for i in range(4)
+    )
     a = load_airframe(_quad(tmp_path, "b.stl", joint="continuous", extra=motors, props=False))
     assert any("4 rotors imported from RotorS/Gazebo motor-model plugins" in n for n in a.notes)
     assert [r.direction for r in a.rotors] == [1, -1, 1, -1]
@@ -175,28 +212,39 @@ def test_gazebo_motor_model_and_cosim_rotor_wins(tmp_path):
     ours = '<cosim_rotor link="prop0_link" thrust_max="3" thrust_coefficient="1e-6" torque_coefficient="0.01"/>'
     b = load_airframe(_quad(tmp_path, "b.stl", extra=ours))
     assert len(b.rotors) == 1 and b.rotors[0].thrust_max == 3
-    assert any("4 rotors from gym-pybullet-drones <properties> ignored: <cosim_rotor> gives the rotors" in n
-               for n in b.notes)
+    assert any(
+        "4 rotors from gym-pybullet-drones <properties> ignored: <cosim_rotor> gives the rotors" in n for n in b.notes
+    )
 
 
 def test_every_problem_of_a_file_is_listed_once(tmp_path):
-    bad = _quad(tmp_path, "b.stl", extra="""
+    bad = _quad(
+        tmp_path,
+        "b.stl",
+        extra="""
   <link name="arm"><inertial><mass value="-1"/>
     <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
-  <joint name="slide" type="prismatic"><parent link="base_link"/><child link="arm"/></joint>""")
+  <joint name="slide" type="prismatic"><parent link="base_link"/><child link="arm"/></joint>""",
+    )
     with pytest.raises(URDFError) as exc:
         load_airframe(bad)
     msg = str(exc.value)
     assert "2 problems" in msg and "link 'arm': mass -1 kg" in msg and "joint 'slide' is of type 'prismatic'" in msg
     assert msg.count("prismatic") == 1
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-                        f"platoon.vehicle={bad.name}"], cwd=tmp_path, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set", f"platoon.vehicle={bad.name}"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.count("prismatic") == 1, r.stderr
 
 
 @needs_gym
-@pytest.mark.parametrize("name,mass,inertia,rotors", [
-    ("cf2x", 0.027, (1.4e-5, 1.4e-5, 2.17e-5), 4), ("cf2p", 0.027, None, 4), ("racer", 0.83, None, 4)])
+@pytest.mark.parametrize(
+    "name,mass,inertia,rotors",
+    [("cf2x", 0.027, (1.4e-5, 1.4e-5, 2.17e-5), 4), ("cf2p", 0.027, None, 4), ("racer", 0.83, None, 4)],
+)
 def test_published_gym_pybullet_drones_urdfs_load_as_they_are(name, mass, inertia, rotors):
     dyn = VehicleDynamics(GYM / f"{name}.urdf")
     assert dyn.mass == pytest.approx(mass, rel=1e-15) and len(dyn.airframe.rotors) == rotors
@@ -204,8 +252,11 @@ def test_published_gym_pybullet_drones_urdfs_load_as_they_are(name, mass, inerti
         np.testing.assert_allclose(dyn.inertia_com.diagonal(), inertia, rtol=1e-15)
     (mesh,) = [v for v in dyn.airframe.visuals if v.shape == "mesh"]  # ./cf2.dae, next to the file
     assert mesh.media_type == "model/vnd.collada+xml" and mesh.mesh == GYM / "cf2.dae"
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "vehicles", str(GYM / f"{name}.urdf")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "vehicles", str(GYM / f"{name}.urdf")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and "allocation rank 4 of 6" in r.stdout and "hover thrust fraction" in r.stdout
 
 
@@ -216,14 +267,31 @@ def test_check_predicts_the_rk4_instability_of_a_small_vehicle_under_the_paper_d
     (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
 <robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
   <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-                        "platoon.vehicle=small.urdf", "--set", "plant.vehicle_scale=false"], cwd=tmp_path,
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "check",
+            "paper",
+            "--set",
+            "platoon.vehicle=small.urdf",
+            "--set",
+            "plant.vehicle_scale=false",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "beyond RK4's stability limit 2.785" in r.stderr and "plant.substeps >= 2" in r.stderr
     assert r.stderr.count("small.urdf): the plant's fastest rate 3.57e+03 1/s") == 1
     for fix in (["--set", "plant.vehicle_scale=false", "--set", "plant.substeps=2"], []):  # the drag at its scale
-        ok = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-                             "platoon.vehicle=small.urdf", *fix], cwd=tmp_path, capture_output=True, text=True)
+        ok = subprocess.run(
+            [sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set", "platoon.vehicle=small.urdf", *fix],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+        )
         assert ok.returncode == 0, ok.stderr
 
 
@@ -274,9 +342,24 @@ def test_published_drones_fly_the_paper_task_as_published(name, tmp_path):
     import json
 
     out = tmp_path / "m.json"
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "paper", "--quiet", "--set",
-                        f"platoon.vehicle={GYM / (name + '.urdf')}", "-o", str(tmp_path / "r.mcap"),
-                        "--metrics-json", str(out)], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            "paper",
+            "--quiet",
+            "--set",
+            f"platoon.vehicle={GYM / (name + '.urdf')}",
+            "-o",
+            str(tmp_path / "r.mcap"),
+            "--metrics-json",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     p = json.loads(out.read_text())["platoon"]
     assert p["breach_events"] == 0 and p["converged_after_s"] < 20.0 and p["delta_norm_end"] < 5e-3
@@ -289,16 +372,20 @@ def test_a_divergence_names_the_component_and_prints_its_whole_state_before_and_
     (tmp_path / "small.urdf").write_text("""<?xml version="1.0"?>
 <robot name="small"><link name="base_link"><inertial><mass value="0.027"/>
   <inertia ixx="1.4e-5" ixy="0" ixz="0" iyy="1.4e-5" iyz="0" izz="2.17e-5"/></inertial></link></robot>""")
-    sc = load_scenario("paper", [f"platoon.vehicle={tmp_path / 'small.urdf'}", "run.t_stop=0.1",
-                                 "plant.vehicle_scale=false"])
+    sc = load_scenario(
+        "paper", [f"platoon.vehicle={tmp_path / 'small.urdf'}", "run.t_stop=0.1", "plant.vehicle_scale=false"]
+    )
     out = run_scenario(sc, log_path=None, check=False)  # cosim check refuses it (the RK4 test above)
     f = out.result.failure
     assert out.result.status == "failed" and f.component.startswith("plant_")
     msg = str(f)
     import re
 
-    m = re.search(r"state went non-finite in the step from t = ([\d.e-]+) s to [\d.e-]+ s; before it eta = "
-                  r"\[([^\]]*)\], eta_dot = \[([^\]]*)\]; after it eta = \[[^\]]*\], eta_dot = \[", msg)
+    m = re.search(
+        r"state went non-finite in the step from t = ([\d.e-]+) s to [\d.e-]+ s; before it eta = "
+        r"\[([^\]]*)\], eta_dot = \[([^\]]*)\]; after it eta = \[[^\]]*\], eta_dot = \[",
+        msg,
+    )
     assert m is not None, msg
     before = [float(x) for x in (m.group(2) + ", " + m.group(3)).split(", ")]
     assert len(before) == 12 and np.isfinite(before).all()  # the last finite state, whole
@@ -310,8 +397,17 @@ def test_check_says_the_racer_cannot_reject_the_papers_yaw_disturbance(tmp_path)
     """cosim check on the racer through its rotors: the paper's yaw disturbance at its scale (peak
     0.0622 N m) exceeds its rotors' yaw authority at hover (0.0268 N m), with the scale that is the
     limit; the paper UAV (no rotors) and the racer without the disturbance get no such warning."""
-    base = [sys.executable, "-m", "cosim.platoon.cli", "check", "paper", "--set",
-            f"platoon.vehicle={GYM / 'racer.urdf'}", "--set", "plant.actuation=rotors"]
+    base = [
+        sys.executable,
+        "-m",
+        "cosim.platoon.cli",
+        "check",
+        "paper",
+        "--set",
+        f"platoon.vehicle={GYM / 'racer.urdf'}",
+        "--set",
+        "plant.actuation=rotors",
+    ]
     r = subprocess.run(base, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     (w,) = [line for line in r.stderr.splitlines() if "rotors give about that axis" in line]

@@ -1,5 +1,5 @@
-"""The repository's lint rules ([tool.ruff] in pyproject.toml: pycodestyle, pyflakes, import order,
-120 columns) hold on every Python file: run by the test command, so CI checks them."""
+"""The repository's lint and format rules ([tool.ruff] in pyproject.toml: pycodestyle, pyflakes, import
+order, 120 columns, ruff's formatter) hold on every Python file: run by the test command, so CI checks them."""
 
 from __future__ import annotations
 
@@ -13,12 +13,28 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_ruff_check_is_clean():
-    ruff = shutil.which("ruff", path=str(Path(sys.executable).parent)) or shutil.which("ruff")
-    if ruff is None:
-        pytest.skip("ruff is not installed (the test extra installs it: pip install '.[test]')")
+def _tool(name: str) -> str:
+    """The test extra's ``name`` executable beside this interpreter (or on PATH)."""
+    exe = shutil.which(name, path=str(Path(sys.executable).parent)) or shutil.which(name)
+    if exe is None:
+        pytest.skip(f"{name} is not installed (the test extra installs it: pip install '.[test]')")
     if not (ROOT / "pyproject.toml").is_file():
         pytest.skip("not run from a source checkout")
-    r = subprocess.run([ruff, "check", "--no-cache", "--output-format", "concise", "."], cwd=ROOT,
-                       capture_output=True, text=True)
+    return exe
+
+
+def test_ruff_check_is_clean():
+    r = subprocess.run(
+        [_tool("ruff"), "check", "--no-cache", "--output-format", "concise", "."],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_ruff_format_is_clean():
+    r = subprocess.run(
+        [_tool("ruff"), "format", "--no-cache", "--check", "."], cwd=ROOT, capture_output=True, text=True
+    )
+    assert r.returncode == 0, "run `ruff format .`:\n" + r.stdout + r.stderr

@@ -27,10 +27,16 @@ CLIENT = JS / "live_client.js"
 
 def _client(url: str, topics: list[str], seconds: float) -> subprocess.Popen:
     if shutil.which("node") is None or not (JS / "node_modules" / "@foxglove" / "ws-protocol").is_dir():
-        pytest.fail("node and tests/js/node_modules are needed: run the README's test command "
-                    "(it runs npm ci --prefix tests/js)")
-    return subprocess.Popen(["node", str(CLIENT), url, "foxglove.sdk.v1", ",".join(topics), str(seconds)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        pytest.fail(
+            "node and tests/js/node_modules are needed: run the README's test command "
+            "(it runs npm ci --prefix tests/js)"
+        )
+    return subprocess.Popen(
+        ["node", str(CLIENT), url, "foxglove.sdk.v1", ",".join(topics), str(seconds)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _events(proc: subprocess.Popen, timeout: float) -> list[dict]:
@@ -50,9 +56,27 @@ def _mcap(path: Path):
 
 def test_live_run_serves_the_logs_channels_and_messages(tmp_path):
     log = tmp_path / "live.mcap"
-    run = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", "--live", "127.0.0.1:0",
-                            "--live-wait", "60", "--realtime", "--set", "run.t_stop=3", "-o", str(log), "--quiet"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            "--live",
+            "127.0.0.1:0",
+            "--live-wait",
+            "60",
+            "--realtime",
+            "--set",
+            "run.t_stop=3",
+            "-o",
+            str(log),
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     first = run.stdout.readline()
     assert first.startswith("live view: ws://127.0.0.1:"), first + run.stderr.read()
     url = first.split()[2]
@@ -118,8 +142,12 @@ def test_live_run_serves_the_logs_channels_and_messages(tmp_path):
 
 
 def _run_exit(args: list[str]):
-    return subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", *args, "--quiet",
-                           "--set", "run.t_stop=0.01"], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", *args, "--quiet", "--set", "run.t_stop=0.01"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 def test_port_in_use_and_bad_addresses_exit_2_with_one_line(tmp_path):
@@ -131,8 +159,12 @@ def test_port_in_use_and_bad_addresses_exit_2_with_one_line(tmp_path):
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert f"127.0.0.1:{port}" in r.stderr and "in use" in r.stderr
     assert not (tmp_path / "a.mcap").exists()
-    for bad, says in [("127.0.0.1:99999", "port"), ("host.invalid:8765", "host.invalid"),
-                      ("::1", "brackets"), ("[nonsense]:1", "IPv6")]:
+    for bad, says in [
+        ("127.0.0.1:99999", "port"),
+        ("host.invalid:8765", "host.invalid"),
+        ("::1", "brackets"),
+        ("[nonsense]:1", "IPv6"),
+    ]:
         r = _run_exit(["--live", bad, "-o", str(tmp_path / "b.mcap")])
         assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, (bad, r.stderr)
         assert bad in r.stderr and says in r.stderr, (bad, r.stderr)
@@ -140,9 +172,16 @@ def test_port_in_use_and_bad_addresses_exit_2_with_one_line(tmp_path):
     assert r.returncode == 2 and "--live-wait" in r.stderr
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("127.0.0.1:8765", ("127.0.0.1", 8765)), ("localhost", ("localhost", 8765)), (":0", ("127.0.0.1", 0)),
-    ("[::1]:9000", ("::1", 9000)), ("0.0.0.0:1", ("0.0.0.0", 1))])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("127.0.0.1:8765", ("127.0.0.1", 8765)),
+        ("localhost", ("localhost", 8765)),
+        (":0", ("127.0.0.1", 0)),
+        ("[::1]:9000", ("::1", 9000)),
+        ("0.0.0.0:1", ("0.0.0.0", 1)),
+    ],
+)
 def test_parse_address(text, expected):
     assert parse_address(text) == expected
 

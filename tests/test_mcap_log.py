@@ -56,7 +56,8 @@ def test_topic_contract(log):
     summary, msgs, metadata, attachments = _read(log)
     assert summary is not None and summary.statistics.message_count > 0
     expected = {"/tf", "/scene", "/events", "/platoon/links"} | {
-        f"/uav{i}/{k}" for i in range(1, N + 1) for k in ("state", "control", "error")}
+        f"/uav{i}/{k}" for i in range(1, N + 1) for k in ("state", "control", "error")
+    }
     assert expected <= set(msgs)
     factory = DecoderFactory()
     for topic, items in msgs.items():
@@ -116,20 +117,29 @@ def test_metadata_and_attachments(log):
     assert len(link["distance"]) == N and link["min_distance"] == pytest.approx(1.5)
 
 
-@pytest.mark.parametrize("sig, twice, backend",
-                         [(signal.SIGINT, False, "native"), (signal.SIGTERM, False, "native"),
-                          (signal.SIGINT, True, "native"), (signal.SIGINT, False, "fmu"),
-                          (signal.SIGTERM, False, "fmu")],
-                         ids=["SIGINT", "SIGTERM", "SIGINT-twice", "SIGINT-fmu", "SIGTERM-fmu"])
+@pytest.mark.parametrize(
+    "sig, twice, backend",
+    [
+        (signal.SIGINT, False, "native"),
+        (signal.SIGTERM, False, "native"),
+        (signal.SIGINT, True, "native"),
+        (signal.SIGINT, False, "fmu"),
+        (signal.SIGTERM, False, "fmu"),
+    ],
+    ids=["SIGINT", "SIGTERM", "SIGINT-twice", "SIGINT-fmu", "SIGTERM-fmu"],
+)
 def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
     """Also with FMUs, whose Python code the signal interrupts (cosim.core.signals.SignalGate)."""
     if backend == "fmu":
         ensure_fmus((5,), BUILD_DIR)
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
-    proc = subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet",
-                             "--backend", backend],
-                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet", "--backend", backend],
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     deadline = time.time() + 120
     while not list(tmp_path.glob("killed.mcap.*.partial")) and time.time() < deadline:  # being written
         time.sleep(0.2)
@@ -153,8 +163,13 @@ def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
 
 def test_component_failure_is_logged(tmp_path):
     """A plant driven into the Euler singularity stops the run; the log is valid and says why."""
-    sc = scenario(tmp_path, {"run": {"t_stop": 2.0}, "platoon": {"count": 1, "initial_spacing": None,
-                                                                 "initial_eta": [[0, 0, 0, 0, 1.565, 0]]}})
+    sc = scenario(
+        tmp_path,
+        {
+            "run": {"t_stop": 2.0},
+            "platoon": {"count": 1, "initial_spacing": None, "initial_eta": [[0, 0, 0, 0, 1.565, 0]]},
+        },
+    )
     out = run_scenario(sc, log_path=tmp_path / "fail.mcap", check=False)
     assert out.result.status == "failed"
     assert out.result.failure.component == "plant_1" and "pitch" in str(out.result.failure)

@@ -51,8 +51,12 @@ class States:
 
     def observe(self, k, t, system):
         c = self.system.components
-        self.rows.append(np.concatenate([c[f"plant_{i}"].outputs["eta"] for i in range(1, 6)]
-                                        + [c[f"controller_{i}"].outputs["tau"] for i in range(1, 6)]))
+        self.rows.append(
+            np.concatenate(
+                [c[f"plant_{i}"].outputs["eta"] for i in range(1, 6)]
+                + [c[f"controller_{i}"].outputs["tau"] for i in range(1, 6)]
+            )
+        )
 
     def finish(self, result):
         pass
@@ -70,8 +74,9 @@ def test_controller_at_10h_equals_sample_and_hold_by_hand():
     desc = describe(sc)
     assert {s.period for s in desc.components if s.kind == "controller"} == {0.01}
     multi = _run(build_platoon(desc).system, sc)
-    by_hand_desc = dataclasses.replace(desc, components=tuple(dataclasses.replace(s, period=None)
-                                                              for s in desc.components))
+    by_hand_desc = dataclasses.replace(
+        desc, components=tuple(dataclasses.replace(s, period=None) for s in desc.components)
+    )
 
     def factory(spec):
         cls = HeldByHand if spec.kind == "controller" else KINDS[spec.kind]

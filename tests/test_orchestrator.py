@@ -136,8 +136,9 @@ def test_grid_must_divide():
 def test_initial_exchange_is_consistent(tmp_path):
     """A follower's first command uses its predecessor's acceleration under the predecessor's first
     command (relative mode), not the free fall of tau = 0: no 49 N dip at t = 0."""
-    sc = scenario(tmp_path, {"run": {"t_stop": 0.003}, "platoon": {"count": 3},
-                             "controller": {"lumped_error": "relative"}})
+    sc = scenario(
+        tmp_path, {"run": {"t_stop": 0.003}, "platoon": {"count": 3}, "controller": {"lumped_error": "relative"}}
+    )
     pl = build(sc)
     rec = Recorder()
     rec_tau = []

@@ -96,11 +96,14 @@ def test_claim6_predefined_time_independent_of_initial_conditions(tmp_path):
             eta = np.zeros((2, 6))
             eta[0] = rng.uniform(-0.6, 0.6, 6) * [1, 1, 1, 0.5, 0.5, 0.5]
             eta[1] = eta[0] + [2.0 + rng.uniform(-0.8, 0.8), *rng.uniform(-0.6, 0.6, 2), 0, 0, 0]
-            sc = scenario(tmp_path, {
-                "run": {"t_stop": T + 1.0},
-                "platoon": {"count": 2, "initial_spacing": None, "initial_eta": eta.tolist()},
-                "controller": {"T": T},
-            })
+            sc = scenario(
+                tmp_path,
+                {
+                    "run": {"t_stop": T + 1.0},
+                    "platoon": {"count": 2, "initial_spacing": None, "initial_eta": eta.tolist()},
+                    "controller": {"T": T},
+                },
+            )
             m = run_scenario(sc, log_path=None).metrics
             bound = np.array(m["platoon"]["lambda1_rho_T"])
             for u in m["per_uav"]:

@@ -36,16 +36,27 @@ def test_installed_package_runs_outside_the_source_tree(tmp_path):
     import sys
 
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # CI: the non-editable install
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap",
-                          "--quiet"], cwd=tmp_path, env=env, capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap", "--quiet"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "r.mcap").stat().st_size > 0
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", "gust"], cwd=tmp_path, env=env,
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "check", "gust"],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert res.returncode == 0, res.stderr
     assert sorted(tmp_path.iterdir()) == [tmp_path / "r.layout.json", tmp_path / "r.mcap"]  # a check writes nothing
-    res = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "build-fmus"], cwd=tmp_path, env=env,
-                         capture_output=True, text=True)
+    res = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "build-fmus"], cwd=tmp_path, env=env, capture_output=True, text=True
+    )
     assert res.returncode == 0, res.stderr  # builds the FMUs from the installed copy
     assert (tmp_path / "build" / "fmus" / "Gust.fmu").is_file()
     assert (tmp_path / "build" / "fmus" / "UavPlant.fmu").is_file()

@@ -35,8 +35,11 @@ def test_realtime_run_takes_its_simulated_time_and_logs_the_same_messages(tmp_pa
     paced, unpaced = tmp_path / "paced.mcap", tmp_path / "unpaced.mcap"
     args = [sys.executable, "-m", "cosim.platoon.cli", "run", "--set", f"run.t_stop={T}", "--quiet"]
     t0 = time.perf_counter()
-    r = subprocess.run([*args, "--realtime", "-o", str(paced), "--metrics-json", str(tmp_path / "m.json")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [*args, "--realtime", "-o", str(paced), "--metrics-json", str(tmp_path / "m.json")],
+        capture_output=True,
+        text=True,
+    )
     whole = time.perf_counter() - t0
     assert r.returncode == 0, r.stderr
     rt = json.loads((tmp_path / "m.json").read_text())["realtime"]

@@ -50,8 +50,16 @@ def test_foreign_c_plant_matches_the_pinocchio_plant():
     G = np.array([0.0, 0.0, 5.0 * 9.81, 0.0, 0.0, 0.0])
 
     def tau(t):
-        return G + np.array([np.sin(3 * t), np.cos(2 * t), 0.5 * np.sin(t), 0.1 * np.sin(5 * t),
-                             0.05 * np.cos(4 * t), 0.08 * np.sin(2 * t)])
+        return G + np.array(
+            [
+                np.sin(3 * t),
+                np.cos(2 * t),
+                0.5 * np.sin(t),
+                0.1 * np.sin(5 * t),
+                0.05 * np.cos(4 * t),
+                0.08 * np.sin(2 * t),
+            ]
+        )
 
     try:
         for c in (ours, theirs):
@@ -88,16 +96,25 @@ def test_our_fmus_replacing_every_component_equal_the_fmu_backend(tmp_path):
     """Every controller, every plant, the network and the reference replaced by our own FMUs through
     ``replaces`` (identity maps, inherited parameters): the FMU backend's log, byte for byte."""
     fm = ensure_fmus((5,))
-    entries = [{"name": f"ours_{k}", "path": str(fm[ident].resolve()), "replaces": target}
-               for k, (ident, target) in enumerate([("UavController", "controller_*"), ("UavPlant", "plant_*"),
-                                                    ("UavNetwork5", "network"), ("UavReference", "reference")])]
+    entries = [
+        {"name": f"ours_{k}", "path": str(fm[ident].resolve()), "replaces": target}
+        for k, (ident, target) in enumerate(
+            [
+                ("UavController", "controller_*"),
+                ("UavPlant", "plant_*"),
+                ("UavNetwork5", "network"),
+                ("UavReference", "reference"),
+            ]
+        )
+    ]
     sc = load_scenario(_paper_with(tmp_path, entries, 0.3))
     notes = []
     a = run_scenario(sc, log_path=tmp_path / "replaced.mcap", notes=notes.append)
     assert a.result.status == "ok" and len(notes) == 12
     assert all(r["missing"] == [] and r["derived"] == [] for r in a.metrics["replaced"].values())
-    run_scenario(load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), backend="fmu",
-                 log_path=tmp_path / "fmu.mcap")
+    run_scenario(
+        load_scenario(_paper_with(tmp_path, [], 0.3, "plain.toml")), backend="fmu", log_path=tmp_path / "fmu.mcap"
+    )
     ma, mb = _messages(tmp_path / "replaced.mcap"), _messages(tmp_path / "fmu.mcap")
     assert len(ma) > 300 and ma == mb  # every message, byte for byte
 
@@ -162,8 +179,12 @@ def test_mixed_scenario_runs_to_the_end_and_reports_what_the_foreign_controller_
 
 
 def _bad(tmp_path: Path, entry: dict, capsys, extra: list[dict] | None = None) -> str:
-    base = {"name": "pd", "path": "builtin:PdController", "replaces": "controller_3",
-            "map": {"x": "eta", "v": "eta_dot", "xp": "pred_eta", "vp": "pred_eta_dot", "u": "tau"}}
+    base = {
+        "name": "pd",
+        "path": "builtin:PdController",
+        "replaces": "controller_3",
+        "map": {"x": "eta", "v": "eta_dot", "xp": "pred_eta", "vp": "pred_eta_dot", "u": "tau"},
+    }
     path = _paper_with(tmp_path, [{**base, **entry}] + (extra or []), 0.1)
     capsys.readouterr()
     code = main(["run", str(path), "-o", str(tmp_path / "bad.mcap"), "--quiet"])
@@ -192,21 +213,38 @@ def test_scalar_and_vector_maps_rewrite_the_connections():
     """The core edit on a small description: a vector rule and a scalar-by-scalar map."""
     ours = [Variable("y", "input", 3, "m"), Variable("u", "output", 3, "N"), Variable("extra", "output")]
     theirs = [Variable("pos", "input", 3, "m")] + [Variable(f"F{a}", "output", 1, "N") for a in "xyz"]
-    desc = SystemDescription("s", (ComponentSpec("src", "k"), ComponentSpec("c", "k"), ComponentSpec("dst", "k")),
-                             (Connection("src", "y", "c", "y"), Connection("c", "u", "dst", "f")), 0.0, 1.0, 0.1)
+    desc = SystemDescription(
+        "s",
+        (ComponentSpec("src", "k"), ComponentSpec("c", "k"), ComponentSpec("dst", "k")),
+        (Connection("src", "y", "c", "y"), Connection("c", "u", "dst", "f")),
+        0.0,
+        1.0,
+        0.1,
+    )
     given = {"pos": "y", "Fx": "u[1]", "Fy": "u[2]", "Fz": "u[3]"}
     m = expand_map(theirs, ours, given, "test")
-    assert m.ours_to_theirs == {"y[1]": "pos[1]", "y[2]": "pos[2]", "y[3]": "pos[3]", "u[1]": "Fx", "u[2]": "Fy",
-                                "u[3]": "Fz"}
+    assert m.ours_to_theirs == {
+        "y[1]": "pos[1]",
+        "y[2]": "pos[2]",
+        "y[3]": "pos[3]",
+        "u[1]": "Fx",
+        "u[2]": "Fy",
+        "u[3]": "Fz",
+    }
     rep = replace_component(desc, ComponentSpec("c", "fmu", source="x.fmu"), theirs, ours, given)
-    assert rep.description.connections == (Connection("src", "y", "c", "pos"), Connection("c", "Fx", "dst", "f[1]"),
-                                            Connection("c", "Fy", "dst", "f[2]"), Connection("c", "Fz", "dst", "f[3]"))
+    assert rep.description.connections == (
+        Connection("src", "y", "c", "pos"),
+        Connection("c", "Fx", "dst", "f[1]"),
+        Connection("c", "Fy", "dst", "f[2]"),
+        Connection("c", "Fz", "dst", "f[3]"),
+    )
     assert rep.missing_outputs == ["extra"] and rep.description.component("c").replaced.kind == "k"
     with pytest.raises(ReplacementError, match="has 3 entries, our"):
         expand_map([Variable("pos", "input", 3)], [Variable("y", "input", 2)], {"pos": "y"}, "test")
     with pytest.raises(ReplacementError, match="only part of our input y"):
-        replace_component(desc, ComponentSpec("c", "fmu"), theirs, ours, {"Fx": "u[1]", "Fy": "u[2]", "Fz": "u[3]",
-                                                                          "pos[1]": "y[1]"})
+        replace_component(
+            desc, ComponentSpec("c", "fmu"), theirs, ours, {"Fx": "u[1]", "Fy": "u[2]", "Fz": "u[3]", "pos[1]": "y[1]"}
+        )
 
 
 def test_ssp_with_replacements_runs_in_libcosim(tmp_path):

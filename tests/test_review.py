@@ -27,8 +27,16 @@ from .scenario_helpers import scenario
 
 
 def _run(tmp, n: int, preset: str = "ppc_pt", name: str = "run.mcap"):
-    sc = scenario(tmp, {"run": {"t_stop": 2.0}, "platoon": {"count": n}, "controller": {"T": 1.5},
-                        "log": {"log_every": 10, "scene_every": 100}}, preset=preset)
+    sc = scenario(
+        tmp,
+        {
+            "run": {"t_stop": 2.0},
+            "platoon": {"count": n},
+            "controller": {"T": 1.5},
+            "log": {"log_every": 10, "scene_every": 100},
+        },
+        preset=preset,
+    )
     path = tmp / name
     out = run_scenario(sc, log_path=path)
     assert out.result.status == "ok"
@@ -207,8 +215,14 @@ def test_not_an_mcap_file_is_one_line_and_exit_2(tmp_path, capsys):
     bad.write_text("hello")
     trunc = tmp_path / "cut.mcap"
     trunc.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 40)
-    for cmd in (["report", str(bad)], ["compare", str(bad), str(bad)], ["layout", str(bad)], ["plot", str(bad), "-o",
-                str(tmp_path / "x.png")], ["report", str(trunc)], ["report", str(tmp_path / "missing.mcap")]):
+    for cmd in (
+        ["report", str(bad)],
+        ["compare", str(bad), str(bad)],
+        ["layout", str(bad)],
+        ["plot", str(bad), "-o", str(tmp_path / "x.png")],
+        ["report", str(trunc)],
+        ["report", str(tmp_path / "missing.mcap")],
+    ):
         assert main(cmd) == 2, cmd
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "Traceback" not in err, (cmd, err)

@@ -45,8 +45,18 @@ def test_paper_scenario_is_default_and_clean(capsys):
         ({"platoon": {"vehicle": "missing.urdf"}}, "missing.urdf: no such file"),
         ({"plant": {"actuation": "rotors"}}, "declares no rotors (<cosim_rotor>"),
     ],
-    ids=["table1", "same-point", "too-close", "outside-funnel", "remark3", "gain", "observer-gain", "uncapped",
-         "missing-urdf", "rotors-without-rotors"],
+    ids=[
+        "table1",
+        "same-point",
+        "too-close",
+        "outside-funnel",
+        "remark3",
+        "gain",
+        "observer-gain",
+        "uncapped",
+        "missing-urdf",
+        "rotors-without-rotors",
+    ],
 )
 def test_check_refuses(tmp_path, capsys, changes, message):
     path = write_scenario(tmp_path, changes)
@@ -62,10 +72,14 @@ def test_check_refuses(tmp_path, capsys, changes, message):
         ({"platoon": {"count": 0}}, "key 'platoon.count' = 0: Input should be greater than or equal to 1"),
         ({"run": {"master": "newton"}}, "key 'run.master' = 'newton'"),
         ({"controller": {"lamda1": 0.5}}, "unknown key 'controller.lamda1'"),
-        ({"controller": {"lambda1": 1.5}}, "key 'controller.lambda1' = 1.5: out of range; allowed: a number or 6 "
-                                           "numbers in (0, 1)"),
-        ({"controller": {"preset": "pid"}}, "key 'controller.preset' = 'pid': not allowed; allowed: one of baseline, "
-                                            "ppc, pt, ppc_pt"),
+        (
+            {"controller": {"lambda1": 1.5}},
+            "key 'controller.lambda1' = 1.5: out of range; allowed: a number or 6 numbers in (0, 1)",
+        ),
+        (
+            {"controller": {"preset": "pid"}},
+            "key 'controller.preset' = 'pid': not allowed; allowed: one of baseline, ppc, pt, ppc_pt",
+        ),
         ({"controller": {"T": "abc"}}, "key 'controller.T' = 'abc': not a number; allowed: a number > 0"),
         ({"reference": {"eta_0": [1, 2, 3]}}, "key 'reference.eta_0' = [1, 2, 3]: 3 values"),
         ({"plant": {"substeps": 1.0}}, "key 'plant.substeps' = 1.0: not an integer"),
@@ -96,7 +110,7 @@ def test_set_overrides(tmp_path, capsys):
     assert main(["check", "--set", "controller.T=15", "--set", "run.t_stop=10"]) == 0
     code, text = _check(capsys, "paper", "--set", "controller.T")
     assert code == 2 and "expected key=value" in text
-    sc = load_scenario(overrides=["controller.T=15", "reference.kind=line", "run.name=\"x\""])
+    sc = load_scenario(overrides=["controller.T=15", "reference.kind=line", 'run.name="x"'])
     assert sc.controller.T == 15 and sc.controller_params().T == 15
     assert sc.reference.kind == "line" and sc.run.name == "x"
 
@@ -123,8 +137,9 @@ def test_cli_run_bad_input_exit_2(tmp_path, capsys):
 
 
 def test_mixed_vehicle_platoon(tmp_path):
-    sc = scenario(tmp_path, {"run": {"t_stop": 3.0}, "platoon": {"count": 3, "vehicle": ["paper_uav", "quad_x",
-                                                                                        "hex_tilted"]}})
+    sc = scenario(
+        tmp_path, {"run": {"t_stop": 3.0}, "platoon": {"count": 3, "vehicle": ["paper_uav", "quad_x", "hex_tilted"]}}
+    )
     assert check_scenario(sc) == []
     m = run_scenario(sc, log_path=None).metrics
     assert m["status"] == "ok" and m["platoon"]["breach_events"] == 0
@@ -136,25 +151,39 @@ def test_mixed_vehicle_platoon(tmp_path):
 def test_rotor_actuated_hexarotor(tmp_path):
     """Through the rotors (thrust limits): small errors are tracked; the paper's initial errors ask for
     more lateral force than a 30-degree tilt gives, and the saturation is reported (Remark 6)."""
-    small = scenario(tmp_path, {"run": {"t_stop": 5.0}, "reference": {"eta_0": [0.1, 0.1, 0.1, 0.05, 0.05, 0.05]},
-                                "platoon": {"count": 2, "vehicle": "hex_tilted", "initial_spacing": 1.9},
-                                "plant": {"actuation": "rotors"}})
+    small = scenario(
+        tmp_path,
+        {
+            "run": {"t_stop": 5.0},
+            "reference": {"eta_0": [0.1, 0.1, 0.1, 0.05, 0.05, 0.05]},
+            "platoon": {"count": 2, "vehicle": "hex_tilted", "initial_spacing": 1.9},
+            "plant": {"actuation": "rotors"},
+        },
+    )
     m = run_scenario(small, log_path=None).metrics
     assert m["status"] == "ok" and m["platoon"]["breach_events"] == 0
     assert m["platoon"]["saturated_time_s"] == 0.0 and m["platoon"]["delta_norm_end"] < 0.05
-    big = scenario(tmp_path, {"run": {"t_stop": 1.0}, "platoon": {"count": 2, "vehicle": "hex_tilted"},
-                              "plant": {"actuation": "rotors"}})
+    big = scenario(
+        tmp_path,
+        {"run": {"t_stop": 1.0}, "platoon": {"count": 2, "vehicle": "hex_tilted"}, "plant": {"actuation": "rotors"}},
+    )
     m = run_scenario(big, log_path=None).metrics
     assert m["platoon"]["saturated_time_s"] > 0.1
 
 
 def _line_run(tmp_path, mode):
-    return run_scenario(scenario(tmp_path, {
-        "run": {"t_stop": 25.0},
-        "reference": {"kind": "line", "eta_0": [0.0] * 6, "velocity": [2.0, 0, 0, 0, 0, 0]},
-        "platoon": {"count": 2},
-        "controller": {"lumped_error": mode},
-    }), log_path=None).metrics
+    return run_scenario(
+        scenario(
+            tmp_path,
+            {
+                "run": {"t_stop": 25.0},
+                "reference": {"kind": "line", "eta_0": [0.0] * 6, "velocity": [2.0, 0, 0, 0, 0, 0]},
+                "platoon": {"count": 2},
+                "controller": {"lumped_error": mode},
+            },
+        ),
+        log_path=None,
+    ).metrics
 
 
 def test_moving_reference_relative_vs_absolute(tmp_path):

@@ -43,9 +43,15 @@ SSM_A = f"""<?xml version="1.0"?>
 
 
 def _ssd(experiment: bool = True, extra_element: str = "", outer_transform: str = "") -> str:
-    exp = ('<ssd:DefaultExperiment startTime="0" stopTime="1"><ssd:Annotations><ssc:Annotation '
-           'type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>'
-           '</osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>') if experiment else ""
+    exp = (
+        (
+            '<ssd:DefaultExperiment startTime="0" stopTime="1"><ssd:Annotations><ssc:Annotation '
+            'type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>'
+            "</osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>"
+        )
+        if experiment
+        else ""
+    )
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" xmlns:osp="{OSP}"
     version="1.0" name="foreign">
@@ -143,20 +149,44 @@ def test_foreign_package_runs_with_ssv_ssm_transformations_units_and_a_nested_sy
 
 def test_a_package_without_experiment_asks_for_it(tmp_path):
     p = _package(tmp_path, _ssd(experiment=False))
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(p), "-o", str(tmp_path / "x.mcap")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", str(p), "-o", str(tmp_path / "x.mcap")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and "give --set run.t_stop=... --set run.h=..." in r.stderr
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(p), "-o", str(tmp_path / "x.mcap"),
-                        "--set", "run.t_stop=0.4", "--set", "run.h=0.1"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            str(p),
+            "-o",
+            str(tmp_path / "x.mcap"),
+            "--set",
+            "run.t_stop=0.4",
+            "--set",
+            "run.h=0.1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
 
 
-@pytest.mark.parametrize("extra,transform,needle", [
-    ('<ssd:SignalDictionaryReference name="dict" dictionary="d"/>', "", "signal dictionaries are not supported"),
-    ("", '<ssc:EnumerationMappingTransformation/>', "ssc:EnumerationMappingTransformation is not supported"),
-    ('<ssd:Component name="c" source="resources/a.ssv" type="application/x-ssp-definition"/>', "",
-     "type 'application/x-ssp-definition' is not supported"),
-])
+@pytest.mark.parametrize(
+    "extra,transform,needle",
+    [
+        ('<ssd:SignalDictionaryReference name="dict" dictionary="d"/>', "", "signal dictionaries are not supported"),
+        ("", "<ssc:EnumerationMappingTransformation/>", "ssc:EnumerationMappingTransformation is not supported"),
+        (
+            '<ssd:Component name="c" source="resources/a.ssv" type="application/x-ssp-definition"/>',
+            "",
+            "type 'application/x-ssp-definition' is not supported",
+        ),
+    ],
+)
 def test_what_cannot_run_is_refused_at_load_by_name(tmp_path, extra, transform, needle):
     with pytest.raises(SSPError, match=needle):
         read_ssp(_package(tmp_path, _ssd(extra_element=extra, outer_transform=transform)))

@@ -83,18 +83,49 @@ def test_a_sample_outside_assumption_2_is_a_bad_input_row(tmp_path):
 
 def test_scheduler_address_runs_on_a_real_scheduler_and_worker(tmp_path):
     info = tmp_path / "scheduler.json"
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                               "--port", "0", "--no-dashboard", "--scheduler-file", str(info)],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    procs = [
+        subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "distributed.cli.dask_scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(info),
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+    ]
     try:
         deadline = time.time() + 60
         while not info.is_file() and time.time() < deadline:
             time.sleep(0.2)
         address = json.loads(info.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
-                                       "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        procs.append(
+            subprocess.Popen(
+                [
+                    sys.executable,
+                    "-m",
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--no-dashboard",
+                    "--host",
+                    "127.0.0.1",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+            )
+        )
         out = tmp_path / "out"
         assert main(["sweep", str(tiny(tmp_path)), "--scheduler", address, "-o", str(out), "--quiet"]) == 0
         rows = [json.loads(line) for line in (out / "rows.jsonl").read_text().splitlines()]
@@ -105,14 +136,17 @@ def test_scheduler_address_runs_on_a_real_scheduler_and_worker(tmp_path):
             p.wait(timeout=30)
 
 
-@pytest.mark.parametrize("body, message", [
-    ('[sweep]\nbase = "paper"\nsampels = 3\n', "unknown key 'sweep.sampels'"),
-    ('[sweep]\n[random]\n"plant.mass_scale" = { uniform = [1.2, 0.8] }\n', "finite lo <= hi"),
-    ('[sweep]\n[grid]\n"controller.TT" = [1.0]\n', "controller.TT"),
-    ('[sweep]\n[grid]\n"controller.T" = [-1.0]\n', "controller.T"),
-    ('[sweep]\nbase = "nowhere.toml"\n', "no such scenario"),
-    ("[sweep\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        ('[sweep]\nbase = "paper"\nsampels = 3\n', "unknown key 'sweep.sampels'"),
+        ('[sweep]\n[random]\n"plant.mass_scale" = { uniform = [1.2, 0.8] }\n', "finite lo <= hi"),
+        ('[sweep]\n[grid]\n"controller.TT" = [1.0]\n', "controller.TT"),
+        ('[sweep]\n[grid]\n"controller.T" = [-1.0]\n', "controller.T"),
+        ('[sweep]\nbase = "nowhere.toml"\n', "no such scenario"),
+        ("[sweep\n", "not valid TOML"),
+    ],
+)
 def test_bad_sweep_file_exits_2_with_one_line(tmp_path, capsys, body, message):
     path = tmp_path / "bad.toml"
     path.write_text(body)
@@ -129,14 +163,25 @@ def test_shipped_sweeps_expand():
     assert Path(load_sweep("predefined_time").path).name == "predefined_time.toml"
 
 
-
 def test_the_failure_map_marks_saturated_runs(tmp_path):
     """Rows of rotor-actuated runs: the failure map draws those whose rotors saturated (saturated_time_s)."""
     from cosim.platoon.studies.sweep import _saturated, plot_sweep
 
-    rows = [{"run_id": str(k), "status": "ok", "claim": k < 2, "plant.disturbance_scale": float(k), "T": 20.0,
-             "converged_after_s": 5.0 if k < 2 else None, "breach_events": 0 if k < 2 else 3, "max_funnel_ratio": 0.5,
-             "max_abs_tau_minus_G": 1.0, "saturated_time_s": [0.0, 0.01, 2.0, 5.0][k]} for k in range(4)]
+    rows = [
+        {
+            "run_id": str(k),
+            "status": "ok",
+            "claim": k < 2,
+            "plant.disturbance_scale": float(k),
+            "T": 20.0,
+            "converged_after_s": 5.0 if k < 2 else None,
+            "breach_events": 0 if k < 2 else 3,
+            "max_funnel_ratio": 0.5,
+            "max_abs_tau_minus_G": 1.0,
+            "saturated_time_s": [0.0, 0.01, 2.0, 5.0][k],
+        }
+        for k in range(4)
+    ]
     assert [_saturated(r) for r in rows] == [False, False, True, True]
     files = plot_sweep(rows, ["plant.disturbance_scale"], tmp_path)
     assert tmp_path / "failure_map.png" in files

@@ -61,12 +61,8 @@ class Component:
             if v.name in self.variables:
                 raise WiringError(f"component {name!r} declares variable {v.name!r} twice")
             self.variables[v.name] = v
-        self.inputs: dict[str, np.ndarray] = {
-            v.name: v.start_array() for v in variables if v.causality == "input"
-        }
-        self.outputs: dict[str, np.ndarray] = {
-            v.name: v.start_array() for v in variables if v.causality == "output"
-        }
+        self.inputs: dict[str, np.ndarray] = {v.name: v.start_array() for v in variables if v.causality == "input"}
+        self.outputs: dict[str, np.ndarray] = {v.name: v.start_array() for v in variables if v.causality == "output"}
 
     # --- protocol -------------------------------------------------------------------------------
     def setup(self, start_time: float) -> None:

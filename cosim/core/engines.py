@@ -174,7 +174,8 @@ def fmpy_parameter_set(ssp: Path | str):
                             raise EngineUnavailable(
                                 f"FMPy: {ssp}: component {comp.name!r}: String parameter {p.name}={p.value!r} "
                                 f"differs from the FMU's start {starts.get(p.name)!r}, and simulate_ssp cannot "
-                                "set String variables (only Real, Integer, Boolean)")
+                                "set String variables (only Real, Integer, Boolean)"
+                            )
                         continue
                     q = Parameter(name=f"{comp.name}.{p.name}")
                     q.type = p.type
@@ -187,8 +188,11 @@ def _string_starts(ssp: Path | str, source: str) -> dict[str, str]:
     """Start values of the String variables in the modelDescription of the package's FMU ``source``."""
     with zipfile.ZipFile(ssp) as z, z.open(source) as f, zipfile.ZipFile(io.BytesIO(f.read())) as fmu:
         md = ET.fromstring(fmu.read("modelDescription.xml"))
-    return {sv.get("name"): sv.find("String").get("start", "") for sv in md.iter("ScalarVariable")
-            if sv.find("String") is not None}
+    return {
+        sv.get("name"): sv.find("String").get("start", "")
+        for sv in md.iter("ScalarVariable")
+        if sv.find("String") is not None
+    }
 
 
 def run_fmpy(ssp: Path | str, observe: Sequence[str], t_stop: float | None = None) -> EngineRun:
@@ -237,8 +241,9 @@ class _AfterEachStep:
         self.rows.append(self._row())
 
 
-def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = None,
-              master: str = "jacobi") -> EngineRun:
+def run_cosim(
+    ssp: Path | str, observe: Sequence[str], t_stop: float | None = None, master: str = "jacobi"
+) -> EngineRun:
     """Our orchestrator on the package's FMUs, every component an FMU (what ``cosim run X.ssp`` steps)."""
     from .fmu import fmu_component
     from .orchestrator import Orchestrator
@@ -249,8 +254,10 @@ def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = No
     pkg = read_ssp(ssp)
     try:
         desc = pkg.description.with_experiment(master=master, **({} if t_stop is None else {"t_stop": t_stop}))
-        system = instantiate(desc, lambda spec: fmu_component(spec.name, pkg.fmus[spec.name], dict(spec.parameters),
-                                                             sampled=spec.sampled))
+        system = instantiate(
+            desc,
+            lambda spec: fmu_component(spec.name, pkg.fmus[spec.name], dict(spec.parameters), sampled=spec.sampled),
+        )
         rec = _AfterEachStep(observe)
         result = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, [rec]).run()
         if result.status != "ok":
@@ -259,16 +266,32 @@ def run_cosim(ssp: Path | str, observe: Sequence[str], t_stop: float | None = No
         pkg.cleanup()
     wall = time.perf_counter() - t0
     K = len(rec.rows)
-    return EngineRun("cosim", desc.h * np.arange(1, K + 1), np.array(rec.rows).reshape(K, len(observe)),
-                     list(observe), wall, getattr(rec, "first", t0 + wall) - t0)
+    return EngineRun(
+        "cosim",
+        desc.h * np.arange(1, K + 1),
+        np.array(rec.rows).reshape(K, len(observe)),
+        list(observe),
+        wall,
+        getattr(rec, "first", t0 + wall) - t0,
+    )
 
 
-ENGINES: dict[str, Callable[..., EngineRun]] = {"cosim": run_cosim, "libcosim": run_libcosim, "ecos": run_ecos,
-                                                 "fmpy": run_fmpy}
+ENGINES: dict[str, Callable[..., EngineRun]] = {
+    "cosim": run_cosim,
+    "libcosim": run_libcosim,
+    "ecos": run_ecos,
+    "fmpy": run_fmpy,
+}
 
 
-def run_in_subprocess(engine: str, ssp: Path | str, observe: Sequence[str], out: Path | str,
-                      t_stop: float | None = None, timeout: float = 3600.0) -> tuple[int, EngineRun | None, str]:
+def run_in_subprocess(
+    engine: str,
+    ssp: Path | str,
+    observe: Sequence[str],
+    out: Path | str,
+    t_stop: float | None = None,
+    timeout: float = 3600.0,
+) -> tuple[int, EngineRun | None, str]:
     """Run one engine in a fresh Python process (engines load our FMUs into their host process, and
     one process can hold only one build of our packages): ``(exit status, run or None, stderr)``.
     The run is read back from ``out`` (.npz) whenever the engine finished stepping, so an exit
@@ -285,8 +308,9 @@ def run_in_subprocess(engine: str, ssp: Path | str, observe: Sequence[str], out:
     if out.is_file():
         with np.load(out) as z:
             start = float(z["wall_start"])
-            run = EngineRun(engine, z["t"], z["values"], list(observe), float(z["wall"]),
-                            None if np.isnan(start) else start)
+            run = EngineRun(
+                engine, z["t"], z["values"], list(observe), float(z["wall"]), None if np.isnan(start) else start
+            )
     return proc.returncode, run, proc.stderr
 
 
@@ -295,8 +319,9 @@ def _main(argv: list[str]) -> int:
     t_stop = float(argv[4]) if len(argv) > 4 else None
     run = ENGINES[engine](ssp, names.split(",") if names else [], t_stop)
     tmp = Path(out).with_suffix(".partial.npz")
-    np.savez(tmp, t=run.t, values=run.values, wall=run.wall,
-             wall_start=np.nan if run.wall_start is None else run.wall_start)
+    np.savez(
+        tmp, t=run.t, values=run.values, wall=run.wall, wall_start=np.nan if run.wall_start is None else run.wall_start
+    )
     tmp.replace(out)
     sys.stdout.flush()
     return 0

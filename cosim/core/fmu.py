@@ -30,7 +30,6 @@ from .variables import Variable, vector_index
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
 
-
 #: FMUs that declare canBeInstantiatedOnlyOncePerProcess: file -> the component holding it
 _SINGLE: "weakref.WeakValueDictionary[Path, FmuComponent]" = weakref.WeakValueDictionary()
 
@@ -39,8 +38,18 @@ class _Exchange:
     """The values of one FMI type moved in one call: value references, a ctypes buffer and its numpy view,
     and where each variable's entries sit in it."""
 
-    def __init__(self, type_: str, get, set_, ctype, vr_type, refs: list[int], slices: list[tuple[str, int, int]],
-                 n: int, fmi3: bool):
+    def __init__(
+        self,
+        type_: str,
+        get,
+        set_,
+        ctype,
+        vr_type,
+        refs: list[int],
+        slices: list[tuple[str, int, int]],
+        n: int,
+        fmi3: bool,
+    ):
         self.type, self.get_fn, self.set_fn, self.fmi3 = type_, get, set_, fmi3
         self.vr = (vr_type * len(refs))(*refs)
         self.nvr = len(refs)
@@ -64,8 +73,14 @@ class FmuComponent(Component):
     #: the FMI functions' prefix in failure messages
     _fmi = "fmi2"
 
-    def __init__(self, name: str, path: str | Path, parameters: dict[str, Any] | None = None,
-                 sampled: bool = False, label: str | None = None):
+    def __init__(
+        self,
+        name: str,
+        path: str | Path,
+        parameters: dict[str, Any] | None = None,
+        sampled: bool = False,
+        label: str | None = None,
+    ):
         self.path = Path(path)
         self.label = label or self.path.name
         self.unzip, self.md = open_fmu(path, label)
@@ -85,8 +100,9 @@ class FmuComponent(Component):
             elif sv.name not in self.text_variables:
                 base, idx = vector_index(sv.name)
                 self.inputs[base][idx] = v
-        self.text_outputs: dict[str, Any] = {n: None for n, sv in text_variables(self.md).items()
-                                             if sv.causality == "output"}
+        self.text_outputs: dict[str, Any] = {
+            n: None for n, sv in text_variables(self.md).items() if sv.causality == "output"
+        }
         #: what the FMU logged with Warning status: (t, message), for the run's events
         self.warnings: list[tuple[float, str]] = []
         self._log: deque[str] = deque(maxlen=20)
@@ -99,8 +115,10 @@ class FmuComponent(Component):
         if single_instance(self.unzip):
             holder = _SINGLE.get(self.path.resolve())
             if holder is not None and not holder._done:
-                raise FMUError(f"{self.label}: canBeInstantiatedOnlyOncePerProcess = true, and component "
-                               f"{holder.name!r} already instantiates it; use it once per run")
+                raise FMUError(
+                    f"{self.label}: canBeInstantiatedOnlyOncePerProcess = true, and component "
+                    f"{holder.name!r} already instantiates it; use it once per run"
+                )
             _SINGLE[self.path.resolve()] = self
 
     # --- FMI calls through one chokepoint --------------------------------------------------------
@@ -128,14 +146,16 @@ class FmuComponent(Component):
             if exc.status == 2 and what.endswith("DoStep"):
                 raise  # Discard: the step's caller asks whether the FMU terminated
             log = "; ".join(self._log) or "no log message"
-            raise ComponentFailure(self.name, t, f"FMU {self.label}: {what} returned "
-                                   f"{_STATUS.get(exc.status, exc.status)}: {log}") from None
+            raise ComponentFailure(
+                self.name, t, f"FMU {self.label}: {what} returned {_STATUS.get(exc.status, exc.status)}: {log}"
+            ) from None
         except (ComponentFailure, SimulationTerminated):
             raise
         except Exception as exc:
             log = "; ".join(self._log)
-            raise ComponentFailure(self.name, t, f"FMU {self.label}: {what} failed: {exc}"
-                                   + (f": {log}" if log else "")) from None
+            raise ComponentFailure(
+                self.name, t, f"FMU {self.label}: {what} failed: {exc}" + (f": {log}" if log else "")
+            ) from None
 
     def _new_slave(self, slave_class, start_time: float):
         """The FMPy slave of this FMU (``FMU2Slave``/``FMU3Slave``), with the signal gate held."""
@@ -144,8 +164,12 @@ class FmuComponent(Component):
             GATE.acquire()
             self._gated = True
         md = self.md
-        self._fmu = slave_class(guid=md.guid, unzipDirectory=str(self.unzip),
-                                modelIdentifier=md.coSimulation.modelIdentifier, instanceName=self.name)
+        self._fmu = slave_class(
+            guid=md.guid,
+            unzipDirectory=str(self.unzip),
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=self.name,
+        )
         return self._fmu
 
     # --- values of every type ----------------------------------------------------------------------
@@ -171,8 +195,19 @@ class FmuComponent(Component):
             n[0] += v.size
         out = []
         for t, (refs, slices, n) in by.items():
-            out.append(_Exchange(t, getattr(self._fmu, f"{prefix}Get{t}"), getattr(self._fmu, f"{prefix}Set{t}"),
-                                 ctypes_of[t], vr_type, refs, slices, n[0], prefix == "fmi3"))
+            out.append(
+                _Exchange(
+                    t,
+                    getattr(self._fmu, f"{prefix}Get{t}"),
+                    getattr(self._fmu, f"{prefix}Set{t}"),
+                    ctypes_of[t],
+                    vr_type,
+                    refs,
+                    slices,
+                    n[0],
+                    prefix == "fmi3",
+                )
+            )
         return out
 
     def _set(self, t: float) -> None:
@@ -180,8 +215,7 @@ class FmuComponent(Component):
             for name, a, b in ex.slices:
                 x = self.inputs[name]
                 ex.view[a:b] = (x != 0) if ex.boolean else np.rint(x) if ex.integer else x
-            self._call(f"{self._fmi}Set{ex.type}", ex.set_fn,
-                       *ex.args(self._fmu.component), t=t)
+            self._call(f"{self._fmi}Set{ex.type}", ex.set_fn, *ex.args(self._fmu.component), t=t)
 
     def _get(self, t: float) -> None:
         for ex in self._outs:
@@ -197,12 +231,18 @@ class FmuComponent(Component):
     def _get_text(self, t: float) -> None:
         names = list(self.text_outputs)
         vals = self._call("get String", self._fmu.getString, [self._by_name[n].valueReference for n in names], t=t)
-        self.text_outputs.update((n, v.decode(errors="replace") if isinstance(v, bytes) else v)
-                                 for n, v in zip(names, vals))
+        self.text_outputs.update(
+            (n, v.decode(errors="replace") if isinstance(v, bytes) else v) for n, v in zip(names, vals)
+        )
 
     def _set_value(self, sv, v: Any, t: float) -> None:
-        setter = {"Real": self._fmu.setReal, "Integer": self._fmu.setInteger, "Enumeration": self._fmu.setInteger,
-                  "Boolean": self._fmu.setBoolean, "String": self._fmu.setString}[sv.type]
+        setter = {
+            "Real": self._fmu.setReal,
+            "Integer": self._fmu.setInteger,
+            "Enumeration": self._fmu.setInteger,
+            "Boolean": self._fmu.setBoolean,
+            "String": self._fmu.setString,
+        }[sv.type]
         self._call(f"set {sv.name}", setter, [sv.valueReference], [v], t=t)
 
     # --- life cycle --------------------------------------------------------------------------------
@@ -257,8 +297,12 @@ class FmuComponent(Component):
                     pass
             log = "; ".join(self._log)
             if not terminated:
-                raise ComponentFailure(self.name, t, f"FMU {self.label}: fmi2DoStep returned Discard: "
-                                       f"{log or 'no log message'} (it could not take the step of {h:g} s)") from None
+                raise ComponentFailure(
+                    self.name,
+                    t,
+                    f"FMU {self.label}: fmi2DoStep returned Discard: "
+                    f"{log or 'no log message'} (it could not take the step of {h:g} s)",
+                ) from None
             try:
                 t_end = float(self._fmu.getRealStatus(fmi2LastSuccessfulTime))
             except Exception:
@@ -303,9 +347,11 @@ class Fmu3Component(FmuComponent):
     (FMI 3.0 has no setupExperiment); every Float, Int, Boolean and Enumeration type moves."""
 
     _fmi = "fmi3"
-    _TYPE = {**{t: t for t in ("Float32", "Float64", "Boolean")},
-             **{f"{u}Int{b}": f"{u}Int{b}" for u in ("", "U") for b in (8, 16, 32, 64)},
-             "Enumeration": "Int64"}
+    _TYPE = {
+        **{t: t for t in ("Float32", "Float64", "Boolean")},
+        **{f"{u}Int{b}": f"{u}Int{b}" for u in ("", "U") for b in (8, 16, 32, 64)},
+        "Enumeration": "Int64",
+    }
 
     def _logger3(self, env, status, category, message):  # FMI 3.0's callback has no instance name
         self._logger(env, None, status, category, message)
@@ -335,8 +381,9 @@ class Fmu3Component(FmuComponent):
         from fmpy.fmi3 import FMU3Slave
 
         fmu = self._new_slave(FMU3Slave, start_time)
-        self._call("fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3,
-                   t=start_time)
+        self._call(
+            "fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3, t=start_time
+        )
         structural = [(sv, v) for sv, v in self.parameters if sv.causality == "structuralParameter"]
         if structural:
             self._call("fmi3EnterConfigurationMode", fmu.enterConfigurationMode, t=start_time)
@@ -355,8 +402,13 @@ class Fmu3Component(FmuComponent):
             raise SimulationTerminated(self.name, float(last), "; ".join(self._log))
 
 
-def fmu_component(name: str, path: str | Path, parameters: dict[str, Any] | None = None,
-                  sampled: bool = False, label: str | None = None) -> FmuComponent:
+def fmu_component(
+    name: str,
+    path: str | Path,
+    parameters: dict[str, Any] | None = None,
+    sampled: bool = False,
+    label: str | None = None,
+) -> FmuComponent:
     """The component of an FMU file, FMI 2.0 or 3.0 (read from its model description)."""
     _, md = open_fmu(path, label)
     cls = Fmu3Component if is_fmi3(md) else FmuComponent

@@ -58,8 +58,10 @@ class CsvInput(Component):
         by_scalar = {s: (v, j) for v in targets for j, s in enumerate(scalar_names(v.name, v.size))}
         unknown = [h for h in header[1:] if h not in by_scalar]
         if unknown:
-            raise FMUError(f"--input {path}: column(s) {unknown} name no input of the FMU; its inputs: "
-                           f"{', '.join(by_scalar) or 'none'}")
+            raise FMUError(
+                f"--input {path}: column(s) {unknown} name no input of the FMU; its inputs: "
+                f"{', '.join(by_scalar) or 'none'}"
+            )
         self.t = data[:, 0]
         self.columns = []  # (output name, entry, values, interpolate)
         used = {}
@@ -67,8 +69,13 @@ class CsvInput(Component):
             v, j = by_scalar[h]
             used[v.name] = v
             self.columns.append((v.name, j, data[:, k], v.kind == "real"))
-        super().__init__(name, [Variable(v.name, "output", v.size, v.unit, v.description, v.start, v.boolean,
-                                         v.fmi_type) for v in used.values()])
+        super().__init__(
+            name,
+            [
+                Variable(v.name, "output", v.size, v.unit, v.description, v.start, v.boolean, v.fmi_type)
+                for v in used.values()
+            ],
+        )
 
     def _at(self, t: float) -> None:
         for name, j, vals, interpolate in self.columns:
@@ -119,8 +126,9 @@ class CsvRecorder:
         write_atomic(self.path, buf.getvalue())
 
 
-def fmu_system(path: str | Path, parameters: dict[str, Any] | None = None,
-               input_csv: str | Path | None = None) -> tuple[System, FmuComponent]:
+def fmu_system(
+    path: str | Path, parameters: dict[str, Any] | None = None, input_csv: str | Path | None = None
+) -> tuple[System, FmuComponent]:
     """The system of one FMU (named by its model) and, with ``input_csv``, the table feeding its inputs."""
     _, md = open_fmu(path)
     name = md.modelName if str(md.modelName).isidentifier() else "fmu"
@@ -136,9 +144,14 @@ def fmu_system(path: str | Path, parameters: dict[str, Any] | None = None,
     return system, fmu
 
 
-def run_fmu(path: str | Path, experiment: dict[str, float] | None = None, parameters: dict[str, Any] | None = None,
-            input_csv: str | Path | None = None, observers: list | None = None,
-            csv_path: str | Path | None = None) -> tuple[RunResult, FmuComponent]:
+def run_fmu(
+    path: str | Path,
+    experiment: dict[str, float] | None = None,
+    parameters: dict[str, Any] | None = None,
+    input_csv: str | Path | None = None,
+    observers: list | None = None,
+    csv_path: str | Path | None = None,
+) -> tuple[RunResult, FmuComponent]:
     """Run one FMU from ``t_start`` to ``t_stop`` at step ``h`` (``experiment`` keys; else its
     DefaultExperiment), its outputs recorded every step by ``observers`` (and into ``csv_path``)."""
     system, fmu = fmu_system(path, parameters, input_csv)

@@ -79,27 +79,43 @@ def fmu_variables(md, given: dict[str, Any] | None = None) -> tuple[list[Variabl
         if sv.causality not in ("input", "output"):
             continue
         if sv.type == "Clock":
-            raise FMUError(f"{md.modelName}: variable {sv.name!r} is a Clock: clocked (scheduled or event-"
-                           "triggered) co-simulation is not supported by this fixed-step master")
+            raise FMUError(
+                f"{md.modelName}: variable {sv.name!r} is a Clock: clocked (scheduled or event-"
+                "triggered) co-simulation is not supported by this fixed-step master"
+            )
         kind = FMI_KIND.get(sv.type)
         if kind is None:
-            raise FMUError(f"{md.modelName}: variable {sv.name!r} has type {sv.type!r}; supported: "
-                           f"{', '.join(FMI_KIND)}")
+            raise FMUError(
+                f"{md.modelName}: variable {sv.name!r} has type {sv.type!r}; supported: {', '.join(FMI_KIND)}"
+            )
         if kind in ("string", "binary"):
             continue  # text_variables
         boolean = kind == "boolean"
         if fmi3 and sv.dimensions:
             n = array_size(md, sv, given)
-            out.append(Variable(sv.name, sv.causality, n, sv.unit or "", sv.description or "", _starts(sv, n),
-                                boolean, sv.type))
+            out.append(
+                Variable(
+                    sv.name, sv.causality, n, sv.unit or "", sv.description or "", _starts(sv, n), boolean, sv.type
+                )
+            )
             continue
         base, idx = vector_index(sv.name)
         groups.setdefault((base, sv.causality), {})[idx if idx is not None else -1] = sv
     for (base, causality), entries in groups.items():
         if -1 in entries:
             sv = entries[-1]
-            out.append(Variable(base, causality, 1, sv.unit or "", sv.description or "", number(sv.type, sv.start),
-                                FMI_KIND[sv.type] == "boolean", sv.type))
+            out.append(
+                Variable(
+                    base,
+                    causality,
+                    1,
+                    sv.unit or "",
+                    sv.description or "",
+                    number(sv.type, sv.start),
+                    FMI_KIND[sv.type] == "boolean",
+                    sv.type,
+                )
+            )
             continue
         n = max(entries) + 1
         if sorted(entries) != list(range(n)):
@@ -108,16 +124,28 @@ def fmu_variables(md, given: dict[str, Any] | None = None) -> tuple[list[Variabl
         types = {s.type for s in svs}
         if len(types) > 1:
             raise FMUError(f"{md.modelName}: vector {base!r} mixes the types {sorted(types)}")
-        out.append(Variable(base, causality, n, tuple(s.unit or "" for s in svs), svs[0].description or "",
-                            tuple(number(s.type, s.start) for s in svs), FMI_KIND[svs[0].type] == "boolean",
-                            svs[0].type))
+        out.append(
+            Variable(
+                base,
+                causality,
+                n,
+                tuple(s.unit or "" for s in svs),
+                svs[0].description or "",
+                tuple(number(s.type, s.start) for s in svs),
+                FMI_KIND[svs[0].type] == "boolean",
+                svs[0].type,
+            )
+        )
     return out, params
 
 
 def text_variables(md) -> dict[str, Any]:
     """String and Binary inputs and outputs by name (logged, set as parameters; never connected)."""
-    return {sv.name: sv for sv in md.modelVariables
-            if sv.causality in ("input", "output") and FMI_KIND.get(sv.type) in ("string", "binary")}
+    return {
+        sv.name: sv
+        for sv in md.modelVariables
+        if sv.causality in ("input", "output") and FMI_KIND.get(sv.type) in ("string", "binary")
+    }
 
 
 def _enum_items(md, sv) -> dict[str, int]:
@@ -132,14 +160,17 @@ def _value(md, sv, v: Any, where: str, key: str) -> Any:
         items = _enum_items(md, sv)
         if v in items:
             return items[v]
-        raise FMUError(f"{where}: parameter {key!r} = {v!r}: allowed items are {', '.join(map(repr, items))} "
-                       "(or their integer values)")
+        raise FMUError(
+            f"{where}: parameter {key!r} = {v!r}: allowed items are {', '.join(map(repr, items))} "
+            "(or their integer values)"
+        )
     if kind == "integer":
         choices = choices_in(sv.description)
         if choices is not None and isinstance(v, str):  # a choice travels as its index (Param.fmi_kind)
             if v not in choices:
-                raise FMUError(f"{where}: parameter {key!r} = {v!r}: allowed values are "
-                               f"{', '.join(map(repr, choices))}")
+                raise FMUError(
+                    f"{where}: parameter {key!r} = {v!r}: allowed values are {', '.join(map(repr, choices))}"
+                )
             return choices.index(v)
     if kind == "binary":
         if isinstance(v, (bytes, bytearray)):
@@ -149,8 +180,7 @@ def _value(md, sv, v: Any, where: str, key: str) -> Any:
                 return bytes.fromhex(v)
             except ValueError:
                 pass
-        raise FMUError(f"{where}: parameter {key!r} = {v!r}: the FMU declares it Binary; give hex digits "
-                       "(\"666f6f\")")
+        raise FMUError(f'{where}: parameter {key!r} = {v!r}: the FMU declares it Binary; give hex digits ("666f6f")')
     if not _fits(kind, v):
         raise FMUError(f"{where}: parameter {key!r} = {v!r}: the FMU declares it {sv.type}")
     return {"real": float, "integer": int, "boolean": bool, "string": str}[kind](v)
@@ -182,8 +212,9 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
             if isinstance(value, str):
                 vals = [value] * n
             else:
-                arr = (np.asarray(value, dtype=object).ravel() if np.ndim(value)
-                       else np.asarray([value] * n, dtype=object))
+                arr = (
+                    np.asarray(value, dtype=object).ravel() if np.ndim(value) else np.asarray([value] * n, dtype=object)
+                )
                 if arr.size != n:
                     raise FMUError(f"{where}: parameter {key!r} has {n} entries, got {arr.size} values")
                 vals = list(arr)
@@ -191,8 +222,10 @@ def expand_parameters(md, given: dict[str, Any], where: str) -> list[tuple[Any, 
         for scalar, v in items:
             sv = by_name[scalar]
             if sv.causality not in SETTABLE:
-                raise FMUError(f"{where}: {scalar!r} is a{'n' if sv.causality[0] in 'aeiou' else ''} "
-                               f"{sv.causality}, not a parameter or an input")
+                raise FMUError(
+                    f"{where}: {scalar!r} is a{'n' if sv.causality[0] in 'aeiou' else ''} "
+                    f"{sv.causality}, not a parameter or an input"
+                )
             if sv.variability == "constant":
                 raise FMUError(f"{where}: {scalar!r} is a constant of the FMU; it cannot be set")
             out.append((sv, _value(md, sv, v, where, scalar)))

@@ -84,8 +84,14 @@ class LiveServer:
 
         self._by_sdk_id: dict[int, foxglove.Channel] = {}
         try:
-            self._server = foxglove.start_server(name=name, host=self.host, port=port, context=self._ctx,
-                                                 capabilities=[Capability.Time], server_listener=_Listener())
+            self._server = foxglove.start_server(
+                name=name,
+                host=self.host,
+                port=port,
+                context=self._ctx,
+                capabilities=[Capability.Time],
+                server_listener=_Listener(),
+            )
         except RuntimeError as exc:  # foxglove-sdk says "FoxgloveError: Failed to bind port: <why>"
             why = str(exc).split("Failed to bind port:", 1)[-1].strip()
             raise LiveError(f"--live {address}: cannot serve there: {why}") from None
@@ -96,13 +102,18 @@ class LiveServer:
         host = f"[{self.host}]" if ":" in self.host else self.host
         return f"ws://{host}:{self.port}"
 
-    def channel(self, key: int, topic: str, message_encoding: str, schema_name: str, schema_encoding: str,
-                schema_data: bytes) -> None:
+    def channel(
+        self, key: int, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
+    ) -> None:
         """Advertise ``topic`` under ``key`` (the MCAP channel id it mirrors)."""
         import foxglove
 
-        ch = foxglove.Channel(topic, message_encoding=message_encoding, context=self._ctx,
-                              schema=foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data))
+        ch = foxglove.Channel(
+            topic,
+            message_encoding=message_encoding,
+            context=self._ctx,
+            schema=foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data),
+        )
         self._channels[key] = ch
         self._by_sdk_id[ch.id()] = ch
 

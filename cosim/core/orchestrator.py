@@ -58,8 +58,10 @@ def gauss_seidel_order(system: System) -> list[Component]:
     """Sampled components in data-flow order (topological over their connections), then the rest."""
     comps = system.components
     sampled = [n for n, c in comps.items() if c.sampled]
-    deps = {n: {con.src for con in system.connections if con.dst == n and con.src in sampled and con.src != n}
-            for n in sampled}
+    deps = {
+        n: {con.src for con in system.connections if con.dst == n and con.src in sampled and con.src != n}
+        for n in sampled
+    }
     order: list[str] = []
     while deps:
         ready = [n for n, d in deps.items() if not d - set(order)]
@@ -135,8 +137,9 @@ class Orchestrator:
             return 1
         m = whole_steps(p, self.h)
         if m is None:
-            raise RunConfigError(f"component {c.name!r}: period {p!r} s is not a whole multiple of the macro "
-                                 f"step h = {self.h} s")
+            raise RunConfigError(
+                f"component {c.name!r}: period {p!r} s is not a whole multiple of the macro step h = {self.h} s"
+            )
         return m
 
     # --- flat buffers and batches ---------------------------------------------------------------
@@ -169,8 +172,14 @@ class Orchestrator:
         for c in comps:
             g = groups[-1] if groups else None
             key = c.batch_key() if batch else None
-            if (g is not None and key is not None and type(g[0]) is type(c) and g[0].batch_key() == key
-                    and self._m[g[0].name] == self._m[c.name] and not self._feeds(g, c)):
+            if (
+                g is not None
+                and key is not None
+                and type(g[0]) is type(c)
+                and g[0].batch_key() == key
+                and self._m[g[0].name] == self._m[c.name]
+                and not self._feeds(g, c)
+            ):
                 g.append(c)
             else:
                 groups.append([c])
@@ -179,14 +188,17 @@ class Orchestrator:
             if len(g) == 1 or g[0].batch_key() is None or not batch:
                 out.append(_Single(g[0]))
             else:
-                out.append(type(g[0]).make_batch(g, self._rows(g, "input", self.inbuf),
-                                                 self._rows(g, "output", self.outbuf)))
+                out.append(
+                    type(g[0]).make_batch(g, self._rows(g, "input", self.inbuf), self._rows(g, "output", self.outbuf))
+                )
         return out
 
     def _feeds(self, group: list[Component], c: Component) -> bool:
         names = {m.name for m in group}
-        return any((con.src in names and con.dst == c.name) or (con.src == c.name and con.dst in names)
-                   for con in self.system.connections)
+        return any(
+            (con.src in names and con.dst == c.name) or (con.src == c.name and con.dst in names)
+            for con in self.system.connections
+        )
 
     @staticmethod
     def _range(at: dict[tuple[str, str], tuple[int, int]], comp: str, var: str) -> range:
@@ -216,8 +228,10 @@ class Orchestrator:
                 dst.extend(self._range(self._in_at, con.dst, con.dst_var))
                 src.extend(self._range(self._out_at, con.src, con.src_var))
         plain = sorted((k for k in by if k[1] is None), key=lambda k: k[0])
-        return [(L, np.array(by[(L, tr)][0], dtype=np.intp), np.array(by[(L, tr)][1], dtype=np.intp), tr)
-                for L, tr in plain + [k for k in by if k[1] is not None]]
+        return [
+            (L, np.array(by[(L, tr)][0], dtype=np.intp), np.array(by[(L, tr)][1], dtype=np.intp), tr)
+            for L, tr in plain + [k for k in by if k[1] is not None]
+        ]
 
     def _transfer(self, plan: list[tuple[int, np.ndarray, np.ndarray, Transform | None]], k: int) -> None:
         for L, dst, src, tr in plan:
@@ -254,8 +268,10 @@ class Orchestrator:
                 return
             changed, before = after != before, after
         moving = [f"{c}.{v}" for (c, v), (a, b) in self._out_at.items() if changed[a:b].any()]
-        raise WiringError("initial values do not settle: an algebraic loop in the initialization data flow; still "
-                          f"changing after {len(self.order) + 1} passes: {', '.join(moving)}")
+        raise WiringError(
+            "initial values do not settle: an algebraic loop in the initialization data flow; still "
+            f"changing after {len(self.order) + 1} passes: {', '.join(moving)}"
+        )
 
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
@@ -313,12 +329,21 @@ class Orchestrator:
             if group is not None:
                 current = group.current or (group.members[0] if len(group.members) == 1 else None)
             name = current.name if current is not None else "orchestrator"
-            failure = exc if isinstance(exc, ComponentFailure) else ComponentFailure(
-                name, t, f"{type(exc).__name__}: {exc}", k)
+            failure = (
+                exc
+                if isinstance(exc, ComponentFailure)
+                else ComponentFailure(name, t, f"{type(exc).__name__}: {exc}", k)
+            )
         finally:
             try:
-                result = RunResult(status, k, t, time.perf_counter() - wall0, failure,  # type: ignore[arg-type]
-                                   terminated_by)
+                result = RunResult(
+                    status,
+                    k,
+                    t,
+                    time.perf_counter() - wall0,
+                    failure,  # type: ignore[arg-type]
+                    terminated_by,
+                )
                 with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:

@@ -41,8 +41,9 @@ def component_schema(c: Component) -> dict:
     props: dict = {"t": {"type": "number"}}
     for v in _outputs(c):
         item = {"type": _JSON[_kind(v)]}
-        props[v.name] = item if v.size == 1 else {"type": "array", "items": item, "minItems": v.size,
-                                                  "maxItems": v.size}
+        props[v.name] = (
+            item if v.size == 1 else {"type": "array", "items": item, "minItems": v.size, "maxItems": v.size}
+        )
     for name in sorted(getattr(c, "text_outputs", {})):  # String as text, Binary as hex digits
         props[name] = {"type": ["string", "null"]}
     return {"type": "object", "title": c.name, "properties": props, "required": list(props)}
@@ -70,8 +71,9 @@ class ComponentChannels:
     """The ``/components/{name}`` topics of a system, written through ``channel(topic, schema_name,
     schema) -> id`` and ``put(id, t, data)`` (a log's own registration, so a live view gets them too)."""
 
-    def __init__(self, system: System, channel: Callable[[str, str, dict], int],
-                 put: Callable[[int, float, bytes], None]):
+    def __init__(
+        self, system: System, channel: Callable[[str, str, dict], int], put: Callable[[int, float, bytes], None]
+    ):
         self._put = put
         self._rows = []
         self._text: dict[int, list[str]] = {}
@@ -92,8 +94,12 @@ class ComponentChannels:
 
 def run_metadata(result: RunResult) -> dict[str, str]:
     """What every log says of how its run ended: status, time reached, the failure or who terminated it."""
-    out = {"status": result.status, "t_end": repr(result.t_end), "steps": str(result.steps),
-           "wall_time_s": repr(result.wall_time)}
+    out = {
+        "status": result.status,
+        "t_end": repr(result.t_end),
+        "steps": str(result.steps),
+        "wall_time_s": repr(result.wall_time),
+    }
     if result.failure is not None:
         out["failure"] = str(result.failure)
     if result.terminated_by is not None:
@@ -139,9 +145,19 @@ class OutputsLogger:
                 self._channels.write(result.t_end)  # the point where the run ended (t_stop or a terminate)
             events = fmu_events(self._system)
             if events:
-                ch = self._channel("/events", "cosim.Event", {"type": "object", "properties": {
-                    "t": {"type": "number"}, "level": {"type": "string"}, "component": {"type": "string"},
-                    "message": {"type": "string"}}})
+                ch = self._channel(
+                    "/events",
+                    "cosim.Event",
+                    {
+                        "type": "object",
+                        "properties": {
+                            "t": {"type": "number"},
+                            "level": {"type": "string"},
+                            "component": {"type": "string"},
+                            "message": {"type": "string"},
+                        },
+                    },
+                )
                 for t, level, comp, message in events:
                     self._put(ch, t, orjson.dumps({"t": t, "level": level, "component": comp, "message": message}))
             for name, values in self.metadata.items():
@@ -158,6 +174,5 @@ class OutputsLogger:
 
 def fmu_events(system: System) -> list[tuple[float, str, str, str]]:
     """``(t, level, component, message)`` of what the FMUs logged as warnings, by time."""
-    out = [(t, "WARNING", name, msg) for name, c in system.components.items()
-           for t, msg in getattr(c, "warnings", [])]
+    out = [(t, "WARNING", name, msg) for name, c in system.components.items() for t, msg in getattr(c, "warnings", [])]
     return sorted(out, key=lambda e: e[0])

@@ -20,8 +20,9 @@ class ProgressBar:
 
         self.every = max(1, n_steps // 200)
         self._done = 0
-        self._bar = tqdm(total=n_steps, unit="step", unit_scale=True, mininterval=0.5, leave=False,
-                         desc=self.description or None)
+        self._bar = tqdm(
+            total=n_steps, unit="step", unit_scale=True, mininterval=0.5, leave=False, desc=self.description or None
+        )
 
     def observe(self, k: int, t: float, system: System) -> None:
         self._bar.update(k - self._done)

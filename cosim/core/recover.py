@@ -45,12 +45,18 @@ def recover(src: str | Path, dst: str | Path) -> dict[str, int]:
                     schemas[rec.id] = w.register_schema(rec.name, rec.encoding, rec.data)
                     counts["schemas"] += 1
                 elif isinstance(rec, Channel):
-                    channels[rec.id] = w.register_channel(rec.topic, rec.message_encoding,
-                                                          schemas.get(rec.schema_id, 0), dict(rec.metadata))
+                    channels[rec.id] = w.register_channel(
+                        rec.topic, rec.message_encoding, schemas.get(rec.schema_id, 0), dict(rec.metadata)
+                    )
                     counts["channels"] += 1
                 elif isinstance(rec, Message) and rec.channel_id in channels:
-                    w.add_message(channels[rec.channel_id], log_time=rec.log_time, data=rec.data,
-                                  publish_time=rec.publish_time, sequence=rec.sequence)
+                    w.add_message(
+                        channels[rec.channel_id],
+                        log_time=rec.log_time,
+                        data=rec.data,
+                        publish_time=rec.publish_time,
+                        sequence=rec.sequence,
+                    )
                     counts["messages"] += 1
                 elif isinstance(rec, Attachment):
                     w.add_attachment(rec.create_time, rec.log_time, rec.name, rec.media_type, rec.data)
@@ -60,8 +66,10 @@ def recover(src: str | Path, dst: str | Path) -> dict[str, int]:
                     counts["metadata"] += 1
         except (McapError, struct.error, EOFError, ValueError):
             truncated = True  # the first incomplete record: everything before it is saved
-        w.add_metadata("recovered", {"source": src.name, "truncated": "true" if truncated else "false",
-                                     "messages": str(counts["messages"])})
+        w.add_metadata(
+            "recovered",
+            {"source": src.name, "truncated": "true" if truncated else "false", "messages": str(counts["messages"])},
+        )
         w.finish()
     out.commit()
     return counts

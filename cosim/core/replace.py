@@ -57,8 +57,10 @@ def expand_map(theirs: list[Variable], ours: list[Variable], given: Mapping[str,
     def add(t: str, o: str) -> None:
         (tv, tj), (ov, oj) = t_sc[t], o_sc[o]
         if tv.causality != ov.causality:
-            raise ReplacementError(f"{where}: map {t!r} = {o!r}: the FMU's {t} is an {tv.causality}, our {o} "
-                                   f"is an {ov.causality} (an FMU output must stand for an output)")
+            raise ReplacementError(
+                f"{where}: map {t!r} = {o!r}: the FMU's {t} is an {tv.causality}, our {o} "
+                f"is an {ov.causality} (an FMU output must stand for an output)"
+            )
         tu, ou = tv.unit_of(tj), ov.unit_of(oj)
         if tu and ou and tu != ou:
             raise ReplacementError(f"{where}: map {t!r} = {o!r}: unit {tu!r} -> {ou!r}")
@@ -75,18 +77,23 @@ def expand_map(theirs: list[Variable], ours: list[Variable], given: Mapping[str,
         if t in t_vec and o in o_vec and t not in t_sc:  # whole vectors
             tv, ov = t_vec[t], o_vec[o]
             if tv.size != ov.size:
-                raise ReplacementError(f"{where}: map {t!r} = {o!r}: the FMU's {t} has {tv.size} entries, "
-                                       f"our {o} has {ov.size}")
+                raise ReplacementError(
+                    f"{where}: map {t!r} = {o!r}: the FMU's {t} has {tv.size} entries, our {o} has {ov.size}"
+                )
             for a, b in zip(tv.scalar_names(), ov.scalar_names()):
                 add(a, b)
             continue
         if t not in t_sc and t not in t_vec:
             names = ", ".join(v.name for v in theirs)
-            raise ReplacementError(f"{where}: map {t!r}: the FMU has no variable {t!r} (its inputs and outputs: "
-                                   f"{names})")
+            raise ReplacementError(
+                f"{where}: map {t!r}: the FMU has no variable {t!r} (its inputs and outputs: {names})"
+            )
         names = ", ".join(v.name for v in ours)
-        raise ReplacementError(f"{where}: map {t!r} = {o!r}: the replaced component has no variable {o!r}"
-                               + (" of that size" if o in o_vec or o in o_sc else "") + f" (its variables: {names})")
+        raise ReplacementError(
+            f"{where}: map {t!r} = {o!r}: the replaced component has no variable {o!r}"
+            + (" of that size" if o in o_vec or o in o_sc else "")
+            + f" (its variables: {names})"
+        )
     mapped_theirs = set(out.values())
     for s, (tv, _) in t_sc.items():  # implicit identity
         if s in o_sc and s not in out and s not in mapped_theirs and o_sc[s][0].causality == tv.causality:
@@ -113,9 +120,15 @@ def _vector_of(names: list[str]) -> str | None:
     return bases.pop()
 
 
-def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list[Variable], ours: list[Variable],
-                      given_map: Mapping[str, str], absent_outputs: Mapping[str, float] | None = None,
-                      where: str = "") -> Replacement:
+def replace_component(
+    desc: SystemDescription,
+    spec: ComponentSpec,
+    theirs: list[Variable],
+    ours: list[Variable],
+    given_map: Mapping[str, str],
+    absent_outputs: Mapping[str, float] | None = None,
+    where: str = "",
+) -> Replacement:
     """``desc`` with component ``spec.name`` replaced by ``spec`` (an FMU whose variables are ``theirs``;
     ``ours`` the replaced component's declared variables).
 
@@ -150,10 +163,15 @@ def replace_component(desc: SystemDescription, spec: ComponentSpec, theirs: list
         else:
             cons.append(c)
     _hold_absent_outputs(fed_missing, dict(absent_outputs or {}), rep, where)
-    rep.missing_outputs += [v.name for v in ours if v.causality == "output"
-                            and any(smap.theirs(s) is None for s in v.scalar_names())]
-    rep.description = _with_fmu(desc, replace(spec, replaced=desc.component(name),
-                                              variable_map=dict(smap.ours_to_theirs)), rep.held_inputs, cons)
+    rep.missing_outputs += [
+        v.name for v in ours if v.causality == "output" and any(smap.theirs(s) is None for s in v.scalar_names())
+    ]
+    rep.description = _with_fmu(
+        desc,
+        replace(spec, replaced=desc.component(name), variable_map=dict(smap.ours_to_theirs)),
+        rep.held_inputs,
+        cons,
+    )
     return rep
 
 
@@ -166,10 +184,11 @@ def _into_fmu(c: Connection, ours_s: list[str], smap: ScalarMap, rep: Replacemen
             rep.dropped_inputs.append(c.dst_var)
         return []
     if any(t is None for t in theirs_s):
-        raise ReplacementError(f"{where}: the FMU reads only part of our input {c.dst_var} "
-                               f"({', '.join(s for s, t in zip(ours_s, theirs_s) if t)}); map all of it")
-    src_s = [c.src_var] if len(ours_s) == 1 else [f"{vector_index(c.src_var)[0]}[{j + 1}]"
-                                                   for j in range(len(ours_s))]
+        raise ReplacementError(
+            f"{where}: the FMU reads only part of our input {c.dst_var} "
+            f"({', '.join(s for s, t in zip(ours_s, theirs_s) if t)}); map all of it"
+        )
+    src_s = [c.src_var] if len(ours_s) == 1 else [f"{vector_index(c.src_var)[0]}[{j + 1}]" for j in range(len(ours_s))]
     vec = _vector_of(theirs_s)
     if vec is not None and len(theirs_s) > 1:
         return [Connection(c.src, c.src_var, c.dst, vec)]
@@ -181,28 +200,30 @@ def _out_of_fmu(c: Connection, ours_s: list[str], smap: ScalarMap) -> list[Conne
     theirs_s = [smap.theirs(s) for s in ours_s]
     if any(t is None for t in theirs_s):
         return None
-    dst_s = [c.dst_var] if len(ours_s) == 1 else [f"{vector_index(c.dst_var)[0]}[{j + 1}]"
-                                                   for j in range(len(ours_s))]
+    dst_s = [c.dst_var] if len(ours_s) == 1 else [f"{vector_index(c.dst_var)[0]}[{j + 1}]" for j in range(len(ours_s))]
     vec = _vector_of(theirs_s)
     if vec is not None and len(theirs_s) > 1:
         return [Connection(c.src, vec, c.dst, c.dst_var)]
     return [Connection(c.src, a, c.dst, b) for a, b in zip(theirs_s, dst_s)]
 
 
-def _hold_absent_outputs(fed_missing: dict[str, list[Connection]], absent: dict[str, float], rep: Replacement,
-                         where: str) -> None:
+def _hold_absent_outputs(
+    fed_missing: dict[str, list[Connection]], absent: dict[str, float], rep: Replacement, where: str
+) -> None:
     """Each of our outputs the FMU lacks: its destinations hold the value ``absent`` gives, else an error."""
     for var, lost in fed_missing.items():
         if var not in absent:
             feeds = ", ".join(f"{c.dst}.{c.dst_var}" for c in lost)
-            raise ReplacementError(f"{where}: the FMU has no output for our {var}, which feeds {feeds}; "
-                                   f"map one of its outputs to {var!r}")
+            raise ReplacementError(
+                f"{where}: the FMU has no output for our {var}, which feeds {feeds}; map one of its outputs to {var!r}"
+            )
         for c in lost:
             rep.held_inputs[f"{c.dst}.{c.dst_var}"] = absent[var]
 
 
-def _with_fmu(desc: SystemDescription, spec: ComponentSpec, held_inputs: dict[str, float],
-              cons: list[Connection]) -> SystemDescription:
+def _with_fmu(
+    desc: SystemDescription, spec: ComponentSpec, held_inputs: dict[str, float], cons: list[Connection]
+) -> SystemDescription:
     """``desc`` with ``spec`` in place of the component of its name, the held inputs as starts, ``cons``."""
     held: dict[str, dict[str, float]] = {}
     for key, value in held_inputs.items():
@@ -216,4 +237,3 @@ def _with_fmu(desc: SystemDescription, spec: ComponentSpec, held_inputs: dict[st
             c = replace(c, input_starts={**c.input_starts, **held[c.name]})
         comps.append(c)
     return replace(desc, components=tuple(comps), connections=tuple(cons))
-

@@ -57,8 +57,12 @@ def _ssv_value(el: ET.Element, sv_type: str, v: Any) -> None:
         ET.SubElement(el, _q("ssv", "String"), value=str(v))
 
 
-def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], out: Path | str,
-              extra_files: Mapping[str, bytes] | None = None) -> Path:
+def write_ssp(
+    desc: SystemDescription,
+    fmu_of: Callable[[ComponentSpec], Path],
+    out: Path | str,
+    extra_files: Mapping[str, bytes] | None = None,
+) -> Path:
     """Write ``desc`` as an SSP package; ``fmu_of(spec)`` is the FMU file of each component."""
     out = Path(out)
     root = ET.Element(_q("ssd", "SystemStructureDescription"), version="1.0", name=desc.name)
@@ -75,8 +79,13 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
             raise SSPError(f"{out}: two different FMUs are named {fname}")
         _, md = open_fmu(path)
         variables, _ = fmu_variables(md)
-        el = ET.SubElement(elements, _q("ssd", "Component"), name=spec.name, source=f"resources/{fname}",
-                           type="application/x-fmu-sharedlibrary")
+        el = ET.SubElement(
+            elements,
+            _q("ssd", "Component"),
+            name=spec.name,
+            source=f"resources/{fname}",
+            type="application/x-fmu-sharedlibrary",
+        )
         conns = ET.SubElement(el, _q("ssd", "Connectors"))
         for v in variables:
             for scalar in v.scalar_names():
@@ -87,8 +96,9 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
                 c = ET.SubElement(conns, _q("ssd", "Connector"), name=scalar, kind=v.causality)
                 ET.SubElement(c, _q("ssc", "Real"))
         # inputs no connection feeds but the description sets (input_starts) are initial values too
-        params = expand_parameters(md, {**dict(spec.parameters), **dict(spec.input_starts)},
-                                   f"{out}: component {spec.name!r}")
+        params = expand_parameters(
+            md, {**dict(spec.parameters), **dict(spec.input_starts)}, f"{out}: component {spec.name!r}"
+        )
         if params:
             pb = ET.SubElement(ET.SubElement(el, _q("ssd", "ParameterBindings")), _q("ssd", "ParameterBinding"))
             pv = ET.SubElement(pb, _q("ssd", "ParameterValues"))
@@ -101,17 +111,22 @@ def write_ssp(desc: SystemDescription, fmu_of: Callable[[ComponentSpec], Path], 
             osp = ET.SubElement(anns, _q("ssc", "Annotation"), type="com.opensimulationplatform")
             ET.SubElement(osp, _q("osp", "StepSizeHint"), value=repr(float(spec.period)))
         ann = ET.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION)
-        ET.SubElement(ann, _q("cosim", "Component"), kind=spec.kind, sampled="true" if spec.sampled else "false",
-                      **{k: str(v) for k, v in spec.structure.items()})
+        ET.SubElement(
+            ann,
+            _q("cosim", "Component"),
+            kind=spec.kind,
+            sampled="true" if spec.sampled else "false",
+            **{k: str(v) for k, v in spec.structure.items()},
+        )
     cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
     for a, x, b, y in scalar_connections:
         ET.SubElement(cons, _q("ssd", "Connection"), startElement=a, startConnector=x, endElement=b, endConnector=y)
-    exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(desc.t_start),
-                        stopTime=repr(desc.t_stop))
+    exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(desc.t_start), stopTime=repr(desc.t_stop))
     anns = ET.SubElement(exp, _q("ssd", "Annotations"))
     ann = ET.SubElement(anns, _q("ssc", "Annotation"), type="com.opensimulationplatform")
-    ET.SubElement(ET.SubElement(ann, _q("osp", "Algorithm")), _q("osp", "FixedStepAlgorithm"),
-                  baseStepSize=repr(desc.h))
+    ET.SubElement(
+        ET.SubElement(ann, _q("osp", "Algorithm")), _q("osp", "FixedStepAlgorithm"), baseStepSize=repr(desc.h)
+    )
     ours = ET.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION)
     ET.SubElement(ours, _q("cosim", "Experiment"), master=desc.master)
     ET.indent(root)

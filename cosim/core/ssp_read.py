@@ -78,17 +78,24 @@ def _float_attr(path: Path, el: ET.Element, name: str, default: float | None = N
 
 
 def _value(path: Path, where: str, p: ET.Element) -> Any:
-    for tag, conv in (("Real", float), ("Integer", int), ("Boolean", lambda s: s.strip().lower() in ("true", "1")),
-                      ("String", str), ("Enumeration", str)):
+    for tag, conv in (
+        ("Real", float),
+        ("Integer", int),
+        ("Boolean", lambda s: s.strip().lower() in ("true", "1")),
+        ("String", str),
+        ("Enumeration", str),
+    ):
         el = p.find(f"ssv:{tag}", NS)
         if el is not None:
             try:
                 return conv(el.get("value"))
             except (TypeError, ValueError):
-                raise SSPError(f"{path}: {where}: parameter {p.get('name')!r}: value {el.get('value')!r} is not a "
-                               f"valid {tag}") from None
-    raise SSPError(f"{path}: {where}: parameter {p.get('name')!r}: "
-                   "no ssv:Real/Integer/Boolean/String/Enumeration value")
+                raise SSPError(
+                    f"{path}: {where}: parameter {p.get('name')!r}: value {el.get('value')!r} is not a valid {tag}"
+                ) from None
+    raise SSPError(
+        f"{path}: {where}: parameter {p.get('name')!r}: no ssv:Real/Integer/Boolean/String/Enumeration value"
+    )
 
 
 def _group_parameters(scalars: dict[str, Any]) -> dict[str, Any]:
@@ -103,8 +110,9 @@ def _group_parameters(scalars: dict[str, Any]) -> dict[str, Any]:
             vec.setdefault(base, {})[idx] = v
     for base, entries in vec.items():
         n = max(entries) + 1
-        if sorted(entries) == list(range(n)) and all(isinstance(x, (int, float)) and not isinstance(x, bool)
-                                                     for x in entries.values()):
+        if sorted(entries) == list(range(n)) and all(
+            isinstance(x, (int, float)) and not isinstance(x, bool) for x in entries.values()
+        ):
             out[base] = tuple(float(entries[j]) for j in range(n))
         else:
             out.update({f"{base}[{j + 1}]": v for j, v in entries.items()})
@@ -140,18 +148,21 @@ class _Reader:
             source = b.get("source")
             if source is not None:
                 if b.get("type", "application/x-ssp-parameter-set") != "application/x-ssp-parameter-set":
-                    raise SSPError(f"{self.path}: {where}: ssd:ParameterBinding type {b.get('type')!r}: supported: "
-                                   "application/x-ssp-parameter-set (.ssv)")
+                    raise SSPError(
+                        f"{self.path}: {where}: ssd:ParameterBinding type {b.get('type')!r}: supported: "
+                        "application/x-ssp-parameter-set (.ssv)"
+                    )
                 pset = self._xml(source, where)
             else:
                 pset = b.find("ssd:ParameterValues/ssv:ParameterSet", NS)
                 if pset is None:
                     continue
-            values = {p.get("name"): _value(self.path, where, p)
-                      for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)}
+            values = {
+                p.get("name"): _value(self.path, where, p) for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)
+            }
             prefix = b.get("prefix", "")
             if prefix:  # as libcosim: only the names under the prefix, the prefix stripped
-                values = {k[len(prefix):]: v for k, v in values.items() if k.startswith(prefix)}
+                values = {k[len(prefix) :]: v for k, v in values.items() if k.startswith(prefix)}
             out.update(self._mapped(b, values, where))
         return out
 
@@ -162,8 +173,9 @@ class _Reader:
         src = m.get("source")
         mapping = self._xml(src, where) if src else m.find("ssm:ParameterMapping", NS_R)
         if mapping is None:
-            raise SSPError(f"{self.path}: {where}: ssd:ParameterMapping has neither a source nor an inline "
-                           "ssm:ParameterMapping")
+            raise SSPError(
+                f"{self.path}: {where}: ssd:ParameterMapping has neither a source nor an inline ssm:ParameterMapping"
+            )
         out = dict(values)
         for e in mapping.findall("ssm:MappingEntry", NS_R):
             s, t = e.get("source"), e.get("target")
@@ -192,8 +204,10 @@ class _Reader:
             except (TypeError, ValueError):
                 raise SSPError(f"{self.path}: {where}: {kind}: a MapEntry's source or target is not a value") from None
             return Transform(mapping=pairs)
-        raise SSPError(f"{self.path}: {where}: {kind} is not supported (supported: ssc:LinearTransformation, "
-                       "ssc:BooleanMappingTransformation, ssc:IntegerMappingTransformation)")
+        raise SSPError(
+            f"{self.path}: {where}: {kind} is not supported (supported: ssc:LinearTransformation, "
+            "ssc:BooleanMappingTransformation, ssc:IntegerMappingTransformation)"
+        )
 
     def read_units(self, root: ET.Element) -> None:
         for u in root.findall("ssd:Units/ssc:Unit", NS):
@@ -201,8 +215,11 @@ class _Reader:
             if b is None:
                 continue
             exps = tuple(int(b.get(k, "0")) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"))
-            self.units[u.get("name")] = (exps, _float_attr(self.path, b, "factor", 1.0),
-                                         _float_attr(self.path, b, "offset", 0.0))
+            self.units[u.get("name")] = (
+                exps,
+                _float_attr(self.path, b, "factor", 1.0),
+                _float_attr(self.path, b, "offset", 0.0),
+            )
 
     def unit_transform(self, a: str | None, b: str | None, where: str) -> Transform | None:
         """The conversion from unit ``a`` to unit ``b`` (None where they agree or one is not given)."""
@@ -210,8 +227,10 @@ class _Reader:
             return None
         if a not in self.units or b not in self.units:
             missing = [u for u in (a, b) if u not in self.units]
-            raise SSPError(f"{self.path}: {where}: unit {missing[0]!r} is not defined in ssd:Units "
-                           "(needed to convert between the two ends)")
+            raise SSPError(
+                f"{self.path}: {where}: unit {missing[0]!r} is not defined in ssd:Units "
+                "(needed to convert between the two ends)"
+            )
         (ea, fa, oa), (eb, fb, ob) = self.units[a], self.units[b]
         if ea != eb:
             raise SSPError(f"{self.path}: {where}: unit {a!r} cannot be converted to {b!r} (other base units)")
@@ -279,23 +298,35 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             elif kind == "ssd:Component":
                 component(child, full, params)
             elif kind == "ssd:SignalDictionaryReference":
-                raise SSPError(f"{path}: {where_sys}: ssd:SignalDictionaryReference {name!r}: signal dictionaries "
-                               "are not supported (connect the components directly)")
+                raise SSPError(
+                    f"{path}: {where_sys}: ssd:SignalDictionaryReference {name!r}: signal dictionaries "
+                    "are not supported (connect the components directly)"
+                )
             else:
-                raise SSPError(f"{path}: {where_sys}: element {kind} {name!r} is not supported (ssd:Component with "
-                               "an FMU, ssd:System)")
+                raise SSPError(
+                    f"{path}: {where_sys}: element {kind} {name!r} is not supported (ssd:Component with "
+                    "an FMU, ssd:System)"
+                )
         if el.find("ssd:SignalDictionaries", NS) is not None:
-            raise SSPError(f"{path}: {where_sys}: ssd:SignalDictionaries are not supported (connect the "
-                           "components directly)")
+            raise SSPError(
+                f"{path}: {where_sys}: ssd:SignalDictionaries are not supported (connect the components directly)"
+            )
         for c in el.findall("ssd:Connections/ssd:Connection", NS):
             sc, ec = c.get("startConnector"), c.get("endConnector")
             if not sc or not ec:
-                raise SSPError(f"{path}: an ssd:Connection needs startConnector and endConnector "
-                               f"(got {dict(c.attrib)})")
+                raise SSPError(
+                    f"{path}: an ssd:Connection needs startConnector and endConnector (got {dict(c.attrib)})"
+                )
             a = _End(prefix + c.get("startElement") if c.get("startElement") else here, sc)
             b = _End(prefix + c.get("endElement") if c.get("endElement") else here, ec)
-            edges.append((a, b, r._transform(c, f"connection {a.element}.{sc} -> {b.element}.{ec}"),
-                          f"{a.element or '(system)'}.{sc} -> {b.element or '(system)'}.{ec}"))
+            edges.append(
+                (
+                    a,
+                    b,
+                    r._transform(c, f"connection {a.element}.{sc} -> {b.element}.{ec}"),
+                    f"{a.element or '(system)'}.{sc} -> {b.element or '(system)'}.{ec}",
+                )
+            )
 
     def component(el: ET.Element, name: str, params: dict[str, Any]) -> None:
         source = el.get("source")
@@ -303,11 +334,14 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             raise SSPError(f"{path}: an ssd:Component needs both name and source attributes")
         ctype = el.get("type", "application/x-fmu-sharedlibrary")
         if ctype != "application/x-fmu-sharedlibrary":
-            raise SSPError(f"{path}: component {name!r}: type {ctype!r} is not supported "
-                           "(application/x-fmu-sharedlibrary: an FMU)")
+            raise SSPError(
+                f"{path}: component {name!r}: type {ctype!r} is not supported (application/x-fmu-sharedlibrary: an FMU)"
+            )
         fmu = r._file(source, f"component {name!r}")
-        scalars = {**{k[len(name) + 1:]: v for k, v in params.items() if k.startswith(name + ".")},
-                   **r.bindings(el, f"component {name!r}")}
+        scalars = {
+            **{k[len(name) + 1 :]: v for k, v in params.items() if k.startswith(name + ".")},
+            **r.bindings(el, f"component {name!r}"),
+        }
         flag = el.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Component", NS)
         kind, sampled, structure = "fmu", False, {}
         if flag is not None:
@@ -342,8 +376,18 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         inputs = {sv.name: sv for sv in md.modelVariables if sv.causality == "input"}
         starts = {k: float(v) for k, v in scalars.items() if k in inputs and not isinstance(v, str)}
         params_ = {k: v for k, v in scalars.items() if k not in starts}
-        specs.append(ComponentSpec(name, kind, _group_parameters(params_), structure,
-                                   None if kind != "fmu" else str(fmu), sampled, period, input_starts=starts))
+        specs.append(
+            ComponentSpec(
+                name,
+                kind,
+                _group_parameters(params_),
+                structure,
+                None if kind != "fmu" else str(fmu),
+                sampled,
+                period,
+                input_starts=starts,
+            )
+        )
 
     walk(sys_el, "", {})
     connections = _flatten(path, r, edges, set(fmus), systems, units)
@@ -360,20 +404,31 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
     t0, t1, h = experiment.get("t_start", t0), experiment.get("t_stop", t1), experiment.get("h", h)
     for key, v in (("startTime", t0), ("stopTime", t1), ("baseStepSize", h)):
         if v is not None and not math.isfinite(v):
-            raise SSPError(f"{path}: the experiment's {key} = {v!r} is not a finite time; give a finite one "
-                           "(or --set run.t_stop=..., run.h=...)")
+            raise SSPError(
+                f"{path}: the experiment's {key} = {v!r} is not a finite time; give a finite one "
+                "(or --set run.t_stop=..., run.h=...)"
+            )
     missing = [k for k, v in (("run.t_stop", t1), ("run.h", h)) if v is None]
     if missing:
-        raise SSPError(f"{path}: the package gives no {' and no '.join(missing)} (its ssd:DefaultExperiment "
-                       f"{'has no stopTime' if t1 is None else ''}{' and ' if t1 is None and h is None else ''}"
-                       f"{'has no osp:FixedStepAlgorithm baseStepSize' if h is None else ''}); give "
-                       + " ".join(f"--set {k}=..." for k in missing))
+        raise SSPError(
+            f"{path}: the package gives no {' and no '.join(missing)} (its ssd:DefaultExperiment "
+            f"{'has no stopTime' if t1 is None else ''}{' and ' if t1 is None and h is None else ''}"
+            f"{'has no osp:FixedStepAlgorithm baseStepSize' if h is None else ''}); give "
+            + " ".join(f"--set {k}=..." for k in missing)
+        )
     if t1 <= t0:
         raise SSPError(f"{path}: t_stop = {t1:g} s is not after the start time {t0:g} s")
     plain = [c for c in connections if c.transform is None]
-    desc = SystemDescription(root.get("name", path.stem), tuple(specs),
-                             tuple(group_connections(plain, sizes)) + tuple(c for c in connections if c.transform),
-                             t0, t1, h, master, sys_el.get("description", ""))
+    desc = SystemDescription(
+        root.get("name", path.stem),
+        tuple(specs),
+        tuple(group_connections(plain, sizes)) + tuple(c for c in connections if c.transform),
+        t0,
+        t1,
+        h,
+        master,
+        sys_el.get("description", ""),
+    )
     res = {}
     res_dir = folder / "resources"
     if res_dir.is_dir():
@@ -383,8 +438,9 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
     return SspPackage(desc, fmus, folder, res, r.notes)
 
 
-def _flatten(path: Path, r: _Reader, edges, components: set[str], systems: set[str],
-             units: dict[tuple[str, str], str]) -> list[Connection]:
+def _flatten(
+    path: Path, r: _Reader, edges, components: set[str], systems: set[str], units: dict[tuple[str, str], str]
+) -> list[Connection]:
     """Component-to-component connections: each edge from a component output followed through system
     connectors to component inputs, transformations composed along the way, then units converted."""
     for a, b, _, text in edges:
@@ -400,10 +456,12 @@ def _flatten(path: Path, r: _Reader, edges, components: set[str], systems: set[s
     def follow(start: _End, end: _End, tr: Transform | None, text: str, seen: frozenset) -> None:
         if end.element in components:
             where = f"connection {start.element}.{start.connector} -> {end.element}.{end.connector}"
-            u = r.unit_transform(units.get((start.element, start.connector)), units.get((end.element, end.connector)),
-                                 where)
-            result.append(Connection(start.element, start.connector, end.element, end.connector,
-                                     Transform.compose(tr, u)))
+            u = r.unit_transform(
+                units.get((start.element, start.connector)), units.get((end.element, end.connector)), where
+            )
+            result.append(
+                Connection(start.element, start.connector, end.element, end.connector, Transform.compose(tr, u))
+            )
             return
         key = (end.element, end.connector)
         if key in seen:
@@ -418,6 +476,8 @@ def _flatten(path: Path, r: _Reader, edges, components: set[str], systems: set[s
         if a.element in components:
             follow(a, b, tr, text, frozenset())
     if open_ports:
-        r.notes.append("connections to system connectors that lead to no component are ports outside the "
-                       f"package and are not run: {', '.join(sorted(set(open_ports)))}")
+        r.notes.append(
+            "connections to system connectors that lead to no component are ports outside the "
+            f"package and are not run: {', '.join(sorted(set(open_ports)))}"
+        )
     return result

@@ -52,8 +52,11 @@ class Transform:
         if first is None or then is None:
             return first if then is None else then
         if first.mapping and not then.mapping:
-            return Transform(mapping=tuple((a, then.factor * b + then.offset) for a, b in first.mapping)) \
-                if (then.factor, then.offset) == (1.0, 0.0) else _unsupported()
+            return (
+                Transform(mapping=tuple((a, then.factor * b + then.offset) for a, b in first.mapping))
+                if (then.factor, then.offset) == (1.0, 0.0)
+                else _unsupported()
+            )
         if first.mapping or then.mapping:
             return _unsupported()
         return Transform(first.factor * then.factor, first.offset * then.factor + then.offset)
@@ -169,9 +172,11 @@ def _resolve(system: System, comp: str, var: str, causality: Causality) -> tuple
     base, idx = vector_index(var)
     v = c.variables.get(var) or c.variables.get(base)
     if v is None and var in getattr(c, "text_variables", {}):
-        return (f"{comp}.{var} is {c.text_variables[var]}: connections carry numbers only (Real, Integer, "
-                "Boolean, Enumeration and FMI 3.0's Float and Int types); String and Binary variables are "
-                "parameters and logged outputs")
+        return (
+            f"{comp}.{var} is {c.text_variables[var]}: connections carry numbers only (Real, Integer, "
+            "Boolean, Enumeration and FMI 3.0's Float and Int types); String and Binary variables are "
+            "parameters and logged outputs"
+        )
     if v is None or (v.name != var and idx is None):
         names = ", ".join(f"{x.name}" for x in c.of(causality))
         return f"component {comp!r} has no variable {var!r} ({causality}s: {names})"
@@ -208,9 +213,11 @@ def validate(system: System) -> list[str]:
         # a native variable is a float and takes any number; two FMU variables must hold one kind of value
         # (unless a transformation converts it)
         if sv.fmi_type is not None and dv.fmi_type is not None and sv.kind != dv.kind and con.transform is None:
-            problems.append(f"connection {con}: {con.src}.{con.src_var} is {sv.fmi_type} ({sv.kind}), "
-                            f"{con.dst}.{con.dst_var} is {dv.fmi_type} ({dv.kind}); connect like types "
-                            "or convert with a transformation")
+            problems.append(
+                f"connection {con}: {con.src}.{con.src_var} is {sv.fmi_type} ({sv.kind}), "
+                f"{con.dst}.{con.dst_var} is {dv.fmi_type} ({dv.kind}); connect like types "
+                "or convert with a transformation"
+            )
         key = (con.dst, dv.name, di)
         whole = (key[0], key[1], None)
         clash = driven.get(key) or (driven.get(whole) if di is not None else None)
@@ -236,9 +243,11 @@ def group_connections(scalar: list[Connection], sizes: Mapping[tuple[str, str], 
         db, di = vector_index(c.dst_var)
         n = sizes.get((c.src, sb), 1)
         if si == 0 and di == 0 and n > 1 and sizes.get((c.dst, db)) == n and i + n <= len(scalar):
-            run = scalar[i:i + n]
-            if all(r.src == c.src and r.dst == c.dst and r.src_var == f"{sb}[{j + 1}]"
-                   and r.dst_var == f"{db}[{j + 1}]" for j, r in enumerate(run)):
+            run = scalar[i : i + n]
+            if all(
+                r.src == c.src and r.dst == c.dst and r.src_var == f"{sb}[{j + 1}]" and r.dst_var == f"{db}[{j + 1}]"
+                for j, r in enumerate(run)
+            ):
                 out.append(Connection(c.src, sb, c.dst, db))
                 i += n
                 continue

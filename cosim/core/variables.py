@@ -81,10 +81,15 @@ class Variable(_Scalars):
 #: Every FMI 2.0 and 3.0 variable type -> the kind of value it holds. String and Binary are not
 #: exchanged through connections (the exchange buffers hold numbers); they are parameters and logged outputs.
 FMI_KIND: dict[str, str] = {
-    "Real": "real", "Float64": "real", "Float32": "real",
-    "Integer": "integer", "Enumeration": "integer",
+    "Real": "real",
+    "Float64": "real",
+    "Float32": "real",
+    "Integer": "integer",
+    "Enumeration": "integer",
     **{f"{u}Int{b}": "integer" for u in ("", "U") for b in (8, 16, 32, 64)},
-    "Boolean": "boolean", "String": "string", "Binary": "binary",
+    "Boolean": "boolean",
+    "String": "string",
+    "Binary": "binary",
 }
 
 
@@ -156,8 +161,12 @@ class Param(_Scalars):
         return self.le if self.le is not None else self.lt
 
     def _in_bounds(self, x: float) -> bool:
-        return ((self.gt is None or x > self.gt) and (self.ge is None or x >= self.ge)
-                and (self.lt is None or x < self.lt) and (self.le is None or x <= self.le))
+        return (
+            (self.gt is None or x > self.gt)
+            and (self.ge is None or x >= self.ge)
+            and (self.lt is None or x < self.lt)
+            and (self.le is None or x <= self.le)
+        )
 
     # --- at the FMI boundary ---------------------------------------------------------------------
     # A choice is an FMI Integer (its index in ``choices``), not a String: FMI 2 enumerations are
@@ -274,5 +283,6 @@ def stacked(arrays: list[np.ndarray], writeable: bool = False) -> np.ndarray | N
     step = addr[1] - addr[0] if len(addr) > 1 else size * a0.itemsize
     if step <= 0 or any(b - a != step for a, b in zip(addr, addr[1:])):
         return None
-    return np.lib.stride_tricks.as_strided(a0, shape=(len(arrays), size), strides=(step, a0.itemsize),
-                                           writeable=writeable)
+    return np.lib.stride_tricks.as_strided(
+        a0, shape=(len(arrays), size), strides=(step, a0.itemsize), writeable=writeable
+    )

@@ -63,8 +63,9 @@ def vee(S: np.ndarray) -> np.ndarray:
 def euler_zyx(R: np.ndarray) -> np.ndarray:
     """ZYX Euler angles ``(phi, theta, psi)`` (3,) of a rotation (3, 3), inverse of
     :func:`cosim.vehicle.urdf.rpy_matrix` (``R = Rz(psi) Ry(theta) Rx(phi)``)."""
-    return np.array([np.arctan2(R[2, 1], R[2, 2]), -np.arcsin(np.clip(R[2, 0], -1.0, 1.0)),
-                     np.arctan2(R[1, 0], R[0, 0])])
+    return np.array(
+        [np.arctan2(R[2, 1], R[2, 2]), -np.arcsin(np.clip(R[2, 0], -1.0, 1.0)), np.arctan2(R[1, 0], R[0, 0])]
+    )
 
 
 def thrust_axis(F_d: np.ndarray, max_tilt: float) -> tuple[np.ndarray, bool]:
@@ -97,8 +98,9 @@ def desired_attitude(b3_d: np.ndarray, R: np.ndarray) -> np.ndarray:
     return np.column_stack([b1, np.cross(b3_d, b1), b3_d])
 
 
-def attitude_errors(R: np.ndarray, R_d: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarray
-                    ) -> tuple[np.ndarray, np.ndarray, float]:
+def attitude_errors(
+    R: np.ndarray, R_d: np.ndarray, Omega: np.ndarray, Omega_d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Lee et al.'s ``e_R``, ``e_Omega`` (3,) (eqs. 11, 12) and the attitude error function
     ``Psi = tr(I - R_d^T R) / 2`` (0 aligned, 2 upside down)."""
     e_R = 0.5 * vee(R_d.T @ R - R.T @ R_d)
@@ -106,12 +108,13 @@ def attitude_errors(R: np.ndarray, R_d: np.ndarray, Omega: np.ndarray, Omega_d: 
     return e_R, e_Omega, 0.5 * float(np.trace(np.eye(3) - R_d.T @ R))
 
 
-def body_torque(J: np.ndarray, e_R: np.ndarray, e_Omega: np.ndarray, Omega: np.ndarray, omega_n: float,
-                damping: float) -> np.ndarray:
+def body_torque(
+    J: np.ndarray, e_R: np.ndarray, e_Omega: np.ndarray, Omega: np.ndarray, omega_n: float, damping: float
+) -> np.ndarray:
     """``m = -J (omega_n^2 e_R + 2 damping omega_n e_Omega) + Omega x J Omega`` (3,) (Lee et al. eq. 16
     with ``k_R = omega_n^2 J``, ``k_Omega = 2 damping omega_n J``; the feed-forward of ``Omega_d'`` left out:
     small-angle, each axis is ``J x'' = -J (omega_n^2 x + 2 damping omega_n x')``)."""
-    return -J @ (omega_n ** 2 * e_R + 2.0 * damping * omega_n * e_Omega) + np.cross(Omega, J @ Omega)
+    return -J @ (omega_n**2 * e_R + 2.0 * damping * omega_n * e_Omega) + np.cross(Omega, J @ Omega)
 
 
 class Command(NamedTuple):
@@ -124,9 +127,18 @@ class Command(NamedTuple):
     tilt_limited: bool  # the desired thrust axis was limited to max_tilt
 
 
-def command(tau_law: np.ndarray, eta: np.ndarray, Omega: np.ndarray, J_b: np.ndarray, J: np.ndarray,
-            omega_n: float, damping: float, max_tilt: float, R_d_prev: np.ndarray | None = None,
-            h: float = 0.0) -> Command:
+def command(
+    tau_law: np.ndarray,
+    eta: np.ndarray,
+    Omega: np.ndarray,
+    J_b: np.ndarray,
+    J: np.ndarray,
+    omega_n: float,
+    damping: float,
+    max_tilt: float,
+    R_d_prev: np.ndarray | None = None,
+    h: float = 0.0,
+) -> Command:
     """The cascade's generalized force from the law's ``tau_law`` (6,) at the state ``eta`` (6,), body
     rate ``Omega`` (3,); ``J_b`` (6, 6) the body Jacobian (twist = ``J_b eta'``), ``J`` (3, 3) the
     inertia about the root link origin in the body frame. ``R_d_prev``: the desired attitude one step

@@ -41,8 +41,14 @@ def _spherical() -> tuple:
 
 
 def _chain() -> tuple:
-    return ((pin.JointModelPX(), "x"), (pin.JointModelPY(), "y"), (pin.JointModelPZ(), "z"),
-            (pin.JointModelRZ(), "psi"), (pin.JointModelRY(), "theta"), (pin.JointModelRX(), "phi"))
+    return (
+        (pin.JointModelPX(), "x"),
+        (pin.JointModelPY(), "y"),
+        (pin.JointModelPZ(), "z"),
+        (pin.JointModelRZ(), "psi"),
+        (pin.JointModelRY(), "theta"),
+        (pin.JointModelRX(), "phi"),
+    )
 
 
 def _attach(model: pin.Model, joints: str, body: pin.Inertia) -> int:

@@ -88,8 +88,9 @@ class RigidBodyPlant:
     disturbance force ``extra`` (e.g. a gust from another component, added to ``tau_dist``).
     """
 
-    def __init__(self, dynamics: VehicleDynamics, params: PlantParams, eta0: np.ndarray, eta_dot0: np.ndarray,
-                 t0: float = 0.0):
+    def __init__(
+        self, dynamics: VehicleDynamics, params: PlantParams, eta0: np.ndarray, eta_dot0: np.ndarray, t0: float = 0.0
+    ):
         self.dyn = dynamics
         self.params = params
         self._model, self._data = dynamics.model, dynamics.data
@@ -196,8 +197,14 @@ class PlantBatch:
     :class:`RigidBodyPlant` s (tests/test_fast_paths.py).
     """
 
-    def __init__(self, dynamics: VehicleDynamics, params: list[PlantParams], eta0: np.ndarray, eta_dot0: np.ndarray,
-                 t0: float = 0.0):
+    def __init__(
+        self,
+        dynamics: VehicleDynamics,
+        params: list[PlantParams],
+        eta0: np.ndarray,
+        eta_dot0: np.ndarray,
+        t0: float = 0.0,
+    ):
         n = len(params)
         if len({p.substeps for p in params}) != 1:
             raise ValueError("a plant batch needs one substeps value for all its bodies")
@@ -221,8 +228,7 @@ class PlantBatch:
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         # paper_disturbance(t, s) is s * base element by element: the reference's numbers exactly
-        _forces(self.tau_q, v, self.D_lin, self.D_quad, _paper_disturbance_q(t, 1.0), self.scale, self.extra_q,
-                self._f)
+        _forces(self.tau_q, v, self.D_lin, self.D_quad, _paper_disturbance_q(t, 1.0), self.scale, self.extra_q, self._f)
         pin.abaInParallel(1, self._pool, q, v, self._f, out)
 
     def update_acceleration(self, t: float) -> None:

@@ -72,8 +72,13 @@ class Visual:
 
 
 #: mesh file suffix -> media type (what Foxglove's ModelPrimitive takes)
-MESH_TYPES = {".stl": "model/stl", ".dae": "model/vnd.collada+xml", ".obj": "model/obj",
-              ".glb": "model/gltf-binary", ".gltf": "model/gltf+json"}
+MESH_TYPES = {
+    ".stl": "model/stl",
+    ".dae": "model/vnd.collada+xml",
+    ".obj": "model/obj",
+    ".glb": "model/gltf-binary",
+    ".gltf": "model/gltf+json",
+}
 #: where ``package://NAME/...`` is looked up, after the search path given to :func:`load_airframe`
 #: (the ROS convention: folders that hold packages, or are one)
 PACKAGE_PATH_ENV = ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH")
@@ -191,10 +196,10 @@ def resolve_mesh(path: Path, filename: str, package_path: list[Path] | None = No
     relative), ``package://NAME/rest`` under the search path (each folder holds NAME, or is NAME),
     then under :data:`PACKAGE_PATH_ENV`. None where no such file exists."""
     if filename.startswith("file://"):
-        p = Path(filename[len("file://"):])
+        p = Path(filename[len("file://") :])
         cands = [p if p.is_absolute() else path.parent / p]
     elif filename.startswith("package://"):
-        pkg, _, rest = filename[len("package://"):].partition("/")
+        pkg, _, rest = filename[len("package://") :].partition("/")
         roots = list(package_path or [])
         for env in PACKAGE_PATH_ENV:
             roots += [Path(x) for x in os.environ.get(env, "").split(os.pathsep) if x]
@@ -209,8 +214,7 @@ def resolve_mesh(path: Path, filename: str, package_path: list[Path] | None = No
     return next((c for c in cands if c.is_file()), None)
 
 
-def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, package_path,
-            warnings: list[str]) -> Visual:
+def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, package_path, warnings: list[str]) -> Visual:
     geom = vis.find("geometry")
     shape_el = geom[0] if geom is not None and len(geom) else None
     if shape_el is None:
@@ -219,8 +223,13 @@ def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, packa
     if shape_el.tag == "box":
         return Visual(name, "box", tuple(_floats(path, shape_el, "size", 3).tolist()), pose, rgba)
     if shape_el.tag == "cylinder":
-        return Visual(name, "cylinder", (float(_floats(path, shape_el, "radius", 1)[0]),
-                                         float(_floats(path, shape_el, "length", 1)[0])), pose, rgba)
+        return Visual(
+            name,
+            "cylinder",
+            (float(_floats(path, shape_el, "radius", 1)[0]), float(_floats(path, shape_el, "length", 1)[0])),
+            pose,
+            rgba,
+        )
     if shape_el.tag == "sphere":
         return Visual(name, "sphere", (float(_floats(path, shape_el, "radius", 1)[0]),), pose, rgba)
     if shape_el.tag == "mesh":
@@ -228,8 +237,13 @@ def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, packa
         scale = tuple(_floats(path, shape_el, "scale", 3, "1 1 1").tolist())
         mesh = resolve_mesh(path, fname, package_path)
         media = MESH_TYPES.get(Path(fname).suffix.lower(), "")
-        why = ("not found" if mesh is None else f"its type {Path(fname).suffix!r} is not one of "
-               f"{', '.join(MESH_TYPES)}" if not media else "")
+        why = (
+            "not found"
+            if mesh is None
+            else f"its type {Path(fname).suffix!r} is not one of {', '.join(MESH_TYPES)}"
+            if not media
+            else ""
+        )
         if mesh is not None and media:
             try:
                 with open(mesh, "rb"):
@@ -240,8 +254,9 @@ def _visual(path: Path, name: str, vis: ET.Element, pose: Pose, materials, packa
             warnings.append(f"link {name!r}: mesh {fname!r} {why}; a 5 cm sphere stands in for it in the scene")
             return Visual(name, "sphere", (0.025,), pose, rgba)
         return Visual(name, "mesh", scale, pose, rgba, mesh, media)
-    raise URDFError(path, f"link {name!r}: visual geometry <{shape_el.tag}> is not supported (box, cylinder, "
-                    "sphere, mesh)")
+    raise URDFError(
+        path, f"link {name!r}: visual geometry <{shape_el.tag}> is not supported (box, cylinder, sphere, mesh)"
+    )
 
 
 def _leaves(children: dict[str, list]) -> set[str]:
@@ -273,8 +288,19 @@ def load_airframe(path: str | Path, package_path: list[Path] | None = None) -> A
     rotors = _rotors(root_el, gazebo, link_els, link_poses, inertial_origin, total_mass, f)
     f.raise_if_any()
     xml = ET.tostring(root_el, encoding="unicode") if locked else None
-    return Airframe(path, root_el.get("name", path.stem), root, total_mass, link_poses, visuals, rotors, f.notes,
-                    f.warnings, xml, tuple(package_path or ()))
+    return Airframe(
+        path,
+        root_el.get("name", path.stem),
+        root,
+        total_mass,
+        link_poses,
+        visuals,
+        rotors,
+        f.notes,
+        f.warnings,
+        xml,
+        tuple(package_path or ()),
+    )
 
 
 @dataclass
@@ -370,8 +396,9 @@ def _masses(link_els: dict[str, ET.Element], f: _Findings) -> tuple[float, dict[
     return total_mass, inertial_origin
 
 
-def _joints(root_el: ET.Element, link_els: dict[str, ET.Element], motor_links: set[str],
-            f: _Findings) -> tuple[dict[str, list[tuple[str, Pose]]], dict[str, str], list[str]]:
+def _joints(
+    root_el: ET.Element, link_els: dict[str, ET.Element], motor_links: set[str], f: _Findings
+) -> tuple[dict[str, list[tuple[str, Pose]]], dict[str, str], list[str]]:
     """The tree (each link's children with their joint origins, each child's parent) and the rotor
     joints locked at zero: a continuous or revolute joint of a leaf link named prop/rotor/motor or given
     a rotor model (``<cosim_rotor>``, a motor-model plugin); any other moving joint is a problem."""
@@ -387,8 +414,11 @@ def _joints(root_el: ET.Element, link_els: dict[str, ET.Element], motor_links: s
             f.problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
             continue
         parent, child = parent_el.get("link"), child_el.get("link")
-        bad = [f"joint {jname!r}: {role} link {lk!r} is not defined"
-               for role, lk in (("parent", parent), ("child", child)) if lk not in link_els]
+        bad = [
+            f"joint {jname!r}: {role} link {lk!r} is not defined"
+            for role, lk in (("parent", parent), ("child", child))
+            if lk not in link_els
+        ]
         if bad:
             f.problems.extend(bad)
             continue
@@ -411,9 +441,11 @@ def _joints(root_el: ET.Element, link_els: dict[str, ET.Element], motor_links: s
                 for sub in joint.findall(tag):
                     joint.remove(sub)
         else:
-            f.problems.append(f"joint {jname!r} is of type {jtype!r} and moves link {child!r}: an airframe is one "
-                              "rigid body; only the continuous or revolute joints of rotor links (leaf links named "
-                              "prop/rotor/motor or given a rotor model) are locked at zero")
+            f.problems.append(
+                f"joint {jname!r} is of type {jtype!r} and moves link {child!r}: an airframe is one "
+                "rigid body; only the continuous or revolute joints of rotor links (leaf links named "
+                "prop/rotor/motor or given a rotor model) are locked at zero"
+            )
     if locked:
         f.notes.append(f"rotor joints locked at zero (their links' masses merged into the body): {', '.join(locked)}")
     return children, child_of, locked
@@ -433,23 +465,42 @@ def _poses(root: str, children: dict[str, list[tuple[str, Pose]]], n_links: int,
     return link_poses
 
 
-def _visuals(link_els: dict[str, ET.Element], link_poses: dict[str, Pose], materials: dict[str, tuple[float, ...]],
-             package_path: list[Path] | None, f: _Findings) -> list[Visual]:
+def _visuals(
+    link_els: dict[str, ET.Element],
+    link_poses: dict[str, Pose],
+    materials: dict[str, tuple[float, ...]],
+    package_path: list[Path] | None,
+    f: _Findings,
+) -> list[Visual]:
     """Every link's visuals, posed in the root link's frame (a mesh that cannot be found is a warning)."""
     visuals: list[Visual] = []
     for name, el in link_els.items():
         for vis in el.findall("visual"):
             o = f.attempt(_origin, f.path, vis)
-            v = f.attempt(_visual, f.path, name, vis, link_poses[name].compose(o or Pose.identity()), materials,
-                          package_path, f.warnings)
+            v = f.attempt(
+                _visual,
+                f.path,
+                name,
+                vis,
+                link_poses[name].compose(o or Pose.identity()),
+                materials,
+                package_path,
+                f.warnings,
+            )
             if v is not None:
                 visuals.append(v)
     return visuals
 
 
-def _rotors(root_el: ET.Element, gazebo: list[dict[str, str]], link_els: dict[str, ET.Element],
-            link_poses: dict[str, Pose], inertial_origin: dict[str, Pose], total_mass: float,
-            f: _Findings) -> list[RotorSpec]:
+def _rotors(
+    root_el: ET.Element,
+    gazebo: list[dict[str, str]],
+    link_els: dict[str, ET.Element],
+    link_poses: dict[str, Pose],
+    inertial_origin: dict[str, Pose],
+    total_mass: float,
+    f: _Findings,
+) -> list[RotorSpec]:
     """The rotors: ``<cosim_rotor>`` elements, else imported from RotorS/Gazebo motor-model plugins or
     gym-pybullet-drones ``<properties>`` (what was imported or ignored is noted)."""
     rotors: list[RotorSpec] = []
@@ -465,13 +516,15 @@ def _rotors(root_el: ET.Element, gazebo: list[dict[str, str]], link_els: dict[st
         props = root_el.find("properties")
         what = "gym-pybullet-drones <properties>"
         if props is not None:
-            imported = f.attempt(_pybullet_rotors, f.path, props, link_els, link_poses, inertial_origin,
-                                 total_mass) or []
+            imported = (
+                f.attempt(_pybullet_rotors, f.path, props, link_els, link_poses, inertial_origin, total_mass) or []
+            )
             used = {"arm", "kf", "km", "thrust2weight", "max_speed_kmh"}
             ignored = sorted(set(props.attrib) - used)
             if ignored and imported:
-                f.notes.append(f"<properties> ignored (no counterpart here: drag, ground effect, downwash): "
-                               f"{', '.join(ignored)}")
+                f.notes.append(
+                    f"<properties> ignored (no counterpart here: drag, ground effect, downwash): {', '.join(ignored)}"
+                )
     if imported and rotors:
         f.notes.append(f"{len(imported)} rotors from {what} ignored: <cosim_rotor> gives the rotors")
     elif imported:
@@ -545,8 +598,9 @@ RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 G0 = 9.81
 
 
-def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inertial_origin,
-                     mass: float) -> list[RotorSpec]:
+def _pybullet_rotors(
+    path: Path, props: ET.Element, link_els, link_poses, inertial_origin, mass: float
+) -> list[RotorSpec]:
     """gym-pybullet-drones' rotor model: ``kf``, ``km`` [N/rpm^2, N m/rpm^2], ``thrust2weight``; the
     propellers are the links ``prop{i}_link``, placed by their (massless) inertial origins. Their
     spin alternates as its dynamics' yaw torque has it (``-t0 + t1 - t2 + t3``: props 0 and 2 react
@@ -559,14 +613,24 @@ def _pybullet_rotors(path: Path, props: ET.Element, link_els, link_poses, inerti
         raise URDFError(path, f"<properties>: need kf > 0, km >= 0, thrust2weight > 0 (got {kf}, {km}, {t2w})")
     props_links = sorted((n for n in link_els if re.fullmatch(r"prop\d+_link", n)), key=lambda n: int(n[4:-5]))
     if not props_links:
-        raise URDFError(path, "<properties> gives a rotor model but no links prop0_link, prop1_link, ... "
-                              "place the rotors")
+        raise URDFError(
+            path, "<properties> gives a rotor model but no links prop0_link, prop1_link, ... place the rotors"
+        )
     thrust_max = t2w * mass * G0 / len(props_links)
     out = []
     for k, n in enumerate(props_links):
         pose = link_poses[n].compose(inertial_origin.get(n, Pose.identity()))
-        out.append(RotorSpec(n, pose.xyz.copy(), link_poses[n].R[:, 2].copy(), 1 if k % 2 == 0 else -1, thrust_max,
-                             kf / RPM_TO_RAD_S**2, km / kf))
+        out.append(
+            RotorSpec(
+                n,
+                pose.xyz.copy(),
+                link_poses[n].R[:, 2].copy(),
+                1 if k % 2 == 0 else -1,
+                thrust_max,
+                kf / RPM_TO_RAD_S**2,
+                km / kf,
+            )
+        )
     return out
 
 
@@ -576,8 +640,10 @@ def _gazebo_motors(root_el: ET.Element) -> list[dict[str, str]]:
     for plugin in root_el.iter("plugin"):
         if "motor_model" not in (plugin.get("filename", "") + plugin.get("name", "")):
             continue
-        out.append({child.tag: (child.text or "").strip() for child in plugin}
-                   | {"link": (plugin.findtext("linkName") or "").strip()})
+        out.append(
+            {child.tag: (child.text or "").strip() for child in plugin}
+            | {"link": (plugin.findtext("linkName") or "").strip()}
+        )
     return out
 
 
@@ -592,13 +658,19 @@ def _gazebo_rotors(path: Path, motors: list[dict[str, str]], link_poses: dict[st
         try:
             kf, km, wmax = float(m["motorConstant"]), float(m["momentConstant"]), float(m["maxRotVelocity"])
         except (KeyError, ValueError):
-            raise URDFError(path, f"motor-model plugin of {link!r}: needs motorConstant, momentConstant and "
-                            "maxRotVelocity as numbers") from None
+            raise URDFError(
+                path,
+                f"motor-model plugin of {link!r}: needs motorConstant, momentConstant and maxRotVelocity as numbers",
+            ) from None
         turning = m.get("turningDirection", "ccw").lower()
         if turning not in ("cw", "ccw") or not (kf > 0 and km >= 0 and wmax > 0):
-            raise URDFError(path, f"motor-model plugin of {link!r}: turningDirection cw or ccw, motorConstant > 0, "
-                            "momentConstant >= 0, maxRotVelocity > 0")
+            raise URDFError(
+                path,
+                f"motor-model plugin of {link!r}: turningDirection cw or ccw, motorConstant > 0, "
+                "momentConstant >= 0, maxRotVelocity > 0",
+            )
         pose = link_poses[link]
-        out.append(RotorSpec(link, pose.xyz.copy(), pose.R[:, 2].copy(), 1 if turning == "ccw" else -1,
-                             kf * wmax**2, kf, km))
+        out.append(
+            RotorSpec(link, pose.xyz.copy(), pose.R[:, 2].copy(), 1 if turning == "ccw" else -1, kf * wmax**2, kf, km)
+        )
     return out

@@ -18,8 +18,14 @@ from cosim.platoon.scenario.model import load_scenario
 
 
 def _cosim(cwd: Path, *args: str, **kw):
-    return subprocess.Popen([sys.executable, "-m", "cosim.platoon.cli", *args], cwd=cwd, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kw)
+    return subprocess.Popen(
+        [sys.executable, "-m", "cosim.platoon.cli", *args],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        **kw,
+    )
 
 
 def _messages(path: Path) -> list[tuple[str, int, bytes]]:
@@ -47,8 +53,12 @@ def test_sigkill_leaves_a_partial_log_that_recover_saves(tmp_path):
         except McapError:
             summary = None
         assert summary is None
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
-                       cwd=tmp_path, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     with open(tmp_path / "rec.mcap", "rb") as f:
         reader = make_reader(f)

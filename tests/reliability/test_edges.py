@@ -45,8 +45,12 @@ def test_the_c_fmus_defaults_are_their_xml_start_values(fmus, name):
     md = read_model_description(str(fmus[name]))
     unzipped = extract(str(fmus[name]))
     try:
-        fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzipped, modelIdentifier=md.coSimulation.modelIdentifier,
-                        instanceName="defaults")
+        fmu = FMU2Slave(
+            guid=md.guid,
+            unzipDirectory=unzipped,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName="defaults",
+        )
         fmu.instantiate()
         fmu.setupExperiment(startTime=0.0)
         fmu.enterInitializationMode()
@@ -54,8 +58,12 @@ def test_the_c_fmus_defaults_are_their_xml_start_values(fmus, name):
         for v in md.modelVariables:
             if v.causality not in ("parameter", "input") or v.start is None:
                 continue
-            get = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Enumeration": fmu.getInteger,
-                   "Boolean": fmu.getBoolean}.get(v.type)
+            get = {
+                "Real": fmu.getReal,
+                "Integer": fmu.getInteger,
+                "Enumeration": fmu.getInteger,
+                "Boolean": fmu.getBoolean,
+            }.get(v.type)
             if get is None:  # String: not compared here
                 continue
             parse = {"Real": float, "Integer": int, "Enumeration": int}.get(v.type, lambda x: x in ("true", "1"))
@@ -77,9 +85,12 @@ def test_rigidbody_reports_the_step_that_first_left_its_bounds(fmus):
 
     messages = []
     with pytest.raises(Exception):
-        simulate_fmu(str(fmus["RigidBody"]), start_values={"disturbance_scale": 1.0},
-                     logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])),
-                     debug_logging=False)
+        simulate_fmu(
+            str(fmus["RigidBody"]),
+            start_values={"disturbance_scale": 1.0},
+            logger=lambda *a: messages.append(a[-1].decode() if isinstance(a[-1], bytes) else str(a[-1])),
+            debug_logging=False,
+        )
     text = " ".join(messages)
     assert "pitch came within 0.05 rad of +-pi/2" in text and "before it q = [" in text and "nan" not in text, text
 
@@ -99,8 +110,9 @@ def test_the_layout_of_mixed_plots_only_fields_the_schemas_hold(tmp_path):
     assert "gamma" not in fields["/uav3/control"] and "gamma" in fields["/uav1/control"]
     lay = layout_for(topics, n, fields)
     values = [p["value"] for k, c in lay["configById"].items() if k.startswith("Plot!") for p in c["paths"]]
-    assert "/uav1/control.gamma" in values and not any(v.startswith("/uav3/control.") and "tau[" not in v
-                                                       for v in values)
+    assert "/uav1/control.gamma" in values and not any(
+        v.startswith("/uav3/control.") and "tau[" not in v for v in values
+    )
     for v in values:
         topic, field = v.rsplit(".", 1)
         assert field.split("[")[0] in fields[topic], v

@@ -45,8 +45,7 @@ def test_loss_burst_is_seeded_and_bounded_in_time(tmp_path):
 def test_actuator_failure_zeroes_the_axis_and_is_an_event(tmp_path):
     """UAV 2 loses its z force for 0.2 s: the plant applies nothing on z then, the UAV sinks and
     recovers; the events mark the fault's start and end."""
-    sc = _with_faults(tmp_path, [{"kind": "actuator", "uav": 2, "axis": "z", "scale": 0.0, "start": 1.0,
-                                  "stop": 1.2}])
+    sc = _with_faults(tmp_path, [{"kind": "actuator", "uav": 2, "axis": "z", "scale": 0.0, "start": 1.0, "stop": 1.2}])
     pl = build(sc)
     applied = []
 
@@ -77,21 +76,32 @@ def test_actuator_failure_zeroes_the_axis_and_is_an_event(tmp_path):
 
     dec = DecoderFactory()
     with open(tmp_path / "f.mcap", "rb") as f:
-        events = [dec.decoder_for("protobuf", s)(m.data)
-                  for s, ch, m in make_reader(f).iter_messages(topics=["/events"])]
+        events = [
+            dec.decoder_for("protobuf", s)(m.data) for s, ch, m in make_reader(f).iter_messages(topics=["/events"])
+        ]
     faults = [e.message for e in events if e.name == "fault"]
-    assert faults == ["fault actuator begins: UAV 2's z axis gives 0 of its command",
-                      "fault actuator ends: UAV 2's z axis gives 0 of its command"]
+    assert faults == [
+        "fault actuator begins: UAV 2's z axis gives 0 of its command",
+        "fault actuator ends: UAV 2's z axis gives 0 of its command",
+    ]
 
 
-@pytest.mark.parametrize("faults, needle", [
-    ([{"kind": "actuator", "uav": 9, "axis": "z", "start": 1.0, "stop": 2.0}], "uav = 9"),
-    ([{"kind": "actuator", "uav": 2, "start": 1.0, "stop": 2.0}], "needs axis"),
-    ([{"kind": "link_down", "start": 2.0, "stop": 1.0, "uav": 2}], "must be > start"),
-    ([{"kind": "link_down", "uav": 2, "start": 1.0, "stop": 2.0}, {"kind": "link_down", "uav": 3, "start": 1.0,
-      "stop": 2.0}], "a second link_down"),
-    ([{"kind": "meteor", "start": 1.0, "stop": 2.0}], "faults.0.kind"),
-])
+@pytest.mark.parametrize(
+    "faults, needle",
+    [
+        ([{"kind": "actuator", "uav": 9, "axis": "z", "start": 1.0, "stop": 2.0}], "uav = 9"),
+        ([{"kind": "actuator", "uav": 2, "start": 1.0, "stop": 2.0}], "needs axis"),
+        ([{"kind": "link_down", "start": 2.0, "stop": 1.0, "uav": 2}], "must be > start"),
+        (
+            [
+                {"kind": "link_down", "uav": 2, "start": 1.0, "stop": 2.0},
+                {"kind": "link_down", "uav": 3, "start": 1.0, "stop": 2.0},
+            ],
+            "a second link_down",
+        ),
+        ([{"kind": "meteor", "start": 1.0, "stop": 2.0}], "faults.0.kind"),
+    ],
+)
 def test_bad_faults_name_the_entry(tmp_path, faults, needle):
     with pytest.raises(ScenarioError, match=needle.replace("(", r"\(")):
         _with_faults(tmp_path, faults)

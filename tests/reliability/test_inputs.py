@@ -31,19 +31,28 @@ def _one_line_exit_2(r: subprocess.CompletedProcess, *needles: str, lines: int |
         assert n in err, (n, err)
 
 
-@pytest.mark.parametrize("changes, needles", [
-    ({"run": {"t_stop": 1e308}}, ["run", "max_steps"]),
-    ({"run": {"h": 1e-9}}, ["max_steps", "raise run.max_steps"]),
-    ({"run": {"t_stop": True}}, ["run.t_stop", "valid number"]),
-    ({"platoon": {"count": "5"}}, ["platoon.count", "valid integer"]),
-    ({"network": {"seed": -1}}, ["network.seed", ">= 0"]),
-    ({"controller": {"rbf_count": 1_000_000_000}}, ["controller.rbf_count", "[1, 1000]"]),
-    ({"controller": {"preset": {}}}, ["controller.preset", "not a string"]),
-    ({"run": {"name": "../../x"}}, ["run.name", "pattern"]),
-    ({"platoon": {"initial_spacing": None,
-                  "initial_eta": [[1.5 * i, 0, 0, 0, -1.75 if i else 0.0, 0] for i in range(5)]}},
-     ["UAV 2: initial pitch theta = -1.75", "singular"]),
-])
+@pytest.mark.parametrize(
+    "changes, needles",
+    [
+        ({"run": {"t_stop": 1e308}}, ["run", "max_steps"]),
+        ({"run": {"h": 1e-9}}, ["max_steps", "raise run.max_steps"]),
+        ({"run": {"t_stop": True}}, ["run.t_stop", "valid number"]),
+        ({"platoon": {"count": "5"}}, ["platoon.count", "valid integer"]),
+        ({"network": {"seed": -1}}, ["network.seed", ">= 0"]),
+        ({"controller": {"rbf_count": 1_000_000_000}}, ["controller.rbf_count", "[1, 1000]"]),
+        ({"controller": {"preset": {}}}, ["controller.preset", "not a string"]),
+        ({"run": {"name": "../../x"}}, ["run.name", "pattern"]),
+        (
+            {
+                "platoon": {
+                    "initial_spacing": None,
+                    "initial_eta": [[1.5 * i, 0, 0, 0, -1.75 if i else 0.0, 0] for i in range(5)],
+                }
+            },
+            ["UAV 2: initial pitch theta = -1.75", "singular"],
+        ),
+    ],
+)
 def test_bad_scenarios_are_refused_by_check(tmp_path, changes, needles):
     path = write_scenario(tmp_path, changes)
     before = sorted(tmp_path.iterdir())
@@ -59,7 +68,7 @@ def test_deeply_nested_toml_is_one_line(tmp_path):
 
 def test_set_value_types_are_strict(tmp_path):
     _one_line_exit_2(_cosim(tmp_path, "check", "--set", "controller.T=abc"), "controller.T", "not a number")
-    _one_line_exit_2(_cosim(tmp_path, "check", "--set", "run.h=\"0.001\""), "run.h", "valid number")
+    _one_line_exit_2(_cosim(tmp_path, "check", "--set", 'run.h="0.001"'), "run.h", "valid number")
 
 
 def test_set_initial_eta_replaces_initial_spacing(tmp_path):
@@ -70,8 +79,9 @@ def test_set_initial_eta_replaces_initial_spacing(tmp_path):
 
 @pytest.mark.parametrize("arg", ["5,x", "0", "-3"])
 def test_bad_network_sizes(tmp_path, arg):
-    _one_line_exit_2(_cosim(tmp_path, "build-fmus", "-o", str(tmp_path / "f"), "--network-sizes", arg),
-                     "--network-sizes")
+    _one_line_exit_2(
+        _cosim(tmp_path, "build-fmus", "-o", str(tmp_path / "f"), "--network-sizes", arg), "--network-sizes"
+    )
     assert not (tmp_path / "f").exists() or not any((tmp_path / "f").iterdir())
 
 
@@ -80,20 +90,25 @@ def test_outputs_never_go_onto_inputs_or_each_other(tmp_path):
     original = scen.read_bytes()
     _one_line_exit_2(_cosim(tmp_path, "run", str(scen), "-o", str(scen), "--force"), "-o", "input")
     assert scen.read_bytes() == original
-    _one_line_exit_2(_cosim(tmp_path, "run", str(scen), "-o", "a.mcap", "--metrics-json", "a.mcap"),
-                     "--metrics-json", "same file")
+    _one_line_exit_2(
+        _cosim(tmp_path, "run", str(scen), "-o", "a.mcap", "--metrics-json", "a.mcap"), "--metrics-json", "same file"
+    )
     (tmp_path / "folder").mkdir()
     _one_line_exit_2(_cosim(tmp_path, "run", str(scen), "-o", "folder"), "folder", "is a folder")
     assert not (tmp_path / "a.mcap").exists()
 
 
 def test_ssp_with_infinite_stop_time_or_bare_connection(tmp_path):
-    ssd = ('<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
-           'SystemStructureDescription" version="1.0" name="x"><ssd:System name="s"><ssd:Connections>'
-           '{cons}</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" stopTime="{stop}"/>'
-           '</ssd:SystemStructureDescription>')
-    for name, stop, cons, needle in (("inf.ssp", "inf", "", "stopTime"),
-                                     ("bare.ssp", "1", "<ssd:Connection/>", "ssd:Connection needs")):
+    ssd = (
+        '<?xml version="1.0"?><ssd:SystemStructureDescription xmlns:ssd="http://ssp-standard.org/SSP1/'
+        'SystemStructureDescription" version="1.0" name="x"><ssd:System name="s"><ssd:Connections>'
+        '{cons}</ssd:Connections></ssd:System><ssd:DefaultExperiment startTime="0" stopTime="{stop}"/>'
+        "</ssd:SystemStructureDescription>"
+    )
+    for name, stop, cons, needle in (
+        ("inf.ssp", "inf", "", "stopTime"),
+        ("bare.ssp", "1", "<ssd:Connection/>", "ssd:Connection needs"),
+    ):
         p = tmp_path / name
         with zipfile.ZipFile(p, "w") as z:
             z.writestr("SystemStructure.ssd", ssd.format(stop=stop, cons=cons))
@@ -121,8 +136,13 @@ def test_zip_bomb_is_refused_before_extraction(tmp_path):
     tmpdir.mkdir()
     import os
 
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "check", str(scen)], cwd=tmp_path,
-                       capture_output=True, text=True, env={**os.environ, "TMPDIR": str(tmpdir)})
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "check", str(scen)],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "TMPDIR": str(tmpdir)},
+    )
     _one_line_exit_2(r, "refusing to extract", "600 MiB", "COSIM_MAX_ARCHIVE_BYTES", lines=None)
     assert list(tmpdir.iterdir()) == []  # nothing was unpacked
 
@@ -130,15 +150,37 @@ def test_zip_bomb_is_refused_before_extraction(tmp_path):
 def test_metrics_table_prints_huge_and_missing_values_cleanly():
     from cosim.platoon.running.monitor import format_table
 
-    u = {"uav": 1, "max_funnel_ratio": [9.3e21] * 6, "breach_events": [0] * 6, "delta_at_T": [None] * 6,
-         "delta_end": [1e30] * 6, "converged_after_s": [None] * 6, "max_abs_tau": [3.7e286] * 6,
-         "max_abs_tau_minus_G": [1.0] * 6, "min_distance": 1.0, "max_distance": 2.0, "link_down_time_s": 0.0}
-    p = {"max_funnel_ratio": 9.3e21, "breach_events": 3, "delta_norm_at_T": None, "delta_norm_end": 1e30,
-         "converged_after_s": None, "max_abs_tau": 3.7e286, "max_abs_tau_minus_G": 1.0,
-         "min_neighbour_distance": 1.0, "max_neighbour_distance": 2.0, "link_down_time_s": 0.0, "T": 20.0,
-         "lambda1_rho_T": [0.04] * 6, "collisions": 0}
-    table = format_table({"status": "failed", "per_uav": [u], "platoon": p, "wall_time_s": 1.0,
-                          "real_time_factor": None})
+    u = {
+        "uav": 1,
+        "max_funnel_ratio": [9.3e21] * 6,
+        "breach_events": [0] * 6,
+        "delta_at_T": [None] * 6,
+        "delta_end": [1e30] * 6,
+        "converged_after_s": [None] * 6,
+        "max_abs_tau": [3.7e286] * 6,
+        "max_abs_tau_minus_G": [1.0] * 6,
+        "min_distance": 1.0,
+        "max_distance": 2.0,
+        "link_down_time_s": 0.0,
+    }
+    p = {
+        "max_funnel_ratio": 9.3e21,
+        "breach_events": 3,
+        "delta_norm_at_T": None,
+        "delta_norm_end": 1e30,
+        "converged_after_s": None,
+        "max_abs_tau": 3.7e286,
+        "max_abs_tau_minus_G": 1.0,
+        "min_neighbour_distance": 1.0,
+        "max_neighbour_distance": 2.0,
+        "link_down_time_s": 0.0,
+        "T": 20.0,
+        "lambda1_rho_T": [0.04] * 6,
+        "collisions": 0,
+    }
+    table = format_table(
+        {"status": "failed", "per_uav": [u], "platoon": p, "wall_time_s": 1.0, "real_time_factor": None}
+    )
     lines = table.splitlines()
     assert "9.30e+21" in lines[2] and "3.70e+286" in lines[2] and "9307584441683910066176" not in table
     assert len(lines[2]) == len(lines[1])  # the columns hold
@@ -148,13 +190,36 @@ def test_metrics_table_prints_huge_and_missing_values_cleanly():
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-_scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**12, 10**12), st.floats(allow_nan=True),
-                     st.text(max_size=8), st.dates())
-_values = st.recursive(_scalars, lambda inner: st.lists(inner, max_size=6) | st.dictionaries(
-    st.text(max_size=6), inner, max_size=4), max_leaves=12)
+_scalars = st.one_of(
+    st.none(), st.booleans(), st.integers(-(10**12), 10**12), st.floats(allow_nan=True), st.text(max_size=8), st.dates()
+)
+_values = st.recursive(
+    _scalars,
+    lambda inner: st.lists(inner, max_size=6) | st.dictionaries(st.text(max_size=6), inner, max_size=4),
+    max_leaves=12,
+)
 _keys = st.sampled_from(["run", "platoon", "controller", "plant", "network", "reference", "log", "fmu", "bogus"])
-_fields = st.sampled_from(["t_stop", "h", "count", "preset", "T", "range", "seed", "eta_0", "vehicle", "offset",
-                           "initial_spacing", "initial_eta", "D_lin", "log_every", "name", "substeps", "kind"])
+_fields = st.sampled_from(
+    [
+        "t_stop",
+        "h",
+        "count",
+        "preset",
+        "T",
+        "range",
+        "seed",
+        "eta_0",
+        "vehicle",
+        "offset",
+        "initial_spacing",
+        "initial_eta",
+        "D_lin",
+        "log_every",
+        "name",
+        "substeps",
+        "kind",
+    ]
+)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -185,10 +250,19 @@ def test_fuzz_scenario_loader(tmp_path, changes):
 
 
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(ssd=st.one_of(st.binary(max_size=300), st.text(max_size=300).map(str.encode),
-                     st.sampled_from([b"<ssd:SystemStructureDescription xmlns:ssd='http://ssp-standard.org/SSP1/"
-                                      b"SystemStructureDescription'><ssd:System/></ssd:SystemStructureDescription>",
-                                      b"<a><b/></a>"])))
+@given(
+    ssd=st.one_of(
+        st.binary(max_size=300),
+        st.text(max_size=300).map(str.encode),
+        st.sampled_from(
+            [
+                b"<ssd:SystemStructureDescription xmlns:ssd='http://ssp-standard.org/SSP1/"
+                b"SystemStructureDescription'><ssd:System/></ssd:SystemStructureDescription>",
+                b"<a><b/></a>",
+            ]
+        ),
+    )
+)
 def test_fuzz_ssp_reader(tmp_path, ssd):
     from cosim.core.errors import FMUError, SSPError
     from cosim.core.ssp_read import read_ssp
@@ -209,11 +283,17 @@ def test_rotors_that_give_neither_every_wrench_nor_thrust_and_torques_are_refuse
     r = _cosim(tmp_path, "check", "--set", 'platoon.vehicle="quad_x"', "--set", 'plant.actuation="rotors"')
     assert r.returncode == 0, r.stderr
     quad = robots.path("quad_x").read_text()
-    two = "\n".join(line for line in quad.splitlines()
-                    if not any(f'<cosim_rotor link="rotor_{k}"' in line for k in (3, 4)))
+    two = "\n".join(
+        line for line in quad.splitlines() if not any(f'<cosim_rotor link="rotor_{k}"' in line for k in (3, 4))
+    )
     (tmp_path / "bi.urdf").write_text(two)
-    _one_line_exit_2(_cosim(tmp_path, "check", "--set", 'platoon.vehicle="bi.urdf"', "--set",
-                            'plant.actuation="rotors"'), "bi.urdf", "rank-2", "neither", lines=None)
+    _one_line_exit_2(
+        _cosim(tmp_path, "check", "--set", 'platoon.vehicle="bi.urdf"', "--set", 'plant.actuation="rotors"'),
+        "bi.urdf",
+        "rank-2",
+        "neither",
+        lines=None,
+    )
 
 
 def test_rotor_saturation_is_predicted_with_a_warning(tmp_path):
@@ -242,14 +322,18 @@ def test_hexarotor_platoon_flies_the_task_through_its_rotors_within_limits():
 def test_a_log_too_large_for_the_limit_is_refused_before_the_run(tmp_path):
     path = write_scenario(tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1}})
     _one_line_exit_2(_cosim(tmp_path, "check", str(path)), "log.max_bytes", "log.log_every", lines=None)
-    ok = write_scenario(tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1, "max_bytes": 20 * 2**30}},
-                        name="ok.toml")
+    ok = write_scenario(
+        tmp_path, {"run": {"t_stop": 3000.0}, "log": {"log_every": 1, "max_bytes": 20 * 2**30}}, name="ok.toml"
+    )
     assert _cosim(tmp_path, "check", str(ok)).returncode == 0
 
 
 def test_an_unwritable_output_is_refused_before_the_run(tmp_path):
-    _one_line_exit_2(_cosim(tmp_path, "run", "--set", "run.t_stop=0.05", "-o", "/sys/cosim_test.mcap"),
-                     "/sys/cosim_test.mcap", "cannot write")
+    _one_line_exit_2(
+        _cosim(tmp_path, "run", "--set", "run.t_stop=0.05", "-o", "/sys/cosim_test.mcap"),
+        "/sys/cosim_test.mcap",
+        "cannot write",
+    )
 
 
 def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_path):
@@ -261,15 +345,24 @@ def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
 
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--set", "run.t_stop=3", "-o",
-                        "full.mcap"], cwd=tmp_path, preexec_fn=limit, capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--set", "run.t_stop=3", "-o", "full.mcap"],
+        cwd=tmp_path,
+        preexec_fn=limit,
+        capture_output=True,
+        text=True,
+    )
     err = r.stderr.strip()
     assert r.returncode == 1 and len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert "File too large" in err and "could not be finished" in err and "cosim recover" in err
     assert not (tmp_path / "full.mcap").exists()
     partial = next(tmp_path.glob("full.mcap.*.partial"))
-    rec = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
-                         cwd=tmp_path, capture_output=True, text=True)
+    rec = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "recover", str(partial), "-o", "rec.mcap"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
     assert rec.returncode == 0, rec.stderr
 
 
@@ -306,8 +399,13 @@ def test_an_ssp_cannot_name_a_local_file_to_attach(tmp_path):
     tmpdir.mkdir()
     import os
 
-    r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "run", str(evil), "-o", "e.mcap"], cwd=tmp_path,
-                       capture_output=True, text=True, env={**os.environ, "TMPDIR": str(tmpdir)})
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", str(evil), "-o", "e.mcap"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "TMPDIR": str(tmpdir)},
+    )
     assert r.returncode == 0, r.stderr
     with open(tmp_path / "e.mcap", "rb") as f:
         names = [a.name for a in make_reader(f).iter_attachments()]
@@ -324,9 +422,11 @@ def test_export_ssp_never_writes_onto_its_scenario(tmp_path):
 
 def test_a_misspelt_set_key_names_the_option_and_the_nearest_key(tmp_path):
     """A typo in --set is the option's, not the shipped file's, with the declared name it nearly is."""
-    for opt, want in (("controler.T=15", "unknown key 'controler' (did you mean 'controller'?)"),
-                      ("controller.t=15", "unknown key 'controller.t' (did you mean 'T'?)"),
-                      ("plant.substep=2", "unknown key 'plant.substep' (did you mean 'substeps'?)")):
+    for opt, want in (
+        ("controler.T=15", "unknown key 'controler' (did you mean 'controller'?)"),
+        ("controller.t=15", "unknown key 'controller.t' (did you mean 'T'?)"),
+        ("plant.substep=2", "unknown key 'plant.substep' (did you mean 'substeps'?)"),
+    ):
         r = _cosim(tmp_path, "check", "--set", opt)
         _one_line_exit_2(r, f"--set {opt}: {want}")
         assert "paper.toml" not in r.stderr, r.stderr
@@ -354,7 +454,7 @@ def _repacked(src: Path, dst: Path, rename: dict[str, str] | None = None, drop: 
                 continue
             for a, b in (rename or {}).items():
                 if name.startswith(a):
-                    name = b + name[len(a):]
+                    name = b + name[len(a) :]
             zout.writestr(name, zin.read(info))
     return dst
 
@@ -379,9 +479,10 @@ def test_check_sees_an_ssp_whose_embedded_scenario_is_not_its_own(tmp_path):
     assert r.returncode == 0 and "p.ssp: ok (a platoon of 5 UAVs" in r.stdout, r.stderr
     with zipfile.ZipFile(tmp_path / "p.ssp") as z:
         toml = z.read("resources/scenario.toml").decode()
-    for name, text, needles in (("bad.ssp", "[run\\nname = ", ("resources/scenario.toml: not valid TOML",)),
-                                ("seven.ssp", toml.replace("count = 5", "count = 7"),
-                                 ("platoon.count = 7", "holds 5 plants"))):
+    for name, text, needles in (
+        ("bad.ssp", "[run\\nname = ", ("resources/scenario.toml: not valid TOML",)),
+        ("seven.ssp", toml.replace("count = 5", "count = 7"), ("platoon.count = 7", "holds 5 plants")),
+    ):
         _repacked(tmp_path / "p.ssp", tmp_path / "tmp.ssp", drop="resources/scenario.toml")
         with zipfile.ZipFile(tmp_path / "tmp.ssp", "a") as z:
             z.writestr("resources/scenario.toml", text)

@@ -16,8 +16,9 @@ import pytest
 
 
 def _cosim(cwd: Path, *args: str, **kw) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cosim.platoon.cli", *args], cwd=cwd, capture_output=True,
-                          text=True, **kw)
+    return subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", *args], cwd=cwd, capture_output=True, text=True, **kw
+    )
 
 
 def _one_line(r: subprocess.CompletedProcess, code: int, *needles: str) -> None:
@@ -64,7 +65,7 @@ def test_metrics_to_standard_output(tmp_path):
     r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", "/dev/stdout")
     assert r.returncode == 0, r.stderr
     start = r.stdout.index("{")
-    assert json.loads(r.stdout[start:r.stdout.rindex("}") + 1])["status"] == "ok"
+    assert json.loads(r.stdout[start : r.stdout.rindex("}") + 1])["status"] == "ok"
 
 
 @pytest.mark.skipif(not os.access("/dev/full", os.W_OK), reason="/dev/full cannot be written here")
@@ -76,8 +77,13 @@ def test_a_full_device_is_an_error_and_stays_a_device(tmp_path):
     _one_line(r, 1, "/dev/full", "No space left on device")
     assert stat.S_ISCHR(os.stat("/dev/full").st_mode)
     with open("/dev/full", "w") as full:  # standard output that cannot take a listing
-        r = subprocess.run([sys.executable, "-m", "cosim.platoon.cli", "vehicles"], cwd=tmp_path, stdout=full,
-                           stderr=subprocess.PIPE, text=True)
+        r = subprocess.run(
+            [sys.executable, "-m", "cosim.platoon.cli", "vehicles"],
+            cwd=tmp_path,
+            stdout=full,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
     _one_line(r, 1, "standard output", "No space left on device")
 
 
@@ -100,9 +106,11 @@ def test_every_other_output_that_cannot_be_written_is_one_line(tmp_path):
     one line naming the path and the reason, no traceback."""
     r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap")
     assert r.returncode == 0, r.stderr
-    cases = [(["report", "r.mcap", "-o", "/proc/nosuch/rep"], "/proc/nosuch"),
-             (["compare", "r.mcap", "r.mcap", "-o", "/proc/nosuch/cmp"], "/proc/nosuch"),
-             (["build-fmus", "-o", "/proc/nosuch/fmus"], "/proc/nosuch")]
+    cases = [
+        (["report", "r.mcap", "-o", "/proc/nosuch/rep"], "/proc/nosuch"),
+        (["compare", "r.mcap", "r.mcap", "-o", "/proc/nosuch/cmp"], "/proc/nosuch"),
+        (["build-fmus", "-o", "/proc/nosuch/fmus"], "/proc/nosuch"),
+    ]
     if os.access("/dev/full", os.W_OK):
         cases.append((["layout", "r.mcap", "-o", "/dev/full"], "/dev/full"))
     for args, where in cases:
@@ -121,10 +129,12 @@ def test_figures_and_tables_that_cannot_be_written_are_one_line(tmp_path):
     sweep = tiny(tmp_path)
     r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap")
     assert r.returncode == 0, r.stderr
-    cases = [(["sweep", str(sweep), "--limit", "1", "-o", "s1"], "s1/results.csv"),
-             (["sweep", str(sweep), "--limit", "1", "-o", "s2"], "s2/failure_map.png"),
-             (["report", "r.mcap", "-o", "rep"], "rep/disturbance.png"),
-             (["plot", "r.mcap", "-o", "p.png"], "p.png")]
+    cases = [
+        (["sweep", str(sweep), "--limit", "1", "-o", "s1"], "s1/results.csv"),
+        (["sweep", str(sweep), "--limit", "1", "-o", "s2"], "s2/failure_map.png"),
+        (["report", "r.mcap", "-o", "rep"], "rep/disturbance.png"),
+        (["plot", "r.mcap", "-o", "p.png"], "p.png"),
+    ]
     for args, full in cases:
         (tmp_path / full).parent.mkdir(exist_ok=True)
         (tmp_path / full).symlink_to("/dev/full")

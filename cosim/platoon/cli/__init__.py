@@ -25,38 +25,74 @@ from .studies import cmd_bench, cmd_sweep
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="cosim", description="UAV platoon co-simulation (Pinocchio plants, "
-                                "predefined-time prescribed-performance controllers, FMUs, MCAP logs).")
+    p = argparse.ArgumentParser(
+        prog="cosim",
+        description="UAV platoon co-simulation (Pinocchio plants, "
+        "predefined-time prescribed-performance controllers, FMUs, MCAP logs).",
+    )
     p.add_argument("--version", action="version", version=f"cosim {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
 
     def scenario_args(sp):
-        sp.add_argument("scenario", nargs="?", default=None,
-                        help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp "
-                             "package or one .fmu")
+        sp.add_argument(
+            "scenario",
+            nargs="?",
+            default=None,
+            help="scenario TOML file, shipped scenario name (default: paper), or (run) an .ssp package or one .fmu",
+        )
         is_run = sp.prog.endswith(" run")
-        sp.add_argument("--preset", choices=PRESETS + (("all",) if is_run else ()),
-                        help="controller preset" + (" (all: the four side by side)" if is_run else ""))
-        sp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a scenario value, e.g. --set controller.T=15 (repeatable)")
+        sp.add_argument(
+            "--preset",
+            choices=PRESETS + (("all",) if is_run else ()),
+            help="controller preset" + (" (all: the four side by side)" if is_run else ""),
+        )
+        sp.add_argument(
+            "--set",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a scenario value, e.g. --set controller.T=15 (repeatable)",
+        )
 
     r = sub.add_parser("run", help="run a scenario (default: the paper's platoon) and write an MCAP log")
     scenario_args(r)
-    r.add_argument("-o", "--output", help="MCAP log path (default runs/<scenario>-<preset>[-<hash of --set>].mcap; "
-                   "with --preset all: the folder)")
+    r.add_argument(
+        "-o",
+        "--output",
+        help="MCAP log path (default runs/<scenario>-<preset>[-<hash of --set>].mcap; with --preset all: the folder)",
+    )
     r.add_argument("--force", action="store_true", help="replace an existing log")
     r.add_argument("--metrics-json", metavar="FILE", help="also write the metrics as JSON")
     r.add_argument("--backend", choices=BACKENDS, help="override run.backend")
     r.add_argument("--master", choices=MASTERS, help="override run.master")
-    r.add_argument("--realtime", nargs="?", const=1.0, type=float, metavar="FACTOR",
-                   help="keep simulated time at FACTOR x wall time (default 1); late steps are counted as overruns")
-    r.add_argument("--live", nargs="?", const=DEFAULT_ADDRESS, metavar="HOST:PORT",
-                   help=f"serve the log's topics to Foxglove over WebSocket while the run goes "
-                   f"(default {DEFAULT_ADDRESS}; port 0: any free port); the MCAP log is still written")
-    r.add_argument("--live-wait", type=float, default=0.0, metavar="SECONDS",
-                   help="with --live: wait up to SECONDS for a Foxglove client to subscribe before stepping")
-    r.add_argument("--input", metavar="FILE.csv", help="with MODEL.fmu: its inputs over time (columns: time, "
-                   "input names; Real inputs interpolated, others held)")
+    r.add_argument(
+        "--realtime",
+        nargs="?",
+        const=1.0,
+        type=float,
+        metavar="FACTOR",
+        help="keep simulated time at FACTOR x wall time (default 1); late steps are counted as overruns",
+    )
+    r.add_argument(
+        "--live",
+        nargs="?",
+        const=DEFAULT_ADDRESS,
+        metavar="HOST:PORT",
+        help=f"serve the log's topics to Foxglove over WebSocket while the run goes "
+        f"(default {DEFAULT_ADDRESS}; port 0: any free port); the MCAP log is still written",
+    )
+    r.add_argument(
+        "--live-wait",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="with --live: wait up to SECONDS for a Foxglove client to subscribe before stepping",
+    )
+    r.add_argument(
+        "--input",
+        metavar="FILE.csv",
+        help="with MODEL.fmu: its inputs over time (columns: time, input names; Real inputs interpolated, others held)",
+    )
     r.add_argument("--csv", metavar="FILE", help="with MODEL.fmu: also write its outputs at every step as CSV")
     r.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     r.set_defaults(func=cmd_run)
@@ -67,8 +103,11 @@ def build_parser() -> argparse.ArgumentParser:
     scenario_args(e)
     e.add_argument("-o", "--output", required=True, help="the .ssp file to write")
     e.set_defaults(func=cmd_export_ssp)
-    en = sub.add_parser("engines", help="run a scenario's SSP in every engine installed here (libcosim, Ecos, "
-                        "FMPy, ours) and compare each with our Jacobi run")
+    en = sub.add_parser(
+        "engines",
+        help="run a scenario's SSP in every engine installed here (libcosim, Ecos, "
+        "FMPy, ours) and compare each with our Jacobi run",
+    )
     scenario_args(en)
     en.add_argument("--engine", action="append", help="only this engine (repeatable); default: all")
     en.add_argument("--json", help="also write the table as JSON to this file")
@@ -80,8 +119,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("-o", "--output", help="results folder (default runs/sweep-<name>); a rerun skips finished runs")
     sw.add_argument("--logs", action="store_true", help="also write every run's MCAP log into OUTPUT/logs")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
-    sw.add_argument("--limit", type=int, metavar="N", help="run only N of the runs, spread evenly over the sweep's "
-                    "order (the grid's ends included): try a sweep in a minute; a later full run skips them")
+    sw.add_argument(
+        "--limit",
+        type=int,
+        metavar="N",
+        help="run only N of the runs, spread evenly over the sweep's "
+        "order (the grid's ends included): try a sweep in a minute; a later full run skips them",
+    )
     sw.add_argument("--dry-run", action="store_true", help="list the runs (id and values) and run none")
     sw.set_defaults(func=cmd_sweep)
     pl = sub.add_parser("plot", help="plot a run's spacing errors, funnels, distances and Gamma from its MCAP log")
@@ -92,12 +136,18 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("log", help="MCAP log of a run")
     rp.add_argument("-o", "--output", help="folder (default <log>-report next to the log)")
     rp.set_defaults(func=cmd_report)
-    cf = sub.add_parser("conformance", help="run every FMU of a folder in every mode (alone, in the paper run, "
-                        "wired, in an SSP) against FMPy, its reference results and libcosim: a Markdown table")
+    cf = sub.add_parser(
+        "conformance",
+        help="run every FMU of a folder in every mode (alone, in the paper run, "
+        "wired, in an SSP) against FMPy, its reference results and libcosim: a Markdown table",
+    )
     cf.add_argument("folder", help="folder of .fmu files, or of fmi2/ and fmi3/ folders (the Reference FMUs)")
     cf.add_argument("--results", help="folder of <Model>_out.csv reference results (default FOLDER/results)")
-    cf.add_argument("--no-engines", action="store_true", help="skip the SSP runs (ours, libcosim, Ecos, FMPy) and "
-                    "the table of SSP features")
+    cf.add_argument(
+        "--no-engines",
+        action="store_true",
+        help="skip the SSP runs (ours, libcosim, Ecos, FMPy) and the table of SSP features",
+    )
     cf.add_argument("-o", "--output", help="also write the table to this Markdown file")
     cf.set_defaults(func=cmd_conformance)
     cp = sub.add_parser("compare", help="runs side by side: overlaid figures and a table (Markdown, CSV)")
@@ -125,8 +175,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--fmi3", action="store_true", help="also FMI 3.0 FMUs (UavPlantFmi3, ...; vectors as arrays)")
     b.set_defaults(func=cmd_build_fmus)
-    v = sub.add_parser("vehicles", help="list the shipped vehicle URDFs with their mass and inertia, or describe "
-                       "any URDF (mass properties, rotors, allocation rank, hover thrust, what was imported)")
+    v = sub.add_parser(
+        "vehicles",
+        help="list the shipped vehicle URDFs with their mass and inertia, or describe "
+        "any URDF (mass properties, rotors, allocation rank, hover thrust, what was imported)",
+    )
     v.add_argument("urdf", nargs="*", help="URDF files to describe (default: the shipped ones, listed)")
     v.set_defaults(func=cmd_vehicles)
     return p

@@ -19,22 +19,31 @@ def describe_vehicle(path: Path) -> list[str]:
 
     dyn = VehicleDynamics(path)
     a = dyn.airframe
-    lines = [f"{path}: {a.name}", f"  mass {dyn.mass:.6g} kg, centre of mass {np.round(dyn.com, 6).tolist()} m "
-             "(root link frame)", f"  inertia about the centre of mass [kg m^2]: "
-             f"{np.round(dyn.inertia_com, 9).tolist()}"]
+    lines = [
+        f"{path}: {a.name}",
+        f"  mass {dyn.mass:.6g} kg, centre of mass {np.round(dyn.com, 6).tolist()} m (root link frame)",
+        f"  inertia about the centre of mass [kg m^2]: {np.round(dyn.inertia_com, 9).tolist()}",
+    ]
     if a.rotors:
         A = allocation_matrix(a.rotors)
         rank = int(np.linalg.matrix_rank(A))
         lift = sum(float(r.thrust_max * r.axis[2]) for r in a.rotors)
-        lines.append(f"  {len(a.rotors)} rotors, allocation rank {rank} of 6"
-                     + (" (fully actuated)" if rank == 6 else " (under-actuated: thrust along the body axis)"))
+        lines.append(
+            f"  {len(a.rotors)} rotors, allocation rank {rank} of 6"
+            + (" (fully actuated)" if rank == 6 else " (under-actuated: thrust along the body axis)")
+        )
         for r in a.rotors:
-            lines.append(f"    {r.link}: at {np.round(r.position, 4).tolist()} m, axis {np.round(r.axis, 3).tolist()}, "
-                         f"spin {'+' if r.direction > 0 else '-'}, thrust <= {r.thrust_max:.4g} N, "
-                         f"k_f {r.thrust_coefficient:.4g} N s^2/rad^2, k_m {r.torque_coefficient:.4g} m")
+            lines.append(
+                f"    {r.link}: at {np.round(r.position, 4).tolist()} m, axis {np.round(r.axis, 3).tolist()}, "
+                f"spin {'+' if r.direction > 0 else '-'}, thrust <= {r.thrust_max:.4g} N, "
+                f"k_f {r.thrust_coefficient:.4g} N s^2/rad^2, k_m {r.torque_coefficient:.4g} m"
+            )
         weight = dyn.mass * 9.81
-        lines.append(f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, "
-                     f"upward thrust <= {lift:.4g} N)" if lift > 0 else "  no rotor thrusts upward: it cannot hover")
+        lines.append(
+            f"  hover thrust fraction {weight / lift:.3f} (weight {weight:.4g} N, upward thrust <= {lift:.4g} N)"
+            if lift > 0
+            else "  no rotor thrusts upward: it cannot hover"
+        )
     else:
         lines.append("  no rotors (generalized actuation only)")
     lines += [f"  note: {n}" for n in a.notes] + [f"  warning: {w}" for w in a.warnings]
@@ -52,8 +61,10 @@ def cmd_vehicles(args: argparse.Namespace) -> int:
         return EXIT_OK
     for name in robots.available():
         dyn = VehicleDynamics(robots.path(name))
-        print(f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {dyn.inertia_com.diagonal().round(5).tolist()}"
-              f"  rotors {len(dyn.airframe.rotors)}")
+        print(
+            f"{name:12s} mass {dyn.mass:6.3f} kg  inertia diag {dyn.inertia_com.diagonal().round(5).tolist()}"
+            f"  rotors {len(dyn.airframe.rotors)}"
+        )
     return EXIT_OK
 
 
@@ -87,8 +98,10 @@ def cmd_check(args: argparse.Namespace) -> int:
     sc, code = checked_scenario(args)
     if sc is None:
         return code
-    print(f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
-          f"at h = {sc.run.h:g} s)")
+    print(
+        f"{sc.source}: ok ({sc.platoon.count} UAVs, preset {sc.preset}, {sc.run.t_stop - sc.run.t_start:g} s "
+        f"at h = {sc.run.h:g} s)"
+    )
     return EXIT_OK
 
 
@@ -105,6 +118,8 @@ def check_ssp(path: Path) -> int:
     finally:
         pkg.cleanup()
     what = f"a platoon of {sc.platoon.count} UAVs, " if sc is not None else ""
-    print(f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
-          f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)")
+    print(
+        f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
+        f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)"
+    )
     return EXIT_OK

@@ -58,8 +58,17 @@ def cmd_engines(args: argparse.Namespace) -> int:
     if args.json:
         import json
 
-        write_atomic(args.json, json.dumps({"t_stop": sc.run.t_stop, "ours_wall_per_simulated_s": wall_ours,
-                                            "engines": [r.as_dict() for r in rows]}, indent=2))
+        write_atomic(
+            args.json,
+            json.dumps(
+                {
+                    "t_stop": sc.run.t_stop,
+                    "ours_wall_per_simulated_s": wall_ours,
+                    "engines": [r.as_dict() for r in rows],
+                },
+                indent=2,
+            ),
+        )
     return EXIT_OK if all(r.status == "ok" for r in rows) else EXIT_FAILED
 
 
@@ -69,8 +78,10 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     sizes = []
     for x in args.network_sizes.split(","):
         if not x.strip().isdigit() or not 1 <= int(x) <= 1000:
-            raise ScenarioError(f"--network-sizes {args.network_sizes!r}: {x!r} is not a platoon size "
-                                "(comma-separated integers in [1, 1000], e.g. 5,3)")
+            raise ScenarioError(
+                f"--network-sizes {args.network_sizes!r}: {x!r} is not a platoon size "
+                "(comma-separated integers in [1, 1000], e.g. 5,3)"
+            )
         sizes.append(int(x))
     built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print, fmi3=args.fmi3)
     for name, path in built.items():

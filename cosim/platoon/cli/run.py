@@ -33,17 +33,27 @@ def experiment_overrides(overrides: list[str], what: str, parameters: bool = Fal
             raise ScenarioError(f"--set {item!r}: expected KEY=VALUE, e.g. run.t_stop=10")
         v = _parse_value(value.strip())
         if key in EXPERIMENT_KEYS:
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (
-                    key != "run.t_start" and v <= 0):
-                raise ScenarioError(f"--set {item!r}: {key} must be a{' positive' if key != 'run.t_start' else ''} "
-                                    "number of seconds")
+            if (
+                isinstance(v, bool)
+                or not isinstance(v, (int, float))
+                or not math.isfinite(v)
+                or (key != "run.t_start" and v <= 0)
+            ):
+                raise ScenarioError(
+                    f"--set {item!r}: {key} must be a{' positive' if key != 'run.t_start' else ''} number of seconds"
+                )
             experiment[key.split(".", 1)[1]] = float(v)
         elif parameters and not key.startswith("run."):
             params[key] = v
         else:
-            raise ScenarioError(f"--set {item!r}: {what} takes {', '.join(EXPERIMENT_KEYS)}"
-                                + (" and its parameters and inputs by name" if parameters else
-                                   " (its components and values are fixed; export the scenario again to change them)"))
+            raise ScenarioError(
+                f"--set {item!r}: {what} takes {', '.join(EXPERIMENT_KEYS)}"
+                + (
+                    " and its parameters and inputs by name"
+                    if parameters
+                    else " (its components and values are fixed; export the scenario again to change them)"
+                )
+            )
     return experiment, params
 
 
@@ -53,8 +63,13 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
     from ...core.outputs_log import OutputsLogger
     from ...core.progress import ProgressBar
 
-    for flag, given in (("--preset", args.preset), ("--backend", args.backend), ("--master", args.master),
-                        ("--live", args.live), ("--realtime", args.realtime)):
+    for flag, given in (
+        ("--preset", args.preset),
+        ("--backend", args.backend),
+        ("--master", args.master),
+        ("--live", args.live),
+        ("--realtime", args.realtime),
+    ):
         if given is not None:
             raise ScenarioError(f"{flag} does not apply to one FMU run alone")
     experiment, params = experiment_overrides(args.set or [], "an FMU run", parameters=True)
@@ -66,17 +81,25 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
     if not args.quiet and sys.stderr.isatty():
         observers.append(ProgressBar(path.stem))
     result, fmu = run_fmu(path, experiment, params, args.input, observers, args.csv)
-    metrics = {"status": result.status, "steps": result.steps, "t_end": result.t_end, "wall_time_s": result.wall_time,
-               "terminated_by": result.terminated_by, "failure": str(result.failure) if result.failure else None,
-               "outputs": {k: v.tolist() for k, v in fmu.outputs.items()}}
+    metrics = {
+        "status": result.status,
+        "steps": result.steps,
+        "t_end": result.t_end,
+        "wall_time_s": result.wall_time,
+        "terminated_by": result.terminated_by,
+        "failure": str(result.failure) if result.failure else None,
+        "outputs": {k: v.tolist() for k, v in fmu.outputs.items()},
+    }
     if args.metrics_json:
         import json
 
         write_atomic(args.metrics_json, json.dumps(metrics, indent=2))
     if not args.quiet:
         end = f"terminated by {result.terminated_by}" if result.terminated_by else result.status
-        print(f"{path.name}: {end} at t = {result.t_end:g} s after {result.steps} steps; log: {out}"
-              + (f"; table: {args.csv}" if args.csv else ""))
+        print(
+            f"{path.name}: {end} at t = {result.t_end:g} s after {result.steps} steps; log: {out}"
+            + (f"; table: {args.csv}" if args.csv else "")
+        )
     if result.status != "ok":
         print(f"run {result.status}: {result.failure or result.status} (log closed and valid: {out})", file=sys.stderr)
         return EXIT_FAILED
@@ -115,20 +138,37 @@ def cmd_run(args: argparse.Namespace) -> int:
         if args.preset or args.backend:
             raise ScenarioError("--preset and --backend do not apply to an SSP package (its FMUs are fixed)")
         out = log_path(args, Path("runs") / f"{Path(args.scenario).stem}-ssp.mcap")
-        res = run_ssp(args.scenario, out, progress=progress, master=args.master,
-                      experiment=experiment_overrides(args.set or [], "an SSP package")[0])
+        res = run_ssp(
+            args.scenario,
+            out,
+            progress=progress,
+            master=args.master,
+            experiment=experiment_overrides(args.set or [], "an SSP package")[0],
+        )
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)
         out = log_path(args, default_log_path(sc, args.preset, args.set))
         live = None
         if args.live is not None:
             live = LiveServer(args.live, name=f"cosim {sc.run.name}", wait=args.live_wait)
-            print(f"live view: {live.url} (Foxglove: Open connection, Foxglove WebSocket)"
-                  + (f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""), flush=True)
+            print(
+                f"live view: {live.url} (Foxglove: Open connection, Foxglove WebSocket)"
+                + (f"; waiting up to {args.live_wait:g} s for a client" if args.live_wait else ""),
+                flush=True,
+            )
         try:
-            res = run_scenario(sc, args.preset, out, progress=progress, backend=args.backend, master=args.master,
-                               argv=sys.argv[1:], realtime=args.realtime, live=live,
-                               notes=lambda m: print(f"note: {m}", file=sys.stderr))
+            res = run_scenario(
+                sc,
+                args.preset,
+                out,
+                progress=progress,
+                backend=args.backend,
+                master=args.master,
+                argv=sys.argv[1:],
+                realtime=args.realtime,
+                live=live,
+                notes=lambda m: print(f"note: {m}", file=sys.stderr),
+            )
         finally:
             if live is not None:
                 live.close()
@@ -139,8 +179,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(format_table(m) if "platoon" in m else f"status {m['status']}, {m['steps']} steps, t = {m['t_end']:g} s")
         if "realtime" in m:
             rt = m["realtime"]
-            print(f"real time x{rt['factor']:g}: {rt['wall_s']:.2f} s of wall time, {rt['overruns']} overruns "
-                  f"(steps more than one macro step late; the latest {rt['max_late_s'] * 1e3:.1f} ms)")
+            print(
+                f"real time x{rt['factor']:g}: {rt['wall_s']:.2f} s of wall time, {rt['overruns']} overruns "
+                f"(steps more than one macro step late; the latest {rt['max_late_s'] * 1e3:.1f} ms)"
+            )
         print(f"log: {out}")
     if "platoon" in m and out.is_file():
         lay = write_layout(out, layout_path(out))
@@ -154,8 +196,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         if out.is_file() and not partials:
             where = f"log closed and valid: {out}"
         else:  # e.g. the disk filled up: what was written stays, for cosim recover
-            where = f"the log could not be finished; what was written is in {partials[-1] if partials else out} " \
-                    "(cosim recover saves it)"
+            where = (
+                f"the log could not be finished; what was written is in {partials[-1] if partials else out} "
+                "(cosim recover saves it)"
+            )
         print(f"run {res.result.status}: {why} ({where})", file=sys.stderr)
         return EXIT_FAILED
     return EXIT_OK
@@ -164,16 +208,18 @@ def cmd_run(args: argparse.Namespace) -> int:
 PRESETS = tuple(LAW_PRESETS)
 
 
-def run_one(scenario: str | None, overrides: list[str], preset: str, out: str, backend: str | None,
-             master: str | None) -> tuple[str, str, str | None]:
+def run_one(
+    scenario: str | None, overrides: list[str], preset: str, out: str, backend: str | None, master: str | None
+) -> tuple[str, str, str | None]:
     """One preset of ``cosim run --preset all``, in its own process: ``(preset, status, failure)``."""
     from ..review.layout import write_layout
     from ..running.run import run_scenario
     from ..scenario.model import load_scenario
 
     sc = load_scenario(scenario, overrides, preset)
-    res = run_scenario(sc, preset, out, backend=backend, master=master,
-                       argv=[*sys.argv[1:], f"(preset {preset} of --preset all)"])
+    res = run_scenario(
+        sc, preset, out, backend=backend, master=master, argv=[*sys.argv[1:], f"(preset {preset} of --preset all)"]
+    )
     write_layout(out, layout_path(Path(out)))
     return preset, res.result.status, str(res.result.failure) if res.result.failure else None
 
@@ -200,8 +246,10 @@ def run_all(args: argparse.Namespace) -> int:
     workers = max(1, min(len(PRESETS), os.cpu_count() or 1))
     print(f"running {', '.join(PRESETS)} in {workers} processes", file=sys.stderr)
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        futures = [pool.submit(run_one, args.scenario, list(args.set), p, str(outs[p]), args.backend, args.master)
-                   for p in PRESETS]
+        futures = [
+            pool.submit(run_one, args.scenario, list(args.set), p, str(outs[p]), args.backend, args.master)
+            for p in PRESETS
+        ]
         results = [f.result() for f in futures]
     files = compare([outs[p] for p in PRESETS], cmp_dir)
     if not args.quiet:

@@ -33,13 +33,21 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     bad = sum(r.error is not None for r in sweep.runs)
     print(f"{sweep.spec.sweep.name}: {len(sweep.runs)} runs ({bad} refused as bad input), results in {out}")
     t0 = time.perf_counter()
-    rows = run_sweep(sweep, out, scheduler=args.scheduler, workers=2 if args.workers is None else args.workers,
-                     logs=args.logs, progress=not args.quiet and sys.stderr.isatty())
+    rows = run_sweep(
+        sweep,
+        out,
+        scheduler=args.scheduler,
+        workers=2 if args.workers is None else args.workers,
+        logs=args.logs,
+        progress=not args.quiet and sys.stderr.isatty(),
+    )
     wall = time.perf_counter() - t0
     plots = plot_sweep(rows, sweep.varied, out)
     counts = {s: sum(r.get("status") == s for r in rows) for s in ("ok", "failed", "bad-input")}
-    print(f"{counts['ok']} ok, {counts['failed']} failed, {counts['bad-input']} bad input; the claim holds in "
-          f"{sum(bool(r.get('claim')) for r in rows)} of {len(rows)}; {wall:.1f} s")
+    print(
+        f"{counts['ok']} ok, {counts['failed']} failed, {counts['bad-input']} bad input; the claim holds in "
+        f"{sum(bool(r.get('claim')) for r in rows)} of {len(rows)}; {wall:.1f} s"
+    )
     print(f"table: {out / 'results.csv'}; figures: {', '.join(str(p) for p in plots)}")
     return EXIT_OK
 

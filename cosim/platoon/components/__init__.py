@@ -10,8 +10,16 @@ from .network import NetworkComponent
 from .plant import PlantComponent
 from .reference import ReferenceComponent, ReferencePath
 
-KINDS = {c.kind: c for c in (ReferenceComponent, NetworkComponent, PlantComponent, ControllerComponent,
-                             AttitudeComponent)}
+KINDS = {
+    c.kind: c for c in (ReferenceComponent, NetworkComponent, PlantComponent, ControllerComponent, AttitudeComponent)
+}
 
-__all__ = ["KINDS", "AttitudeComponent", "ControllerComponent", "NetworkComponent", "PlantComponent",
-           "ReferenceComponent", "ReferencePath"]
+__all__ = [
+    "KINDS",
+    "AttitudeComponent",
+    "ControllerComponent",
+    "NetworkComponent",
+    "PlantComponent",
+    "ReferenceComponent",
+    "ReferencePath",
+]

@@ -43,8 +43,13 @@ class AttitudeComponent(Component):
             Variable("eta", "input", 6, ETA_UNITS["eta"], "own eta"),
             Variable("eta_dot", "input", 6, ETA_UNITS["eta_dot"], "own eta'"),
             Variable("tau", "output", 6, ETA_UNITS["tau"], "generalized force for the plant, J_b^T w"),
-            Variable("wrench", "output", 6, ("N",) * 3 + ("N.m",) * 3,
-                     "body wrench [0, 0, f, m_x, m_y, m_z] at the root link origin"),
+            Variable(
+                "wrench",
+                "output",
+                6,
+                ("N",) * 3 + ("N.m",) * 3,
+                "body wrench [0, 0, f, m_x, m_y, m_z] at the root link origin",
+            ),
             Variable("attitude_d", "output", 3, "rad", "desired attitude R_d as ZYX Euler angles [phi, theta, psi]"),
             Variable("attitude_error", "output", 1, "", "attitude error Psi = tr(I - R_d^T R) / 2 (0: aligned)"),
             Variable("tilt_limited", "output", 1, "", "the desired thrust axis was limited to max_tilt", boolean=True),
@@ -66,8 +71,9 @@ class AttitudeComponent(Component):
         J_b = self.dynamics.body_jacobian(eta)
         Omega = (J_b @ eta_dot)[3:6]  # body rate
         # the desired body rate from R_d's change over the last step (none at the first)
-        c = att.command(i["tau_cmd"], eta, Omega, J_b, self.J, p["omega_n"], p["damping"], p["max_tilt"],
-                        self._R_d_prev, p["h"])
+        c = att.command(
+            i["tau_cmd"], eta, Omega, J_b, self.J, p["omega_n"], p["damping"], p["max_tilt"], self._R_d_prev, p["h"]
+        )
         if advance:
             self._R_d_prev = c.R_d
         o = self.outputs

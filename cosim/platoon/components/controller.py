@@ -77,8 +77,15 @@ class ControllerComponent(Component):
         Param("nominal_mass_scale", 1.0, "mass scale of the nominal copy", gt=0.0),
         Param("h", 0.001, "step the law runs at; its gains are checked against it", "s", gt=0.0),
         Param("offset", (0.0,) * 6, "desired offset kappa_{i,i-1} to the predecessor", ETA_UNITS["eta"], size=6),
-        Param("axes", (1.0,) * 6, "1 on the axes the law controls; on a 0 axis it sees own and predecessor "
-              "state at 0 (the cascade's roll and pitch, set by the attitude loop)", size=6, ge=0.0, le=1.0),
+        Param(
+            "axes",
+            (1.0,) * 6,
+            "1 on the axes the law controls; on a 0 axis it sees own and predecessor "
+            "state at 0 (the cascade's roll and pitch, set by the attitude loop)",
+            size=6,
+            ge=0.0,
+            le=1.0,
+        ),
     ) + law_params()
 
     @classmethod
@@ -89,12 +96,22 @@ class ControllerComponent(Component):
             vs.append(Variable(f"pred_{q}", "input", 6, ETA_UNITS[q], f"predecessor {q} as received"))
         vs.append(Variable("link_up", "input", 1, "", "predecessor sample is fresh", 1.0, boolean=True))
         vs.append(Variable("valid", "input", 1, "", "own state came from the plant (its valid output)", boolean=True))
-        vs.append(Variable("pred_valid", "input", 1, "", "predecessor sample came from the predecessor",
-                           boolean=True))
+        vs.append(Variable("pred_valid", "input", 1, "", "predecessor sample came from the predecessor", boolean=True))
         vs.append(Variable("tau", "output", 6, ETA_UNITS["tau"], "generalized force command (eq. 23/25)"))
         for n, size, desc in DIAGNOSTICS:
-            vs.append(Variable(n, "output", size, ETA_UNITS["eta"] if n in ("delta", "lower", "upper")
-                               else ETA_UNITS["tau"] if n == "tau_hat" else "", desc))
+            vs.append(
+                Variable(
+                    n,
+                    "output",
+                    size,
+                    ETA_UNITS["eta"]
+                    if n in ("delta", "lower", "upper")
+                    else ETA_UNITS["tau"]
+                    if n == "tau_hat"
+                    else "",
+                    desc,
+                )
+            )
         vs.append(Variable("gamma", "output", 1, "", "gain Gamma(t) (eq. 25)"))
         vs.append(Variable("w_hat_norm", "output", 1, "", "Frobenius norm of W_hat"))
         vs.append(Variable("breach", "output", 6, "", "s outside (-H, 1) on this axis", boolean=True))
@@ -118,8 +135,13 @@ class ControllerComponent(Component):
     def batch_key(self) -> object | None:
         """Controllers with one law (parameters, nominal model, step) batch; offsets are per UAV."""
         p = self.p
-        return (self.params_law, str(vehicle_path(p["vehicle"]).resolve()), p["nominal_mass_scale"], p["h"],
-                tuple(p["axes"]))
+        return (
+            self.params_law,
+            str(vehicle_path(p["vehicle"]).resolve()),
+            p["nominal_mass_scale"],
+            p["h"],
+            tuple(p["axes"]),
+        )
 
     @classmethod
     def make_batch(cls, members, inputs, outputs):
@@ -133,8 +155,17 @@ class ControllerComponent(Component):
         own = np.array([[i["eta"], i["eta_dot"], i["eta_ddot"]]])
         pred = np.array([[i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"]]])
         valid = (i["valid"] > 0.5) & (i["pred_valid"] > 0.5)
-        evaluate(self.law, [self], t, masked(own, self.axes), masked(pred, self.axes), i["link_up"][None, :] > 0.5,
-                 {k: v[None, :] for k, v in self.outputs.items()}, advance, valid)
+        evaluate(
+            self.law,
+            [self],
+            t,
+            masked(own, self.axes),
+            masked(pred, self.axes),
+            i["link_up"][None, :] > 0.5,
+            {k: v[None, :] for k, v in self.outputs.items()},
+            advance,
+            valid,
+        )
 
     def initialize(self, t0: float) -> None:
         self._evaluate(t0, advance=False)
@@ -151,8 +182,17 @@ def masked(x: np.ndarray, axes: np.ndarray) -> np.ndarray:
     return np.where(axes, x, 0.0)
 
 
-def evaluate(law: LawBatch, members: list[ControllerComponent], t: float, own: np.ndarray, pred: np.ndarray,
-             link_up: np.ndarray, out: dict[str, np.ndarray], advance: bool, valid: np.ndarray) -> None:
+def evaluate(
+    law: LawBatch,
+    members: list[ControllerComponent],
+    t: float,
+    own: np.ndarray,
+    pred: np.ndarray,
+    link_up: np.ndarray,
+    out: dict[str, np.ndarray],
+    advance: bool,
+    valid: np.ndarray,
+) -> None:
     """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows.
 
     A member whose inputs did not come from their sources (``valid`` (n,) false: a master that
@@ -191,7 +231,7 @@ class ControllerGroup(Batch):
         self.valid, self.pred_valid = inputs[:, 37], inputs[:, 38]
         self.out, k = {}, 0
         for v in members[0].of("output"):
-            self.out[v.name] = outputs[:, k:k + v.size]
+            self.out[v.name] = outputs[:, k : k + v.size]
             k += v.size
         self.law = LawBatch(members[0].controller.law, members[0].p["h"], np.array([c.p["offset"] for c in members]))
 
@@ -201,8 +241,17 @@ class ControllerGroup(Batch):
     def step(self, t: float, h: float) -> None:
         try:
             axes = self.members[0].axes
-            evaluate(self.law, self.members, t, masked(self.own, axes), masked(self.pred, axes), self.link_up > 0.5,
-                     self.out, True, (self.valid > 0.5) & (self.pred_valid > 0.5))
+            evaluate(
+                self.law,
+                self.members,
+                t,
+                masked(self.own, axes),
+                masked(self.pred, axes),
+                self.link_up > 0.5,
+                self.out,
+                True,
+                (self.valid > 0.5) & (self.pred_valid > 0.5),
+            )
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise

@@ -34,8 +34,7 @@ class NetworkComponent(Component):
         Param("fault_uav", 0, "link fault: the UAV whose link to its predecessor is forced down; 0: none", ge=0),
         Param("fault_start", 0.0, "link fault: start", "s"),
         Param("fault_stop", 0.0, "link fault: end (down over [start, stop))", "s"),
-        Param("burst_probability", 0.0, "loss burst: loss probability of every link during the burst", ge=0.0,
-              le=1.0),
+        Param("burst_probability", 0.0, "loss burst: loss probability of every link during the burst", ge=0.0, le=1.0),
         Param("burst_start", 0.0, "loss burst: start", "s"),
         Param("burst_stop", 0.0, "loss burst: end ([start, stop))", "s"),
     )
@@ -49,16 +48,28 @@ class NetworkComponent(Component):
                 vs.append(Variable(f"{q}_{i}", "input", 6, ETA_UNITS[q], f"{q} of {who}"))
         for i in range(0, n + 1):  # after the states, which stay one block of the exchange buffer
             who = "the reference" if i == 0 else f"UAV {i}"
-            vs.append(Variable(f"valid_{i}", "input", 1, "", f"{who}'s sample came from it (its valid output)",
-                               boolean=True))
+            vs.append(
+                Variable(f"valid_{i}", "input", 1, "", f"{who}'s sample came from it (its valid output)", boolean=True)
+            )
         for i in range(1, n + 1):
             for q in QUANTITIES:
-                vs.append(Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q],
-                                   f"{q} of UAV {i}'s predecessor, as received"))
+                vs.append(
+                    Variable(f"pred_{q}_{i}", "output", 6, ETA_UNITS[q], f"{q} of UAV {i}'s predecessor, as received")
+                )
             vs.append(Variable(f"link_up_{i}", "output", 1, "", f"UAV {i} receives its predecessor", 1.0, boolean=True))
             vs.append(Variable(f"distance_{i}", "output", 1, "m", f"distance of UAV {i} to its predecessor"))
-            vs.append(Variable(f"pred_valid_{i}", "output", 1, "", f"UAV {i}'s predecessor sample, as received, came "
-                               "from the predecessor (held with it while the link is down)", 1.0, boolean=True))
+            vs.append(
+                Variable(
+                    f"pred_valid_{i}",
+                    "output",
+                    1,
+                    "",
+                    f"UAV {i}'s predecessor sample, as received, came "
+                    "from the predecessor (held with it while the link is down)",
+                    1.0,
+                    boolean=True,
+                )
+            )
         return vs
 
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None, n: int = 5):
@@ -84,8 +95,7 @@ class NetworkComponent(Component):
         self._up_out = [self.outputs[f"link_up_{i}"] for i in range(1, n + 1)]
         self._dist_out = [self.outputs[f"distance_{i}"] for i in range(1, n + 1)]
         # (n, size) writeable views of the outputs when the flat buffer holds them as rows
-        views = [stacked([self.outputs[f"pred_{q}_{i}"] for i in range(1, n + 1)], writeable=True)
-                 for q in QUANTITIES]
+        views = [stacked([self.outputs[f"pred_{q}_{i}"] for i in range(1, n + 1)], writeable=True) for q in QUANTITIES]
         views += [stacked(self._up_out, writeable=True), stacked(self._dist_out, writeable=True)]
         self._rows = None if any(v is None for v in views) else views
 
@@ -107,8 +117,9 @@ class NetworkComponent(Component):
         d = eta[1:, :3] - eta[:-1, :3]
         return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
 
-    def _deliver(self, sample: tuple[np.ndarray, np.ndarray], lost: np.ndarray | None,
-                 forced: int | None = None) -> None:
+    def _deliver(
+        self, sample: tuple[np.ndarray, np.ndarray], lost: np.ndarray | None, forced: int | None = None
+    ) -> None:
         """Write outputs from the delivered snapshot; distances are measured at sending time."""
         snap, valid = sample
         up = self._link_up(snap, lost, forced)

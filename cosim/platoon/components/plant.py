@@ -51,25 +51,60 @@ class PlantComponent(Component):
     kind = "plant"
     params = (
         Param("vehicle", "paper_uav", "shipped URDF name (robots/) or a .urdf file path"),
-        Param("mesh_path", "", "folders searched first for package:// meshes, separated by the platform's path "
-              "separator (then ROS_PACKAGE_PATH, AMENT_PREFIX_PATH); the scene only"),
+        Param(
+            "mesh_path",
+            "",
+            "folders searched first for package:// meshes, separated by the platform's path "
+            "separator (then ROS_PACKAGE_PATH, AMENT_PREFIX_PATH); the scene only",
+        ),
         Param("mass_scale", 1.0, "scale of the airframe's mass and inertia (plant-controller mismatch)", gt=0.0),
-        Param("D_lin", _PAPER.D_lin, "linear drag D_lin per axis (Z = D_lin eta' + D_quad |eta'| eta')",
-              ("N.s/m",) * 3 + ("N.m.s/rad",) * 3, size=6, ge=0.0),
-        Param("D_quad", _PAPER.D_quad, "quadratic drag D_quad per axis", ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3,
-              size=6, ge=0.0),
-        Param("disturbance_scale", _PAPER.disturbance_scale, "amplitude scale of the paper's disturbance tau_dist(t)",
-              ge=0.0),
+        Param(
+            "D_lin",
+            _PAPER.D_lin,
+            "linear drag D_lin per axis (Z = D_lin eta' + D_quad |eta'| eta')",
+            ("N.s/m",) * 3 + ("N.m.s/rad",) * 3,
+            size=6,
+            ge=0.0,
+        ),
+        Param(
+            "D_quad",
+            _PAPER.D_quad,
+            "quadratic drag D_quad per axis",
+            ("N.s2/m2",) * 3 + ("N.m.s2/rad2",) * 3,
+            size=6,
+            ge=0.0,
+        ),
+        Param(
+            "disturbance_scale",
+            _PAPER.disturbance_scale,
+            "amplitude scale of the paper's disturbance tau_dist(t)",
+            ge=0.0,
+        ),
         Param("substeps", _PAPER.substeps, "RK4 steps per macro step", ge=1, le=1000),
-        Param("vehicle_scale", True, "D_lin, D_quad and the disturbance are the paper UAV's (diag M = 5, 5, 5, 0.1, "
-              "0.1, 0.1): true gives another vehicle them times its own diag(M(0)) / that, axis by axis (per unit "
-              "mass and inertia; 1 for the paper UAV); false applies them as given"),
-        Param("actuation", "generalized", "generalized force (the paper) or through the URDF's rotors",
-              choices=("generalized", "rotors")),
-        Param("singularity_margin", 0.05, "the plant stops when pitch comes this close to +-pi/2 (ZYX Euler "
-              "singularity)", "rad", gt=0.0, lt=0.5),
-        Param("fault_axis", -1, "actuator fault: the eta axis (0..5: x..psi) whose force is scaled; -1: none",
-              ge=-1, le=5),
+        Param(
+            "vehicle_scale",
+            True,
+            "D_lin, D_quad and the disturbance are the paper UAV's (diag M = 5, 5, 5, 0.1, "
+            "0.1, 0.1): true gives another vehicle them times its own diag(M(0)) / that, axis by axis (per unit "
+            "mass and inertia; 1 for the paper UAV); false applies them as given",
+        ),
+        Param(
+            "actuation",
+            "generalized",
+            "generalized force (the paper) or through the URDF's rotors",
+            choices=("generalized", "rotors"),
+        ),
+        Param(
+            "singularity_margin",
+            0.05,
+            "the plant stops when pitch comes this close to +-pi/2 (ZYX Euler singularity)",
+            "rad",
+            gt=0.0,
+            lt=0.5,
+        ),
+        Param(
+            "fault_axis", -1, "actuator fault: the eta axis (0..5: x..psi) whose force is scaled; -1: none", ge=-1, le=5
+        ),
         Param("fault_scale", 0.0, "actuator fault: the share of the commanded force the axis still gives", ge=0.0),
         Param("fault_start", 0.0, "actuator fault: start", "s"),
         Param("fault_stop", 0.0, "actuator fault: end (the fault holds over [start, stop))", "s"),
@@ -87,10 +122,17 @@ class PlantComponent(Component):
             Variable("eta_ddot", "output", 6, ETA_UNITS["eta_ddot"], "generalized acceleration under the held input"),
             Variable("tau_dist", "output", 6, ETA_UNITS["tau"], "true disturbance tau_dist(t) + tau_ext"),
             Variable("tau_applied", "output", 6, ETA_UNITS["tau"], "generalized force actually applied"),
-            Variable("saturated", "output", 1, "", "a rotor at its limit: the allocation could not realise tau",
-                     boolean=True),
-            Variable("thrust_margin", "output", 1, "", "1 - the largest rotor thrust over its limit (1: generalized "
-                     "actuation; 0: a rotor at its limit)", 1.0),
+            Variable(
+                "saturated", "output", 1, "", "a rotor at its limit: the allocation could not realise tau", boolean=True
+            ),
+            Variable(
+                "thrust_margin",
+                "output",
+                1,
+                "",
+                "1 - the largest rotor thrust over its limit (1: generalized actuation; 0: a rotor at its limit)",
+                1.0,
+            ),
             Variable("position", "output", 3, "m", "body origin in the world frame"),
             Variable("quaternion", "output", 4, "", "body attitude [x, y, z, w]"),
             Variable("valid", "output", 1, "", VALID_DOC, 1.0, boolean=True),
@@ -99,12 +141,16 @@ class PlantComponent(Component):
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
         super().__init__(name, self.declare())
         p = self.p = self.resolve(parameters, f"{name}: ")
-        self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
-                                        singularity_margin=p["singularity_margin"],
-                                        package_path=mesh_folders(p["mesh_path"]))
+        self.dynamics = VehicleDynamics(
+            vehicle_path(p["vehicle"]),
+            InertiaOverride(p["mass_scale"]),
+            singularity_margin=p["singularity_margin"],
+            package_path=mesh_folders(p["mesh_path"]),
+        )
         axis = np.diag(self.dynamics.M(np.zeros(6))) / np.asarray(PAPER_DIAG_M) if p["vehicle_scale"] else np.ones(6)
-        self.plant_params = PlantParams(p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"],
-                                        tuple(axis.tolist()))
+        self.plant_params = PlantParams(
+            p["D_lin"], p["D_quad"], p["disturbance_scale"], p["substeps"], tuple(axis.tolist())
+        )
         self.eta0 = np.array(p["eta0"], dtype=float)
         self.eta_dot0 = np.array(p["eta_dot0"], dtype=float)
         self.actuation = p["actuation"]
@@ -113,7 +159,7 @@ class PlantComponent(Component):
             self._A = allocation_matrix(rotors)
             self._f_max = np.array([r.thrust_max for r in rotors])
             # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
-            self._weights = (axis_weights(self._A, self._f_max) if actuation_class(self._A) != "full" else None)
+            self._weights = axis_weights(self._A, self._f_max) if actuation_class(self._A) != "full" else None
         self.plant: PlantBatch | None = None  # one body; a PlantGroup steps several in one batch
 
     def batch_key(self) -> object | None:
@@ -129,8 +175,9 @@ class PlantComponent(Component):
 
     def setup(self, start_time: float) -> None:
         self.dynamics.check_attitude(self.eta0)
-        self.plant = PlantBatch(self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :],
-                                start_time)
+        self.plant = PlantBatch(
+            self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :], start_time
+        )
         self.scale = self.plant_params.disturbance_axes()[None, :]  # (1, 6) eta order
         self.outputs["valid"][0] = 1.0
         self.outputs["thrust_margin"][0] = 1.0
@@ -181,8 +228,20 @@ class PlantComponent(Component):
 
 def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: float) -> None:
     """Write the outputs of ``pb``'s bodies at ``t`` into ``out`` (each (n, size): one row per plant)."""
-    _publish(pb.q, pb.v, pb.a, pb.extra_q, scale, paper_disturbance(t, 1.0), out["eta"], out["eta_dot"],
-             out["eta_ddot"], out["tau_dist"], out["position"], out["quaternion"])
+    _publish(
+        pb.q,
+        pb.v,
+        pb.a,
+        pb.extra_q,
+        scale,
+        paper_disturbance(t, 1.0),
+        out["eta"],
+        out["eta_dot"],
+        out["eta_ddot"],
+        out["tau_dist"],
+        out["position"],
+        out["quaternion"],
+    )
 
 
 @njit(cache=True)
@@ -222,10 +281,16 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0) & np.isfinite(pb.a).all(axis=0)
     if not finite.all():
         i = int(np.argmin(finite))
-        raise _named(members[i], None, pb.q[PERM, i], FloatingPointError(
-            f"state went non-finite in the step from t = {t:.6g} s to {t + h:.6g} s; before it eta = "
-            f"{q_before[PERM, i].tolist()}, eta_dot = {v_before[PERM, i].tolist()}; after it eta = "
-            f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}, eta_ddot = {pb.a[PERM, i].tolist()}"))
+        raise _named(
+            members[i],
+            None,
+            pb.q[PERM, i],
+            FloatingPointError(
+                f"state went non-finite in the step from t = {t:.6g} s to {t + h:.6g} s; before it eta = "
+                f"{q_before[PERM, i].tolist()}, eta_dot = {v_before[PERM, i].tolist()}; after it eta = "
+                f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}, eta_ddot = {pb.a[PERM, i].tolist()}"
+            ),
+        )
 
 
 def _named(member, check, eta, exc: Exception | None = None) -> Exception:
@@ -250,8 +315,13 @@ class PlantGroup(Batch):
 
     def setup(self, t0: float) -> None:
         m = self.members
-        self.pb = PlantBatch(m[0].dynamics, [c.plant_params for c in m], np.array([c.eta0 for c in m]),
-                             np.array([c.eta_dot0 for c in m]), t0)
+        self.pb = PlantBatch(
+            m[0].dynamics,
+            [c.plant_params for c in m],
+            np.array([c.eta0 for c in m]),
+            np.array([c.eta_dot0 for c in m]),
+            t0,
+        )
         self.scale = np.array([c.plant_params.disturbance_axes() for c in m])  # (n, 6) eta order
         self.out["thrust_margin"][:] = 1.0  # generalized actuation: no rotor limit
 
@@ -279,6 +349,6 @@ def _columns(variables, rows: np.ndarray) -> dict[str, np.ndarray]:
     """Each variable's (n, size) view of the members' rows (declaration order, as the buffers are)."""
     out, k = {}, 0
     for v in variables:
-        out[v.name] = rows[:, k:k + v.size]
+        out[v.name] = rows[:, k : k + v.size]
         k += v.size
     return out

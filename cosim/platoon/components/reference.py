@@ -68,8 +68,9 @@ class ReferenceComponent(Component):
     @staticmethod
     def path_of(p: Mapping[str, Any]) -> ReferencePath:
         """The path of resolved parameters ``p``."""
-        return ReferencePath(p["kind"], tuple(p["eta_0"]), tuple(p["velocity"]), tuple(p["center"]),
-                             p["radius"], p["speed"])
+        return ReferencePath(
+            p["kind"], tuple(p["eta_0"]), tuple(p["velocity"]), tuple(p["center"]), p["radius"], p["speed"]
+        )
 
     def __init__(self, name: str, parameters: Mapping[str, Any] | None = None):
         super().__init__(name, self.declare())

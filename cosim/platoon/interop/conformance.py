@@ -46,8 +46,9 @@ def _table(path: Path) -> dict[str, np.ndarray]:
     out: dict[str, np.ndarray] = {}
     for j, name in enumerate(rows[0]):
         try:
-            out[name] = np.array([float(r[j]) if r[j] not in ("true", "false") else float(r[j] == "true")
-                                  for r in rows[1:]])
+            out[name] = np.array(
+                [float(r[j]) if r[j] not in ("true", "false") else float(r[j] == "true") for r in rows[1:]]
+            )
         except ValueError:
             continue  # strings, binaries, arrays written as "1 2 3"
     return out
@@ -115,8 +116,11 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
             except Exception as exc:
                 row.alone = f"refused: {exc}"
                 continue
-            row.alone = ("ok" if res.terminated_by is None else f"ok, terminated at {res.t_end:g} s") \
-                if res.status == "ok" else f"{res.status}: {res.failure}"
+            row.alone = (
+                ("ok" if res.terminated_by is None else f"ok, terminated at {res.t_end:g} s")
+                if res.status == "ok"
+                else f"{res.status}: {res.failure}"
+            )
             ours = _table(ours_csv)
             row.vs_fmpy = _fmt(*_max_diff(ours, _fmpy_table(path, h, t1)))
             ref = results / f"{path.stem}_out.csv" if results is not None else None
@@ -124,8 +128,9 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
                 row.vs_reference = _fmt(*_max_diff(ours, _table(ref)))
             # beside the paper platoon, 0.05 s
             shutil.copy(path, work / "x.fmu")
-            (work / "s.toml").write_text('[run]\nname = "conformance"\nt_stop = 0.05\n\n'
-                                         '[[fmu]]\nname = "x"\npath = "x.fmu"\n')
+            (work / "s.toml").write_text(
+                '[run]\nname = "conformance"\nt_stop = 0.05\n\n[[fmu]]\nname = "x"\npath = "x.fmu"\n'
+            )
             out = run_scenario(load_scenario(str(work / "s.toml")), log_path=None)
             row.in_paper = "ok" if out.result.status == "ok" else f"{out.result.status}: {out.result.failure}"
             if engines:
@@ -135,18 +140,17 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
     return rows
 
 
-def _ssp_modes(path: Path, work: Path, ours: dict[str, np.ndarray], t0: float, h: float,
-               t_stop: float) -> tuple[str, str]:
+def _ssp_modes(
+    path: Path, work: Path, ours: dict[str, np.ndarray], t0: float, h: float, t_stop: float
+) -> tuple[str, str]:
     """The FMU alone in an SSP package: our run of it, and libcosim's, against our run alone."""
     from ...core.engines import run_in_subprocess
     from ...core.ssp import write_ssp
     from ...core.system import ComponentSpec, SystemDescription
 
     _, md = open_fmu(path)
-    reals = [s for v in fmu_variables(md)[0] if v.causality == "output" and v.kind == "real"
-             for s in v.scalar_names()]
-    desc = SystemDescription("conformance", (ComponentSpec("x", "fmu", source=str(path)),), (), t0, t_stop, h,
-                             "jacobi")
+    reals = [s for v in fmu_variables(md)[0] if v.causality == "output" and v.kind == "real" for s in v.scalar_names()]
+    desc = SystemDescription("conformance", (ComponentSpec("x", "fmu", source=str(path)),), (), t0, t_stop, h, "jacobi")
     ssp = write_ssp(desc, lambda spec: Path(spec.source), work / "x.ssp")
     out = []
     for engine in ("cosim", "libcosim"):
@@ -211,13 +215,21 @@ def wired(folder: Path, engines: bool = True) -> list[Row]:
             row.alone = "ok" if r.status == "ok" else f"{r.status}: {r.failure}"
             ours = {"time": np.array(times), "dahl.x": np.array(xs), "ft.Float64_continuous_output": np.array(ys)}
             ok = len(ys) > 2 and np.allclose(np.array(ys)[1:], np.array(xs)[:-1])
-            row.notes.append("Feedthrough's output is Dahlquist's x one step earlier (Jacobi)" if ok else
-                             "Feedthrough's output does not follow Dahlquist's x")
+            row.notes.append(
+                "Feedthrough's output is Dahlquist's x one step earlier (Jacobi)"
+                if ok
+                else "Feedthrough's output does not follow Dahlquist's x"
+            )
             if engines and version == "fmi2":
-                desc = SystemDescription("wired", (ComponentSpec("dahl", "fmu", source=str(d)),
-                                                   ComponentSpec("ft", "fmu", source=str(f))),
-                                         (Connection("dahl", "x", "ft", "Float64_continuous_input"),), 0.0, 2.0, 0.1,
-                                         "jacobi")
+                desc = SystemDescription(
+                    "wired",
+                    (ComponentSpec("dahl", "fmu", source=str(d)), ComponentSpec("ft", "fmu", source=str(f))),
+                    (Connection("dahl", "x", "ft", "Float64_continuous_input"),),
+                    0.0,
+                    2.0,
+                    0.1,
+                    "jacobi",
+                )
                 ssp = write_ssp(desc, lambda spec: Path(spec.source), work / "wired.ssp")
                 observe = ["dahl.x", "ft.Float64_continuous_output"]
                 for engine, attr in (("cosim", "in_ssp"), ("libcosim", "libcosim")):
@@ -235,8 +247,15 @@ def wired(folder: Path, engines: bool = True) -> list[Row]:
 
 
 def markdown(rows: list[Row]) -> str:
-    head = ["FMU", "alone", "alone vs FMPy", "alone vs reference CSV", "[[fmu]] in the paper run",
-            "SSP (ours) vs alone", "SSP (libcosim) vs alone"]
+    head = [
+        "FMU",
+        "alone",
+        "alone vs FMPy",
+        "alone vs reference CSV",
+        "[[fmu]] in the paper run",
+        "SSP (ours) vs alone",
+        "SSP (libcosim) vs alone",
+    ]
     cells = []
     for r in rows:
         name = f"{r.version}/{r.model}" if r.version else r.model
@@ -247,20 +266,26 @@ def markdown(rows: list[Row]) -> str:
 
 
 # --- SSP features, engine by engine -------------------------------------------------------------------
-_SSD_NS = ('xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
-           'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
-           'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
-           'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"')
-_EXPERIMENT = ('<ssd:DefaultExperiment startTime="0" stopTime="1"><ssd:Annotations><ssc:Annotation '
-               'type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>'
-               '</osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>')
+_SSD_NS = (
+    'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
+    'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
+    'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues" '
+    'xmlns:osp="http://opensimulationplatform.com/SSP/OSPAnnotations"'
+)
+_EXPERIMENT = (
+    '<ssd:DefaultExperiment startTime="0" stopTime="1"><ssd:Annotations><ssc:Annotation '
+    'type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>'
+    "</osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>"
+)
 
 
 def _params(values: dict[str, float]) -> str:
     ps = "".join(f'<ssv:Parameter name="{k}"><ssv:Real value="{v!r}"/></ssv:Parameter>' for k, v in values.items())
-    return (f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
-            f'name="initialValues"><ssv:Parameters>{ps}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
-            '</ssd:ParameterBinding></ssd:ParameterBindings>')
+    return (
+        f'<ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues><ssv:ParameterSet version="1.0" '
+        f'name="initialValues"><ssv:Parameters>{ps}</ssv:Parameters></ssv:ParameterSet></ssd:ParameterValues>'
+        "</ssd:ParameterBinding></ssd:ParameterBindings>"
+    )
 
 
 def _connector(name: str, kind: str, unit: str = "") -> str:
@@ -273,15 +298,17 @@ def _features() -> list[tuple[str, str, dict[str, str], float]]:
     Conformance FMUs (real_out = real_in + offset); a.real_in = 1.25, offsets 0.5 unless a feature says."""
     A = '<ssd:Component name="a" source="resources/Conformance.fmu">{conn}{params}</ssd:Component>'
     B = '<ssd:Component name="{name}" source="resources/Conformance.fmu">{conn}</ssd:Component>'
-    plain = f'<ssd:Connectors>{_connector("real_out", "output")}</ssd:Connectors>'
-    ins = f'<ssd:Connectors>{_connector("real_in", "input")}{_connector("real_out", "output")}</ssd:Connectors>'
+    plain = f"<ssd:Connectors>{_connector('real_out', 'output')}</ssd:Connectors>"
+    ins = f"<ssd:Connectors>{_connector('real_in', 'input')}{_connector('real_out', 'output')}</ssd:Connectors>"
     a_params = _params({"real_in": 1.25})
 
     def ssd(elements: str, connections: str, experiment: bool = True, units: str = "") -> str:
-        return (f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {_SSD_NS} version="1.0" '
-                f'name="feature"><ssd:System name="top"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>'
-                f'{connections}</ssd:Connections></ssd:System>{units}{_EXPERIMENT if experiment else ""}'
-                '</ssd:SystemStructureDescription>')
+        return (
+            f'<?xml version="1.0" encoding="UTF-8"?><ssd:SystemStructureDescription {_SSD_NS} version="1.0" '
+            f'name="feature"><ssd:System name="top"><ssd:Elements>{elements}</ssd:Elements><ssd:Connections>'
+            f"{connections}</ssd:Connections></ssd:System>{units}{_EXPERIMENT if experiment else ''}"
+            "</ssd:SystemStructureDescription>"
+        )
 
     def con(a: str, x: str, b: str, y: str, inner: str = "") -> str:
         s = f' startElement="{a}"' if a else ""
@@ -290,39 +317,85 @@ def _features() -> list[tuple[str, str, dict[str, str], float]]:
 
     chain = con("a", "real_out", "b", "real_in") + con("b", "real_out", "c", "real_in")
     abc = A.format(conn=plain, params=a_params) + B.format(name="b", conn=ins) + B.format(name="c", conn=ins)
-    ssv = ('<?xml version="1.0"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameter'
-           'Values" version="1.0" name="initialValues"><ssv:Parameters><ssv:Parameter name="offset"><ssv:Real '
-           'value="2.0"/></ssv:Parameter><ssv:Parameter name="real_in"><ssv:Real value="1.25"/></ssv:Parameter>'
-           '</ssv:Parameters></ssv:ParameterSet>')
+    ssv = (
+        '<?xml version="1.0"?><ssv:ParameterSet xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameter'
+        'Values" version="1.0" name="initialValues"><ssv:Parameters><ssv:Parameter name="offset"><ssv:Real '
+        'value="2.0"/></ssv:Parameter><ssv:Parameter name="real_in"><ssv:Real value="1.25"/></ssv:Parameter>'
+        "</ssv:Parameters></ssv:ParameterSet>"
+    )
     ssv_gain = ssv.replace('name="offset"', 'name="gain"')
-    ssm = ('<?xml version="1.0"?><ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructure'
-           'ParameterMapping" version="1.0"><ssm:MappingEntry source="gain" target="offset"/></ssm:ParameterMapping>')
+    ssm = (
+        '<?xml version="1.0"?><ssm:ParameterMapping xmlns:ssm="http://ssp-standard.org/SSP1/SystemStructure'
+        'ParameterMapping" version="1.0"><ssm:MappingEntry source="gain" target="offset"/></ssm:ParameterMapping>'
+    )
     ext = '<ssd:ParameterBindings><ssd:ParameterBinding source="resources/a.ssv"{m}</ssd:ParameterBindings>'
-    units = ('<ssd:Units><ssc:Unit name="km/h"><ssc:BaseUnit m="1" s="-1" factor="0.2777777777777778"/></ssc:Unit>'
-             '<ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit></ssd:Units>')
-    a_kmh = f'<ssd:Connectors>{_connector("real_out", "output", "km/h")}</ssd:Connectors>'
-    b_ms = f'<ssd:Connectors>{_connector("real_in", "input", "m/s")}{_connector("real_out", "output")}</ssd:Connectors>'
-    sub = (f'<ssd:System name="sub"><ssd:Connectors>{_connector("u", "input")}{_connector("y", "output")}'
-           f'</ssd:Connectors><ssd:Elements>{B.format(name="b", conn=ins)}</ssd:Elements><ssd:Connections>'
-           f'{con("", "u", "b", "real_in")}{con("b", "real_out", "", "y")}</ssd:Connections></ssd:System>')
+    units = (
+        '<ssd:Units><ssc:Unit name="km/h"><ssc:BaseUnit m="1" s="-1" factor="0.2777777777777778"/></ssc:Unit>'
+        '<ssc:Unit name="m/s"><ssc:BaseUnit m="1" s="-1"/></ssc:Unit></ssd:Units>'
+    )
+    a_kmh = f"<ssd:Connectors>{_connector('real_out', 'output', 'km/h')}</ssd:Connectors>"
+    b_ms = f"<ssd:Connectors>{_connector('real_in', 'input', 'm/s')}{_connector('real_out', 'output')}</ssd:Connectors>"
+    sub = (
+        f'<ssd:System name="sub"><ssd:Connectors>{_connector("u", "input")}{_connector("y", "output")}'
+        f"</ssd:Connectors><ssd:Elements>{B.format(name='b', conn=ins)}</ssd:Elements><ssd:Connections>"
+        f"{con('', 'u', 'b', 'real_in')}{con('b', 'real_out', '', 'y')}</ssd:Connections></ssd:System>"
+    )
     return [
         ("inline parameter values, OSP annotations in OSP's namespace", ssd(abc, chain), {}, 2.75),
-        ("external .ssv parameter set", ssd(A.format(conn=plain, params=ext.format(m="/>"))
-                                            + B.format(name="b", conn=ins) + B.format(name="c", conn=ins), chain),
-         {"a.ssv": ssv}, 4.25),
-        (".ssm parameter mapping", ssd(A.format(conn=plain, params=ext.format(
-            m='><ssd:ParameterMapping source="resources/a.ssm"/></ssd:ParameterBinding>'))
-            + B.format(name="b", conn=ins) + B.format(name="c", conn=ins), chain),
-         {"a.ssv": ssv_gain, "a.ssm": ssm}, 4.25),
-        ("ssc:LinearTransformation (factor 2, offset 1)", ssd(abc, con("a", "real_out", "b", "real_in",
-            '<ssc:LinearTransformation factor="2" offset="1"/>') + con("b", "real_out", "c", "real_in")), {}, 5.5),
-        ("connector units km/h -> m/s", ssd(A.format(conn=a_kmh, params=a_params) + B.format(name="b", conn=b_ms)
-                                            + B.format(name="c", conn=ins), chain, units=units), {},
-         1.75 / 3.6 + 1.0),
-        ("nested ssd:System (a -> sub.u -> b -> sub.y -> c)", ssd(A.format(conn=plain, params=a_params) + sub
-                                                                  + B.format(name="c", conn=ins),
-                                                                  con("a", "real_out", "sub", "u")
-                                                                  + con("sub", "y", "c", "real_in")), {}, 2.75),
+        (
+            "external .ssv parameter set",
+            ssd(
+                A.format(conn=plain, params=ext.format(m="/>"))
+                + B.format(name="b", conn=ins)
+                + B.format(name="c", conn=ins),
+                chain,
+            ),
+            {"a.ssv": ssv},
+            4.25,
+        ),
+        (
+            ".ssm parameter mapping",
+            ssd(
+                A.format(
+                    conn=plain,
+                    params=ext.format(m='><ssd:ParameterMapping source="resources/a.ssm"/></ssd:ParameterBinding>'),
+                )
+                + B.format(name="b", conn=ins)
+                + B.format(name="c", conn=ins),
+                chain,
+            ),
+            {"a.ssv": ssv_gain, "a.ssm": ssm},
+            4.25,
+        ),
+        (
+            "ssc:LinearTransformation (factor 2, offset 1)",
+            ssd(
+                abc,
+                con("a", "real_out", "b", "real_in", '<ssc:LinearTransformation factor="2" offset="1"/>')
+                + con("b", "real_out", "c", "real_in"),
+            ),
+            {},
+            5.5,
+        ),
+        (
+            "connector units km/h -> m/s",
+            ssd(
+                A.format(conn=a_kmh, params=a_params) + B.format(name="b", conn=b_ms) + B.format(name="c", conn=ins),
+                chain,
+                units=units,
+            ),
+            {},
+            1.75 / 3.6 + 1.0,
+        ),
+        (
+            "nested ssd:System (a -> sub.u -> b -> sub.y -> c)",
+            ssd(
+                A.format(conn=plain, params=a_params) + sub + B.format(name="c", conn=ins),
+                con("a", "real_out", "sub", "u") + con("sub", "y", "c", "real_in"),
+            ),
+            {},
+            2.75,
+        ),
     ]
 
 
@@ -353,8 +426,11 @@ def ssp_features(engines: tuple[str, ...] = ("cosim", "libcosim", "ecos", "fmpy"
                     row[engine] = "fails: " + (last[-1][:110] if last else f"exit {code}")
                     continue
                 got = float(run.values[-1, 0])
-                row[engine] = "as the standard says" if abs(got - expected) < 1e-9 else \
-                    f"runs, c.real_out = {got:.6g} (the standard: {expected:.6g})"
+                row[engine] = (
+                    "as the standard says"
+                    if abs(got - expected) < 1e-9
+                    else f"runs, c.real_out = {got:.6g} (the standard: {expected:.6g})"
+                )
             out.append((feature, row))
     finally:
         shutil.rmtree(work, ignore_errors=True)
@@ -364,5 +440,7 @@ def ssp_features(engines: tuple[str, ...] = ("cosim", "libcosim", "ecos", "fmpy"
 def features_markdown(rows: list[tuple[str, dict[str, str]]]) -> str:
     engines = list(rows[0][1]) if rows else []
     names = {"cosim": "ours", "libcosim": "OSP libcosim", "ecos": "Ecos", "fmpy": "FMPy simulate_ssp"}
-    return md.table(["SSP feature", *(names.get(e, e) for e in engines)],
-                    [[feature, *(row[e] for e in engines)] for feature, row in rows])
+    return md.table(
+        ["SSP feature", *(names.get(e, e) for e in engines)],
+        [[feature, *(row[e] for e in engines)] for feature, row in rows],
+    )

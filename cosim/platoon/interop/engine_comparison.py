@@ -27,14 +27,18 @@ from .ssp_export import export_ssp
 
 #: What each engine is and which package carries it.
 PACKAGES = {"cosim": "uav-platoon-cosim", "libcosim": "libcosimpy", "ecos": "ecospy", "fmpy": "fmpy"}
-LABELS = {"cosim": "ours (orchestrator on the SSP's FMUs)", "libcosim": "OSP libcosim", "ecos": "Ecos",
-          "fmpy": "FMPy simulate_ssp"}
+LABELS = {
+    "cosim": "ours (orchestrator on the SSP's FMUs)",
+    "libcosim": "OSP libcosim",
+    "ecos": "Ecos",
+    "fmpy": "FMPy simulate_ssp",
+}
 #: Engines tried that do not install on this platform from the package index (Python 3.11, Linux x86_64).
 NOT_INSTALLABLE = {
     "OMSimulator": "PyPI has a source archive only, whose build downloads the binaries from "
-                   "build.openmodelica.org (not reachable here)",
+    "build.openmodelica.org (not reachable here)",
     "PyFMI": "PyPI has source archives only (newest 2.5); the build needs Cython and the FMI Library "
-             "(FMIL), which neither PyPI nor Debian ships",
+    "(FMIL), which neither PyPI nor Debian ships",
 }
 
 
@@ -77,8 +81,9 @@ def _version(engine: str) -> str:
         return "-"
 
 
-def compare(sc: Scenario, engines: Sequence[str] = tuple(ENGINES), workdir: Path | str | None = None
-            ) -> tuple[list[EngineRow], float]:
+def compare(
+    sc: Scenario, engines: Sequence[str] = tuple(ENGINES), workdir: Path | str | None = None
+) -> tuple[list[EngineRow], float]:
     """Run ``sc``'s SSP in each engine; the rows, and our native Jacobi run's wall time per simulated s."""
     reference, wall_ours = ours(sc)
     names = observed(sc.platoon.count)
@@ -94,16 +99,21 @@ def compare(sc: Scenario, engines: Sequence[str] = tuple(ENGINES), workdir: Path
                 continue
             diff = float(np.max(np.abs(run.values - reference))) if run.values.shape == reference.shape else None
             status = "ok" if code == 0 else f"complete, then exit status {code}: {last}"
-            rows.append(EngineRow(engine, _version(engine), status, code, len(run.t), diff, run.wall_start,
-                                  run.wall_per_simulated_s()))
+            rows.append(
+                EngineRow(
+                    engine, _version(engine), status, code, len(run.t), diff, run.wall_start, run.wall_per_simulated_s()
+                )
+            )
     return rows, wall_ours
 
 
 def format_table(rows: list[EngineRow], wall_ours: float, t_stop: float) -> str:
-    lines = [f"paper SSP, {t_stop:g} s; difference: max |eta - eta_ours| over every step and UAV against our "
-             f"native Jacobi run ({wall_ours:.3f} s wall per simulated s)",
-             "| engine | version | status | steps | max difference | start-up s | wall s per simulated s |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"paper SSP, {t_stop:g} s; difference: max |eta - eta_ours| over every step and UAV against our "
+        f"native Jacobi run ({wall_ours:.3f} s wall per simulated s)",
+        "| engine | version | status | steps | max difference | start-up s | wall s per simulated s |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         d = "-" if r.max_eta_difference is None else f"{r.max_eta_difference:.1e}"
         s0 = "-" if r.start_up_s is None else f"{r.start_up_s:.1f}"

@@ -20,18 +20,21 @@ def component_series(run: RunLog, name: str) -> tuple[np.ndarray, dict[str, np.n
     msgs = run.messages.get(PREFIX + name, [])
     t = np.array([m["t"] for m in msgs], dtype=float)
     out = {}
-    for key in (msgs[0] if msgs else {}):
+    for key in msgs[0] if msgs else {}:
         if key == "t":
             continue
         vals = [m[key] for m in msgs]
-        if all(isinstance(v, (int, float, bool)) or (isinstance(v, list) and all(isinstance(x, (int, float, bool))
-               for x in v)) for v in vals):
+        if all(
+            isinstance(v, (int, float, bool))
+            or (isinstance(v, list) and all(isinstance(x, (int, float, bool)) for x in v))
+            for v in vals
+        ):
             out[key] = np.array(vals, dtype=float)
     return t, out
 
 
 def component_names(run: RunLog, foreign_only: bool = False) -> list[str]:
-    names = sorted(t[len(PREFIX):] for t in run.topics if t.startswith(PREFIX))
+    names = sorted(t[len(PREFIX) :] for t in run.topics if t.startswith(PREFIX))
     return [n for n in names if not (foreign_only and n.startswith(PLATOON))]
 
 

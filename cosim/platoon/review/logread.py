@@ -97,8 +97,9 @@ class RunLog:
             return None
         t = np.array([m["t"] for m in msgs[0][:k]])
         shape = np.shape(msgs[have.index(True)][0][key])
-        return t, np.array([[m[key] for m in mm[:k]] if h else np.full((k, *shape), np.nan)
-                            for mm, h in zip(msgs, have)], dtype=float)
+        return t, np.array(
+            [[m[key] for m in mm[:k]] if h else np.full((k, *shape), np.nan) for mm, h in zip(msgs, have)], dtype=float
+        )
 
     def lacking(self, kind: str, key: str) -> list[int]:
         """The UAVs (1-based) whose ``/uav{i}/{kind}`` messages have no ``key``."""

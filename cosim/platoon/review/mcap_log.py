@@ -72,17 +72,40 @@ def _object(props: dict) -> dict:
 def topic_schemas(n: int) -> dict[str, tuple[str, dict]]:
     num = {"type": "number"}
     return {
-        "state": ("cosim.UavState", _object({"t": num, "eta": _vec(6), "eta_dot": _vec(6), "eta_ddot": _vec(6),
-                                             "tau_dist": _vec(6)})),
-        "control": ("cosim.UavControl", _object({"t": num, "tau": _vec(6), "gamma": num, "tau_hat": _vec(6),
-                                                 "w_hat_norm": num})),
-        "error": ("cosim.UavError", _object({"t": num, "delta": _vec(6), "lower": _vec(6), "upper": _vec(6),
-                                             "s": _vec(6), "zeta": _vec(6), "eps": _vec(6),
-                                             "breach": {"type": "boolean"}})),
-        "links": ("cosim.PlatoonLinks", _object({"t": num, "distance": _vec(n),
-                                                 "link_up": {"type": "array", "items": {"type": "boolean"},
-                                                             "minItems": n, "maxItems": n},
-                                                 "min_distance": num})),
+        "state": (
+            "cosim.UavState",
+            _object({"t": num, "eta": _vec(6), "eta_dot": _vec(6), "eta_ddot": _vec(6), "tau_dist": _vec(6)}),
+        ),
+        "control": (
+            "cosim.UavControl",
+            _object({"t": num, "tau": _vec(6), "gamma": num, "tau_hat": _vec(6), "w_hat_norm": num}),
+        ),
+        "error": (
+            "cosim.UavError",
+            _object(
+                {
+                    "t": num,
+                    "delta": _vec(6),
+                    "lower": _vec(6),
+                    "upper": _vec(6),
+                    "s": _vec(6),
+                    "zeta": _vec(6),
+                    "eps": _vec(6),
+                    "breach": {"type": "boolean"},
+                }
+            ),
+        ),
+        "links": (
+            "cosim.PlatoonLinks",
+            _object(
+                {
+                    "t": num,
+                    "distance": _vec(n),
+                    "link_up": {"type": "array", "items": {"type": "boolean"}, "minItems": n, "maxItems": n},
+                    "min_distance": num,
+                }
+            ),
+        ),
     }
 
 
@@ -109,8 +132,10 @@ def _pose(xyz, R=None) -> Pose:
 
         pq = pin.Quaternion(np.asarray(R, dtype=float))
         q = (pq.x, pq.y, pq.z, pq.w)
-    return Pose(position=Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
-                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))
+    return Pose(
+        position=Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+        orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+    )
 
 
 def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: float) -> SceneEntity:
@@ -119,19 +144,27 @@ def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: floa
     for v in airframe.visuals:
         pose = _pose(v.pose.xyz, v.pose.R)
         if v.shape == "box":
-            e.cubes.append(CubePrimitive(pose=pose, size=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
-                                         color=_color(v.rgba)))
+            e.cubes.append(
+                CubePrimitive(pose=pose, size=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]), color=_color(v.rgba))
+            )
         elif v.shape == "cylinder":
             d = 2 * v.size[0]
-            e.cylinders.append(CylinderPrimitive(pose=pose, size=Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1,
-                                                 top_scale=1, color=_color(v.rgba)))
+            e.cylinders.append(
+                CylinderPrimitive(
+                    pose=pose, size=Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1, top_scale=1, color=_color(v.rgba)
+                )
+            )
         elif v.shape == "sphere":
             d = 2 * v.size[0]
             e.spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d), color=_color(v.rgba)))
     # safety sphere: two UAVs collide when their spheres of diameter kappa_a touch
-    e.spheres.append(SpherePrimitive(pose=_pose((0, 0, 0)), size=Vector3(x=safety_distance, y=safety_distance,
-                                                                          z=safety_distance),
-                                     color=Color(r=1, g=0.2, b=0.2, a=0.3)))
+    e.spheres.append(
+        SpherePrimitive(
+            pose=_pose((0, 0, 0)),
+            size=Vector3(x=safety_distance, y=safety_distance, z=safety_distance),
+            color=Color(r=1, g=0.2, b=0.2, a=0.3),
+        )
+    )
     return e
 
 
@@ -139,10 +172,18 @@ def mesh_entity(i: int, airframe: Airframe, t0: float) -> SceneEntity | None:
     """The mesh visuals of UAV ``i`` (``foxglove.ModelPrimitive`` with the file's bytes and media type),
     frame-locked to ``uav{i}``; None when it has none. Written once, on ``/airframes``: a mesh can be
     large (the Crazyflie's is 0.5 MB), and ``/scene`` repeats every airframe in every message."""
-    models = [ModelPrimitive(pose=_pose(v.pose.xyz, v.pose.R), scale=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
-                             color=_color(v.rgba), override_color=False, media_type=v.media_type,
-                             data=v.mesh.read_bytes())
-              for v in airframe.visuals if v.shape == "mesh" and v.mesh is not None]
+    models = [
+        ModelPrimitive(
+            pose=_pose(v.pose.xyz, v.pose.R),
+            scale=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
+            color=_color(v.rgba),
+            override_color=False,
+            media_type=v.media_type,
+            data=v.mesh.read_bytes(),
+        )
+        for v in airframe.visuals
+        if v.shape == "mesh" and v.mesh is not None
+    ]
     if not models:
         return None
     return SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}/mesh", frame_locked=True, models=models)
@@ -184,12 +225,24 @@ def _message(t: float, out, fields: list[str]) -> dict:
 class McapLogger:
     """Observer writing the topic contract; ``every`` = the scenario's ``log.log_every``."""
 
-    def __init__(self, path: str | Path, platoon: Platoon, monitor: Monitor, *,
-                 every: int, scene_every: int, safety_distance: float, comm_range: float,
-                 scenario_toml: str = "", attachments: dict[str, bytes] | None = None,
-                 metadata: dict[str, str] | None = None, run_info: dict[str, str] | None = None,
-                 live: LiveServer | None = None, extra_metrics: Callable[[], dict] | None = None,
-                 views: PlatoonViews | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        platoon: Platoon,
+        monitor: Monitor,
+        *,
+        every: int,
+        scene_every: int,
+        safety_distance: float,
+        comm_range: float,
+        scenario_toml: str = "",
+        attachments: dict[str, bytes] | None = None,
+        metadata: dict[str, str] | None = None,
+        run_info: dict[str, str] | None = None,
+        live: LiveServer | None = None,
+        extra_metrics: Callable[[], dict] | None = None,
+        views: PlatoonViews | None = None,
+    ):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
         self.n = platoon.n
@@ -207,8 +260,9 @@ class McapLogger:
         self._writer: Writer | None = None
 
     # --- channels -----------------------------------------------------------------------------------
-    def _channel(self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str,
-                 schema_data: bytes) -> int:
+    def _channel(
+        self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
+    ) -> int:
         """One channel of the log, and the same one on the live server."""
         key = (schema_name, schema_encoding, schema_data)
         sid = self._schemas.get(key)
@@ -254,8 +308,10 @@ class McapLogger:
                     schema = {**schema, "properties": {k: schema["properties"][k] for k in fields}, "required": fields}
                 self._ch[(i, kind)] = self._json_channel(f"/uav{i}/{kind}", name, schema)
         self._ch_links = self._json_channel("/platoon/links", *schemas["links"])
-        self._ch_urdf = [self._channel(f"/uav{i}/robot_description", "cdr", ROS2_STRING[0], "ros2msg",
-                                       ROS2_STRING[1].encode()) for i in range(1, self.n + 1)]
+        self._ch_urdf = [
+            self._channel(f"/uav{i}/robot_description", "cdr", ROS2_STRING[0], "ros2msg", ROS2_STRING[1].encode())
+            for i in range(1, self.n + 1)
+        ]
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
         self._frames = [airframe_entity(i, a, t0, self.safety) for i, a in enumerate(self.airframes, start=1)]
@@ -263,15 +319,24 @@ class McapLogger:
         for i, a in enumerate(self.airframes, start=1):
             self._tf.transforms.append(FrameTransform(parent_frame_id="world", child_frame_id=f"uav{i}"))
             # the URDF layer's root frame (frame prefix uav{i}/) hangs below the body frame
-            self._tf.transforms.append(FrameTransform(parent_frame_id=f"uav{i}", child_frame_id=f"uav{i}/{a.root}",
-                                                      translation=Vector3(x=0.0, y=0.0, z=0.0),
-                                                      rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0)))
+            self._tf.transforms.append(
+                FrameTransform(
+                    parent_frame_id=f"uav{i}",
+                    child_frame_id=f"uav{i}/{a.root}",
+                    translation=Vector3(x=0.0, y=0.0, z=0.0),
+                    rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                )
+            )
         for ch, a in zip(self._ch_urdf, self.airframes):  # once: latched for live clients that join later
             self._put(ch, t0, cdr_string(self_contained_description(a)), latch=True)
         meshes = [m for i, a in enumerate(self.airframes, start=1) if (m := mesh_entity(i, a, t0)) is not None]
         if meshes:  # once, latched: the airframes' meshes (they move with /tf)
-            self._put(self._proto_channel("/airframes", SceneUpdate), t0,
-                      SceneUpdate(entities=meshes).SerializeToString(), latch=True)
+            self._put(
+                self._proto_channel("/airframes", SceneUpdate),
+                t0,
+                SceneUpdate(entities=meshes).SerializeToString(),
+                latch=True,
+            )
         # every component's outputs, ours or an FMU's, under /components/{name}
         self._components = ComponentChannels(system, self._json_channel, self._put)
         self._t_last = t0
@@ -291,13 +356,19 @@ class McapLogger:
 
     def _flush_events(self) -> None:
         events = self.monitor.events
-        for ev in events[self._events_written:]:
+        for ev in events[self._events_written :]:
             self.write_event(ev)
         self._events_written = len(events)
 
     def write_event(self, ev: Event) -> None:
-        log = Log(timestamp=_ts(ev.t), level=Log.Level.Value(ev.level), message=ev.message, name=ev.kind,
-                  file=f"uav{ev.uav}" if ev.uav else "platoon", line=0)
+        log = Log(
+            timestamp=_ts(ev.t),
+            level=Log.Level.Value(ev.level),
+            message=ev.message,
+            name=ev.kind,
+            file=f"uav{ev.uav}" if ev.uav else "platoon",
+            line=0,
+        )
         self._put(self._ch_events, ev.t, log.SerializeToString())
 
     def _write_tf_and_state(self, t: float) -> None:
@@ -326,20 +397,28 @@ class McapLogger:
             self._json(self._ch[(i, "error")], t, _message(t, c, self._fields[(i, "error")]))
         dist = [float(d[0]) for d in self._dist]
         up = [bool(u[0] > 0.5) for u in self._up]
-        self._json(self._ch_links, t, {"t": t, "distance": dist, "link_up": up,
-                                       "min_distance": min(dist[1:]) if self.n > 1 else dist[0]})
+        self._json(
+            self._ch_links,
+            t,
+            {"t": t, "distance": dist, "link_up": up, "min_distance": min(dist[1:]) if self.n > 1 else dist[0]},
+        )
         if (k // self.every) % max(1, self.scene_every // self.every) == 0:
             self._write_scene(t, dist, up)
 
     def _write_scene(self, t: float, dist: list[float], up: list[bool]) -> None:
         """Every airframe and the links: the latest ``/scene`` message always holds the whole scene."""
-        e = SceneEntity(timestamp=_ts(t), frame_id="world", id="links",
-                        lifetime=Duration(seconds=0, nanos=0))
+        e = SceneEntity(timestamp=_ts(t), frame_id="world", id="links", lifetime=Duration(seconds=0, nanos=0))
         for i in range(1, self.n):
             a, b = self._plants[i - 1]["position"], self._plants[i]["position"]
-            e.lines.append(LinePrimitive(type=LinePrimitive.Type.LINE_LIST, thickness=0.03, scale_invariant=False,
-                                         points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
-                                         color=link_color(dist[i], up[i], self.safety, self.range)))
+            e.lines.append(
+                LinePrimitive(
+                    type=LinePrimitive.Type.LINE_LIST,
+                    thickness=0.03,
+                    scale_invariant=False,
+                    points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
+                    color=link_color(dist[i], up[i], self.safety, self.range),
+                )
+            )
         for f in self._frames:  # built once (the geometry never changes), stamped per message
             f.timestamp.CopyFrom(_ts(t))
         self._put(self._ch_scene, t, SceneUpdate(entities=self._frames + [e]).SerializeToString())
@@ -365,8 +444,13 @@ class McapLogger:
             w.add_metadata("versions", dict(self.metadata))
             w.add_metadata("run", {**self.run_info, **run_metadata(result)})
             for name, data in self.attachments.items():
-                w.add_attachment(create_time=0, log_time=0, name=name, data=data, media_type=(
-                    "application/xml" if name.endswith(".urdf") else "application/toml"))
+                w.add_attachment(
+                    create_time=0,
+                    log_time=0,
+                    name=name,
+                    data=data,
+                    media_type=("application/xml" if name.endswith(".urdf") else "application/toml"),
+                )
             w.finish()
             self._file.close()
             self._atomic.commit()

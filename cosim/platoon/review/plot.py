@@ -29,8 +29,10 @@ def plot_run(log: str | Path, out: str | Path) -> Path:
     formats = FigureCanvasBase.get_supported_filetypes()
     fmt = Path(out).suffix.lower().lstrip(".")
     if fmt not in formats:  # before the log is read: nothing drawn for a file that cannot be written
-        raise CosimError(f"-o {out}: {'no image format (no suffix)' if not fmt else f'unknown image format {fmt!r}'}; "
-                         f"give one of {', '.join(sorted(formats))}")
+        raise CosimError(
+            f"-o {out}: {'no image format (no suffix)' if not fmt else f'unknown image format {fmt!r}'}; "
+            f"give one of {', '.join(sorted(formats))}"
+        )
     run = read_log(log)
     msgs, metrics = run.messages, run.metrics
     n = sum(1 for t in msgs if t.endswith("/error"))

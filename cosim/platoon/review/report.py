@@ -123,8 +123,7 @@ def _disturbance_figure(plt, run: RunLog, out: Path) -> Path | None:
         return None
     t, tau_hat = s
     true = run.series("state", "tau_dist")
-    fig, axs = _six(plt, "Disturbance estimate tau_hat against the true disturbance tau_dist",
-                    ["N"] * 3 + ["N m"] * 3)
+    fig, axs = _six(plt, "Disturbance estimate tau_hat against the true disturbance tau_dist", ["N"] * 3 + ["N m"] * 3)
     colors = _colors(plt, run.n)
     for ax, j in zip(axs.flat, range(6)):
         if true is not None:
@@ -273,13 +272,19 @@ def metrics_rows(m: dict) -> list[tuple[str, str]]:
         ("max |tau - G| [N]", _fmt(p.get("max_abs_tau_minus_G"), "{:.2f}")),
         ("min neighbour distance [m]", _fmt(p.get("min_neighbour_distance"), "{:.3f}")),
         ("funnel breaches", _fmt(p.get("breach_events"), "{:d}")),
-    ] + ([  # the cascade (docs/control-law.md §9): funnels on x, y, z, psi; the attitude loops' own figures
-        ("attitude loops (cascade)", _fmt(p.get("attitude_loops"), "{:d}")),
-        ("rotors saturated [s, all UAVs]", _fmt(p.get("saturated_time_s"), "{:.3f}")),
-        ("min thrust margin", _fmt(p.get("min_thrust_margin"), "{:.3f}")),
-        ("max attitude error Psi", _fmt(max((u.get("max_attitude_error") or 0.0 for u in m.get("per_uav", [])),
-                                            default=None), "{:.2e}")),
-    ] if p.get("attitude_loops") else [])
+    ] + (
+        [  # the cascade (docs/control-law.md §9): funnels on x, y, z, psi; the attitude loops' own figures
+            ("attitude loops (cascade)", _fmt(p.get("attitude_loops"), "{:d}")),
+            ("rotors saturated [s, all UAVs]", _fmt(p.get("saturated_time_s"), "{:.3f}")),
+            ("min thrust margin", _fmt(p.get("min_thrust_margin"), "{:.3f}")),
+            (
+                "max attitude error Psi",
+                _fmt(max((u.get("max_attitude_error") or 0.0 for u in m.get("per_uav", [])), default=None), "{:.2e}"),
+            ),
+        ]
+        if p.get("attitude_loops")
+        else []
+    )
 
 
 def replaced_notes(m: dict) -> list[str]:
@@ -290,8 +295,9 @@ def replaced_notes(m: dict) -> list[str]:
         if r.get("missing"):
             line += f"; it does not publish {', '.join(r['missing'])} (left out of its messages and figures)"
         if r.get("derived"):
-            line += (f"; {', '.join(r['derived'])} computed by the monitor from the plants' states"
-                     + (" against the scenario's funnel" if r.get("kind") == "controller" else ""))
+            line += f"; {', '.join(r['derived'])} computed by the monitor from the plants' states" + (
+                " against the scenario's funnel" if r.get("kind") == "controller" else ""
+            )
         if r.get("dropped_inputs"):
             line += f"; it does not read {', '.join(r['dropped_inputs'])}"
         out.append(line)
@@ -310,10 +316,16 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
     out.mkdir(parents=True, exist_ok=True)
     made = {
         "position_errors.png": _errors_figure(
-            plt, run, out, range(0, 3), "position_errors.png",
-            "Position errors in their enforced funnels (-H lambda1 rho, lambda1 rho)"),
-        "attitude_errors.png": _errors_figure(plt, run, out, range(3, 6), "attitude_errors.png",
-                                              "Attitude errors in their enforced funnels"),
+            plt,
+            run,
+            out,
+            range(0, 3),
+            "position_errors.png",
+            "Position errors in their enforced funnels (-H lambda1 rho, lambda1 rho)",
+        ),
+        "attitude_errors.png": _errors_figure(
+            plt, run, out, range(3, 6), "attitude_errors.png", "Attitude errors in their enforced funnels"
+        ),
         "control_inputs.png": _control_figure(plt, run, out),
         "disturbance.png": _disturbance_figure(plt, run, out),
         "adaptation.png": _adaptation_figure(plt, run, out),
@@ -330,22 +342,32 @@ def report(log: str | Path, out_dir: str | Path) -> tuple[list[Path], list[str]]
         comps.insert(0, ("the cascade's attitude loops: roll and pitch against desired, Psi, thrust margin", cascade))
     missing = list(run.missing) + [f"figure {name} ({what})" for name, what in FIGURES if made[name] is None]
     if not written and not run.metrics:
-        raise CosimError(f"{log}: no platoon topics, no component topics and no metrics: nothing to report "
-                         f"(missing: {', '.join(run.missing)})")
+        raise CosimError(
+            f"{log}: no platoon topics, no component topics and no metrics: nothing to report "
+            f"(missing: {', '.join(run.missing)})"
+        )
     rows = "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>" for k, v in metrics_rows(run.metrics))
-    figs = "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
-                   for (name, what) in FIGURES if (p := made[name]) is not None)
-    figs += "".join(f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
-                    for what, p in comps if p is not None)
+    figs = "".join(
+        f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
+        for (name, what) in FIGURES
+        if (p := made[name]) is not None
+    )
+    figs += "".join(
+        f"<figure><img src='{_img(p)}' width='1200'><figcaption>{html.escape(what)}</figcaption></figure>"
+        for what, p in comps
+        if p is not None
+    )
     miss = ("<p><b>Missing from this log:</b> " + html.escape(", ".join(missing)) + "</p>") if missing else ""
     miss += "".join(f"<p><b>Replaced:</b> {html.escape(line)}</p>" for line in replaced_notes(run.metrics))
     preset = run.metrics.get("preset")
     title = f"{run.metrics.get('scenario', run.path.stem)}" + (f" / {preset}" if preset else "")
-    page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"
-            "th,td{border:1px solid #ccc;padding:4px 10px;text-align:left}</style></head><body>"
-            f"<h1>{html.escape(title)}</h1><p>log: {html.escape(str(run.path))}</p><table>{rows}</table>"
-            f"{miss}{figs}</body></html>")
+    page = (
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        "<style>body{font-family:sans-serif;max-width:1240px;margin:auto}table{border-collapse:collapse}"
+        "th,td{border:1px solid #ccc;padding:4px 10px;text-align:left}</style></head><body>"
+        f"<h1>{html.escape(title)}</h1><p>log: {html.escape(str(run.path))}</p><table>{rows}</table>"
+        f"{miss}{figs}</body></html>"
+    )
     index = out / "index.html"
     write_atomic(index, page)
     return written + [index], missing
@@ -366,8 +388,13 @@ def _compare_components(plt, runs: list[RunLog], labels: list[str], out: Path) -
     """Runs that are not all platoon runs: the component outputs they share, overlaid and tabled."""
     header, rows = shared_outputs_table(runs, labels)
     if not rows:
-        raise CosimError("cosim compare: the logs share no component output (" + "; ".join(
-            f"{lab}: {', '.join(component_names(r)) or 'no /components topics'}" for lab, r in zip(labels, runs)) + ")")
+        raise CosimError(
+            "cosim compare: the logs share no component output ("
+            + "; ".join(
+                f"{lab}: {', '.join(component_names(r)) or 'no /components topics'}" for lab, r in zip(labels, runs)
+            )
+            + ")"
+        )
     from .component_figures import component_series
 
     keys = [r[0] for r in rows][:12]
@@ -383,6 +410,7 @@ def _compare_components(plt, runs: list[RunLog], labels: list[str], out: Path) -
     axs[-1, 0].set_xlabel("t [s]")
     fig.tight_layout()
     return [_save(fig, out, "compare.png")] + _write_tables(out, header, rows)
+
 
 def _labels(runs: list[RunLog]) -> list[str]:
     labels = [r.label for r in runs]

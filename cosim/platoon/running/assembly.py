@@ -85,14 +85,20 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
         elif f.kind == "loss_burst":
             net_faults.update(burst_probability=f.probability, burst_start=f.start, burst_stop=f.stop)
         else:
-            plant_faults[f.uav] = dict(fault_axis=AXES.index(f.axis), fault_scale=f.scale, fault_start=f.start,
-                                       fault_stop=f.stop)
+            plant_faults[f.uav] = dict(
+                fault_axis=AXES.index(f.axis), fault_scale=f.scale, fault_start=f.start, fault_stop=f.stop
+            )
     comps = [
         ComponentSpec("reference", ReferenceComponent.kind, ReferenceComponent.resolve(sc.reference.model_dump())),
-        ComponentSpec("network", NetworkComponent.kind,
-                      NetworkComponent.resolve({**{k: v for k, v in sc.network.model_dump().items() if k in names},
-                                                **net_faults}),
-                      {"n": n}, sampled=True),
+        ComponentSpec(
+            "network",
+            NetworkComponent.kind,
+            NetworkComponent.resolve(
+                {**{k: v for k, v in sc.network.model_dump().items() if k in names}, **net_faults}
+            ),
+            {"n": n},
+            sampled=True,
+        ),
     ]
     law = sc.controller_given()
     plant = sc.plant.model_dump()
@@ -101,29 +107,65 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     mesh_path = os.pathsep.join(str(p) for p in sc.mesh_folders())
     eta0, eta_dot0, offsets = sc.initial_eta(), sc.initial_eta_dot(), sc.offsets()
     for i, (vehicle, nominal) in enumerate(zip(sc.vehicle_names(), sc.vehicle_names(nominal=True)), start=1):
-        ctrl = {**law, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
-                "h": sc.controller_period(), "offset": offsets[i - 1].tolist(),
-                **({"axes": CASCADE_AXES, "rate_cap": law.get("rate_cap") or att["omega_n"] / SEPARATION}
-                   if i in cascade else {})}
-        comps.append(ComponentSpec(f"controller_{i}", ControllerComponent.kind,
-                                   ControllerComponent.resolve(ctrl, f"controller_{i}: "), sampled=True,
-                                   period=sc.controller.period))
-        pl = {**plant, "vehicle": vehicle, "mesh_path": mesh_path, "eta0": eta0[i - 1].tolist(),
-              "eta_dot0": eta_dot0[i - 1].tolist(),
-              **plant_faults.get(i, {})}
+        ctrl = {
+            **law,
+            "vehicle": nominal,
+            "nominal_mass_scale": sc.platoon.nominal_mass_scale,
+            "h": sc.controller_period(),
+            "offset": offsets[i - 1].tolist(),
+            **(
+                {"axes": CASCADE_AXES, "rate_cap": law.get("rate_cap") or att["omega_n"] / SEPARATION}
+                if i in cascade
+                else {}
+            ),
+        }
+        comps.append(
+            ComponentSpec(
+                f"controller_{i}",
+                ControllerComponent.kind,
+                ControllerComponent.resolve(ctrl, f"controller_{i}: "),
+                sampled=True,
+                period=sc.controller.period,
+            )
+        )
+        pl = {
+            **plant,
+            "vehicle": vehicle,
+            "mesh_path": mesh_path,
+            "eta0": eta0[i - 1].tolist(),
+            "eta_dot0": eta_dot0[i - 1].tolist(),
+            **plant_faults.get(i, {}),
+        }
         if i in cascade:  # the attitude loop between the law and the rotors, at the law's rate
-            a = {**att, "vehicle": nominal, "nominal_mass_scale": sc.platoon.nominal_mass_scale,
-                 "h": sc.controller_period()}
-            comps.append(ComponentSpec(f"attitude_{i}", AttitudeComponent.kind,
-                                       AttitudeComponent.resolve(a, f"attitude_{i}: "), sampled=True,
-                                       period=sc.controller.period))
+            a = {
+                **att,
+                "vehicle": nominal,
+                "nominal_mass_scale": sc.platoon.nominal_mass_scale,
+                "h": sc.controller_period(),
+            }
+            comps.append(
+                ComponentSpec(
+                    f"attitude_{i}",
+                    AttitudeComponent.kind,
+                    AttitudeComponent.resolve(a, f"attitude_{i}: "),
+                    sampled=True,
+                    period=sc.controller.period,
+                )
+            )
         comps.append(ComponentSpec(f"plant_{i}", PlantComponent.kind, PlantComponent.resolve(pl, f"plant_{i}: ")))
     cons = platoon_connections(n, cascade)
     for f in sc.fmu:
         if f.replaces is None:
             source = f.path if f.path.startswith("builtin:") else str(sc.fmu_path(f).resolve())
-            comps.append(ComponentSpec(f.name, "fmu", {k: _fmu_value(v) for k, v in f.parameters.items()},
-                                       source=source, sampled=bool(f.sampled)))
+            comps.append(
+                ComponentSpec(
+                    f.name,
+                    "fmu",
+                    {k: _fmu_value(v) for k, v in f.parameters.items()},
+                    source=source,
+                    sampled=bool(f.sampled),
+                )
+            )
         cons += [Connection(*c) for c in sc.fmu_connections(f)]
     r = sc.run
     desc = SystemDescription(r.name, tuple(comps), tuple(cons), r.t_start, r.t_stop, r.h, r.master, r.description)
@@ -163,8 +205,12 @@ def fmu_source(spec: ComponentSpec, fmu_dir: Path | str) -> Path:
     return Path(spec.source)
 
 
-def factory(desc: SystemDescription, backend: Backend, fmu_dir: Path | str = BUILD_DIR,
-            fmu_files: Mapping[str, Path] | None = None) -> Callable[[ComponentSpec], Component]:
+def factory(
+    desc: SystemDescription,
+    backend: Backend,
+    fmu_dir: Path | str = BUILD_DIR,
+    fmu_files: Mapping[str, Path] | None = None,
+) -> Callable[[ComponentSpec], Component]:
     """How ``backend`` makes each component of ``desc``: our class, the class's FMU (built on
     demand), or the FMU a package carries; an FMU of kind ``fmu`` is always loaded as itself."""
     built: dict[str, Path] = {}
@@ -189,8 +235,12 @@ def factory(desc: SystemDescription, backend: Backend, fmu_dir: Path | str = BUI
     return make
 
 
-def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir: Path | str = BUILD_DIR,
-                  fmu_files: Mapping[str, Path] | None = None) -> Platoon:
+def build_platoon(
+    desc: SystemDescription,
+    backend: Backend = "native",
+    fmu_dir: Path | str = BUILD_DIR,
+    fmu_files: Mapping[str, Path] | None = None,
+) -> Platoon:
     """Make ``desc`` live with ``backend``; components are terminated again if one fails to build."""
     make = factory(desc, backend, fmu_dir, fmu_files)
     made: list[Component] = []
@@ -213,8 +263,22 @@ def build_platoon(desc: SystemDescription, backend: Backend = "native", fmu_dir:
     for i in range(1, n + 1):
         spec = desc.component(f"plant_{i}")
         p = (spec.replaced or spec).parameters  # a foreign plant: the vehicle the scenario says it is
-        vehicles.append(VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["mass_scale"]),
-                                        package_path=mesh_folders(p.get("mesh_path", ""))))
+        vehicles.append(
+            VehicleDynamics(
+                vehicle_path(p["vehicle"]),
+                InertiaOverride(p["mass_scale"]),
+                package_path=mesh_folders(p.get("mesh_path", "")),
+            )
+        )
     attitudes = {i: c[f"attitude_{i}"] for i in range(1, n + 1) if f"attitude_{i}" in c}
-    return Platoon(desc, system, backend, c["reference"], c["network"],
-                   [c[f"controller_{i}"] for i in range(1, n + 1)], plants, vehicles, attitudes=attitudes)
+    return Platoon(
+        desc,
+        system,
+        backend,
+        c["reference"],
+        c["network"],
+        [c[f"controller_{i}"] for i in range(1, n + 1)],
+        plants,
+        vehicles,
+        attitudes=attitudes,
+    )

@@ -17,8 +17,13 @@ from ..errors import ScenarioError
 
 BUILD_DIR = DEFAULT_DIR
 #: model identifier of each kind's FMU (the network's carries its platoon size)
-MODEL_IDENTIFIERS = {"plant": "UavPlant", "controller": "UavController", "reference": "UavReference",
-                     "attitude": "UavAttitude", "network": "UavNetwork{n}"}
+MODEL_IDENTIFIERS = {
+    "plant": "UavPlant",
+    "controller": "UavController",
+    "reference": "UavReference",
+    "attitude": "UavAttitude",
+    "network": "UavNetwork{n}",
+}
 
 
 def model_identifier(kind: str, structure: dict[str, int] | None = None) -> str:
@@ -35,8 +40,13 @@ def catalogue(network_sizes: tuple[int, ...] = (5,)) -> list[FmuSpec]:
     return out
 
 
-def ensure_fmus(network_sizes: tuple[int, ...] = (5,), out_dir: Path | str = BUILD_DIR, force: bool = False,
-                log=lambda msg: None, fmi3: bool = False) -> dict[str, Path]:
+def ensure_fmus(
+    network_sizes: tuple[int, ...] = (5,),
+    out_dir: Path | str = BUILD_DIR,
+    force: bool = False,
+    log=lambda msg: None,
+    fmi3: bool = False,
+) -> dict[str, Path]:
     """Build (or reuse) every FMU; model identifier -> path. ``fmi3``: also every Python FMU as an
     FMI 3.0 FMU (``UavPlantFmi3``, ...; vectors as array variables)."""
     specs = catalogue(network_sizes)

@@ -55,9 +55,15 @@ class ReplacementInfo:
     inherited: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
-        return {"kind": self.kind, "fmu": self.fmu, "entry": self.fmu_name, "dropped_inputs": self.dropped_inputs,
-                "missing_outputs": self.missing_outputs, "held_inputs": self.held_inputs,
-                "inherited_parameters": self.inherited}
+        return {
+            "kind": self.kind,
+            "fmu": self.fmu,
+            "entry": self.fmu_name,
+            "dropped_inputs": self.dropped_inputs,
+            "missing_outputs": self.missing_outputs,
+            "held_inputs": self.held_inputs,
+            "inherited_parameters": self.inherited,
+        }
 
     def message(self) -> str:
         out = f"{self.name} is {self.fmu} ([[fmu]] {self.fmu_name})"
@@ -102,12 +108,35 @@ def apply_replacements(sc: Scenario, desc: SystemDescription) -> tuple[SystemDes
                     inherited[target] = value
         params = {**inherited, **{k: (tuple(v) if isinstance(v, list) else v) for k, v in f.parameters.items()}}
         cls = KINDS[kind]
-        spec = ComponentSpec(name, "fmu", params, source=source,
-                             sampled=cls.sampled if f.sampled is None else f.sampled, period=old.period)
-        rep: Replacement = replace_component(desc, spec, theirs, cls.declare(**old.structure), var_map,
-                                             ABSENT_OK.get(kind), where=f"[[fmu]] {f.name} replacing {name}")
+        spec = ComponentSpec(
+            name,
+            "fmu",
+            params,
+            source=source,
+            sampled=cls.sampled if f.sampled is None else f.sampled,
+            period=old.period,
+        )
+        rep: Replacement = replace_component(
+            desc,
+            spec,
+            theirs,
+            cls.declare(**old.structure),
+            var_map,
+            ABSENT_OK.get(kind),
+            where=f"[[fmu]] {f.name} replacing {name}",
+        )
         desc = rep.description
         fmu_file = f"{source.split(':', 1)[1]}.fmu" if source.startswith("builtin:") else Path(source).name
-        infos.append(ReplacementInfo(name, kind, fmu_file, f.name, rep.dropped_inputs, rep.missing_outputs,
-                                     rep.held_inputs, sorted(k for k in inherited if k not in f.parameters)))
+        infos.append(
+            ReplacementInfo(
+                name,
+                kind,
+                fmu_file,
+                f.name,
+                rep.dropped_inputs,
+                rep.missing_outputs,
+                rep.held_inputs,
+                sorted(k for k in inherited if k not in f.parameters),
+            )
+        )
     return desc, infos

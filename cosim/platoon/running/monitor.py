@@ -29,7 +29,6 @@ if False:  # typing only
     from .views import PlatoonViews
 
 
-
 @dataclass
 class Event:
     t: float
@@ -64,10 +63,16 @@ class Monitor:
         # (n, size) readers: a view of the flat exchange buffer when the rows are evenly spaced
         # there (a batched platoon), else a copy per point
         self._read = {}
-        for key, rows in (("delta", [o["delta"] for o in self._ctrl]), ("s", [o["s"] for o in self._ctrl]),
-                          ("breach", [o["breach"] for o in self._ctrl]), ("tau", [o["tau"] for o in self._ctrl]),
-                          ("eta", [o["eta"] for o in self._plant]), ("dist", self._dist), ("up", self._up),
-                          ("sat", [o["saturated"] for o in self._plant])):
+        for key, rows in (
+            ("delta", [o["delta"] for o in self._ctrl]),
+            ("s", [o["s"] for o in self._ctrl]),
+            ("breach", [o["breach"] for o in self._ctrl]),
+            ("tau", [o["tau"] for o in self._ctrl]),
+            ("eta", [o["eta"] for o in self._plant]),
+            ("dist", self._dist),
+            ("up", self._up),
+            ("sat", [o["saturated"] for o in self._plant]),
+        ):
             self._read[key] = _reader(rows)
         # the axes the law controls: all six, but roll and pitch of a UAV flown through the cascade
         # (there the attitude loop sets them; docs/control-law.md §9)
@@ -85,15 +90,20 @@ class Monitor:
         same = all("G" in o for o in self._ctrl) and _nominal_is_true_model(desc, n)
         self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
         self.faults = _faults_of(desc)
-        self._fault_marks = sorted([(f["start"], "start", f) for f in self.faults] + [(f["stop"], "stop", f)
-                                                                                       for f in self.faults],
-                                   key=lambda x: x[0])
+        self._fault_marks = sorted(
+            [(f["start"], "start", f) for f in self.faults] + [(f["stop"], "stop", f) for f in self.faults],
+            key=lambda x: x[0],
+        )
         self.t0, self.h = t0, h
         self.H = per_axis(self.params.H, "H")
         self.T = self.params.T
         self.k_T = int(round((self.T - t0) / h))
-        rho_T, _, _ = funnel.rho(self.T, per_axis(self.params.rho_0, "rho_0"), per_axis(self.params.rho_inf, "rho_inf"),
-                                 per_axis(self.params.l, "l"))
+        rho_T, _, _ = funnel.rho(
+            self.T,
+            per_axis(self.params.rho_0, "rho_0"),
+            per_axis(self.params.rho_inf, "rho_inf"),
+            per_axis(self.params.l, "l"),
+        )
         self.bound_T = per_axis(self.params.lambda1, "lambda1") * rho_T  # lambda1 rho(T), (6,)
         self.max_ratio = np.full((n, 6), -np.inf)
         self.breach_steps = np.zeros((n, 6), int)
@@ -122,20 +132,53 @@ class Monitor:
         r = self._read
         while self._fault_marks and self._fault_marks[0][0] <= t:
             at, what, f = self._fault_marks.pop(0)
-            self.events.append(Event(t, "WARNING" if what == "start" else "INFO", "fault",
-                                     f"fault {f['kind']} {'begins' if what == 'start' else 'ends'}: {f['what']}",
-                                     f.get("uav")))
+            self.events.append(
+                Event(
+                    t,
+                    "WARNING" if what == "start" else "INFO",
+                    "fault",
+                    f"fault {f['kind']} {'begins' if what == 'start' else 'ends'}: {f['what']}",
+                    f.get("uav"),
+                )
+            )
         delta, s = r["delta"](), r["s"]()
         G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
         if k == self.k_T:
             self.delta_T = delta.copy()
         n_rising, n_up, n_coll, any_outside = _accumulate(
-            t, self.h, self.safety_distance, delta, s, r["breach"](), r["tau"](), G, r["dist"](), r["up"](),
-            r["sat"](), self.active, self.H, self.bound_T, self.max_ratio, self.breach_steps, self.breach_events,
+            t,
+            self.h,
+            self.safety_distance,
+            delta,
+            s,
+            r["breach"](),
+            r["tau"](),
+            G,
+            r["dist"](),
+            r["up"](),
+            r["sat"](),
+            self.active,
+            self.H,
+            self.bound_T,
+            self.max_ratio,
+            self.breach_steps,
+            self.breach_events,
             self.last_outside,
-            self.max_tau, self.max_tau_G, self.min_dist, self.max_dist, self.link_down_time, self.saturated_time,
-            self.collisions, self._breach_prev, self._up_prev, self._coll_prev, self.delta_end, self._rising,
-            self._up_changed, self._coll_new)
+            self.max_tau,
+            self.max_tau_G,
+            self.min_dist,
+            self.max_dist,
+            self.link_down_time,
+            self.saturated_time,
+            self.collisions,
+            self._breach_prev,
+            self._up_prev,
+            self._coll_prev,
+            self.delta_end,
+            self._rising,
+            self._up_changed,
+            self._coll_new,
+        )
         for i, o in self._att.items():
             e = float(o["attitude_error"][0])
             self.max_att_error[i - 1] = e if not e <= self.max_att_error[i - 1] else self.max_att_error[i - 1]
@@ -147,27 +190,50 @@ class Monitor:
             self.min_margin[i] = np.fmin(self.min_margin[i], m[0])
         if n_rising:
             for i, j in zip(*np.nonzero(self._rising)):
-                self.events.append(Event(t, "WARNING", "funnel_breach",
-                                         f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel "
-                                         f"(s = {s[i, j]:.4g})",
-                                         int(i + 1)))
+                self.events.append(
+                    Event(
+                        t,
+                        "WARNING",
+                        "funnel_breach",
+                        f"UAV {i + 1}: delta_{AXES[j]} = {delta[i, j]:.4g} left its funnel (s = {s[i, j]:.4g})",
+                        int(i + 1),
+                    )
+                )
         if self.converged_at is None and t >= self.t0 and not any_outside:
             self.converged_at = t
-            self.events.append(Event(t, "INFO", "convergence",
-                                     f"every |delta| is inside lambda1 rho(T) = {np.round(self.bound_T, 4).tolist()}"))
+            self.events.append(
+                Event(
+                    t,
+                    "INFO",
+                    "convergence",
+                    f"every |delta| is inside lambda1 rho(T) = {np.round(self.bound_T, 4).tolist()}",
+                )
+            )
         if n_up:
             dist = r["dist"]()[:, 0]
             for i in np.flatnonzero(self._up_changed):
                 up = bool(self._up_prev[i])
-                self.events.append(Event(t, "WARNING" if not up else "INFO", "link_up" if up else "link_down",
-                                         f"UAV {i + 1}: link to its predecessor {'up' if up else 'down'} "
-                                         f"(distance {dist[i]:.4g} m)", int(i + 1)))
+                self.events.append(
+                    Event(
+                        t,
+                        "WARNING" if not up else "INFO",
+                        "link_up" if up else "link_down",
+                        f"UAV {i + 1}: link to its predecessor {'up' if up else 'down'} (distance {dist[i]:.4g} m)",
+                        int(i + 1),
+                    )
+                )
         if n_coll:
             dist = r["dist"]()[:, 0]
             for i in np.flatnonzero(self._coll_new):
-                self.events.append(Event(t, "ERROR", "collision",
-                                         f"UAV {i + 1} and UAV {i}: distance {dist[i]:.4g} m < safety distance "
-                                         f"{self.safety_distance} m", int(i + 1)))
+                self.events.append(
+                    Event(
+                        t,
+                        "ERROR",
+                        "collision",
+                        f"UAV {i + 1} and UAV {i}: distance {dist[i]:.4g} m < safety distance {self.safety_distance} m",
+                        int(i + 1),
+                    )
+                )
         self.t_last = t
         self.points += 1
 
@@ -176,13 +242,25 @@ class Monitor:
         for t, level, comp, msg in fmu_events(self.platoon.system):  # what the FMUs logged as warnings
             self.events.append(Event(t, level, "fmu_log", f"{comp}: {msg}"))
         if result.terminated_by is not None:
-            self.events.append(Event(result.t_end, "INFO", "terminated", f"terminated by {result.terminated_by} "
-                                     f"at t = {result.t_end:.6g} s"))
+            self.events.append(
+                Event(
+                    result.t_end,
+                    "INFO",
+                    "terminated",
+                    f"terminated by {result.terminated_by} at t = {result.t_end:.6g} s",
+                )
+            )
         if result.failure is not None:
             f = result.failure
             self.events.append(Event(f.t, "ERROR", "component_failure", str(f)))
-        self.events.append(Event(result.t_end, "INFO" if result.status == "ok" else "ERROR", "run_end",
-                                 f"run {result.status} at t = {result.t_end:.6g} s after {result.steps} steps"))
+        self.events.append(
+            Event(
+                result.t_end,
+                "INFO" if result.status == "ok" else "ERROR",
+                "run_end",
+                f"run {result.status} at t = {result.t_end:.6g} s after {result.steps} steps",
+            )
+        )
 
     # --- results ------------------------------------------------------------------------------
     def metrics(self) -> dict:
@@ -200,25 +278,34 @@ class Monitor:
 
         per_uav = []
         for i in range(self.n):
-            per_uav.append({
-                "uav": i + 1,
-                "max_funnel_ratio": lst(np.where(off[i], np.nan, self.max_ratio[i])),
-                "breach_events": self.breach_events[i].tolist(),
-                "breach_steps": self.breach_steps[i].tolist(),
-                "delta_at_T": lst(np.where(off[i], np.nan, self.delta_T[i])),
-                "delta_end": lst(np.where(off[i], np.nan, self.delta_end[i])),
-                "converged_after_s": lst(converged_after[i]),
-                "max_abs_tau": lst(self.max_tau[i]),
-                "max_abs_tau_minus_G": lst(self.max_tau_G[i]),
-                "min_distance": float(self.min_dist[i]),
-                "max_distance": float(self.max_dist[i]),
-                "link_down_time_s": float(self.link_down_time[i]),
-                "saturated_time_s": float(self.saturated_time[i]),
-                "collisions": int(self.collisions[i]),
-                "min_thrust_margin": float(self.min_margin[i]),
-                **({"attitude_loop": True, "max_attitude_error": float(self.max_att_error[i]),
-                    "tilt_limited_time_s": float(self.tilt_limited_time[i])} if (i + 1) in self._att else {}),
-            })
+            per_uav.append(
+                {
+                    "uav": i + 1,
+                    "max_funnel_ratio": lst(np.where(off[i], np.nan, self.max_ratio[i])),
+                    "breach_events": self.breach_events[i].tolist(),
+                    "breach_steps": self.breach_steps[i].tolist(),
+                    "delta_at_T": lst(np.where(off[i], np.nan, self.delta_T[i])),
+                    "delta_end": lst(np.where(off[i], np.nan, self.delta_end[i])),
+                    "converged_after_s": lst(converged_after[i]),
+                    "max_abs_tau": lst(self.max_tau[i]),
+                    "max_abs_tau_minus_G": lst(self.max_tau_G[i]),
+                    "min_distance": float(self.min_dist[i]),
+                    "max_distance": float(self.max_dist[i]),
+                    "link_down_time_s": float(self.link_down_time[i]),
+                    "saturated_time_s": float(self.saturated_time[i]),
+                    "collisions": int(self.collisions[i]),
+                    "min_thrust_margin": float(self.min_margin[i]),
+                    **(
+                        {
+                            "attitude_loop": True,
+                            "max_attitude_error": float(self.max_att_error[i]),
+                            "tilt_limited_time_s": float(self.tilt_limited_time[i]),
+                        }
+                        if (i + 1) in self._att
+                        else {}
+                    ),
+                }
+            )
         conv = float(np.max(conv_active)) if conv_active.size and not np.isnan(conv_active).any() else None
         platoon = {
             "delta_norm_at_T": float(np.linalg.norm(delta_T)) if not np.isnan(delta_T).any() else None,
@@ -236,29 +323,63 @@ class Monitor:
             "attitude_loops": len(self._att),
             "collisions": int(self.collisions.sum()),
             "faults": [{k: v for k, v in f.items() if k != "what"} for f in self.faults],
-            "fault_time_s": float(sum(max(0.0, min(f["stop"], self.t_last + self.h) - f["start"])
-                                      for f in self.faults)) if self.points else 0.0,
+            "fault_time_s": float(sum(max(0.0, min(f["stop"], self.t_last + self.h) - f["start"]) for f in self.faults))
+            if self.points
+            else 0.0,
             "lambda1_rho_T": self.bound_T.tolist(),
             "T": self.T,
         }
-        return _finite_or_none({
-            **self.info,
-            "status": r.status,
-            "steps": r.steps,
-            "t_end": r.t_end,
-            "failure": str(r.failure) if r.failure else None,
-            "terminated_by": r.terminated_by,
-            "wall_time_s": r.wall_time,
-            "real_time_factor": r.real_time_factor,
-            "platoon": platoon,
-            "per_uav": per_uav,
-        })
+        return _finite_or_none(
+            {
+                **self.info,
+                "status": r.status,
+                "steps": r.steps,
+                "t_end": r.t_end,
+                "failure": str(r.failure) if r.failure else None,
+                "terminated_by": r.terminated_by,
+                "wall_time_s": r.wall_time,
+                "real_time_factor": r.real_time_factor,
+                "platoon": platoon,
+                "per_uav": per_uav,
+            }
+        )
 
 
 @njit(cache=True)
-def _accumulate(t, h, safety, delta, s, breach, tau, G, dist, up, sat, active, H, bound_T, max_ratio, breach_steps,
-                breach_events, last_outside, max_tau, max_tau_G, min_dist, max_dist, link_down, sat_time, collisions,
-                breach_prev, up_prev, coll_prev, delta_end, rising, up_changed, coll_new):  # pragma: no cover
+def _accumulate(
+    t,
+    h,
+    safety,
+    delta,
+    s,
+    breach,
+    tau,
+    G,
+    dist,
+    up,
+    sat,
+    active,
+    H,
+    bound_T,
+    max_ratio,
+    breach_steps,
+    breach_events,
+    last_outside,
+    max_tau,
+    max_tau_G,
+    min_dist,
+    max_dist,
+    link_down,
+    sat_time,
+    collisions,
+    breach_prev,
+    up_prev,
+    coll_prev,
+    delta_end,
+    rising,
+    up_changed,
+    coll_new,
+):  # pragma: no cover
     """One point's statistics, updated in place (compiled: the monitor's per-step cost). Returns the
     numbers of rising breaches, link changes and new collisions, and whether any |delta| is outside
     lambda1 rho(T); the caller writes their events. Axes not ``active`` (n, 6) are not the law's (roll and
@@ -334,17 +455,39 @@ def _faults_of(desc) -> list[dict]:
         p = c.parameters
         if c.kind == "network":
             if p.get("fault_uav"):
-                out.append({"kind": "link_down", "uav": p["fault_uav"], "start": p["fault_start"],
-                            "stop": p["fault_stop"], "what": f"UAV {p['fault_uav']}'s link forced down"})
+                out.append(
+                    {
+                        "kind": "link_down",
+                        "uav": p["fault_uav"],
+                        "start": p["fault_start"],
+                        "stop": p["fault_stop"],
+                        "what": f"UAV {p['fault_uav']}'s link forced down",
+                    }
+                )
             if p.get("burst_probability"):
-                out.append({"kind": "loss_burst", "uav": None, "start": p["burst_start"], "stop": p["burst_stop"],
-                            "probability": p["burst_probability"],
-                            "what": f"every link loses samples with probability {p['burst_probability']:g}"})
+                out.append(
+                    {
+                        "kind": "loss_burst",
+                        "uav": None,
+                        "start": p["burst_start"],
+                        "stop": p["burst_stop"],
+                        "probability": p["burst_probability"],
+                        "what": f"every link loses samples with probability {p['burst_probability']:g}",
+                    }
+                )
         elif c.kind == "plant" and p.get("fault_axis", -1) >= 0:
             i = int(c.name.rsplit("_", 1)[1])
-            out.append({"kind": "actuator", "uav": i, "start": p["fault_start"], "stop": p["fault_stop"],
-                        "axis": AXES[p["fault_axis"]], "scale": p["fault_scale"],
-                        "what": f"UAV {i}'s {AXES[p['fault_axis']]} axis gives {p['fault_scale']:g} of its command"})
+            out.append(
+                {
+                    "kind": "actuator",
+                    "uav": i,
+                    "start": p["fault_start"],
+                    "stop": p["fault_stop"],
+                    "axis": AXES[p["fault_axis"]],
+                    "scale": p["fault_scale"],
+                    "what": f"UAV {i}'s {AXES[p['fault_axis']]} axis gives {p['fault_scale']:g} of its command",
+                }
+            )
     return sorted(out, key=lambda f: f["start"])
 
 
@@ -415,14 +558,21 @@ def format_table(m: dict) -> str:
         f"T = {p['T']} s, lambda1 rho(T) = {np.round(p['lambda1_rho_T'], 4).tolist()}; collisions {p['collisions']}; "
         f"wall {m['wall_time_s']:.2f} s, real-time factor {f(m['real_time_factor'], '{:.2f}')}"
     )
-    rows.append("dist: UAV i to UAV i-1; UAV 1's is to the reference point it tracks (0 once there), so the "
-                "'all' row's neighbour distances are over UAVs 2..n")
+    rows.append(
+        "dist: UAV i to UAV i-1; UAV 1's is to the reference point it tracks (0 once there), so the "
+        "'all' row's neighbour distances are over UAVs 2..n"
+    )
     loops = [u for u in m["per_uav"] if u.get("attitude_loop")]
     if loops:  # the cascade: the law's funnels are on x, y, z, psi; the attitude loop's own figures
-        rows.append("cascade (roll and pitch set by the attitude loop): " + "; ".join(
-            f"UAV {u['uav']} max Psi {f(u['max_attitude_error'], '{:.2e}')}, rotors saturated "
-            f"{u['saturated_time_s']:.3f} s, tilt limited {u['tilt_limited_time_s']:.3f} s, min thrust margin "
-            f"{f(u['min_thrust_margin'], '{:.3f}')}" for u in loops))
+        rows.append(
+            "cascade (roll and pitch set by the attitude loop): "
+            + "; ".join(
+                f"UAV {u['uav']} max Psi {f(u['max_attitude_error'], '{:.2e}')}, rotors saturated "
+                f"{u['saturated_time_s']:.3f} s, tilt limited {u['tilt_limited_time_s']:.3f} s, min thrust margin "
+                f"{f(u['min_thrust_margin'], '{:.3f}')}"
+                for u in loops
+            )
+        )
     return "\n".join(rows)
 
 

@@ -34,8 +34,9 @@ def default_log_path(sc: Scenario, preset: str | None = None, overrides: list[st
     return Path("runs") / f"{sc.run.name}-{preset or sc.preset}{suffix}.mcap"
 
 
-def with_run_options(sc: Scenario, preset: str | None = None, backend: str | None = None,
-                     master: str | None = None) -> Scenario:
+def with_run_options(
+    sc: Scenario, preset: str | None = None, backend: str | None = None, master: str | None = None
+) -> Scenario:
     """``sc`` with the command line's ``--preset``, ``--backend`` and ``--master`` applied."""
     if preset is not None:
         sc = sc.model_copy(update={"controller": sc.controller.model_copy(update={"preset": preset})})
@@ -45,10 +46,19 @@ def with_run_options(sc: Scenario, preset: str | None = None, backend: str | Non
     return sc
 
 
-def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str | None = None,
-                 progress: bool = False, backend: str | None = None, master: str | None = None,
-                 check: bool = True, argv: list[str] | None = None, realtime: float | None = None,
-                 live: LiveServer | None = None, notes: Callable[[str], None] | None = None) -> RunOutput:
+def run_scenario(
+    sc: Scenario,
+    preset: str | None = None,
+    log_path: Path | str | None = None,
+    progress: bool = False,
+    backend: str | None = None,
+    master: str | None = None,
+    check: bool = True,
+    argv: list[str] | None = None,
+    realtime: float | None = None,
+    live: LiveServer | None = None,
+    notes: Callable[[str], None] | None = None,
+) -> RunOutput:
     """Check, describe, build and run ``sc``; ``notes`` gets one line per replaced component (what its
     FMU does not read or publish), said once before the run. ``log_path=None`` writes no MCAP (metrics only);
     ``realtime``: keep simulated time at that factor x wall time (:class:`~cosim.core.pacing.RealTimePacer`);
@@ -70,16 +80,28 @@ def run_scenario(sc: Scenario, preset: str | None = None, log_path: Path | str |
     return run_platoon(sc, platoon, log_path, progress, argv, realtime, live)
 
 
-def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = None,
-                progress: bool = False, argv: list[str] | None = None, realtime: float | None = None,
-                live: LiveServer | None = None) -> RunOutput:
+def run_platoon(
+    sc: Scenario,
+    platoon: Platoon,
+    log_path: Path | str | None = None,
+    progress: bool = False,
+    argv: list[str] | None = None,
+    realtime: float | None = None,
+    live: LiveServer | None = None,
+) -> RunOutput:
     """Run an already built platoon (any backend) of scenario ``sc``."""
     if live is not None and log_path is None:
         raise ValueError("a live view serves the log's messages: give a log path")
     desc = platoon.description
     params = sc.controller_params()
-    info = {"scenario": sc.run.name, "preset": sc.preset, "master": desc.master, "backend": platoon.backend,
-            "n": platoon.n, "h": desc.h}
+    info = {
+        "scenario": sc.run.name,
+        "preset": sc.preset,
+        "master": desc.master,
+        "backend": platoon.backend,
+        "n": platoon.n,
+        "h": desc.h,
+    }
     events: list[Event] = []
     views = None
     if any(s.replaced is not None for s in desc.components):
@@ -106,11 +128,24 @@ def run_platoon(sc: Scenario, platoon: Platoon, log_path: Path | str | None = No
             attachments[Path(sc.source).name] = Path(sc.source).read_bytes()
         for v in platoon.vehicles:
             attachments.setdefault(v.airframe.path.name, v.airframe.path.read_bytes())
-        observers.append(McapLogger(
-            log_path, platoon, monitor, every=sc.log.log_every, scene_every=sc.log.scene_every,
-            safety_distance=sc.network.safety_distance, comm_range=sc.network.range, scenario_toml=sc.to_toml(),
-            attachments=attachments, metadata=versions(), run_info=run_info(argv), live=live,
-            extra_metrics=lambda: _extra_metrics(pacer, views, platoon), views=views))
+        observers.append(
+            McapLogger(
+                log_path,
+                platoon,
+                monitor,
+                every=sc.log.log_every,
+                scene_every=sc.log.scene_every,
+                safety_distance=sc.network.safety_distance,
+                comm_range=sc.network.range,
+                scenario_toml=sc.to_toml(),
+                attachments=attachments,
+                metadata=versions(),
+                run_info=run_info(argv),
+                live=live,
+                extra_metrics=lambda: _extra_metrics(pacer, views, platoon),
+                views=views,
+            )
+        )
     if progress:
         observers.append(ProgressBar(sc.run.name))
     if pacer is not None:
@@ -159,13 +194,20 @@ def embedded_scenario(path: Path | str, resources: dict[str, bytes], desc) -> Sc
         raise ScenarioError(_format_errors(where, exc)) from None
     plants = sum(1 for c in desc.components if re.fullmatch(r"plant_\d+", c.name))
     if sc.platoon.count != plants:
-        raise ScenarioError(f"{where}: platoon.count = {sc.platoon.count}, but the package's system holds {plants} "
-                            f"plants (plant_1..plant_{plants}); the scenario is not this package's")
+        raise ScenarioError(
+            f"{where}: platoon.count = {sc.platoon.count}, but the package's system holds {plants} "
+            f"plants (plant_1..plant_{plants}); the scenario is not this package's"
+        )
     return sc
 
 
-def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool = False,
-            master: str | None = None, experiment: dict[str, float] | None = None) -> RunOutput:
+def run_ssp(
+    path: Path | str,
+    log_path: Path | str | None = None,
+    progress: bool = False,
+    master: str | None = None,
+    experiment: dict[str, float] | None = None,
+) -> RunOutput:
     """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
     scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log of every
     component's outputs at every step. ``master`` and ``experiment`` (``t_start``, ``t_stop``, ``h``)
@@ -189,9 +231,17 @@ def run_ssp(path: Path | str, log_path: Path | str | None = None, progress: bool
             observers.append(ProgressBar(desc.name))
         orch = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
         result = orch.run()
-        return RunOutput(result, {"status": result.status, "backend": "ssp", "steps": result.steps,
-                                  "t_end": result.t_end, "wall_time_s": result.wall_time,
-                                  "failure": str(result.failure or "") or None},
-                         Path(log_path) if log_path else None)
+        return RunOutput(
+            result,
+            {
+                "status": result.status,
+                "backend": "ssp",
+                "steps": result.steps,
+                "t_end": result.t_end,
+                "wall_time_s": result.wall_time,
+                "failure": str(result.failure or "") or None,
+            },
+            Path(log_path) if log_path else None,
+        )
     finally:
         pkg.cleanup()

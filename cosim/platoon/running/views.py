@@ -33,9 +33,11 @@ from ..components import KINDS
 from ..components.controller import controller_params
 from .assembly import Platoon
 
-DERIVED = {"controller": ("delta", "s", "lower", "upper", "breach"),
-           "plant": ("position", "quaternion", "saturated"),
-           "network": ("distance_*", "link_up_*")}
+DERIVED = {
+    "controller": ("delta", "s", "lower", "upper", "breach"),
+    "plant": ("position", "quaternion", "saturated"),
+    "network": ("distance_*", "link_up_*"),
+}
 
 
 class _View:
@@ -57,8 +59,11 @@ class _View:
                 continue
             parts = [vector_index(t) for t in theirs]
             base = parts[0][0]
-            whole = base in outputs and outputs[base].size == v.size and all(
-                b == base and (j if j is not None else 0) == k for k, (b, j) in enumerate(parts))
+            whole = (
+                base in outputs
+                and outputs[base].size == v.size
+                and all(b == base and (j if j is not None else 0) == k for k, (b, j) in enumerate(parts))
+            )
             if whole:
                 self.values[v.name] = outputs[base]  # the FMU's own array (a view of the exchange buffer)
             else:
@@ -123,16 +128,30 @@ class PlatoonViews:
             law = controller_params(spec.parameters)
             for key, size in (("delta", 6), ("s", 6), ("lower", 6), ("upper", 6), ("breach", 6)):
                 v[key] = np.zeros(size)
-            self._ctrl_derive.append((i, np.asarray(spec.parameters["offset"], float), per_axis(law.rho_0, "rho_0"),
-                                      per_axis(law.rho_inf, "rho_inf"), per_axis(law.l, "l"),
-                                      per_axis(law.lambda1, "lambda1"), per_axis(law.H, "H")))
+            self._ctrl_derive.append(
+                (
+                    i,
+                    np.asarray(spec.parameters["offset"], float),
+                    per_axis(law.rho_0, "rho_0"),
+                    per_axis(law.rho_inf, "rho_inf"),
+                    per_axis(law.l, "l"),
+                    per_axis(law.lambda1, "lambda1"),
+                    per_axis(law.H, "H"),
+                )
+            )
         for v in self._views:
             name = v.spec.name
-            derived = [k for k in DERIVED.get(v.kind, ()) if k in v.missing or
-                       (k.endswith("_*") and any(m.startswith(k[:-1]) for m in v.missing))]
+            derived = [
+                k
+                for k in DERIVED.get(v.kind, ())
+                if k in v.missing or (k.endswith("_*") and any(m.startswith(k[:-1]) for m in v.missing))
+            ]
             self.derived[name] = derived
-            self.missing[name] = [m for m in v.missing if m not in derived
-                                  and not any(d.endswith("_*") and m.startswith(d[:-1]) for d in derived)]
+            self.missing[name] = [
+                m
+                for m in v.missing
+                if m not in derived and not any(d.endswith("_*") and m.startswith(d[:-1]) for d in derived)
+            ]
         self.observe(0, t0, system)
 
     def observe(self, k: int, t: float, system) -> None:

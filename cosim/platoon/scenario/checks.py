@@ -69,12 +69,15 @@ def _vehicle_problems(sc: Scenario, p: ctl.ControllerParams, where: str) -> tupl
     problems: list[str] = []
     nominal_M: dict[Path, np.ndarray] = {}
     refused: set[Path] = set()  # a file's problems are listed once, under the first key that names it
-    for paths, what in ((sc.vehicle_paths(), "platoon.vehicle"),
-                        (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle")):
+    for paths, what in (
+        (sc.vehicle_paths(), "platoon.vehicle"),
+        (sc.vehicle_paths(nominal=True), "platoon.nominal_vehicle"),
+    ):
         for path in dict.fromkeys(paths):
             try:
-                dyn = VehicleDynamics(path, InertiaOverride(sc.platoon.nominal_mass_scale)
-                                      if what.endswith("nominal_vehicle") else None)
+                dyn = VehicleDynamics(
+                    path, InertiaOverride(sc.platoon.nominal_mass_scale) if what.endswith("nominal_vehicle") else None
+                )
             except URDFError as exc:
                 if Path(path).resolve() not in refused:
                     problems.append(f"{where}: {what}: {exc}")
@@ -90,8 +93,10 @@ def _gain_problems(sc: Scenario, p: ctl.ControllerParams, nominal_M: dict[Path, 
     problems = []
     h_c = sc.controller_period()  # the step the controllers run at: their gains are checked against it
     if whole_steps(h_c, sc.run.h) is None:
-        problems.append(f"{where}: [controller] period = {h_c:g} s is not a whole multiple of run.h = {sc.run.h:g} s "
-                        f"(it is {h_c / sc.run.h:.6g} macro steps)")
+        problems.append(
+            f"{where}: [controller] period = {h_c:g} s is not a whole multiple of run.h = {sc.run.h:g} s "
+            f"(it is {h_c / sc.run.h:.6g} macro steps)"
+        )
     what_h = f"run.h = {sc.run.h}" if sc.controller.period is None else f"[controller] period = {h_c}"
     for path, M in nominal_M.items():
         for msg in ctl.gain_problems(p, M, h_c):
@@ -110,17 +115,21 @@ def _rotor_problems(sc: Scenario, where: str) -> list[str]:
         except URDFError:
             continue
         if not rotors:
-            problems.append(f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors "
-                            "(<cosim_rotor>, "
-                            "gym-pybullet-drones <properties> or RotorS motor-model plugins)")
+            problems.append(
+                f"{where}: plant.actuation = 'rotors' but {path.name} declares no rotors "
+                "(<cosim_rotor>, "
+                "gym-pybullet-drones <properties> or RotorS motor-model plugins)"
+            )
             continue
         A = allocation_matrix(rotors)
         if actuation_class(A) == "none":
-            problems.append(f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
-                            f"a rank-{int(np.linalg.matrix_rank(A))} wrench space that is neither every wrench "
-                            "(a fully actuated airframe such as hex_tilted) nor a body-z thrust and three "
-                            "torques (a multirotor, flown through the attitude loop of docs/control-law.md "
-                            "§9): use such an airframe, or actuation = 'generalized'")
+            problems.append(
+                f"{where}: plant.actuation = 'rotors': the {len(rotors)} rotors of {path.name} span "
+                f"a rank-{int(np.linalg.matrix_rank(A))} wrench space that is neither every wrench "
+                "(a fully actuated airframe such as hex_tilted) nor a body-z thrust and three "
+                "torques (a multirotor, flown through the attitude loop of docs/control-law.md "
+                "§9): use such an airframe, or actuation = 'generalized'"
+            )
     return problems
 
 
@@ -131,19 +140,24 @@ def _log_size_problems(sc: Scenario, where: str) -> list[str]:
     estimate = (steps // sc.log.log_every + 1) * (n * LOG_BYTES_PER_UAV_POINT + 200)
     if estimate <= sc.log.max_bytes:
         return []
-    return [f"{where}: the log would take about {estimate / 2**30:.1f} GiB ({steps} steps, log.log_every = "
-            f"{sc.log.log_every}, {n} UAVs), more than log.max_bytes = {sc.log.max_bytes / 2**30:.1f} GiB; "
-            "log less often (log.log_every) or raise log.max_bytes"]
+    return [
+        f"{where}: the log would take about {estimate / 2**30:.1f} GiB ({steps} steps, log.log_every = "
+        f"{sc.log.log_every}, {n} UAVs), more than log.max_bytes = {sc.log.max_bytes / 2**30:.1f} GiB; "
+        "log less often (log.log_every) or raise log.max_bytes"
+    ]
 
 
 def _singularity_problems(sc: Scenario, where: str) -> list[str]:
     """The Euler singularity: eta describes pitch in (-pi/2, pi/2); a UAV starting beyond (or within
     plant.singularity_margin of) +-pi/2 must cross the singularity to reach its place."""
     margin = sc.plant.singularity_margin
-    return [f"{where}: UAV {i}: initial pitch theta = {theta:.4g} rad is not inside "
-            f"(-pi/2 + {margin}, pi/2 - {margin}) (plant.singularity_margin): the ZYX Euler angles "
-            "of eta are singular at +-pi/2"
-            for i, theta in enumerate(sc.initial_eta()[:, 4], start=1) if not abs(theta) < math.pi / 2 - margin]
+    return [
+        f"{where}: UAV {i}: initial pitch theta = {theta:.4g} rad is not inside "
+        f"(-pi/2 + {margin}, pi/2 - {margin}) (plant.singularity_margin): the ZYX Euler angles "
+        "of eta are singular at +-pi/2"
+        for i, theta in enumerate(sc.initial_eta()[:, 4], start=1)
+        if not abs(theta) < math.pi / 2 - margin
+    ]
 
 
 def _distance_problems(sc: Scenario, where: str) -> list[str]:
@@ -165,15 +179,18 @@ def _distance_problems(sc: Scenario, where: str) -> list[str]:
         for i in range(1, n):
             d = float(np.linalg.norm(eta0[i, :3] - eta0[i - 1, :3]))
             if not ka < d < kc:
-                problems.append(f"{where}: UAV {i + 1} starts {d:.4g} m from UAV {i}: Assumption 2 needs "
-                                f"{ka} < distance < {kc} (network.safety_distance, network.range)")
+                problems.append(
+                    f"{where}: UAV {i + 1} starts {d:.4g} m from UAV {i}: Assumption 2 needs "
+                    f"{ka} < distance < {kc} (network.safety_distance, network.range)"
+                )
     return problems
 
 
 def _initial_funnel(sc: Scenario, p: ctl.ControllerParams) -> tuple[np.ndarray, np.ndarray]:
     """The enforced funnel at the start, ``(-H lambda1 rho_0, lambda1 rho_0)`` (6,) each (eqs. 6, 7)."""
-    rho0, _, _ = funnel.rho(sc.run.t_start, per_axis(p.rho_0, "rho_0"), per_axis(p.rho_inf, "rho_inf"),
-                            per_axis(p.l, "l"))
+    rho0, _, _ = funnel.rho(
+        sc.run.t_start, per_axis(p.rho_0, "rho_0"), per_axis(p.rho_inf, "rho_inf"), per_axis(p.l, "l")
+    )
     return funnel.bounds(rho0, per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H"))
 
 
@@ -187,8 +204,10 @@ def _initial_error_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, 
         pred = ref_eta if i == 0 else eta0[i - 1]
         delta = spacing_error(eta0[i], pred, offsets[i])
         for j in (j for j in range(6) if not lower[j] < delta[j] < upper[j]):
-            problems.append(f"{where}: UAV {i + 1}: initial delta_{AXES[j]} = {delta[j]:.4g} is outside its funnel "
-                            f"({lower[j]:.4g}, {upper[j]:.4g}) = (-H lambda1 rho_0, lambda1 rho_0) (Assumption 2)")
+            problems.append(
+                f"{where}: UAV {i + 1}: initial delta_{AXES[j]} = {delta[j]:.4g} is outside its funnel "
+                f"({lower[j]:.4g}, {upper[j]:.4g}) = (-H lambda1 rho_0, lambda1 rho_0) (Assumption 2)"
+            )
     return problems
 
 
@@ -200,11 +219,15 @@ def _remark3_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, where:
     ka, kc = sc.network.safety_distance, sc.network.range
     dmin, dmax = _box_distance_range(np.array(sc.platoon.offset[:3]), lower[:3], upper[:3])
     if dmin <= ka:
-        problems.append(f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
-                        "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)")
+        problems.append(
+            f"{where}: the funnel allows neighbour distance {dmin:.4g} m <= safety_distance {ka} m "
+            "(Remark 3 needs H lambda1 rho_0 <= kappa* - kappa_a on the spacing axis)"
+        )
     if dmax >= kc:
-        problems.append(f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
-                        "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)")
+        problems.append(
+            f"{where}: the funnel allows neighbour distance {dmax:.4g} m >= range {kc} m "
+            "(Remark 3 needs lambda1 rho_0 <= kappa_c - kappa*)"
+        )
     return problems
 
 
@@ -224,8 +247,12 @@ def scenario_warnings(sc: Scenario) -> list[str]:
     seen: set[Path] = set()
     for i, (path, nominal) in enumerate(zip(sc.vehicle_paths(), sc.vehicle_paths(nominal=True))):
         plant = VehicleDynamics(path, InertiaOverride(sc.plant.mass_scale))
-        ctrl = ctl.PlatoonController(p, VehicleDynamics(nominal, InertiaOverride(sc.platoon.nominal_mass_scale)),
-                                     sc.controller_period(), offsets[i])
+        ctrl = ctl.PlatoonController(
+            p,
+            VehicleDynamics(nominal, InertiaOverride(sc.platoon.nominal_mass_scale)),
+            sc.controller_period(),
+            offsets[i],
+        )
         pred = Measurement(ref, ref_dot, ref_ddot) if i == 0 else Measurement(eta0[i - 1], eta_dot0[i - 1], np.zeros(6))
         tau, _ = ctrl.step(sc.run.t_start, Measurement(eta0[i], eta_dot0[i], np.zeros(6)), pred, advance=False)
         rotors = plant.airframe.rotors
@@ -234,8 +261,7 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         if i + 1 in cascade:  # through the attitude loop, as the run does
             a = sc.attitude
             J_in = ctrl.dynamics.M(np.zeros(6))[3:6, 3:6]
-            tau = attitude.command(tau, eta0[i], (J @ eta_dot0[i])[3:6], J, J_in, a.omega_n, a.damping,
-                                   a.max_tilt).tau
+            tau = attitude.command(tau, eta0[i], (J @ eta_dot0[i])[3:6], J, J_in, a.omega_n, a.damping, a.max_tilt).tau
             weights = axis_weights(A, f_max)
         res = allocate(A, np.linalg.solve(J.T, tau), f_max, weights=weights)
         if path not in seen:
@@ -244,9 +270,11 @@ def scenario_warnings(sc: Scenario) -> list[str]:
             if i + 1 in cascade:
                 out += position_zero_margin(p, plant)
         if not res.feasible:
-            out.append(f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
-                       f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
-                       "smaller initial error, smaller gains or a larger T asks for less")
+            out.append(
+                f"UAV {i + 1}: its first command |tau| = {np.linalg.norm(tau):.1f} exceeds what the rotors of "
+                f"{path.name} can give (residual {res.residual:.2f}); they will saturate (Remark 6): a "
+                "smaller initial error, smaller gains or a larger T asks for less"
+            )
     return out
 
 
@@ -256,11 +284,13 @@ def master_warnings(sc: Scenario) -> list[str]:
     cascade = sc.cascade_uavs()
     if sc.run.master != "jacobi" or not cascade:
         return []
-    return [f"run.master = 'jacobi' with the attitude cascade (UAVs {', '.join(map(str, cascade))}): each "
-            f"connection is one macro step late, so the attitude loop (omega_n = {sc.attitude.omega_n:g} rad/s) "
-            f"acts on the plant's state of the step before (h = {sc.run.h:g} s); the crazyflie scenario "
-            "(60 rad/s) tumbles at 1.14 s so at h = 0.001 s and flies at 0.0005 s: use gauss-seidel, or a "
-            "smaller run.h"]
+    return [
+        f"run.master = 'jacobi' with the attitude cascade (UAVs {', '.join(map(str, cascade))}): each "
+        f"connection is one macro step late, so the attitude loop (omega_n = {sc.attitude.omega_n:g} rad/s) "
+        f"acts on the plant's state of the step before (h = {sc.run.h:g} s); the crazyflie scenario "
+        "(60 rad/s) tumbles at 1.14 s so at h = 0.001 s and flies at 0.0005 s: use gauss-seidel, or a "
+        "smaller run.h"
+    ]
 
 
 def position_zero_margin(p: ctl.ControllerParams, plant: VehicleDynamics) -> list[str]:
@@ -274,15 +304,18 @@ def position_zero_margin(p: ctl.ControllerParams, plant: VehicleDynamics) -> lis
     if not np.isfinite(z) or rate.max() <= z / attitude.ZERO_MARGIN:
         return []
     fits = float(np.max(rho_inf * rate * attitude.ZERO_MARGIN / z))  # the rate is inverse in rho_inf
-    return [f"{plant.airframe.path.name}: its centre of mass is {1e3 * plant.com[2]:.1f} mm above the root link origin "
-            f"the law measures, so the cascade's position has a right-half-plane zero at sqrt(g / c) = {z:.0f} rad/s; "
-            f"the funnel's rate at rho_inf, mu (1 + H) / (H lambda1 rho_inf) = {rate.max():.1f} 1/s, exceeds a third "
-            f"of it: expect the position loop to go unstable as the funnel narrows (controller.rho_inf >= {fits:.3g} m "
-            "on x, y, z fits)"]
+    return [
+        f"{plant.airframe.path.name}: its centre of mass is {1e3 * plant.com[2]:.1f} mm above the root link origin "
+        f"the law measures, so the cascade's position has a right-half-plane zero at sqrt(g / c) = {z:.0f} rad/s; "
+        f"the funnel's rate at rho_inf, mu (1 + H) / (H lambda1 rho_inf) = {rate.max():.1f} 1/s, exceeds a third "
+        f"of it: expect the position loop to go unstable as the funnel narrows (controller.rho_inf >= {fits:.3g} m "
+        "on x, y, z fits)"
+    ]
 
 
-def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f_max: np.ndarray,
-                          weights: np.ndarray | None) -> list[str]:
+def disturbance_authority(
+    sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f_max: np.ndarray, weights: np.ndarray | None
+) -> list[str]:
     """The disturbance's peak on each torque axis, at the vehicle's scale as the plant applies it,
     against the most torque the rotors give on that axis while they hold the hover thrust: beyond it
     no controller can reject the disturbance (a quadrotor's yaw torque is its rotors' drag, about
@@ -301,15 +334,19 @@ def disturbance_authority(sc: Scenario, plant: VehicleDynamics, A: np.ndarray, f
         axis = AXES[j]
         w = np.zeros(6)
         w[2], w[j] = mg, 1e3 * peak[j] + 1.0  # far more than any rotor gives: the achieved is the limit
-        cap = min(abs(allocate(A, s * w, f_max, weights=weights).wrench[j]) for s in (np.array([1, 1, 1, 1, 1, 1]),
-                                                                                      np.array([1, 1, 1, -1, -1, -1])))
+        cap = min(
+            abs(allocate(A, s * w, f_max, weights=weights).wrench[j])
+            for s in (np.array([1, 1, 1, 1, 1, 1]), np.array([1, 1, 1, -1, -1, -1]))
+        )
         if peak[j] > cap:
-            out.append(f"{plant.airframe.path.name}: the disturbance's peak torque about {axis}, {peak[j]:.3g} N m "
-                       "at the "
-                       f"vehicle's scale, exceeds the most its rotors give about that axis while holding hover "
-                       f"thrust, {cap:.3g} N m: no controller rejects it, expect saturation and breaches "
-                       f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} is the rotors' "
-                       "limit with nothing left for the law: leave it a margin, about half of that)")
+            out.append(
+                f"{plant.airframe.path.name}: the disturbance's peak torque about {axis}, {peak[j]:.3g} N m "
+                "at the "
+                f"vehicle's scale, exceeds the most its rotors give about that axis while holding hover "
+                f"thrust, {cap:.3g} N m: no controller rejects it, expect saturation and breaches "
+                f"(plant.disturbance_scale <= {pp.disturbance_scale * cap / peak[j]:.2g} is the rotors' "
+                "limit with nothing left for the law: leave it a margin, about half of that)"
+            )
     return out
 
 
@@ -345,12 +382,14 @@ def integration_problems(sc: Scenario, where: str) -> list[str]:
     for path, (rate, uav) in worst.items():
         if rate * h > RK4_LIMIT:
             need = int(np.ceil(rate * sc.run.h / RK4_LIMIT))
-            out.append(f"{where}: UAV {uav} ({path.name}): the plant's fastest rate {rate:.3g} 1/s (its drag over its "
-                       f"inertia) times its step run.h / plant.substeps = {h:g} s is {rate * h:.3g}, beyond RK4's "
-                       f"stability limit {RK4_LIMIT}: it would diverge in its first steps; the drag alone needs "
-                       "plant.substeps "
-                       f">= {need} or run.h <= {RK4_LIMIT / rate * pp.substeps:.3g} s, or D_lin and D_quad at this "
-                       "vehicle's own scale (the paper's are the 5 kg paper UAV's)")
+            out.append(
+                f"{where}: UAV {uav} ({path.name}): the plant's fastest rate {rate:.3g} 1/s (its drag over its "
+                f"inertia) times its step run.h / plant.substeps = {h:g} s is {rate * h:.3g}, beyond RK4's "
+                f"stability limit {RK4_LIMIT}: it would diverge in its first steps; the drag alone needs "
+                "plant.substeps "
+                f">= {need} or run.h <= {RK4_LIMIT / rate * pp.substeps:.3g} s, or D_lin and D_quad at this "
+                "vehicle's own scale (the paper's are the 5 kg paper UAV's)"
+            )
     return out
 
 

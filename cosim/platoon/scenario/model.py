@@ -75,8 +75,9 @@ def _validator(p: Param, optional: bool):
     return check
 
 
-def section_model(name: str, params: tuple[Param, ...], *, optional: bool = False,
-                  exclude: tuple[str, ...] = (), **extra: Any) -> type[BaseModel]:
+def section_model(
+    name: str, params: tuple[Param, ...], *, optional: bool = False, exclude: tuple[str, ...] = (), **extra: Any
+) -> type[BaseModel]:
     """A strict pydantic model of a scenario section from component parameter declarations.
 
     Every value is checked by the declaration's own :meth:`Param.check` (one rule, one message);
@@ -109,11 +110,14 @@ class RunSection(_Section):
             raise ValueError(f"t_stop = {self.t_stop} must be > t_start = {self.t_start}")
         n = (self.t_stop - self.t_start) / self.h
         if n > self.max_steps or not math.isfinite(n):  # before round(): 1e308 / h is inf
-            raise ValueError(f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
-                             "raise run.max_steps if you mean it")
+            raise ValueError(
+                f"(t_stop - t_start) / h = {n:.4g} macro steps is more than max_steps = {self.max_steps}; "
+                "raise run.max_steps if you mean it"
+            )
         if whole_steps(self.t_stop - self.t_start, self.h) is None:
-            raise ValueError(f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of "
-                             f"h = {self.h}")
+            raise ValueError(
+                f"t_stop - t_start = {self.t_stop - self.t_start} must be a positive multiple of h = {self.h}"
+            )
         return self
 
 
@@ -152,18 +156,38 @@ class PlatoonSection(_Section):
 #: and ``period``: the controllers' own step, a whole multiple of run.h (none: every macro step); the
 #: law's discrete-time gain bounds are checked against it
 ControllerSection = section_model(
-    "ControllerSection", ControllerComponent.params, optional=True,
-    exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"), period=(Finite | None, Field(None, gt=0, le=1.0)))
+    "ControllerSection",
+    ControllerComponent.params,
+    optional=True,
+    exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"),
+    period=(Finite | None, Field(None, gt=0, le=1.0)),
+)
 #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
-PlantSection = section_model("PlantSection", PlantComponent.params, exclude=(  # the faults are [[faults]]
-    "vehicle", "mesh_path", "eta0", "eta_dot0", "fault_axis", "fault_scale", "fault_start", "fault_stop"))
+PlantSection = section_model(
+    "PlantSection",
+    PlantComponent.params,
+    exclude=(  # the faults are [[faults]]
+        "vehicle",
+        "mesh_path",
+        "eta0",
+        "eta_dot0",
+        "fault_axis",
+        "fault_scale",
+        "fault_start",
+        "fault_stop",
+    ),
+)
 #: [attitude]: the cascade's attitude loop (an under-actuated vehicle flown through its rotors)
-AttitudeSection = section_model("AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale",
-                                                                                      "h"))
+AttitudeSection = section_model(
+    "AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale", "h")
+)
 #: [network]: the network component's parameters and the safety distance kappa_a of the checks
-NetworkSection = section_model("NetworkSection", NetworkComponent.params, exclude=(
-    "fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
-                               safety_distance=(Finite, Field(0.05, gt=0)))
+NetworkSection = section_model(
+    "NetworkSection",
+    NetworkComponent.params,
+    exclude=("fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
+    safety_distance=(Finite, Field(0.05, gt=0)),
+)
 
 
 #: measured: a paper log holds about 800 bytes per UAV and logged point (zstd), plus the links
@@ -278,8 +302,11 @@ class Scenario(_Section):
                 raise ValueError(f"[[faults]] {k + 1}: uav = {f.uav}, the platoon has {self.platoon.count} UAVs")
             key = (f.kind, f.uav if f.kind == "actuator" else None)
             if key in seen:  # each component carries one fault of a kind
-                raise ValueError(f"[[faults]] {k + 1}: a second {f.kind} fault" + (f" for UAV {f.uav}" if f.uav else "")
-                                 + f" (entry {seen[key] + 1} is the first); one of each is supported")
+                raise ValueError(
+                    f"[[faults]] {k + 1}: a second {f.kind} fault"
+                    + (f" for UAV {f.uav}" if f.uav else "")
+                    + f" (entry {seen[key] + 1} is the first); one of each is supported"
+                )
             seen[key] = k
         return self
 
@@ -293,28 +320,36 @@ class Scenario(_Section):
         replaced: dict[str, str] = {}
         for f in self.fmu:
             if f.name in ours or f.name in seen:
-                raise ValueError(f"[[fmu]] name {f.name!r} is already taken (names in use: reference, network, "
-                                 f"plant_i, controller_i and the other FMUs)")
+                raise ValueError(
+                    f"[[fmu]] name {f.name!r} is already taken (names in use: reference, network, "
+                    f"plant_i, controller_i and the other FMUs)"
+                )
             seen.add(f.name)
             if f.replaces is not None and not f.targets(n):
                 raise ValueError(f"[[fmu]] {f.name}: replaces = {f.replaces!r} names no component")
             for r in f.targets(n):
                 if r not in ours:
-                    raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}: unknown component (the platoon has "
-                                     f"reference, network, controller_1..{n}, plant_1..{n}"
-                                     + (f", attitude_{', attitude_'.join(map(str, cascade))}" if cascade else "")
-                                     + "; _* for every UAV)")
+                    raise ValueError(
+                        f"[[fmu]] {f.name}: replaces {r!r}: unknown component (the platoon has "
+                        f"reference, network, controller_1..{n}, plant_1..{n}"
+                        + (f", attitude_{', attitude_'.join(map(str, cascade))}" if cascade else "")
+                        + "; _* for every UAV)"
+                    )
                 if r in replaced:
-                    raise ValueError(f"[[fmu]] {f.name}: replaces {r!r}, which [[fmu]] {replaced[r]} already "
-                                     "replaces (one FMU per component)")
+                    raise ValueError(
+                        f"[[fmu]] {f.name}: replaces {r!r}, which [[fmu]] {replaced[r]} already "
+                        "replaces (one FMU per component)"
+                    )
                 replaced[r] = f.name
             if f.replaces is None and (f.map or not f.inherit_parameters):
                 raise ValueError(f"[[fmu]] {f.name}: map and inherit_parameters apply only with replaces")
         for k, fault in enumerate(self.faults):
             target = {"actuator": f"plant_{fault.uav}"}.get(fault.kind, "network")
             if target in replaced:
-                raise ValueError(f"[[faults]] {k + 1}: a {fault.kind} fault acts inside {target}, which "
-                                 f"[[fmu]] {replaced[target]} replaces (its FMU knows no faults)")
+                raise ValueError(
+                    f"[[faults]] {k + 1}: a {fault.kind} fault acts inside {target}, which "
+                    f"[[fmu]] {replaced[target]} replaces (its FMU knows no faults)"
+                )
         return self
 
     def replacements(self) -> dict[str, FmuSection]:
@@ -496,8 +531,10 @@ def apply_overrides(raw: dict, overrides: list[str], source: str = "--set") -> d
         if source == "--set" and key.strip() in VEHICLE_KEYS:
             parsed = _cwd_paths(parsed)
         elif source == "--set" and key.strip() in FOLDER_KEYS:  # one folder or a list of them
-            parsed = [str(Path.cwd() / v) if isinstance(v, str) else v
-                      for v in (parsed if isinstance(parsed, list) else [parsed])]
+            parsed = [
+                str(Path.cwd() / v) if isinstance(v, str) else v
+                for v in (parsed if isinstance(parsed, list) else [parsed])
+            ]
         node[parts[-1]] = parsed
         # an override replaces the alternative it conflicts with
         for a, b in ALTERNATIVES:
@@ -558,8 +595,9 @@ def _format_errors(path: Path | str, exc: ValidationError, overrides: list[str] 
     return f"{path}: " + ("\n  ".join(lines) if len(lines) == 1 else "\n  " + "\n  ".join(lines))
 
 
-def load_scenario(name: str | Path | None = None, overrides: list[str] | None = None,
-                  preset: str | None = None) -> Scenario:
+def load_scenario(
+    name: str | Path | None = None, overrides: list[str] | None = None, preset: str | None = None
+) -> Scenario:
     """Read, override and validate a scenario. Raises :class:`ScenarioError` naming file and key."""
     path = resolve_path(name)
     try:
@@ -581,5 +619,3 @@ def load_scenario(name: str | Path | None = None, overrides: list[str] | None = 
         raise ScenarioError(_format_errors(path, exc, list(overrides or []))) from None
     except ParameterError as exc:
         raise ScenarioError(f"{path}: {exc}") from None
-
-

@@ -67,8 +67,17 @@ def pinocchio_floor(n: int, steps: int) -> float:
 
 def _main_job(t_stop: float) -> float:
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
-        cmd = [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "-o", str(Path(tmp) / "b.mcap"),
-               "--set", f"run.t_stop={t_stop}"]
+        cmd = [
+            sys.executable,
+            "-m",
+            "cosim.platoon.cli",
+            "run",
+            "--quiet",
+            "-o",
+            str(Path(tmp) / "b.mcap"),
+            "--set",
+            f"run.t_stop={t_stop}",
+        ]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
         return time.perf_counter() - t0
@@ -103,8 +112,15 @@ def breakdown(t_stop: float) -> dict[str, float]:
     pl = build_platoon(describe(sc))
     mon = Monitor(pl, sc.controller_params(), sc.network.safety_distance, {})
     tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
-    log = McapLogger(Path(tmp.name) / "b.mcap", pl, mon, every=sc.log.log_every, scene_every=sc.log.scene_every,
-                     safety_distance=sc.network.safety_distance, comm_range=sc.network.range)
+    log = McapLogger(
+        Path(tmp.name) / "b.mcap",
+        pl,
+        mon,
+        every=sc.log.log_every,
+        scene_every=sc.log.scene_every,
+        safety_distance=sc.network.safety_distance,
+        comm_range=sc.network.range,
+    )
     N = int(round(t_stop / sc.run.h))
     o = Orchestrator(pl.system, sc.run.h, 0.0, t_stop, observers=[mon, log])
     for c in o.order:
@@ -114,8 +130,15 @@ def breakdown(t_stop: float) -> dict[str, float]:
     o._initial_exchange(0.0)
     mon.start(pl.system, 0.0, sc.run.h, N)
     log.start(pl.system, 0.0, sc.run.h, N)
-    parts = {"network": 0.0, "controllers": 0.0, "reference": 0.0, "plants": 0.0, "exchange": 0.0, "monitor": 0.0,
-             "log": 0.0}
+    parts = {
+        "network": 0.0,
+        "controllers": 0.0,
+        "reference": 0.0,
+        "plants": 0.0,
+        "exchange": 0.0,
+        "monitor": 0.0,
+        "log": 0.0,
+    }
 
     def part(g) -> str:
         name = g.members[0].name
@@ -201,8 +224,9 @@ def _mujoco(n: int, t_stop: float, repeat: int) -> float | None:
         import mujoco
     except ImportError:
         return None
-    bodies = "".join(f'<body pos="{2 * i} 0 1"><freejoint/><geom type="box" size=".2 .2 .05" mass="5"/></body>'
-                     for i in range(n))
+    bodies = "".join(
+        f'<body pos="{2 * i} 0 1"><freejoint/><geom type="box" size=".2 .2 .05" mass="5"/></body>' for i in range(n)
+    )
     xml = f'<mujoco><option timestep="0.001"/><worldbody>{bodies}</worldbody></mujoco>'
     model = mujoco.MjModel.from_xml_string(xml)
     steps = int(round(t_stop / 0.001))
@@ -212,9 +236,9 @@ def _mujoco(n: int, t_stop: float, repeat: int) -> float | None:
         target = data.qpos.copy()
         for _ in range(steps):
             for i in range(n):
-                p = data.qpos[7 * i:7 * i + 3]
-                v = data.qvel[6 * i:6 * i + 3]
-                pd = 4 * (target[7 * i:7 * i + 3] - p) - 2 * v
+                p = data.qpos[7 * i : 7 * i + 3]
+                v = data.qvel[6 * i : 6 * i + 3]
+                pd = 4 * (target[7 * i : 7 * i + 3] - p) - 2 * v
                 data.xfrc_applied[i + 1, :3] = 5 * 9.81 * np.array([0, 0, 1.0]) + pd
             mujoco.mj_step(model, data)
 
@@ -226,20 +250,37 @@ def run_bench(quick: bool = False, log=print) -> dict:
     t_main = 3.0 if quick else 30.0
     sizes = (5, 20) if quick else (5, 10, 20, 50, 100)
     t_size = 0.3 if quick else 2.0
-    out: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
-                             "cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()},
-                 "quick": quick, "repeat": repeat}
+    out: dict = {
+        "machine": {
+            "python": platform.python_version(),
+            "platform": platform.platform(),
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+        },
+        "quick": quick,
+        "repeat": repeat,
+    }
     wall = _timed(lambda: _main_job(t_main), repeat)
     steps = int(round(t_main / 0.001))
     floor = _median([pinocchio_floor(5, steps // (10 if quick else 1)) * (10 if quick else 1) for _ in range(repeat)])
-    out["main_job"] = {"t_stop_s": t_main, "wall_s": wall, "real_time_factor": t_main / wall,
-                       "pinocchio_floor_s": floor, "ratio_to_floor": wall / floor}
-    log(f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
-        f"factor {t_main / wall:.2f}; bare Pinocchio floor {floor:.2f} s; ratio {wall / floor:.2f}")
+    out["main_job"] = {
+        "t_stop_s": t_main,
+        "wall_s": wall,
+        "real_time_factor": t_main / wall,
+        "pinocchio_floor_s": floor,
+        "ratio_to_floor": wall / floor,
+    }
+    log(
+        f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
+        f"factor {t_main / wall:.2f}; bare Pinocchio floor {floor:.2f} s; ratio {wall / floor:.2f}"
+    )
     per = {n: _per_uav_step(n, t_size, repeat) * 1e6 for n in sizes}
     out["per_uav_step_us"] = per
-    log("(b) per UAV-step [us]: " + ", ".join(f"n={n}: {v:.1f}" for n, v in per.items())
-        + f"; n={sizes[-1]} / n=5: {per[sizes[-1]] / per[5]:.2f}")
+    log(
+        "(b) per UAV-step [us]: "
+        + ", ".join(f"n={n}: {v:.1f}" for n, v in per.items())
+        + f"; n={sizes[-1]} / n=5: {per[sizes[-1]] / per[5]:.2f}"
+    )
     parts = breakdown(0.5 if quick else 3.0)
     out["breakdown_us_per_step"] = parts
     total = sum(parts.values())
@@ -251,15 +292,25 @@ def run_bench(quick: bool = False, log=print) -> dict:
     fmu = _fmu_backend(t_fmu, 1 if quick else 3)
     lib = None if quick else _libcosim(t_fmu, 3)
     out["fmu_backend"] = {"t_stop_s": t_fmu, "wall_s": fmu, "real_time_factor": t_fmu / fmu, "libcosim_wall_s": lib}
-    log(f"(e) FMU backend {t_fmu:g} s: wall {fmu:.2f} s (real-time factor {t_fmu / fmu:.2f})"
-        + (f"; libcosim on the exported SSP {lib:.2f} s, ratio {fmu / lib:.2f}" if lib else
-           "; libcosim: skipped" + (" (--quick)" if quick else " (libcosimpy not installed)")))
+    log(
+        f"(e) FMU backend {t_fmu:g} s: wall {fmu:.2f} s (real-time factor {t_fmu / fmu:.2f})"
+        + (
+            f"; libcosim on the exported SSP {lib:.2f} s, ratio {fmu / lib:.2f}"
+            if lib
+            else "; libcosim: skipped" + (" (--quick)" if quick else " (libcosimpy not installed)")
+        )
+    )
     muj = _mujoco(5, 1.0 if quick else 5.0, repeat)
     t_peer = 1.0 if quick else 5.0
     out["peer_mujoco"] = None if muj is None else {"t_stop_s": t_peer, "wall_s": muj, "real_time_factor": t_peer / muj}
-    log("(f) MuJoCo, 5 bodies with a Python controller: " + (
-        "not installed (pip install '.[bench]')" if muj is None else
-        f"real-time factor {t_peer / muj:.2f} against ours {t_main / wall:.2f}"))
+    log(
+        "(f) MuJoCo, 5 bodies with a Python controller: "
+        + (
+            "not installed (pip install '.[bench]')"
+            if muj is None
+            else f"real-time factor {t_peer / muj:.2f} against ours {t_main / wall:.2f}"
+        )
+    )
     return out
 
 

@@ -48,9 +48,20 @@ from ..errors import ScenarioError
 SweepValue = bool | int | float | str | list[float]
 SHIPPED = Path(__file__).resolve().parents[1] / "sweeps"
 #: the platoon metrics every row carries (scalars of ``metrics["platoon"]``)
-METRICS = ("max_funnel_ratio", "breach_events", "converged_after_s", "delta_norm_end", "max_abs_tau",
-           "max_abs_tau_minus_G", "min_neighbour_distance", "max_neighbour_distance", "link_down_time_s",
-           "saturated_time_s", "min_thrust_margin", "collisions")
+METRICS = (
+    "max_funnel_ratio",
+    "breach_events",
+    "converged_after_s",
+    "delta_norm_end",
+    "max_abs_tau",
+    "max_abs_tau_minus_G",
+    "min_neighbour_distance",
+    "max_neighbour_distance",
+    "link_down_time_s",
+    "saturated_time_s",
+    "min_thrust_margin",
+    "collisions",
+)
 
 
 class _Strict(BaseModel):
@@ -226,8 +237,9 @@ def _expand(sweep: Sweep) -> Iterable[Run]:
                 values["initial_seed"] = init_seed
                 r = np.random.default_rng(init_seed)
                 n = sc.platoon.count
-                eta = sc.initial_eta() + np.hstack([r.uniform(-ini.position, ini.position, (n, 3)),
-                                                    r.uniform(-ini.attitude, ini.attitude, (n, 3))])
+                eta = sc.initial_eta() + np.hstack(
+                    [r.uniform(-ini.position, ini.position, (n, 3)), r.uniform(-ini.attitude, ini.attitude, (n, 3))]
+                )
                 extra["platoon.initial_eta"] = eta.tolist()
                 if ini.velocity:
                     extra["platoon.initial_eta_dot"] = r.uniform(-ini.velocity, ini.velocity, (n, 6)).tolist()
@@ -279,8 +291,9 @@ def claim_holds(row: dict[str, Any]) -> bool:
     """The predefined-time claim for one run: it ran, never left its funnel, and every |delta| was
     inside lambda1 rho(T) from some time <= T on."""
     conv, T = row.get("converged_after_s"), row.get("T")
-    return (row.get("status") == "ok" and row.get("breach_events") == 0 and conv is not None and T is not None
-            and conv <= T)
+    return (
+        row.get("status") == "ok" and row.get("breach_events") == 0 and conv is not None and T is not None and conv <= T
+    )
 
 
 # --- the sweep ----------------------------------------------------------------------------------
@@ -296,8 +309,15 @@ def _done(rows_file: Path) -> dict[str, dict]:
     return rows
 
 
-def run_sweep(sweep: Sweep, out_dir: Path | str, scheduler: str | None = None, workers: int = 2,
-              logs: bool = False, progress: bool = False, on_row: Callable[[dict], None] | None = None) -> list[dict]:
+def run_sweep(
+    sweep: Sweep,
+    out_dir: Path | str,
+    scheduler: str | None = None,
+    workers: int = 2,
+    logs: bool = False,
+    progress: bool = False,
+    on_row: Callable[[dict], None] | None = None,
+) -> list[dict]:
     """Run every run not yet in ``out_dir/rows.jsonl``; returns every row, in the sweep's order.
     ``workers = 0`` runs serially in this process (no Dask)."""
     out = Path(out_dir)
@@ -335,12 +355,13 @@ def run_sweep(sweep: Sweep, out_dir: Path | str, scheduler: str | None = None, w
 
             cluster = None
             if scheduler is None:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None)
+                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
             try:
                 with Client(cluster if cluster is not None else scheduler, timeout="20s") as client:
-                    futures = [client.submit(run_task, r.run_id, r.toml, log_dir, key=f"run-{r.run_id}", pure=False)
-                               for r in todo]
+                    futures = [
+                        client.submit(run_task, r.run_id, r.toml, log_dir, key=f"run-{r.run_id}", pure=False)
+                        for r in todo
+                    ]
                     for fut in as_completed(futures):
                         record(fut.result())
                         bar and bar.update()
@@ -387,6 +408,8 @@ def _saturated(row: dict[str, Any]) -> bool:
     """The run's rotors sat at their thrust limits longer than :data:`SATURATED_S`."""
     sat = row.get("saturated_time_s")
     return sat is not None and sat > SATURATED_S
+
+
 def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list[Path]:
     """The summary figures: convergence time against T (with t = T), the funnel ratio's
     distribution, max |tau - G| against T (Remark 6), and where the claim fails."""
@@ -412,8 +435,14 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
     ok = np.array([claim_holds(r) for r in ran], dtype=bool)
     if ran:
         ax[0].scatter(T[ok], conv[ok], s=10, c="tab:blue", label="claim holds")
-        ax[0].scatter(T[~ok], np.where(np.isnan(conv[~ok]), T[~ok] * 1.5, conv[~ok]), s=14, c="tab:red", marker="x",
-                      label="claim fails (not converged: drawn at 1.5 T)")
+        ax[0].scatter(
+            T[~ok],
+            np.where(np.isnan(conv[~ok]), T[~ok] * 1.5, conv[~ok]),
+            s=14,
+            c="tab:red",
+            marker="x",
+            label="claim fails (not converged: drawn at 1.5 T)",
+        )
         t = np.linspace(0, max(T.max(), 1.0), 10)
         ax[0].plot(t, t, "k--", lw=1, label="t = T")
     ax[0].set(xlabel="predefined time T [s]", ylabel="convergence time [s]", title="convergence time against T")
@@ -424,15 +453,25 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
     ax[1].set(xlabel="max |s| over the run (1: funnel edge)", ylabel="runs", title="funnel ratio")
     tg = np.array([r.get("max_abs_tau_minus_G") or np.nan for r in ran], dtype=float)
     ax[2].scatter(T, tg, s=10, c=np.where(ok, "tab:blue", "tab:red"))
-    ax[2].set(xlabel="predefined time T [s]", ylabel="max |tau - G| [N, N.m]", yscale="log",
-              title="input cost against T (Remark 6)")
+    ax[2].set(
+        xlabel="predefined time T [s]",
+        ylabel="max |tau - G| [N, N.m]",
+        yscale="log",
+        title="input cost against T (Remark 6)",
+    )
     fig.subplots_adjust(wspace=0.35)
-    fig.suptitle(f"{len(rows)} runs: {sum(r.get('claim', False) for r in rows)} hold the claim, "
-                 f"{sum(r.get('status') == 'failed' for r in rows)} failed, "
-                 f"{sum(r.get('status') == 'bad-input' for r in rows)} bad input")
+    fig.suptitle(
+        f"{len(rows)} runs: {sum(r.get('claim', False) for r in rows)} hold the claim, "
+        f"{sum(r.get('status') == 'failed' for r in rows)} failed, "
+        f"{sum(r.get('status') == 'bad-input' for r in rows)} bad input"
+    )
     save(fig, "summary.png")
-    numeric = [k for k in varied if k not in ("initial_seed", "run.t_stop")
-               and all(isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool) for r in rows)]
+    numeric = [
+        k
+        for k in varied
+        if k not in ("initial_seed", "run.t_stop")
+        and all(isinstance(r.get(k), (int, float)) and not isinstance(r.get(k), bool) for r in rows)
+    ]
     if numeric:  # convergence time against each varied value
         keys = numeric[:4]
         fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 3.6), squeeze=False)
@@ -467,8 +506,14 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
         ax.scatter(xa[hold], xb[hold], s=12, c="tab:blue", label="claim holds")
         ax.scatter(xa[~hold & ~sat], xb[~hold & ~sat], s=16, c="tab:red", marker="x", label="claim fails or run failed")
         if (~hold & sat).any():
-            ax.scatter(xa[~hold & sat], xb[~hold & sat], s=22, c="tab:orange", marker="^",
-                       label="claim fails, rotors saturated")
+            ax.scatter(
+                xa[~hold & sat],
+                xb[~hold & sat],
+                s=22,
+                c="tab:orange",
+                marker="^",
+                label="claim fails, rotors saturated",
+            )
         ax.set(xlabel=a, ylabel=b, title="where the claim fails")
         ax.legend(fontsize=8)
         save(fig, "failure_map.png")
