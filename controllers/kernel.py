@@ -20,7 +20,7 @@ process (about 3 s of start-up), so the records are NamedTuples.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -59,7 +59,7 @@ class Coefficients(NamedTuple):
     @staticmethod
     def of(law: Law) -> "Coefficients":
         p, g = law.p, law.gains
-        value = dict(
+        value: dict[str, Any] = dict(
             ppc=p.error_map == "ppc",
             relative=p.lumped_error == "relative",
             observer=p.compensation == "observer",
@@ -81,9 +81,10 @@ class Coefficients(NamedTuple):
             centres=law.rbf.centres,
             widths=law.rbf.widths,
         )
-        return Coefficients(
-            **{k: v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float) for k, v in value.items()}
-        )
+        typed: dict[str, Any] = {
+            k: v if isinstance(v, (bool, float)) else np.ascontiguousarray(v, dtype=float) for k, v in value.items()
+        }
+        return Coefficients(**typed)
 
 
 class BatchState(NamedTuple):

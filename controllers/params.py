@@ -11,7 +11,7 @@ the FMU and the scenario's ``[controller]`` section all check against it, and ra
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import MISSING, Field, dataclass, field, fields, replace
 from typing import Sequence
 
 import numpy as np
@@ -19,7 +19,7 @@ import numpy as np
 from cosim.core.errors import ParameterError
 from cosim.core.variables import Param
 
-PerAxis = float | Sequence[float]
+PerAxis = float | Sequence[float] | np.ndarray
 
 #: diag(M) of the paper's UAV at hover (5 kg, inertia 0.1 kg m^2): the vehicle the paper's gains,
 #: drag and disturbance are stated for; another vehicle gets them in proportion to its own diag(M)
@@ -174,10 +174,13 @@ class ControllerParams:
         return replace(self, **changes)
 
 
+def _declared(f: Field) -> Param:
+    assert f.default is not MISSING, f.name  # spec() gives every field a plain default
+    return Param(f.name, f.default, **f.metadata["declared"])
+
+
 #: every field's declaration, in field order: the one validator of the law's parameters
-PARAMS: dict[str, Param] = {
-    f.name: Param(f.name, f.default, **f.metadata["declared"]) for f in fields(ControllerParams)
-}
+PARAMS: dict[str, Param] = {f.name: _declared(f) for f in fields(ControllerParams)}
 
 #: The four controllers of the paper's Section 5 (docs/control-law.md §7 table), as structural choices.
 PRESETS: dict[str, dict[str, str]] = {

@@ -22,9 +22,12 @@ import xml.etree.ElementTree as ET
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 from .exit_fix import fix_exit
+
+if TYPE_CHECKING:
+    from cosim.core.component import Component
 
 DEFAULT_DIR = Path("build") / "fmus"
 C_SOURCES = Path(__file__).resolve().parent  # one folder per C FMU: <name lower>/<name lower>.c + modelDescription.xml
@@ -36,8 +39,16 @@ class FmuSpec:
     (its module and name are written into the FMU's script) and its structure (``{"n": 5}``)."""
 
     model_identifier: str
-    component: type
+    component: type[Component]
     structure: tuple[tuple[str, int], ...] = ()
+
+
+def _element(root: ET.Element, tag: str) -> ET.Element:
+    """``root``'s child ``tag``, which every model description pythonfmu writes has."""
+    el = root.find(tag)
+    if el is None:
+        raise ValueError(f"the generated modelDescription.xml has no <{tag}>")
+    return el
 
 
 def _package_root() -> Path:
@@ -138,20 +149,19 @@ def fix_model_description(
     give each parameter its exact start (``repr``; pythonfmu writes 16 digits) and ``min``/``max``
     (``declared``: scalar name -> (start, min, max))."""
     root = ET.fromstring(xml_text)
-    mv = root.find("ModelVariables")
-    svs = list(mv)
-    index = {sv.get("name"): i + 1 for i, sv in enumerate(svs)}
-    inputs = [index[sv.get("name")] for sv in svs if sv.get("causality") == "input"]
-    params = [index[sv.get("name")] for sv in svs if sv.get("causality") == "parameter"]
-    outputs = [index[sv.get("name")] for sv in svs if sv.get("causality") == "output"]
+    svs = list(_element(root, "ModelVariables"))
+    index = {sv.get("name", ""): i + 1 for i, sv in enumerate(svs)}
+    inputs = [index[sv.get("name", "")] for sv in svs if sv.get("causality") == "input"]
+    params = [index[sv.get("name", "")] for sv in svs if sv.get("causality") == "parameter"]
+    outputs = [index[sv.get("name", "")] for sv in svs if sv.get("causality") == "output"]
     used = set()
     for sv in svs:
-        u = units.get(sv.get("name"), "")
+        u = units.get(sv.get("name", ""), "")
         real = sv.find("Real")
         if u and real is not None:
             real.set("unit", u)
             used.add(u)
-        decl = (declared or {}).get(sv.get("name"))
+        decl = (declared or {}).get(sv.get("name", ""))
         typed = next(iter(sv), None)
         if decl is not None and typed is not None:
             start, lo, hi = decl
@@ -174,7 +184,7 @@ def fix_model_description(
             if c.tag in ("TypeDefinitions", "LogCategories", "DefaultExperiment", "VendorAnnotations", "ModelVariables")
         )
         root.insert(pos, ud)
-    ms = root.find("ModelStructure")
+    ms = _element(root, "ModelStructure")
     for child in list(ms):
         ms.remove(child)
     if outputs:
@@ -200,7 +210,7 @@ def _declared(spec: FmuSpec) -> tuple[dict[str, str], dict[str, tuple[Any, float
     for p in c.params:
         for j, s in enumerate(p.scalar_names()):
             units[s] = p.unit_of(j)
-            params[s] = (p.default[j] if p.size > 1 else p.to_fmi(p.default), *p.fmi_bounds())
+            params[s] = (p.fmi_starts()[j], *p.fmi_bounds())
     return units, params
 
 
@@ -244,7 +254,7 @@ def host_requirements(modules: tuple[str, ...]) -> tuple[str, ...]:
     if unmapped:  # installed below a prefix of their own (pin's cmeel.prefix): found by their files
         for dist in importlib.metadata.distributions():
             for f in dist.files or ():
-                t = unmapped.get(Path(dist.locate_file(f)).resolve()) if f.name == "__init__.py" else None
+                t = unmapped.get(Path(str(dist.locate_file(f))).resolve()) if f.name == "__init__.py" else None
                 if t is not None:
                     provided = {**provided, t: [dist.metadata["Name"]]}
     pins = {}
@@ -275,8 +285,8 @@ def _build_bundled(
     root = _package_root()
     out_dir = Path(out_dir)
     dest = out_dir / f"{ident}.fmu"
-    with tempfile.TemporaryDirectory(prefix="cosim_fmu_") as tmp:
-        tmp = Path(tmp)
+    with tempfile.TemporaryDirectory(prefix="cosim_fmu_") as tmp_dir:
+        tmp = Path(tmp_dir)
         script = tmp / f"{ident.lower()}.py"  # module name unique per FMU
         script.write_text(script_text)
         stamp = tmp / BUNDLE_FILE
@@ -347,9 +357,9 @@ def fix_model_description3(xml_text: str) -> str:
     """Declare the units the variables use (``UnitDefinitions``, before ``TypeDefinitions``) and the
     independent variable ``time`` that FMI 3.0 requires (pythonfmu3 writes none; no call reaches it)."""
     root = ET.fromstring(xml_text)
-    mv = root.find("ModelVariables")
+    mv = _element(root, "ModelVariables")
     if not any(el.get("causality") == "independent" for el in mv):
-        vr = 1 + max((int(el.get("valueReference")) for el in mv), default=-1)
+        vr = 1 + max((int(el.get("valueReference", "0")) for el in mv), default=-1)
         mv.insert(
             0,
             ET.Element(
@@ -362,7 +372,7 @@ def fix_model_description3(xml_text: str) -> str:
                 unit="s",
             ),
         )
-    used = sorted({el.get("unit") for el in root.iter("Float64") if el.get("unit")})
+    used = sorted({u for el in root.iter("Float64") if (u := el.get("unit"))})
     if used and root.find("UnitDefinitions") is None:
         ud = ET.Element("UnitDefinitions")
         for u in used:
@@ -396,7 +406,7 @@ def c_fmus() -> list[str]:
         if d.is_dir() and md.is_file():
             cs = ET.parse(md).getroot().find("CoSimulation")
             if cs is not None:
-                out.append(cs.get("modelIdentifier"))
+                out.append(cs.get("modelIdentifier", d.name))
     return out
 
 

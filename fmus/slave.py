@@ -33,6 +33,7 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.variables import Boolean, Integer, Real, String
 
+from cosim.core.component import Component
 from cosim.core.variables import Param
 
 BUNDLE_FILE = "cosim_bundle.json"
@@ -65,8 +66,9 @@ def _check_bundle(resources: str | None) -> None:
         return
     bundled = json.loads(stamp.read_text())["hash"]
     loaded = sys.modules.get("cosim")
-    if loaded is not None and getattr(loaded, "__file__", None):
-        here = Path(loaded.__file__).resolve().parent.parent
+    file = getattr(loaded, "__file__", None)
+    if file:
+        here = Path(file).resolve().parent.parent
         if here != res.resolve() and source_hash(here) != bundled:
             raise ImportError(
                 f"this FMU bundles uav-platoon-cosim sources {bundled[:12]} but the process already imported "
@@ -82,8 +84,11 @@ class ComponentRunner:
     its inputs and outputs in two flat arrays, and the lifecycle (build after parameter changes,
     re-initialize after input changes in initialization mode, step, report errors)."""
 
-    component: ClassVar[type] = type(None)
+    component: ClassVar[type[Component]] = Component  # the class an FMU's script sets
     structure: ClassVar[dict[str, int]] = {}
+    # given by the FMI slave class this is mixed into (pythonfmu's Fmi2Slave, pythonfmu3's Fmi3Slave)
+    resources: str | None
+    instance_name: str
 
     def _runner_init(self) -> list:
         _check_bundle(self.resources)
@@ -93,10 +98,12 @@ class ComponentRunner:
             + " Needs a host Python 3.11 with numpy, pin (Pinocchio) and the packages listed in "
             "resources/cosim_bundle.json installed."
         )
-        self._p: dict[str, Any] = {p.name: (list(p.default) if p.size > 1 else p.default) for p in comp.params}
+        self._p: dict[str, Any] = {
+            p.name: (list(p.default) if isinstance(p.default, tuple) else p.default) for p in comp.params
+        }
         self._in: dict[str, np.ndarray] = {}
         self._out: dict[str, np.ndarray] = {}
-        self._component = None
+        self._component: Component | None = None
         self._t0 = 0.0
         self._params_dirty = True
         self._inputs_dirty = True
@@ -151,7 +158,9 @@ class ComponentRunner:
         """(Re)build after parameter changes, re-initialize after input changes (initialization mode)."""
         try:
             if self._params_dirty or self._component is None:
-                c = self._component = self.component(self.instance_name, self._values(), **self.structure)
+                # a component kind's constructor is (name, parameters, **structure), not the base's (name, variables)
+                make: Any = self.component
+                c = self._component = make(self.instance_name, self._values(), **self.structure)
                 for k in c.inputs:
                     c.inputs[k] = self._in[k]
                 for k in c.outputs:
@@ -185,6 +194,7 @@ class ComponentRunner:
         """One step; an error message, or None."""
         if self._error:
             return f"{self.instance_name}: not initialized: {self._error}"
+        assert self._component is not None  # _error is set until _refresh builds it
         try:
             self._component.do_step(float(current_time), float(step_size))
             return None
@@ -226,10 +236,10 @@ class ComponentSlave(ComponentRunner, Fmi2Slave):
     # --- registration ---------------------------------------------------------------------------
     def _register_param(self, p: Param) -> None:
         cls = _FMI_TYPE[p.fmi_kind]
-        scalars = [None] if p.choices is not None or p.size == 1 else list(range(p.size))
+        scalars: list[int | None] = [None] if p.choices is not None or p.size == 1 else list(range(p.size))
         names = [p.name] if scalars == [None] else p.scalar_names()
         for j, scalar in zip(scalars, names):
-            start = p.to_fmi(p.default) if j is None else p.default[j]
+            start = p.fmi_starts()[0 if j is None else j]
             self.register_variable(
                 cls(
                     scalar,

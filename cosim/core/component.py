@@ -15,12 +15,12 @@ inputs at ``t0`` without advancing any state, as often as the master's initial e
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Mapping
+from typing import Any, ClassVar, Generic, Mapping, TypeVar
 
 import numpy as np
 
 from .errors import WiringError
-from .variables import Causality, Param, Value, Variable, resolve_parameters
+from .variables import Causality, Param, Values, Variable, resolve_parameters
 
 
 class Component:
@@ -45,18 +45,22 @@ class Component:
     period: float | None = None
 
     @classmethod
-    def declare(cls, **structure: int) -> list[Variable]:
-        """The declared inputs and outputs."""
+    def declare(cls, *args: Any, **structure: Any) -> list[Variable]:
+        """The declared inputs and outputs (a subclass names its structural arguments, if any)."""
         return []
 
     @classmethod
-    def resolve(cls, given: Mapping[str, Any] | None, where: str = "") -> dict[str, Value]:
+    def resolve(cls, given: Mapping[str, Any] | None, where: str = "") -> Values:
         """Every declared parameter's value (``given`` checked, the rest defaults)."""
         return resolve_parameters(cls.params, given or {}, where)
 
     def __init__(self, name: str, variables: list[Variable]):
         self.name = name
         self.variables: dict[str, Variable] = {}
+        #: String and Binary variables (an FMU's; connections carry numbers only): name -> FMI type
+        self.text_variables: dict[str, str] = {}
+        #: the String and Binary outputs' current values, for the log
+        self.text_outputs: dict[str, Any] = {}
         for v in variables:
             if v.name in self.variables:
                 raise WiringError(f"component {name!r} declares variable {v.name!r} twice")
@@ -103,11 +107,15 @@ class Component:
         return [v for v in self.variables.values() if v.causality == causality]
 
 
-class Batch:
-    """Steps several components together. This default steps them one by one; a class's own batch
-    (plants, controllers) does it in one call with, per member, exactly the arithmetic of one."""
+M = TypeVar("M", bound=Component)
 
-    def __init__(self, members: list[Component]):
+
+class Batch(Generic[M]):
+    """Steps several components (of type ``M``) together. This default steps them one by one; a
+    class's own batch (plants, controllers) does it in one call with, per member, exactly the
+    arithmetic of one."""
+
+    def __init__(self, members: list[M]):
         self.members = members
 
     def setup(self, t0: float) -> None:
@@ -119,4 +127,4 @@ class Batch:
             c.do_step(t, h)
         self.current = None
 
-    current: Component | None = None  # the member that failed, when known
+    current: M | None = None  # the member that failed, when known

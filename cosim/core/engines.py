@@ -67,9 +67,11 @@ def experiment(ssp: Path | str) -> tuple[float, float]:
         root = ET.fromstring(z.read("SystemStructure.ssd"))
     exp = root.find("ssd:DefaultExperiment", NS)
     fs = None if exp is None else exp.find("ssd:Annotations/ssc:Annotation/osp:Algorithm/osp:FixedStepAlgorithm", NS)
-    if fs is None or fs.get("baseStepSize") is None or exp.get("stopTime") is None:
+    h = None if fs is None else fs.get("baseStepSize")
+    t_stop = None if exp is None else exp.get("stopTime")
+    if h is None or t_stop is None:
         raise SSPError(f"{ssp}: no DefaultExperiment stopTime and osp:FixedStepAlgorithm baseStepSize")
-    return float(fs.get("baseStepSize")), float(exp.get("stopTime"))
+    return float(h), float(t_stop)
 
 
 def _steps(t_stop: float, h: float) -> int:
@@ -189,9 +191,9 @@ def _string_starts(ssp: Path | str, source: str) -> dict[str, str]:
     with zipfile.ZipFile(ssp) as z, z.open(source) as f, zipfile.ZipFile(io.BytesIO(f.read())) as fmu:
         md = ET.fromstring(fmu.read("modelDescription.xml"))
     return {
-        sv.get("name"): sv.find("String").get("start", "")
+        sv.get("name", ""): s.get("start", "")
         for sv in md.iter("ScalarVariable")
-        if sv.find("String") is not None
+        if (s := sv.find("String")) is not None
     }
 
 

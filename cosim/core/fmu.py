@@ -25,7 +25,7 @@ from .errors import ComponentFailure, FMUError, SimulationTerminated
 from .fmu_archive import open_fmu, safe_extract, single_instance  # noqa: F401  (re-exported)
 from .fmu_variables import expand_parameters, fmu_variables, is_fmi3, text_variables  # noqa: F401
 from .signals import GATE
-from .variables import Variable, vector_index
+from .variables import Causality, Variable, vector_index
 
 _STATUS = {0: "OK", 1: "Warning", 2: "Discard", 3: "Error", 4: "Fatal", 5: "Pending"}
 
@@ -106,7 +106,7 @@ class FmuComponent(Component):
         #: what the FMU logged with Warning status: (t, message), for the run's events
         self.warnings: list[tuple[float, str]] = []
         self._log: deque[str] = deque(maxlen=20)
-        self._fmu = None
+        self._fmu: Any = None  # fmpy's FMU2Slave / FMU3Slave (untyped) once set up
         self._stepping = False
         self._gated = False
         self._done = False
@@ -179,16 +179,16 @@ class FmuComponent(Component):
     def _refs(self, v: Variable) -> list[int]:
         return [self._by_name[s].valueReference for s in v.scalar_names()]
 
-    def _exchanges(self, causality: str) -> list[_Exchange]:
+    def _exchanges(self, causality: Causality) -> list[_Exchange]:
         from fmpy import fmi2
 
         ctypes_of = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean}
         return self._build_exchanges(causality, ctypes_of, fmi2.fmi2ValueReference, "fmi2")
 
-    def _build_exchanges(self, causality: str, ctypes_of: dict, vr_type, prefix: str) -> list[_Exchange]:
+    def _build_exchanges(self, causality: Causality, ctypes_of: dict, vr_type, prefix: str) -> list[_Exchange]:
         by: dict[str, tuple[list[int], list[tuple[str, int, int]], list[int]]] = {}
-        for v in self.of(causality):  # type: ignore[arg-type]
-            t = self._TYPE[v.fmi_type]  # type: ignore[index]
+        for v in self.of(causality):
+            t = self._TYPE[v.fmi_type]  # type: ignore[index]  # an FMU's variables all carry their FMI type
             refs, slices, n = by.setdefault(t, ([], [], [0]))
             refs += self._refs(v)
             slices.append((v.name, n[0], n[0] + v.size))
@@ -360,7 +360,7 @@ class Fmu3Component(FmuComponent):
         sv = self._by_name.get(v.name)
         return [sv.valueReference] if sv is not None and sv.dimensions else super()._refs(v)
 
-    def _exchanges(self, causality: str) -> list[_Exchange]:
+    def _exchanges(self, causality: Causality) -> list[_Exchange]:
         from fmpy import fmi3
 
         ctypes_of = {t: getattr(fmi3, f"fmi3{t}") for t in set(self._TYPE.values())}

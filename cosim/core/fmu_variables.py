@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 
 from .errors import FMUError
-from .variables import FMI_KIND, Variable, choices_in, vector_index
+from .variables import FMI_KIND, Causality, Variable, choices_in, vector_index
 
 #: causalities that a user may set before the run (FMI 3.0 adds structural parameters)
 SETTABLE = ("parameter", "structuralParameter", "input")
@@ -68,7 +68,7 @@ def _starts(sv, n: int) -> tuple[float, ...] | float:
 def fmu_variables(md, given: dict[str, Any] | None = None) -> tuple[list[Variable], dict[str, Any]]:
     """``(variables, parameters_by_name)``: the numeric inputs and outputs (vectors grouped), and
     every settable parameter. ``given`` parameter values fix the sizes of structural arrays."""
-    groups: dict[tuple[str, str], dict[int, Any]] = {}
+    groups: dict[tuple[str, Causality], dict[int, Any]] = {}  # causality: input or output (filtered above)
     params = {}
     out = []
     fmi3 = is_fmi3(md)
@@ -156,6 +156,8 @@ def _enum_items(md, sv) -> dict[str, int]:
 def _value(md, sv, v: Any, where: str, key: str) -> Any:
     """``v`` as a value of ``sv``'s FMI type, or an error naming the parameter and what is allowed."""
     kind = FMI_KIND.get(sv.type)
+    if kind is None:
+        raise FMUError(f"{where}: parameter {key!r}: the FMU declares it {sv.type}; supported: {', '.join(FMI_KIND)}")
     if sv.type == "Enumeration" and isinstance(v, str):
         items = _enum_items(md, sv)
         if v in items:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Literal, Protocol, Sequence
+from typing import Any, Literal, Protocol, Sequence
 
 import numpy as np
 
@@ -28,12 +28,15 @@ from .errors import ComponentFailure, RunConfigError, SimulationTerminated, Wiri
 from .signals import StopRequest, held
 from .system import MASTERS, Master, System, Transform, validate
 from .timegrid import whole_steps
-from .variables import vector_index
+from .variables import Causality, vector_index
+
+#: how a run ended
+Status = Literal["ok", "failed", "interrupted"]
 
 
 @dataclass
 class RunResult:
-    status: Literal["ok", "failed", "interrupted"]
+    status: Status
     steps: int  # macro steps completed
     t_end: float  # time reached [s]
     wall_time: float  # [s], setup included
@@ -73,12 +76,12 @@ def gauss_seidel_order(system: System) -> list[Component]:
     return [comps[n] for n in order] + [c for n, c in comps.items() if not c.sampled]
 
 
-def _layout(comps: list[Component], causality: str) -> dict[tuple[str, str], tuple[int, int]]:
+def _layout(comps: list[Component], causality: Causality) -> dict[tuple[str, str], tuple[int, int]]:
     """Offsets of every variable in one flat buffer: components in step order, variables in
     declaration order, so consecutive components of one class have same-shaped rows."""
     out, k = {}, 0
     for c in comps:
-        for v in c.of(causality):  # type: ignore[arg-type]
+        for v in c.of(causality):
             out[(c.name, v.name)] = (k, k + v.size)
             k += v.size
     return out
@@ -159,15 +162,15 @@ class Orchestrator:
                 c.outputs[name] = self.outbuf[a:b]
             c.rebind()
 
-    def _rows(self, members: list[Component], causality: str, buf: np.ndarray) -> np.ndarray:
+    def _rows(self, members: list[Component], causality: Causality, buf: np.ndarray) -> np.ndarray:
         at = self._in_at if causality == "input" else self._out_at
-        names = [v.name for v in members[0].of(causality)]  # type: ignore[arg-type]
+        names = [v.name for v in members[0].of(causality)]
         if not names:
             return np.zeros((len(members), 0))
         a, b = at[(members[0].name, names[0])][0], at[(members[-1].name, names[-1])][1]
         return buf[a:b].reshape(len(members), -1)
 
-    def _groups(self, comps: list[Component], batch: bool) -> list[Batch]:
+    def _groups(self, comps: list[Component], batch: bool) -> list[Batch[Any]]:
         groups: list[list[Component]] = []
         for c in comps:
             g = groups[-1] if groups else None
@@ -183,7 +186,7 @@ class Orchestrator:
                 g.append(c)
             else:
                 groups.append([c])
-        out = []
+        out: list[Batch[Any]] = []
         for g in groups:
             if len(g) == 1 or g[0].batch_key() is None or not batch:
                 out.append(_Single(g[0]))
@@ -207,6 +210,7 @@ class Orchestrator:
             return range(*at[(comp, var)])
         base, idx = vector_index(var)
         a, _ = at[(comp, base)]
+        assert idx is not None  # not a whole variable (above), so an entry of a vector
         return range(a + idx, a + idx + 1)
 
     def _plan(self, members: list[Component]) -> list[tuple[int, np.ndarray, np.ndarray, Transform | None]]:
@@ -238,7 +242,7 @@ class Orchestrator:
             if k % L == 0 and dst.size:
                 self.inbuf[dst] = self.outbuf[src] if tr is None else tr(self.outbuf[src])
 
-    def _pull(self, group: Batch, k: int = 0) -> None:
+    def _pull(self, group: Batch[Any], k: int = 0) -> None:
         self._transfer(self._plans[id(group)], k)
 
     def _outputs(self) -> np.ndarray:
@@ -281,7 +285,7 @@ class Orchestrator:
         jacobi_plan = self._jacobi_plan
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
         k, t, current, group = 0, t0, None, None
-        status: str = "ok"
+        status: Status = "ok"
         failure = None
         terminated_by = None
         stop = StopRequest()
@@ -341,7 +345,7 @@ class Orchestrator:
                     k,
                     t,
                     time.perf_counter() - wall0,
-                    failure,  # type: ignore[arg-type]
+                    failure,
                     terminated_by,
                 )
                 with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
@@ -361,7 +365,7 @@ class Orchestrator:
         return result
 
 
-class _Single(Batch):
+class _Single(Batch[Component]):
     """One component stepped on its own."""
 
     def __init__(self, c: Component):
@@ -372,5 +376,5 @@ class _Single(Batch):
         self._c.do_step(t, h)
 
     @property
-    def current(self) -> Component:  # type: ignore[override]
+    def current(self) -> Component:  # type: ignore[override]  # the base's attribute, read-only: the one member
         return self._c

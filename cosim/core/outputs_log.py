@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
+import numpy as np
 import orjson
 from mcap.writer import CompressionType, Writer
 
@@ -38,28 +39,31 @@ def _outputs(c: Component) -> list:
 
 def component_schema(c: Component) -> dict:
     """The JSON schema of one component's message: ``t`` and every output by name."""
-    props: dict = {"t": {"type": "number"}}
+    props: dict[str, Any] = {"t": {"type": "number"}}
     for v in _outputs(c):
-        item = {"type": _JSON[_kind(v)]}
+        item: dict[str, Any] = {"type": _JSON[_kind(v)]}
         props[v.name] = (
             item if v.size == 1 else {"type": "array", "items": item, "minItems": v.size, "maxItems": v.size}
         )
-    for name in sorted(getattr(c, "text_outputs", {})):  # String as text, Binary as hex digits
+    for name in sorted(c.text_outputs):  # String as text, Binary as hex digits
         props[name] = {"type": ["string", "null"]}
     return {"type": "object", "title": c.name, "properties": props, "required": list(props)}
 
 
-def _converters(c: Component) -> list[tuple[str, Callable]]:
+Converter = Callable[[np.ndarray], Any]
+#: an output's JSON value by how it is written (_kind): (of a scalar, of a vector)
+_CONVERTERS: dict[str, tuple[Converter, Converter]] = {
+    "real": (lambda a: float(a[0]), lambda a: a.tolist()),
+    "integer": (lambda a: int(a[0]), lambda a: [int(x) for x in a]),
+    "boolean": (lambda a: bool(a[0] != 0), lambda a: [bool(x != 0) for x in a]),
+}
+
+
+def _converters(c: Component) -> list[tuple[str, Converter]]:
     out = []
     for v in _outputs(c):
-        kind = _kind(v)
-        if kind == "real":
-            conv = (lambda a: float(a[0])) if v.size == 1 else (lambda a: a.tolist())
-        elif kind == "integer":
-            conv = (lambda a: int(a[0])) if v.size == 1 else (lambda a: [int(x) for x in a])
-        else:
-            conv = (lambda a: bool(a[0] != 0)) if v.size == 1 else (lambda a: [bool(x != 0) for x in a])
-        out.append((v.name, conv))
+        scalar, vector = _CONVERTERS[_kind(v)]
+        out.append((v.name, scalar if v.size == 1 else vector))
     return out
 
 
@@ -80,7 +84,7 @@ class ComponentChannels:
         for name, c in system.components.items():
             ch = channel(TOPIC.format(name=name), f"cosim.components.{name}", component_schema(c))
             self._rows.append((ch, c, _converters(c)))
-            self._text[ch] = sorted(getattr(c, "text_outputs", {}))
+            self._text[ch] = sorted(c.text_outputs)
 
     def write(self, t: float) -> None:
         for ch, c, convs in self._rows:
@@ -114,13 +118,14 @@ class OutputsLogger:
     def __init__(self, path: str | Path, every: int = 1, metadata: dict[str, dict[str, str]] | None = None):
         self.path, self.every = Path(path), every
         self.metadata = metadata or {}
-        self._writer = None
+        self._started = False  # start() opened the file and its writer; finish() closes them once
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)
         self._file = self._atomic.open()
         self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         self._writer.start(profile="", library="uav-platoon-cosim")
+        self._started = True
         self._system = system
         self._channels = ComponentChannels(system, self._channel, self._put)
         self._t_last: float | None = None
@@ -138,7 +143,7 @@ class OutputsLogger:
         self._t_last = t
 
     def finish(self, result: RunResult) -> None:
-        if self._writer is None:
+        if not self._started:
             return
         try:
             if result.status == "ok" and (self._t_last is None or result.t_end > self._t_last):
@@ -169,7 +174,7 @@ class OutputsLogger:
         finally:
             if not self._file.closed:
                 self._file.close()
-            self._writer = None
+            self._started = False
 
 
 def fmu_events(system: System) -> list[tuple[float, str, str, str]]:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from .orchestrator import RunResult
 from .system import System
 
@@ -13,7 +15,7 @@ class ProgressBar:
 
     def __init__(self, description: str = ""):
         self.description = description
-        self._bar = None
+        self._bar: Any = None  # a tqdm bar once started (tqdm is imported then, not at import)
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         from tqdm import tqdm

@@ -183,28 +183,30 @@ def _into_fmu(c: Connection, ours_s: list[str], smap: ScalarMap, rep: Replacemen
         if c.dst_var not in rep.dropped_inputs:
             rep.dropped_inputs.append(c.dst_var)
         return []
-    if any(t is None for t in theirs_s):
+    theirs = [t for t in theirs_s if t is not None]
+    if len(theirs) < len(theirs_s):
         raise ReplacementError(
             f"{where}: the FMU reads only part of our input {c.dst_var} "
             f"({', '.join(s for s, t in zip(ours_s, theirs_s) if t)}); map all of it"
         )
     src_s = [c.src_var] if len(ours_s) == 1 else [f"{vector_index(c.src_var)[0]}[{j + 1}]" for j in range(len(ours_s))]
-    vec = _vector_of(theirs_s)
-    if vec is not None and len(theirs_s) > 1:
+    vec = _vector_of(theirs)
+    if vec is not None and len(theirs) > 1:
         return [Connection(c.src, c.src_var, c.dst, vec)]
-    return [Connection(c.src, a, c.dst, b) for a, b in zip(src_s, theirs_s)]
+    return [Connection(c.src, a, c.dst, b) for a, b in zip(src_s, theirs)]
 
 
 def _out_of_fmu(c: Connection, ours_s: list[str], smap: ScalarMap) -> list[Connection] | None:
     """A connection out of the replaced component, from the FMU's outputs; None where the FMU lacks one."""
     theirs_s = [smap.theirs(s) for s in ours_s]
-    if any(t is None for t in theirs_s):
+    theirs = [t for t in theirs_s if t is not None]
+    if len(theirs) < len(theirs_s):
         return None
     dst_s = [c.dst_var] if len(ours_s) == 1 else [f"{vector_index(c.dst_var)[0]}[{j + 1}]" for j in range(len(ours_s))]
-    vec = _vector_of(theirs_s)
-    if vec is not None and len(theirs_s) > 1:
+    vec = _vector_of(theirs)
+    if vec is not None and len(theirs) > 1:
         return [Connection(c.src, vec, c.dst, c.dst_var)]
-    return [Connection(c.src, a, c.dst, b) for a, b in zip(theirs_s, dst_s)]
+    return [Connection(c.src, a, c.dst, b) for a, b in zip(theirs, dst_s)]
 
 
 def _hold_absent_outputs(

@@ -17,6 +17,7 @@ import signal
 import threading
 import time
 from contextlib import contextmanager
+from typing import Any
 
 #: the signals that end a run
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -32,7 +33,7 @@ class StopRequest:
 
     def __init__(self) -> None:
         self.requested: float | None = None
-        self.saved: dict[int, object] = {}
+        self.saved: dict[int, Any] = {}  # what signal.signal returned: a handler, SIG_DFL, SIG_IGN or None
 
     def _handle(self, signum, frame) -> None:
         now = time.monotonic()
@@ -79,7 +80,7 @@ class SignalGate:
         self.depth = 0
         self.pending: list[int] = []
         self.users = 0
-        self.saved: dict[int, object] = {}
+        self.saved: dict[int, Any] = {}  # what signal.signal returned: a handler, SIG_DFL, SIG_IGN or None
 
     def _hold(self, signum, frame) -> None:
         if self.depth > 0:

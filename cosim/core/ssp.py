@@ -114,9 +114,8 @@ def write_ssp(
         ET.SubElement(
             ann,
             _q("cosim", "Component"),
-            kind=spec.kind,
-            sampled="true" if spec.sampled else "false",
-            **{k: str(v) for k, v in spec.structure.items()},
+            {"kind": spec.kind, "sampled": "true" if spec.sampled else "false"}
+            | {k: str(v) for k, v in spec.structure.items()},
         )
     cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
     for a, x, b, y in scalar_connections:

@@ -26,12 +26,12 @@ import shutil
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, cast, overload
 
 from .errors import FMUError, SSPError
 from .fmu import fmu_variables, open_fmu, safe_extract
 from .ssp import ANNOTATION, NS, OSP_URIS
-from .system import MASTERS, ComponentSpec, Connection, SystemDescription, Transform, group_connections
+from .system import MASTERS, ComponentSpec, Connection, Master, SystemDescription, Transform, group_connections
 from .variables import choices_in, vector_index
 
 NS_SSM = "http://ssp-standard.org/SSP1/SystemStructureParameterMapping"
@@ -67,6 +67,10 @@ def _osp(el: ET.Element, query: str) -> ET.Element | None:
     return None
 
 
+@overload
+def _float_attr(path: Path, el: ET.Element, name: str, default: float) -> float: ...
+@overload
+def _float_attr(path: Path, el: ET.Element, name: str, default: None = None) -> float | None: ...
 def _float_attr(path: Path, el: ET.Element, name: str, default: float | None = None) -> float | None:
     text = el.get(name)
     if text is None:
@@ -88,7 +92,7 @@ def _value(path: Path, where: str, p: ET.Element) -> Any:
         el = p.find(f"ssv:{tag}", NS)
         if el is not None:
             try:
-                return conv(el.get("value"))
+                return conv(el.get("value", ""))
             except (TypeError, ValueError):
                 raise SSPError(
                     f"{path}: {where}: parameter {p.get('name')!r}: value {el.get('value')!r} is not a valid {tag}"
@@ -154,11 +158,12 @@ class _Reader:
                     )
                 pset = self._xml(source, where)
             else:
-                pset = b.find("ssd:ParameterValues/ssv:ParameterSet", NS)
-                if pset is None:
+                found = b.find("ssd:ParameterValues/ssv:ParameterSet", NS)
+                if found is None:
                     continue
+                pset = found
             values = {
-                p.get("name"): _value(self.path, where, p) for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)
+                p.get("name", ""): _value(self.path, where, p) for p in pset.findall("ssv:Parameters/ssv:Parameter", NS)
             }
             prefix = b.get("prefix", "")
             if prefix:  # as libcosim: only the names under the prefix, the prefix stripped
@@ -178,7 +183,7 @@ class _Reader:
             )
         out = dict(values)
         for e in mapping.findall("ssm:MappingEntry", NS_R):
-            s, t = e.get("source"), e.get("target")
+            s, t = e.get("source", ""), e.get("target", "")
             if s not in values:
                 continue
             v = out.pop(s)
@@ -200,7 +205,9 @@ class _Reader:
         if kind in ("ssc:BooleanMappingTransformation", "ssc:IntegerMappingTransformation"):
             conv = (lambda s: 1.0 if s.strip().lower() in ("true", "1") else 0.0) if "Boolean" in kind else float
             try:
-                pairs = tuple((conv(m.get("source")), conv(m.get("target"))) for m in t.findall("ssc:MapEntry", NS))
+                pairs = tuple(
+                    (conv(m.get("source", "")), conv(m.get("target", ""))) for m in t.findall("ssc:MapEntry", NS)
+                )
             except (TypeError, ValueError):
                 raise SSPError(f"{self.path}: {where}: {kind}: a MapEntry's source or target is not a value") from None
             return Transform(mapping=pairs)
@@ -215,7 +222,7 @@ class _Reader:
             if b is None:
                 continue
             exps = tuple(int(b.get(k, "0")) for k in ("kg", "m", "s", "A", "K", "mol", "cd", "rad"))
-            self.units[u.get("name")] = (
+            self.units[u.get("name", "")] = (
                 exps,
                 _float_attr(self.path, b, "factor", 1.0),
                 _float_attr(self.path, b, "offset", 0.0),
@@ -285,8 +292,9 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             u = next((t.get("unit") for t in c if _tag(t) == "ssc:Real" and t.get("unit")), None)
             if u:
-                units[(here, c.get("name"))] = u
-        for child in el.find("ssd:Elements", NS) if el.find("ssd:Elements", NS) is not None else []:
+                units[(here, c.get("name", ""))] = u
+        elements = el.find("ssd:Elements", NS)
+        for child in elements if elements is not None else []:
             kind = _tag(child)
             name = child.get("name")
             if not name:
@@ -317,8 +325,9 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
                 raise SSPError(
                     f"{path}: an ssd:Connection needs startConnector and endConnector (got {dict(c.attrib)})"
                 )
-            a = _End(prefix + c.get("startElement") if c.get("startElement") else here, sc)
-            b = _End(prefix + c.get("endElement") if c.get("endElement") else here, ec)
+            se, ee = c.get("startElement"), c.get("endElement")
+            a = _End(prefix + se if se else here, sc)
+            b = _End(prefix + ee if ee else here, ec)
             edges.append(
                 (
                     a,
@@ -356,12 +365,12 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             _, md = open_fmu(fmu, label=f"{path}:{source}")
         except FMUError as exc:
             raise SSPError(f"{path}: component {name!r}: {exc}") from None
-        for v in fmu_variables(md)[0]:
-            sizes[(name, v.name)] = v.size
+        for var in fmu_variables(md)[0]:
+            sizes[(name, var.name)] = var.size
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             u = next((t.get("unit") for t in c if _tag(t) == "ssc:Real" and t.get("unit")), None)
             if u:
-                units[(name, c.get("name"))] = u
+                units[(name, c.get("name", ""))] = u
         for sv in md.modelVariables:  # a choice travels as its index: back to its name
             choices = choices_in(sv.description) if sv.type == "Integer" else None
             value = scalars.get(sv.name)
@@ -392,7 +401,10 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
     walk(sys_el, "", {})
     connections = _flatten(path, r, edges, set(fmus), systems, units)
     exp = root.find("ssd:DefaultExperiment", NS)
-    t0, t1, h, master = 0.0, None, None, "jacobi"  # an engine's fixed-step master is Jacobi
+    t0: float = 0.0
+    t1: float | None = None
+    h: float | None = None
+    master: Master = "jacobi"  # an engine's fixed-step master is Jacobi
     if exp is not None:
         t0 = _float_attr(path, exp, "startTime", 0.0)
         t1 = _float_attr(path, exp, "stopTime")
@@ -400,7 +412,7 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         h = _float_attr(path, fs, "baseStepSize") if fs is not None else None
         ours = exp.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Experiment", NS)
         if ours is not None and ours.get("master") in MASTERS:
-            master = ours.get("master")
+            master = cast(Master, ours.get("master"))
     t0, t1, h = experiment.get("t_start", t0), experiment.get("t_stop", t1), experiment.get("h", h)
     for key, v in (("startTime", t0), ("stopTime", t1), ("baseStepSize", h)):
         if v is not None and not math.isfinite(v):
@@ -416,6 +428,7 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             f"{'has no osp:FixedStepAlgorithm baseStepSize' if h is None else ''}); give "
             + " ".join(f"--set {k}=..." for k in missing)
         )
+    assert t1 is not None and h is not None  # missing is empty
     if t1 <= t0:
         raise SSPError(f"{path}: t_stop = {t1:g} s is not after the start time {t0:g} s")
     plain = [c for c in connections if c.transform is None]

@@ -10,13 +10,15 @@ A :class:`System` holds live components (native or FMU) and the same connections
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Any, Callable, Literal, Mapping, get_args
+from typing import Any, Callable, Literal, Mapping, TypeVar, get_args
 
 import numpy as np
 
 from .component import Component
 from .errors import WiringError
-from .variables import Causality, Value, Variable, vector_index
+from .variables import Causality, Variable, vector_index
+
+C = TypeVar("C", bound=Component)  # System.add returns the component it was given, typed as given
 
 Master = Literal["gauss-seidel", "jacobi"]
 MASTERS: tuple[str, ...] = get_args(Master)
@@ -97,7 +99,7 @@ class ComponentSpec:
 
     name: str
     kind: str
-    parameters: Mapping[str, Value] = field(default_factory=dict)
+    parameters: Mapping[str, Any] = field(default_factory=dict)  # each of its Param's kind (Values)
     structure: Mapping[str, int] = field(default_factory=dict)
     source: str | None = None
     sampled: bool = False
@@ -136,7 +138,7 @@ class System:
     components: dict[str, Component] = field(default_factory=dict)
     connections: list[Connection] = field(default_factory=list)
 
-    def add(self, component: Component) -> Component:
+    def add(self, component: C) -> C:
         if component.name in self.components:
             raise WiringError(f"two components are named {component.name!r}")
         self.components[component.name] = component
@@ -171,7 +173,7 @@ def _resolve(system: System, comp: str, var: str, causality: Causality) -> tuple
         return f"no component named {comp!r} (components: {', '.join(system.components)})"
     base, idx = vector_index(var)
     v = c.variables.get(var) or c.variables.get(base)
-    if v is None and var in getattr(c, "text_variables", {}):
+    if v is None and var in c.text_variables:
         return (
             f"{comp}.{var} is {c.text_variables[var]}: connections carry numbers only (Real, Integer, "
             "Boolean, Enumeration and FMI 3.0's Float and Int types); String and Binary variables are "

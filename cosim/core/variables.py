@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
-from typing import Any, Iterable, Literal, Mapping
+from typing import Any, Iterable, Literal, Mapping, cast
 
 import numpy as np
 
@@ -21,6 +21,10 @@ Causality = Literal["input", "output", "parameter"]
 Kind = Literal["real", "integer", "boolean", "string", "binary"]
 Unit = str | tuple[str, ...]  # one unit for every entry, or one per entry
 Value = float | int | bool | str | tuple[float, ...]
+#: a resolved parameter set, name -> value. Each value has its :class:`Param`'s declared kind,
+#: checked at run time by :meth:`Param.check`; a static type per component would restate its
+#: declaration, so the values are ``Any`` to the type checker.
+Values = dict[str, Any]
 
 
 def scalar_names(name: str, size: int) -> list[str]:
@@ -75,12 +79,12 @@ class Variable(_Scalars):
         """``real``, ``integer`` or ``boolean``: what a connection must agree on at both ends."""
         if self.fmi_type is None:
             return "boolean" if self.boolean else "real"
-        return FMI_KIND[self.fmi_type]  # type: ignore[return-value]
+        return FMI_KIND[self.fmi_type]
 
 
 #: Every FMI 2.0 and 3.0 variable type -> the kind of value it holds. String and Binary are not
 #: exchanged through connections (the exchange buffers hold numbers); they are parameters and logged outputs.
-FMI_KIND: dict[str, str] = {
+FMI_KIND: dict[str, Kind] = {
     "Real": "real",
     "Float64": "real",
     "Float32": "real",
@@ -174,7 +178,7 @@ class Param(_Scalars):
     # cannot set String variables. The description lists the choices in a form choices_in reads.
     @property
     def fmi_kind(self) -> Kind:
-        return "integer" if self.choices is not None else self.kind  # type: ignore[return-value]
+        return "integer" if self.choices is not None else cast(Kind, self.kind)  # set by __post_init__
 
     def fmi_description(self) -> str:
         if self.choices is None:
@@ -183,6 +187,10 @@ class Param(_Scalars):
 
     def to_fmi(self, value: Value) -> Value:
         return self.choices.index(value) if self.choices is not None else value
+
+    def fmi_starts(self) -> tuple[Value, ...]:
+        """The default as FMI start values, one per scalar (:meth:`scalar_names` order)."""
+        return self.default if isinstance(self.default, tuple) else (self.to_fmi(self.default),)
 
     def fmi_bounds(self) -> tuple[float | None, float | None]:
         if self.choices is not None:
@@ -256,7 +264,7 @@ def choices_in(description: str) -> tuple[str, ...] | None:
     return tuple(choices) if isinstance(choices, list) and all(isinstance(c, str) for c in choices) else None
 
 
-def resolve_parameters(params: Iterable[Param], given: Mapping[str, Any], where: str = "") -> dict[str, Value]:
+def resolve_parameters(params: Iterable[Param], given: Mapping[str, Any], where: str = "") -> Values:
     """Every declared parameter's value: ``given`` checked, the rest their defaults.
 
     Unknown names are an error naming the known ones (a typo never passes silently).

@@ -66,7 +66,7 @@ class Visual:
     shape: str  # "box" | "cylinder" | "sphere" | "mesh"
     size: tuple[float, ...]  # box (x, y, z); cylinder (radius, length); sphere (radius,); mesh: scale (x, y, z)
     pose: Pose
-    rgba: tuple[float, float, float, float]
+    rgba: tuple[float, ...]  # (4,) red, green, blue, alpha in [0, 1]
     mesh: Path | None = None  # the resolved mesh file
     media_type: str = ""  # the mesh's media type (model/stl, model/vnd.collada+xml, model/obj, ...)
 
@@ -180,14 +180,16 @@ def _inertial(path: Path, link: str, inertial: ET.Element) -> float:
     return float(mass)
 
 
-def _rgba(path: Path, visual: ET.Element, materials: dict[str, tuple[float, ...]]) -> tuple[float, float, float, float]:
+def _rgba(path: Path, visual: ET.Element, materials: dict[str, tuple[float, ...]]) -> tuple[float, ...]:
+    """The visual's colour (4,): its own, its named material's, else grey."""
     mat = visual.find("material")
     if mat is not None:
         color = mat.find("color")
         if color is not None:
-            return tuple(_floats(path, color, "rgba", 4).tolist())  # type: ignore[return-value]
-        if mat.get("name") in materials:
-            return materials[mat.get("name")]  # type: ignore[return-value,index]
+            return tuple(_floats(path, color, "rgba", 4).tolist())
+        name = mat.get("name", "")
+        if name in materials:
+            return materials[name]
     return (0.6, 0.6, 0.6, 1.0)
 
 
@@ -350,10 +352,11 @@ def _materials(root_el: ET.Element, f: _Findings) -> dict[str, tuple[float, ...]
     materials: dict[str, tuple[float, ...]] = {}
     for mat in root_el.findall("material"):
         color = mat.find("color")
-        if mat.get("name") and color is not None:
+        name = mat.get("name")
+        if name and color is not None:
             rgba = f.attempt(_floats, f.path, color, "rgba", 4)
             if rgba is not None:
-                materials[mat.get("name")] = tuple(rgba.tolist())  # type: ignore[index]
+                materials[name] = tuple(rgba.tolist())
     return materials
 
 
@@ -413,7 +416,7 @@ def _joints(
         if parent_el is None or child_el is None:
             f.problems.append(f"joint {jname!r} needs <parent link=...> and <child link=...>")
             continue
-        parent, child = parent_el.get("link"), child_el.get("link")
+        parent, child = parent_el.get("link", ""), child_el.get("link", "")
         bad = [
             f"joint {jname!r}: {role} link {lk!r} is not defined"
             for role, lk in (("parent", parent), ("child", child))
@@ -426,10 +429,10 @@ def _joints(
             f.problems.append(f"link {child!r} is the child of two joints")
             continue
         if jtype != "fixed":
-            moving.append((joint, jname, str(jtype), child))  # type: ignore[arg-type]
-        child_of[child] = parent  # type: ignore[index]
+            moving.append((joint, jname, str(jtype), child))
+        child_of[child] = parent
         origin = f.attempt(_origin, f.path, joint)
-        children[parent].append((child, origin or Pose.identity()))  # type: ignore[index,arg-type]
+        children[parent].append((child, origin or Pose.identity()))
     locked = []
     leaves = _leaves(children)
     for joint, jname, jtype, child in moving:
@@ -508,7 +511,7 @@ def _rotors(
         r = f.attempt(_cosim_rotor, f.path, el, link_poses)
         if r is not None:
             rotors.append(r)
-    imported = []
+    imported: list[RotorSpec] = []
     if gazebo:
         imported = f.attempt(_gazebo_rotors, f.path, gazebo, link_poses) or []
         what = "RotorS/Gazebo motor-model plugins"
@@ -551,7 +554,7 @@ def self_contained_description(airframe: Airframe) -> str:
     for holder in root_el.iter():
         geom = holder.find("geometry") if holder.tag in ("visual", "collision") else None
         mesh = geom.find("mesh") if geom is not None else None
-        if mesh is None:
+        if geom is None or mesh is None:
             continue
         fname = mesh.get("filename", "")
         found = resolve_mesh(path, fname, list(airframe.package_path))
@@ -606,7 +609,7 @@ def _pybullet_rotors(
     spin alternates as its dynamics' yaw torque has it (``-t0 + t1 - t2 + t3``: props 0 and 2 react
     about -z, direction +1; props 1 and 3 about +z, direction -1)."""
     try:
-        kf, km, t2w = (float(props.get(k)) for k in ("kf", "km", "thrust2weight"))
+        kf, km, t2w = (float(props.get(k, "")) for k in ("kf", "km", "thrust2weight"))
     except (TypeError, ValueError):
         raise URDFError(path, "<properties> needs numbers kf, km and thrust2weight for its rotor model") from None
     if not (kf > 0 and km >= 0 and t2w > 0):

@@ -44,7 +44,7 @@ def law_params() -> tuple[Param, ...]:
     out = []
     for name, d in PARAMS.items():
         if name in PRESET_FIELDS:
-            out.append(Param(name, "", f"{d.description} (empty: from the preset)", choices=("",) + d.choices))
+            out.append(Param(name, "", f"{d.description} (empty: from the preset)", choices=("",) + (d.choices or ())))
         elif d.optional:
             out.append(Param(name, (0.0,) * d.size, f"{d.description} (all 0: derived)", d.unit, size=d.size, ge=0.0))
         else:
@@ -215,11 +215,11 @@ def evaluate(
     if not finite.all():
         k = int(np.argmin(finite))
         exc = FloatingPointError(f"command tau is not finite: {out['tau'][k].tolist()}")
-        exc.failed_member = members[k]  # type: ignore[attr-defined]
+        exc.failed_member = members[k]  # type: ignore[attr-defined]  # rides on the exception to step() below
         raise exc
 
 
-class ControllerGroup(Batch):
+class ControllerGroup(Batch["ControllerComponent"]):
     """Controllers of one law stepped by one compiled call (:class:`controllers.kernel.LawBatch`)."""
 
     def __init__(self, members: list[ControllerComponent], inputs: np.ndarray, outputs: np.ndarray):

@@ -97,7 +97,8 @@ class NetworkComponent(Component):
         # (n, size) writeable views of the outputs when the flat buffer holds them as rows
         views = [stacked([self.outputs[f"pred_{q}_{i}"] for i in range(1, n + 1)], writeable=True) for q in QUANTITIES]
         views += [stacked(self._up_out, writeable=True), stacked(self._dist_out, writeable=True)]
-        self._rows = None if any(v is None for v in views) else views
+        rows = [v for v in views if v is not None]
+        self._rows = rows if len(rows) == len(views) else None
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])

@@ -160,7 +160,8 @@ class PlantComponent(Component):
             self._f_max = np.array([r.thrust_max for r in rotors])
             # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
             self._weights = axis_weights(self._A, self._f_max) if actuation_class(self._A) != "full" else None
-        self.plant: PlantBatch | None = None  # one body; a PlantGroup steps several in one batch
+        #: one body, made by setup (a PlantGroup steps several in one batch)
+        self.plant: PlantBatch
 
     def batch_key(self) -> object | None:
         """Plants of one model, integrator and margin batch (rotor actuation is per plant)."""
@@ -301,11 +302,11 @@ def _named(member, check, eta, exc: Exception | None = None) -> Exception:
             exc = FloatingPointError(f"pitch theta = {eta[4]:.6f} rad at the Euler singularity")
         except EulerSingularityError as e:
             exc = e
-    exc.failed_member = member  # type: ignore[attr-defined]
+    exc.failed_member = member  # type: ignore[attr-defined]  # rides on the exception to the group's step
     return exc
 
 
-class PlantGroup(Batch):
+class PlantGroup(Batch["PlantComponent"]):
     """Plants of one model stepped as one :class:`PlantBatch` (one ``abaInParallel`` per RK4 stage)."""
 
     def __init__(self, members: list[PlantComponent], inputs: np.ndarray, outputs: np.ndarray):

@@ -151,7 +151,7 @@ def _ssp_modes(
     _, md = open_fmu(path)
     reals = [s for v in fmu_variables(md)[0] if v.causality == "output" and v.kind == "real" for s in v.scalar_names()]
     desc = SystemDescription("conformance", (ComponentSpec("x", "fmu", source=str(path)),), (), t0, t_stop, h, "jacobi")
-    ssp = write_ssp(desc, lambda spec: Path(spec.source), work / "x.ssp")
+    ssp = write_ssp(desc, lambda spec: Path(str(spec.source)), work / "x.ssp")
     out = []
     for engine in ("cosim", "libcosim"):
         if engine == "libcosim" and str(md.fmiVersion).startswith("3"):
@@ -230,7 +230,7 @@ def wired(folder: Path, engines: bool = True) -> list[Row]:
                     0.1,
                     "jacobi",
                 )
-                ssp = write_ssp(desc, lambda spec: Path(spec.source), work / "wired.ssp")
+                ssp = write_ssp(desc, lambda spec: Path(str(spec.source)), work / "wired.ssp")
                 observe = ["dahl.x", "ft.Float64_continuous_output"]
                 for engine, attr in (("cosim", "in_ssp"), ("libcosim", "libcosim")):
                     code, run, err = run_in_subprocess(engine, ssp, observe, work / f"{engine}.npz", timeout=600)

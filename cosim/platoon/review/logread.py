@@ -39,8 +39,10 @@ def log_fields(path: str | Path) -> dict[str, set[str]]:
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
     out: dict[str, set[str]] = {}
-    for c in summary.channels.values() if summary is not None else ():
-        schema = summary.schemas.get(c.schema_id)
+    channels = summary.channels.values() if summary is not None else ()
+    schemas = summary.schemas if summary is not None else {}
+    for c in channels:
+        schema = schemas.get(c.schema_id)
         if schema is not None and schema.encoding == "jsonschema":
             try:
                 out[c.topic] = set(json.loads(schema.data).get("properties", {}))

@@ -257,7 +257,7 @@ class McapLogger:
         self.live = live  # the same channels and messages, served to Foxglove while the run goes
         self.extra_metrics = extra_metrics  # more metrics for the log's metadata (real-time pacing)
         self._events_written = 0
-        self._writer: Writer | None = None
+        self._started = False  # start() opened the file and its writer; finish() closes them once
 
     # --- channels -----------------------------------------------------------------------------------
     def _channel(
@@ -285,6 +285,7 @@ class McapLogger:
         self._file = self._atomic.open()
         w = self._writer = Writer(self._file, compression=CompressionType.ZSTD)
         w.start(profile="", library="uav-platoon-cosim")
+        self._started = True
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._ch_tf = self._proto_channel("/tf", FrameTransforms)
         self._ch_scene = self._proto_channel("/scene", SceneUpdate)
@@ -424,7 +425,7 @@ class McapLogger:
         self._put(self._ch_scene, t, SceneUpdate(entities=self._frames + [e]).SerializeToString())
 
     def finish(self, result: RunResult) -> None:
-        if self._writer is None:
+        if not self._started:
             return
         try:
             final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
@@ -457,4 +458,4 @@ class McapLogger:
         finally:
             if not self._file.closed:  # finishing failed (a full disk): the partial file stays for recover
                 self._file.close()
-            self._writer = None
+            self._started = False

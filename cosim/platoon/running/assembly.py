@@ -79,14 +79,18 @@ def describe_with_replacements(sc: Scenario) -> tuple[SystemDescription, list]:
     names = {p.name for p in NetworkComponent.params}
     net_faults: dict = {}
     plant_faults: dict[int, dict] = {}
-    for f in sc.faults:
-        if f.kind == "link_down":
-            net_faults.update(fault_uav=f.uav, fault_start=f.start, fault_stop=f.stop)
-        elif f.kind == "loss_burst":
-            net_faults.update(burst_probability=f.probability, burst_start=f.start, burst_stop=f.stop)
+    for fault in sc.faults:
+        if fault.kind == "link_down":
+            net_faults.update(fault_uav=fault.uav, fault_start=fault.start, fault_stop=fault.stop)
+        elif fault.kind == "loss_burst":
+            net_faults.update(burst_probability=fault.probability, burst_start=fault.start, burst_stop=fault.stop)
         else:
-            plant_faults[f.uav] = dict(
-                fault_axis=AXES.index(f.axis), fault_scale=f.scale, fault_start=f.start, fault_stop=f.stop
+            assert fault.uav is not None and fault.axis is not None  # FaultSection's check: an actuator fault has both
+            plant_faults[fault.uav] = dict(
+                fault_axis=AXES.index(fault.axis),
+                fault_scale=fault.scale,
+                fault_start=fault.start,
+                fault_stop=fault.stop,
             )
     comps = [
         ComponentSpec("reference", ReferenceComponent.kind, ReferenceComponent.resolve(sc.reference.model_dump())),
@@ -256,9 +260,9 @@ def build_platoon(
         for c in made:
             c.terminate()
         raise
-    c = system.components
+    by_name = system.components
     n = sum(1 for s in desc.components if (s.replaced or s).kind == "plant")
-    plants = [c[f"plant_{i}"] for i in range(1, n + 1)]
+    plants = [by_name[f"plant_{i}"] for i in range(1, n + 1)]
     vehicles = []
     for i in range(1, n + 1):
         spec = desc.component(f"plant_{i}")
@@ -270,14 +274,14 @@ def build_platoon(
                 package_path=mesh_folders(p.get("mesh_path", "")),
             )
         )
-    attitudes = {i: c[f"attitude_{i}"] for i in range(1, n + 1) if f"attitude_{i}" in c}
+    attitudes = {i: by_name[f"attitude_{i}"] for i in range(1, n + 1) if f"attitude_{i}" in by_name}
     return Platoon(
         desc,
         system,
         backend,
-        c["reference"],
-        c["network"],
-        [c[f"controller_{i}"] for i in range(1, n + 1)],
+        by_name["reference"],
+        by_name["network"],
+        [by_name[f"controller_{i}"] for i in range(1, n + 1)],
         plants,
         vehicles,
         attitudes=attitudes,

@@ -83,7 +83,8 @@ class Monitor:
         self.max_att_error = np.full(n, np.nan)
         self.tilt_limited_time = np.zeros(n)
         margins = [o.get("thrust_margin") for o in self._plant]  # a foreign plant may not publish one
-        self._margin = _reader(margins) if all(m is not None for m in margins) else None
+        published = [m for m in margins if m is not None]
+        self._margin = _reader(published) if len(published) == len(margins) else None
         self._some_margins = [(i, m) for i, m in enumerate(margins) if m is not None] if self._margin is None else []
         self.min_margin = np.full(n, np.nan)
         desc = self.platoon.description
@@ -179,15 +180,16 @@ class Monitor:
             self._up_changed,
             self._coll_new,
         )
-        for i, o in self._att.items():
+        for uav, o in self._att.items():
             e = float(o["attitude_error"][0])
-            self.max_att_error[i - 1] = e if not e <= self.max_att_error[i - 1] else self.max_att_error[i - 1]
+            k = uav - 1
+            self.max_att_error[k] = e if not e <= self.max_att_error[k] else self.max_att_error[k]
             if o["tilt_limited"][0] > 0.5:
-                self.tilt_limited_time[i - 1] += self.h
+                self.tilt_limited_time[k] += self.h
         if self._margin is not None:  # fmin: the first point replaces the initial NaN
             np.fmin(self.min_margin, self._margin()[:, 0], out=self.min_margin)
-        for i, m in self._some_margins:
-            self.min_margin[i] = np.fmin(self.min_margin[i], m[0])
+        for k, m in self._some_margins:
+            self.min_margin[k] = np.fmin(self.min_margin[k], m[0])
         if n_rising:
             for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(

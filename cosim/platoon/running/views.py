@@ -46,6 +46,7 @@ class _View:
     def __init__(self, spec: ComponentSpec, outputs: Mapping[str, np.ndarray]):
         self.spec = spec
         old = spec.replaced
+        assert old is not None  # a view is of a replaced component
         self.kind = old.kind
         self.values: dict[str, np.ndarray] = {}
         self.gathers: list[tuple[np.ndarray, list[tuple[np.ndarray, int]]]] = []
@@ -53,8 +54,9 @@ class _View:
         for v in KINDS[old.kind].declare(**old.structure):
             if v.causality != "output":
                 continue
-            theirs = [spec.variable_map.get(s) for s in v.scalar_names()]
-            if any(t is None for t in theirs):
+            mapped = [spec.variable_map.get(s) for s in v.scalar_names()]
+            theirs = [t for t in mapped if t is not None]
+            if len(theirs) < len(mapped):
                 self.missing.append(v.name)
                 continue
             parts = [vector_index(t) for t in theirs]
@@ -96,7 +98,7 @@ class PlatoonViews:
         n = p.n
         self._views: list[_View] = []
 
-        def view(comp) -> Mapping[str, np.ndarray]:
+        def view(comp) -> dict[str, np.ndarray]:
             spec = desc.component(comp.name)
             if spec.replaced is None:
                 return comp.outputs
@@ -125,13 +127,14 @@ class PlatoonViews:
             if "delta" in v:
                 continue
             spec = desc.component(c.name).replaced
+            assert spec is not None  # our controller derives its own outputs
             law = controller_params(spec.parameters)
             for key, size in (("delta", 6), ("s", 6), ("lower", 6), ("upper", 6), ("breach", 6)):
                 v[key] = np.zeros(size)
             self._ctrl_derive.append(
                 (
                     i,
-                    np.asarray(spec.parameters["offset"], float),
+                    np.asarray(spec.parameters["offset"], dtype=float),
                     per_axis(law.rho_0, "rho_0"),
                     per_axis(law.rho_inf, "rho_inf"),
                     per_axis(law.l, "l"),
@@ -139,24 +142,24 @@ class PlatoonViews:
                     per_axis(law.H, "H"),
                 )
             )
-        for v in self._views:
-            name = v.spec.name
+        for vw in self._views:
+            name = vw.spec.name
             derived = [
                 k
-                for k in DERIVED.get(v.kind, ())
-                if k in v.missing or (k.endswith("_*") and any(m.startswith(k[:-1]) for m in v.missing))
+                for k in DERIVED.get(vw.kind, ())
+                if k in vw.missing or (k.endswith("_*") and any(m.startswith(k[:-1]) for m in vw.missing))
             ]
             self.derived[name] = derived
             self.missing[name] = [
                 m
-                for m in v.missing
+                for m in vw.missing
                 if m not in derived and not any(d.endswith("_*") and m.startswith(d[:-1]) for d in derived)
             ]
         self.observe(0, t0, system)
 
     def observe(self, k: int, t: float, system) -> None:
-        for v in self._views:
-            v.gather()
+        for vw in self._views:
+            vw.gather()
         vehicles = self.platoon.vehicles
         for i in self._plant_derive:
             v = self.plants[i]

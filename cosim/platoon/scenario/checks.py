@@ -427,7 +427,7 @@ def _check_fmus(sc: Scenario, where: str) -> list[str]:
             continue
         if f.replaces is None:
             stub = system.add(Component(f.name, variables))
-            stub.text_variables = {n: sv.type for n, sv in text_variables(md).items()}  # type: ignore[attr-defined]
+            stub.text_variables = {n: sv.type for n, sv in text_variables(md).items()}
         try:
             for con in sc.fmu_connections(f):
                 system.connect(*con)

@@ -16,7 +16,7 @@ import math
 import tomllib
 from importlib import resources
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import tomli_w
@@ -38,7 +38,7 @@ from ...core.errors import CosimError, ParameterError
 from ...core.system import Master
 from ...core.timegrid import whole_steps
 from ...core.variables import Param
-from ...vehicle.eta import AXES
+from ...vehicle.eta import Axis
 from ..components import AttitudeComponent, ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
 from ..components.controller import controller_params as _law_params
 from ..errors import ScenarioError
@@ -75,9 +75,19 @@ def _validator(p: Param, optional: bool):
     return check
 
 
+class ComponentSection(_Section):
+    """A section made at run time from a component's :class:`Param` declarations (:func:`section_model`)."""
+
+    if TYPE_CHECKING:  # its keys are known at run time only: to the type checker each is Any
+
+        def __init__(self, **values: Any) -> None: ...
+
+        def __getattr__(self, name: str) -> Any: ...
+
+
 def section_model(
     name: str, params: tuple[Param, ...], *, optional: bool = False, exclude: tuple[str, ...] = (), **extra: Any
-) -> type[BaseModel]:
+) -> type[ComponentSection]:
     """A strict pydantic model of a scenario section from component parameter declarations.
 
     Every value is checked by the declaration's own :meth:`Param.check` (one rule, one message);
@@ -91,7 +101,7 @@ def section_model(
         ann = Annotated[Any, BeforeValidator(_validator(p, optional)), Field(description=p.description)]
         fields[p.name] = (ann, None if optional else p.default)
     fields.update(extra)
-    return create_model(name, __base__=_Section, **fields)
+    return create_model(name, __base__=ComponentSection, **fields)
 
 
 class RunSection(_Section):
@@ -121,9 +131,6 @@ class RunSection(_Section):
         return self
 
 
-ReferenceSection = section_model("ReferenceSection", ReferenceComponent.params)
-
-
 class PlatoonSection(_Section):
     count: int = Field(5, ge=1, le=1000)
     vehicle: str | list[str] = "paper_uav"  # shipped name or URDF path (relative to the scenario)
@@ -150,44 +157,6 @@ class PlatoonSection(_Section):
             if isinstance(v, list) and len(v) not in (1, self.count):
                 raise ValueError(f"{key} lists {len(v)} vehicles: give one, or count = {self.count}")
         return self
-
-
-#: [controller]: the preset and any law parameter (not given: the preset's value)
-#: and ``period``: the controllers' own step, a whole multiple of run.h (none: every macro step); the
-#: law's discrete-time gain bounds are checked against it
-ControllerSection = section_model(
-    "ControllerSection",
-    ControllerComponent.params,
-    optional=True,
-    exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"),
-    period=(Finite | None, Field(None, gt=0, le=1.0)),
-)
-#: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
-PlantSection = section_model(
-    "PlantSection",
-    PlantComponent.params,
-    exclude=(  # the faults are [[faults]]
-        "vehicle",
-        "mesh_path",
-        "eta0",
-        "eta_dot0",
-        "fault_axis",
-        "fault_scale",
-        "fault_start",
-        "fault_stop",
-    ),
-)
-#: [attitude]: the cascade's attitude loop (an under-actuated vehicle flown through its rotors)
-AttitudeSection = section_model(
-    "AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale", "h")
-)
-#: [network]: the network component's parameters and the safety distance kappa_a of the checks
-NetworkSection = section_model(
-    "NetworkSection",
-    NetworkComponent.params,
-    exclude=("fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
-    safety_distance=(Finite, Field(0.05, gt=0)),
-)
 
 
 #: measured: a paper log holds about 800 bytes per UAV and logged point (zstd), plus the links
@@ -242,7 +211,7 @@ class FaultSection(_Section):
     start: Finite = Field(ge=0)
     stop: Finite
     uav: int | None = Field(None, ge=1)  # link_down, actuator
-    axis: Literal[AXES] | None = None  # actuator
+    axis: Axis | None = None  # actuator
     scale: Finite = Field(0.0, ge=0)  # actuator
     probability: Finite = Field(0.5, ge=0, le=1)  # loss_burst
 
@@ -257,14 +226,62 @@ class FaultSection(_Section):
         return self
 
 
+if TYPE_CHECKING:
+    # made at run time from the components' declarations: to the type checker, ComponentSections
+    ReferenceSection = ComponentSection
+    ControllerSection = ComponentSection
+    PlantSection = ComponentSection
+    AttitudeSection = ComponentSection
+    NetworkSection = ComponentSection
+else:
+    #: [reference]: the reference trajectory component
+    ReferenceSection = section_model("ReferenceSection", ReferenceComponent.params)
+    #: [controller]: the preset and any law parameter (not given: the preset's value)
+    #: and ``period``: the controllers' own step, a whole multiple of run.h (none: every macro step); the
+    #: law's discrete-time gain bounds are checked against it
+    ControllerSection = section_model(
+        "ControllerSection",
+        ControllerComponent.params,
+        optional=True,
+        exclude=("vehicle", "nominal_mass_scale", "h", "offset", "axes"),
+        period=(Finite | None, Field(None, gt=0, le=1.0)),
+    )
+    #: [plant]: the plant component's parameters but the per-UAV ones ([platoon] sets those)
+    PlantSection = section_model(
+        "PlantSection",
+        PlantComponent.params,
+        exclude=(  # the faults are [[faults]]
+            "vehicle",
+            "mesh_path",
+            "eta0",
+            "eta_dot0",
+            "fault_axis",
+            "fault_scale",
+            "fault_start",
+            "fault_stop",
+        ),
+    )
+    #: [attitude]: the cascade's attitude loop (an under-actuated vehicle flown through its rotors)
+    AttitudeSection = section_model(
+        "AttitudeSection", AttitudeComponent.params, exclude=("vehicle", "nominal_mass_scale", "h")
+    )
+    #: [network]: the network component's parameters and the safety distance kappa_a of the checks
+    NetworkSection = section_model(
+        "NetworkSection",
+        NetworkComponent.params,
+        exclude=("fault_uav", "fault_start", "fault_stop", "burst_probability", "burst_start", "burst_stop"),
+        safety_distance=(Finite, Field(0.05, gt=0)),
+    )
+
+
 class Scenario(_Section):
     run: RunSection = RunSection()
-    reference: ReferenceSection = ReferenceSection()  # type: ignore[valid-type]
+    reference: ReferenceSection = ReferenceSection()
     platoon: PlatoonSection = PlatoonSection(initial_spacing=1.5)
-    controller: ControllerSection = ControllerSection(preset=DEFAULT_PRESET)  # type: ignore[valid-type]
-    plant: PlantSection = PlantSection()  # type: ignore[valid-type]
-    network: NetworkSection = NetworkSection()  # type: ignore[valid-type]
-    attitude: AttitudeSection = AttitudeSection()  # type: ignore[valid-type]
+    controller: ControllerSection = ControllerSection(preset=DEFAULT_PRESET)
+    plant: PlantSection = PlantSection()
+    network: NetworkSection = NetworkSection()
+    attitude: AttitudeSection = AttitudeSection()
     log: LogSection = LogSection()
     fmu: list[FmuSection] = []
     faults: list[FaultSection] = []
@@ -447,6 +464,7 @@ class Scenario(_Section):
         p = self.platoon
         if p.initial_eta is not None:
             return np.array(p.initial_eta, dtype=float)
+        assert p.initial_spacing is not None  # PlatoonSection's check: exactly one of the two is given
         eta = np.zeros((p.count, 6))
         eta[:, 0] = p.initial_spacing * np.arange(p.count)
         return eta

@@ -339,7 +339,7 @@ def run_sweep(
     for r in sweep.runs:
         if r.error is not None and r.run_id not in done:
             record({"run_id": r.run_id, "status": "bad-input", "error": r.error})
-    todo = [r for r in sweep.runs if r.error is None and r.run_id not in done]
+    todo = [(r.run_id, r.toml) for r in sweep.runs if r.error is None and r.toml is not None and r.run_id not in done]
     bar = None
     if progress:
         from tqdm import tqdm
@@ -347,8 +347,8 @@ def run_sweep(
         bar = tqdm(total=len(todo), desc=sweep.spec.sweep.name, unit="run")
     try:
         if workers == 0 and scheduler is None:
-            for r in todo:
-                record(run_task(r.run_id, r.toml, log_dir))
+            for run_id, toml in todo:
+                record(run_task(run_id, toml, log_dir))
                 bar and bar.update()
         elif todo:
             from dask.distributed import Client, LocalCluster, as_completed
@@ -359,8 +359,8 @@ def run_sweep(
             try:
                 with Client(cluster if cluster is not None else scheduler, timeout="20s") as client:
                     futures = [
-                        client.submit(run_task, r.run_id, r.toml, log_dir, key=f"run-{r.run_id}", pure=False)
-                        for r in todo
+                        client.submit(run_task, run_id, toml, log_dir, key=f"run-{run_id}", pure=False)
+                        for run_id, toml in todo
                     ]
                     for fut in as_completed(futures):
                         record(fut.result())
@@ -486,12 +486,12 @@ def plot_sweep(rows: list[dict], varied: list[str], out_dir: Path | str) -> list
         a = numeric[0]
         xs = sorted({r[a] for r in rows})
         share = [np.mean([bool(r.get("claim")) for r in rows if r[a] == x]) for x in xs]
-        sat = [np.mean([_saturated(r) for r in rows if r[a] == x]) for x in xs]
+        share = [np.mean([_saturated(r) for r in rows if r[a] == x]) for x in xs]
         fig, ax = plt.subplots(figsize=(5.5, 4))
         pos = np.arange(len(xs))
         ax.bar(pos - 0.2, share, width=0.4, color="tab:blue", label="hold the claim")
-        if any(sat):  # rotor-actuated runs: where the thrust limits were reached
-            ax.bar(pos + 0.2, sat, width=0.4, color="tab:orange", label=f"rotors saturated > {SATURATED_S:g} s")
+        if any(share):  # rotor-actuated runs: where the thrust limits were reached
+            ax.bar(pos + 0.2, share, width=0.4, color="tab:orange", label=f"rotors saturated > {SATURATED_S:g} s")
             ax.legend(fontsize=8)
         ax.set_xticks(pos, [str(x) for x in xs])
         ax.set(xlabel=a, ylabel="share of runs", ylim=(0, 1.05), title="where the claim fails")
