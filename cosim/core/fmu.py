@@ -86,8 +86,8 @@ class FmuComponent(Component):
         self.unzip, self.md = open_fmu(path, label)
         given = dict(parameters or {})
         variables, self._param_vars = fmu_variables(self.md, given)
-        self.text_variables = {n: sv.type for n, sv in text_variables(self.md).items()}
         super().__init__(name, variables)
+        self.text_variables = {n: sv.type for n, sv in text_variables(self.md).items()}
         self.sampled = sampled
         self._by_name = {sv.name: sv for sv in self.md.modelVariables}
         values = expand_parameters(self.md, given, f"{self.label} ({name})")
