@@ -14,9 +14,9 @@ from typing import Any, Callable
 
 import numpy as np
 import orjson
-from mcap.writer import CompressionType, Writer
 
 from .component import Component
+from .mcap_writer import McapWriter
 from .orchestrator import RunResult
 from .outputs import AtomicFile
 from .system import System
@@ -123,20 +123,18 @@ class OutputsLogger:
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)
         self._file = self._atomic.open()
-        self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="uav-platoon-cosim")
+        self._writer = McapWriter(self._file)
         self._started = True
         self._system = system
         self._channels = ComponentChannels(system, self._channel, self._put)
         self._t_last: float | None = None
 
     def _channel(self, topic: str, schema_name: str, schema: dict) -> int:
-        sid = self._writer.register_schema(schema_name, "jsonschema", json.dumps(schema).encode())
-        return self._writer.register_channel(topic, "json", sid)
+        return self._writer.channel(topic, "json", schema_name, "jsonschema", json.dumps(schema).encode())
 
     def _put(self, ch: int, t: float, data: bytes) -> None:
         ns = int(round(t * 1e9))
-        self._writer.add_message(ch, log_time=ns, data=data, publish_time=ns)
+        self._writer.message(ch, ns, data)
 
     def observe(self, k: int, t: float, system: System) -> None:
         self._channels.write(t)
@@ -166,8 +164,8 @@ class OutputsLogger:
                 for t, level, comp, message in events:
                     self._put(ch, t, orjson.dumps({"t": t, "level": level, "component": comp, "message": message}))
             for name, values in self.metadata.items():
-                self._writer.add_metadata(name, values)
-            self._writer.add_metadata("run", run_metadata(result))
+                self._writer.metadata(name, values)
+            self._writer.metadata("run", run_metadata(result))
             self._writer.finish()
             self._file.close()
             self._atomic.commit()

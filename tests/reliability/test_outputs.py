@@ -61,6 +61,25 @@ def test_a_symlink_is_followed_and_stays(tmp_path):
     assert (elsewhere / "other").read_text() == "untouched"
 
 
+def test_a_log_into_a_fifo_is_refused_before_the_run(tmp_path):
+    """An MCAP log is written with seeks (foxglove-sdk's writer patches each chunk's length): a FIFO
+    cannot take one, so ``-o FIFO`` ends with one line naming it, before any work (it failed at step
+    440 with "Illegal seek" when the writer first sought), and the FIFO stays as it was."""
+    fifo = tmp_path / "log.fifo"
+    os.mkfifo(fifo)
+    r = _cosim(tmp_path, "run", *SHORT, "-o", str(fifo), "--force")
+    _one_line(r, 2, str(fifo), "pipe or FIFO")
+    assert stat.S_ISFIFO(os.stat(fifo).st_mode)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["log.fifo"]
+
+
+def test_a_log_into_dev_null_is_written_through(tmp_path):
+    """/dev/null can seek: a log into it runs the whole way and leaves nothing behind."""
+    r = _cosim(tmp_path, "run", *SHORT, "-o", "/dev/null", "--force")
+    assert r.returncode == 0, r.stderr
+    assert stat.S_ISCHR(os.stat("/dev/null").st_mode)
+
+
 def test_metrics_to_standard_output(tmp_path):
     r = _cosim(tmp_path, "run", *SHORT, "-o", "r.mcap", "--metrics-json", "/dev/stdout")
     assert r.returncode == 0, r.stderr

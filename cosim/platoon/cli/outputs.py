@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import stat
 import sys
 from pathlib import Path
 
@@ -56,6 +57,15 @@ def check_output(p: Path, what: str, inputs: list[Path]) -> None:
             raise ScenarioError(f"{what} {p}: cannot write there: {exc.strerror}") from None
 
 
+def _stream(p: Path) -> bool:
+    """``p`` is (or names, through a symlink such as /dev/stdout) a pipe, FIFO or socket: no seeks."""
+    try:
+        mode = os.stat(p).st_mode
+    except OSError:
+        return False
+    return stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+
+
 def log_path(args: argparse.Namespace, default: Path) -> Path:
     """Where the log goes: ``-o`` (refused if it exists, unless ``--force``) or the default name (a
     free variant of it if taken, unless ``--force``); either way the choice is said. Never onto an
@@ -69,6 +79,11 @@ def log_path(args: argparse.Namespace, default: Path) -> Path:
     if args.output:
         p = Path(args.output)
         check_output(p, "-o", inputs)
+        if _stream(p):
+            raise ScenarioError(
+                f"-o {p}: is a pipe or FIFO; an MCAP log is written with seeks (each chunk's length is "
+                "patched in place): give a file, or /dev/null"
+            )
         if p.exists() and not args.force:
             raise ScenarioError(f"-o {p}: the file exists; use --force to replace it, or another -o")
         return p

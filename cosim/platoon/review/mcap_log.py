@@ -44,10 +44,10 @@ from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
 from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.duration_pb2 import Duration
 from google.protobuf.timestamp_pb2 import Timestamp
-from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from ...core.live import LiveServer
+from ...core.mcap_writer import McapWriter
 from ...core.orchestrator import RunResult
 from ...core.outputs import AtomicFile
 from ...core.outputs_log import ComponentChannels, run_metadata
@@ -264,11 +264,8 @@ class McapLogger:
         self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
     ) -> int:
         """One channel of the log, and the same one on the live server."""
-        key = (schema_name, schema_encoding, schema_data)
-        sid = self._schemas.get(key)
-        if sid is None:  # one schema record for the channels that share it
-            sid = self._schemas[key] = self._writer.register_schema(schema_name, schema_encoding, schema_data)
-        ch = self._writer.register_channel(topic, message_encoding, sid)
+        ch = self._writer.channel(topic, message_encoding, schema_name, schema_encoding, schema_data)
+        self._logs.append(self._writer.logger(ch))
         if self.live is not None:
             self.live.channel(ch, topic, message_encoding, schema_name, schema_encoding, schema_data)
         return ch
@@ -283,10 +280,9 @@ class McapLogger:
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)  # written as <name>.<pid>.partial, renamed when finished
         self._file = self._atomic.open()
-        w = self._writer = Writer(self._file, compression=CompressionType.ZSTD)
-        w.start(profile="", library="uav-platoon-cosim")
+        self._writer = McapWriter(self._file)
+        self._logs: list[Callable[[bytes, int], None]] = []  # by channel id: its log(data, log_time_ns)
         self._started = True
-        self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._ch_tf = self._proto_channel("/tf", FrameTransforms)
         self._ch_scene = self._proto_channel("/scene", SceneUpdate)
         self._ch_events = self._proto_channel("/events", Log)
@@ -347,7 +343,7 @@ class McapLogger:
 
     def _put(self, channel: int, t: float, data: bytes, latch: bool = False) -> None:
         ns = int(round(t * 1e9))
-        self._writer.add_message(channel, log_time=ns, data=data, publish_time=ns)
+        self._logs[channel](data, ns)
         if self.live is not None:
             self.live.log(channel, data, ns, latch)
 
@@ -434,24 +430,18 @@ class McapLogger:
                 self._components.write(result.t_end)
             self._flush_events()
             w = self._writer
-            w.add_metadata("scenario", {"toml": self.scenario_toml})
+            w.metadata("scenario", {"toml": self.scenario_toml})
             try:
                 metrics = self.monitor.metrics()
                 if self.extra_metrics is not None:
                     metrics.update(self.extra_metrics())
-                w.add_metadata("metrics", {"json": json.dumps(metrics, default=str)})
+                w.metadata("metrics", {"json": json.dumps(metrics, default=str)})
             except Exception as exc:  # metrics of a run that failed before its first point
-                w.add_metadata("metrics", {"error": str(exc)})
-            w.add_metadata("versions", dict(self.metadata))
-            w.add_metadata("run", {**self.run_info, **run_metadata(result)})
+                w.metadata("metrics", {"error": str(exc)})
+            w.metadata("versions", dict(self.metadata))
+            w.metadata("run", {**self.run_info, **run_metadata(result)})
             for name, data in self.attachments.items():
-                w.add_attachment(
-                    create_time=0,
-                    log_time=0,
-                    name=name,
-                    data=data,
-                    media_type=("application/xml" if name.endswith(".urdf") else "application/toml"),
-                )
+                w.attachment(name, "application/xml" if name.endswith(".urdf") else "application/toml", data)
             w.finish()
             self._file.close()
             self._atomic.commit()

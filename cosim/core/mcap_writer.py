@@ -1,0 +1,69 @@
+"""Writing one MCAP file through foxglove-sdk's Rust writer.
+
+Most of a log's cost was Python's ``mcap.writer`` (19 us a message, against 4 us through
+foxglove-sdk's writer at zstd level 1: the 14 575 messages of a 5 s paper log, written side by side;
+docs/performance.md). The messages are the same bytes with the same log and publish times; what
+differs is the container: the chunks, the header's library (foxglove-sdk's), per-channel sequence
+numbers. The writer patches each chunk's length in place, so the file must seek: a regular file or
+a device such as ``/dev/null``, not a pipe or a FIFO (``cosim run -o`` refuses those up front).
+``cosim recover`` keeps the ``mcap`` package's writer: it copies records, channel metadata included.
+"""
+
+from __future__ import annotations
+
+from typing import BinaryIO, Callable
+
+import foxglove
+from foxglove.mcap import MCAPWriteOptions
+
+#: zstd level 1: on a log's messages (hundreds of bytes of JSON) it compresses smaller than the
+#: default level 3 and about 2.5x faster (the paper log above: 2.53 MB against 2.68 MB)
+ZSTD_LEVEL = 1
+#: a chunk's uncompressed size (the ``mcap`` package's default): what a crash can lose
+CHUNK_SIZE = 1024 * 1024
+
+#: ``log(data, log_time_ns)``: one message on one channel
+LogFn = Callable[[bytes, int], None]
+
+
+class McapWriter:
+    """An MCAP file being written to ``fh``: channels (one schema record for the channels that
+    share it), messages (:meth:`logger` gives a channel's ``log`` for a hot loop), then metadata,
+    attachments and the summary (:meth:`finish`); the caller closes ``fh``."""
+
+    def __init__(self, fh: BinaryIO):
+        if not fh.seekable():
+            raise OSError(f"{getattr(fh, 'name', fh)}: an MCAP log needs a file that can seek, not a pipe or a FIFO")
+        self._context = foxglove.Context()  # this file's channels only
+        options = MCAPWriteOptions(compression_level=ZSTD_LEVEL, compression_threads=0, chunk_size=CHUNK_SIZE)
+        self._sink = foxglove.open_mcap(fh, context=self._context, writer_options=options)
+        self._channels: list[foxglove.Channel] = []  # they must live as long as the file
+        self._logs: list[LogFn] = []
+
+    def channel(
+        self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
+    ) -> int:
+        """A new channel's id: 0, 1, ..."""
+        schema = foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data)
+        ch = foxglove.Channel(topic, message_encoding=message_encoding, schema=schema, context=self._context)
+        self._channels.append(ch)
+        log = ch.log
+        self._logs.append(lambda data, ns: log(data, log_time=ns))
+        return len(self._logs) - 1
+
+    def logger(self, channel: int) -> LogFn:
+        return self._logs[channel]
+
+    def message(self, channel: int, log_time: int, data: bytes) -> None:
+        self._logs[channel](data, log_time)
+
+    def metadata(self, name: str, values: dict[str, str]) -> None:
+        """A metadata record (none is written for an empty ``values``)."""
+        self._sink.write_metadata(name, values)
+
+    def attachment(self, name: str, media_type: str, data: bytes) -> None:
+        self._sink.attach(log_time=0, create_time=0, name=name, media_type=media_type, data=data)
+
+    def finish(self) -> None:
+        """Write the summary and footer: the file is complete."""
+        self._sink.close()
