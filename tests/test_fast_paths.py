@@ -235,3 +235,49 @@ def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_sc
     assert (mon._read["G"] is None) == (nominal_scale != 1.0)
     expected = max(float(np.max(np.abs(tau - dyn.G(eta)))) for row in seen for (tau, eta), dyn in zip(row, pl.vehicles))
     assert mon.metrics()["platoon"]["max_abs_tau_minus_G"] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("latency, loss, fault", [(0, 0.0, 0), (2, 0.3, 2), (0, 0.5, 1)])
+def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
+    """The network's compiled path (its outputs one (n, 21) block of a flat buffer) against its
+    per-output reference path: every output, every step, bit for bit, with latency, loss and a fault."""
+    from cosim.platoon.components.network import QUANTITIES, NetworkComponent
+
+    n = 5
+    given = {"range": 1.2, "latency_steps": latency, "loss_probability": loss, "seed": 3}
+    given |= {"fault_uav": fault, "fault_start": 0.01, "fault_stop": 0.03}
+
+    def make(flat: bool) -> NetworkComponent:
+        net = NetworkComponent("network", given, n=n)
+        if flat:  # inputs and outputs as views of flat buffers in declaration order, as the orchestrator lays them
+            for group in (net.inputs, net.outputs):
+                buf = np.zeros(sum(a.size for a in group.values()))
+                k = 0
+                for name, a in list(group.items()):
+                    buf[k : k + a.size] = a
+                    group[name] = buf[k : k + a.size]
+                    k += a.size
+            net.rebind()
+        return net
+
+    ref, fast = make(False), make(True)
+    assert ref._block is None and fast._block is not None
+    rng = np.random.default_rng(0)
+    for c in (ref, fast):
+        c.setup(0.0)
+    for k in range(60):
+        x = rng.normal(size=(n + 1, 3, 6))
+        valid = (rng.random(n + 1) > 0.2).astype(float)
+        for c in (ref, fast):
+            for i in range(n + 1):
+                for q, name in enumerate(QUANTITIES):
+                    c.inputs[f"{name}_{i}"][:] = x[i, q]
+                c.inputs[f"valid_{i}"][0] = valid[i]
+            if k == 0:
+                c.initialize(0.0)
+            else:
+                c.do_step(0.001 * k, 0.001)
+        for name in ref.outputs:
+            np.testing.assert_array_equal(fast.outputs[name], ref.outputs[name], err_msg=f"step {k}: {name}")
+    downs = [ref.outputs[f"link_up_{i}"][0] for i in range(1, n + 1)]
+    assert 0.0 in downs or loss == 0.0  # the case exercised links going down

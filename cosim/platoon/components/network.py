@@ -5,12 +5,15 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 import numpy as np
+from numba import njit
 
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")
+#: a UAV's outputs, in declaration order: pred eta, eta', eta'' (18), link_up, distance, pred_valid
+BLOCK = 21
 
 
 class NetworkComponent(Component):
@@ -99,6 +102,8 @@ class NetworkComponent(Component):
         views += [stacked(self._up_out, writeable=True), stacked(self._dist_out, writeable=True)]
         rows = [v for v in views if v is not None]
         self._rows = rows if len(rows) == len(views) else None
+        self._block = _output_block([self.outputs[v.name] for v in self.variables.values() if v.causality == "output"])
+        self._no_loss = np.zeros(n, dtype=np.bool_)
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
@@ -159,11 +164,28 @@ class NetworkComponent(Component):
         for o, v in zip(self._dist_out, d):
             o[0] = v
 
+    def _step_outputs(
+        self,
+        now: tuple[np.ndarray, np.ndarray],
+        sample: tuple[np.ndarray, np.ndarray],
+        lost: np.ndarray | None,
+        forced: int | None,
+    ) -> None:
+        """The distances at ``now`` and the delivered ``sample``: compiled into the output block when
+        the exchange buffer holds the outputs as one (n, 21) block, else :meth:`_distances` and
+        :meth:`_deliver` (the reference, which a test holds the compiled path bit-identical to)."""
+        if self._block is not None:
+            snap, valid = sample
+            lost_ = self._no_loss if lost is None else lost
+            _deliver_block(now[0], snap, valid, lost_, 0 if forced is None else forced, self.range, self._block)
+            return
+        self._distances(now)
+        self._deliver(sample, lost, forced)
+
     def initialize(self, t0: float) -> None:
         snap = self._snapshot()
         self._buffer = [snap] * self.p["latency_steps"]  # after each append, [0] is k - latency
-        self._distances(snap)
-        self._deliver(snap, None)
+        self._step_outputs(snap, snap, None, None)
 
     def do_step(self, t: float, h: float) -> None:
         p = self.p
@@ -175,5 +197,50 @@ class NetworkComponent(Component):
             loss = p["burst_probability"]
         lost = self._rng.random(self.n) < loss if loss else None
         forced = p["fault_uav"] if (0 < p["fault_uav"] <= self.n and p["fault_start"] <= t < p["fault_stop"]) else None
-        self._distances(now)
-        self._deliver(snap, lost, forced)
+        self._step_outputs(now, snap, lost, forced)
+
+
+def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:
+    """A writeable (n, 21) view of the outputs (declaration order) when they lie back to back in one
+    buffer, as the flat exchange buffer holds them; else None."""
+    if not outputs or any(a.ndim != 1 or a.base is None or a.base is not outputs[0].base for a in outputs):
+        return None
+    if any(a.strides[0] != a.itemsize or a.dtype != np.float64 for a in outputs):
+        return None
+    start = outputs[0].__array_interface__["data"][0]
+    offset = 0
+    for a in outputs:
+        if a.__array_interface__["data"][0] != start + offset:
+            return None
+        offset += a.nbytes
+    n, rem = divmod(offset // 8, BLOCK)
+    if rem:
+        return None
+    return np.lib.stride_tricks.as_strided(outputs[0], shape=(n, BLOCK), strides=(BLOCK * 8, 8), writeable=True)
+
+
+@njit(cache=True)
+def _deliver_block(now, snap, valid, lost, forced, comm_range, out):  # pragma: no cover (compiled)
+    """:meth:`NetworkComponent._distances` and ``_deliver`` in one loop over the UAVs: ``now``, ``snap``
+    (n + 1, 3, 6) states (row 0 the reference), ``valid`` (n + 1,), ``lost`` (n,) bool, ``forced`` the
+    UAV whose link is forced down (0: none), ``out`` (n, 21) the outputs (``BLOCK``)."""
+    n = out.shape[0]
+    for i in range(n):
+        dx = now[i + 1, 0, 0] - now[i, 0, 0]
+        dy = now[i + 1, 0, 1] - now[i, 0, 1]
+        dz = now[i + 1, 0, 2] - now[i, 0, 2]
+        out[i, 19] = np.sqrt(dx * dx + dy * dy + dz * dz)  # the true distance at t
+        dx = snap[i + 1, 0, 0] - snap[i, 0, 0]
+        dy = snap[i + 1, 0, 1] - snap[i, 0, 1]
+        dz = snap[i + 1, 0, 2] - snap[i, 0, 2]
+        up = np.sqrt(dx * dx + dy * dy + dz * dz) <= comm_range and not lost[i]  # measured at sending
+        if i == 0:
+            up = True  # UAV 1 follows the reference itself: no range or loss applies to it
+        if i == forced - 1:
+            up = False
+        if up:  # row i of snap is UAV i + 1's predecessor; its flag travels with its sample
+            for q in range(3):
+                for k in range(6):
+                    out[i, 6 * q + k] = snap[i, q, k]
+            out[i, 20] = valid[i]
+        out[i, 18] = 1.0 if up else 0.0
