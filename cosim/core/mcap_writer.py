@@ -11,6 +11,7 @@ a device such as ``/dev/null``, not a pipe or a FIFO (``cosim run -o`` refuses t
 
 from __future__ import annotations
 
+import io
 from typing import BinaryIO, Callable
 
 import foxglove
@@ -26,6 +27,44 @@ CHUNK_SIZE = 1024 * 1024
 LogFn = Callable[[bytes, int], None]
 
 
+class _Guarded(io.RawIOBase):
+    """``fh`` as the Rust writer sees it. The first OSError of a write or flush (a full disk) is kept,
+    for :class:`McapWriter` to raise at the next message, and later writes are dropped: the writer
+    never sees the failure (it would warn once for every message after it and write on), and the file
+    keeps what reached it before, the partial log that ``cosim recover`` saves."""
+
+    def __init__(self, fh: BinaryIO):
+        self.fh = fh
+        self.error: OSError | None = None
+
+    def writable(self) -> bool:
+        return True
+
+    def seekable(self) -> bool:
+        return True
+
+    def write(self, b) -> int:
+        if self.error is None:
+            try:
+                return self.fh.write(b)
+            except OSError as exc:
+                self.error = exc
+        return len(b)
+
+    def flush(self) -> None:
+        if self.error is None:
+            try:
+                self.fh.flush()
+            except OSError as exc:
+                self.error = exc
+
+    def seek(self, offset: int, whence: int = 0) -> int:
+        return self.fh.seek(offset, whence)
+
+    def tell(self) -> int:
+        return self.fh.tell()
+
+
 class McapWriter:
     """An MCAP file being written to ``fh``: channels (one schema record for the channels that
     share it), messages (:meth:`logger` gives a channel's ``log`` for a hot loop), then metadata,
@@ -34,9 +73,10 @@ class McapWriter:
     def __init__(self, fh: BinaryIO):
         if not fh.seekable():
             raise OSError(f"{getattr(fh, 'name', fh)}: an MCAP log needs a file that can seek, not a pipe or a FIFO")
+        self._io = _Guarded(fh)
         self._context = foxglove.Context()  # this file's channels only
         options = MCAPWriteOptions(compression_level=ZSTD_LEVEL, compression_threads=0, chunk_size=CHUNK_SIZE)
-        self._sink = foxglove.open_mcap(fh, context=self._context, writer_options=options)
+        self._sink = foxglove.open_mcap(self._io, context=self._context, writer_options=options)
         self._channels: list[foxglove.Channel] = []  # they must live as long as the file
         self._logs: list[LogFn] = []
 
@@ -47,9 +87,18 @@ class McapWriter:
         schema = foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data)
         ch = foxglove.Channel(topic, message_encoding=message_encoding, schema=schema, context=self._context)
         self._channels.append(ch)
-        log = ch.log
-        self._logs.append(lambda data, ns: log(data, log_time=ns))
+
+        def log(data: bytes, ns: int, log=ch.log, guarded=self._io) -> None:
+            log(data, log_time=ns)
+            if guarded.error is not None:  # the file failed under this message: the run's log fails here
+                raise guarded.error
+
+        self._logs.append(log)
         return len(self._logs) - 1
+
+    def _check(self) -> None:
+        if self._io.error is not None:
+            raise self._io.error
 
     def logger(self, channel: int) -> LogFn:
         return self._logs[channel]
@@ -59,11 +108,16 @@ class McapWriter:
 
     def metadata(self, name: str, values: dict[str, str]) -> None:
         """A metadata record (none is written for an empty ``values``)."""
+        self._check()
         self._sink.write_metadata(name, values)
+        self._check()
 
     def attachment(self, name: str, media_type: str, data: bytes) -> None:
+        self._check()
         self._sink.attach(log_time=0, create_time=0, name=name, media_type=media_type, data=data)
+        self._check()
 
     def finish(self) -> None:
-        """Write the summary and footer: the file is complete."""
-        self._sink.close()
+        """Write the summary and footer: the file is complete; or the OSError that stopped it."""
+        self._sink.close()  # after a failure its writes are dropped: this only lets the writer go
+        self._check()
