@@ -185,3 +185,30 @@ def test_the_failure_map_marks_saturated_runs(tmp_path):
     assert [_saturated(r) for r in rows] == [False, False, True, True]
     files = plot_sweep(rows, ["plant.disturbance_scale"], tmp_path)
     assert tmp_path / "failure_map.png" in files
+
+
+def test_the_sweeps_cluster_drops_only_the_heartbeat_traceback_of_its_close():
+    """The upstream close race (dask/distributed#7105) logs a traceback from a worker's heartbeat
+    once the scheduler is gone: the plugin the sweep registers on its own LocalCluster drops that
+    one record in the worker processes and lets every other record of the worker's logger through."""
+    from dask.distributed import Client, LocalCluster
+
+    from cosim.platoon.studies.quiet_close import HEARTBEAT_FAILED, QuietClose
+
+    def probe(dask_worker):
+        import logging
+
+        log = logging.getLogger("distributed.worker")
+        made = [log.makeRecord(log.name, logging.ERROR, __file__, 1, m, (), None) for m in (HEARTBEAT_FAILED, "other")]
+        return [all(f.filter(r) for f in log.filters) for r in made]
+
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with Client(cluster) as client:
+            before = client.run(probe)
+            client.register_plugin(QuietClose())
+            client.register_plugin(QuietClose())  # idempotent: one filter
+            after = client.run(probe)
+            filters = client.run(lambda: len(__import__("logging").getLogger("distributed.worker").filters))
+    assert list(before.values()) == [[True, True]]
+    assert list(after.values()) == [[False, True]]
+    assert list(filters.values()) == [1]

@@ -358,6 +358,10 @@ def run_sweep(
                 cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
             try:
                 with Client(cluster if cluster is not None else scheduler, timeout="20s") as client:
+                    if cluster is not None:
+                        from .quiet_close import QuietClose
+
+                        client.register_plugin(QuietClose())
                     futures = [
                         client.submit(run_task, run_id, toml, log_dir, key=f"run-{run_id}", pure=False)
                         for run_id, toml in todo
