@@ -20,6 +20,7 @@ from controllers.kernel import OUTPUTS, LawBatch
 from controllers.law import Measurement
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.variables import stacked
+from cosim.vehicle import compiled
 from cosim.vehicle.dynamics import PERM, VehicleDynamics
 from cosim.vehicle.plant import PlantBatch, PlantParams, RigidBodyPlant
 
@@ -27,9 +28,14 @@ from .conftest import assert_close, random_states
 from .scenario_helpers import build, scenario
 
 
+@pytest.mark.parametrize("use_compiled", [True, False], ids=["cpp", "bindings"])
 @pytest.mark.parametrize("substeps", [1, 3])
 @pytest.mark.parametrize("n", [1, 7])
-def test_plant_batch_is_bit_identical_to_the_reference(n, substeps):
+def test_plant_batch_is_bit_identical_to_the_reference(n, substeps, use_compiled):
+    """Both paths of the batch (the C++ step where built, the bindings' abaInParallel) against the
+    readable one-body reference, bit for bit."""
+    if use_compiled and not compiled.AVAILABLE:
+        pytest.skip(f"the compiled step is {compiled.path()}")
     dyn = VehicleDynamics(robots.path("paper_uav"))
     rng = np.random.default_rng(n * 10 + substeps)
     eta0, v0 = rng.normal(size=(n, 6)) * 0.3, rng.normal(size=(n, 6)) * 0.5
@@ -43,7 +49,8 @@ def test_plant_batch_is_bit_identical_to_the_reference(n, substeps):
         for i in range(n)
     ]
     refs = [RigidBodyPlant(dyn, p, eta0[i], v0[i]) for i, p in enumerate(params)]
-    batch = PlantBatch(dyn, params, eta0, v0)
+    batch = PlantBatch(dyn, params, eta0, v0, use_compiled=use_compiled)
+    assert (batch._cpp is not None) == use_compiled
     for k in range(300):
         tau = rng.normal(size=(n, 6))
         tau[:, 2] += 49.05

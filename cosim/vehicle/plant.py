@@ -6,8 +6,9 @@ The state is kept in Pinocchio's joint order (``q = eta[PERM]``) so that each RK
 ``aba`` call with no reordering; the API speaks eta order.
 
 :class:`RigidBodyPlant` is the readable reference for one body. :class:`PlantBatch` integrates
-``n`` bodies of one model together, each RK4 stage one ``pin.abaInParallel`` call, and is bit-for-bit
-the same: both use ABA in Pinocchio's WORLD convention (the one ``abaInParallel`` implements; the
+``n`` bodies of one model together, each RK4 stage one ``pin.abaInParallel`` call (or the whole step one
+C++ call where the compiled step is built, :mod:`cosim.vehicle.compiled`), and is bit-for-bit the
+same: both use ABA in Pinocchio's WORLD convention (the one ``abaInParallel`` implements; the
 bindings' default LOCAL convention differs from it by about 2e-12), and every other operation is
 element-wise, so a column of the batch sees exactly the arithmetic of one reference body.
 """
@@ -21,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 from numba import njit
 
+from . import compiled
 from .dynamics import PERM, VehicleDynamics
 
 #: Paper scenario drag (docs/control-law.md §8), eta order.
@@ -204,12 +206,16 @@ class PlantBatch:
         eta0: np.ndarray,
         eta_dot0: np.ndarray,
         t0: float = 0.0,
+        use_compiled: bool = True,
     ):
         n = len(params)
         if len({p.substeps for p in params}) != 1:
             raise ValueError("a plant batch needs one substeps value for all its bodies")
         self.n, self.substeps = n, params[0].substeps
         self._pool = pin.ModelPool(dynamics.model, 1)
+        #: the C++ step (cosim/vehicle/compiled.py) where built and ``use_compiled`` allows, else None
+        self._cpp = compiled.models([dynamics]) if use_compiled else None
+        self._base = np.empty((3 * self.substeps + 1, 6))  # the disturbance at its stage times
 
         def F(a) -> np.ndarray:
             return np.asfortranarray(a, dtype=float)
@@ -236,6 +242,9 @@ class PlantBatch:
 
     def step(self, t: float, h: float) -> None:
         """Advance every body over ``[t, t + h]``: the reference's RK4, column by column."""
+        if self._cpp is not None:
+            self._step_compiled(t, h)
+            return
         n = self.substeps
         dt = h / n
         a1, a2, a3, a4, q2, v2, q3, v3, q4, v4 = self._work
@@ -254,3 +263,21 @@ class PlantBatch:
             q, v = q_new, v_new
         self.q, self.v = q, v
         self.update_acceleration(t + h)
+
+    def _step_compiled(self, t: float, h: float) -> None:
+        """:meth:`step` in one C++ call (``_pinstep.Models.rk4``: the same stages, forces and ABA in the
+        same order); the disturbance at the stage times it needs comes from here, as the steps' do."""
+        n = self.substeps
+        dt = h / n
+        base = self._base
+        for k in range(n):
+            tk = t + k * dt
+            base[3 * k] = _paper_disturbance_q(tk, 1.0)
+            base[3 * k + 1] = _paper_disturbance_q(tk + 0.5 * dt, 1.0)
+            base[3 * k + 2] = _paper_disturbance_q(tk + dt, 1.0)
+        base[3 * n] = _paper_disturbance_q(t + h, 1.0)
+        q, v = np.empty_like(self.q, order="F"), np.empty_like(self.v, order="F")
+        cpp = self._cpp
+        assert cpp is not None
+        cpp.rk4(self.q, self.v, self.tau_q, self.extra_q, self.D_lin, self.D_quad, self.scale, base, h, n, q, v, self.a)
+        self.q, self.v = q, v

@@ -19,6 +19,7 @@ from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
+from ...vehicle import compiled
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
 from .units import ETA_UNITS
@@ -128,6 +129,7 @@ class ControllerComponent(Component):
         # compiled batch form (controllers.kernel), alone or with the platoon's other controllers
         self.controller = ctl.PlatoonController(self.params_law, self.dynamics, p["h"], np.array(p["offset"]))
         self.law = LawBatch(self.controller.law, p["h"], np.array(p["offset"])[None, :])
+        self.cpp = compiled.models([self.dynamics])  # the law's terms in C++, where built
         self.axes = np.array(p["axes"]) > 0.5
         if set(p["axes"]) - {0.0, 1.0}:
             raise ParameterError(f"{name}: axes = {list(p['axes'])}: each entry is 0 or 1")
@@ -165,6 +167,7 @@ class ControllerComponent(Component):
             {k: v[None, :] for k, v in self.outputs.items()},
             advance,
             valid,
+            self.cpp,
         )
 
     def initialize(self, t0: float) -> None:
@@ -192,16 +195,21 @@ def evaluate(
     out: dict[str, np.ndarray],
     advance: bool,
     valid: np.ndarray,
+    cpp: Any = None,
 ) -> None:
     """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows.
 
     A member whose inputs did not come from their sources (``valid`` (n,) false: a master that
     exchanged nothing yet) commands its nominal gravity term ``G`` and keeps its law's state, so
-    that no made-up error reaches the funnel, the observer or the weights."""
+    that no made-up error reaches the funnel, the observer or the weights. ``cpp``: the members' models in
+    C++ (:func:`cosim.vehicle.compiled.models`), which give their terms in one call, else None."""
     n = len(members)
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-    for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
-        M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
+    if cpp is not None:  # VehicleDynamics.terms of every member, in C++: the same bits
+        cpp.terms(own, M, C_eta_dot, G)
+    else:
+        for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
+            M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
     invalid = ~valid.reshape(n)
     kept = [a[invalid].copy() for a in law.state()] if invalid.any() else None
     law.step(t, own, pred, link_up[:, 0] if link_up.ndim == 2 else link_up, M, C_eta_dot, G, out, advance)
@@ -234,6 +242,7 @@ class ControllerGroup(Batch["ControllerComponent"]):
             self.out[v.name] = outputs[:, k : k + v.size]
             k += v.size
         self.law = LawBatch(members[0].controller.law, members[0].p["h"], np.array([c.p["offset"] for c in members]))
+        self.cpp = compiled.models([c.dynamics for c in members])
 
     def setup(self, t0: float) -> None:
         self.law.reset()
@@ -251,6 +260,7 @@ class ControllerGroup(Batch["ControllerComponent"]):
                 self.out,
                 True,
                 (self.valid > 0.5) & (self.pred_valid > 0.5),
+                self.cpp,
             )
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)

@@ -527,7 +527,8 @@ def format_table(m: dict) -> str:
 
     rows = [
         f"scenario {m.get('scenario')}  preset {m.get('preset')}  master {m.get('master')}  backend {m.get('backend')}"
-        f"  status {m['status']}",
+        + (f"  dynamics {m['dynamics']}" if "dynamics" in m else "")
+        + f"  status {m['status']}",
         f"{'UAV':>4} {'max ratio':>10} {'breaches':>8} {'|delta|(T)':>11} {'|delta|(end)':>12} {'conv. [s]':>9} "
         f"{'max|tau|':>9} {'max|tau-G|':>10} {'min dist':>9} {'max dist':>9} {'link down':>9}",
     ]

@@ -13,6 +13,7 @@ from ...core.orchestrator import Orchestrator, RunResult
 from ...core.progress import ProgressBar
 from ...core.ssp_read import read_ssp
 from ...core.system import instantiate
+from ...vehicle import compiled
 from ..errors import ScenarioError
 from ..scenario.checks import check_scenario, master_warnings
 from ..scenario.model import Scenario
@@ -99,6 +100,7 @@ def run_platoon(
         "preset": sc.preset,
         "master": desc.master,
         "backend": platoon.backend,
+        "dynamics": "compiled" if compiled.AVAILABLE else "python",  # cosim/vehicle/compiled.py
         "n": platoon.n,
         "h": desc.h,
     }

@@ -1,0 +1,46 @@
+"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/_pinstep.cpp): the platoon's
+Pinocchio work in C++, built against the pin wheel's own headers (``libpinocchio``, ``cmeel-boost``) and
+``cmeel-eigen``, pinned as build requirements in pyproject.toml. Optional: where no C++ compiler is
+found, or the build fails, the install goes on without it and cosim runs the same arithmetic through
+Pinocchio's Python bindings (``cosim run``'s header and ``cosim bench`` say which path runs). Everything
+else about the package is declared in pyproject.toml.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from pybind11.setup_helpers import Pybind11Extension
+from setuptools import setup
+
+
+def cmeel_include() -> list[str]:
+    """The include folders of the cmeel prefix that holds Pinocchio's headers (the build environment's)."""
+    for entry in sys.path:
+        inc = Path(entry) / "cmeel.prefix" / "include"
+        if (inc / "pinocchio" / "multibody.hpp").is_file() and (inc / "eigen3" / "Eigen").is_dir():
+            return [str(inc), str(inc / "eigen3")]
+    return []  # no headers: the optional build fails, the install goes on without it
+
+
+setup(
+    ext_modules=[
+        Pybind11Extension(
+            "cosim.vehicle._pinstep",
+            ["cosim/vehicle/_pinstep.cpp"],
+            include_dirs=cmeel_include(),
+            # the compile definitions of the pin wheel's CMake config (lib/cmake/pinocchio)
+            define_macros=[
+                ("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+                ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+                ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+                ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+            ],
+            # -ffp-contract=off: no fused multiply-add, so the bits are those of the Python path's
+            extra_compile_args=["-O2", "-ffp-contract=off", "-g0"],
+            cxx_std=17,
+            optional=True,
+        )
+    ],
+)

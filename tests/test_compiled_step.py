@@ -1,0 +1,115 @@
+"""The compiled step (cosim/vehicle/_pinstep.cpp) against the Python path it stands in for.
+
+It is built by the README's install wherever a C++ compiler is (so CI's fresh install holds it
+built); its law terms and ABA are the bits of the bindings' on every shipped airframe; the batch
+RK4 is held to the one-body reference in tests/test_fast_paths.py; a run writes the same messages
+with it and without it (``COSIM_COMPILED=0``), and says which path it took.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from mcap.reader import make_reader
+
+import robots
+from cosim.vehicle import compiled
+from cosim.vehicle.dynamics import InertiaOverride, VehicleDynamics
+from cosim.vehicle.plant import PlantBatch, PlantParams
+
+from .conftest import random_states
+
+needs_built = pytest.mark.skipif(not compiled.AVAILABLE, reason=f"the compiled step is {compiled.path()}")
+AIRFRAMES = ["paper_uav", "cf2x", "quad_x", "hex_tilted"]
+
+
+def test_the_install_built_it_where_a_compiler_is():
+    """A C++ compiler on the machine and the step not built means the install lost it quietly."""
+    if os.environ.get("COSIM_COMPILED") == "0":
+        pytest.skip("turned off by COSIM_COMPILED=0")
+    if not (shutil.which("c++") or shutil.which("g++")):
+        pytest.skip("no C++ compiler here: the Python path is the one to run")
+    assert compiled.AVAILABLE, compiled.path()
+    assert compiled.path().startswith("compiled step")
+
+
+@needs_built
+def test_law_terms_and_aba_are_the_bindings_bits_on_every_airframe():
+    dyns = [VehicleDynamics(robots.path(a)) for a in AIRFRAMES]
+    dyns.append(VehicleDynamics(robots.path("paper_uav"), InertiaOverride(1.3, (0.01, 0.0, 0.02))))
+    cpp = compiled.models(dyns)
+    n = len(dyns)
+    for seed, (eta, eta_dot, tau) in enumerate(random_states(7, n=60)):
+        own = np.empty((n, 3, 6))
+        own[:, 0], own[:, 1], own[:, 2] = eta + 0.01 * np.arange(n)[:, None], eta_dot, np.nan
+        M, C, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+        cpp.terms(own, M, C, G)
+        for k, d in enumerate(dyns):
+            Mr, Cr, Gr = d.terms(own[k, 0], own[k, 1])
+            np.testing.assert_array_equal(M[k], Mr, AIRFRAMES[k % len(AIRFRAMES)])
+            np.testing.assert_array_equal(C[k], Cr)
+            np.testing.assert_array_equal(G[k], Gr)
+            q, v = own[k, 0][[0, 1, 2, 5, 4, 3]], own[k, 1][[0, 1, 2, 5, 4, 3]]
+            ref = pin.aba(d.model, d.data, q, v, tau, pin.Convention.WORLD)
+            np.testing.assert_array_equal(cpp.aba(k, q, v, tau), ref)
+
+
+@needs_built
+def test_the_six_joint_chain_has_no_compiled_form():
+    chain = VehicleDynamics(robots.path("paper_uav"), joints="chain")
+    assert compiled.models([chain]) is None
+    assert PlantBatch(chain, [PlantParams()], np.zeros((1, 6)), np.zeros((1, 6)))._cpp is None
+
+
+@needs_built
+def test_wrong_arrays_are_refused_by_name():
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    pb = PlantBatch(dyn, [PlantParams(), PlantParams()], np.zeros((2, 6)), np.zeros((2, 6)))
+    args = [pb.q, pb.v, pb.tau_q, pb.extra_q, pb.D_lin, pb.D_quad, pb.scale, pb._base, 1e-3, 1]
+    outs = [np.empty((6, 2), order="F") for _ in range(3)]
+    pb._cpp.rk4(*args, *outs)  # as given: fine
+    bad = list(args)
+    bad[2] = np.ascontiguousarray(pb.tau_q)  # C order: the C++ side would read it transposed
+    with pytest.raises(ValueError, match="tau: must be a Fortran-ordered"):
+        pb._cpp.rk4(*bad, *outs)
+    with pytest.raises(ValueError, match="base must be"):
+        pb._cpp.rk4(*args[:7], np.zeros((3, 6)), 1e-3, 1, *outs)
+    with pytest.raises(TypeError):  # float32 is not converted (a copy would lose the writes)
+        pb._cpp.rk4(*args, outs[0].astype(np.float32), outs[1], outs[2])
+    with pytest.raises(IndexError, match="no model 3"):
+        pb._cpp.aba(3, np.zeros(6), np.zeros(6), np.zeros(6))
+
+
+def _messages(path):
+    with open(path, "rb") as f:
+        return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages(log_time_order=True)]
+
+
+@needs_built
+@pytest.mark.parametrize("scenario", ["paper", "mixed"])
+def test_a_run_writes_the_same_messages_on_either_path(tmp_path, scenario):
+    """The paper platoon (batched plants and controllers) and the mixed one (a plant alone, FMUs
+    among the components): every message the same bytes with and without the compiled step."""
+    out = {}
+    for flag in ("1", "0"):
+        log = tmp_path / f"{scenario}-{flag}.mcap"
+        r = subprocess.run(
+            [sys.executable, "-m", "cosim.platoon.cli", "run", scenario, "--set", "run.t_stop=0.4", "-o", str(log)],
+            env={**os.environ, "COSIM_COMPILED": flag},
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert r.returncode == 0, r.stderr
+        header = next(line for line in r.stdout.splitlines() if line.startswith("scenario "))
+        assert f"dynamics {'compiled' if flag == '1' else 'python'}" in header, header
+        out[flag] = _messages(log)
+    assert len(out["1"]) > 100
+    assert out["1"] == out["0"]
