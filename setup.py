@@ -1,4 +1,4 @@
-"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/_pinstep.cpp): the platoon's
+"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/): the platoon's
 Pinocchio work in C++, built against the pin wheel's own headers (``libpinocchio``, ``cmeel-boost``) and
 ``cmeel-eigen``, pinned as build requirements in pyproject.toml. Optional: where no C++ compiler is
 found, or the build fails, the install goes on without it and cosim runs the same arithmetic through
@@ -11,8 +11,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from pybind11.setup_helpers import Pybind11Extension
+from pybind11.setup_helpers import ParallelCompile, Pybind11Extension
 from setuptools import setup
+
+# the three units (the bindings, ABA, computeAllTerms) compile side by side, one per core
+ParallelCompile("COSIM_BUILD_JOBS", default=0).install()
+SOURCES = ["cosim/vehicle/pinstep/module.cpp", "cosim/vehicle/pinstep/aba.cpp", "cosim/vehicle/pinstep/terms.cpp"]
 
 
 def cmeel_include() -> list[str]:
@@ -28,7 +32,7 @@ setup(
     ext_modules=[
         Pybind11Extension(
             "cosim.vehicle._pinstep",
-            ["cosim/vehicle/_pinstep.cpp"],
+            SOURCES,
             include_dirs=cmeel_include(),
             # the compile definitions of the pin wheel's CMake config (lib/cmake/pinocchio)
             define_macros=[

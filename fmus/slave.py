@@ -48,7 +48,7 @@ def source_hash(root: Path) -> str:
         for f in sorted((root / pkg).rglob("*")):
             if (
                 f.is_file()
-                and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".cpp", ".xml")
+                and f.suffix in (".py", ".urdf", ".toml", ".json", ".c", ".cpp", ".hpp", ".xml")
                 and "__pycache__" not in f.parts
             ):
                 h.update(str(f.relative_to(root)).encode())

@@ -43,6 +43,13 @@ def test_bench_quick_reports_every_case(tmp_path):
     } <= set(data)
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
+    assert 0 < main["run_loop_s"] < main["wall_s"]
+    from cosim.vehicle import compiled
+
+    assert data["dynamics"] == compiled.path() and lines[1] == f"dynamics: {compiled.path()}"
+    if compiled.AVAILABLE:  # the C++ floor is built with the compiled step, and is below the bindings'
+        assert 0 < main["cpp_floor_s"] < main["pinocchio_floor_s"]
+        assert main["run_loop_to_cpp_floor"] == main["run_loop_s"] / main["cpp_floor_s"]
     assert set(data["per_uav_step_us"]) == {"5", "20"}
     assert set(data["breakdown_us_per_step"]) == {
         "network",

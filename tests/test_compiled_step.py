@@ -1,4 +1,4 @@
-"""The compiled step (cosim/vehicle/_pinstep.cpp) against the Python path it stands in for.
+"""The compiled step (cosim/vehicle/pinstep/) against the Python path it stands in for.
 
 It is built by the README's install wherever a C++ compiler is (so CI's fresh install holds it
 built); its law terms and ABA are the bits of the bindings' on every shipped airframe; the batch

@@ -1,6 +1,6 @@
 """Which path the platoon's Pinocchio work takes: the C++ step, or Pinocchio's Python bindings.
 
-``pip install .`` builds ``cosim.vehicle._pinstep`` (cosim/vehicle/_pinstep.cpp, setup.py) against the
+``pip install .`` builds ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/, setup.py) against the
 pin wheel's headers: the plants' RK4 with ABA (:class:`cosim.vehicle.plant.PlantBatch`) and the law's
 ``M``, ``C eta'``, ``G`` (:func:`law_terms`) for every UAV of a batch in one call each. The same
 operations in the same order as the Python path they stand in for, so the same bits (tests hold them

@@ -4,9 +4,12 @@ Each case runs once to warm up (imports, numba's cache, FMU builds), then ``repe
 table shows medians. Cases:
 
 (a) the main job (``cosim run`` of the paper scenario as a subprocess, log on, start-up included):
-    wall time, real-time factor, and its ratio to the bare Pinocchio floor, a plain loop of the calls
-    one UAV-step needs (``computeAllTerms`` for the law's ``M``, ``C eta'`` and ``G``, four ``aba`` for
-    the plant's RK4) on the same model for the same number of UAVs and steps;
+    wall time, real-time factor, its run loop (the run's own ``wall_time_s``) and their ratios to the
+    Pinocchio floor: the calls one UAV-step needs (``computeAllTerms`` for the law's ``M``, ``C eta'``
+    and ``G``, four ``aba`` for the plant's RK4) on the same model for the same number of UAVs and
+    steps, once in C++ (``_pinstep.Models.floor_seconds``, built with the compiled step) and once as a
+    plain Python loop over the bindings; the header names the path the dynamics took
+    (:func:`cosim.vehicle.compiled.path`);
 (b) the cost per UAV-step at several platoon sizes (log off, start-up excluded);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
 (d) the run with the MCAP log on and off;
@@ -65,8 +68,22 @@ def pinocchio_floor(n: int, steps: int) -> float:
     return time.perf_counter() - t0
 
 
-def _main_job(t_stop: float) -> float:
+def cpp_floor(n: int, steps: int) -> float | None:
+    """Seconds for ``n * steps`` UAV-steps of the same Pinocchio calls in C++, or None where the
+    compiled step is not built."""
+    import robots
+
+    from ...vehicle import compiled
+    from ...vehicle.dynamics import VehicleDynamics
+
+    models = compiled.models([VehicleDynamics(robots.path("paper_uav"))])
+    return None if models is None else float(models.floor_seconds(n, steps))
+
+
+def _main_job(t_stop: float) -> tuple[float, float]:
+    """The command's wall time and its run loop's (the run's ``wall_time_s``)."""
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
+        metrics = Path(tmp) / "m.json"
         cmd = [
             sys.executable,
             "-m",
@@ -77,10 +94,13 @@ def _main_job(t_stop: float) -> float:
             str(Path(tmp) / "b.mcap"),
             "--set",
             f"run.t_stop={t_stop}",
+            "--metrics-json",
+            str(metrics),
         ]
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        return wall, float(json.loads(metrics.read_text())["wall_time_s"])
 
 
 def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
@@ -260,19 +280,35 @@ def run_bench(quick: bool = False, log=print) -> dict:
         "quick": quick,
         "repeat": repeat,
     }
-    wall = _timed(lambda: _main_job(t_main), repeat)
+    from ...vehicle import compiled
+
+    out["dynamics"] = compiled.path()
+    log(f"dynamics: {compiled.path()}")
+    _main_job(t_main)  # warm-up
+    runs = [_main_job(t_main) for _ in range(repeat)]
+    wall, loop = _median([r[0] for r in runs]), _median([r[1] for r in runs])
     steps = int(round(t_main / 0.001))
-    floor = _median([pinocchio_floor(5, steps // (10 if quick else 1)) * (10 if quick else 1) for _ in range(repeat)])
+    k = 10 if quick else 1  # --quick: the Python floor over a tenth of the steps, scaled
+    floor = _median([pinocchio_floor(5, steps // k) * k for _ in range(repeat)])
+    cpp = [cpp_floor(5, steps) for _ in range(repeat)]
+    c_floor = None if cpp[0] is None else _median([c for c in cpp if c is not None])
     out["main_job"] = {
         "t_stop_s": t_main,
         "wall_s": wall,
         "real_time_factor": t_main / wall,
+        "run_loop_s": loop,
+        "start_up_s": wall - loop,
         "pinocchio_floor_s": floor,
         "ratio_to_floor": wall / floor,
+        "cpp_floor_s": c_floor,
+        "run_loop_to_cpp_floor": None if c_floor is None else loop / c_floor,
     }
     log(
         f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
-        f"factor {t_main / wall:.2f}; bare Pinocchio floor {floor:.2f} s; ratio {wall / floor:.2f}"
+        f"factor {t_main / wall:.2f}; its run loop {loop:.2f} s, the rest (start-up, outputs) {wall - loop:.2f} s; "
+        f"Pinocchio floor in C++ "
+        + ("not built" if c_floor is None else f"{c_floor:.2f} s (run loop / C++ floor {loop / c_floor:.2f})")
+        + f", through the bindings {floor:.2f} s (main job / it {wall / floor:.2f})"
     )
     per = {n: _per_uav_step(n, t_size, repeat) * 1e6 for n in sizes}
     out["per_uav_step_us"] = per

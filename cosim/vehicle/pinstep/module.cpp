@@ -6,44 +6,12 @@
 // Every operation mirrors the Python path it replaces, in the same order, so the results are the
 // same bits (tests/test_compiled_step.py):
 //   - the model: Translation + SphericalZYX (cosim/vehicle/dynamics.py, joints="spherical"), one
-//     body, identity placements; the joint collection holds just those two joints (and the Mimic
-//     wrapper Pinocchio's model code requires), which is what keeps the compile near a minute
-//     instead of the default collection's two and a half;
+//     body, identity placements, over the two-joint collection of two_joints.hpp;
 //   - the plant: PlantBatch.step (cosim/vehicle/plant.py): _forces, _half, _combine and ABA in the
 //     WORLD convention, the one pin.abaInParallel implements;
 //   - the law's terms: VehicleDynamics.terms: computeAllTerms, the upper triangle of M mirrored and
 //     permuted to eta order, C eta' = nle - g.
-#include <pinocchio/multibody.hpp>
-#include <boost/variant.hpp>
-
-namespace cosim
-{
-  template<typename _Scalar, int _Options>
-  struct TwoJointsTpl
-  {
-    typedef _Scalar Scalar;
-    static constexpr int Options = _Options;
-    typedef pinocchio::JointModelTranslationTpl<Scalar, Options> JointModelTranslation;
-    typedef pinocchio::JointModelSphericalZYXTpl<Scalar, Options> JointModelSphericalZYX;
-    typedef pinocchio::JointModelMimicTpl<Scalar, Options, TwoJointsTpl> JointModelMimic;
-    typedef pinocchio::JointDataTranslationTpl<Scalar, Options> JointDataTranslation;
-    typedef pinocchio::JointDataSphericalZYXTpl<Scalar, Options> JointDataSphericalZYX;
-    typedef pinocchio::JointDataMimicTpl<Scalar, Options, TwoJointsTpl> JointDataMimic;
-    typedef boost::variant<
-      JointModelTranslation,
-      JointModelSphericalZYX,
-      boost::recursive_wrapper<JointModelMimic>>
-      JointModelVariant;
-    typedef boost::variant<
-      JointDataTranslation,
-      JointDataSphericalZYX,
-      boost::recursive_wrapper<JointDataMimic>>
-      JointDataVariant;
-  };
-} // namespace cosim
-
-#include <pinocchio/algorithm/aba.hpp>
-#include <pinocchio/algorithm/compute-all-terms.hpp>
+#include "two_joints.hpp"
 
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
@@ -56,9 +24,9 @@ namespace cosim
 #include <vector>
 
 namespace py = pybind11;
-using Model = pinocchio::ModelTpl<double, 0, cosim::TwoJointsTpl>;
-using Data = pinocchio::DataTpl<double, 0, cosim::TwoJointsTpl>;
-using Vec6 = Eigen::Matrix<double, 6, 1>;
+using cosim::Data;
+using cosim::Model;
+using cosim::Vec6;
 using Arr = py::array_t<double>;
 
 // eta index -> Pinocchio q index (its own inverse): [x, y, z, phi, theta, psi] <-> [x, y, z, psi, theta, phi]
@@ -138,7 +106,7 @@ public:
     Vec6 Q, V, F;
     for (int r = 0; r < 6; ++r)
       Q[r] = qq(r), V[r] = vv(r), F[r] = ff(r);
-    pinocchio::aba(b.model, *b.data, Q, V, F, pinocchio::Convention::WORLD);
+    cosim::world_aba(b.model, *b.data, Q, V, F);
     Arr out(6);
     auto o = out.mutable_unchecked<1>();
     for (int r = 0; r < 6; ++r)
@@ -164,7 +132,7 @@ public:
       Vec6 q, v;
       for (int r = 0; r < 6; ++r)
         q[r] = x(k, 0, PERM[r]), v[r] = x(k, 1, PERM[r]);
-      pinocchio::computeAllTerms(b.model, *b.data, q, v);
+      cosim::all_terms(b.model, *b.data, q, v);
       const Data & d = *b.data;
       for (int r = 0; r < 6; ++r)
       {
@@ -218,7 +186,7 @@ public:
             fr = fr - s * B(row, r);
           f[r] = fr - X[o + r];
         }
-        pinocchio::aba(b.model, *b.data, q, v, f, pinocchio::Convention::WORLD);
+        cosim::world_aba(b.model, *b.data, q, v, f);
         a = b.data->ddq;
       };
       Vec6 q, v, a1, a2, a3, a4, q2, v2, q3, v3, q4, v4;
@@ -270,11 +238,11 @@ public:
       for (int i = 0; i < n; ++i)
       {
         Data & d = *data[i];
-        pinocchio::computeAllTerms(model, d, q[i], v[i]);
+        cosim::all_terms(model, d, q[i], v[i]);
         sink += d.nle[2];
         for (int r = 0; r < 4; ++r)
         {
-          pinocchio::aba(model, d, q[i], v[i], f[i], pinocchio::Convention::WORLD);
+          cosim::world_aba(model, d, q[i], v[i], f[i]);
           sink += d.ddq[0];
         }
         q[i][0] += 1e-12 * sink; // the next step depends on this one: nothing can be hoisted
