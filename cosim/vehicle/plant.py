@@ -31,7 +31,7 @@ PAPER_D_QUAD = (0.5, 0.5, 0.5, 0.02, 0.02, 0.02)
 
 
 @lru_cache(maxsize=16)
-def _paper_disturbance_q(t: float, scale: float | tuple[float, ...]) -> np.ndarray:
+def paper_disturbance_q(t: float, scale: float | tuple[float, ...]) -> np.ndarray:
     """``paper_disturbance`` in Pinocchio order, memoised: every UAV of a platoon asks for the same
     few times per step. Read-only (shared between callers)."""
     d = paper_disturbance(t, np.asarray(scale) if isinstance(scale, tuple) else scale)[PERM]
@@ -110,7 +110,7 @@ class RigidBodyPlant:
         return paper_disturbance(t, np.asarray(self._dist)) + self.extra_q[PERM]
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        d_q = _paper_disturbance_q(t, self._dist) if self.params.disturbance_scale else 0.0
+        d_q = paper_disturbance_q(t, self._dist) if self.params.disturbance_scale else 0.0
         f = self.tau_q - drag(v, self._D_lin, self._D_quad) - d_q - self.extra_q
         return pin.aba(self._model, self._data, q, v, f, pin.Convention.WORLD)
 
@@ -234,7 +234,7 @@ class PlantBatch:
 
     def _accel(self, t: float, q: np.ndarray, v: np.ndarray, out: np.ndarray) -> None:
         # paper_disturbance(t, s) is s * base element by element: the reference's numbers exactly
-        _forces(self.tau_q, v, self.D_lin, self.D_quad, _paper_disturbance_q(t, 1.0), self.scale, self.extra_q, self._f)
+        _forces(self.tau_q, v, self.D_lin, self.D_quad, paper_disturbance_q(t, 1.0), self.scale, self.extra_q, self._f)
         pin.abaInParallel(1, self._pool, q, v, self._f, out)
 
     def update_acceleration(self, t: float) -> None:
@@ -272,10 +272,10 @@ class PlantBatch:
         base = self._base
         for k in range(n):
             tk = t + k * dt
-            base[3 * k] = _paper_disturbance_q(tk, 1.0)
-            base[3 * k + 1] = _paper_disturbance_q(tk + 0.5 * dt, 1.0)
-            base[3 * k + 2] = _paper_disturbance_q(tk + dt, 1.0)
-        base[3 * n] = _paper_disturbance_q(t + h, 1.0)
+            base[3 * k] = paper_disturbance_q(tk, 1.0)
+            base[3 * k + 1] = paper_disturbance_q(tk + 0.5 * dt, 1.0)
+            base[3 * k + 2] = paper_disturbance_q(tk + dt, 1.0)
+        base[3 * n] = paper_disturbance_q(t + h, 1.0)
         q, v = np.empty_like(self.q, order="F"), np.empty_like(self.v, order="F")
         cpp = self._cpp
         assert cpp is not None

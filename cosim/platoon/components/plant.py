@@ -19,7 +19,7 @@ from ...core.variables import Param, Variable
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
-from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance
+from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance_q
 from .units import ETA_UNITS, VALID_DOC
 
 PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
@@ -235,7 +235,7 @@ def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: fl
         pb.a,
         pb.extra_q,
         scale,
-        paper_disturbance(t, 1.0),
+        paper_disturbance_q(t, 1.0),  # memoised: the step asked for it already
         out["eta"],
         out["eta_dot"],
         out["eta_ddot"],
@@ -246,10 +246,10 @@ def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: fl
 
 
 @njit(cache=True)
-def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, position, quat):  # pragma: no cover
+def _publish(q, v, a, extra, scale, base_q, eta, eta_dot, eta_ddot, tau_dist, position, quat):  # pragma: no cover
     """Rows of the outputs from the (6, n) q-order state; ``tau_dist = scale * base + tau_ext`` (``scale``
-    (n, 6) eta order)
-    (``paper_disturbance(t, s)`` is ``s * base`` element by element); the quaternion as
+    (n, 6) eta order, ``base_q`` the unscaled disturbance in q order: ``paper_disturbance(t, s)`` is
+    ``s * base`` element by element); the quaternion as
     :meth:`VehicleDynamics.quaternion` (compiled trigonometry: equal to it to about 1e-16)."""
     for j in range(q.shape[1]):
         for r in range(6):
@@ -257,7 +257,7 @@ def _publish(q, v, a, extra, scale, base, eta, eta_dot, eta_ddot, tau_dist, posi
             eta[j, r] = q[p, j]
             eta_dot[j, r] = v[p, j]
             eta_ddot[j, r] = a[p, j]
-            tau_dist[j, r] = scale[j, r] * base[r] + extra[p, j]
+            tau_dist[j, r] = scale[j, r] * base_q[p] + extra[p, j]
         for r in range(3):
             position[j, r] = q[r, j]
         hf, ht, hp = 0.5 * eta[j, 3], 0.5 * eta[j, 4], 0.5 * eta[j, 5]
