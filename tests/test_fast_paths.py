@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import controllers as ctl
 import robots
@@ -288,3 +290,45 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
             np.testing.assert_array_equal(fast.outputs[name], ref.outputs[name], err_msg=f"step {k}: {name}")
     downs = [ref.outputs[f"link_up_{i}"][0] for i in range(1, n + 1)]
     assert 0.0 in downs or loss == 0.0  # the case exercised links going down
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), t=st.floats(allow_nan=False, allow_infinity=False))
+def test_the_component_topics_spliced_are_the_readable_messages(seed, t):
+    """``ComponentChannels`` writes an all-number component by splicing one ``orjson`` pass over all
+    arrays: the same bytes as :func:`cosim.core.outputs_log.message` (its dict through ``orjson``), with
+    NaN, infinities, -0.0, subnormals and huge values among the outputs, and with a component that
+    has a text output (as an FMU's String) written the readable way between the spliced ones."""
+    from cosim.core.outputs_log import ComponentChannels, message
+
+    system = _log_system()
+    texted = list(system.components.values())[2]
+    texted.text_outputs["label"] = "not a number"  # before the channels are made: it is not spliced
+    rng = np.random.default_rng(seed)
+    specials = np.array([np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308, 1e16, 1e-7])
+    for c in system.components.values():
+        for name, a in c.outputs.items():
+            x = rng.normal(size=a.shape) * 10.0 ** rng.integers(-20, 20, a.shape)
+            pick = rng.random(a.shape) < 0.2
+            a[...] = np.where(pick, specials[rng.integers(0, specials.size, a.shape)], x)
+    got: dict[int, bytes] = {}
+    names: dict[int, str] = {}
+
+    def channel(topic, schema_name, schema):
+        names[len(names)] = topic.rsplit("/", 1)[1]
+        return len(names) - 1
+
+    cc = ComponentChannels(system, channel, lambda ch, t_, data: got.__setitem__(ch, data))
+    cc.write(t)
+    assert [spliced for *_, spliced in cc._rows].count(False) == 1 and len(cc._rows) >= 10
+    assert b'"label":"not a number"' in got[list(system.components).index(texted.name)]
+    for ch, data in got.items():
+        assert data == message(system.components[names[ch]], t), names[ch]
+
+
+def _log_system():
+    """The paper platoon's system (all-number components)."""
+    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.scenario.model import load_scenario
+
+    return build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"]))).system
