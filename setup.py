@@ -8,6 +8,7 @@ else about the package is declared in pyproject.toml.
 
 from __future__ import annotations
 
+import hashlib
 import sys
 from pathlib import Path
 
@@ -17,6 +18,14 @@ from setuptools import setup
 # the three units (the bindings, ABA, computeAllTerms) compile side by side, one per core
 ParallelCompile("COSIM_BUILD_JOBS", default=0).install()
 SOURCES = ["cosim/vehicle/pinstep/module.cpp", "cosim/vehicle/pinstep/aba.cpp", "cosim/vehicle/pinstep/terms.cpp"]
+
+
+def source_hash() -> str:
+    """What cosim/vehicle/compiled.py compares, to refuse an extension built from other sources."""
+    h = hashlib.sha256()
+    for f in sorted((Path(__file__).parent / "cosim" / "vehicle" / "pinstep").glob("*.[ch]pp")):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
 
 
 def cmeel_include() -> list[str]:
@@ -40,6 +49,7 @@ setup(
                 ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
                 ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
                 ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+                ("COSIM_PINSTEP_SOURCE", f'"{source_hash()}"'),
             ],
             # -ffp-contract=off: no fused multiply-add, so the bits are those of the Python path's
             extra_compile_args=["-O2", "-ffp-contract=off", "-g0"],

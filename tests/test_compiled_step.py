@@ -113,3 +113,20 @@ def test_a_run_writes_the_same_messages_on_either_path(tmp_path, scenario):
         out[flag] = _messages(log)
     assert len(out["1"]) > 100
     assert out["1"] == out["0"]
+
+
+@needs_built
+def test_the_extension_loaded_was_built_from_the_sources_beside_it(tmp_path):
+    """The loader refuses an extension built from other C++ sources than the tree's (a stale install
+    under a source tree, as ``python -m pytest`` at the repository root imports): the hash it was
+    built with is the tree's, and one changed byte changes it."""
+    tree = compiled.HERE / "pinstep"
+    ours = compiled._source_hash(tree)
+    if ours is None:
+        pytest.skip("an installed package without its C++ sources: nothing to compare")
+    assert compiled._module is not None and compiled._module.source_hash == ours
+    for f in tree.glob("*.[ch]pp"):
+        (tmp_path / f.name).write_bytes(f.read_bytes())
+    f = next(tmp_path.glob("aba.cpp"))
+    f.write_bytes(f.read_bytes() + b"\n")
+    assert compiled._source_hash(tmp_path) != ours

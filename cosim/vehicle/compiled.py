@@ -13,7 +13,11 @@ chain, the tests' reference, always runs through the bindings.
 
 from __future__ import annotations
 
+import hashlib
+import importlib.metadata
+import importlib.util
 import os
+from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
@@ -23,16 +27,58 @@ if TYPE_CHECKING:
     from .dynamics import VehicleDynamics
 
 
+def _source_hash(folder: Path) -> str | None:
+    """The hash setup.py gives the extension of the C++ sources in ``folder``, or None without them."""
+    files = sorted(folder.glob("*.[ch]pp"))
+    if not files:
+        return None
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
+    return h.hexdigest()
+
+
+def _installed_copy() -> Path | None:
+    """The extension pip built into the installed distribution, when this module is not that copy:
+    ``python -m pytest`` at the repository root imports the source tree, which has no build in it."""
+    try:
+        files = importlib.metadata.distribution("uav-platoon-cosim").files or []
+    except importlib.metadata.PackageNotFoundError:
+        return None
+    for f in files:
+        if f.parent.as_posix() == "cosim/vehicle" and f.name.startswith("_pinstep."):
+            path = Path(str(f.locate()))
+            if path.suffix == ".so" and path.is_file() and path.parent.resolve() != HERE.resolve():
+                return path
+    return None
+
+
 def _load() -> tuple[ModuleType | None, str]:
     if os.environ.get("COSIM_COMPILED", "1") == "0":
         return None, "turned off (COSIM_COMPILED=0)"
     try:
         from . import _pinstep  # type: ignore[attr-defined]  # the C++ extension, built by pip install
+
+        module: ModuleType = _pinstep
     except ImportError as exc:
-        return None, f"not built at install (no C++ compiler?): {exc}"
-    return _pinstep, "built"
+        path = _installed_copy()
+        if path is None:
+            return None, f"not built at install (no C++ compiler?): {exc}"
+        spec = importlib.util.spec_from_file_location(f"{__package__}._pinstep", path)
+        if spec is None or spec.loader is None:
+            return None, f"not loadable from {path}"
+        try:
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+        except ImportError as exc2:
+            return None, f"not loadable from {path}: {exc2}"
+    tree = _source_hash(HERE / "pinstep")
+    if tree is not None and tree != getattr(module, "source_hash", None):
+        return None, f"built from other sources than {HERE / 'pinstep'} (reinstall: pip install .)"
+    return module, "built"
 
 
+HERE = Path(__file__).parent
 _module, _why = _load()
 #: whether the C++ step is there to use
 AVAILABLE = _module is not None

@@ -264,6 +264,8 @@ private:
 PYBIND11_MODULE(_pinstep, mod)
 {
   mod.doc() = "The platoon's Pinocchio work in C++ (cosim/vehicle/compiled.py wraps it)";
+  // the hash of the sources it was built from (setup.py), which the loader checks against the tree's
+  mod.attr("source_hash") = COSIM_PINSTEP_SOURCE;
   py::class_<Models>(mod, "Models")
     .def(py::init<Arr, Arr, Arr, Arr>(), py::arg("mass"), py::arg("lever"), py::arg("inertia"), py::arg("gravity"))
     .def("__len__", &Models::size)
