@@ -29,7 +29,7 @@ needs_built = pytest.mark.skipif(not compiled.AVAILABLE, reason=f"the compiled s
 AIRFRAMES = ["paper_uav", "cf2x", "quad_x", "hex_tilted"]
 
 
-def test_the_install_built_it_where_a_compiler_is():
+def test_the_install_built_it_where_a_compiler_is(tmp_path):
     """A C++ compiler on the machine and the step not built means the install lost it quietly."""
     if os.environ.get("COSIM_COMPILED") == "0":
         pytest.skip("turned off by COSIM_COMPILED=0")
@@ -37,6 +37,10 @@ def test_the_install_built_it_where_a_compiler_is():
         pytest.skip("no C++ compiler here: the Python path is the one to run")
     assert compiled.AVAILABLE, compiled.path()
     assert compiled.path().startswith("compiled step")
+    # and so does a process that imports the installed package, not this tree (the cosim command's)
+    code = "from cosim.vehicle import compiled; print(compiled.path())"
+    r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.startswith("compiled step"), (r.stdout, r.stderr)
 
 
 @needs_built
