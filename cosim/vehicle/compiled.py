@@ -41,15 +41,13 @@ def _source_hash(folder: Path) -> str | None:
 def _installed_copy() -> Path | None:
     """The extension pip built into the installed distribution, when this module is not that copy:
     ``python -m pytest`` at the repository root imports the source tree, which has no build in it."""
-    try:
-        files = importlib.metadata.distribution("uav-platoon-cosim").files or []
-    except importlib.metadata.PackageNotFoundError:
-        return None
-    for f in files:
-        if f.parent.as_posix() == "cosim/vehicle" and f.name.startswith("_pinstep."):
-            path = Path(str(f.locate()))
-            if path.suffix == ".so" and path.is_file() and path.parent.resolve() != HERE.resolve():
-                return path
+    # every copy on the path: a source tree's own egg-info (an in-tree build leaves one) lists no build
+    for dist in importlib.metadata.distributions(name="uav-platoon-cosim"):
+        for f in dist.files or []:
+            if f.parent.as_posix() == "cosim/vehicle" and f.name.startswith("_pinstep."):
+                path = Path(str(f.locate()))
+                if path.suffix == ".so" and path.is_file() and path.parent.resolve() != HERE.resolve():
+                    return path
     return None
 
 
