@@ -21,7 +21,8 @@ SOURCES = ["cosim/vehicle/pinstep/module.cpp", "cosim/vehicle/pinstep/aba.cpp", 
 
 
 def source_hash() -> str:
-    """What cosim/vehicle/compiled.py compares, to refuse an extension built from other sources."""
+    """What cosim/vehicle/compiled.py compares, to refuse an extension built from other sources (its
+    ``_source_hash``, written again here: the build environment cannot import the package)."""
     h = hashlib.sha256()
     for f in sorted((Path(__file__).parent / "cosim" / "vehicle" / "pinstep").glob("*.[ch]pp")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())

@@ -2,7 +2,8 @@
 
 ``pip install .`` builds ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/, setup.py) against the
 pin wheel's headers: the plants' RK4 with ABA (:class:`cosim.vehicle.plant.PlantBatch`) and the law's
-``M``, ``C eta'``, ``G`` (:func:`law_terms`) for every UAV of a batch in one call each. The same
+``M``, ``C eta'``, ``G`` (``Models.terms``, from ``evaluate`` in cosim/platoon/components/controller.py)
+for every UAV of a batch in one call each. The same
 operations in the same order as the Python path they stand in for, so the same bits (tests hold them
 equal); the Python path stays, as the readable form and as what runs where the extension was not
 built (no C++ compiler at install) or is turned off (``COSIM_COMPILED=0``).
@@ -28,7 +29,9 @@ if TYPE_CHECKING:
 
 
 def _source_hash(folder: Path) -> str | None:
-    """The hash setup.py gives the extension of the C++ sources in ``folder``, or None without them."""
+    """The hash setup.py gives the extension of the C++ sources in ``folder``, or None without them
+    (setup.py computes it the same way: it cannot import this package, whose dependencies the build
+    environment lacks; tests/test_compiled_step.py holds the two equal)."""
     files = sorted(folder.glob("*.[ch]pp"))
     if not files:
         return None
