@@ -274,14 +274,10 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     state arrays, so the ones from before it are still there to report)."""
     q_before, v_before = pb.q, pb.v
     pb.step(t, h)
-    margin = members[0].dynamics.singularity_margin
-    bad = np.abs(np.cos(pb.q[4])) < np.sin(margin)  # q[4] is theta in Pinocchio's order too
-    if bad.any():
-        i = int(np.argmax(bad))
-        raise _named(members[i], members[i].dynamics.check_attitude, pb.q[PERM, i])
-    finite = np.isfinite(pb.q).all(axis=0) & np.isfinite(pb.v).all(axis=0) & np.isfinite(pb.a).all(axis=0)
-    if not finite.all():
-        i = int(np.argmin(finite))
+    singular, i = _first_bad(pb.q, pb.v, pb.a, np.sin(members[0].dynamics.singularity_margin))
+    if singular >= 0:
+        raise _named(members[singular], members[singular].dynamics.check_attitude, pb.q[PERM, singular])
+    if i >= 0:
         raise _named(
             members[i],
             None,
@@ -292,6 +288,36 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
                 f"{pb.q[PERM, i].tolist()}, eta_dot = {pb.v[PERM, i].tolist()}, eta_ddot = {pb.a[PERM, i].tolist()}"
             ),
         )
+
+
+@njit(cache=True)
+def _first_bad(q, v, a, sin_margin):  # pragma: no cover (compiled)
+    """``(i, j)``: the first body near the Euler singularity (``|cos theta| < sin_margin``, ``q[4]``
+    is theta in Pinocchio's order too) and the first with a non-finite ``q``, ``v`` or ``a`` (each -1:
+    none), for the (6, n) state after a step. One pass instead of a dozen numpy calls a step."""
+    singular, bad = -1, -1
+    for j in range(q.shape[1]):
+        if singular < 0 and abs(np.cos(q[4, j])) < sin_margin:
+            singular = j
+        if bad < 0:
+            for r in range(6):
+                if not (np.isfinite(q[r, j]) and np.isfinite(v[r, j]) and np.isfinite(a[r, j])):
+                    bad = j
+                    break
+    return singular, bad
+
+
+@njit(cache=True)
+def _hold(tau, ext, tau_applied, saturated, tau_q, extra_q):  # pragma: no cover (compiled)
+    """A batch's held inputs from its rows (``tau``, ``ext`` (n, 6) eta order): ``tau_applied = tau``,
+    ``saturated = 0`` (generalized actuation), ``tau_q``, ``extra_q`` (6, n) in Pinocchio's order."""
+    for j in range(tau.shape[0]):
+        saturated[j, 0] = 0.0
+        for r in range(6):
+            tau_applied[j, r] = tau[j, r]
+            p = PERM_T[r]
+            tau_q[r, j] = tau[j, p]
+            extra_q[r, j] = ext[j, p]
 
 
 def _named(member, check, eta, exc: Exception | None = None) -> Exception:
@@ -334,10 +360,7 @@ class PlantGroup(Batch["PlantComponent"]):
                 if c.fault_active(t):
                     a = c.p["fault_axis"]
                     tau[j, a] = tau[j, a] * c.p["fault_scale"]
-        self.out["saturated"][:] = 0.0
-        self.out["tau_applied"][:] = tau
-        self.pb.tau_q[:] = tau[:, PERM].T
-        self.pb.extra_q[:] = ext[:, PERM].T
+        _hold(tau, ext, self.out["tau_applied"], self.out["saturated"], self.pb.tau_q, self.pb.extra_q)
         try:
             advance(self.pb, self.members, t, h)
         except Exception as exc:
