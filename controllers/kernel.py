@@ -98,7 +98,8 @@ class BatchState(NamedTuple):
 
 
 class Outputs(NamedTuple):
-    """Where one step writes the command and its diagnostics, (n, 6) but the last two (n, 1)."""
+    """Where one step writes the command and its diagnostics, (n, 6) but ``w_hat_norm``, ``held`` and
+    ``gamma`` (n, 1)."""
 
     tau: np.ndarray
     delta: np.ndarray
@@ -111,6 +112,8 @@ class Outputs(NamedTuple):
     breach: np.ndarray  # 1.0 where s left the funnel
     w_hat_norm: np.ndarray
     held: np.ndarray  # 1.0 where the link was down (a held sample)
+    gamma: np.ndarray  # the predefined-time gain Gamma(t) of the command (eqs. 23/25), (n, 1)
+    G: np.ndarray  # the nominal gravity term the command used, (n, 6)
 
 
 #: the names of :class:`Outputs`
@@ -119,11 +122,13 @@ OUTPUTS = Outputs._fields
 
 @njit(cache=True)
 def _step_batch(
-    c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out, advance
+    c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out, advance, valid
 ):  # pragma: no cover (compiled)
     """One macro step of ``n`` UAVs (:meth:`LawBatch.step`): ``c`` :class:`Coefficients`, ``state``
-    :class:`BatchState` (advanced in place), ``out`` :class:`Outputs` (written)."""
+    :class:`BatchState` (advanced in place where ``valid`` (n,)), ``out`` :class:`Outputs` (written).
+    Returns the first UAV whose command is not finite, -1 if none."""
     n = own.shape[0]
+    bad = -1
     hs = np.empty((3, 6))
     eps = np.empty(6)
     nu = np.empty(6)
@@ -185,11 +190,17 @@ def _step_batch(
                 tau[k] = command.tau_sliding(
                     Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], G[i, k], c.K_s[k], c.phi
                 )
-            out.tau[i, k] = tau[k]
+            # inputs not from their sources (a master that exchanged nothing yet): the nominal gravity
+            # term, and the state kept, so that no made-up error reaches the funnel, observer or weights
+            out.tau[i, k] = tau[k] if valid[i] else G[i, k]
             out.tau_hat[i, k] = tau_hat[k]
+            out.G[i, k] = G[i, k]
+            if bad < 0 and not np.isfinite(out.tau[i, k]):
+                bad = i
         out.w_hat_norm[i, 0] = frobenius(W_hat)
         out.held[i, 0] = 0.0 if link_up[i] else 1.0
-        if advance:
+        out.gamma[i, 0] = Gamma
+        if advance and valid[i]:
             # adaptive law (eqs. 24/26), explicit Euler, entry by entry in place
             if c.standard:
                 for j in range(S.shape[0]):
@@ -210,6 +221,7 @@ def _step_batch(
                 state.kappa_set[i] = True
             state.held[i] = hs
             state.held_set[i] = True
+    return bad
 
 
 class LawBatch:
@@ -221,6 +233,7 @@ class LawBatch:
         self.offset = np.ascontiguousarray(offsets, dtype=float).reshape(n, 6)
         self.coefficients = Coefficients.of(law)
         self._out: tuple[dict[str, np.ndarray], Outputs] | None = None
+        self._all_valid = np.ones(n, np.bool_)
         self.reset()
 
     def reset(self) -> None:
@@ -233,7 +246,8 @@ class LawBatch:
         """The law's state arrays, first axis the UAV, in place."""
         return self._state
 
-    def _outputs(self, out: dict[str, np.ndarray]) -> Outputs:
+    def outputs(self, out: dict[str, np.ndarray]) -> Outputs:
+        """``out``'s arrays as the :class:`Outputs` record the kernel writes (remade only when they change)."""
         if self._out is None or self._out[0] is not out or any(out[k] is not a for k, a in zip(OUTPUTS, self._out[1])):
             self._out = (out, Outputs(*(out[k] for k in OUTPUTS)))  # made once per set of output arrays
         return self._out[1]
@@ -247,14 +261,18 @@ class LawBatch:
         M: np.ndarray,
         C_eta_dot: np.ndarray,
         G: np.ndarray,
-        out: dict[str, np.ndarray],
+        out: dict[str, np.ndarray] | Outputs,
         advance: bool = True,
-    ) -> None:
+        valid: np.ndarray | None = None,
+    ) -> int:
         """One macro step of every UAV. ``own``, ``pred`` (n, 3, 6): ``eta, eta', eta''``; ``link_up`` (n,)
         bool; ``M`` (n, 6, 6), ``C_eta_dot``, ``G`` (n, 6): each UAV's nominal model at its own state.
-        Writes the command and diagnostics into ``out`` (:data:`OUTPUTS`, (n, 6) or (n, 1))."""
+        Writes the command and diagnostics into ``out`` (:data:`OUTPUTS`, (n, 6) or (n, 1); a dict, or
+        the :class:`Outputs` of :meth:`outputs` made once). A UAV not ``valid`` ((n,) bool, default all)
+        commands its nominal ``G`` and keeps its state. Returns the first UAV whose command is not
+        finite, -1 if none."""
         Gamma = gamma(t, self.law.p, self.law.gains.Gamma_max)
-        _step_batch(
+        return _step_batch(
             self.coefficients,
             float(t),
             self.h,
@@ -267,6 +285,7 @@ class LawBatch:
             C_eta_dot,
             G,
             self._state,
-            self._outputs(out),
+            out if isinstance(out, Outputs) else self.outputs(out),
             advance,
+            self._all_valid if valid is None else valid,
         )

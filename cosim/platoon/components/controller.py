@@ -12,8 +12,7 @@ from typing import Any, Mapping
 import numpy as np
 
 import controllers as ctl
-from controllers.gains import gamma
-from controllers.kernel import LawBatch
+from controllers.kernel import LawBatch, Outputs
 from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
 from ...core.component import Batch, Component
@@ -163,7 +162,7 @@ class ControllerComponent(Component):
             t,
             masked(own, self.axes),
             masked(pred, self.axes),
-            i["link_up"][None, :] > 0.5,
+            i["link_up"] > 0.5,
             {k: v[None, :] for k, v in self.outputs.items()},
             advance,
             valid,
@@ -192,17 +191,19 @@ def evaluate(
     own: np.ndarray,
     pred: np.ndarray,
     link_up: np.ndarray,
-    out: dict[str, np.ndarray],
+    out: dict[str, np.ndarray] | Outputs,
     advance: bool,
     valid: np.ndarray,
     cpp: Any = None,
 ) -> None:
-    """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows.
+    """One step of ``members``' laws: ``own``, ``pred`` (n, 3, 6); writes ``out`` (n, size) rows (a dict
+    of the outputs, or the law's :class:`~controllers.kernel.Outputs` record of them).
 
     A member whose inputs did not come from their sources (``valid`` (n,) false: a master that
     exchanged nothing yet) commands its nominal gravity term ``G`` and keeps its law's state, so
-    that no made-up error reaches the funnel, the observer or the weights. ``cpp``: the members' models in
-    C++ (:func:`cosim.vehicle.compiled.models`), which give their terms in one call, else None."""
+    that no made-up error reaches the funnel, the observer or the weights (in the kernel). ``cpp``: the
+    members' models in C++ (:func:`cosim.vehicle.compiled.models`), which give their terms in one call,
+    else None."""
     n = len(members)
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
     if cpp is not None:  # VehicleDynamics.terms of every member, in C++: the same bits
@@ -210,19 +211,10 @@ def evaluate(
     else:
         for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
             M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
-    invalid = ~valid.reshape(n)
-    kept = [a[invalid].copy() for a in law.state()] if invalid.any() else None
-    law.step(t, own, pred, link_up[:, 0] if link_up.ndim == 2 else link_up, M, C_eta_dot, G, out, advance)
-    if kept is not None:
-        for a, k in zip(law.state(), kept):
-            a[invalid] = k
-        out["tau"][invalid] = G[invalid]
-    out["gamma"][:] = gamma(t, law.law.p, law.law.gains.Gamma_max)
-    out["G"][:] = G
-    finite = np.isfinite(out["tau"]).all(axis=1)
-    if not finite.all():
-        k = int(np.argmin(finite))
-        exc = FloatingPointError(f"command tau is not finite: {out['tau'][k].tolist()}")
+    k = law.step(t, own, pred, link_up, M, C_eta_dot, G, out, advance, valid.reshape(n))
+    if k >= 0:
+        tau = out.tau if isinstance(out, Outputs) else out["tau"]
+        exc = FloatingPointError(f"command tau is not finite: {tau[k].tolist()}")
         exc.failed_member = members[k]  # type: ignore[attr-defined]  # rides on the exception to step() below
         raise exc
 
@@ -243,21 +235,26 @@ class ControllerGroup(Batch["ControllerComponent"]):
             k += v.size
         self.law = LawBatch(members[0].controller.law, members[0].p["h"], np.array([c.p["offset"] for c in members]))
         self.cpp = compiled.models([c.dynamics for c in members])
+        self.axes = members[0].axes
+        self.all_axes = bool(self.axes.all())
+        self.record = self.law.outputs(self.out)  # the kernel's view of the output rows, made once
 
     def setup(self, t0: float) -> None:
         self.law.reset()
 
     def step(self, t: float, h: float) -> None:
         try:
-            axes = self.members[0].axes
+            own, pred = self.own, self.pred
+            if not self.all_axes:
+                own, pred = masked(own, self.axes), masked(pred, self.axes)
             evaluate(
                 self.law,
                 self.members,
                 t,
-                masked(self.own, axes),
-                masked(self.pred, axes),
+                own,
+                pred,
                 self.link_up > 0.5,
-                self.out,
+                self.record,
                 True,
                 (self.valid > 0.5) & (self.pred_valid > 0.5),
                 self.cpp,
