@@ -294,16 +294,17 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), t=st.floats(allow_nan=False, allow_infinity=False))
-def test_the_component_topics_spliced_are_the_readable_messages(seed, t):
-    """``ComponentChannels`` writes an all-number component by splicing one ``orjson`` pass over all
-    arrays: the same bytes as :func:`cosim.core.outputs_log.message` (its dict through ``orjson``), with
-    NaN, infinities, -0.0, subnormals and huge values among the outputs, and with a component that
-    has a text output (as an FMU's String) written the readable way between the spliced ones."""
+def test_the_component_topics_from_arrays_are_the_readable_messages(seed, t):
+    """``ComponentChannels`` writes an all-number component from its arrays (one ``orjson`` call, a
+    size-1 output as its float64 element): the same bytes as :func:`cosim.core.outputs_log.message` (its
+    Python floats through ``orjson``), with NaN, infinities, -0.0, subnormals and huge values among the
+    outputs, one output a strided view, and with a component that has a text output (as an FMU's
+    String) written the readable way between the others."""
     from cosim.core.outputs_log import ComponentChannels, message
 
     system = _log_system()
     texted = list(system.components.values())[2]
-    texted.text_outputs["label"] = "not a number"  # before the channels are made: it is not spliced
+    texted.text_outputs["label"] = "not a number"  # before the channels are made: the readable way
     rng = np.random.default_rng(seed)
     specials = np.array([np.nan, np.inf, -np.inf, -0.0, 5e-324, 1.7976931348623157e308, 1e16, 1e-7])
     for c in system.components.values():
@@ -320,7 +321,11 @@ def test_the_component_topics_spliced_are_the_readable_messages(seed, t):
 
     cc = ComponentChannels(system, channel, lambda ch, t_, data: got.__setitem__(ch, data))
     cc.write(t)
-    assert [spliced for *_, spliced in cc._rows].count(False) == 1 and len(cc._rows) >= 10
+    strided = list(system.components.values())[0]
+    name = next(k for k, a in strided.outputs.items() if a.size > 1)
+    strided.outputs[name] = np.repeat(strided.outputs[name], 2)[::2]  # non-contiguous: orjson's default path
+    cc.write(t)
+    assert [arrays for *_, arrays in cc._rows].count(False) == 1 and len(cc._rows) >= 10
     assert b'"label":"not a number"' in got[list(system.components).index(texted.name)]
     for ch, data in got.items():
         assert data == message(system.components[names[ch]], t), names[ch]

@@ -73,7 +73,7 @@ def _text(x):
 
 def message(c: Component, t: float, convs: list[tuple[str, Converter]] | None = None) -> bytes:
     """One component's message at ``t``: ``{"t": t, output: value, ...}`` in name order (the readable
-    form; :class:`ComponentChannels` writes the same bytes for all-number components in one pass)."""
+    form; :class:`ComponentChannels` writes the same bytes for all-number components from their arrays)."""
     msg: dict = {"t": t}
     for name, conv in convs if convs is not None else _converters(c):
         msg[name] = conv(c.outputs[name])
@@ -82,71 +82,52 @@ def message(c: Component, t: float, convs: list[tuple[str, Converter]] | None = 
     return orjson.dumps(msg)
 
 
-def _pieces(c: Component) -> list[bytes]:
-    """The bytes of ``message(c, t)`` between its numbers, when every output is a number: ``t`` is
-    the first number, then each output's values in name order (``[...]`` around a vector's)."""
-    pieces, text = [b'{"t":'], b""
-    for v in _outputs(c):
-        key = b"," + orjson.dumps(v.name) + b":"
-        if v.size == 1:
-            pieces.append(text + key)
-            text = b""
-        else:
-            pieces.append(text + key + b"[")
-            pieces.extend(b"," for _ in range(v.size - 1))
-            text = b"]"
-    pieces.append(text + b"}")
-    return pieces
-
-
 class ComponentChannels:
     """The ``/components/{name}`` topics of a system, written through ``channel(topic, schema_name,
     schema) -> id`` and ``put(id, t, data)`` (a log's own registration, so a live view gets them too).
 
-    A component whose outputs are all numbers (every native one, and every FMU's Reals) is written by
-    one pass for all of them: their arrays formatted by one ``orjson`` call (which formats a float64
-    array's numbers as it formats Python floats) and the numbers spliced between each message's fixed
-    bytes. The others, and the readable form, are :func:`message`; a test holds the
-    two to the same bytes."""
+    A component whose outputs are all numbers (every native one, and every FMU's Reals) is written
+    from its arrays as they are: one ``orjson`` call on ``{"t": t, name: array, ...}`` (a size-1 output
+    as its element), which formats a float64 array's numbers and a float64 element as it formats
+    Python floats. The others, and the readable form, are :func:`message`; a test holds the two to
+    the same bytes."""
 
     def __init__(
         self, system: System, channel: Callable[[str, str, dict], int], put: Callable[[int, float, bytes], None]
     ):
         self._put = put
-        # per component, in the system's order: (channel, pieces, count of its numbers but t) when
-        # spliced, else (channel, component, converters) for message()
-        self._rows: list[tuple[int, Any, Any, bool]] = []
-        self._refs: list[tuple[dict, str]] = []  # (outputs, name) of the spliced, in their numbers' order
+        # per component, in the system's order: (channel, component, layout, True) when written from its
+        # arrays (layout: (name, is a single number) in name order), else (channel, component, converters,
+        # False) for message()
+        self._rows: list[tuple[int, Component, Any, bool]] = []
         for name, c in system.components.items():
             ch = channel(TOPIC.format(name=name), f"cosim.components.{name}", component_schema(c))
             if c.text_outputs or any(_kind(v) != "real" for v in _outputs(c)):
                 self._rows.append((ch, c, _converters(c), False))
             else:
-                self._rows.append((ch, _pieces(c), sum(v.size for v in _outputs(c)), True))
-                self._refs.extend((c.outputs, v.name) for v in _outputs(c))
+                self._rows.append((ch, c, [(v.name, v.size == 1) for v in _outputs(c)], True))
 
     def write(self, t: float) -> None:
-        tb = orjson.dumps(t)
-        numbers: list[bytes] = []
-        if self._refs:
-            # read through each component's outputs dict every time: a rebind may replace the arrays
-            arrays = [o[name] for o, name in self._refs]
-            try:  # one list of arrays, "[[1.0],[2.0,3.0],...]": its brackets out, its numbers in order
-                text = orjson.dumps(arrays, option=orjson.OPT_SERIALIZE_NUMPY)
-            except orjson.JSONEncodeError:  # an array orjson does not take as is (not contiguous, not float64)
-                text = orjson.dumps(np.concatenate(arrays).astype(float), option=orjson.OPT_SERIALIZE_NUMPY)
-            numbers = text.translate(None, b"[]").split(b",")
-        k = 0
-        for ch, a, b, spliced in self._rows:
-            if spliced:  # a: the message's fixed bytes, b: how many numbers it has besides t
-                parts: list[bytes] = [b""] * (2 * b + 3)
-                parts[0::2] = a
-                parts[1] = tb
-                parts[3::2] = numbers[k : k + b]
-                k += b
-                self._put(ch, t, b"".join(parts))
-            else:  # a: the component, b: its converters
-                self._put(ch, t, message(a, t, b))
+        for ch, c, b, arrays in self._rows:
+            if arrays:  # b: the layout; read through the outputs dict every time (a rebind may replace arrays)
+                o = c.outputs
+                msg: dict = {"t": t}
+                for name, single in b:
+                    a = o[name]
+                    msg[name] = a[0] if single else a
+                self._put(ch, t, orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_numbers))
+            else:  # b: its converters
+                self._put(ch, t, message(c, t, b))
+
+
+def _numbers(x: Any) -> Any:
+    """What ``orjson`` does not take as it is: a non-contiguous or non-float64 array, a numpy number
+    of another type, as Python floats (the readable form's values)."""
+    if isinstance(x, np.ndarray):
+        return x.astype(float).tolist()
+    if isinstance(x, np.generic):
+        return float(x)
+    raise TypeError(f"cannot log a {type(x).__name__}")
 
 
 def run_metadata(result: RunResult) -> dict[str, str]:
