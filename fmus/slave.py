@@ -21,6 +21,7 @@ iterate ``set``/``get`` there before ``exitInitializationMode``.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import sys
@@ -56,6 +57,14 @@ def source_hash(root: Path) -> str:
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=4)
+def _loaded_hash(here: Path) -> str:
+    """:func:`source_hash` of the tree this process imported ``cosim`` from, once per process: every FMU
+    instance of a run asks (11 in the paper's FMU run, about 11 ms each), and the modules a process
+    has imported do not change under it."""
+    return source_hash(here)
+
+
 def _check_bundle(resources: str | None) -> None:
     """Make the bundled packages importable; refuse a different ``cosim`` already loaded in the process."""
     if not resources:
@@ -69,7 +78,7 @@ def _check_bundle(resources: str | None) -> None:
     file = getattr(loaded, "__file__", None)
     if file:
         here = Path(file).resolve().parent.parent
-        if here != res.resolve() and source_hash(here) != bundled:
+        if here != res.resolve() and _loaded_hash(here) != bundled:
             raise ImportError(
                 f"this FMU bundles uav-platoon-cosim sources {bundled[:12]} but the process already imported "
                 f"different ones from {here}: FMUs from different builds cannot share one Python process "
