@@ -86,6 +86,12 @@ def test_wrong_arrays_are_refused_by_name():
         pb._cpp.rk4(*args[:7], np.zeros((3, 6)), 1e-3, 1, *outs)
     with pytest.raises(TypeError):  # float32 is not converted (a copy would lose the writes)
         pb._cpp.rk4(*args, outs[0].astype(np.float32), outs[1], outs[2])
+    frozen = np.empty((6, 2), order="F")
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="v_out: is read-only"):
+        pb._cpp.rk4(*args, outs[0], frozen, outs[2])
+    with pytest.raises(ValueError, match="v: wrong shape"):  # n is q's: the others must have it
+        pb._cpp.rk4(np.zeros((6, 3), order="F"), *args[1:], *outs)
     with pytest.raises(IndexError, match="no model 3"):
         pb._cpp.aba(3, np.zeros(6), np.zeros(6), np.zeros(6))
 

@@ -40,24 +40,28 @@ namespace
     std::unique_ptr<Data> data;
   };
 
-  void need(const py::buffer_info & b, std::vector<py::ssize_t> shape, const char * name)
-  {
-    if (b.ndim != (py::ssize_t)shape.size())
-      throw std::invalid_argument(std::string(name) + ": wrong number of dimensions");
-    for (size_t i = 0; i < shape.size(); ++i)
-      if (b.shape[i] != shape[i])
-        throw std::invalid_argument(std::string(name) + ": wrong shape");
-  }
-
-  // A (6, n) Fortran-ordered array: column j (body j) is 6 contiguous doubles.
+  // A (6, n) Fortran-ordered array: column j (body j) is 6 contiguous doubles. Read from the array's
+  // own fields (no buffer request: a request allocates its shape and strides, a few hundred ns for
+  // each of a step's arrays).
   double * column_major(const Arr & a, py::ssize_t n, const char * name)
   {
-    py::buffer_info b = a.request();
-    need(b, {6, n}, name);
+    if (a.ndim() != 2)
+      throw std::invalid_argument(std::string(name) + ": wrong number of dimensions");
+    if (a.shape(0) != 6 || a.shape(1) != n)
+      throw std::invalid_argument(std::string(name) + ": wrong shape");
     // (a stride along a dimension of length 1 is never used: numpy leaves it as it pleases)
-    if (b.strides[0] != (py::ssize_t)sizeof(double) || (n > 1 && b.strides[1] != 6 * (py::ssize_t)sizeof(double)))
+    if (a.strides(0) != (py::ssize_t)sizeof(double) || (n > 1 && a.strides(1) != 6 * (py::ssize_t)sizeof(double)))
       throw std::invalid_argument(std::string(name) + ": must be a Fortran-ordered (6, n) float64 array");
-    return static_cast<double *>(b.ptr);
+    return const_cast<double *>(a.data());
+  }
+
+  // The same for an array the step writes: it must be writeable.
+  double * column_major_out(Arr & a, py::ssize_t n, const char * name)
+  {
+    column_major(a, n, name);
+    if (!a.writeable())
+      throw std::invalid_argument(std::string(name) + ": is read-only");
+    return a.mutable_data();
   }
 } // namespace
 
@@ -156,7 +160,7 @@ public:
     Arr q_out, Arr v_out, Arr a_out)
   {
     Body & b = at(0);
-    const py::ssize_t n = q0.request().ndim == 2 ? q0.request().shape[1] : -1;
+    const py::ssize_t n = q0.ndim() == 2 ? q0.shape(1) : -1;
     const double * Q0 = column_major(q0, n, "q");
     const double * V0 = column_major(v0, n, "v");
     const double * T = column_major(tau, n, "tau");
@@ -164,9 +168,9 @@ public:
     const double * DL = column_major(D_lin, n, "D_lin");
     const double * DQ = column_major(D_quad, n, "D_quad");
     const double * S = column_major(scale, n, "scale");
-    double * QO = column_major(q_out, n, "q_out");
-    double * VO = column_major(v_out, n, "v_out");
-    double * AO = column_major(a_out, n, "a_out");
+    double * QO = column_major_out(q_out, n, "q_out");
+    double * VO = column_major_out(v_out, n, "v_out");
+    double * AO = column_major_out(a_out, n, "a_out");
     auto B = base.unchecked<2>();
     if (substeps < 1 || B.shape(0) != 3 * substeps + 1 || B.shape(1) != 6)
       throw std::invalid_argument("rk4: base must be (3 substeps + 1, 6), substeps >= 1");
