@@ -50,6 +50,8 @@ def test_bench_quick_reports_every_case(tmp_path):
     if compiled.AVAILABLE:  # the C++ floor is built with the compiled step, and is below the bindings'
         assert 0 < main["cpp_floor_s"] < main["pinocchio_floor_s"]
         assert main["run_loop_to_cpp_floor"] == main["run_loop_s"] / main["cpp_floor_s"]
+    fmu = data["fmu_backend"]
+    assert fmu["wall_s"] > 0 and fmu["plants_native_wall_s"] > 0
     assert set(data["per_uav_step_us"]) == {"5", "20"}
     assert set(data["breakdown_us_per_step"]) == {
         "network",

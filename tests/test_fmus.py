@@ -164,6 +164,25 @@ def test_fmu_backend_matches_native(fmus, master):
     assert np.max(np.abs(runs["fmu"] - runs["native"])) <= 1e-9  # measured: 0.0, bit-identical
 
 
+def test_fmu_backend_with_native_plants(fmus):
+    """``build_platoon(..., native={"plant"})`` (what ``cosim bench`` measures against the FMU backend):
+    the plants are our batched classes, the rest FMUs, and the run is the FMU backend's, bit for bit."""
+    from cosim.platoon.components import PlantComponent
+    from cosim.platoon.running.assembly import build_platoon, describe
+
+    sc = load_scenario(overrides=["run.t_stop=0.3"])
+    runs = {}
+    for native in (frozenset(), frozenset({"plant"})):
+        pl = build_platoon(describe(sc), "fmu", native=native)
+        assert all(isinstance(c, PlantComponent) == bool(native) for c in pl.plants)
+        assert all(isinstance(c, FmuComponent) for c in pl.controllers)
+        rec = Trajectory()
+        r = Orchestrator(pl.system, sc.run.h, 0.0, 0.3, "gauss-seidel", [rec]).run()
+        assert r.status == "ok", r.failure
+        runs[native] = np.array(rec.rows)
+    np.testing.assert_array_equal(runs[frozenset({"plant"})], runs[frozenset()])
+
+
 def test_gust_fmu_in_the_loop(fmus, tmp_path):
     """The C gust FMU adds its force to every plant's disturbance: tau_dist_y = paper + 1-cosine."""
     sc = load_scenario("gust", overrides=["run.t_stop=6.5"])

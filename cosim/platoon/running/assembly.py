@@ -214,9 +214,12 @@ def factory(
     backend: Backend,
     fmu_dir: Path | str = BUILD_DIR,
     fmu_files: Mapping[str, Path] | None = None,
+    native: frozenset[str] = frozenset(),
 ) -> Callable[[ComponentSpec], Component]:
     """How ``backend`` makes each component of ``desc``: our class, the class's FMU (built on
-    demand), or the FMU a package carries; an FMU of kind ``fmu`` is always loaded as itself."""
+    demand), or the FMU a package carries; an FMU of kind ``fmu`` is always loaded as itself, and
+    the kinds in ``native`` are our classes whatever the backend (``cosim bench`` measures the FMU
+    backend with its plants native: the most one FMU holding all the plants could save)."""
     built: dict[str, Path] = {}
 
     def make(spec: ComponentSpec) -> Component:
@@ -225,7 +228,7 @@ def factory(
         cls = KINDS.get(spec.kind)
         if cls is None:
             raise ScenarioError(f"component {spec.name!r}: unknown kind {spec.kind!r} (known: {', '.join(KINDS)}, fmu)")
-        if backend == "native":
+        if backend == "native" or spec.kind in native:
             return cls(spec.name, spec.parameters, **spec.structure)
         if backend == "ssp":
             path = (fmu_files or {})[spec.name]
@@ -244,9 +247,11 @@ def build_platoon(
     backend: Backend = "native",
     fmu_dir: Path | str = BUILD_DIR,
     fmu_files: Mapping[str, Path] | None = None,
+    native: frozenset[str] = frozenset(),
 ) -> Platoon:
-    """Make ``desc`` live with ``backend``; components are terminated again if one fails to build."""
-    make = factory(desc, backend, fmu_dir, fmu_files)
+    """Make ``desc`` live with ``backend`` (the kinds in ``native`` as our classes, :func:`factory`);
+    components are terminated again if one fails to build."""
+    make = factory(desc, backend, fmu_dir, fmu_files, native)
     made: list[Component] = []
 
     def tracked(spec: ComponentSpec) -> Component:

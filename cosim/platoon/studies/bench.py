@@ -13,7 +13,8 @@ table shows medians. Cases:
 (b) the cost per UAV-step at several platoon sizes (log off, start-up excluded);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
 (d) the run with the MCAP log on and off;
-(e) the FMU backend on the same scenario (and OSP libcosim on its exported SSP, when installed);
+(e) the FMU backend on the same scenario, and the same with its plants native (what one FMU holding
+    all the plants could save at most), and OSP libcosim on its exported SSP, when installed;
 (f) a peer: MuJoCo stepping as many free rigid bodies at the same step with a Python controller
     every step (``pip install '.[bench]'``; reported as missing otherwise).
 """
@@ -206,12 +207,28 @@ def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
     return on, off
 
 
-def _fmu_backend(t_stop: float, repeat: int) -> float:
-    from ..running.run import run_scenario
+def _fmu_backend(t_stop: float, repeat: int) -> tuple[float, float]:
+    """The FMU backend (log off, building the FMUs' instances included), and the same with the plants
+    native: one batch, no FMU crossings (the most one FMU holding all the plants could save, as it
+    would still cross once a step). Alternately, ``repeat`` times each."""
+    from ..running.assembly import build_platoon, describe
+    from ..running.run import run_platoon
     from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
-    return _timed(lambda: run_scenario(sc, backend="fmu", log_path=None), repeat)
+    desc = describe(sc)
+
+    def once(native: frozenset[str]) -> float:
+        t0 = time.perf_counter()
+        run_platoon(sc, build_platoon(desc, "fmu", native=native), None)
+        return time.perf_counter() - t0
+
+    once(frozenset())  # warm-up: builds the FMUs when missing
+    walls: tuple[list[float], list[float]] = ([], [])
+    for _ in range(repeat):
+        walls[0].append(once(frozenset()))
+        walls[1].append(once(frozenset({"plant"})))
+    return _median(walls[0]), _median(walls[1])
 
 
 def _libcosim(t_stop: float, repeat: int) -> float | None:
@@ -325,11 +342,19 @@ def run_bench(quick: bool = False, log=print) -> dict:
     out["log"] = {"on_s": on, "off_s": off, "ratio": on / off}
     log(f"(d) log on {on:.2f} s, off {off:.2f} s: ratio {on / off:.2f}")
     t_fmu = 0.2 if quick else 2.0
-    fmu = _fmu_backend(t_fmu, 1 if quick else 3)
+    fmu, native_plants = _fmu_backend(t_fmu, 1 if quick else 3)
     lib = None if quick else _libcosim(t_fmu, 3)
-    out["fmu_backend"] = {"t_stop_s": t_fmu, "wall_s": fmu, "real_time_factor": t_fmu / fmu, "libcosim_wall_s": lib}
+    out["fmu_backend"] = {
+        "t_stop_s": t_fmu,
+        "wall_s": fmu,
+        "real_time_factor": t_fmu / fmu,
+        "plants_native_wall_s": native_plants,
+        "libcosim_wall_s": lib,
+    }
     log(
-        f"(e) FMU backend {t_fmu:g} s: wall {fmu:.2f} s (real-time factor {t_fmu / fmu:.2f})"
+        f"(e) FMU backend {t_fmu:g} s: wall {fmu:.2f} s (real-time factor {t_fmu / fmu:.2f}); with its plants "
+        f"native (no plant FMU: the most one FMU of all plants could save) {native_plants:.2f} s "
+        f"({native_plants / fmu:.2f})"
         + (
             f"; libcosim on the exported SSP {lib:.2f} s, ratio {fmu / lib:.2f}"
             if lib
