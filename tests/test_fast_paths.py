@@ -337,3 +337,67 @@ def _log_system():
     from cosim.platoon.scenario.model import load_scenario
 
     return build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"]))).system
+
+
+def test_a_batch_names_the_body_that_left_the_model():
+    """After a batch's step, the first body near the Euler singularity stops the run named as itself
+    (before any non-finite one), then the first non-finite body: one compiled pass (``_first_bad``)
+    over the batch, as the numpy checks it replaced."""
+    from cosim.platoon.components.plant import PlantComponent, advance
+    from cosim.vehicle.errors import EulerSingularityError
+
+    members = [PlantComponent(f"plant_{i}") for i in range(1, 4)]
+    dyn = members[0].dynamics
+
+    def batch(eta0, eta_dot0):
+        return PlantBatch(dyn, [PlantParams()] * 3, np.array(eta0, float), np.array(eta_dot0, float))
+
+    still = [[0.0] * 6] * 3
+    near = np.pi / 2 - 0.049  # inside the 0.05 rad margin
+    pb = batch([[0.0] * 6, [0, 0, 0, 0, near, 0], [0.0] * 6], [[0.0] * 6, [0.0] * 6, [np.nan] + [0.0] * 5])
+    with pytest.raises(EulerSingularityError) as e:
+        advance(pb, members, 0.0, 1e-3)
+    assert e.value.failed_member is members[1]
+    pb = batch(still, [[0.0] * 6, [0.0] * 6, [0.0, np.inf] + [0.0] * 4])
+    with pytest.raises(FloatingPointError, match="state went non-finite in the step from t = 0 s") as f:
+        advance(pb, members, 0.0, 1e-3)
+    assert f.value.failed_member is members[2]
+    pb = batch(still, still)
+    advance(pb, members, 0.0, 1e-3)  # nothing wrong: nothing raised
+
+
+def test_an_invalid_member_keeps_its_state_and_commands_G_in_a_batch():
+    """A member whose inputs did not come from their sources (``valid`` false) commands its ``G`` and
+    keeps its law's state inside the kernel; the others step exactly as in a batch with all valid,
+    and the kernel reports a non-finite command by its row."""
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    law = ctl.PlatoonController(ctl.preset("ppc_pt"), dyn, 1e-3).law
+    n = 4
+    rng = np.random.default_rng(11)
+    offsets = rng.normal(size=(n, 6)) * 0.2
+    a, b = LawBatch(law, 1e-3, offsets), LawBatch(law, 1e-3, offsets)
+
+    def outs():
+        o = {k: np.zeros((n, 6)) for k in OUTPUTS}
+        o["w_hat_norm"], o["held"], o["gamma"] = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
+        return o
+
+    oa, ob = outs(), outs()
+    valid = np.array([True, False, True, True])
+    for k in range(20):
+        own, pred = rng.normal(size=(n, 3, 6)) * 0.2, rng.normal(size=(n, 3, 6)) * 0.2
+        terms = [dyn.terms(own[i, 0], own[i, 1]) for i in range(n)]
+        M, Ce, G = (np.array([x[j] for x in terms]) for j in range(3))
+        up = np.ones(n, bool)
+        assert a.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, oa) == -1
+        assert b.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, ob, valid=valid) == -1
+        np.testing.assert_array_equal(ob["tau"][1], G[1])
+        np.testing.assert_array_equal(ob["G"], G)
+        assert (ob["gamma"] == oa["gamma"]).all() and ob["gamma"][0, 0] > 0
+        for key in OUTPUTS:
+            np.testing.assert_array_equal(ob[key][valid], oa[key][valid], key)
+    assert not b.W_hat[1].any() and not b.kappa_set[1] and not b.held_set[1]
+    assert b.W_hat[0].any() and b.kappa_set[0] and b.held_set[0]
+    np.testing.assert_array_equal(b.W_hat[valid], a.W_hat[valid])
+    G[2, 0] = np.nan  # a non-finite nominal term: the command of row 2 is not finite
+    assert b.step(1.1, own, pred, up, M, Ce, G, ob, valid=np.array([True, True, False, True])) == 2
