@@ -121,8 +121,9 @@ class ComponentChannels:
 
 
 def _numbers(x: Any) -> Any:
-    """What ``orjson`` does not take as it is: a non-contiguous or non-float64 array, a numpy number
-    of another type, as Python floats (the readable form's values)."""
+    """What ``orjson`` does not take as it is, as Python floats (the readable form's values): a
+    non-contiguous array (a strided view). The outputs are views of the float64 exchange buffer, so
+    every other array and element is float64, which ``orjson`` formats as Python floats."""
     if isinstance(x, np.ndarray):
         return x.astype(float).tolist()
     if isinstance(x, np.generic):
