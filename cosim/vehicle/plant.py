@@ -15,6 +15,7 @@ element-wise, so a column of the batch sees exactly the arithmetic of one refere
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -46,14 +47,15 @@ def paper_disturbance(t: float, scale: float | np.ndarray = 1.0) -> np.ndarray:
     The operator between ``sin(t)`` and ``cos(0.2 t)`` is lost in the paper's text; a minus is
     taken (docs/control-law.md §1, [choice]).
     """
+    s, c = math.sin, math.cos  # scalars: a tenth of numpy's per-call cost, the same libm bits
     return scale * np.array(
         [
-            np.sin(t) - np.cos(0.2 * t) + np.cos(5 * t),
-            np.cos(1.2 * t) + np.sin(t),
-            np.sin(0.9 * t) + np.cos(0.5 * t),
-            np.cos(0.3 * t) + np.sin(t),
-            np.sin(3 * t) + np.cos(6 * t),
-            np.cos(5 * t) + np.sin(0.9 * t),
+            s(t) - c(0.2 * t) + c(5 * t),
+            c(1.2 * t) + s(t),
+            s(0.9 * t) + c(0.5 * t),
+            c(0.3 * t) + s(t),
+            s(3 * t) + c(6 * t),
+            c(5 * t) + s(0.9 * t),
         ]
     )
 

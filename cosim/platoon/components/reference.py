@@ -86,4 +86,5 @@ class ReferenceComponent(Component):
         self._write(start_time)
 
     def do_step(self, t: float, h: float) -> None:
-        self._write(t + h)
+        if self.path.kind != "constant":  # a constant reference's outputs are the ones setup wrote
+            self._write(t + h)
