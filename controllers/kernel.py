@@ -20,8 +20,9 @@ process (about 3 s of start-up), so the records are NamedTuples.
 
 from __future__ import annotations
 
-from typing import Any, NamedTuple
+from typing import Any, Callable, NamedTuple
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -251,6 +252,33 @@ class LawBatch:
         if self._out is None or self._out[0] is not out or any(out[k] is not a for k, a in zip(OUTPUTS, self._out[1])):
             self._out = (out, Outputs(*(out[k] for k in OUTPUTS)))  # made once per set of output arrays
         return self._out[1]
+
+    def bind(
+        self,
+        own: np.ndarray,
+        pred: np.ndarray,
+        link_up: np.ndarray,
+        M: np.ndarray,
+        C_eta_dot: np.ndarray,
+        G: np.ndarray,
+        out: Outputs,
+        valid: np.ndarray,
+    ) -> Callable[[float, bool], int]:
+        """:meth:`step` over these very arrays, which the caller rewrites in place between calls:
+        ``stepper(t, advance)`` returns what :meth:`step` does. The compiled kernel for their types is
+        looked up once (``Dispatcher.compile``), so a call skips numba's typing of the three records
+        (about 6 us a call); safe only because the arrays, hence their types, never change (numba
+        checks no more than item sizes when it unboxes an argument)."""
+        c, h, offset, state = self.coefficients, self.h, self.offset, self._state
+        args = (c, 0.0, h, 0.0, offset, own, pred, link_up, M, C_eta_dot, G, state, out, True, valid)
+        kernel = _step_batch.compile(tuple(numba.typeof(a) for a in args))
+        p, Gamma_max = self.law.p, self.law.gains.Gamma_max
+
+        def stepper(t: float, advance: bool) -> int:
+            Gamma = float(gamma(t, p, Gamma_max))
+            return kernel(c, t, h, Gamma, offset, own, pred, link_up, M, C_eta_dot, G, state, out, advance, valid)
+
+        return stepper
 
     def step(
         self,

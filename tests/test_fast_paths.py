@@ -401,3 +401,42 @@ def test_an_invalid_member_keeps_its_state_and_commands_G_in_a_batch():
     np.testing.assert_array_equal(b.W_hat[valid], a.W_hat[valid])
     G[2, 0] = np.nan  # a non-finite nominal term: the command of row 2 is not finite
     assert b.step(1.1, own, pred, up, M, Ce, G, ob, valid=np.array([True, True, False, True])) == 2
+
+
+@pytest.mark.parametrize("preset", ["ppc_pt", "baseline"])
+def test_the_bound_law_step_equals_step_bit_for_bit(preset):
+    """``LawBatch.bind`` (the kernel looked up once for fixed arrays, rewritten in place between calls, as
+    the controller group does) gives what ``step`` gives, step by step: strided input views, a link
+    down, an invalid member, a non-finite row, ``advance`` false."""
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    law = ctl.PlatoonController(ctl.preset(preset), dyn, 1e-3).law
+    n = 3
+    rng = np.random.default_rng(5)
+    offsets = rng.normal(size=(n, 6)) * 0.2
+    a, b = LawBatch(law, 1e-3, offsets), LawBatch(law, 1e-3, offsets)
+    rows = np.zeros((n, 40))  # as an exchange buffer's rows: own and pred interleaved, strided views
+    q = rows[:, :36].reshape(n, 3, 2, 6)
+    own, pred = q[:, :, 0, :], q[:, :, 1, :]
+    M, Ce, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+    up, valid = np.empty(n, np.bool_), np.empty(n, np.bool_)
+    out = {k: np.zeros((n, 6)) for k in OUTPUTS}
+    out["w_hat_norm"], out["held"], out["gamma"] = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
+    record = b.outputs(out)
+    stepper = b.bind(own, pred, up, M, Ce, G, record, valid)
+    ref = {k: v.copy() for k, v in out.items()}
+    for k in range(40):
+        t = k * 1e-3
+        rows[:, :36] = rng.normal(size=(n, 36)) * 0.2
+        for i in range(n):
+            M[i], Ce[i], G[i] = dyn.terms(own[i, 0], own[i, 1])
+        up[:] = [True, k % 7 != 3, k % 5 != 0]
+        valid[:] = [k > 0, True, k % 11 != 4]
+        if k == 39:  # last: a non-finite state would make every later command non-finite
+            G[1, 2] = np.nan
+        advance = k % 9 != 8
+        ka = a.step(t, own.copy(), pred.copy(), up.copy(), M.copy(), Ce.copy(), G.copy(), ref, advance, valid.copy())
+        assert stepper(t, advance) == ka == (1 if k == 39 else -1)
+        for key in OUTPUTS:
+            np.testing.assert_array_equal(out[key], ref[key], key)
+        for x, y in zip(a.state(), b.state()):
+            np.testing.assert_array_equal(x, y)

@@ -206,14 +206,27 @@ def evaluate(
     else None."""
     n = len(members)
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-    if cpp is not None:  # VehicleDynamics.terms of every member, in C++: the same bits
+    nominal_terms(members, own, M, C_eta_dot, G, cpp)
+    k = law.step(t, own, pred, link_up, M, C_eta_dot, G, out, advance, valid.reshape(n))
+    raise_if_not_finite(k, out.tau if isinstance(out, Outputs) else out["tau"], members)
+
+
+def nominal_terms(
+    members: list[ControllerComponent], own: np.ndarray, M: np.ndarray, C_eta_dot: np.ndarray, G: np.ndarray, cpp: Any
+) -> None:
+    """Each member's nominal ``M`` (n, 6, 6), ``C eta'`` and ``G`` (n, 6) at its own state ``own`` (n, 3, 6),
+    written in place: in C++ where ``cpp`` (:func:`cosim.vehicle.compiled.models`) is given, else one
+    ``computeAllTerms`` each (the same bits)."""
+    if cpp is not None:
         cpp.terms(own, M, C_eta_dot, G)
     else:
-        for k, c in enumerate(members):  # each member's nominal model at its own state (one computeAllTerms)
+        for k, c in enumerate(members):
             M[k], C_eta_dot[k], G[k] = c.dynamics.terms(own[k, 0], own[k, 1])
-    k = law.step(t, own, pred, link_up, M, C_eta_dot, G, out, advance, valid.reshape(n))
+
+
+def raise_if_not_finite(k: int, tau: np.ndarray, members: list[ControllerComponent]) -> None:
+    """Stop the run where the law's kernel found member ``k``'s command ``tau`` (n, 6) not finite (-1: none)."""
     if k >= 0:
-        tau = out.tau if isinstance(out, Outputs) else out["tau"]
         exc = FloatingPointError(f"command tau is not finite: {tau[k].tolist()}")
         exc.failed_member = members[k]  # type: ignore[attr-defined]  # rides on the exception to step() below
         raise exc
@@ -238,27 +251,37 @@ class ControllerGroup(Batch["ControllerComponent"]):
         self.axes = members[0].axes
         self.all_axes = bool(self.axes.all())
         self.record = self.law.outputs(self.out)  # the kernel's view of the output rows, made once
+        # what the law reads, in arrays made once and rewritten in place each step, so that the kernel is
+        # bound to their types once (LawBatch.bind)
+        n = len(members)
+        self.M, self.C_eta_dot, self.G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+        self.up, self.ok, self._pred_ok = np.empty(n, np.bool_), np.empty(n, np.bool_), np.empty(n, np.bool_)
+        if self.all_axes:
+            self.own_in, self.pred_in = self.own, self.pred
+        else:  # the axes the law does not control at 0 (masked), written into these
+            self.own_in, self.pred_in = np.empty((n, 3, 6)), np.empty((n, 3, 6))
+        self.stepper = self.law.bind(
+            self.own_in, self.pred_in, self.up, self.M, self.C_eta_dot, self.G, self.record, self.ok
+        )
 
     def setup(self, t0: float) -> None:
         self.law.reset()
 
     def step(self, t: float, h: float) -> None:
         try:
-            own, pred = self.own, self.pred
-            if not self.all_axes:
-                own, pred = masked(own, self.axes), masked(pred, self.axes)
-            evaluate(
-                self.law,
-                self.members,
-                t,
-                own,
-                pred,
-                self.link_up > 0.5,
-                self.record,
-                True,
-                (self.valid > 0.5) & (self.pred_valid > 0.5),
-                self.cpp,
+            if not self.all_axes:  # masked(), in place: zeros, then the controlled axes
+                for x, into in ((self.own, self.own_in), (self.pred, self.pred_in)):
+                    into.fill(0.0)
+                    np.copyto(into, x, where=self.axes)
+            np.greater(self.link_up, 0.5, out=self.up)
+            # inputs from their sources: a member not valid commands G and keeps its state (see evaluate)
+            np.logical_and(
+                np.greater(self.valid, 0.5, out=self.ok),
+                np.greater(self.pred_valid, 0.5, out=self._pred_ok),
+                out=self.ok,
             )
+            nominal_terms(self.members, self.own_in, self.M, self.C_eta_dot, self.G, self.cpp)
+            raise_if_not_finite(self.stepper(float(t), True), self.record.tau, self.members)
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise
