@@ -24,7 +24,7 @@ from cosim.core.orchestrator import Orchestrator
 from cosim.core.variables import stacked
 from cosim.vehicle import compiled
 from cosim.vehicle.dynamics import PERM, VehicleDynamics
-from cosim.vehicle.plant import PlantBatch, PlantParams, RigidBodyPlant
+from cosim.vehicle.plant import PlantBatch, PlantParams, RigidBodyPlant, _stage_disturbances, paper_disturbance_q
 
 from .conftest import assert_close, random_states
 from .scenario_helpers import build, scenario
@@ -440,3 +440,20 @@ def test_the_bound_law_step_equals_step_bit_for_bit(preset):
             np.testing.assert_array_equal(out[key], ref[key], key)
         for x, y in zip(a.state(), b.state()):
             np.testing.assert_array_equal(x, y)
+
+
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_the_batch_stage_disturbances_are_the_ones_the_reference_steps_use(substeps):
+    """The plant batch's one compiled call for the disturbance at its RK4 stage times gives, row by row,
+    what the readable steps ask ``paper_disturbance_q`` for at the same times (the same bits)."""
+    t, h = 12.345, 1e-3
+    base = np.full((3 * substeps + 1, 6), np.nan)
+    _stage_disturbances(t, h, substeps, base)
+    dt = h / substeps
+    times = []
+    for k in range(substeps):
+        tk = t + k * dt
+        times += [tk, tk + 0.5 * dt, tk + dt]
+    for row, time in zip(base, times + [t + h]):
+        np.testing.assert_array_equal(row, paper_disturbance_q(time, 1.0))
+    assert np.isfinite(base).all() and len({tuple(r) for r in base}) > substeps  # every row written, at its time

@@ -15,7 +15,6 @@ element-wise, so a column of the batch sees exactly the arithmetic of one refere
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -42,22 +41,50 @@ def paper_disturbance_q(t: float, scale: float | tuple[float, ...]) -> np.ndarra
 
 def paper_disturbance(t: float, scale: float | np.ndarray = 1.0) -> np.ndarray:
     """The paper's Section 5 disturbance ``tau_dist(t)`` (6,), eta order [N, N m]; ``scale`` a number or
-    one per axis (6,).
+    one per axis (6,): ``scale`` times :func:`disturbance_base`."""
+    return scale * disturbance_base(float(t))
+
+
+@njit(cache=True)
+def disturbance_base(t: float) -> np.ndarray:
+    """``tau_dist(t)`` of unit amplitude (6,), eta order. Compiled so that the plant batch evaluates it at its
+    RK4 stage times in one call (:func:`_stage_disturbances`); numba's ``sin`` and ``cos`` are libm's, as
+    numpy's and ``math``'s are here.
 
     The operator between ``sin(t)`` and ``cos(0.2 t)`` is lost in the paper's text; a minus is
     taken (docs/control-law.md §1, [choice]).
     """
-    s, c = math.sin, math.cos  # scalars: a tenth of numpy's per-call cost, the same libm bits
-    return scale * np.array(
+    return np.array(
         [
-            s(t) - c(0.2 * t) + c(5 * t),
-            c(1.2 * t) + s(t),
-            s(0.9 * t) + c(0.5 * t),
-            c(0.3 * t) + s(t),
-            s(3 * t) + c(6 * t),
-            c(5 * t) + s(0.9 * t),
+            np.sin(t) - np.cos(0.2 * t) + np.cos(5 * t),
+            np.cos(1.2 * t) + np.sin(t),
+            np.sin(0.9 * t) + np.cos(0.5 * t),
+            np.cos(0.3 * t) + np.sin(t),
+            np.sin(3 * t) + np.cos(6 * t),
+            np.cos(5 * t) + np.sin(0.9 * t),
         ]
     )
+
+
+@njit(cache=True)
+def _stage_disturbances(t, h, substeps, base):  # pragma: no cover (compiled)
+    """``base`` (3 substeps + 1, 6): the unscaled disturbance in q order at each RK4 substep's stage times
+    ``tk``, ``tk + dt / 2``, ``tk + dt`` and at ``t + h``, the times :meth:`PlantBatch.step` asks for
+    (the same arithmetic for the times)."""
+    dt = h / substeps
+    for k in range(substeps):
+        tk = t + k * dt
+        _q_row(base, 3 * k, tk)
+        _q_row(base, 3 * k + 1, tk + 0.5 * dt)
+        _q_row(base, 3 * k + 2, tk + dt)
+    _q_row(base, 3 * substeps, t + h)
+
+
+@njit(cache=True)
+def _q_row(base, i, t):  # pragma: no cover (compiled)
+    d = disturbance_base(t)
+    for r in range(6):
+        base[i, r] = d[PERM[r]]
 
 
 def drag(eta_dot: np.ndarray, D_lin: np.ndarray, D_quad: np.ndarray) -> np.ndarray:
@@ -241,6 +268,8 @@ class PlantBatch:
 
     def update_acceleration(self, t: float) -> None:
         self._accel(t, self.q, self.v, self.a)
+        #: the unscaled disturbance (6,) q order at the bodies' time, until the next step
+        self.base_now = paper_disturbance_q(t, 1.0)
 
     def step(self, t: float, h: float) -> None:
         """Advance every body over ``[t, t + h]``: the reference's RK4, column by column."""
@@ -268,18 +297,14 @@ class PlantBatch:
 
     def _step_compiled(self, t: float, h: float) -> None:
         """:meth:`step` in one C++ call (``_pinstep.Models.rk4``: the same stages, forces and ABA in the
-        same order); the disturbance at the stage times it needs comes from here, as the steps' do."""
+        same order); the disturbance at the stage times it needs comes from one compiled call before it
+        (:func:`_stage_disturbances`), of the same values the steps' memoised ones have."""
         n = self.substeps
-        dt = h / n
         base = self._base
-        for k in range(n):
-            tk = t + k * dt
-            base[3 * k] = paper_disturbance_q(tk, 1.0)
-            base[3 * k + 1] = paper_disturbance_q(tk + 0.5 * dt, 1.0)
-            base[3 * k + 2] = paper_disturbance_q(tk + dt, 1.0)
-        base[3 * n] = paper_disturbance_q(t + h, 1.0)
+        _stage_disturbances(t, h, n, base)
         q, v = np.empty_like(self.q, order="F"), np.empty_like(self.v, order="F")
         cpp = self._cpp
         assert cpp is not None
         cpp.rk4(self.q, self.v, self.tau_q, self.extra_q, self.D_lin, self.D_quad, self.scale, base, h, n, q, v, self.a)
         self.q, self.v = q, v
+        self.base_now = base[3 * n]

@@ -19,7 +19,7 @@ from ...core.variables import Param, Variable
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
-from ...vehicle.plant import PlantBatch, PlantParams, paper_disturbance_q
+from ...vehicle.plant import PlantBatch, PlantParams
 from .units import ETA_UNITS, VALID_DOC
 
 PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
@@ -235,7 +235,7 @@ def publish(out: dict[str, np.ndarray], pb: PlantBatch, scale: np.ndarray, t: fl
         pb.a,
         pb.extra_q,
         scale,
-        paper_disturbance_q(t, 1.0),  # memoised: the step asked for it already
+        pb.base_now,  # the batch's own, at its time t
         out["eta"],
         out["eta_dot"],
         out["eta_ddot"],
