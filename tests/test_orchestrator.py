@@ -107,6 +107,25 @@ def test_component_failure_stops_cleanly():
     assert "sensor exploded" in str(r.failure)
 
 
+class Vec(Component):
+    """A 3-vector out and in."""
+
+    def __init__(self, name):
+        super().__init__(name, [Variable("y", "output", 3), Variable("u", "input", 3)])
+
+
+def test_an_input_driven_whole_after_a_part_names_the_part_first_driven():
+    s = System()
+    for name in ("a", "b", "dst"):
+        s.add(Vec(name))
+    s.connect("a", "y[2]", "dst", "u[2]")
+    s.connect("b", "y[3]", "dst", "u[3]")
+    s.connect("b", "y", "dst", "u")  # the whole input, of which u[2] and u[3] are driven already
+    problems = validate(s)
+    assert len(problems) == 1 and "input dst.u is driven twice" in problems[0]
+    assert "by a.y[2] -> dst.u[2] and by b.y -> dst.u" in problems[0].replace("'", ""), problems
+
+
 def test_wiring_problems_are_all_reported():
     s = System()
     s.add(Source("src"))

@@ -171,6 +171,10 @@ class Orchestrator:
         return buf[a:b].reshape(len(members), -1)
 
     def _groups(self, comps: list[Component], batch: bool) -> list[Batch[Any]]:
+        linked: dict[str, set[str]] = {}  # each component's connected neighbours, either way
+        for con in self.system.connections:
+            linked.setdefault(con.src, set()).add(con.dst)
+            linked.setdefault(con.dst, set()).add(con.src)
         groups: list[list[Component]] = []
         for c in comps:
             g = groups[-1] if groups else None
@@ -181,7 +185,7 @@ class Orchestrator:
                 and type(g[0]) is type(c)
                 and g[0].batch_key() == key
                 and self._m[g[0].name] == self._m[c.name]
-                and not self._feeds(g, c)
+                and linked.get(c.name, set()).isdisjoint(m.name for m in g)  # c does not feed the group
             ):
                 g.append(c)
             else:
@@ -195,13 +199,6 @@ class Orchestrator:
                     type(g[0]).make_batch(g, self._rows(g, "input", self.inbuf), self._rows(g, "output", self.outbuf))
                 )
         return out
-
-    def _feeds(self, group: list[Component], c: Component) -> bool:
-        names = {m.name for m in group}
-        return any(
-            (con.src in names and con.dst == c.name) or (con.src == c.name and con.dst in names)
-            for con in self.system.connections
-        )
 
     @staticmethod
     def _range(at: dict[tuple[str, str], tuple[int, int]], comp: str, var: str) -> range:

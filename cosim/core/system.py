@@ -195,6 +195,7 @@ def validate(system: System) -> list[str]:
     """Every problem of the wiring (unknown names, causality or size mismatch, inputs driven twice)."""
     problems: list[str] = []
     driven: dict[tuple[str, str, int | None], Connection] = {}
+    first: dict[tuple[str, str], tuple[str, str, int | None]] = {}  # each input's first driven key
     for con in system.connections:
         src = _resolve(system, con.src, con.src_var, "output")
         dst = _resolve(system, con.dst, con.dst_var, "input")
@@ -223,11 +224,12 @@ def validate(system: System) -> list[str]:
         key = (con.dst, dv.name, di)
         whole = (key[0], key[1], None)
         clash = driven.get(key) or (driven.get(whole) if di is not None else None)
-        if clash is None and di is None:
-            clash = next((c for k, c in driven.items() if k[:2] == key[:2]), None)
+        if clash is None and di is None and key[:2] in first:  # a whole input, of which a part is driven
+            clash = driven[first[key[:2]]]
         if clash is not None:
             problems.append(f"input {con.dst}.{con.dst_var} is driven twice: by {clash} and by {con}")
         driven[key] = con
+        first.setdefault(key[:2], key)
     return problems
 
 

@@ -351,12 +351,13 @@ class PlantGroup(Batch["PlantComponent"]):
         )
         self.scale = np.array([c.plant_params.disturbance_axes() for c in m])  # (n, 6) eta order
         self.out["thrust_margin"][:] = 1.0  # generalized actuation: no rotor limit
+        self.faulty = [(j, c) for j, c in enumerate(m) if c.p["fault_axis"] >= 0]  # members with an axis fault
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]
-        if any(c.fault_active(t) for c in self.members):
+        if any(c.fault_active(t) for _, c in self.faulty):
             tau = tau.copy()
-            for j, c in enumerate(self.members):
+            for j, c in self.faulty:
                 if c.fault_active(t):
                     a = c.p["fault_axis"]
                     tau[j, a] = tau[j, a] * c.p["fault_scale"]
