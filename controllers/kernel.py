@@ -235,13 +235,15 @@ class LawBatch:
         self.coefficients = Coefficients.of(law)
         self._out: tuple[dict[str, np.ndarray], Outputs] | None = None
         self._all_valid = np.ones(n, np.bool_)
-        self.reset()
-
-    def reset(self) -> None:
-        n, m = self.n, self.law.rbf.count
+        m = self.law.rbf.count
         self.kappa, self.kappa_set = np.zeros((n, 6)), np.zeros(n, np.bool_)
         self.W_hat, self.held, self.held_set = np.zeros((n, m, 6)), np.zeros((n, 3, 6)), np.zeros(n, np.bool_)
         self._state = BatchState(self.kappa, self.kappa_set, self.W_hat, self.held, self.held_set)
+
+    def reset(self) -> None:
+        """The state as at the start, in place (a :meth:`bind` stepper keeps stepping these arrays)."""
+        for a in self._state:
+            a.fill(0)
 
     def state(self) -> BatchState:
         """The law's state arrays, first axis the UAV, in place."""

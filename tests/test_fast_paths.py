@@ -440,6 +440,15 @@ def test_the_bound_law_step_equals_step_bit_for_bit(preset):
             np.testing.assert_array_equal(out[key], ref[key], key)
         for x, y in zip(a.state(), b.state()):
             np.testing.assert_array_equal(x, y)
+    # a reset (a group's setup before a run) resets what the bound stepper steps: as a fresh batch
+    b.reset()
+    fresh = LawBatch(law, 1e-3, offsets)
+    valid[:] = True
+    assert fresh.step(0.0, own.copy(), pred.copy(), up.copy(), M.copy(), Ce.copy(), G.copy(), ref) == stepper(0.0, True)
+    for key in OUTPUTS:
+        np.testing.assert_array_equal(out[key], ref[key], key)
+    for x, y in zip(fresh.state(), b.state()):
+        np.testing.assert_array_equal(x, y)
 
 
 @pytest.mark.parametrize("substeps", [1, 3])
