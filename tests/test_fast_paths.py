@@ -466,3 +466,16 @@ def test_the_batch_stage_disturbances_are_the_ones_the_reference_steps_use(subst
     for row, time in zip(base, times + [t + h]):
         np.testing.assert_array_equal(row, paper_disturbance_q(time, 1.0))
     assert np.isfinite(base).all() and len({tuple(r) for r in base}) > substeps  # every row written, at its time
+
+
+def test_an_orchestrator_run_twice_runs_the_same():
+    """A second run of the same orchestrator starts from a reset state (the groups' setup resets in place
+    what their compiled steppers hold): the same final outputs, bit for bit."""
+    from cosim.platoon.scenario.model import load_scenario
+
+    pl = build(load_scenario("paper", ["run.t_stop=0.3"]))
+    o = Orchestrator(pl.system, 1e-3, 0.0, 0.3, observers=[])
+    assert o.run().status == "ok"
+    first = o._outputs()
+    assert o.run().status == "ok"
+    np.testing.assert_array_equal(o._outputs(), first)
