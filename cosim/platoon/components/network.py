@@ -91,6 +91,7 @@ class NetworkComponent(Component):
         self._snap_view = None if view is None else view.reshape(n + 1, 3, 6)
         self._ins = ins
         self._valid_in = [self.inputs[f"valid_{i}"] for i in range(n + 1)]
+        self._valid_view = stacked(self._valid_in)  # (n + 1, 1) when the buffer holds them back to back
         self._valid_out = [self.outputs[f"pred_valid_{i}"] for i in range(1, n + 1)]
         self._pred = [[self.outputs[f"pred_{q}_{i}"] for q in QUANTITIES] for i in range(1, n + 1)]
         self._up = np.zeros(n)
@@ -112,7 +113,10 @@ class NetworkComponent(Component):
     def _snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """All inputs at this point: eta, eta', eta'' of the reference and each UAV (n + 1, 3, 6), and
         their valid flags (n + 1,)."""
-        valid = np.array([v[0] for v in self._valid_in])
+        if self._valid_view is not None:
+            valid = self._valid_view[:, 0].copy()
+        else:
+            valid = np.array([x[0] for x in self._valid_in])
         if self._snap_view is not None:
             return self._snap_view.copy(), valid
         return np.array(self._ins).reshape(self.n + 1, 3, 6), valid
