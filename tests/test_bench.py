@@ -37,6 +37,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "main_job",
         "per_uav_step_us",
         "breakdown_us_per_step",
+        "breakdown_log_process_us_per_step",
         "log",
         "fmu_backend",
         "peer_mujoco",
@@ -62,4 +63,6 @@ def test_bench_quick_reports_every_case(tmp_path):
         "monitor",
         "log",
     }
+    assert set(data["breakdown_log_process_us_per_step"]) == set(data["breakdown_us_per_step"])
+    assert data["log"]["writer"] == "process" or data["log"]["writer"].startswith("this process (")
     assert wall < 120  # the quick bench is meant to take well under a minute on a quiet machine

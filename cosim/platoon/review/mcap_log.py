@@ -47,6 +47,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from ...core.live import LiveServer
+from ...core.log_process import LogProcess, unsafe_reason
 from ...core.mcap_writer import McapWriter
 from ...core.orchestrator import RunResult
 from ...core.outputs import AtomicFile
@@ -242,6 +243,7 @@ class McapLogger:
         live: LiveServer | None = None,
         extra_metrics: Callable[[], dict] | None = None,
         views: PlatoonViews | None = None,
+        own_process: bool = True,
     ):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
@@ -258,6 +260,9 @@ class McapLogger:
         self.extra_metrics = extra_metrics  # more metrics for the log's metadata (real-time pacing)
         self._events_written = 0
         self._started = False  # start() opened the file and its writer; finish() closes them once
+        self.own_process = own_process  # False: always written in the run's process
+        self._proc: LogProcess | None = None  # the process writing the log, when not this one
+        self.writer = ""  # where the log is written: "process", or "this process (<why>)"
 
     # --- channels -----------------------------------------------------------------------------------
     def _channel(
@@ -277,8 +282,52 @@ class McapLogger:
     def _json_channel(self, topic: str, name: str, schema: dict) -> int:
         return self._channel(topic, "json", name, "jsonschema", json.dumps(schema).encode())
 
+    def _reads(self, system: System) -> tuple[np.ndarray | None, list[np.ndarray]]:
+        """The output buffer and every array the log's messages read (text outputs: none)."""
+        v = self.views
+        rows = [c.outputs for c in system.components.values()]
+        if v is not None:
+            rows += [*v.plants, *v.controllers, v.network]
+        reads = [a for r in rows for a in r.values()]
+        if any(c.text_outputs for c in system.components.values()) or not reads:
+            return None, reads
+        return reads[0].base, reads
+
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)  # written as <name>.<pid>.partial, renamed when finished
+        why = (
+            "live view"
+            if self.live is not None
+            else "own_process=False"
+            if not self.own_process
+            else unsafe_reason(*self._reads(system))
+        )
+        if why is not None:
+            self.writer = f"this process ({why})"
+            self._start_here(system, t0)
+            return
+        # written by a forked process from snapshots of the output buffer (cosim/core/log_process.py)
+        self.writer = "process"
+        buffer = self._reads(system)[0]
+        assert buffer is not None
+        self._proc = LogProcess(
+            buffer,
+            str(self.path),
+            start=lambda: self._start_here(system, t0),
+            point=lambda k, t, events: self._observe_here(k, t, system, events),
+            finish=lambda extra: self._finish_here(*extra),
+        )
+        self._events_sent = 0
+        self._started = True
+
+    def _new_events(self) -> list[Event] | None:
+        """The monitor's events the log's process has not been sent yet."""
+        events = self.monitor.events
+        new = events[self._events_sent :]
+        self._events_sent = len(events)
+        return new or None
+
+    def _start_here(self, system: System, t0: float) -> None:
         self._file = self._atomic.open()
         self._writer = McapWriter(self._file)
         self._logs: list[Callable[[bytes, int], None]] = []  # by channel id: its log(data, log_time_ns)
@@ -383,6 +432,14 @@ class McapLogger:
         self._put(self._ch_tf, t, tf.SerializeToString())
 
     def observe(self, k: int, t: float, system: System) -> None:
+        if self._proc is not None:
+            self._proc.point(k, t, self._new_events())
+            return
+        self._observe_here(k, t, system)
+
+    def _observe_here(self, k: int, t: float, system: System, events: list[Event] | None = None) -> None:
+        if events:  # in the log's process: the events the run's process sent with this point
+            self.monitor.events.extend(events)
         if self.live is not None:
             self.live.time(int(round(t * 1e9)))
         self._flush_events()
@@ -424,22 +481,35 @@ class McapLogger:
         if not self._started:
             return
         try:
+            metrics = self.monitor.metrics()
+            if self.extra_metrics is not None:
+                metrics.update(self.extra_metrics())
+            entry = {"json": json.dumps(metrics, default=str)}
+        except Exception as exc:  # metrics of a run that failed before its first point
+            entry = {"error": str(exc)}
+        run = {**self.run_info, **run_metadata(result), "log_writer": self.writer}
+        if self._proc is not None:
+            self._started = False
+            self._proc.finish((result.status, result.t_end, entry, run, self._new_events()))
+            return
+        self._finish_here(result.status, result.t_end, entry, run)
+
+    def _finish_here(
+        self, status: str, t_end: float, metrics: dict[str, str], run: dict[str, str], events: list[Event] | None = None
+    ) -> None:
+        if events:
+            self.monitor.events.extend(events)
+        try:
             final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
-            if result.status == "ok" and result.t_end > self._t_last and final:
-                self._write_tf_and_state(result.t_end)  # the state at t_stop (or where the run ended)
-                self._components.write(result.t_end)
+            if status == "ok" and t_end > self._t_last and final:
+                self._write_tf_and_state(t_end)  # the state at t_stop (or where the run ended)
+                self._components.write(t_end)
             self._flush_events()
             w = self._writer
             w.metadata("scenario", {"toml": self.scenario_toml})
-            try:
-                metrics = self.monitor.metrics()
-                if self.extra_metrics is not None:
-                    metrics.update(self.extra_metrics())
-                w.metadata("metrics", {"json": json.dumps(metrics, default=str)})
-            except Exception as exc:  # metrics of a run that failed before its first point
-                w.metadata("metrics", {"error": str(exc)})
+            w.metadata("metrics", metrics)
             w.metadata("versions", dict(self.metadata))
-            w.metadata("run", {**self.run_info, **run_metadata(result)})
+            w.metadata("run", run)
             for name, data in self.attachments.items():
                 w.attachment(name, "application/xml" if name.endswith(".urdf") else "application/toml", data)
             w.finish()

@@ -121,8 +121,10 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
     return _median(walls) / (n * steps)
 
 
-def breakdown(t_stop: float) -> dict[str, float]:
-    """Microseconds per step at n = 5, by part (one run, each part timed around its call)."""
+def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
+    """Microseconds per step at n = 5, by part (one run, each part timed around its call); the log
+    written in the run's process (its whole cost), or with ``log_process`` by its own process where
+    that is safe (the run's part: the snapshot and the pipe)."""
     from ...core.orchestrator import Orchestrator
     from ..review.mcap_log import McapLogger
     from ..running.assembly import build_platoon, describe
@@ -141,6 +143,7 @@ def breakdown(t_stop: float) -> dict[str, float]:
         scene_every=sc.log.scene_every,
         safety_distance=sc.network.safety_distance,
         comm_range=sc.network.range,
+        own_process=log_process,
     )
     N = int(round(t_stop / sc.run.h))
     o = Orchestrator(pl.system, sc.run.h, 0.0, t_stop, observers=[mon, log])
@@ -195,7 +198,10 @@ def breakdown(t_stop: float) -> dict[str, float]:
     return {k: v / N * 1e6 for k, v in parts.items()}
 
 
-def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
+def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float, str]:
+    """The run with its log and without, and where the log was written (its ``log_writer``)."""
+    from mcap.reader import make_reader
+
     from ..running.run import run_scenario
     from ..scenario.model import load_scenario
 
@@ -203,8 +209,11 @@ def _log_on_off(t_stop: float, repeat: int) -> tuple[float, float]:
     tmp = tempfile.TemporaryDirectory(prefix="cosim_bench_")
     on = _timed(lambda: run_scenario(sc, log_path=Path(tmp.name) / "b.mcap"), repeat)
     off = _timed(lambda: run_scenario(sc, log_path=None), repeat)
+    with open(Path(tmp.name) / "b.mcap", "rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    writer = meta.get("run", {}).get("log_writer", "?")
     tmp.cleanup()
-    return on, off
+    return on, off, writer
 
 
 def _fmu_backend(t_stop: float, repeat: int) -> tuple[float, float]:
@@ -337,10 +346,21 @@ def run_bench(quick: bool = False, log=print) -> dict:
     parts = breakdown(0.5 if quick else 3.0)
     out["breakdown_us_per_step"] = parts
     total = sum(parts.values())
-    log("(c) per step at n = 5 [us]: " + ", ".join(f"{k} {v:.0f} ({100 * v / total:.0f} %)" for k, v in parts.items()))
-    on, off = _log_on_off(1.0 if quick else 5.0, repeat)
-    out["log"] = {"on_s": on, "off_s": off, "ratio": on / off}
-    log(f"(d) log on {on:.2f} s, off {off:.2f} s: ratio {on / off:.2f}")
+    log(
+        "(c) per step at n = 5, the log in the run's process [us]: "
+        + ", ".join(f"{k} {v:.0f} ({100 * v / total:.0f} %)" for k, v in parts.items())
+    )
+    handoff = breakdown(0.5 if quick else 3.0, log_process=True)
+    out["breakdown_log_process_us_per_step"] = handoff
+    total = sum(handoff.values())
+    log(
+        f"    the log by its own process where safe: log {handoff['log']:.1f} us "
+        f"({100 * handoff['log'] / total:.0f} %), "
+        f"monitor + log {100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us"
+    )
+    on, off, writer = _log_on_off(1.0 if quick else 5.0, repeat)
+    out["log"] = {"on_s": on, "off_s": off, "ratio": on / off, "writer": writer}
+    log(f"(d) log on {on:.2f} s, off {off:.2f} s: ratio {on / off:.2f} (log written by: {writer})")
     t_fmu = 0.2 if quick else 2.0
     fmu, native_plants = _fmu_backend(t_fmu, 1 if quick else 3)
     lib = None if quick else _libcosim(t_fmu, 3)

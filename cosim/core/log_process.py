@@ -1,0 +1,232 @@
+"""A log written by a second process, fed with snapshots of the run's output buffer.
+
+A log's cost is formatting numbers (JSON's shortest round-trip digits) and handing messages to the
+MCAP writer: tens of microseconds a step of the paper's platoon, on the core that steps the
+platoon, while the machine's other core waits. :class:`LogProcess` forks the process at the log's
+start: the child holds the same objects (the components, their outputs as views of the one
+float64 output buffer, the log's channels), and at every logged point the parent copies the buffer
+into a slot of a shared ring (one ``memcpy``) and sends ``(k, t)`` with what else the point needs
+(the monitor's new events) through a pipe. The child copies the slot back into its own buffer and
+runs the log's own ``observe``: the same code on the same numbers, so the same bytes (a test holds
+the two logs equal, message by message).
+
+What stays as in one process: a failure to start the log (a bad path) is raised by ``start``; a
+write that fails in the child (a full disk) is raised at the parent's next point or at ``finish``,
+naming the log; a killed parent leaves the child the end of its pipe, and it exits leaving the
+partial file for ``cosim recover``; Ctrl-C and SIGTERM are the parent's (the child ignores them and
+finishes when told). Only where forking is safe: on a platform with ``fork``, more than one CPU for
+this process, a process with a single Python thread (one holding a lock at the fork would hold it
+in the child forever; the native pools of BLAS libraries, which stop and restart around a fork,
+are not Python threads), and every array the log reads a view of the one buffer: :func:`unsafe_reason`
+says why not, and the log is written in the run's own process instead.
+"""
+
+from __future__ import annotations
+
+import mmap
+import os
+import pickle
+import signal
+import struct
+import threading
+import traceback
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+#: how many logged points may be in flight (the child behind the parent) before the parent waits
+SLOTS = 64
+_HEAD = struct.Struct("<BqdII")  # kind, k, t, slot, payload length
+_POINT, _FINISH = 1, 2
+#: COSIM_LOG_PROCESS=0 writes every log in the run's own process
+ENV = "COSIM_LOG_PROCESS"
+
+
+def unsafe_reason(buffer: np.ndarray | None, reads: Sequence[np.ndarray]) -> str | None:
+    """Why a log reading ``reads`` cannot be written by a forked process fed with ``buffer``, or None."""
+    if os.environ.get(ENV, "1") == "0":
+        return f"{ENV}=0"
+    if not hasattr(os, "fork") or not hasattr(os, "sched_getaffinity"):
+        return "no fork on this platform"
+    if len(os.sched_getaffinity(0)) < 2:
+        return "one CPU"
+    if buffer is None or buffer.dtype != np.float64 or buffer.ndim != 1 or not buffer.flags.c_contiguous:
+        return "no flat output buffer"
+    if any(a.base is not buffer for a in reads):
+        return "outputs outside the output buffer"
+    n = threading.active_count()
+    if n > 1:  # a thread of ours holding a lock at the fork would hold it in the child forever
+        return f"{n} Python threads in the process"
+    return None
+
+
+def _read_exactly(fd: int, n: int) -> bytes | None:
+    """``n`` bytes from ``fd``, or None at its end (the other side is gone)."""
+    parts, got = [], 0
+    while got < n:
+        b = os.read(fd, n - got)
+        if not b:
+            return None
+        parts.append(b)
+        got += len(b)
+    return b"".join(parts)
+
+
+def _write_all(fd: int, data: bytes) -> None:
+    view = memoryview(data)
+    while view:
+        view = view[os.write(fd, view) :]
+
+
+class LogProcessError(OSError):
+    """The log's process failed (its message says how) or died."""
+
+
+class LogProcess:
+    """The parent's end of a log written by a forked child.
+
+    ``start()`` runs in the child before any point and ``point(k, t, extra)`` at each point, after
+    the child's ``buffer`` holds the parent's numbers; ``finish(extra)`` once at the end, the same.
+    ``extra`` is what the parent's :meth:`point` and :meth:`finish` were given (pickled: our own
+    objects between our own processes, never user text)."""
+
+    def __init__(
+        self,
+        buffer: np.ndarray,
+        name: str,
+        start: Callable[[], None],
+        point: Callable[[int, float, Any], None],
+        finish: Callable[[Any], None],
+        slots: int = SLOTS,
+    ):
+        self.buffer, self.name, self.slots = buffer, name, slots
+        self._ring = mmap.mmap(-1, max(1, slots * buffer.nbytes))  # shared with the child across fork
+        rows = np.frombuffer(self._ring, dtype=np.float64, count=slots * buffer.size)
+        self._rows = rows.reshape(slots, buffer.size)
+        cmd_r, cmd_w = os.pipe()
+        ack_r, ack_w = os.pipe()
+        err_r, err_w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: never returns
+            os.close(cmd_w)
+            os.close(ack_r)
+            os.close(err_r)
+            self._child(cmd_r, ack_w, err_w, start, point, finish)
+        os.close(cmd_r)
+        os.close(ack_w)
+        os.close(err_w)
+        self.pid, self._cmd, self._ack, self._err = pid, cmd_w, ack_r, err_r
+        self._credits = slots
+        self._next = 0
+        self._done = False
+        if _read_exactly(self._ack, 1) != b"S":  # the child's start() failed: raise it here
+            self._fail()
+
+    # --- the child ------------------------------------------------------------------------------
+    def _child(self, cmd: int, ack: int, err: int, start, point, finish) -> None:
+        code = 1
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):  # the parent's: it tells the child when to finish
+                signal.signal(sig, signal.SIG_IGN)
+            start()
+            os.write(ack, b"S")
+            while True:
+                head = _read_exactly(cmd, _HEAD.size)
+                if head is None:  # the parent died: leave the partial file as it is
+                    code = 0
+                    break
+                kind, k, t, slot, size = _HEAD.unpack(head)
+                payload = _read_exactly(cmd, size) if size else b""
+                if payload is None:
+                    code = 0
+                    break
+                extra = pickle.loads(payload) if size else None
+                np.copyto(self.buffer, self._rows[slot])
+                if kind == _POINT:
+                    point(k, t, extra)
+                    os.write(ack, b"A")
+                else:
+                    finish(extra)
+                    code = 0
+                    break
+        except BaseException as exc:
+            msg = f"{type(exc).__name__}: {exc}"
+            if not isinstance(exc, OSError):
+                msg += "\n" + "".join(traceback.format_exception(exc)[-3:])
+            try:
+                _write_all(err, msg.encode(errors="replace"))
+            except OSError:
+                pass
+        os._exit(code)  # no atexit handlers, no flush of the parent's inherited buffers
+
+    # --- the parent -----------------------------------------------------------------------------
+    def _fail(self) -> None:
+        """Raise what the child said before it ended (and reap it)."""
+        try:
+            text = os.read(self._err, 65536).decode(errors="replace").strip()
+        except OSError:
+            text = ""
+        status = self._reap()
+        if not text:
+            text = f"the log's process ended ({_how(status)})"
+        raise LogProcessError(f"{self.name}: {text}")
+
+    def _reap(self) -> int | None:
+        if self._done:
+            return None
+        self._done = True
+        for fd in (self._cmd, self._ack, self._err):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+        _, status = os.waitpid(self.pid, 0)
+        return status
+
+    def _send(self, kind: int, k: int, t: float, extra: Any) -> None:
+        if self._done:
+            raise LogProcessError(f"{self.name}: the log's process has already ended")
+        if self._credits == 0:  # the child is SLOTS points behind: wait for it
+            got = os.read(self._ack, self.slots)
+            if not got:
+                self._fail()
+            self._credits += len(got)
+        slot = self._next
+        self._next = (slot + 1) % self.slots
+        self._credits -= 1
+        self._rows[slot] = self.buffer
+        payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            _write_all(self._cmd, _HEAD.pack(kind, k, t, slot, len(payload)) + payload)
+        except BrokenPipeError:
+            self._fail()
+
+    def point(self, k: int, t: float, extra: Any = None) -> None:
+        self._send(_POINT, k, t, extra)
+
+    def finish(self, extra: Any = None) -> None:
+        """The last point and the end; returns when the child has finished the log, or raises why not."""
+        self._send(_FINISH, 0, 0.0, extra)
+        os.close(self._cmd)
+        self._cmd = -1
+        # the child's acks are of no use now; its error pipe says whether it finished
+        text = b""
+        while chunk := os.read(self._err, 65536):
+            text += chunk
+        status = self._reap()
+        if text or status != 0:
+            msg = text.decode(errors="replace").strip() or f"the log's process ended ({_how(status)})"
+            raise LogProcessError(f"{self.name}: {msg}")
+
+    def abandon(self) -> None:
+        """Stop the child without finishing the log (its partial file stays)."""
+        if not self._done:
+            self._reap()
+
+
+def _how(status: int | None) -> str:
+    if status is None:
+        return "unknown"
+    if os.WIFSIGNALED(status):
+        return f"killed by signal {os.WTERMSIG(status)}"
+    return f"exit status {os.WEXITSTATUS(status)}"

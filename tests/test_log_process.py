@@ -1,0 +1,153 @@
+"""The log written by a process of its own (cosim/core/log_process.py): the same bytes as a log
+written in the run's process, and its failures raised where the run sees them."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+
+from cosim.core.log_process import LogProcess, LogProcessError, unsafe_reason
+
+ROOT = str(Path(__file__).resolve().parents[1])
+FORKS = hasattr(os, "fork") and hasattr(os, "sched_getaffinity") and len(os.sched_getaffinity(0)) >= 2
+needs_fork = pytest.mark.skipif(not FORKS, reason="the log's process needs fork and two CPUs")
+
+
+def _read(path):
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        messages = [(ch.topic, m.log_time, m.data) for _, ch, m in reader.iter_messages()]
+        f.seek(0)
+        metadata = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+        f.seek(0)
+        attachments = {a.name: a.data for a in make_reader(f).iter_attachments()}
+    return messages, metadata, attachments
+
+
+@needs_fork
+@pytest.mark.parametrize(
+    "scenario, master, status",
+    [("paper", "gauss-seidel", "ok"), ("crazyflie", "jacobi", "failed")],  # the second fails: events
+)
+def test_a_log_written_by_its_own_process_has_the_same_bytes(tmp_path, scenario, master, status):
+    logs = {}
+    for flag in ("1", "0"):
+        r = subprocess.run(
+            [sys.executable, "-m", "cosim.platoon.cli", "run", scenario, "--master", master, "--quiet"]
+            + ["--set", "run.t_stop=2", "-o", f"{flag}.mcap"],
+            cwd=tmp_path,
+            env={**os.environ, "COSIM_LOG_PROCESS": flag, "PYTHONPATH": ROOT},  # this tree, as pytest imports it
+            capture_output=True,
+            text=True,
+        )
+        assert r.returncode == (0 if status == "ok" else 1), r.stderr
+        logs[flag] = _read(tmp_path / f"{flag}.mcap")
+    (m1, meta1, att1), (m0, meta0, att0) = logs["1"], logs["0"]
+    assert meta1["run"]["log_writer"] == "process"
+    assert meta0["run"]["log_writer"] == "this process (COSIM_LOG_PROCESS=0)"
+    assert len(m1) > 1000 and m1 == m0  # every message, its topic and log time
+    events = [d for topic, _, d in m1 if topic == "/events"]
+    assert len(events) >= (3 if status == "failed" else 1)
+    assert att1 == att0 and meta1["scenario"] == meta0["scenario"] and meta1["versions"] == meta0["versions"]
+    wall = ("wall_time_s", "real_time_factor")
+    metrics = [{k: v for k, v in json.loads(m["metrics"]["json"]).items() if k not in wall} for m in (meta1, meta0)]
+    assert metrics[0] == metrics[1] and metrics[0]["status"] == status
+
+
+# --- the process itself, with a toy log: a text file of what the child saw ---------------------
+def _toy(tmp_path, buffer, fail_at=None, start_fails=False, slots=4):
+    out = tmp_path / "toy.txt"
+
+    def start():
+        if start_fails:
+            raise ValueError("no such directory")
+        out.write_text("start\n")
+
+    def point(k, t, extra):
+        if k == fail_at:
+            raise OSError(28, "No space left on device")
+        with out.open("a") as f:
+            f.write(f"{k} {t!r} {buffer.tolist()} {extra}\n")
+
+    def finish(extra):
+        with out.open("a") as f:
+            f.write(f"end {buffer.tolist()} {extra}\n")
+
+    return out, LogProcess(buffer, "toy.mcap", start, point, finish, slots=slots)
+
+
+@needs_fork
+def test_the_log_process_sees_every_point_s_numbers_in_order(tmp_path):
+    buf = np.zeros(3)
+    out, p = _toy(tmp_path, buf)
+    for k in range(50):  # more points than slots: the parent waits for the child to free one
+        buf[:] = (k, 0.5 * k, -k)
+        p.point(k, 0.001 * k, {"k": k} if k % 7 == 0 else None)
+    buf[:] = 9.0
+    p.finish("done")
+    lines = out.read_text().splitlines()
+    want = [
+        f"{k} {0.001 * k!r} {[float(k), 0.5 * k, float(-k)]} { ({'k': k} if k % 7 == 0 else None) }" for k in range(50)
+    ]
+    assert lines == ["start", *want, "end [9.0, 9.0, 9.0] done"]
+
+
+@needs_fork
+def test_a_log_process_that_cannot_start_raises_at_start(tmp_path):
+    with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):
+        _toy(tmp_path, np.zeros(2), start_fails=True)
+
+
+@needs_fork
+def test_a_write_that_fails_in_the_log_process_is_raised_in_the_run_naming_the_log(tmp_path):
+    buf = np.zeros(2)
+    out, p = _toy(tmp_path, buf, fail_at=5)
+    with pytest.raises(LogProcessError, match=r"toy.mcap: OSError: \[Errno 28\] No space left on device"):
+        for k in range(10_000):  # raised at a later point, once the child has ended
+            p.point(k, 0.001 * k)
+    assert k >= 5
+    with pytest.raises(LogProcessError, match="already ended"):
+        p.finish()
+    assert out.read_text().splitlines()[-1].startswith("4 ")  # what it wrote before stays
+
+
+@needs_fork
+def test_a_killed_log_process_is_raised_in_the_run(tmp_path):
+    buf = np.zeros(2)
+    out, p = _toy(tmp_path, buf)
+    p.point(0, 0.0)
+    os.kill(p.pid, signal.SIGKILL)
+    killed = f"toy.mcap: the log's process ended \\(killed by signal {signal.SIGKILL}\\)"
+    with pytest.raises(LogProcessError, match=killed):
+        for k in range(1, 10_000):
+            p.point(k, 0.001 * k)
+
+
+@needs_fork
+def test_a_log_process_whose_run_is_gone_leaves_its_file_unfinished(tmp_path):
+    buf = np.zeros(2)
+    out, p = _toy(tmp_path, buf)
+    for k in range(3):
+        p.point(k, 0.001 * k)
+    p.abandon()  # the run's ends of the pipes closed, as when it is killed: returns once the child has ended
+    lines = out.read_text().splitlines()
+    assert lines[0] == "start" and 1 <= len(lines) <= 4 and not any(x.startswith("end") for x in lines)
+
+
+@needs_fork
+def test_what_keeps_a_log_in_the_run_s_process(monkeypatch):
+    buf = np.zeros(4)
+    assert unsafe_reason(buf, [np.zeros(2)]) == "outputs outside the output buffer"
+    assert unsafe_reason(None, []) == "no flat output buffer"
+    threads = [f"{n} Python threads in the process" for n in range(2, 99)]  # pytest's own, if any
+    assert unsafe_reason(buf, [buf[0:2], buf[2:4]]) in (None, *threads)
+    monkeypatch.setenv("COSIM_LOG_PROCESS", "0")
+    assert unsafe_reason(buf, [buf[0:2]]) == "COSIM_LOG_PROCESS=0"
