@@ -40,7 +40,54 @@ def tiny(tmp_path, position=0.1, name="tiny.toml"):
 
 
 def _rows(rows):
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in rows]
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "batch")} for r in rows]
+
+
+SEEDS_ONLY = """
+[sweep]
+name = "seeds"
+base = "paper"
+samples = 3
+seed = 5
+set = { "run.t_stop" = 0.3 }
+
+[grid]
+"controller.T" = [4.0, 8.0]
+
+[initial]
+position = 0.2
+attitude = 0.1
+"""
+
+
+def test_runs_stepped_as_one_system_give_the_rows_of_each_alone(tmp_path):
+    """Runs that differ only in their initial conditions are batched across platoons (one plant batch,
+    one controller batch) with their own networks and monitors: every metric the same number."""
+    path = tmp_path / "seeds.toml"
+    path.write_text(SEEDS_ONLY)
+    sweep = load_sweep(path)
+    alone = run_sweep(sweep, tmp_path / "alone", workers=0, batch=1)
+    together = run_sweep(sweep, tmp_path / "together", workers=0, batch=10)
+    assert len(alone) == 6 and all(r["status"] == "ok" for r in alone)
+    assert [r["batch"] for r in alone] == [1] * 6 and [r["batch"] for r in together] == [3] * 6
+    assert _rows(together) == _rows(alone)
+    assert len({r["max_abs_tau"] for r in together}) == 6  # six different runs, not one run six times
+
+
+def test_a_group_with_a_failing_run_gives_each_run_s_own_row(tmp_path):
+    """One run failing ends the system it is stepped in: the group's runs then run alone, and each row
+    is the one the run gives alone (the failure named, the others finished)."""
+    from cosim.platoon.scenario.model import load_scenario
+    from cosim.platoon.studies.sweep import run_group, run_task
+
+    good = load_scenario("paper", ["run.t_stop=0.3"])
+    eta = [[1.5 * i, 0, 0, 0, 1.56 if i == 2 else 0.0, 0] for i in range(5)]  # UAV 3 at the singularity
+    bad = load_scenario("paper", ["run.t_stop=0.3", f"platoon.initial_eta={eta}"])
+    items = [("a", good.to_toml()), ("b", bad.to_toml()), ("c", good.to_toml())]
+    rows = run_group(items)
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok"] and "plant_3" in rows[1]["error"]
+    assert [r["batch"] for r in rows] == [1, 1, 1]
+    assert _rows(rows) == _rows([run_task(i, t) for i, t in items])
 
 
 def test_local_cluster_gives_the_serial_rows(tmp_path):

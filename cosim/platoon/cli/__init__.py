@@ -118,6 +118,13 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="local cluster workers (default 2; 0: serial, no Dask)")
     sw.add_argument("-o", "--output", help="results folder (default runs/sweep-<name>); a rerun skips finished runs")
     sw.add_argument("--logs", action="store_true", help="also write every run's MCAP log into OUTPUT/logs")
+    sw.add_argument(
+        "--batch",
+        type=int,
+        metavar="N",
+        help="step up to N runs that differ only in their initial conditions as one system "
+        "(default 10; the same rows, cheaper per run; 1: each run alone; --logs: each alone)",
+    )
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     sw.add_argument(
         "--limit",

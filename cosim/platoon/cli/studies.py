@@ -14,10 +14,12 @@ from .codes import EXIT_OK
 def cmd_sweep(args: argparse.Namespace) -> int:
     import time
 
-    from ..studies.sweep import load_sweep, plot_sweep, run_sweep, spread
+    from ..studies.sweep import BATCH, load_sweep, plot_sweep, run_sweep, spread
 
     if args.workers is not None and not 0 <= args.workers <= 256:
         raise ScenarioError(f"--workers {args.workers}: allowed 0 (serial, no Dask) to 256")
+    if args.batch is not None and not 1 <= args.batch <= 1000:
+        raise ScenarioError(f"--batch {args.batch}: allowed 1 (each run alone) to 1000")
     sweep = load_sweep(args.sweep)
     out = Path(args.output or Path("runs") / f"sweep-{sweep.spec.sweep.name}")
     if args.limit is not None:
@@ -40,6 +42,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         workers=2 if args.workers is None else args.workers,
         logs=args.logs,
         progress=not args.quiet and sys.stderr.isatty(),
+        batch=BATCH if args.batch is None else args.batch,
     )
     wall = time.perf_counter() - t0
     plots = plot_sweep(rows, sweep.varied, out)

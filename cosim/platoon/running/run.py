@@ -81,6 +81,20 @@ def run_scenario(
     return run_platoon(sc, platoon, log_path, progress, argv, realtime, live)
 
 
+def run_info_of(sc: Scenario, platoon: Platoon) -> dict:
+    """What the metrics say of the run itself: scenario, preset, master, backend, dynamics path, n, h."""
+    desc = platoon.description
+    return {
+        "scenario": sc.run.name,
+        "preset": sc.preset,
+        "master": desc.master,
+        "backend": platoon.backend,
+        "dynamics": "compiled" if compiled.AVAILABLE else "python",  # cosim/vehicle/compiled.py
+        "n": platoon.n,
+        "h": desc.h,
+    }
+
+
 def run_platoon(
     sc: Scenario,
     platoon: Platoon,
@@ -95,15 +109,7 @@ def run_platoon(
         raise ValueError("a live view serves the log's messages: give a log path")
     desc = platoon.description
     params = sc.controller_params()
-    info = {
-        "scenario": sc.run.name,
-        "preset": sc.preset,
-        "master": desc.master,
-        "backend": platoon.backend,
-        "dynamics": "compiled" if compiled.AVAILABLE else "python",  # cosim/vehicle/compiled.py
-        "n": platoon.n,
-        "h": desc.h,
-    }
+    info = run_info_of(sc, platoon)
     events: list[Event] = []
     views = None
     if any(s.replaced is not None for s in desc.components):

@@ -260,7 +260,25 @@ def _expand(sweep: Sweep) -> Iterable[Run]:
                 yield Run(run_id, values, sc.to_toml())
 
 
-# --- one run: what a Dask worker executes --------------------------------------------------------
+# --- one run, or a group of runs: what a Dask worker executes -----------------------------------
+#: how many runs that differ only in their initial conditions are stepped as one system (``--batch``)
+BATCH = 10
+
+
+def _row(run_id: str, m: dict, wall: float, batch: int = 1) -> dict[str, Any]:
+    """A run's row from its metrics."""
+    row: dict[str, Any] = {"run_id": run_id}
+    row["status"] = "ok" if m["status"] == "ok" else "failed"
+    row["error"] = m.get("failure") or ""
+    p = m.get("platoon", {})
+    for k in METRICS:
+        row[k] = p.get(k)
+    row["T"] = p.get("T")
+    row["wall_s"] = wall
+    row["batch"] = batch
+    return row
+
+
 def run_task(run_id: str, toml: str, log_dir: str | None = None) -> dict[str, Any]:
     """Run one scenario given as TOML text; never raises: a failure is a row with its error."""
     import time
@@ -269,22 +287,49 @@ def run_task(run_id: str, toml: str, log_dir: str | None = None) -> dict[str, An
     from ..scenario.model import Scenario
 
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"run_id": run_id}
     try:
         sc = Scenario.model_validate(tomllib.loads(toml))
         log = None if log_dir is None else Path(log_dir) / f"{run_id}.mcap"
         out = run_scenario(sc, log_path=log, check=False)
-        m = out.metrics
-        row["status"] = "ok" if m["status"] == "ok" else "failed"
-        row["error"] = m.get("failure") or ""
-        p = m.get("platoon", {})
-        for k in METRICS:
-            row[k] = p.get(k)
-        row["T"] = p.get("T")
+        return _row(run_id, out.metrics, time.perf_counter() - t0)
     except Exception as exc:  # a crashed run is a row, never a crashed sweep
-        row.update(status="failed", error=f"{type(exc).__name__}: {exc}"[:500])
-    row["wall_s"] = time.perf_counter() - t0
-    return row
+        row = {"run_id": run_id, "status": "failed", "error": f"{type(exc).__name__}: {exc}"[:500]}
+        return {**row, "wall_s": time.perf_counter() - t0, "batch": 1}
+
+
+def run_group(items: list[tuple[str, str]], log_dir: str | None = None) -> list[dict[str, Any]]:
+    """Rows of runs ``(run_id, toml)`` that differ only in their initial conditions, stepped as one
+    system (:func:`~cosim.platoon.running.together.run_together`: the same numbers as each alone,
+    cheaper per run); each alone when there is one, when logs are written, or when the system did not
+    run to its end (one run failing ends them all: alone, each says what it says). Never raises."""
+    import time
+
+    from ..running.together import run_together, why_not_together
+    from ..scenario.model import Scenario
+
+    if len(items) > 1 and log_dir is None:
+        t0 = time.perf_counter()
+        try:
+            scs = [Scenario.model_validate(tomllib.loads(toml)) for _, toml in items]
+            if why_not_together(scs) is None:
+                result, metrics = run_together(scs)
+                if result.status == "ok":
+                    wall = (time.perf_counter() - t0) / len(items)
+                    return [_row(run_id, m, wall, len(items)) for (run_id, _), m in zip(items, metrics)]
+        except Exception:  # whatever it was, each run alone reports its own failure
+            pass
+    return [run_task(run_id, toml, log_dir) for run_id, toml in items]
+
+
+def groups(runs: list[Run], batch: int) -> list[list[Run]]:
+    """``runs`` in groups of at most ``batch`` that differ only in their initial conditions (their
+    values but ``initial_seed`` equal), the longest runs first (so the last to finish are short)."""
+    by: dict[str, list[Run]] = {}
+    for r in runs:
+        key = json.dumps({k: v for k, v in r.values.items() if k != "initial_seed"}, sort_keys=True, default=str)
+        by.setdefault(key, []).append(r)
+    out = [g[i : i + batch] for g in by.values() for i in range(0, len(g), max(1, batch))]
+    return sorted(out, key=lambda g: -float(g[0].values.get("run.t_stop", 0.0) or 0.0))
 
 
 def claim_holds(row: dict[str, Any]) -> bool:
@@ -317,9 +362,11 @@ def run_sweep(
     logs: bool = False,
     progress: bool = False,
     on_row: Callable[[dict], None] | None = None,
+    batch: int = BATCH,
 ) -> list[dict]:
     """Run every run not yet in ``out_dir/rows.jsonl``; returns every row, in the sweep's order.
-    ``workers = 0`` runs serially in this process (no Dask)."""
+    ``workers = 0`` runs serially in this process (no Dask); ``batch``: up to that many runs that
+    differ only in their initial conditions stepped as one system (1: each alone; :func:`run_group`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows_file = out / "rows.jsonl"
@@ -339,17 +386,24 @@ def run_sweep(
     for r in sweep.runs:
         if r.error is not None and r.run_id not in done:
             record({"run_id": r.run_id, "status": "bad-input", "error": r.error})
-    todo = [(r.run_id, r.toml) for r in sweep.runs if r.error is None and r.toml is not None and r.run_id not in done]
+    todo = [
+        [(r.run_id, r.toml) for r in g]
+        for g in groups(
+            [r for r in sweep.runs if r.error is None and r.toml is not None and r.run_id not in done],
+            1 if logs else batch,
+        )
+    ]
     bar = None
     if progress:
         from tqdm import tqdm
 
-        bar = tqdm(total=len(todo), desc=sweep.spec.sweep.name, unit="run")
+        bar = tqdm(total=sum(len(g) for g in todo), desc=sweep.spec.sweep.name, unit="run")
     try:
         if workers == 0 and scheduler is None:
-            for run_id, toml in todo:
-                record(run_task(run_id, toml, log_dir))
-                bar and bar.update()
+            for group in todo:
+                for row in run_group(group, log_dir):
+                    record(row)
+                    bar and bar.update()
         elif todo:
             from dask.distributed import Client, LocalCluster, as_completed
 
@@ -362,13 +416,14 @@ def run_sweep(
                         from .quiet_close import QuietClose
 
                         client.register_plugin(QuietClose())
-                    futures = [
-                        client.submit(run_task, run_id, toml, log_dir, key=f"run-{run_id}", pure=False)
-                        for run_id, toml in todo
+                    futures = [  # in order, longest first: the scheduler runs them about in that order
+                        client.submit(run_group, group, log_dir, key=f"runs-{group[0][0]}", pure=False)
+                        for group in todo
                     ]
                     for fut in as_completed(futures):
-                        record(fut.result())
-                        bar and bar.update()
+                        for row in fut.result():
+                            record(row)
+                            bar and bar.update()
             finally:
                 if cluster is not None:
                     cluster.close()
@@ -386,7 +441,7 @@ def run_sweep(
 
 
 def columns(varied: list[str]) -> list[str]:
-    return ["run_id", "status", "claim", *varied, "T", *METRICS, "wall_s", "error"]
+    return ["run_id", "status", "claim", *varied, "T", *METRICS, "wall_s", "batch", "error"]
 
 
 def write_table(rows: list[dict], varied: list[str], path: Path) -> Path:
