@@ -295,21 +295,20 @@ class McapLogger:
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self._atomic = AtomicFile(self.path)  # written as <name>.<pid>.partial, renamed when finished
+        buffer, reads = self._reads(system)
         why = (
             "live view"
             if self.live is not None
             else "own_process=False"
             if not self.own_process
-            else unsafe_reason(*self._reads(system))
+            else unsafe_reason(buffer, reads)
         )
-        if why is not None:
+        if why is not None or buffer is None:
             self.writer = f"this process ({why})"
             self._start_here(system, t0)
             return
         # written by a forked process from snapshots of the output buffer (cosim/core/log_process.py)
         self.writer = "process"
-        buffer = self._reads(system)[0]
-        assert buffer is not None
         self._proc = LogProcess(
             buffer,
             str(self.path),

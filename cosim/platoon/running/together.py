@@ -25,12 +25,10 @@ from .run import run_info_of
 
 
 def why_not_together(scenarios: list[Scenario]) -> str | None:
-    """Why ``scenarios`` cannot run as one system, or None: they must share the time grid and the
-    master, on the native backend without FMUs."""
+    """Why ``scenarios`` cannot run as one system, or None: native components only (their time grids
+    and masters must be one too: :func:`run_together` checks their descriptions)."""
     if any(sc.run.backend != "native" or sc.fmu for sc in scenarios):
         return "an FMU backend or FMUs in the system"
-    if len({(sc.run.t_stop, sc.run.h, sc.run.master) for sc in scenarios}) > 1:
-        return "their time grids or masters differ"
     return None
 
 
@@ -67,7 +65,7 @@ def run_together(scenarios: list[Scenario]) -> tuple[RunResult, list[dict]]:
         monitors.append(Monitor(p, sc.controller_params(), sc.network.safety_distance, run_info_of(sc, p), []))
     grids = {(p.description.t_start, p.description.t_stop, p.description.h, p.description.master) for p in platoons}
     if len(grids) > 1:
-        raise ValueError(f"these runs cannot be stepped together: their time grids differ ({sorted(grids)})")
+        raise ValueError(f"these runs cannot be stepped together: their time grids or masters differ ({sorted(grids)})")
     ((t_start, t_stop, h, master),) = grids
     orch = Orchestrator(merged(platoons), h, t_start, t_stop, master, monitors)
     result = orch.run()
