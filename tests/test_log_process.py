@@ -42,7 +42,7 @@ def test_a_log_written_by_its_own_process_has_the_same_bytes(tmp_path, scenario,
     for flag in ("1", "0"):
         r = subprocess.run(
             [sys.executable, "-m", "cosim.platoon.cli", "run", scenario, "--master", master, "--quiet"]
-            + ["--set", "run.t_stop=2", "-o", f"{flag}.mcap"],
+            + ["--set", "run.t_stop=2", "-o", f"{flag}.mcap", "--metrics-json", f"{flag}.json"],
             cwd=tmp_path,
             env={**os.environ, "COSIM_LOG_PROCESS": flag, "PYTHONPATH": ROOT},  # this tree, as pytest imports it
             capture_output=True,
@@ -60,6 +60,40 @@ def test_a_log_written_by_its_own_process_has_the_same_bytes(tmp_path, scenario,
     wall = ("wall_time_s", "real_time_factor")
     metrics = [{k: v for k, v in json.loads(m["metrics"]["json"]).items() if k not in wall} for m in (meta1, meta0)]
     assert metrics[0] == metrics[1] and metrics[0]["status"] == status
+    # the monitor ran in the log's process: the run's own metrics are the ones it sent back
+    printed = [
+        {k: v for k, v in json.loads((tmp_path / f"{f}.json").read_text()).items() if k not in wall} for f in "10"
+    ]
+    assert printed[0] == printed[1] == metrics[0]
+
+
+@needs_fork
+def test_events_of_the_run_s_process_reach_the_log_s_process(tmp_path):
+    """A pacer's overruns are events of the run's process (the monitor's are the log's process's):
+    they are sent with the points and logged in order with the others."""
+    r = subprocess.run(
+        [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--realtime", "1000"]
+        + ["--set", "run.t_stop=0.3", "-o", "rt.mcap", "--metrics-json", "rt.json"],
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": ROOT},
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    messages, meta, _ = _read(tmp_path / "rt.mcap")
+    assert meta["run"]["log_writer"] == "process"
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(tmp_path / "rt.mcap", "rb") as f:
+        decoded = [
+            m.decoded_message
+            for m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages("/events")
+        ]
+    names = [e.name for e in decoded]
+    assert "overrun" in names and names[-1] == "run_end"  # 1000x real time cannot be kept here
+    stamps = [e.timestamp.seconds + 1e-9 * e.timestamp.nanos for e in decoded]
+    assert stamps == sorted(stamps)
+    assert json.loads((tmp_path / "rt.json").read_text())["realtime"]["overruns"] >= names.count("overrun") >= 1
 
 
 # --- the process itself, with a toy log: a text file of what the child saw ---------------------

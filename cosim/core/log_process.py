@@ -86,9 +86,10 @@ class LogProcess:
     """The parent's end of a log written by a forked child.
 
     ``start()`` runs in the child before any point and ``point(k, t, extra)`` at each point, after
-    the child's ``buffer`` holds the parent's numbers; ``finish(extra)`` once at the end, the same.
-    ``extra`` is what the parent's :meth:`point` and :meth:`finish` were given (pickled: our own
-    objects between our own processes, never user text)."""
+    the child's ``buffer`` holds the parent's numbers; ``finish(extra)`` once at the end, the same,
+    and what it returns is what the parent's :meth:`finish` returns. ``extra`` is what the parent's
+    :meth:`point` and :meth:`finish` were given (pickled: our own objects between our own
+    processes, never user text)."""
 
     def __init__(
         self,
@@ -145,8 +146,9 @@ class LogProcess:
                 if kind == _POINT:
                     point(k, t, extra)
                     os.write(ack, b"A")
-                else:
-                    finish(extra)
+                else:  # the end: what finish returns goes back to the parent on the ack pipe
+                    reply = pickle.dumps(finish(extra), protocol=pickle.HIGHEST_PROTOCOL)
+                    _write_all(ack, b"R" + struct.pack("<Q", len(reply)) + reply)
                     code = 0
                     break
         except BaseException as exc:
@@ -204,12 +206,15 @@ class LogProcess:
     def point(self, k: int, t: float, extra: Any = None) -> None:
         self._send(_POINT, k, t, extra)
 
-    def finish(self, extra: Any = None) -> None:
-        """The last point and the end; returns when the child has finished the log, or raises why not."""
+    def finish(self, extra: Any = None) -> Any:
+        """The last point and the end: returns what the child's ``finish`` returned once it has
+        finished the log, or raises why not."""
         self._send(_FINISH, 0, 0.0, extra)
         os.close(self._cmd)
         self._cmd = -1
-        # the child's acks are of no use now; its error pipe says whether it finished
+        acks = b""  # the acks of the last points, then b"R", the reply's length and the reply
+        while chunk := os.read(self._ack, 65536):
+            acks += chunk
         text = b""
         while chunk := os.read(self._err, 65536):
             text += chunk
@@ -217,6 +222,9 @@ class LogProcess:
         if text or status != 0:
             msg = text.decode(errors="replace").strip() or f"the log's process ended ({_how(status)})"
             raise LogProcessError(f"{self.name}: {msg}")
+        at = acks.find(b"R")
+        (size,) = struct.unpack("<Q", acks[at + 1 : at + 9])
+        return pickle.loads(acks[at + 9 : at + 9 + size])
 
     def abandon(self) -> None:
         """Stop the child without finishing the log (its partial file stays)."""

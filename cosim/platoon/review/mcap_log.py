@@ -21,6 +21,7 @@ descriptions are latched, so a Foxglove client that connects later still gets it
 
 from __future__ import annotations
 
+import copy
 import json
 from pathlib import Path
 from typing import Callable
@@ -46,8 +47,9 @@ from google.protobuf.duration_pb2 import Duration
 from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
+from ...core.errors import ComponentFailure
 from ...core.live import LiveServer
-from ...core.log_process import LogProcess, unsafe_reason
+from ...core.log_process import LogProcess, LogProcessError, unsafe_reason
 from ...core.mcap_writer import McapWriter
 from ...core.orchestrator import RunResult
 from ...core.outputs import AtomicFile
@@ -301,30 +303,51 @@ class McapLogger:
             if self.live is not None
             else "own_process=False"
             if not self.own_process
+            else "the monitor is not started before the log"
+            if not self.monitor.started
             else unsafe_reason(buffer, reads)
         )
         if why is not None or buffer is None:
             self.writer = f"this process ({why})"
             self._start_here(system, t0)
             return
-        # written by a forked process from snapshots of the output buffer (cosim/core/log_process.py)
+        # written by a forked process from snapshots of the output buffer (cosim/core/log_process.py),
+        # which runs the monitor too: it reads the same outputs at every point, and its events are
+        # the log's
         self.writer = "process"
         self._proc = LogProcess(
             buffer,
             str(self.path),
             start=lambda: self._start_here(system, t0),
-            point=lambda k, t, events: self._observe_here(k, t, system, events),
-            finish=lambda extra: self._finish_here(*extra),
+            point=lambda k, t, events: self._point_there(k, t, system, events),
+            finish=self._finish_there,
         )
         self._events_sent = 0
         self._started = True
+        mon = self.monitor  # the orchestrator's calls of the monitor: here, the points it sends
+        mon.observe = lambda k, t, system: self._proc.point(k, t, self._new_events())
+        mon.finish = self._monitor_finish
 
     def _new_events(self) -> list[Event] | None:
-        """The monitor's events the log's process has not been sent yet."""
+        """Events of this process (a pacer's overruns) not yet sent to the log's process."""
         events = self.monitor.events
         new = events[self._events_sent :]
         self._events_sent = len(events)
         return new or None
+
+    def _point_there(self, k: int, t: float, system: System, events: list[Event] | None) -> None:
+        """In the log's process, at every point: the monitor's observe, and every ``every``-th the log's."""
+        if events:
+            self.monitor.events.extend(events)
+        type(self.monitor).observe(self.monitor, k, t, system)
+        if k % self.every == 0:
+            self._observe_here(k, t, system)
+
+    def _monitor_finish(self, result: RunResult) -> None:
+        """The monitor's finish in the run's process: what it was sent, and its own finish (so that its
+        metrics say how the run ended should the log's process fail; else the log's process's replace them)."""
+        self._last_events = self._new_events()
+        type(self.monitor).finish(self.monitor, result)
 
     def _start_here(self, system: System, t0: float) -> None:
         self._file = self._atomic.open()
@@ -431,14 +454,10 @@ class McapLogger:
         self._put(self._ch_tf, t, tf.SerializeToString())
 
     def observe(self, k: int, t: float, system: System) -> None:
-        if self._proc is not None:
-            self._proc.point(k, t, self._new_events())
-            return
-        self._observe_here(k, t, system)
+        if self._proc is None:  # else the log's process observes at the monitor's points
+            self._observe_here(k, t, system)
 
-    def _observe_here(self, k: int, t: float, system: System, events: list[Event] | None = None) -> None:
-        if events:  # in the log's process: the events the run's process sent with this point
-            self.monitor.events.extend(events)
+    def _observe_here(self, k: int, t: float, system: System) -> None:
         if self.live is not None:
             self.live.time(int(round(t * 1e9)))
         self._flush_events()
@@ -479,25 +498,46 @@ class McapLogger:
     def finish(self, result: RunResult) -> None:
         if not self._started:
             return
-        try:
-            metrics = self.monitor.metrics()
-            if self.extra_metrics is not None:
-                metrics.update(self.extra_metrics())
-            entry = {"json": json.dumps(metrics, default=str)}
-        except Exception as exc:  # metrics of a run that failed before its first point
-            entry = {"error": str(exc)}
+        extra = {} if self.extra_metrics is None else self.extra_metrics()
         run = {**self.run_info, **run_metadata(result), "log_writer": self.writer}
         if self._proc is not None:
             self._started = False
-            self._proc.finish((result.status, result.t_end, entry, run, self._new_events()))
+            f = result.failure
+            failure = None if f is None else (f.component, f.t, f.message, f.step)  # rebuilt there
+            ended = (result.status, result.steps, result.t_end, result.wall_time, failure, result.terminated_by)
+            metrics, events, error = self._proc.finish((ended, self._last_events, extra, run))
+            mon = self.monitor  # the monitor of the log's process is the run's
+            mon.events[:] = events
+            mon.metrics = lambda: copy.deepcopy(metrics)
+            if error:
+                raise LogProcessError(f"{self.path}: {error}")
             return
-        self._finish_here(result.status, result.t_end, entry, run)
+        self._finish_here(result.status, result.t_end, self._metrics_entry(extra), run)
 
-    def _finish_here(
-        self, status: str, t_end: float, metrics: dict[str, str], run: dict[str, str], events: list[Event] | None = None
-    ) -> None:
+    def _metrics_entry(self, extra: dict) -> dict[str, str]:
+        try:
+            metrics = self.monitor.metrics()
+            metrics.update(extra)
+            return {"json": json.dumps(metrics, default=str)}
+        except Exception as exc:  # metrics of a run that failed before its first point
+            return {"error": str(exc)}
+
+    def _finish_there(self, extra) -> tuple[dict, list[Event], str | None]:
+        """In the log's process: the monitor's finish and the log's; the monitor's metrics and events
+        (and the log's failure, if it failed) for the run's process."""
+        (status, steps, t_end, wall, failure, terminated_by), events, more, run = extra
         if events:
             self.monitor.events.extend(events)
+        failure = None if failure is None else ComponentFailure(*failure)
+        type(self.monitor).finish(self.monitor, RunResult(status, steps, t_end, wall, failure, terminated_by))
+        error = None
+        try:
+            self._finish_here(status, t_end, self._metrics_entry(more), run)
+        except Exception as exc:  # the file failed: the run's process raises it, with the metrics
+            error = f"{type(exc).__name__}: {exc}"
+        return self.monitor.metrics(), list(self.monitor.events), error
+
+    def _finish_here(self, status: str, t_end: float, metrics: dict[str, str], run: dict[str, str]) -> None:
         try:
             final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
             if status == "ok" and t_end > self._t_last and final:

@@ -50,6 +50,7 @@ class Monitor:
     events: list[Event] = field(default_factory=list)
     every: int = 1
     views: "PlatoonViews | None" = None  # started before the monitor; None: every component is ours
+    started: bool = field(default=False, init=False)  # start() ran: a log's process may carry it
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self.n = n = self.platoon.n
@@ -128,6 +129,7 @@ class Monitor:
         self.converged_at: float | None = None
         self.t_last = t0
         self.points = 0
+        self.started = True
 
     def observe(self, k: int, t: float, system: System) -> None:
         r = self._read

@@ -124,7 +124,8 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
 def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
     """Microseconds per step at n = 5, by part (one run, each part timed around its call); the log
     written in the run's process (its whole cost), or with ``log_process`` by its own process where
-    that is safe (the run's part: the snapshot and the pipe)."""
+    that is safe, which runs the monitor too (the run's part: the snapshot and the pipe, under
+    "monitor" since the monitor's points are the ones sent)."""
     from ...core.orchestrator import Orchestrator
     from ..review.mcap_log import McapLogger
     from ..running.assembly import build_platoon, describe
@@ -354,9 +355,9 @@ def run_bench(quick: bool = False, log=print) -> dict:
     out["breakdown_log_process_us_per_step"] = handoff
     total = sum(handoff.values())
     log(
-        f"    the log by its own process where safe: log {handoff['log']:.1f} us "
-        f"({100 * handoff['log'] / total:.0f} %), "
-        f"monitor + log {100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us"
+        f"    the log and the monitor by the log's own process where safe: what the step pays for them, "
+        f"monitor {handoff['monitor']:.1f} us + log {handoff['log']:.1f} us = "
+        f"{100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us"
     )
     on, off, writer = _log_on_off(1.0 if quick else 5.0, repeat)
     out["log"] = {"on_s": on, "off_s": off, "ratio": on / off, "writer": writer}
