@@ -36,6 +36,8 @@ import numpy as np
 
 #: how many logged points may be in flight (the child behind the parent) before the parent waits
 SLOTS = 64
+#: points written to the pipe at once (one system call for them; fewer than SLOTS)
+BUNCH = 16
 _HEAD = struct.Struct("<BqdII")  # kind, k, t, slot, payload length
 _POINT, _FINISH = 1, 2
 #: COSIM_LOG_PROCESS=0 writes every log in the run's own process
@@ -119,6 +121,7 @@ class LogProcess:
         self.pid, self._cmd, self._ack, self._err = pid, cmd_w, ack_r, err_r
         self._credits = slots
         self._next = 0
+        self._pending: list[bytes] = []  # points not yet written to the pipe
         self._done = False
         if _read_exactly(self._ack, 1) != b"S":  # the child's start() failed: raise it here
             self._fail()
@@ -131,14 +134,15 @@ class LogProcess:
                 signal.signal(sig, signal.SIG_IGN)
             start()
             os.write(ack, b"S")
+            reader = os.fdopen(cmd, "rb", buffering=1 << 16)  # the parent writes points in bunches
             while True:
-                head = _read_exactly(cmd, _HEAD.size)
-                if head is None:  # the parent died: leave the partial file as it is
+                head = reader.read(_HEAD.size)
+                if len(head) < _HEAD.size:  # the parent died: leave the partial file as it is
                     code = 0
                     break
                 kind, k, t, slot, size = _HEAD.unpack(head)
-                payload = _read_exactly(cmd, size) if size else b""
-                if payload is None:
+                payload = reader.read(size) if size else b""
+                if len(payload) < size:
                     code = 0
                     break
                 extra = pickle.loads(payload) if size else None
@@ -189,6 +193,7 @@ class LogProcess:
         if self._done:
             raise LogProcessError(f"{self.name}: the log's process has already ended")
         if self._credits == 0:  # the child is SLOTS points behind: wait for it
+            self._flush()
             got = os.read(self._ack, self.slots)
             if not got:
                 self._fail()
@@ -198,8 +203,18 @@ class LogProcess:
         self._credits -= 1
         self._rows[slot] = self.buffer
         payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
+        self._pending.append(_HEAD.pack(kind, k, t, slot, len(payload)) + payload)
+        if kind == _FINISH or len(self._pending) >= BUNCH:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Write the points not yet written: one pipe write for a bunch of them."""
+        if not self._pending:
+            return
+        data = b"".join(self._pending)
+        self._pending.clear()
         try:
-            _write_all(self._cmd, _HEAD.pack(kind, k, t, slot, len(payload)) + payload)
+            _write_all(self._cmd, data)
         except BrokenPipeError:
             self._fail()
 
