@@ -99,7 +99,7 @@ class LogProcess:
         name: str,
         start: Callable[[], None],
         point: Callable[[int, float, Any], None],
-        finish: Callable[[Any], None],
+        finish: Callable[[Any], Any],
         slots: int = SLOTS,
     ):
         self.buffer, self.name, self.slots = buffer, name, slots

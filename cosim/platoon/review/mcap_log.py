@@ -21,7 +21,6 @@ descriptions are latched, so a Foxglove client that connects later still gets it
 
 from __future__ import annotations
 
-import copy
 import json
 from pathlib import Path
 from typing import Callable
@@ -324,9 +323,8 @@ class McapLogger:
         )
         self._events_sent = 0
         self._started = True
-        mon = self.monitor  # the orchestrator's calls of the monitor: here, the points it sends
-        mon.observe = lambda k, t, system: self._proc.point(k, t, self._new_events())
-        mon.finish = self._monitor_finish
+        proc = self._proc
+        self.monitor.forward = lambda k, t: proc.point(k, t, self._new_events())
 
     def _new_events(self) -> list[Event] | None:
         """Events of this process (a pacer's overruns) not yet sent to the log's process."""
@@ -339,15 +337,9 @@ class McapLogger:
         """In the log's process, at every point: the monitor's observe, and every ``every``-th the log's."""
         if events:
             self.monitor.events.extend(events)
-        type(self.monitor).observe(self.monitor, k, t, system)
+        self.monitor.observe(k, t, system)
         if k % self.every == 0:
             self._observe_here(k, t, system)
-
-    def _monitor_finish(self, result: RunResult) -> None:
-        """The monitor's finish in the run's process: what it was sent, and its own finish (so that its
-        metrics say how the run ended should the log's process fail; else the log's process's replace them)."""
-        self._last_events = self._new_events()
-        type(self.monitor).finish(self.monitor, result)
 
     def _start_here(self, system: System, t0: float) -> None:
         self._file = self._atomic.open()
@@ -505,10 +497,8 @@ class McapLogger:
             f = result.failure
             failure = None if f is None else (f.component, f.t, f.message, f.step)  # rebuilt there
             ended = (result.status, result.steps, result.t_end, result.wall_time, failure, result.terminated_by)
-            metrics, events, error = self._proc.finish((ended, self._last_events, extra, run))
-            mon = self.monitor  # the monitor of the log's process is the run's
-            mon.events[:] = events
-            mon.metrics = lambda: copy.deepcopy(metrics)
+            metrics, events, error = self._proc.finish((ended, self._new_events(), extra, run))
+            self.monitor.take_over(metrics, events)  # the monitor of the log's process is the run's
             if error:
                 raise LogProcessError(f"{self.path}: {error}")
             return
@@ -529,7 +519,7 @@ class McapLogger:
         if events:
             self.monitor.events.extend(events)
         failure = None if failure is None else ComponentFailure(*failure)
-        type(self.monitor).finish(self.monitor, RunResult(status, steps, t_end, wall, failure, terminated_by))
+        self.monitor.finish(RunResult(status, steps, t_end, wall, failure, terminated_by))
         error = None
         try:
             self._finish_here(status, t_end, self._metrics_entry(more), run)

@@ -8,9 +8,11 @@ changes them. Metrics follow the paper's claims (docs/control-law.md §8): funne
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 from numba import njit
@@ -51,6 +53,10 @@ class Monitor:
     every: int = 1
     views: "PlatoonViews | None" = None  # started before the monitor; None: every component is ours
     started: bool = field(default=False, init=False)  # start() ran: a log's process may carry it
+    #: set by a log whose process runs this monitor (McapLogger.start): the points go there, and
+    #: :meth:`take_over` brings its metrics and events back at the end
+    forward: Callable[[int, float], None] | None = field(default=None, init=False)
+    _final: dict | None = field(default=None, init=False)
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self.n = n = self.platoon.n
@@ -132,6 +138,9 @@ class Monitor:
         self.started = True
 
     def observe(self, k: int, t: float, system: System) -> None:
+        if self.forward is not None:
+            self.forward(k, t)
+            return
         r = self._read
         while self._fault_marks and self._fault_marks[0][0] <= t:
             at, what, f = self._fault_marks.pop(0)
@@ -243,6 +252,8 @@ class Monitor:
 
     def finish(self, result: RunResult) -> None:
         self.result = result
+        if self.forward is not None:  # the monitor of the log's process adds the end's events
+            return
         for t, level, comp, msg in fmu_events(self.platoon.system):  # what the FMUs logged as warnings
             self.events.append(Event(t, level, "fmu_log", f"{comp}: {msg}"))
         if result.terminated_by is not None:
@@ -267,7 +278,14 @@ class Monitor:
         )
 
     # --- results ------------------------------------------------------------------------------
+    def take_over(self, metrics: dict, events: list[Event]) -> None:
+        """The metrics and events of the monitor that ran in the log's process: this monitor's now."""
+        self._final = metrics
+        self.events[:] = events
+
     def metrics(self) -> dict:
+        if self._final is not None:
+            return copy.deepcopy(self._final)
         r = self.result
         converged_after = np.where(np.isfinite(self.last_outside), self.last_outside + self.h, self.t0)
         converged_after = np.where(self.last_outside >= self.t_last, np.nan, converged_after)  # still outside

@@ -387,7 +387,7 @@ def run_sweep(
         if r.error is not None and r.run_id not in done:
             record({"run_id": r.run_id, "status": "bad-input", "error": r.error})
     todo = [
-        [(r.run_id, r.toml) for r in g]
+        [(r.run_id, r.toml) for r in g if r.toml is not None]
         for g in groups(
             [r for r in sweep.runs if r.error is None and r.toml is not None and r.run_id not in done],
             1 if logs else batch,
