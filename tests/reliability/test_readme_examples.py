@@ -46,9 +46,10 @@ ELSEWHERE = {
     "cosim compare": "the name of the command, its example is above",
     "cosim engines": "the name of the command, its example is above; tests/test_engines.py runs every engine",
     "cosim run X.ssp": "tests/test_engines.py runs an exported SSP with --set run.t_stop",
-    "cosim sweep FILE [--workers N] [--scheduler ADDRESS] [-o DIR] [--logs]": (
-        "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address"
+    "cosim sweep FILE [--workers N] [--scheduler ADDRESS] [-o DIR] [--logs] [--batch N]": (
+        "tests/test_sweep.py runs sweeps serially, on a LocalCluster and on a scheduler address, and batched"
     ),
+    "cosim sweep predefined_time --quiet": "the 200-run sweep timed in docs/sweeps.md; tests/test_sweep.py expands it",
     "cosim sweep": "the name of the command, its examples are above",
     "cosim run --realtime [FACTOR]": "tests/test_realtime.py runs a paced 2 s run and compares its log",
     "cosim export-ssp": "the name of the command, its example is above",
