@@ -329,9 +329,11 @@ class McapLogger:
     def _new_events(self) -> list[Event] | None:
         """Events of this process (a pacer's overruns) not yet sent to the log's process."""
         events = self.monitor.events
+        if len(events) == self._events_sent:  # nearly every point: nothing to send
+            return None
         new = events[self._events_sent :]
         self._events_sent = len(events)
-        return new or None
+        return new
 
     def _point_there(self, k: int, t: float, system: System, events: list[Event] | None) -> None:
         """In the log's process, at every point: the monitor's observe, and every ``every``-th the log's."""
