@@ -136,6 +136,27 @@ def test_cli_run_bad_input_exit_2(tmp_path, capsys):
     assert not (tmp_path / "x.mcap").exists()
 
 
+def test_executable_exit_status_and_outputs(tmp_path):
+    """The ``cosim`` executable's entry (``console``: main, then the collector frozen for the exit)
+    keeps main's status and loses nothing of what was written: the whole table on a pipe, a valid log."""
+    import subprocess
+    import sys
+
+    from mcap.reader import make_reader
+
+    cmd = [sys.executable, "-m", "cosim.platoon.cli", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap"]
+    ok = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert ok.stdout.rstrip().endswith("r.layout.json") and " all " in ok.stdout
+    with open(tmp_path / "r.mcap", "rb") as f:
+        assert make_reader(f).get_summary().statistics.message_count > 0
+    bad = subprocess.run(
+        [*cmd[:5], "platoon.initial_spacing=0", "-o", "x.mcap"], cwd=tmp_path, capture_output=True, text=True
+    )
+    assert bad.returncode == 2 and "initial_spacing" in bad.stderr + bad.stdout
+    assert not (tmp_path / "x.mcap").exists()
+
+
 def test_mixed_vehicle_platoon(tmp_path):
     sc = scenario(
         tmp_path, {"run": {"t_stop": 3.0}, "platoon": {"count": 3, "vehicle": ["paper_uav", "quad_x", "hex_tilted"]}}

@@ -8,6 +8,7 @@ build-fmus), ``studies`` (sweep, bench); ``outputs`` is where they write, ``code
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -206,6 +207,15 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if isinstance(sys.stdout, _NamedStdout):  # (after a failed write it is os.devnull: left so)
             sys.stdout = saved
+
+
+def console() -> None:
+    """The ``cosim`` executable: :func:`main`, then the process's exit. Every output is closed by then,
+    so the collector's pass over every object at the interpreter's shutdown (numba's and LLVM's among
+    them: 0.3 s) has nothing to do; ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run."""
+    code = main()
+    gc.freeze()
+    sys.exit(code)
 
 
 def _main(args: argparse.Namespace) -> int:
