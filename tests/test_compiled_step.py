@@ -140,3 +140,50 @@ def test_the_extension_loaded_was_built_from_the_sources_beside_it(tmp_path):
     f = next(tmp_path.glob("aba.cpp"))
     f.write_bytes(f.read_bytes() + b"\n")
     assert compiled._source_hash(tmp_path) != ours
+
+
+@needs_built
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_the_plant_batchs_one_call_step_is_its_pieces_bits(substeps):
+    """A plant batch's step as one compiled call (the held inputs, the disturbance at the stage times,
+    the C++ RK4 through its C entry, the checks, the outputs) writes the bits its pieces write, an
+    actuator fault included, and stops on the same body with the same message."""
+    from cosim.platoon.components.plant import PlantComponent
+    from cosim.vehicle.errors import EulerSingularityError
+
+    n, rng = 4, np.random.default_rng(5)
+    eta0 = rng.normal(size=(n, 6)) * [1, 1, 1, 0.1, 0.1, 0.1]
+
+    def group(fused: bool, theta1: float | None = None):
+        members = []
+        for i in range(n):
+            e = eta0[i].copy()
+            if i == 1 and theta1 is not None:
+                e[4] = theta1
+            fault = {"fault_axis": 2, "fault_scale": 0.3, "fault_start": 0.002, "fault_stop": 0.006} if i == 2 else {}
+            members.append(PlantComponent(f"plant_{i}", {"eta0": tuple(e), "substeps": substeps, **fault}))
+        width = {k: sum(v.size for v in members[0].of(k)) for k in ("input", "output")}
+        inputs, outputs = np.zeros((n, width["input"])), np.zeros((n, width["output"]))
+        g = PlantComponent.make_batch(members, inputs, outputs)
+        g.setup(0.0)
+        assert g.one_call is not None
+        if not fused:
+            g.one_call = None
+        return g, inputs, outputs
+
+    (a, ia, oa), (b, ib, ob) = group(True), group(False)
+    for k in range(10):
+        ia[:] = ib[:] = rng.normal(size=ia.shape) * 5.0 + 10.0
+        a.step(k * 1e-3, 1e-3)
+        b.step(k * 1e-3, 1e-3)
+        assert oa.tobytes() == ob.tobytes(), k
+        for x in ("q", "v", "a", "tau_q", "extra_q", "base_now"):
+            assert getattr(a.pb, x).tobytes() == getattr(b.pb, x).tobytes(), (k, x)
+    near = np.pi / 2 - 0.049  # inside the 0.05 rad margin after one step
+    raised = []
+    for fused in (True, False):
+        g, inp, _ = group(fused, theta1=near)
+        with pytest.raises(EulerSingularityError) as e:
+            g.step(0.0, 1e-3)
+        raised.append((str(e.value), g.current.name))
+    assert raised[0] == raised[1] and raised[0][1] == "plant_1"

@@ -7,18 +7,21 @@ vehicle, the step the gains are checked against, and the desired offset.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
+import numba
 import numpy as np
+from numba import njit
 
 import controllers as ctl
-from controllers.kernel import LawBatch, Outputs
+from controllers.gains import gamma
+from controllers.kernel import LawBatch, Outputs, _step_batch
 from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
-from ...vehicle import compiled
+from ...vehicle import compiled, fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
 from .units import ETA_UNITS
@@ -260,9 +263,38 @@ class ControllerGroup(Batch["ControllerComponent"]):
             self.own_in, self.pred_in = self.own, self.pred
         else:  # the axes the law does not control at 0 (masked), written into these
             self.own_in, self.pred_in = np.empty((n, 3, 6)), np.empty((n, 3, 6))
-        self.stepper = self.law.bind(
+        one_call = self._bind_fused()
+        self.one_call = one_call is not None
+        self.stepper: Callable[[float, bool], int] = one_call or self.law.bind(
             self.own_in, self.pred_in, self.up, self.M, self.C_eta_dot, self.G, self.record, self.ok
         )
+
+    #: the step is one compiled call (:func:`_fused_step`: the flags, the terms through the C++ step's
+    #: C entry, the law's kernel), else flags and terms here and the kernel bound by ``LawBatch.bind``
+    one_call = False
+
+    def _bind_fused(self) -> Callable[[float, bool], int] | None:
+        """``stepper(t, advance)`` doing the whole step in one compiled call, where the C++ step is built
+        (else None); its kernel looked up once for the arrays' types, as ``LawBatch.bind`` does (the
+        same arrays, rewritten in place)."""
+        if self.cpp is None:
+            return None
+        law = self.law
+        fused.check_rows(len(self.cpp), self.own_in, self.M, self.C_eta_dot, self.G)
+        c, h, offset, state = law.coefficients, law.h, law.offset, law.state()
+        terms, models, keep = int(self.cpp.terms_address), int(self.cpp.address), self.cpp
+        flags = (self.link_up, self.valid, self.pred_valid, self.up, self.ok)
+        arrays = (self.own_in, self.pred_in, *flags, self.M, self.C_eta_dot, self.G, state, self.record)
+        args = (terms, models, c, 0.0, h, 0.0, offset, *arrays, True)
+        kernel = _fused_step.compile(tuple(numba.typeof(a) for a in args))
+        p, Gamma_max = law.law.p, law.law.gains.Gamma_max
+
+        def stepper(t: float, advance: bool) -> int:
+            assert keep is not None  # the C++ object the addresses point into lives as long
+            Gamma = float(gamma(t, p, Gamma_max))
+            return kernel(terms, models, c, t, h, Gamma, offset, *arrays, advance)
+
+        return stepper
 
     def setup(self, t0: float) -> None:
         self.law.reset()
@@ -273,15 +305,50 @@ class ControllerGroup(Batch["ControllerComponent"]):
                 for x, into in ((self.own, self.own_in), (self.pred, self.pred_in)):
                     into.fill(0.0)
                     np.copyto(into, x, where=self.axes)
-            np.greater(self.link_up, 0.5, out=self.up)
-            # inputs from their sources: a member not valid commands G and keeps its state (see evaluate)
-            np.logical_and(
-                np.greater(self.valid, 0.5, out=self.ok),
-                np.greater(self.pred_valid, 0.5, out=self._pred_ok),
-                out=self.ok,
-            )
-            nominal_terms(self.members, self.own_in, self.M, self.C_eta_dot, self.G, self.cpp)
+            if not self.one_call:
+                np.greater(self.link_up, 0.5, out=self.up)
+                # inputs from their sources: a member not valid commands G and keeps its state (see evaluate)
+                np.logical_and(
+                    np.greater(self.valid, 0.5, out=self.ok),
+                    np.greater(self.pred_valid, 0.5, out=self._pred_ok),
+                    out=self.ok,
+                )
+                nominal_terms(self.members, self.own_in, self.M, self.C_eta_dot, self.G, self.cpp)
             raise_if_not_finite(self.stepper(float(t), True), self.record.tau, self.members)
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise
+
+
+@njit(cache=True)
+def _fused_step(
+    terms,
+    models,
+    c,
+    t,
+    h,
+    Gamma,
+    offset,
+    own,
+    pred,
+    link_up,
+    valid,
+    pred_valid,
+    up,
+    ok,
+    M,
+    C_eta_dot,
+    G,
+    state,
+    out,
+    advance,
+):  # pragma: no cover (compiled)
+    """:meth:`ControllerGroup.step` after the masking, in one call: the link and validity flags
+    (``link_up > 0.5``; ``valid > 0.5`` and ``pred_valid > 0.5``, as the numpy calls it stands in for),
+    the nominal ``M``, ``C eta'``, ``G`` at ``own`` through the C++ step's C entry, then the law's
+    kernel on them. Returns the kernel's first non-finite command (-1: none)."""
+    for j in range(own.shape[0]):
+        up[j] = link_up[j] > 0.5
+        ok[j] = valid[j] > 0.5 and pred_valid[j] > 0.5
+    fused.terms_rows(terms, models, own, M, C_eta_dot, G)
+    return _step_batch(c, t, h, Gamma, offset, own, pred, up, M, C_eta_dot, G, state, out, advance, ok)

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 from typing import Any, Mapping
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -16,10 +17,11 @@ from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
+from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
-from ...vehicle.plant import PlantBatch, PlantParams
+from ...vehicle.plant import PlantBatch, PlantParams, _stage_disturbances
 from .units import ETA_UNITS, VALID_DOC
 
 PERM_T = tuple(int(x) for x in PERM)  # a constant tuple the compiled code can read
@@ -275,6 +277,12 @@ def advance(pb: PlantBatch, members: list, t: float, h: float) -> None:
     q_before, v_before = pb.q, pb.v
     pb.step(t, h)
     singular, i = _first_bad(pb.q, pb.v, pb.a, np.sin(members[0].dynamics.singularity_margin))
+    _raise_bad(members, singular, i, pb, q_before, v_before, t, h)
+
+
+def _raise_bad(members: list, singular: int, i: int, pb: PlantBatch, q_before, v_before, t: float, h: float) -> None:
+    """Raise for the body :func:`_first_bad` found near the Euler singularity (``singular``) or non-finite
+    (``i``) after the step from ``t`` (each -1: none), named by its member."""
     if singular >= 0:
         raise _named(members[singular], members[singular].dynamics.check_attitude, pb.q[PERM, singular])
     if i >= 0:
@@ -320,6 +328,50 @@ def _hold(tau, ext, tau_applied, saturated, tau_q, extra_q):  # pragma: no cover
             extra_q[r, j] = ext[j, p]
 
 
+@njit(cache=True)
+def _fused_step(
+    rk4,
+    models,
+    t,
+    h,
+    substeps,
+    tau,
+    ext,
+    tau_applied,
+    saturated,
+    tau_q,
+    extra_q,
+    q,
+    v,
+    D_lin,
+    D_quad,
+    S,
+    base,
+    q_new,
+    v_new,
+    a,
+    sin_margin,
+    scale,
+    eta,
+    eta_dot,
+    eta_ddot,
+    tau_dist,
+    position,
+    quat,
+):  # pragma: no cover (compiled)
+    """A plant batch's step from ``q``, ``v`` into ``q_new``, ``v_new``: what :meth:`PlantGroup.step`
+    does piece by piece (:func:`_hold`, ``PlantBatch.step``'s :func:`_stage_disturbances` and C++ RK4,
+    :func:`_first_bad`, :func:`_publish`), in one call. Returns :func:`_first_bad`'s ``(singular, bad)``;
+    the outputs are written only when both are -1 (the pieces raise before publishing)."""
+    _hold(tau, ext, tau_applied, saturated, tau_q, extra_q)
+    _stage_disturbances(t, h, substeps, base)
+    fused.rk4_columns(rk4, models, q, v, tau_q, extra_q, D_lin, D_quad, S, base, h, substeps, q_new, v_new, a)
+    singular, bad = _first_bad(q_new, v_new, a, sin_margin)
+    if singular < 0 and bad < 0:
+        _publish(q_new, v_new, a, extra_q, scale, base[3 * substeps], eta, eta_dot, eta_ddot, tau_dist, position, quat)
+    return singular, bad
+
+
 def _named(member, check, eta, exc: Exception | None = None) -> Exception:
     """The error of one member, carrying which component it was (``failed_member``)."""
     if exc is None:
@@ -352,6 +404,62 @@ class PlantGroup(Batch["PlantComponent"]):
         self.scale = np.array([c.plant_params.disturbance_axes() for c in m])  # (n, 6) eta order
         self.out["thrust_margin"][:] = 1.0  # generalized actuation: no rotor limit
         self.faulty = [(j, c) for j, c in enumerate(m) if c.p["fault_axis"] >= 0]  # members with an axis fault
+        self.sin_margin = float(np.sin(m[0].dynamics.singularity_margin))
+        self.one_call = self._bind_fused()
+
+    def _bind_fused(self):
+        """The whole step in one compiled call (:func:`_fused_step`) where the C++ step is built, or None
+        (then :meth:`step` runs it piece by piece, the same arithmetic). Its kernel is looked up once
+        for the arrays' types, which never change (the state arrays are replaced each step by arrays of
+        the same type), as the law's kernel is (``LawBatch.bind``)."""
+        pb = self.pb
+        cpp = pb._cpp
+        if cpp is None:
+            return None
+        o, i = self.out, self.inp
+        fused.check_columns(
+            pb.n, pb.substeps, pb._base, pb.q, pb.v, pb.tau_q, pb.extra_q, pb.D_lin, pb.D_quad, pb.scale, pb.a
+        )
+        rk4, models = int(cpp.rk4_address), int(cpp.address)
+        fixed = (o["tau_applied"], o["saturated"], pb.tau_q, pb.extra_q)
+        tail = (pb.D_lin, pb.D_quad, pb.scale, pb._base)
+        outs = (
+            pb.a,
+            self.sin_margin,
+            self.scale,
+            o["eta"],
+            o["eta_dot"],
+            o["eta_ddot"],
+            o["tau_dist"],
+            o["position"],
+            o["quaternion"],
+        )
+        args = (
+            rk4,
+            models,
+            0.0,
+            0.0,
+            pb.substeps,
+            i["tau"],
+            i["tau_ext"],
+            *fixed,
+            pb.q,
+            pb.v,
+            *tail,
+            pb.q,
+            pb.v,
+            *outs,
+        )
+        kernel = _fused_step.compile(tuple(numba.typeof(a) for a in args))
+        substeps, keep = pb.substeps, cpp  # keep: the C++ object the addresses point into lives as long
+
+        def step(t: float, h: float, tau: np.ndarray, q_new: np.ndarray, v_new: np.ndarray) -> tuple[int, int]:
+            assert keep is not None
+            return kernel(
+                rk4, models, t, h, substeps, tau, i["tau_ext"], *fixed, pb.q, pb.v, *tail, q_new, v_new, *outs
+            )
+
+        return step
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]
@@ -361,6 +469,9 @@ class PlantGroup(Batch["PlantComponent"]):
                 if c.fault_active(t):
                     a = c.p["fault_axis"]
                     tau[j, a] = tau[j, a] * c.p["fault_scale"]
+        if self.one_call is not None:
+            self._step_fused(t, h, tau)
+            return
         _hold(tau, ext, self.out["tau_applied"], self.out["saturated"], self.pb.tau_q, self.pb.extra_q)
         try:
             advance(self.pb, self.members, t, h)
@@ -368,6 +479,23 @@ class PlantGroup(Batch["PlantComponent"]):
             self.current = getattr(exc, "failed_member", None)
             raise
         publish(self.out, self.pb, self.scale, t + h)
+
+    def _step_fused(self, t: float, h: float, tau: np.ndarray) -> None:
+        """:meth:`step` as one compiled call: the held inputs, the disturbance at the stage times, the
+        C++ RK4, the checks and the outputs, in the order the pieces run (the same bits)."""
+        pb = self.pb
+        q_before, v_before = pb.q, pb.v
+        q, v = np.empty_like(q_before, order="F"), np.empty_like(v_before, order="F")
+        assert self.one_call is not None
+        singular, i = self.one_call(t, h, tau, q, v)
+        pb.q, pb.v = q, v
+        pb.base_now = pb._base[3 * pb.substeps]
+        if singular >= 0 or i >= 0:
+            try:
+                _raise_bad(self.members, singular, i, pb, q_before, v_before, t, h)
+            except Exception as exc:
+                self.current = getattr(exc, "failed_member", None)
+                raise
 
 
 def _columns(variables, rows: np.ndarray) -> dict[str, np.ndarray]:

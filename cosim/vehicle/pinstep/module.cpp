@@ -17,6 +17,7 @@
 #include <pybind11/pybind11.h>
 
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -122,20 +123,37 @@ public:
   /// own (n, >=2, 6) any strides; M (n, 6, 6), C_eta_dot (n, 6), G (n, 6) written.
   void terms(Arr own, Arr M, Arr C_eta_dot, Arr G)
   {
-    auto x = own.unchecked<3>();
-    auto Mo = M.mutable_unchecked<3>();
-    auto Co = C_eta_dot.mutable_unchecked<2>();
-    auto Go = G.mutable_unchecked<2>();
-    const py::ssize_t n = x.shape(0);
-    if (n > size() || x.shape(1) < 2 || x.shape(2) != 6 || Mo.shape(0) != n || Mo.shape(1) != 6
-        || Mo.shape(2) != 6 || Co.shape(0) != n || Co.shape(1) != 6 || Go.shape(0) != n || Go.shape(1) != 6)
+    const py::ssize_t n = own.ndim() == 3 ? own.shape(0) : -1;
+    if (n < 0 || n > size() || own.shape(1) < 2 || own.shape(2) != 6 || M.ndim() != 3 || M.shape(0) != n
+        || M.shape(1) != 6 || M.shape(2) != 6 || C_eta_dot.ndim() != 2 || C_eta_dot.shape(0) != n
+        || C_eta_dot.shape(1) != 6 || G.ndim() != 2 || G.shape(0) != n || G.shape(1) != 6)
       throw std::invalid_argument("terms: own (n, 3, 6), M (n, 6, 6), C_eta_dot (n, 6), G (n, 6), n <= size");
+    if (!M.writeable() || !C_eta_dot.writeable() || !G.writeable())
+      throw std::invalid_argument("terms: M, C_eta_dot and G must be writeable");
+    const py::ssize_t d = (py::ssize_t)sizeof(double);
+    for (const Arr * a : {&own, &M, &C_eta_dot, &G})
+      for (py::ssize_t i = 0; i < a->ndim(); ++i)
+        if (a->strides(i) % d != 0)
+          throw std::invalid_argument("terms: strides must be whole float64 elements");
+    terms_core(
+      n, own.data(), own.strides(0) / d, own.strides(1) / d, own.strides(2) / d, M.mutable_data(), M.strides(0) / d,
+      M.strides(1) / d, M.strides(2) / d, C_eta_dot.mutable_data(), C_eta_dot.strides(0) / d,
+      C_eta_dot.strides(1) / d, G.mutable_data(), G.strides(0) / d, G.strides(1) / d);
+  }
+
+  /// The arithmetic of terms on raw arrays, strides in elements (what the controller batch's fused
+  /// step calls through cosim_terms: cosim/platoon/components/controller.py).
+  void terms_core(
+    py::ssize_t n, const double * own, py::ssize_t o0, py::ssize_t o1, py::ssize_t o2, double * M, py::ssize_t m0,
+    py::ssize_t m1, py::ssize_t m2, double * C, py::ssize_t c0, py::ssize_t c1, double * G, py::ssize_t g0,
+    py::ssize_t g1)
+  {
     for (py::ssize_t k = 0; k < n; ++k)
     {
       Body & b = *bodies_[k];
       Vec6 q, v;
       for (int r = 0; r < 6; ++r)
-        q[r] = x(k, 0, PERM[r]), v[r] = x(k, 1, PERM[r]);
+        q[r] = own[k * o0 + PERM[r] * o2], v[r] = own[k * o0 + o1 + PERM[r] * o2];
       cosim::all_terms(b.model, *b.data, q, v);
       const Data & d = *b.data;
       for (int r = 0; r < 6; ++r)
@@ -143,10 +161,10 @@ public:
         for (int c = 0; c < 6; ++c)
         {
           const int pr = PERM[r], pc = PERM[c];
-          Mo(k, r, c) = pr <= pc ? d.M(pr, pc) : d.M(pc, pr); // Pinocchio fills the upper triangle
+          M[k * m0 + r * m1 + c * m2] = pr <= pc ? d.M(pr, pc) : d.M(pc, pr); // Pinocchio fills the upper triangle
         }
-        Co(k, r) = d.nle[PERM[r]] - d.g[PERM[r]];
-        Go(k, r) = d.g[PERM[r]];
+        C[k * c0 + r * c1] = d.nle[PERM[r]] - d.g[PERM[r]];
+        G[k * g0 + r * g1] = d.g[PERM[r]];
       }
     }
   }
@@ -159,7 +177,6 @@ public:
     Arr q0, Arr v0, Arr tau, Arr extra, Arr D_lin, Arr D_quad, Arr scale, Arr base, double h, int substeps,
     Arr q_out, Arr v_out, Arr a_out)
   {
-    Body & b = at(0);
     const py::ssize_t n = q0.ndim() == 2 ? q0.shape(1) : -1;
     const double * Q0 = column_major(q0, n, "q");
     const double * V0 = column_major(v0, n, "v");
@@ -171,16 +188,30 @@ public:
     double * QO = column_major_out(q_out, n, "q_out");
     double * VO = column_major_out(v_out, n, "v_out");
     double * AO = column_major_out(a_out, n, "a_out");
-    auto B = base.unchecked<2>();
-    if (substeps < 1 || B.shape(0) != 3 * substeps + 1 || B.shape(1) != 6)
+    if (substeps < 1 || base.ndim() != 2 || base.shape(0) != 3 * substeps + 1 || base.shape(1) != 6)
       throw std::invalid_argument("rk4: base must be (3 substeps + 1, 6), substeps >= 1");
+    rk4_core(
+      n, Q0, V0, T, X, DL, DQ, S, base.data(), base.strides(0) / (py::ssize_t)sizeof(double),
+      base.strides(1) / (py::ssize_t)sizeof(double), h, substeps, QO, VO, AO);
+  }
+
+  /// The arithmetic of rk4 on raw columns (what the plant batch's fused step calls through
+  /// cosim_rk4, with no Python between: cosim/platoon/components/plant.py). base: element (row, r)
+  /// at base[row * row_stride + r * col_stride].
+  void rk4_core(
+    py::ssize_t n, const double * Q0, const double * V0, const double * T, const double * X, const double * DL,
+    const double * DQ, const double * S, const double * base, py::ssize_t row_stride, py::ssize_t col_stride,
+    double h, int substeps, double * QO, double * VO, double * AO)
+  {
+    Body & b = at(0);
+    auto B = [&](int row, int r) { return base[row * row_stride + r * col_stride]; };
     const double dt = h / substeps;
     const double half = 0.5 * dt, sixth = dt / 6.0;
     for (py::ssize_t j = 0; j < n; ++j)
     {
       const py::ssize_t o = 6 * j;
       // _forces: tau - drag(v) - scale * base - extra, then ABA: one body's acceleration
-      auto accel = [&](const Vec6 & q, const Vec6 & v, py::ssize_t row, Vec6 & a) {
+      auto accel = [&](const Vec6 & q, const Vec6 & v, int row, Vec6 & a) {
         Vec6 f;
         for (int r = 0; r < 6; ++r)
         {
@@ -265,6 +296,35 @@ private:
   std::vector<std::unique_ptr<Body>> bodies_;
 };
 
+// The C entry point of rk4_core for compiled callers (numba: cosim/vehicle/fused.py calls it by its
+// address, so a batch's whole step is one call from Python). Every pointer comes as an integer of
+// the caller's arrays, whose shapes the caller checked when it bound them: (6, n) Fortran-ordered
+// columns, base (3 substeps + 1, 6) with the given element strides. It must not throw: nothing in
+// rk4_core does once the shapes are right.
+extern "C" void cosim_rk4(
+  std::uintptr_t models, std::int64_t n, std::uintptr_t q0, std::uintptr_t v0, std::uintptr_t tau,
+  std::uintptr_t extra, std::uintptr_t D_lin, std::uintptr_t D_quad, std::uintptr_t scale, std::uintptr_t base,
+  std::int64_t row_stride, std::int64_t col_stride, double h, std::int64_t substeps, std::uintptr_t q_out,
+  std::uintptr_t v_out, std::uintptr_t a_out) noexcept
+{
+  auto P = [](std::uintptr_t p) { return reinterpret_cast<double *>(p); };
+  reinterpret_cast<Models *>(models)->rk4_core(
+    (py::ssize_t)n, P(q0), P(v0), P(tau), P(extra), P(D_lin), P(D_quad), P(scale), P(base), (py::ssize_t)row_stride,
+    (py::ssize_t)col_stride, h, (int)substeps, P(q_out), P(v_out), P(a_out));
+}
+
+// The C entry point of terms_core for compiled callers, as cosim_rk4 (the same contract: pointers
+// and strides in elements of arrays whose shapes the caller checked; n at most the models' count).
+extern "C" void cosim_terms(
+  std::uintptr_t models, std::int64_t n, std::uintptr_t own, std::int64_t o0, std::int64_t o1, std::int64_t o2,
+  std::uintptr_t M, std::int64_t m0, std::int64_t m1, std::int64_t m2, std::uintptr_t C, std::int64_t c0,
+  std::int64_t c1, std::uintptr_t G, std::int64_t g0, std::int64_t g1) noexcept
+{
+  auto P = [](std::uintptr_t p) { return reinterpret_cast<double *>(p); };
+  reinterpret_cast<Models *>(models)->terms_core(
+    (py::ssize_t)n, P(own), o0, o1, o2, P(M), m0, m1, m2, P(C), c0, c1, P(G), g0, g1);
+}
+
 PYBIND11_MODULE(_pinstep, mod)
 {
   mod.doc() = "The platoon's Pinocchio work in C++ (cosim/vehicle/compiled.py wraps it)";
@@ -282,5 +342,14 @@ PYBIND11_MODULE(_pinstep, mod)
       py::arg("extra").noconvert(), py::arg("D_lin").noconvert(), py::arg("D_quad").noconvert(),
       py::arg("scale").noconvert(), py::arg("base").noconvert(), py::arg("h"), py::arg("substeps"),
       py::arg("q_out").noconvert(), py::arg("v_out").noconvert(), py::arg("a_out").noconvert())
-    .def("floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"));
+    .def("floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"))
+    // for cosim/vehicle/fused.py: where this object lives, and cosim_rk4's address (valid while the
+    // Python object is alive; the caller keeps it)
+    .def_property_readonly("address", [](Models & m) { return reinterpret_cast<std::uintptr_t>(&m); })
+    .def_property_readonly_static("rk4_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_rk4);
+    })
+    .def_property_readonly_static("terms_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_terms);
+    });
 }
