@@ -187,3 +187,22 @@ def test_the_plant_batchs_one_call_step_is_its_pieces_bits(substeps):
             g.step(0.0, 1e-3)
         raised.append((str(e.value), g.current.name))
     assert raised[0] == raised[1] and raised[0][1] == "plant_1"
+
+
+@needs_built
+def test_the_paper_platoons_batches_step_in_one_call_each():
+    """With the compiled step built, the paper platoon's plant and controller batches each take one
+    compiled call a step (tests/test_fast_paths.py holds a batched run to the per-component one, link
+    losses and latency included, and the run above to the Python path)."""
+    from cosim.core.orchestrator import Orchestrator
+    from cosim.platoon.components.controller import ControllerGroup
+    from cosim.platoon.components.plant import PlantGroup
+    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.scenario.model import load_scenario
+
+    pl = build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"])))
+    orch = Orchestrator(pl.system, 1e-3, 0.0, 0.01, observers=[])
+    assert orch.run().status == "ok"
+    groups = {type(g): g for g in orch._sampled + orch._continuous}
+    assert groups[ControllerGroup].one_call and len(groups[ControllerGroup].members) == 5
+    assert groups[PlantGroup].one_call is not None and len(groups[PlantGroup].members) == 5
