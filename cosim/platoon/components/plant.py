@@ -463,7 +463,7 @@ class PlantGroup(Batch["PlantComponent"]):
 
     def step(self, t: float, h: float) -> None:
         tau, ext = self.inp["tau"], self.inp["tau_ext"]
-        if any(c.fault_active(t) for _, c in self.faulty):
+        if self.faulty and any(c.fault_active(t) for _, c in self.faulty):
             tau = tau.copy()
             for j, c in self.faulty:
                 if c.fault_active(t):
