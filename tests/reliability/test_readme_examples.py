@@ -30,7 +30,7 @@ SEQUENCE = [
     ("cosim run hex_rotors", ["run", "hex_rotors", "--set", "run.t_stop=0.05"]),
     ("cosim run mixed", ["run", "mixed", "--set", "run.t_stop=0.05"]),
     ("cosim layout\nLOG.mcap", ["layout", "runs/paper-ppc_pt.mcap", "-o", "lay.json"]),
-    ("cosim run --set run.t_stop=0.001", None),  # docs/performance.md: start-up alone
+    ("cosim run --set run.t_stop=0.01", None),  # docs/performance.md: start-up alone, the exit
 ]
 #: shown in the README but run elsewhere in the suite
 ELSEWHERE = {
