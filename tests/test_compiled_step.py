@@ -204,5 +204,5 @@ def test_the_paper_platoons_batches_step_in_one_call_each():
     orch = Orchestrator(pl.system, 1e-3, 0.0, 0.01, observers=[])
     assert orch.run().status == "ok"
     groups = {type(g): g for g in orch._sampled + orch._continuous}
-    assert groups[ControllerGroup].one_call and len(groups[ControllerGroup].members) == 5
+    assert groups[ControllerGroup].one_call is not None and len(groups[ControllerGroup].members) == 5
     assert groups[PlantGroup].one_call is not None and len(groups[PlantGroup].members) == 5

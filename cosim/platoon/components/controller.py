@@ -263,15 +263,12 @@ class ControllerGroup(Batch["ControllerComponent"]):
             self.own_in, self.pred_in = self.own, self.pred
         else:  # the axes the law does not control at 0 (masked), written into these
             self.own_in, self.pred_in = np.empty((n, 3, 6)), np.empty((n, 3, 6))
-        one_call = self._bind_fused()
-        self.one_call = one_call is not None
-        self.stepper: Callable[[float, bool], int] = one_call or self.law.bind(
+        #: the step in one compiled call (:func:`_fused_step`: the flags, the terms through the C++ step's
+        #: C entry, the law's kernel), or None: flags and terms here, the kernel bound by ``LawBatch.bind``
+        self.one_call = self._bind_fused()
+        self.stepper: Callable[[float, bool], int] = self.one_call or self.law.bind(
             self.own_in, self.pred_in, self.up, self.M, self.C_eta_dot, self.G, self.record, self.ok
         )
-
-    #: the step is one compiled call (:func:`_fused_step`: the flags, the terms through the C++ step's
-    #: C entry, the law's kernel), else flags and terms here and the kernel bound by ``LawBatch.bind``
-    one_call = False
 
     def _bind_fused(self) -> Callable[[float, bool], int] | None:
         """``stepper(t, advance)`` doing the whole step in one compiled call, where the C++ step is built
@@ -305,7 +302,7 @@ class ControllerGroup(Batch["ControllerComponent"]):
                 for x, into in ((self.own, self.own_in), (self.pred, self.pred_in)):
                     into.fill(0.0)
                     np.copyto(into, x, where=self.axes)
-            if not self.one_call:
+            if self.one_call is None:
                 np.greater(self.link_up, 0.5, out=self.up)
                 # inputs from their sources: a member not valid commands G and keeps its state (see evaluate)
                 np.logical_and(

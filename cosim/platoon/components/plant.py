@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
@@ -405,9 +405,10 @@ class PlantGroup(Batch["PlantComponent"]):
         self.out["thrust_margin"][:] = 1.0  # generalized actuation: no rotor limit
         self.faulty = [(j, c) for j, c in enumerate(m) if c.p["fault_axis"] >= 0]  # members with an axis fault
         self.sin_margin = float(np.sin(m[0].dynamics.singularity_margin))
+        #: the step in one compiled call (:func:`_fused_step`), or None: piece by piece
         self.one_call = self._bind_fused()
 
-    def _bind_fused(self):
+    def _bind_fused(self) -> Callable[[float, float, np.ndarray, np.ndarray, np.ndarray], tuple[int, int]] | None:
         """The whole step in one compiled call (:func:`_fused_step`) where the C++ step is built, or None
         (then :meth:`step` runs it piece by piece, the same arithmetic). Its kernel is looked up once
         for the arrays' types, which never change (the state arrays are replaced each step by arrays of
