@@ -8,6 +8,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .ordered import spd_solve
+
 
 @njit(cache=True)
 def tau_hat(kappa: np.ndarray, K_kap: np.ndarray, eps: np.ndarray) -> np.ndarray:
@@ -33,13 +35,13 @@ def kappa_dot(
     :class:`~controllers.gains.ResolvedGains`: ``eps`` itself for the paper UAV); ``C_eta_dot = C eta'``,
     ``Z_hat = W_hat^T S``, ``M_nu = M nu``; ``M`` (6, 6).
     With these signs ``tau_tilde' = tau_w' + eps - K_kap M^{-1} (W_tilde^T S + tau_tilde)``.
-    A non-finite input gives NaN (numba's ``solve`` would raise instead of propagating it as numpy's does;
-    the command is then non-finite too, which the caller reports).
+    ``M^{-1}`` is applied by Cholesky (:func:`~controllers.ordered.spd_solve`: ``M`` is a mass matrix).
+    A non-finite input gives NaN (the command is then non-finite too, which the caller reports).
     """
     r = tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu
     if not (np.all(np.isfinite(r)) and np.all(np.isfinite(M))):
         return np.full(r.shape[0], np.nan)
-    return -kappa_eps + K_kap * np.linalg.solve(M, r)
+    return -kappa_eps + K_kap * spd_solve(M, r)
 
 
 @njit(cache=True)

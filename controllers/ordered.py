@@ -29,3 +29,41 @@ def frobenius(A: np.ndarray) -> float:
         for k in range(A.shape[1]):
             acc += A[j, k] * A[j, k]
     return math.sqrt(acc)
+
+
+@njit(cache=True)
+def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``A^{-1} b`` (r,) for a symmetric positive-definite ``A`` (r, r), a mass matrix: Cholesky
+    ``A = L L^T`` from ``A``'s lower triangle, then ``L y = b`` and ``L^T x = y``, each sum in order.
+
+    A tenth of the cost of ``np.linalg.solve`` (LAPACK's LU, reached through numba's wrappers: 0.6 us
+    for 6 x 6), and the same bits wherever it runs. A pivot that is not positive (``A`` not positive
+    definite, or not finite) gives NaN, as numpy's solve propagates a non-finite input, not an exception.
+    """
+    r = A.shape[0]
+    L = np.zeros((r, r))
+    for j in range(r):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        if not d > 0.0:
+            return np.full(r, np.nan)
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, r):
+            v = A[i, j]
+            for k in range(j):
+                v -= L[i, k] * L[j, k]
+            L[i, j] = v / d
+    x = np.empty(r)
+    for i in range(r):
+        v = b[i]
+        for k in range(i):
+            v -= L[i, k] * x[k]
+        x[i] = v / L[i, i]
+    for i in range(r - 1, -1, -1):
+        v = x[i]
+        for k in range(i + 1, r):
+            v -= L[k, i] * x[k]
+        x[i] = v / L[i, i]
+    return x

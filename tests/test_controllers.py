@@ -207,3 +207,32 @@ def test_paper_adaptive_law_runs_but_weights_grow(runs):
     assert h.W_norm[-1] > 30.0 and std.W_norm[-1] < 1.0
     k = int(round(T / 1e-3))
     assert np.all(np.abs(h.delta[k]) < h.upper[k])
+
+
+def test_observer_solve_equals_lapack_on_mass_matrices():
+    """The observer's ``M^{-1} r`` (Cholesky, controllers.ordered.spd_solve) against LAPACK's LU on the
+    mass matrices of every shipped airframe at random states, and on random SPD matrices up to a
+    condition number of 1e6; a matrix that is not positive definite, or not finite, gives NaN."""
+    from controllers.ordered import spd_solve
+
+    rng = np.random.default_rng(7)
+    for name in robots.available():
+        dyn = VehicleDynamics(robots.path(name))
+        for _ in range(20):
+            eta = np.concatenate([rng.normal(size=3), rng.uniform(-1.2, 1.2, size=3)])
+            M = dyn.terms(eta, rng.normal(size=6))[0]
+            r = rng.normal(size=6) * 10.0
+            x = np.linalg.solve(M, r)
+            assert np.allclose(spd_solve(M, r), x, rtol=1e-12, atol=1e-12 * np.abs(x).max()), name
+    for cond in (1.0, 1e3, 1e6):
+        Q = np.linalg.qr(rng.normal(size=(6, 6)))[0]
+        A = Q @ np.diag(np.geomspace(1.0, cond, 6)) @ Q.T
+        A = (A + A.T) / 2
+        b = rng.normal(size=6)
+        x = np.linalg.solve(A, b)
+        assert np.abs(spd_solve(A, b) - x).max() <= 1e-15 * cond * np.abs(x).max() * 10
+    assert np.isnan(spd_solve(-np.eye(6), np.ones(6))).all()
+    assert np.isnan(spd_solve(np.diag([1.0, 1.0, 0.0, 1.0, 1.0, 1.0]), np.ones(6))).all()
+    bad = np.eye(6)
+    bad[3, 3] = np.nan
+    assert np.isnan(spd_solve(bad, np.ones(6))).all()
