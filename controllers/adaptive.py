@@ -8,7 +8,8 @@ element-wise, entry ``(j, k)`` from ``S_j`` and axis ``k``'s values: the readabl
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 from .ordered import matvec
 

@@ -9,7 +9,8 @@ functions, which is why the two are bit-identical (tests/test_fast_paths.py).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 
 @njit(cache=True)

@@ -24,7 +24,8 @@ from typing import Any, Callable, NamedTuple
 
 import numba
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 from . import adaptive, command, funnel, lumped, observer, rbf
 from .gains import gamma

@@ -7,7 +7,8 @@ call these same functions.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 
 @njit(cache=True)

@@ -6,7 +6,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 
 @njit(cache=True)

@@ -6,7 +6,8 @@ Compiled (numba): the readable law and the batched kernel call these same functi
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 
 @njit(cache=True)

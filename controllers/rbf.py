@@ -10,7 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
+
+from cosim.kernel_cache import njit
 
 from .ordered import matvec
 

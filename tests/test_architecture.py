@@ -182,24 +182,29 @@ def _layer(mod: str) -> str:
     for prefix in ("cosim.core", "cosim.vehicle", "cosim.platoon"):
         if mod == prefix or mod.startswith(prefix + "."):
             return prefix
-    return mod.split(".")[0] if mod != "cosim.errors" else "cosim.errors"
+    return mod if mod in BASE else mod.split(".")[0]
 
+
+#: the bottom of the house, which every layer may import and which imports nothing of ours: the root
+#: of our errors, numba's ``njit`` with our cache stamp
+BASE = {"cosim.errors", "cosim.kernel_cache"}
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
-    "controllers": {"controllers", "cosim.core", "cosim.errors", "cosim"},  # of the core: DECLARATIONS alone
+    "controllers": {"controllers", "cosim.core", "cosim"} | BASE,  # of the core: DECLARATIONS alone
     "robots": {"robots"},
-    "cosim.errors": {"cosim.errors"},
-    "cosim": {"cosim"},
-    "cosim.core": {"cosim.core", "cosim.errors"},
-    "cosim.vehicle": {"cosim.vehicle", "cosim.errors"},
-    "fmus": {"fmus", "cosim.core", "cosim.errors", "cosim"},
+    "cosim.errors": set(),
+    "cosim.kernel_cache": set(),
+    "cosim": {"cosim"} | BASE,
+    "cosim.core": {"cosim.core"} | BASE,
+    "cosim.vehicle": {"cosim.vehicle"} | BASE,
+    "fmus": {"fmus", "cosim.core", "cosim"} | BASE,
     "cosim.platoon": {
         "cosim.platoon",
         "cosim.core",
         "cosim.vehicle",
-        "cosim.errors",
         "cosim",
+        *BASE,
         "controllers",
         "robots",
         "fmus",

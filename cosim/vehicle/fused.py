@@ -13,8 +13,10 @@ ctypes function passed instead costs 1.5 us a call to unbox).
 from __future__ import annotations
 
 from llvmlite import ir
-from numba import njit, types
+from numba import types
 from numba.extending import intrinsic
+
+from ..kernel_cache import njit
 
 
 @intrinsic

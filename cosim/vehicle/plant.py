@@ -20,8 +20,8 @@ from functools import lru_cache
 
 import numpy as np
 import pinocchio as pin
-from numba import njit
 
+from ..kernel_cache import njit
 from . import compiled
 from .dynamics import PERM, VehicleDynamics
 

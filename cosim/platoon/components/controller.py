@@ -11,7 +11,6 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
-from numba import njit
 
 import controllers as ctl
 from controllers.gains import gamma
@@ -21,6 +20,7 @@ from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
+from ...kernel_cache import njit
 from ...vehicle import compiled, fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path

@@ -5,10 +5,10 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 import numpy as np
-from numba import njit
 
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
+from ...kernel_cache import njit
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")

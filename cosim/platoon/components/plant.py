@@ -10,13 +10,13 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
-from numba import njit
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
+from ...kernel_cache import njit
 from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics

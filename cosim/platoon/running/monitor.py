@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from numba import njit
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
@@ -24,6 +23,7 @@ from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
 from ...core.variables import stacked
+from ...kernel_cache import njit
 from ...vehicle.eta import AXES
 from .assembly import Platoon
 

@@ -1,0 +1,86 @@
+"""numba's on-disk cache of our compiled kernels, kept fresh across files.
+
+numba keys a cached function on its own source file only: a kernel whose callee, or a constant it
+reads, changed in another file loads its old machine code without a word (numba/numba#1833, and the
+caveat in numba's documentation on ``cache=True``). The law's kernel (``controllers/kernel.py``) is
+made of equations in seven other files, and the batches' one-call kernels of the law's kernel and of
+``cosim/vehicle/fused.py``: an edited equation ran stale in every batched run of a source tree.
+
+Every kernel module imports :data:`njit` from here instead of from numba. Importing this module puts
+a cache locator ahead of numba's own for the files of our two packages (``cosim``, ``controllers``):
+the same cache folders as numba's (``NUMBA_CACHE_DIR``, else the source's ``__pycache__``, else the
+user's cache folder), with a source stamp that also covers every ``.py`` file of both packages
+(:func:`family_stamp`, their paths, sizes and modification times). An edit anywhere in them
+recompiles each kernel once, at its next use; an installed package, whose files do not change,
+loads its kernels as before. Functions of other libraries keep numba's own locators.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from pathlib import Path
+from typing import Any, Callable
+
+from numba import njit
+from numba.core import caching
+
+__all__ = ["PACKAGES", "family_stamp", "njit"]
+
+#: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
+PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "controllers")
+
+
+@functools.lru_cache(maxsize=None)
+def family_stamp(roots: tuple[Path, ...] = PACKAGES) -> tuple[tuple[str, int, int], ...]:
+    """``(path, size, mtime_ns)`` of every ``.py`` file under ``roots``, sorted: what invalidates every
+    kernel of the family when it changes. Computed once a process (a stat of about 150 files)."""
+    out = []
+    for root in roots:
+        for folder, dirs, files in os.walk(root):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for f in files:
+                if f.endswith(".py"):
+                    st = os.stat(os.path.join(folder, f))
+                    out.append((os.path.relpath(os.path.join(folder, f), root.parent), st.st_size, st.st_mtime_ns))
+    return tuple(sorted(out))
+
+
+def _ours(py_file: str) -> bool:
+    path = Path(py_file).resolve()
+    return any(path.is_relative_to(root) for root in PACKAGES)
+
+
+class _FamilyStamp:
+    """A numba source-file locator whose stamp adds :func:`family_stamp`, for our files only."""
+
+    def get_source_stamp(self) -> Any:
+        return (super().get_source_stamp(), family_stamp())  # type: ignore[misc]  # numba's mixin is next
+
+    @classmethod
+    def from_function(cls, py_func: Callable[..., Any], py_file: str) -> Any:
+        if not _ours(py_file):
+            return None
+        return super().from_function(py_func, py_file)  # type: ignore[misc]  # the numba locator this mixes into
+
+
+class _UserProvided(_FamilyStamp, caching.UserProvidedCacheLocator):
+    pass
+
+
+class _InTree(_FamilyStamp, caching.InTreeCacheLocator):
+    pass
+
+
+class _UserWide(_FamilyStamp, caching.UserWideCacheLocator):
+    pass
+
+
+def install() -> None:
+    """Put the family's locators first, in numba's own order (idempotent)."""
+    classes = caching.CacheImpl._locator_classes
+    if _UserProvided not in classes:
+        classes[:0] = [_UserProvided, _InTree, _UserWide]
+
+
+install()

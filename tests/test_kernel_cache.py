@@ -1,0 +1,95 @@
+"""numba's on-disk cache of our kernels follows edits in other files (cosim/kernel_cache.py)."""
+
+from __future__ import annotations
+
+import ast
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import controllers
+import cosim
+from cosim import kernel_cache
+
+PACKAGES = (Path(cosim.__file__).parent, Path(controllers.__file__).parent)
+
+# a cached kernel (adaptive.paper_error) whose callee (ordered.matvec) lives in another file
+CALL = (
+    "import numpy as np; from controllers.adaptive import paper_error; "
+    "print(paper_error(np.ones(6), np.eye(6), np.full(6, 2.0))[0])"
+)
+
+
+def _copy_packages(into: Path) -> None:
+    for pkg in PACKAGES:
+        shutil.copytree(pkg, into / pkg.name, ignore=shutil.ignore_patterns("__pycache__", "*.so", "*.nb[ic]"))
+
+
+def _call(root: Path, numba_locators: str | None = None) -> str:
+    env = {**os.environ, "PYTHONPATH": str(root)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    env.pop("NUMBA_CACHE_LOCATOR_CLASSES", None)
+    if numba_locators is not None:  # numba's own locators only (its NUMBA_CACHE_LOCATOR_CLASSES)
+        env["NUMBA_CACHE_LOCATOR_CLASSES"] = numba_locators
+    env.pop("NUMBA_DISABLE_JIT", None)
+    out = subprocess.run([sys.executable, "-c", CALL], cwd=root, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
+def _edit_matvec(root: Path) -> None:
+    ordered = root / "controllers" / "ordered.py"
+    text = ordered.read_text()
+    assert "        y[k] = acc\n" in text
+    ordered.write_text(text.replace("        y[k] = acc\n", "        y[k] = 2.0 * acc\n", 1))
+
+
+def test_an_edited_callee_in_another_file_recompiles_its_caller(tmp_path):
+    _copy_packages(tmp_path)
+    assert _call(tmp_path) == "3.0"  # eps + M eps' = 1 + 2
+    cached = list((tmp_path / "controllers" / "__pycache__").glob("adaptive.paper_error-*.nbi"))
+    assert cached, "the first process cached paper_error in the source's __pycache__"
+    _edit_matvec(tmp_path)
+    assert _call(tmp_path) == "5.0"  # 1 + 2 * 2: the caller was compiled again with the new callee
+    assert _call(tmp_path) == "5.0"  # and cached again
+
+
+def test_numba_alone_would_load_the_stale_caller(tmp_path):
+    """What the family's stamp prevents: with numba's own locator, which keys a cached function on
+    its own file, the second process loads ``paper_error`` with the old ``matvec`` in it
+    (numba/numba#1833)."""
+    _copy_packages(tmp_path)
+    assert _call(tmp_path, "InTreeCacheLocator") == "3.0"
+    _edit_matvec(tmp_path)
+    assert _call(tmp_path, "InTreeCacheLocator") == "3.0"  # stale
+    assert _call(tmp_path) == "5.0"  # ours: fresh
+
+
+def test_every_kernel_module_takes_njit_from_the_cache_module():
+    """A module of ours compiling with numba's own ``njit`` would be cached by numba's locator alone."""
+    offenders = []
+    for pkg in PACKAGES:
+        for f in pkg.rglob("*.py"):
+            if f == Path(kernel_cache.__file__):
+                continue
+            tree = ast.parse(f.read_text(), str(f))
+            for node in ast.walk(tree):
+                if isinstance(node, ast.ImportFrom) and node.module == "numba":
+                    if any(a.name in ("njit", "jit") for a in node.names):
+                        offenders.append(str(f.relative_to(pkg.parent)))
+                if isinstance(node, ast.Attribute) and node.attr in ("njit", "jit"):
+                    if isinstance(node.value, ast.Name) and node.value.id == "numba":
+                        offenders.append(str(f.relative_to(pkg.parent)))
+    assert not offenders, offenders
+
+
+def test_the_stamp_covers_both_packages_and_only_ours():
+    files = {p for p, _, _ in kernel_cache.family_stamp()}
+    assert "controllers/ordered.py" in files and "cosim/vehicle/fused.py" in files
+    assert not any("__pycache__" in p for p in files)
+    assert kernel_cache._ours(controllers.__file__)
+    import numpy
+
+    assert not kernel_cache._ours(numpy.__file__)
