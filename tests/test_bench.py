@@ -29,6 +29,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "(d) log on",
         "(e) FMU backend",
         "(f) MuJoCo",
+        "(g) the compiled pieces",
     ):
         assert any(line.startswith(tag) for line in lines), (tag, res.stdout)
     data = json.loads(out.read_text())
@@ -41,6 +42,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "log",
         "fmu_backend",
         "peer_mujoco",
+        "compiled_pieces_us_per_uav",
     } <= set(data)
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
@@ -65,4 +67,10 @@ def test_bench_quick_reports_every_case(tmp_path):
     }
     assert set(data["breakdown_log_process_us_per_step"]) == set(data["breakdown_us_per_step"])
     assert data["log"]["writer"] == "process" or data["log"]["writer"].startswith("this process (")
+    pieces = data["compiled_pieces_us_per_uav"]
+    if compiled.AVAILABLE:
+        assert set(pieces) == {"law", "terms", "rk4", "sum", "cpp_floor"} and min(pieces.values()) > 0
+        assert pieces["sum"] == pieces["law"] + pieces["terms"] + pieces["rk4"]
+    else:
+        assert pieces is None
     assert wall < 120  # the quick bench is meant to take well under a minute on a quiet machine

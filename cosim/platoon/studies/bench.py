@@ -121,6 +121,62 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
     return _median(walls) / (n * steps)
 
 
+def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
+    """Microseconds per UAV of each compiled piece of a step at ``n`` UAVs of the paper's model and
+    law, each alone in a loop of ``steps`` calls over the same arrays (one call per step, as in the
+    run, so a call's own cost is spread over ``n``): the law's kernel (bound as the controllers' batch
+    binds it, adaptive and observer updates included), the C++ terms (one ``computeAllTerms`` a UAV)
+    and the C++ RK4 with the disturbance at its stage times (four ``aba``, and the fifth at ``t + h``
+    for the acceleration the plant publishes); beside them the C++ floor's UAV-step. None where the
+    compiled step is not built."""
+    import robots
+    from controllers.kernel import LawBatch, Outputs
+
+    from ...vehicle import compiled
+    from ...vehicle.dynamics import VehicleDynamics
+    from ...vehicle.plant import PlantBatch, PlantParams
+    from ..running.assembly import build_platoon, describe
+    from ..scenario.model import load_scenario
+
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    cpp = compiled.models([dyn] * n)
+    if cpp is None:
+        return None
+    sc = load_scenario("paper", [])
+    h = sc.run.h
+    law = next(
+        c.controller.law for c in build_platoon(describe(sc)).system.components.values() if hasattr(c, "controller")
+    )
+    rng = np.random.default_rng(0)
+    own = np.zeros((n, 3, 6))
+    own[:, :2] = rng.normal(size=(n, 2, 6)) * 0.1
+    pred = own + rng.normal(size=(n, 3, 6)) * 0.05
+    M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
+    cpp.terms(own, M, C_eta_dot, G)
+    batch = LawBatch(law, h, np.zeros((n, 6)))
+    narrow = ("w_hat_norm", "held", "gamma")  # the (n, 1) outputs
+    out = batch.outputs({k: np.zeros((n, 1 if k in narrow else 6)) for k in Outputs._fields})
+    flags = np.ones(n, np.bool_)
+    stepper = batch.bind(own, pred, flags, M, C_eta_dot, G, out, flags)
+    plants = PlantBatch(dyn, [PlantParams()] * n, own[:, 0], own[:, 1])
+
+    def per_uav(fn) -> float:
+        fn(0)  # warm-up
+        t0 = time.perf_counter()
+        for k in range(steps):
+            fn(k)
+        return (time.perf_counter() - t0) / (n * steps) * 1e6
+
+    pieces = {
+        "law": per_uav(lambda k: stepper(k * h, True)),
+        "terms": per_uav(lambda k: cpp.terms(own, M, C_eta_dot, G)),
+        "rk4": per_uav(lambda k: plants.step(k * h, h)),
+    }
+    pieces["sum"] = sum(pieces.values())
+    pieces["cpp_floor"] = float(cpp.floor_seconds(n, steps)) / (n * steps) * 1e6
+    return pieces
+
+
 def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
     """Microseconds per step at n = 5, by part (one run, each part timed around its call); the log
     written in the run's process (its whole cost), or with ``log_process`` by its own process where
@@ -391,6 +447,18 @@ def run_bench(quick: bool = False, log=print) -> dict:
             "not installed (pip install '.[bench]')"
             if muj is None
             else f"real-time factor {t_peer / muj:.2f} against ours {t_main / wall:.2f}"
+        )
+    )
+    pieces = compiled_pieces(100, 200 if quick else 2000)
+    out["compiled_pieces_us_per_uav"] = pieces
+    log(
+        "(g) the compiled pieces alone, per UAV at n = 100 [us]: "
+        + (
+            "not built"
+            if pieces is None
+            else f"law's kernel {pieces['law']:.2f}, terms {pieces['terms']:.2f}, RK4 with its five aba "
+            f"{pieces['rk4']:.2f}: {pieces['sum']:.2f}, against the C++ floor's {pieces['cpp_floor']:.2f} "
+            f"({pieces['sum'] / pieces['cpp_floor']:.2f}x)"
         )
     )
     return out
