@@ -10,14 +10,16 @@ Every kernel module imports :data:`njit` from here instead of from numba. Import
 a cache locator ahead of numba's own for the files of our two packages (``cosim``, ``controllers``):
 the same cache folders as numba's (``NUMBA_CACHE_DIR``, else the source's ``__pycache__``, else the
 user's cache folder), with a source stamp that also covers every ``.py`` file of both packages
-(:func:`family_stamp`, their paths, sizes and modification times). An edit anywhere in them
-recompiles each kernel once, at its next use; an installed package, whose files do not change,
-loads its kernels as before. Functions of other libraries keep numba's own locators.
+(:func:`family_stamp`, a hash of their contents). An edit anywhere in them recompiles each kernel
+once, at its next use; an installed package, whose files do not change, loads its kernels as
+before, and so does a reinstall of the same sources. Functions of other libraries keep numba's own
+locators.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 from pathlib import Path
 from typing import Any, Callable
@@ -32,18 +34,22 @@ PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1]
 
 
 @functools.lru_cache(maxsize=None)
-def family_stamp(roots: tuple[Path, ...] = PACKAGES) -> tuple[tuple[str, int, int], ...]:
-    """``(path, size, mtime_ns)`` of every ``.py`` file under ``roots``, sorted: what invalidates every
-    kernel of the family when it changes. Computed once a process (a stat of about 150 files)."""
-    out = []
+def family_stamp(roots: tuple[Path, ...] = PACKAGES) -> str:
+    """The SHA-256 of every ``.py`` file under ``roots`` (path and content, in sorted order): what
+    invalidates every kernel of the family when it changes. Content, as numba's own stamp of a file,
+    so that a reinstall of the same sources keeps the caches. Computed once a process (about 3 ms
+    for 0.7 MB)."""
+    h = hashlib.sha256()
     for root in roots:
         for folder, dirs, files in os.walk(root):
             dirs[:] = sorted(d for d in dirs if d != "__pycache__")
-            for f in files:
+            for f in sorted(files):
                 if f.endswith(".py"):
-                    st = os.stat(os.path.join(folder, f))
-                    out.append((os.path.relpath(os.path.join(folder, f), root.parent), st.st_size, st.st_mtime_ns))
-    return tuple(sorted(out))
+                    path = os.path.join(folder, f)
+                    h.update(os.path.relpath(path, root.parent).encode() + b"\0")
+                    with open(path, "rb") as fh:
+                        h.update(fh.read())
+    return h.hexdigest()
 
 
 def _ours(py_file: str) -> bool:

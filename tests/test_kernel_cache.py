@@ -85,10 +85,21 @@ def test_every_kernel_module_takes_njit_from_the_cache_module():
     assert not offenders, offenders
 
 
-def test_the_stamp_covers_both_packages_and_only_ours():
-    files = {p for p, _, _ in kernel_cache.family_stamp()}
-    assert "controllers/ordered.py" in files and "cosim/vehicle/fused.py" in files
-    assert not any("__pycache__" in p for p in files)
+def test_the_stamp_follows_content_not_file_times(tmp_path):
+    """A reinstall of the same sources (new modification times) keeps the stamp; an edit of any file
+    of either package changes it."""
+    _copy_packages(tmp_path)
+    roots = (tmp_path / "cosim", tmp_path / "controllers")
+    before = kernel_cache.family_stamp(roots)
+    for f in (tmp_path / "cosim" / "vehicle" / "dynamics.py", tmp_path / "controllers" / "funnel.py"):
+        os.utime(f, ns=(0, 0))
+    assert kernel_cache.family_stamp.__wrapped__(roots) == before
+    dynamics = tmp_path / "cosim" / "vehicle" / "dynamics.py"
+    dynamics.write_text(dynamics.read_text() + "\n# an edit\n")
+    assert kernel_cache.family_stamp.__wrapped__(roots) != before
+
+
+def test_the_locator_is_ours_for_our_files_only():
     assert kernel_cache._ours(controllers.__file__)
     import numpy
 
