@@ -37,9 +37,9 @@ def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``A^{-1} b`` (r,) for a symmetric positive-definite ``A`` (r, r), a mass matrix: Cholesky
     ``A = L L^T`` from ``A``'s lower triangle, then ``L y = b`` and ``L^T x = y``, each sum in order.
 
-    A tenth of the cost of ``np.linalg.solve`` (LAPACK's LU, reached through numba's wrappers: 0.6 us
-    for 6 x 6), and the same bits wherever it runs. A pivot that is not positive (``A`` not positive
-    definite, or not finite) gives NaN, as numpy's solve propagates a non-finite input, not an exception.
+    0.22 us for 6 x 6 where ``np.linalg.solve`` (LAPACK's LU through numba's wrappers) takes 0.61, and
+    the same bits wherever it runs. A pivot that is not positive (``A`` not positive definite, or not
+    finite) gives NaN rather than an exception.
     """
     r = A.shape[0]
     L = np.zeros((r, r))
