@@ -15,7 +15,7 @@ from pathlib import Path
 from pybind11.setup_helpers import ParallelCompile, Pybind11Extension
 from setuptools import setup
 
-# the three units (the bindings, ABA, computeAllTerms) compile side by side, one per core
+# the three units (the bindings, ABA, the law's terms) compile side by side, one per core
 ParallelCompile("COSIM_BUILD_JOBS", default=0).install()
 SOURCES = ["cosim/vehicle/pinstep/module.cpp", "cosim/vehicle/pinstep/aba.cpp", "cosim/vehicle/pinstep/terms.cpp"]
 

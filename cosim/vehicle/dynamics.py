@@ -172,14 +172,18 @@ class VehicleDynamics:
         return pin.computeGeneralizedGravity(self.model, self.data, eta[PERM])[PERM]
 
     def terms(self, eta: np.ndarray, eta_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(M, C eta', G)`` in one Pinocchio call (``computeAllTerms``), eta order: (6, 6), (6,), (6,).
+        """``(M, C eta', G)`` by the three passes the law needs, eta order: (6, 6), (6,), (6,).
 
-        What the control law needs; about 2x cheaper than ``M``, ``C`` and ``G`` separately, and equal
-        to ``M``, ``C @ eta'``, ``G`` to about 1e-14 (not bit for bit: other arithmetic).
+        ``crba``, ``nonLinearEffects`` (``C eta' + G`` by RNEA, no Coriolis matrix) and
+        ``computeGeneralizedGravity``: in C++ 1.17 us against ``computeAllTerms``' 1.65 (which also
+        computes Jacobians, the centre of mass and the energies), the calls the compiled step makes.
+        Equal to ``M``, ``C @ eta'``, ``G`` to about 1e-14 (not bit for bit: other arithmetic).
         """
         m, d = self.model, self.data
-        pin.computeAllTerms(m, d, eta[PERM], eta_dot[PERM])
-        g = d.g
+        q = eta[PERM]
+        pin.crba(m, d, q, pin.Convention.LOCAL)
+        pin.nonLinearEffects(m, d, q, eta_dot[PERM])
+        g = pin.computeGeneralizedGravity(m, d, q)
         # Pinocchio fills the upper triangle of data.M: mirror and permute in one gather
         return d.M.ravel().take(_SYM_PERM), (d.nle - g)[PERM], g[PERM]
 

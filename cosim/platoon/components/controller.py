@@ -219,7 +219,7 @@ def nominal_terms(
 ) -> None:
     """Each member's nominal ``M`` (n, 6, 6), ``C eta'`` and ``G`` (n, 6) at its own state ``own`` (n, 3, 6),
     written in place: in C++ where ``cpp`` (:func:`cosim.vehicle.compiled.models`) is given, else one
-    ``computeAllTerms`` each (the same bits)."""
+    ``VehicleDynamics.terms`` each (the same calls, the same bits)."""
     if cpp is not None:
         cpp.terms(own, M, C_eta_dot, G)
     else:

@@ -5,8 +5,9 @@ table shows medians. Cases:
 
 (a) the main job (``cosim run`` of the paper scenario as a subprocess, log on, start-up included):
     wall time, real-time factor, its run loop (the run's own ``wall_time_s``) and their ratios to the
-    Pinocchio floor: the calls one UAV-step needs (``computeAllTerms`` for the law's ``M``, ``C eta'``
-    and ``G``, four ``aba`` for the plant's RK4) on the same model for the same number of UAVs and
+    Pinocchio floor: the calls one UAV-step needs (``crba``, ``nonLinearEffects`` and
+    ``computeGeneralizedGravity`` for the law's ``M``, ``C eta'`` and ``G``, as ``VehicleDynamics.terms``
+    makes them, four ``aba`` for the plant's RK4) on the same model for the same number of UAVs and
     steps, once in C++ (``_pinstep.Models.floor_seconds``, built with the compiled step) and once as a
     plain Python loop over the bindings; the header names the path the dynamics took
     (:func:`cosim.vehicle.compiled.path`);
@@ -63,7 +64,9 @@ def pinocchio_floor(n: int, steps: int) -> float:
     t0 = time.perf_counter()
     for _ in range(steps):
         for i in range(n):
-            pin.computeAllTerms(m, d, q[i], v[i])  # the law's M, C eta' + G and G (VehicleDynamics.terms)
+            pin.crba(m, d, q[i], pin.Convention.LOCAL)  # the law's M, C eta' + G and G (VehicleDynamics.terms)
+            pin.nonLinearEffects(m, d, q[i], v[i])
+            pin.computeGeneralizedGravity(m, d, q[i])
             for _ in range(4):
                 pin.aba(m, d, q[i], v[i], tau[i])
     return time.perf_counter() - t0
@@ -125,7 +128,7 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
     """Microseconds per UAV of each compiled piece of a step at ``n`` UAVs of the paper's model and
     law, each alone in a loop of ``steps`` calls over the same arrays (one call per step, as in the
     run, so a call's own cost is spread over ``n``): the law's kernel (bound as the controllers' batch
-    binds it, adaptive and observer updates included), the C++ terms (one ``computeAllTerms`` a UAV)
+    binds it, adaptive and observer updates included), the C++ terms (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity`` a UAV)
     and the C++ RK4 with the disturbance at its stage times (four ``aba``, and the fifth at ``t + h``
     for the acceleration the plant publishes); beside them the C++ floor's UAV-step. None where the
     compiled step is not built."""

@@ -9,8 +9,8 @@
 //     body, identity placements, over the two-joint collection of two_joints.hpp;
 //   - the plant: PlantBatch.step (cosim/vehicle/plant.py): _forces, _half, _combine and ABA in the
 //     WORLD convention, the one pin.abaInParallel implements;
-//   - the law's terms: VehicleDynamics.terms: computeAllTerms, the upper triangle of M mirrored and
-//     permuted to eta order, C eta' = nle - g.
+//   - the law's terms: VehicleDynamics.terms: crba, nonLinearEffects, computeGeneralizedGravity, the
+//     upper triangle of M mirrored and permuted to eta order, C eta' = nle - g.
 #include "two_joints.hpp"
 
 #include <pybind11/numpy.h>
@@ -154,7 +154,7 @@ public:
       Vec6 q, v;
       for (int r = 0; r < 6; ++r)
         q[r] = own[k * o0 + PERM[r] * o2], v[r] = own[k * o0 + o1 + PERM[r] * o2];
-      cosim::all_terms(b.model, *b.data, q, v);
+      cosim::law_terms(b.model, *b.data, q, v);
       const Data & d = *b.data;
       for (int r = 0; r < 6; ++r)
       {
@@ -254,7 +254,8 @@ public:
   }
 
   /// The C++ floor of `cosim bench`: the Pinocchio work of `steps` macro steps of `n` UAVs of
-  /// model 0 (per UAV-step one computeAllTerms for the law and four ABA for the plant's RK4),
+  /// model 0 (per UAV-step the law's terms as Models.terms computes them, crba, nonLinearEffects and
+  /// computeGeneralizedGravity, and four ABA for the plant's RK4),
   /// nothing else; wall seconds.
   double floor_seconds(int n, int steps)
   {
@@ -273,7 +274,7 @@ public:
       for (int i = 0; i < n; ++i)
       {
         Data & d = *data[i];
-        cosim::all_terms(model, d, q[i], v[i]);
+        cosim::law_terms(model, d, q[i], v[i]);
         sink += d.nle[2];
         for (int r = 0; r < 4; ++r)
         {

@@ -46,6 +46,7 @@ namespace cosim
   /// pinocchio::aba in the WORLD convention (the one pin.abaInParallel implements): data.ddq.
   void world_aba(const Model & model, Data & data, const Vec6 & q, const Vec6 & v, const Vec6 & tau);
 
-  /// pinocchio::computeAllTerms: data.M (upper triangle), data.nle, data.g among others.
-  void all_terms(const Model & model, Data & data, const Vec6 & q, const Vec6 & v);
+  /// The law's terms: pinocchio::crba (LOCAL) for data.M (upper triangle), nonLinearEffects for
+  /// data.nle (C v + g), computeGeneralizedGravity for data.g.
+  void law_terms(const Model & model, Data & data, const Vec6 & q, const Vec6 & v);
 } // namespace cosim
