@@ -14,20 +14,26 @@ user's cache folder), with a source stamp that also covers every ``.py`` file of
 once, at its next use; an installed package, whose files do not change, loads its kernels as
 before, and so does a reinstall of the same sources. Functions of other libraries keep numba's own
 locators.
+
+Importing it also spares numba's start-up SciPy's ``linalg`` package (:func:`arraymath_without_scipy`):
+0.13 s of every run, for a question numba asks once.
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import importlib.machinery
+import importlib.util
 import os
+import sys
 from pathlib import Path
 from typing import Any, Callable
 
 from numba import njit
 from numba.core import caching
 
-__all__ = ["PACKAGES", "family_stamp", "njit"]
+__all__ = ["PACKAGES", "arraymath_without_scipy", "family_stamp", "njit"]
 
 #: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
 PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "controllers")
@@ -90,3 +96,45 @@ def install() -> None:
 
 
 install()
+
+
+def _blas_file_found(scipy_folders: list[str] | None = None) -> None:
+    """What ``import scipy.linalg.cython_blas`` answers numba's question with, without running SciPy's
+    ``linalg`` package: raise ImportError unless SciPy's ``linalg`` folder has that extension module.
+    ``scipy_folders``: SciPy's package folders (default: where the import system finds SciPy)."""
+    if scipy_folders is None:
+        spec = importlib.util.find_spec("scipy")  # SciPy's own package, which numba has imported already
+        scipy_folders = list(spec.submodule_search_locations or []) if spec is not None else []
+    for folder in scipy_folders:
+        linalg = Path(folder) / "linalg"
+        if any((linalg / f"cython_blas{suffix}").is_file() for suffix in importlib.machinery.EXTENSION_SUFFIXES):
+            return
+    raise ImportError("scipy.linalg.cython_blas not found")
+
+
+def arraymath_without_scipy() -> None:
+    """Import ``numba.np.arraymath`` with its one question about BLAS answered from the file system.
+
+    At import, numba's ``arraymath`` sets ``_HAVE_BLAS`` (whether ``np.vdot``-like calls may use BLAS)
+    by importing ``scipy.linalg.cython_blas``, which runs SciPy's whole ``linalg`` package and its
+    array-API layer: 0.13 s of every run's start-up (``cosim run --set run.t_stop=0.01``, 1.22-1.27 s
+    against 1.09-1.13 s measured with that import refused), for kernels none of which calls BLAS or
+    LAPACK. numba's ``ensure_blas`` is swapped for :func:`_blas_file_found` during that one import
+    (``arraymath``'s ``_check_blas`` is its only caller there), so ``_HAVE_BLAS`` is what numba would
+    find; everything that does use BLAS or LAPACK (``np.dot``, ``np.linalg``) still calls numba's own
+    ``ensure_blas``, which imports SciPy's modules when such a kernel is typed. Idempotent; nothing to
+    do when ``arraymath`` is already imported. numba is pinned (pyproject.toml), and
+    tests/test_kernel_cache.py holds the flag and a BLAS kernel to numba's own behaviour."""
+    if "numba.np.arraymath" in sys.modules:
+        return
+    from numba.np import linalg
+
+    ensure_blas = linalg.ensure_blas
+    linalg.ensure_blas = lambda: _blas_file_found()
+    try:
+        import numba.np.arraymath  # noqa: F401  # its `from numba.np.linalg import ensure_blas` takes ours
+    finally:
+        linalg.ensure_blas = ensure_blas
+
+
+arraymath_without_scipy()

@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import ast
+import importlib.machinery
 import os
 import shutil
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 import controllers
 import cosim
@@ -104,3 +107,51 @@ def test_the_locator_is_ours_for_our_files_only():
     import numpy
 
     assert not kernel_cache._ours(numpy.__file__)
+
+
+def _python(code: str, cwd: Path) -> list[str]:
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.split()
+
+
+ROOT = Path(cosim.__file__).resolve().parents[1]
+
+
+def test_a_run_starts_without_scipys_linalg(tmp_path):
+    """numba's start-up asks whether a BLAS is there; the answer no longer imports SciPy's ``linalg``
+    (0.13 s of start-up), and no kernel of a run needs it."""
+    log = tmp_path / "run.mcap"
+    code = (
+        "import sys; from cosim.platoon.cli import main; "
+        f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(log)!r}, '--quiet']); "
+        "import numba.np.arraymath as a; print(code, a._HAVE_BLAS, 'scipy.linalg' in sys.modules)"
+    )
+    assert _python(code, ROOT) == ["0", "True", "False"]
+    assert log.stat().st_size > 0
+
+
+def test_the_blas_flag_is_numbas_own_and_blas_kernels_still_work():
+    """The flag numba sets itself (its ``arraymath`` imported first, without ours) is the flag it has
+    after our module; a kernel on BLAS still compiles and runs, and imports SciPy's modules then."""
+    numbas = _python("import numba.np.arraymath as a; print(a._HAVE_BLAS)", ROOT)
+    code = (
+        "import sys; import numpy as np; from cosim.kernel_cache import njit; import numba.np.arraymath as a; "
+        "print(a._HAVE_BLAS, 'scipy.linalg' in sys.modules); "
+        "f = njit(lambda x, y: np.dot(x, y)); x = np.arange(9.0).reshape(3, 3); "
+        "print(bool(np.array_equal(f(x, x), x @ x)), 'scipy.linalg' in sys.modules)"
+    )
+    assert _python(code, ROOT) == [numbas[0], "False", "True", "True"]
+
+
+def test_the_blas_question_is_answered_from_scipys_folder(tmp_path):
+    with pytest.raises(ImportError):
+        kernel_cache._blas_file_found([str(tmp_path)])  # no linalg folder
+    (tmp_path / "linalg").mkdir()
+    (tmp_path / "linalg" / "cython_blas.pxd").write_text("")  # the Cython header alone is not the module
+    with pytest.raises(ImportError):
+        kernel_cache._blas_file_found([str(tmp_path)])
+    (tmp_path / "linalg" / f"cython_blas{importlib.machinery.EXTENSION_SUFFIXES[0]}").write_bytes(b"")
+    kernel_cache._blas_file_found([str(tmp_path)])
+    kernel_cache._blas_file_found()  # the installed SciPy has it
