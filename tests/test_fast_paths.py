@@ -4,7 +4,8 @@
   ``RigidBodyPlant``, one body or many, with and without substeps and disturbance;
 - the compiled law (``controllers.kernel``) is bit-identical to ``controllers.law.step`` for every preset
   and mode (both compose the same compiled equations);
-- ``VehicleDynamics.terms`` (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity``) equals ``M``, ``C eta'``, ``G`` to 1e-13;
+- ``VehicleDynamics.terms`` (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity``) equals ``M``,
+  ``C eta'``, ``G`` to 1e-13;
 - a run with batched components is bit-identical to the same run stepping each component alone,
   under both masters, and the flat exchange is checked by every orchestrator test.
 """

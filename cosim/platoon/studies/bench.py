@@ -128,10 +128,10 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
     """Microseconds per UAV of each compiled piece of a step at ``n`` UAVs of the paper's model and
     law, each alone in a loop of ``steps`` calls over the same arrays (one call per step, as in the
     run, so a call's own cost is spread over ``n``): the law's kernel (bound as the controllers' batch
-    binds it, adaptive and observer updates included), the C++ terms (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity`` a UAV)
-    and the C++ RK4 with the disturbance at its stage times (four ``aba``, and the fifth at ``t + h``
-    for the acceleration the plant publishes); beside them the C++ floor's UAV-step. None where the
-    compiled step is not built."""
+    binds it, adaptive and observer updates included), the C++ terms (``crba``, ``nonLinearEffects``,
+    ``computeGeneralizedGravity`` a UAV) and the C++ RK4 with the disturbance at its stage times (four
+    ``aba``, and the fifth at ``t + h`` for the acceleration the plant publishes); beside them the C++
+    floor's UAV-step. None where the compiled step is not built."""
     import robots
     from controllers.kernel import LawBatch, Outputs
 
