@@ -200,6 +200,25 @@ def test_server_closes_its_port():
     again.close()
 
 
+def test_a_burst_logged_just_before_the_close_reaches_the_client():
+    """What is queued for a subscribed client when the server closes still reaches it: foxglove-sdk's
+    ``stop`` drops a client's queue (measured here: 381 of these 900 messages arrived before
+    :attr:`LiveServer.LINGER_S`), and a Node client that exits on the close drops what its stdout has
+    not written yet (none of 50 small ones arrived)."""
+    n, pad = 900, "x" * 20_000  # 18 MB, still being sent when close() is called; under the 1024 backlog
+    srv = LiveServer("127.0.0.1:0", wait=60)
+    try:
+        srv.channel(1, "/burst", "json", "burst", "jsonschema", b'{"type": "object"}')
+        client = _client(srv.url, ["/burst"], 60)
+        assert srv.ready(), "no subscription within 60 s"
+        for i in range(n):
+            srv.log(1, json.dumps({"i": i, "pad": pad}).encode(), i)
+    finally:
+        srv.close()
+    got = [json.loads(base64.b64decode(e["data"]))["i"] for e in _events(client, 90) if e["event"] == "message"]
+    assert got == list(range(n))
+
+
 @given(st.text(max_size=40))
 def test_parse_address_takes_any_text_without_surprises(text):
     """Any text is an address with a port in 0..65535, or a LiveError naming it; never another error."""

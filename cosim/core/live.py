@@ -141,9 +141,19 @@ class LiveServer:
         time.sleep(self.SETTLE_S)
         return True
 
+    #: at the end, time for what is queued to reach the clients before the server stops
+    LINGER_S = 0.25
+
     def close(self, timeout: float = 5.0) -> None:
         """Stop the server; return once its port can be bound again (foxglove-sdk stops its listener
-        asynchronously), or after ``timeout`` s."""
+        asynchronously), or after ``timeout`` s.
+
+        foxglove-sdk sends each client's messages from a queue on its own thread, and its ``stop``
+        drops what is still queued (its client poller takes the shutdown over the queues and sends
+        the close): a run's last messages, or all of a burst logged just before, never reached a
+        subscribed client. Where one subscribed, the queues get :attr:`LINGER_S` first."""
+        if self._subscribed.is_set():
+            time.sleep(self.LINGER_S)
         for ch in self._channels.values():
             ch.close()
         self._server.stop()

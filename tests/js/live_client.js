@@ -26,5 +26,7 @@ client.on("message", ({ subscriptionId, timestamp, data }) => {
   out({ event: "message", topic: subs.get(subscriptionId), logTime: timestamp.toString(), data: bytes.toString("base64") });
 });
 client.on("time", ({ timestamp }) => out({ event: "time", timestamp: timestamp.toString() }));
-client.on("close", () => { out({ event: "close" }); process.exit(0); });
-setTimeout(() => { out({ event: "timeout" }); client.close(); process.exit(0); }, Number(secondsArg) * 1000);
+// no process.exit: it would drop what stdout has not yet written to a full pipe (a burst of messages
+// right before the close); the process ends once the socket is closed and stdout is drained
+const timer = setTimeout(() => { out({ event: "timeout" }); client.close(); }, Number(secondsArg) * 1000);
+client.on("close", () => { out({ event: "close" }); clearTimeout(timer); });
