@@ -132,6 +132,8 @@ class ControllerComponent(Component):
         self.controller = ctl.PlatoonController(self.params_law, self.dynamics, p["h"], np.array(p["offset"]))
         self.law = LawBatch(self.controller.law, p["h"], np.array(p["offset"])[None, :])
         self.cpp = compiled.models([self.dynamics])  # the law's terms in C++, where built
+        #: the one-call kernel of the group this controller is stepped in (set by ControllerGroup), or None
+        self.group_kernel: Callable[..., int] | None = None
         self.axes = np.array(p["axes"]) > 0.5
         if set(p["axes"]) - {0.0, 1.0}:
             raise ParameterError(f"{name}: axes = {list(p['axes'])}: each entry is 0 or 1")
@@ -158,6 +160,9 @@ class ControllerComponent(Component):
         i = self.inputs
         own = np.array([[i["eta"], i["eta_dot"], i["eta_ddot"]]])
         pred = np.array([[i["pred_eta"], i["pred_eta_dot"], i["pred_eta_ddot"]]])
+        if self.group_kernel is not None and self.cpp is not None:
+            self._evaluate_in_group_kernel(t, masked(own, self.axes), masked(pred, self.axes), advance)
+            return
         valid = (i["valid"] > 0.5) & (i["pred_valid"] > 0.5)
         evaluate(
             self.law,
@@ -171,6 +176,28 @@ class ControllerComponent(Component):
             valid,
             self.cpp,
         )
+
+    def _evaluate_in_group_kernel(self, t: float, own: np.ndarray, pred: np.ndarray, advance: bool) -> None:
+        """:meth:`_evaluate` through the kernel of this member's group (:func:`_fused_step`, the same
+        arithmetic as :func:`evaluate`: the flags, the C++ terms, the law's kernel), for one member: the
+        initialization of a batched platoon's controllers, one at a time in data-flow order. Through the
+        dispatcher it would load the law's kernel a second time, 35-40 ms of start-up. The group's kernel
+        was compiled for the types of its views of the exchange buffers, of layout C (its work arrays,
+        the law's state) or A (any strides: its input and output rows); every array passed here is
+        C-contiguous, which either layout reads right."""
+        assert self.group_kernel is not None and self.cpp is not None
+        i, law = self.inputs, self.law
+        M, C_eta_dot, G = np.empty((1, 6, 6)), np.empty((1, 6)), np.empty((1, 6))
+        up, ok = np.empty(1, np.bool_), np.empty(1, np.bool_)
+        out = law.outputs({k: v[None, :] for k, v in self.outputs.items()})
+        Gamma = float(gamma(t, law.law.p, law.law.gains.Gamma_max))
+        terms, models = int(self.cpp.terms_address), int(self.cpp.address)
+        flags = (i["link_up"], i["valid"], i["pred_valid"], up, ok)
+        c, h, offset, state = law.coefficients, law.h, law.offset, law.state()
+        k = self.group_kernel(
+            terms, models, c, float(t), h, Gamma, offset, own, pred, *flags, M, C_eta_dot, G, state, out, advance
+        )
+        raise_if_not_finite(k, out.tau, [self])
 
     def initialize(self, t0: float) -> None:
         self._evaluate(t0, advance=False)
@@ -285,6 +312,8 @@ class ControllerGroup(Batch["ControllerComponent"]):
         args = (terms, models, c, 0.0, h, 0.0, offset, *arrays, True)
         kernel = _fused_step.compile(tuple(numba.typeof(a) for a in args))
         p, Gamma_max = law.law.p, law.law.gains.Gamma_max
+        for m in self.members:  # their initialization, one at a time, through the same compiled code
+            m.group_kernel = kernel
 
         def stepper(t: float, advance: bool) -> int:
             assert keep is not None  # the C++ object the addresses point into lives as long
