@@ -16,7 +16,9 @@ before, and so does a reinstall of the same sources. Functions of other librarie
 locators.
 
 Importing it also spares numba's start-up SciPy's ``linalg`` package (:func:`arraymath_without_scipy`):
-0.13 s of every run, for a question numba asks once.
+0.13 s of every run, for a question numba asks once; and it loads our cached kernels without first
+readying numba's compiler (:func:`load_without_refresh`), which a process that only loads them never
+uses.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from typing import Any, Callable
 from numba import njit
 from numba.core import caching
 
-__all__ = ["PACKAGES", "arraymath_without_scipy", "family_stamp", "njit"]
+__all__ = ["PACKAGES", "arraymath_without_scipy", "family_stamp", "load_without_refresh", "njit"]
 
 #: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
 PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "controllers")
@@ -96,6 +98,39 @@ def install() -> None:
 
 
 install()
+
+_numba_load_overload = caching.Cache.load_overload
+
+
+def _load_overload(self: caching.Cache, sig: Any, target_context: Any) -> Any:
+    """numba's ``Cache.load_overload`` for a kernel of ours, without its ``target_context.refresh()``.
+
+    numba refreshes its CPU target before it reads a cached kernel "to ensure it is initialized":
+    that imports and installs every lowering registry it has (numpy's ufuncs, typed containers,
+    random generators, ...) and refreshes its typing context, the preparation of a *compilation*
+    (about 0.1 s of every run's start-up). Rebuilding a cached kernel needs none of it: the machine
+    code is unserialized and linked against numba's runtime, which is what is initialized here
+    (``rtsys.initialize``, itself idempotent). Every compilation still refreshes first
+    (``CompilerBase.__init__``), as does a lowering lookup that misses (``BaseContext.get_function``),
+    so a cache miss, or any other library's kernel, takes numba's own path. Functions of other
+    libraries keep numba's own ``load_overload``."""
+    if not isinstance(self._impl.locator, _FamilyStamp):
+        return _numba_load_overload(self, sig, target_context)
+    from numba.core.runtime import rtsys
+
+    rtsys.initialize(target_context)
+    with self._guard_against_spurious_io_errors():
+        return self._load_overload(sig, target_context)
+
+
+def load_without_refresh() -> None:
+    """Make numba load our cached kernels through :func:`_load_overload` (idempotent). numba is pinned
+    (pyproject.toml); tests/test_kernel_cache.py holds a run that loads every kernel this way to the
+    results, and a compilation after such loads to working."""
+    caching.Cache.load_overload = _load_overload  # type: ignore[method-assign]  # numba's method, replaced
+
+
+load_without_refresh()
 
 
 def _blas_file_found(scipy_folders: list[str] | None = None) -> None:

@@ -155,3 +155,46 @@ def test_the_blas_question_is_answered_from_scipys_folder(tmp_path):
     (tmp_path / "linalg" / f"cython_blas{importlib.machinery.EXTENSION_SUFFIXES[0]}").write_bytes(b"")
     kernel_cache._blas_file_found([str(tmp_path)])
     kernel_cache._blas_file_found()  # the installed SciPy has it
+
+
+# a run, counting numba's refreshes of its CPU target (the preparation of a compilation), then a kernel
+# compiled in the same process after the run's kernels were loaded without one
+REFRESH_COUNT = (
+    "import json, sys; import numpy as np; import numba.core.base as base; calls = []; "
+    "refresh = base.BaseContext.refresh; "
+    "base.BaseContext.refresh = lambda self: (calls.append(1), refresh(self))[1]; "
+    "from cosim import kernel_cache; from numba.core import caching; "
+    "caching.Cache.load_overload = {load}; "
+    "from cosim.platoon.cli import main; "
+    "code = main(['run', '--set', 'run.t_stop=0.2', '-o', sys.argv[1], '--force', '--quiet', "
+    "'--metrics-json', sys.argv[2]]); "
+    "during = len(calls); f = kernel_cache.njit(lambda x: np.sin(x) * np.arange(x.size)); x = np.linspace(0, 1, 7); "
+    "print(code, during, bool(np.array_equal(f(x), np.sin(x) * np.arange(7))), len(calls) > during)"
+)
+
+
+def _metrics(path: Path) -> dict:
+    import json
+
+    return {k: v for k, v in json.loads(path.read_text()).items() if "wall" not in k and "real_time" not in k}
+
+
+def test_a_run_loads_its_kernels_without_readying_numbas_compiler(tmp_path):
+    """Loading a cached kernel of ours skips numba's refresh of its CPU target (every lowering registry
+    imported and installed, the typing context refreshed: about 0.1 s of start-up); the run's results
+    are those of numba's own loading, and a kernel compiled afterwards in the same process still
+    refreshes first and runs right."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+
+    def run(load: str, tag: str) -> list[str]:
+        code = REFRESH_COUNT.format(load=load)
+        args = [sys.executable, "-c", code, str(tmp_path / f"{tag}.mcap"), str(tmp_path / f"{tag}.json")]
+        out = subprocess.run(args, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+        assert out.returncode == 0, out.stderr
+        return out.stdout.split()
+
+    run("kernel_cache._load_overload", "warm")  # compiles whatever is not cached yet
+    assert run("kernel_cache._load_overload", "ours") == ["0", "0", "True", "True"]
+    numbas = run("kernel_cache._numba_load_overload", "numbas")
+    assert numbas[0] == "0" and int(numbas[1]) > 0  # numba's own loading refreshes
+    assert _metrics(tmp_path / "ours.json") == _metrics(tmp_path / "numbas.json")
