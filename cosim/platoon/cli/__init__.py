@@ -8,9 +8,11 @@ build-fmus), ``studies`` (sweep, bench); ``outputs`` is where they write, ``code
 from __future__ import annotations
 
 import argparse
+import atexit
 import gc
 import os
 import sys
+import threading
 
 from ... import __version__
 from ...core.live import DEFAULT_ADDRESS
@@ -212,10 +214,33 @@ def main(argv: list[str] | None = None) -> int:
 def console() -> None:
     """The ``cosim`` executable: :func:`main`, then the process's exit. Every output is closed by then,
     so the collector's pass over every object at the interpreter's shutdown (numba's and LLVM's among
-    them: 0.3 s) has nothing to do; ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run."""
-    code = main()
+    them: 0.3 s) has nothing to do; ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run.
+    After ``cosim run`` the process leaves through :func:`leave` (the rest of the shutdown, 0.05 s)."""
+    argv = sys.argv[1:]
+    code = main(argv)
     gc.freeze()
+    if argv[:1] == ["run"]:
+        leave(code)
     sys.exit(code)
+
+
+def leave(code: int) -> None:
+    """End the process with ``code`` after what ``atexit`` holds (the FMU archives' folders, temporary
+    folders, multiprocessing's cleanup) and a flush of the standard streams, without the rest of the
+    interpreter's shutdown: unloading every module and finalizing what is left (numba's, LLVM's and
+    Pinocchio's objects), about 0.05 s that `cosim run` has no use for, since its logs and files are
+    closed and checked before it returns. Where another thread still runs, the ordinary exit instead,
+    which waits for it."""
+    if threading.active_count() > 1:
+        sys.exit(code)
+    atexit._run_exitfuncs()  # what an ordinary exit runs first (CPython's own entry to it)
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            if stream is not None:
+                stream.flush()
+        except (OSError, ValueError):  # closed, or a reader gone: nothing more can reach it
+            pass
+    os._exit(code)
 
 
 def _main(args: argparse.Namespace) -> int:
