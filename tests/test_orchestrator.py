@@ -205,3 +205,42 @@ def test_an_initial_algebraic_loop_is_named():
     r = Orchestrator(s, 0.1, 0.0, 1.0).run()
     assert r.status == "failed" and "WiringError" in str(r.failure)
     assert "still changing after 3 passes: a.y, b.y" in str(r.failure)
+
+
+def test_the_compiled_copy_is_numpys_fancy_index_copy_bit_for_bit():
+    """The exchange's compiled copy (cosim/core/exchange.py) writes what ``inbuf[dst] = outbuf[src]``
+    writes, every bit (NaNs with payloads, -0.0, infinities, subnormals), and refuses what it cannot
+    check at each call (its loop checks no bounds)."""
+    from cosim.core.exchange import bind_copy
+
+    rng = np.random.default_rng(3)
+    out = rng.normal(size=300)
+    out[:6] = [np.nan, -0.0, np.inf, -np.inf, 5e-324, -np.nan]
+    out.view(np.uint64)[6] = 0x7FF0000000000001  # a signalling NaN's bits
+    src = rng.permutation(300)[:120].astype(np.intp)
+    dst = rng.permutation(200)[:120].astype(np.intp)
+    ours, numpys = np.full(200, 7.0), np.full(200, 7.0)
+    bind_copy(ours, out, dst, src)()
+    numpys[dst] = out[src]
+    assert ours.tobytes() == numpys.tobytes()
+    with pytest.raises(IndexError):
+        bind_copy(ours, out, dst, np.full(120, 300, np.intp))
+    with pytest.raises(ValueError):
+        bind_copy(ours, out, dst, src[:-1])
+    with pytest.raises(TypeError):
+        bind_copy(ours, out, dst.astype(np.int32), src)
+
+
+def test_a_one_rate_platoon_transfers_through_compiled_copies():
+    """Every group of the paper platoon takes its inputs through one compiled copy (no plan walked in
+    Python); a plan with a transformation or two rates is walked by ``_transfer``."""
+    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.scenario.model import load_scenario
+
+    sc = load_scenario("paper", ["run.t_stop=0.01"])
+    o = Orchestrator(build_platoon(describe(sc)).system, sc.run.h, 0.0, 0.01)
+    copies = [o._copy_of(o._plans[id(g)]) for g in o._sampled + o._continuous]
+    assert all(c is not None for c in copies)
+    assert sum(getattr(c, "func", None) is not None for c in copies) >= 3  # network, controllers, plants
+    two_rates = [(1, np.arange(2), np.arange(2), None), (5, np.arange(2, 4), np.arange(2, 4), None)]
+    assert o._copy_of(two_rates) is None

@@ -19,12 +19,13 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
-from typing import Any, Literal, Protocol, Sequence
+from typing import Any, Callable, Literal, Protocol, Sequence
 
 import numpy as np
 
 from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
+from .exchange import bind_copy
 from .signals import StopRequest, held
 from .system import MASTERS, Master, System, Transform, validate
 from .timegrid import whole_steps
@@ -132,6 +133,21 @@ class Orchestrator:
         self._sampled_m = [(g, self._m[g.members[0].name]) for g in self._sampled]
         self._continuous_m = [(g, self._m[g.members[0].name]) for g in self._continuous]
         self._jacobi_plan = self._plan(self.order)
+        self._copies: dict[int, Callable[[], None] | None] = {}
+
+    def _copy_of(self, plan: list[tuple[int, np.ndarray, np.ndarray, Transform | None]]) -> Callable[[], None] | None:
+        """The plan's transfer as one compiled copy (:func:`~cosim.core.exchange.bind_copy`) where it is one
+        untransformed entry at every step (one rate everywhere: the common case), a no-op where it is
+        empty, else None (:meth:`_transfer` then walks it). Bound on first use, at the run's start."""
+        key = id(plan)
+        if key not in self._copies:
+            if not plan:
+                self._copies[key] = _nothing
+            elif len(plan) == 1 and plan[0][0] == 1 and plan[0][3] is None and plan[0][1].size:
+                self._copies[key] = bind_copy(self.inbuf, self.outbuf, plan[0][1], plan[0][2])
+            else:
+                self._copies[key] = None
+        return self._copies[key]
 
     def _decimation(self, c: Component) -> int:
         """How many macro steps one step of ``c`` spans (its period / h, a whole number)."""
@@ -277,9 +293,12 @@ class Orchestrator:
     def run(self) -> RunResult:
         wall0 = time.perf_counter()
         h, t0, N = self.h, self.t0, self.n_steps
-        sampled, continuous = self._sampled_m, self._continuous_m
         jacobi = self.master == "jacobi"
         jacobi_plan = self._jacobi_plan
+        # each group with its step multiple and its inputs' transfer in one compiled copy, where it is one
+        sampled = [(g, m, self._copy_of(self._plans[id(g)])) for g, m in self._sampled_m]
+        continuous = [(g, m, self._copy_of(self._plans[id(g)])) for g, m in self._continuous_m]
+        jacobi_copy = self._copy_of(jacobi_plan)
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
         k, t, current, group = 0, t0, None, None
         status: Status = "ok"
@@ -302,22 +321,31 @@ class Orchestrator:
                     raise KeyboardInterrupt
                 t = t0 + k * h
                 if jacobi:
-                    self._transfer(jacobi_plan, k)
-                for group, m in sampled:
+                    if jacobi_copy is not None:
+                        jacobi_copy()
+                    else:
+                        self._transfer(jacobi_plan, k)
+                for group, m, copy in sampled:
                     if k % m:
                         continue  # between its steps a slower component's outputs hold
-                    if not jacobi:
-                        self._pull(group, k)  # its inputs are sampled at its own step
+                    if not jacobi:  # its inputs are sampled at its own step
+                        if copy is not None:
+                            copy()
+                        else:
+                            self._pull(group, k)
                     group.step(t, m * h)
                 group = None
                 for o, every in watchers:
                     if k % every == 0:
                         o.observe(k, t, self.system)
-                for group, m in continuous:
+                for group, m, copy in continuous:
                     if k % m:
                         continue
                     if not jacobi:
-                        self._pull(group, k)
+                        if copy is not None:
+                            copy()
+                        else:
+                            self._pull(group, k)
                     group.step(t, m * h)
                 group = None
             k, t = N, t0 + N * h
@@ -360,6 +388,10 @@ class Orchestrator:
             finally:
                 stop.restore()  # after the logs are closed: no signal can cut them short
         return result
+
+
+def _nothing() -> None:
+    """The transfer of a group that has no connected input."""
 
 
 class _Single(Batch[Component]):

@@ -230,10 +230,16 @@ def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
 
     clock = time.perf_counter
 
+    copies = {id(g): o._copy_of(o._plans[id(g)]) for g in o._sampled + o._continuous}  # as the run's loop
+
     def step(groups, t: float) -> None:
         for g in groups:
             a = clock()
-            o._pull(g)
+            copy = copies[id(g)]
+            if copy is not None:
+                copy()
+            else:
+                o._pull(g)
             b = clock()
             g.step(t, sc.run.h)
             parts["exchange"] += b - a
