@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any, Mapping
 
+import numba
 import numpy as np
 
 from ...core.component import Component
@@ -105,6 +106,7 @@ class NetworkComponent(Component):
         self._rows = rows if len(rows) == len(views) else None
         self._block = _output_block([self.outputs[v.name] for v in self.variables.values() if v.causality == "output"])
         self._no_loss = np.zeros(n, dtype=np.bool_)
+        self._deliver_kernel: Any = None  # _deliver_block's entry point, looked up at its first call
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
@@ -181,7 +183,10 @@ class NetworkComponent(Component):
         if self._block is not None:
             snap, valid = sample
             lost_ = self._no_loss if lost is None else lost
-            _deliver_block(now[0], snap, valid, lost_, 0 if forced is None else forced, self.range, self._block)
+            args = (now[0], snap, valid, lost_, 0 if forced is None else int(forced), float(self.range), self._block)
+            if self._deliver_kernel is None:  # the arguments' types never change: looked up once
+                self._deliver_kernel = _deliver_block.compile(tuple(numba.typeof(a) for a in args))
+            self._deliver_kernel(*args)
             return
         self._distances(now)
         self._deliver(sample, lost, forced)

@@ -407,6 +407,7 @@ class PlantGroup(Batch["PlantComponent"]):
         self.sin_margin = float(np.sin(m[0].dynamics.singularity_margin))
         #: the step in one compiled call (:func:`_fused_step`), or None: piece by piece
         self.one_call = self._bind_fused()
+        self._spare: tuple[np.ndarray, np.ndarray] | None = None  # the arrays the next step writes into
 
     def _bind_fused(self) -> Callable[[float, float, np.ndarray, np.ndarray, np.ndarray], tuple[int, int]] | None:
         """The whole step in one compiled call (:func:`_fused_step`) where the C++ step is built, or None
@@ -486,10 +487,16 @@ class PlantGroup(Batch["PlantComponent"]):
         C++ RK4, the checks and the outputs, in the order the pieces run (the same bits)."""
         pb = self.pb
         q_before, v_before = pb.q, pb.v
-        q, v = np.empty_like(q_before, order="F"), np.empty_like(v_before, order="F")
+        # the state before last, which nothing reads any more, takes the new one (two pairs of arrays)
+        q, v = (
+            self._spare
+            if self._spare is not None
+            else (np.empty_like(q_before, order="F"), np.empty_like(v_before, order="F"))
+        )
         assert self.one_call is not None
         singular, i = self.one_call(t, h, tau, q, v)
         pb.q, pb.v = q, v
+        self._spare = (q_before, v_before)
         pb.base_now = pb._base[3 * pb.substeps]
         if singular >= 0 or i >= 0:
             try:

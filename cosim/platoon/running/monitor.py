@@ -12,8 +12,9 @@ import copy
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
+import numba
 import numpy as np
 
 from controllers import funnel
@@ -136,6 +137,7 @@ class Monitor:
         self.t_last = t0
         self.points = 0
         self.started = True
+        self._accumulate_entry: Any = None  # _accumulate's entry point for this run's arguments
 
     def observe(self, k: int, t: float, system: System) -> None:
         if self.forward is not None:
@@ -157,7 +159,7 @@ class Monitor:
         G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
         if k == self.k_T:
             self.delta_T = delta.copy()
-        n_rising, n_up, n_coll, any_outside = _accumulate(
+        args = (
             t,
             self.h,
             self.safety_distance,
@@ -191,6 +193,9 @@ class Monitor:
             self._up_changed,
             self._coll_new,
         )
+        if self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
+            self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
+        n_rising, n_up, n_coll, any_outside = self._accumulate_entry(*args)
         for uav, o in self._att.items():
             e = float(o["attitude_error"][0])
             k = uav - 1
