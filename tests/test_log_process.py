@@ -135,6 +135,39 @@ def test_the_log_process_sees_every_point_s_numbers_in_order(tmp_path):
 
 
 @needs_fork
+def test_the_log_process_acknowledges_a_bunch_of_points_with_one_write():
+    """The child acks every point it has read before it waits for more, in one write: about one write
+    a bunch (16 points), not one a point; the parent's credits follow (64 points through 64 slots, the
+    parent waiting for acks between bunches once the ring is full)."""
+    from cosim.core import log_process
+
+    buf = np.zeros(1)
+    writes: list[int] = []
+
+    def start():  # in the child: count its writes to the ack pipe
+        write = os.write
+
+        def counted(fd, data):
+            writes.append(len(data))
+            return write(fd, data)
+
+        log_process.os.write = counted  # type: ignore[attr-defined]
+
+    def finish(extra):
+        return writes
+
+    p = LogProcess(buf, "toy.mcap", start, lambda k, t, extra: None, finish, slots=32)
+    points = 160
+    for k in range(points):
+        buf[0] = k
+        p.point(k, 0.001 * k)
+    acked = p.finish()
+    # "S", then the acks of the points read before the end (the last ones go with the reply, not counted)
+    assert acked[0] == 1 and points - 2 * log_process.BUNCH <= sum(acked[1:]) <= points
+    assert len(acked) <= points // log_process.BUNCH + 2, acked
+
+
+@needs_fork
 def test_a_log_process_that_cannot_start_raises_at_start(tmp_path):
     with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):
         _toy(tmp_path, np.zeros(2), start_fails=True)

@@ -74,6 +74,11 @@ def _read_exactly(fd: int, n: int) -> bytes | None:
     return b"".join(parts)
 
 
+def _size_at(data: bytes, at: int) -> int:
+    """The payload length of the point whose header starts at ``at`` (0 if the header is not all there)."""
+    return _HEAD.unpack_from(data, at)[4] if len(data) - at >= _HEAD.size else 0
+
+
 def _write_all(fd: int, data: bytes) -> None:
     view = memoryview(data)
     while view:
@@ -134,25 +139,29 @@ class LogProcess:
                 signal.signal(sig, signal.SIG_IGN)
             start()
             os.write(ack, b"S")
-            reader = os.fdopen(cmd, "rb", buffering=1 << 16)  # the parent writes points in bunches
+            data, at, acks = b"", 0, 0  # what the parent wrote and the child has not read; points not acked
             while True:
-                head = reader.read(_HEAD.size)
-                if len(head) < _HEAD.size:  # the parent died: leave the partial file as it is
-                    code = 0
-                    break
-                kind, k, t, slot, size = _HEAD.unpack(head)
-                payload = reader.read(size) if size else b""
-                if len(payload) < size:
-                    code = 0
-                    break
-                extra = pickle.loads(payload) if size else None
+                if len(data) - at < _HEAD.size or len(data) - at < _HEAD.size + _size_at(data, at):
+                    if acks:  # every point read so far is done: ack them at once, before waiting for more
+                        os.write(ack, b"A" * acks)
+                        acks = 0
+                    chunk = os.read(cmd, 1 << 16)  # the parent writes points in bunches
+                    if not chunk:  # the parent died: leave the partial file as it is
+                        code = 0
+                        break
+                    data, at = data[at:] + chunk, 0
+                    continue
+                kind, k, t, slot, size = _HEAD.unpack_from(data, at)
+                at += _HEAD.size
+                extra = pickle.loads(data[at : at + size]) if size else None
+                at += size
                 np.copyto(self.buffer, self._rows[slot])
                 if kind == _POINT:
                     point(k, t, extra)
-                    os.write(ack, b"A")
+                    acks += 1
                 else:  # the end: what finish returns goes back to the parent on the ack pipe
                     reply = pickle.dumps(finish(extra), protocol=pickle.HIGHEST_PROTOCOL)
-                    _write_all(ack, b"R" + struct.pack("<Q", len(reply)) + reply)
+                    _write_all(ack, b"A" * acks + b"R" + struct.pack("<Q", len(reply)) + reply)
                     code = 0
                     break
         except BaseException as exc:
