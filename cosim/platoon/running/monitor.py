@@ -138,6 +138,7 @@ class Monitor:
         self.points = 0
         self.started = True
         self._accumulate_entry: Any = None  # _accumulate's entry point for this run's arguments
+        self._fixed_args: tuple | None = None  # its arguments after t, where they are the same arrays
 
     def observe(self, k: int, t: float, system: System) -> None:
         if self.forward is not None:
@@ -155,46 +156,18 @@ class Monitor:
                     f.get("uav"),
                 )
             )
-        delta, s = r["delta"](), r["s"]()
-        G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
+        if self._fixed_args is not None:  # the same arrays at every point: only t changes
+            args = (t, *self._fixed_args)
+            delta, s = args[3], args[4]
+        else:
+            args = self._arguments(t)
+            delta, s = args[3], args[4]
+            if self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
+                self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
+            if all(hasattr(r[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")):
+                self._fixed_args = args[1:]  # every reader a view of the exchange buffer (a batched platoon)
         if k == self.k_T:
             self.delta_T = delta.copy()
-        args = (
-            t,
-            self.h,
-            self.safety_distance,
-            delta,
-            s,
-            r["breach"](),
-            r["tau"](),
-            G,
-            r["dist"](),
-            r["up"](),
-            r["sat"](),
-            self.active,
-            self.H,
-            self.bound_T,
-            self.max_ratio,
-            self.breach_steps,
-            self.breach_events,
-            self.last_outside,
-            self.max_tau,
-            self.max_tau_G,
-            self.min_dist,
-            self.max_dist,
-            self.link_down_time,
-            self.saturated_time,
-            self.collisions,
-            self._breach_prev,
-            self._up_prev,
-            self._coll_prev,
-            self.delta_end,
-            self._rising,
-            self._up_changed,
-            self._coll_new,
-        )
-        if self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
-            self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
         n_rising, n_up, n_coll, any_outside = self._accumulate_entry(*args)
         for uav, o in self._att.items():
             e = float(o["attitude_error"][0])
@@ -283,6 +256,46 @@ class Monitor:
         )
 
     # --- results ------------------------------------------------------------------------------
+    def _arguments(self, t: float) -> tuple:
+        """``_accumulate``'s arguments at a point at ``t``: the outputs read now, the statistics in place."""
+        r = self._read
+        G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
+        delta, s = r["delta"](), r["s"]()
+        return (
+            t,
+            self.h,
+            self.safety_distance,
+            delta,
+            s,
+            r["breach"](),
+            r["tau"](),
+            G,
+            r["dist"](),
+            r["up"](),
+            r["sat"](),
+            self.active,
+            self.H,
+            self.bound_T,
+            self.max_ratio,
+            self.breach_steps,
+            self.breach_events,
+            self.last_outside,
+            self.max_tau,
+            self.max_tau_G,
+            self.min_dist,
+            self.max_dist,
+            self.link_down_time,
+            self.saturated_time,
+            self.collisions,
+            self._breach_prev,
+            self._up_prev,
+            self._coll_prev,
+            self.delta_end,
+            self._rising,
+            self._up_changed,
+            self._coll_new,
+        )
+
     def take_over(self, metrics: dict, events: list[Event]) -> None:
         """The metrics and events of the monitor that ran in the log's process: this monitor's now."""
         self._final = metrics
@@ -523,7 +536,12 @@ def _reader(rows: list[np.ndarray]):
     buffer (read-only, valid at the time of the call), else a new array each call."""
     view = stacked(rows)
     if view is not None:
-        return lambda: view
+
+        def read() -> np.ndarray:
+            return view
+
+        read.view = view  # type: ignore[attr-defined]  # marks a reader that returns the same array
+        return read
     return lambda: np.array(rows)
 
 
