@@ -65,7 +65,9 @@ def test_bench_quick_reports_every_case(tmp_path):
         "monitor",
         "log",
     }
-    assert set(data["breakdown_log_process_us_per_step"]) == set(data["breakdown_us_per_step"])
+    by_process = data["breakdown_log_process_us_per_step"]  # where it ran, the time the run waited for it
+    assert set(by_process) - {"waiting"} == set(data["breakdown_us_per_step"]) and by_process.get("waiting", 0) >= 0
+    assert ("waiting" in by_process) == (data["log"]["writer"] == "process")
     assert data["log"]["writer"] == "process" or data["log"]["writer"].startswith("this process (")
     pieces = data["compiled_pieces_us_per_uav"]
     if compiled.AVAILABLE:

@@ -168,6 +168,27 @@ def test_the_log_process_acknowledges_a_bunch_of_points_with_one_write():
 
 
 @needs_fork
+def test_the_time_the_run_waits_for_a_slower_log_process_is_counted():
+    """``waited``: the seconds the run spent blocked for a free slot, what ``cosim bench`` reports as the
+    log's process pacing the run. A child slower than the run (2 ms a point, 4 slots) makes it wait
+    about that long a point; the run's own pace leaves it at 0 while the ring has slots."""
+    import time
+
+    buf = np.zeros(1)
+    slow = LogProcess(buf, "toy.mcap", lambda: None, lambda k, t, extra: time.sleep(0.002), lambda e: None, slots=4)
+    for k in range(40):
+        slow.point(k, 0.001 * k)
+    waited = slow.waited
+    slow.finish()
+    assert 0.04 < waited < 2.0  # 36 points beyond the ring's 4, each about 2 ms of the child's
+    fast = LogProcess(buf, "toy.mcap", lambda: None, lambda k, t, extra: None, lambda e: None, slots=64)
+    for k in range(10):  # fewer points than slots: never a wait
+        fast.point(k, 0.001 * k)
+    assert fast.waited == 0.0
+    fast.finish()
+
+
+@needs_fork
 def test_a_log_process_that_cannot_start_raises_at_start(tmp_path):
     with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):
         _toy(tmp_path, np.zeros(2), start_fails=True)

@@ -29,6 +29,7 @@ import pickle
 import signal
 import struct
 import threading
+import time
 import traceback
 from typing import Any, Callable, Sequence
 
@@ -125,6 +126,8 @@ class LogProcess:
         os.close(err_w)
         self.pid, self._cmd, self._ack, self._err = pid, cmd_w, ack_r, err_r
         self._credits = slots
+        #: seconds the run waited for the child to free a slot: where the log's process paces the run
+        self.waited = 0.0
         self._next = 0
         self._pending: list[bytes] = []  # points not yet written to the pipe
         self._done = False
@@ -202,8 +205,10 @@ class LogProcess:
         if self._done:
             raise LogProcessError(f"{self.name}: the log's process has already ended")
         if self._credits == 0:  # the child is SLOTS points behind: wait for it
+            t0 = time.perf_counter()
             self._flush()
             got = os.read(self._ack, self.slots)
+            self.waited += time.perf_counter() - t0
             if not got:
                 self._fail()
             self._credits += len(got)

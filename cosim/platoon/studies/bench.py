@@ -184,7 +184,8 @@ def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
     """Microseconds per step at n = 5, by part (one run, each part timed around its call); the log
     written in the run's process (its whole cost), or with ``log_process`` by its own process where
     that is safe, which runs the monitor too (the run's part: the snapshot and the pipe, under
-    "monitor" since the monitor's points are the ones sent)."""
+    "monitor" since the monitor's points are the ones sent, and the time the run waited for that
+    process to free a slot of its ring, under "waiting")."""
     from ...core.orchestrator import Orchestrator
     from ..review.mcap_log import McapLogger
     from ..running.assembly import build_platoon, describe
@@ -258,6 +259,10 @@ def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
         step(o._continuous, t)
     from ...core.orchestrator import RunResult
 
+    if log._proc is not None:  # the run waiting for the log's process: in "monitor" (its hand-off), split out
+        waited = log._proc.waited
+        parts["monitor"] -= waited
+        parts["waiting"] = waited
     mon.finish(RunResult("ok", N, t_stop, 0.0))
     log.finish(RunResult("ok", N, t_stop, 0.0))
     tmp.cleanup()
@@ -422,7 +427,8 @@ def run_bench(quick: bool = False, log=print) -> dict:
     log(
         f"    the log and the monitor by the log's own process where safe: what the step pays for them, "
         f"monitor {handoff['monitor']:.1f} us + log {handoff['log']:.1f} us = "
-        f"{100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us"
+        f"{100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us; "
+        f"waiting for that process to keep up {handoff.get('waiting', 0.0):.1f} us"
     )
     on, off, writer = _log_on_off(1.0 if quick else 5.0, repeat)
     out["log"] = {"on_s": on, "off_s": off, "ratio": on / off, "writer": writer}
