@@ -188,6 +188,33 @@ def test_the_time_the_run_waits_for_a_slower_log_process_is_counted():
     fast.finish()
 
 
+class _Inherited(list):
+    """An object of the run's process, made before the fork."""
+
+
+@needs_fork
+def test_the_log_process_s_collector_leaves_what_it_inherited_alone():
+    """The child's cyclic collector does not traverse the objects it inherited from the run's process
+    (a full collection over the whole heap of the run's process paused the child about 0.1 s, which the
+    run waited for); it still collects the cycles the child itself makes."""
+    import gc
+
+    inherited = _Inherited([1, 2, 3])
+
+    def finish(extra):
+        cycle: list = []
+        cycle.append(cycle)
+        del cycle
+        seen = any(type(o) is _Inherited for o in gc.get_objects())
+        return seen, gc.collect(), gc.get_freeze_count()
+
+    p = LogProcess(np.zeros(1), "toy.mcap", lambda: None, lambda k, t, extra: None, finish)
+    p.point(0, 0.0)
+    seen, collected, frozen = p.finish()
+    assert not seen and collected >= 1 and frozen > 1000
+    assert any(type(o) is _Inherited for o in gc.get_objects()) and inherited  # the run's collector: unchanged
+
+
 @needs_fork
 def test_a_log_process_that_cannot_start_raises_at_start(tmp_path):
     with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):

@@ -23,6 +23,7 @@ says why not, and the log is written in the run's own process instead.
 
 from __future__ import annotations
 
+import gc
 import mmap
 import os
 import pickle
@@ -137,6 +138,11 @@ class LogProcess:
     # --- the child ------------------------------------------------------------------------------
     def _child(self, cmd: int, ack: int, err: int, start, point, finish) -> None:
         code = 1
+        # every object inherited from the parent out of the cyclic collector's reach: a full collection
+        # in the child traversed the whole heap the parent had built (numba's and LLVM's objects among
+        # it), about 0.1 s during which the run waited for free slots; the child's own objects are
+        # collected as before, and the inherited ones it never frees
+        gc.freeze()
         try:
             for sig in (signal.SIGINT, signal.SIGTERM):  # the parent's: it tells the child when to finish
                 signal.signal(sig, signal.SIG_IGN)
