@@ -12,7 +12,7 @@ a device such as ``/dev/null``, not a pipe or a FIFO (``cosim run -o`` refuses t
 from __future__ import annotations
 
 import io
-from typing import BinaryIO, Callable
+from typing import BinaryIO, Callable, Iterable
 
 import foxglove
 from foxglove.mcap import MCAPWriteOptions
@@ -79,6 +79,7 @@ class McapWriter:
         self._sink = foxglove.open_mcap(self._io, context=self._context, writer_options=options)
         self._channels: list[foxglove.Channel] = []  # they must live as long as the file
         self._logs: list[LogFn] = []
+        self._base_logs: list[Callable[[bytes, int, None], None]] = []
 
     def channel(
         self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
@@ -87,14 +88,26 @@ class McapWriter:
         schema = foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data)
         ch = foxglove.Channel(topic, message_encoding=message_encoding, schema=schema, context=self._context)
         self._channels.append(ch)
+        # the channel's own log of bytes (``Channel.base``, declared by foxglove.Channel): its Python
+        # ``log`` only tells bytes from str and dicts first, 1.5 us of the 3 us a message costs
+        base_log = ch.base.log
+        self._base_logs.append(base_log)
 
-        def log(data: bytes, ns: int, log=ch.log, guarded=self._io) -> None:
-            log(data, log_time=ns)
+        def log(data: bytes, ns: int, log=base_log, guarded=self._io) -> None:
+            log(data, ns, None)
             if guarded.error is not None:  # the file failed under this message: the run's log fails here
                 raise guarded.error
 
         self._logs.append(log)
         return len(self._logs) - 1
+
+    def log_many(self, messages: Iterable[tuple[int, bytes]], log_time: int) -> None:
+        """``(channel, data)`` messages at one log time (a logged point's), in order; the OSError that
+        stopped the file is raised after them (what reached the file before it stays)."""
+        logs = self._base_logs
+        for ch, data in messages:
+            logs[ch](data, log_time, None)
+        self._check()
 
     def _check(self) -> None:
         if self._io.error is not None:

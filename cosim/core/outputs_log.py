@@ -9,6 +9,7 @@ foreign SSP, one FMU run alone). Both log every ``every``-th point and the point
 from __future__ import annotations
 
 import json
+from itertools import repeat
 from pathlib import Path
 from typing import Any, Callable
 
@@ -16,6 +17,7 @@ import numpy as np
 import orjson
 
 from .component import Component
+from .json_batch import TIME, JsonBatch, Numbers, positions
 from .mcap_writer import McapWriter
 from .orchestrator import RunResult
 from .outputs import AtomicFile
@@ -107,17 +109,49 @@ class ComponentChannels:
             else:
                 self._rows.append((ch, c, [(v.name, v.size == 1) for v in _outputs(c)], True))
 
-    def write(self, t: float) -> None:
-        for ch, c, b, arrays in self._rows:
-            if arrays:  # b: the layout; read through the outputs dict every time (a rebind may replace arrays)
+    def join(self, batch: JsonBatch) -> None:
+        """Add to ``batch`` the messages of the components written from their arrays whose outputs are
+        views of its buffer, for :meth:`write` with the batch's messages (the others are written alone)."""
+        self._in_batch: list[int | None] = []
+        for _, c, b, arrays in self._rows:
+            try:
+                fields = [("t", TIME)] + [(n, Numbers(positions(batch.buffer, c.outputs[n]), one)) for n, one in b]
+            except ValueError:
+                fields = None
+            self._in_batch.append(batch.message(fields) if arrays and fields is not None else None)
+
+    def messages(self, t: float, encoded: list[bytes] | None = None) -> list[tuple[int, bytes]]:
+        """Every component's ``(channel, message)`` at ``t``; ``encoded``: the messages of the batch
+        :meth:`join` added to, encoded at ``t`` (the same bytes as written from the arrays)."""
+        out = []
+        for (ch, c, b, arrays), j in zip(self._rows, self._in_batch if encoded is not None else repeat(None)):
+            if j is not None and encoded is not None:
+                out.append((ch, encoded[j]))
+            elif arrays:  # b: the layout; read through the outputs dict every time (a rebind may replace arrays)
                 o = c.outputs
                 msg: dict = {"t": t}
                 for name, single in b:
                     a = o[name]
                     msg[name] = a[0] if single else a
-                self._put(ch, t, orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_numbers))
+                out.append((ch, orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_numbers)))
             else:  # b: its converters
-                self._put(ch, t, message(c, t, b))
+                out.append((ch, message(c, t, b)))
+        return out
+
+    def write(self, t: float, encoded: list[bytes] | None = None) -> None:
+        """Write :meth:`messages` at ``t``."""
+        for ch, data in self.messages(t, encoded):
+            self._put(ch, t, data)
+
+
+def output_buffer(system: System) -> np.ndarray | None:
+    """The flat float64 buffer the components' outputs are views of (the orchestrator's), or None."""
+    for c in system.components.values():
+        for a in c.outputs.values():
+            b = a.base
+            if isinstance(b, np.ndarray) and b.dtype == np.float64 and b.ndim == 1 and b.flags.c_contiguous:
+                return b
+    return None
 
 
 def _numbers(x: Any) -> Any:
@@ -162,6 +196,10 @@ class OutputsLogger:
         self._started = True
         self._system = system
         self._channels = ComponentChannels(system, self._channel, self._put)
+        buffer = output_buffer(system)
+        self._batch = None if buffer is None else JsonBatch(buffer)
+        if self._batch is not None:  # the components' messages encoded at once, the same bytes
+            self._channels.join(self._batch)
         self._t_last: float | None = None
 
     def _channel(self, topic: str, schema_name: str, schema: dict) -> int:
@@ -172,7 +210,7 @@ class OutputsLogger:
         self._writer.message(ch, ns, data)
 
     def observe(self, k: int, t: float, system: System) -> None:
-        self._channels.write(t)
+        self._channels.write(t, None if self._batch is None else self._batch.encode(t))
         self._t_last = t
 
     def finish(self, result: RunResult) -> None:

@@ -47,6 +47,7 @@ from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from ...core.errors import ComponentFailure
+from ...core.json_batch import TIME, Extra, Field, Flags, JsonBatch, Numbers, positions
 from ...core.live import LiveServer
 from ...core.log_process import LogProcess, LogProcessError, unsafe_reason
 from ...core.mcap_writer import McapWriter
@@ -222,6 +223,23 @@ def _message(t: float, out, fields: list[str]) -> dict:
         x = out[k]
         msg[k] = float(x[0]) if k in _SCALAR else bool(x.max() > 0.5) if k == "breach" else x
     return msg
+
+
+def _batch_fields(buffer: np.ndarray, out, fields: list[str]) -> list[tuple[str, Field]]:
+    """:func:`_message`'s message as a :class:`JsonBatch` reads it from ``buffer`` (the outputs are
+    views of it; ValueError if one is not)."""
+    at = lambda x: positions(buffer, x)  # noqa: E731
+    return [("t", TIME)] + [
+        (
+            k,
+            Numbers(at(out[k][:1]), True)
+            if k in _SCALAR
+            else Flags([at(out[k])], True)
+            if k == "breach"
+            else Numbers(at(out[k])),
+        )
+        for k in fields[1:]
+    ]
 
 
 class McapLogger:
@@ -401,20 +419,49 @@ class McapLogger:
             )
         # every component's outputs, ours or an FMU's, under /components/{name}
         self._components = ComponentChannels(system, self._json_channel, self._put)
+        self._batch = self._json_batch(system)
         self._t_last = t0
         if self.live is not None:
             self.live.time(int(round(t0 * 1e9)))
             self.live.ready()
+
+    def _json_batch(self, system: System) -> JsonBatch | None:
+        """The JSON messages of a logged point that read the one output buffer (in the log's process,
+        all of them) in one :class:`JsonBatch`, or None if there is no such buffer. Sets ``_in_batch``:
+        per ``(uav, kind)`` and ``"links"``, its message in the batch or None (encoded alone)."""
+        buffer, _ = self._reads(system)
+        if buffer is None or buffer.dtype != np.float64 or buffer.ndim != 1 or not buffer.flags.c_contiguous:
+            return None
+        batch = JsonBatch(buffer, n_extra=1)
+
+        def add(fields: Callable[[], list]) -> int | None:
+            try:
+                return batch.message(fields())
+            except ValueError:  # an output outside the buffer (a value a view computes)
+                return None
+
+        kinds = {"state": self._plants, "control": self._ctrls, "error": self._ctrls}
+        self._in_batch: dict = {
+            (i, kind): add(lambda: _batch_fields(buffer, kinds[kind][i - 1], self._fields[(i, kind)]))
+            for i in range(1, self.n + 1)
+            for kind in ("state", "control", "error")
+        }
+        self._in_batch["links"] = add(
+            lambda: [
+                ("t", TIME),
+                ("distance", Numbers(np.concatenate([positions(buffer, d[:1]) for d in self._dist]))),
+                ("link_up", Flags([positions(buffer, u[:1]) for u in self._up])),
+                ("min_distance", Extra(0)),
+            ]
+        )
+        self._components.join(batch)
+        return batch
 
     def _put(self, channel: int, t: float, data: bytes, latch: bool = False) -> None:
         ns = int(round(t * 1e9))
         self._logs[channel](data, ns)
         if self.live is not None:
             self.live.log(channel, data, ns, latch)
-
-    def _json(self, channel: int, t: float, msg: dict) -> None:
-        # orjson: numpy arrays directly, shortest round-trip floats (as json.dumps), about 7x faster
-        self._put(channel, t, orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_tolist))
 
     def _flush_events(self) -> None:
         events = self.monitor.events
@@ -433,9 +480,27 @@ class McapLogger:
         )
         self._put(self._ch_events, ev.t, log.SerializeToString())
 
-    def _write_tf_and_state(self, t: float) -> None:
+    def _put_all(self, t: float, messages: list[tuple[int, bytes]]) -> None:
+        """``(channel, data)`` messages at ``t``, in order (one logged point's)."""
+        ns = int(round(t * 1e9))
+        self._writer.log_many(messages, ns)
+        if self.live is not None:
+            for ch, data in messages:
+                self.live.log(ch, data, ns, False)
+
+    def _json_message(self, key: tuple[int, str], t: float, out, encoded: list[bytes] | None) -> tuple[int, bytes]:
+        """UAV ``key[0]``'s message of kind ``key[1]`` from ``out``: the batch's where it has it."""
+        j = None if encoded is None else self._in_batch[key]
+        if j is not None and encoded is not None:
+            return self._ch[key], encoded[j]
+        msg = _message(t, out, self._fields[key])
+        return self._ch[key], orjson.dumps(msg, option=orjson.OPT_SERIALIZE_NUMPY, default=_tolist)
+
+    def _tf_and_states(self, t: float, encoded: list[bytes] | None = None) -> list[tuple[int, bytes]]:
+        """Each UAV's state, then ``/tf``; ``encoded``: the batch's messages at ``t``."""
         tf = self._tf
         ts = _ts(t)
+        out = []
         for i, p in enumerate(self._plants):  # the message is built once; its fields are updated in place
             body, root = tf.transforms[2 * i], tf.transforms[2 * i + 1]
             pos, q = p["position"], p["quaternion"]
@@ -444,8 +509,9 @@ class McapLogger:
             tr, rot = body.translation, body.rotation
             tr.x, tr.y, tr.z = float(pos[0]), float(pos[1]), float(pos[2])
             rot.x, rot.y, rot.z, rot.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-            self._json(self._ch[(i + 1, "state")], t, _message(t, p, self._fields[(i + 1, "state")]))
-        self._put(self._ch_tf, t, tf.SerializeToString())
+            out.append(self._json_message((i + 1, "state"), t, p, encoded))
+        out.append((self._ch_tf, tf.SerializeToString()))
+        return out
 
     def observe(self, k: int, t: float, system: System) -> None:
         if self._proc is None:  # else the log's process observes at the monitor's points
@@ -455,19 +521,23 @@ class McapLogger:
         if self.live is not None:
             self.live.time(int(round(t * 1e9)))
         self._flush_events()
-        self._write_tf_and_state(t)
-        self._components.write(t)
-        self._t_last = t
-        for i, c in enumerate(self._ctrls, start=1):
-            self._json(self._ch[(i, "control")], t, _message(t, c, self._fields[(i, "control")]))
-            self._json(self._ch[(i, "error")], t, _message(t, c, self._fields[(i, "error")]))
         dist = [float(d[0]) for d in self._dist]
         up = [bool(u[0] > 0.5) for u in self._up]
-        self._json(
-            self._ch_links,
-            t,
-            {"t": t, "distance": dist, "link_up": up, "min_distance": min(dist[1:]) if self.n > 1 else dist[0]},
-        )
+        min_distance = min(dist[1:]) if self.n > 1 else dist[0]
+        # the JSON messages that read the output buffer all at once (the same bytes as one by one)
+        encoded = None if self._batch is None else self._batch.encode(t, (min_distance,))
+        messages = self._tf_and_states(t, encoded) + self._components.messages(t, encoded)
+        for i, c in enumerate(self._ctrls, start=1):
+            messages.append(self._json_message((i, "control"), t, c, encoded))
+            messages.append(self._json_message((i, "error"), t, c, encoded))
+        j = None if encoded is None else self._in_batch["links"]
+        if j is not None and encoded is not None:
+            messages.append((self._ch_links, encoded[j]))
+        else:
+            links = {"t": t, "distance": dist, "link_up": up, "min_distance": min_distance}
+            messages.append((self._ch_links, orjson.dumps(links)))
+        self._put_all(t, messages)
+        self._t_last = t
         if (k // self.every) % max(1, self.scene_every // self.every) == 0:
             self._write_scene(t, dist, up)
 
@@ -533,8 +603,8 @@ class McapLogger:
         try:
             final = all(np.isfinite(p[q]).all() for p in self._plants for q in ("eta", "eta_dot", "eta_ddot"))
             if status == "ok" and t_end > self._t_last and final:
-                self._write_tf_and_state(t_end)  # the state at t_stop (or where the run ended)
-                self._components.write(t_end)
+                # the state at t_stop (or where the run ended)
+                self._put_all(t_end, self._tf_and_states(t_end) + self._components.messages(t_end))
             self._flush_events()
             w = self._writer
             w.metadata("scenario", {"toml": self.scenario_toml})
