@@ -301,7 +301,7 @@ def test_the_component_topics_from_arrays_are_the_readable_messages(seed, t):
     Python floats through ``orjson``), with NaN, infinities, -0.0, subnormals and huge values among the
     outputs, one output a strided view, and with a component that has a text output (as an FMU's
     String) written the readable way between the others."""
-    from cosim.core.outputs_log import ComponentChannels, message
+    from cosim.core.outputs_log import message
 
     system = _log_system()
     texted = list(system.components.values())[2]
@@ -313,14 +313,7 @@ def test_the_component_topics_from_arrays_are_the_readable_messages(seed, t):
             x = rng.normal(size=a.shape) * 10.0 ** rng.integers(-20, 20, a.shape)
             pick = rng.random(a.shape) < 0.2
             a[...] = np.where(pick, specials[rng.integers(0, specials.size, a.shape)], x)
-    got: dict[int, bytes] = {}
-    names: dict[int, str] = {}
-
-    def channel(topic, schema_name, schema):
-        names[len(names)] = topic.rsplit("/", 1)[1]
-        return len(names) - 1
-
-    cc = ComponentChannels(system, channel, lambda ch, t_, data: got.__setitem__(ch, data))
+    cc, got, names = recorded_channels(system)
     cc.write(t)
     strided = list(system.components.values())[0]
     name = next(k for k, a in strided.outputs.items() if a.size > 1)
@@ -330,6 +323,21 @@ def test_the_component_topics_from_arrays_are_the_readable_messages(seed, t):
     assert b'"label":"not a number"' in got[list(system.components).index(texted.name)]
     for ch, data in got.items():
         assert data == message(system.components[names[ch]], t), names[ch]
+
+
+def recorded_channels(system):
+    """``ComponentChannels`` of ``system`` whose messages are kept: (channels, {channel: its last
+    message}, {channel: its component's name})."""
+    from cosim.core.outputs_log import ComponentChannels
+
+    got: dict[int, bytes] = {}
+    names: dict[int, str] = {}
+
+    def channel(topic, schema_name, schema):
+        names[len(names)] = topic.rsplit("/", 1)[1]
+        return len(names) - 1
+
+    return ComponentChannels(system, channel, lambda ch, t_, data: got.__setitem__(ch, data)), got, names
 
 
 def _log_system():

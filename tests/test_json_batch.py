@@ -130,9 +130,9 @@ def test_the_component_topics_in_a_batch_are_the_readable_messages():
     the batch is :func:`cosim.core.outputs_log.message`'s, special numbers among the outputs; a
     component with a text output is written the readable way."""
     from cosim.core.orchestrator import Orchestrator
-    from cosim.core.outputs_log import ComponentChannels, message, output_buffer
+    from cosim.core.outputs_log import message, output_buffer
 
-    from .test_fast_paths import _log_system
+    from .test_fast_paths import _log_system, recorded_channels
 
     system = _log_system()
     orch = Orchestrator(system, 0.01, 0.0, 0.01)
@@ -140,14 +140,7 @@ def test_the_component_topics_in_a_batch_are_the_readable_messages():
     texted.text_outputs["label"] = "not a number"
     assert output_buffer(system) is orch.outbuf
     rng = np.random.default_rng(7)
-    got: dict[int, bytes] = {}
-    names: dict[int, str] = {}
-
-    def channel(topic, schema_name, schema):
-        names[len(names)] = topic.rsplit("/", 1)[1]
-        return len(names) - 1
-
-    cc = ComponentChannels(system, channel, lambda ch, t_, data: got.__setitem__(ch, data))
+    cc, got, names = recorded_channels(system)
     batch = JsonBatch(orch.outbuf)
     cc.join(batch)
     assert cc._in_batch.count(None) == 1 and len(cc._in_batch) >= 10
