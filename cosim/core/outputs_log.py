@@ -114,11 +114,15 @@ class ComponentChannels:
         views of its buffer, for :meth:`write` with the batch's messages (the others are written alone)."""
         self._in_batch: list[int | None] = []
         for _, c, b, arrays in self._rows:
-            try:
-                fields = [("t", TIME)] + [(n, Numbers(positions(batch.buffer, c.outputs[n]), one)) for n, one in b]
-            except ValueError:
-                fields = None
-            self._in_batch.append(batch.message(fields) if arrays and fields is not None else None)
+            j = None
+            if arrays:  # b: the layout
+                try:
+                    j = batch.message(
+                        [("t", TIME)] + [(n, Numbers(positions(batch.buffer, c.outputs[n]), one)) for n, one in b]
+                    )
+                except ValueError:  # an output that is not a view of the buffer
+                    pass
+            self._in_batch.append(j)
 
     def messages(self, t: float, encoded: list[bytes] | None = None) -> list[tuple[int, bytes]]:
         """Every component's ``(channel, message)`` at ``t``; ``encoded``: the messages of the batch
