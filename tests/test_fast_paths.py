@@ -247,10 +247,12 @@ def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_sc
     assert mon.metrics()["platoon"]["max_abs_tau_minus_G"] == pytest.approx(expected, rel=1e-12)
 
 
-@pytest.mark.parametrize("latency, loss, fault", [(0, 0.0, 0), (2, 0.3, 2), (0, 0.5, 1)])
+@pytest.mark.parametrize("latency, loss, fault", [(0, 0.0, 0), (2, 0.3, 2), (0, 0.5, 1), (1, 0.0, 3), (7, 0.2, 0)])
 def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
-    """The network's compiled path (its outputs one (n, 21) block of a flat buffer) against its
-    per-output reference path: every output, every step, bit for bit, with latency, loss and a fault."""
+    """The network's compiled path (its inputs one block and its outputs one (n, 21) block of flat
+    buffers: the samples in flight in a ring, one compiled call a step) against its per-output
+    reference path (a list of samples): every output, every step, bit for bit, with latency, loss and
+    a fault."""
     from cosim.platoon.components.network import QUANTITIES, NetworkComponent
 
     n = 5
@@ -273,9 +275,11 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
     ref, fast = make(False), make(True)
     assert ref._block is None and fast._block is not None
     rng = np.random.default_rng(0)
-    for c in (ref, fast):
-        c.setup(0.0)
-    for k in range(60):
+    for k in range(90):
+        if k in (0, 60):  # two runs of the same components: the second one starts afresh
+            for c in (ref, fast):
+                c.setup(0.0)
+            assert ref._ring is None and fast._ring is not None and fast._ring[0].shape[0] == latency + 1
         x = rng.normal(size=(n + 1, 3, 6))
         valid = (rng.random(n + 1) > 0.2).astype(float)
         for c in (ref, fast):
@@ -283,10 +287,10 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
                 for q, name in enumerate(QUANTITIES):
                     c.inputs[f"{name}_{i}"][:] = x[i, q]
                 c.inputs[f"valid_{i}"][0] = valid[i]
-            if k == 0:
+            if k % 60 < 2:  # initialized twice, as the orchestrator's initial exchange may: the second one counts
                 c.initialize(0.0)
             else:
-                c.do_step(0.001 * k, 0.001)
+                c.do_step(0.001 * (k % 60), 0.001)
         for name in ref.outputs:
             np.testing.assert_array_equal(fast.outputs[name], ref.outputs[name], err_msg=f"step {k}: {name}")
     downs = [ref.outputs[f"link_up_{i}"][0] for i in range(1, n + 1)]

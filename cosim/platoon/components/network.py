@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from typing import Any, Mapping
 
 import numba
@@ -107,10 +108,21 @@ class NetworkComponent(Component):
         self._block = _output_block([self.outputs[v.name] for v in self.variables.values() if v.causality == "output"])
         self._no_loss = np.zeros(n, dtype=np.bool_)
         self._deliver_kernel: Any = None  # _deliver_block's entry point, looked up at its first call
+        self._ring_kernel: Any = None  # _ring_step's, bound to the ring (setup)
 
     def setup(self, start_time: float) -> None:
         self._rng = np.random.default_rng(self.p["seed"])
         self._buffer: list[tuple[np.ndarray, np.ndarray]] = []
+        #: where the inputs are one block of the exchange buffer and the outputs one (n, 21) block: the
+        #: samples in flight in a ring of latency + 1 slots, sample k in slot k % (latency + 1), so that
+        #: the slot after the one just written holds sample k - latency (the list above, without its
+        #: allocations and its pop(0)); ``_ring[w]`` is written at each step
+        self._ring: tuple[np.ndarray, np.ndarray] | None = None
+        if self._block is not None and self._snap_view is not None and self._valid_view is not None:
+            slots = self.p["latency_steps"] + 1
+            self._ring = (np.empty((slots, self.n + 1, 3, 6)), np.empty((slots, self.n + 1)))
+        self._ring_kernel = None  # bound to this ring at its first call
+        self._w = 0
 
     def _snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """All inputs at this point: eta, eta', eta'' of the reference and each UAV (n + 1, 3, 6), and
@@ -192,21 +204,42 @@ class NetworkComponent(Component):
         self._deliver(sample, lost, forced)
 
     def initialize(self, t0: float) -> None:
+        if self._ring is not None:  # every slot the initial sample, as the list below holds it
+            assert self._snap_view is not None and self._valid_view is not None  # where there is a ring
+            snaps, valids = self._ring
+            snaps[:], valids[:] = self._snap_view, self._valid_view[:, 0]
+            self._w = 0
+            self._ring_step(self._no_loss, 0)
+            return
         snap = self._snapshot()
         self._buffer = [snap] * self.p["latency_steps"]  # after each append, [0] is k - latency
         self._step_outputs(snap, snap, None, None)
 
     def do_step(self, t: float, h: float) -> None:
         p = self.p
-        now = self._snapshot()
-        self._buffer.append(now)
-        snap = self._buffer.pop(0)
         loss = p["loss_probability"]
         if p["burst_probability"] > loss and p["burst_start"] <= t < p["burst_stop"]:
             loss = p["burst_probability"]
         lost = self._rng.random(self.n) < loss if loss else None
         forced = p["fault_uav"] if (0 < p["fault_uav"] <= self.n and p["fault_start"] <= t < p["fault_stop"]) else None
+        if self._ring is not None:
+            self._w = (self._w + 1) % self._ring[0].shape[0]
+            self._ring_step(self._no_loss if lost is None else lost, 0 if forced is None else int(forced))
+            return
+        now = self._snapshot()
+        self._buffer.append(now)
+        snap = self._buffer.pop(0)
         self._step_outputs(now, snap, lost, forced)
+
+    def _ring_step(self, lost: np.ndarray, forced: int) -> None:
+        """This point's sample into the ring's slot ``_w``, and the outputs from it and from the sample
+        ``latency`` steps old, in one compiled call (:func:`_ring_step`)."""
+        if self._ring_kernel is None:  # the arguments' types never change: looked up once, bound to the arrays
+            assert self._ring is not None and self._snap_view is not None and self._valid_view is not None
+            fixed = (self._snap_view, self._valid_view, *self._ring, float(self.range), self._block)
+            kernel = _ring_step.compile(tuple(numba.typeof(a) for a in (*fixed, self._w, lost, forced)))
+            self._ring_kernel = functools.partial(kernel, *fixed)
+        self._ring_kernel(self._w, lost, forced)
 
 
 def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:
@@ -226,6 +259,21 @@ def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:
     if rem:
         return None
     return np.lib.stride_tricks.as_strided(outputs[0], shape=(n, BLOCK), strides=(BLOCK * 8, 8), writeable=True)
+
+
+@njit(cache=True)
+def _ring_step(states, valid, snaps, valids, comm_range, out, w, lost, forced):  # pragma: no cover (compiled)
+    """:meth:`NetworkComponent.do_step` after the loss draw: the inputs ``states`` (n + 1, 3, 6) and
+    ``valid`` (n + 1, 1) copied into slot ``w`` of the ring ``snaps`` (L + 1, n + 1, 3, 6), ``valids``
+    (L + 1, n + 1), then :func:`_deliver_block` with that sample as ``now`` and the one in the next slot,
+    written ``L`` steps before (this one when L = 0), as the delivered sample."""
+    for i in range(states.shape[0]):  # loops, not slice assignment: a smaller kernel, quicker to load
+        valids[w, i] = valid[i, 0]
+        for q in range(3):
+            for k in range(6):
+                snaps[w, i, q, k] = states[i, q, k]
+    d = (w + 1) % snaps.shape[0]
+    _deliver_block(snaps[w], snaps[d], valids[d], lost, forced, comm_range, out)
 
 
 @njit(cache=True)
