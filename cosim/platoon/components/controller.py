@@ -11,6 +11,8 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 import controllers as ctl
 from controllers.gains import gamma
@@ -20,6 +22,7 @@ from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
+from ...kernel_args import declare
 from ...kernel_cache import njit
 from ...vehicle import compiled, fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
@@ -133,7 +136,7 @@ class ControllerComponent(Component):
         self.law = LawBatch(self.controller.law, p["h"], np.array(p["offset"])[None, :])
         self.cpp = compiled.models([self.dynamics])  # the law's terms in C++, where built
         #: the one-call kernel of the group this controller is stepped in (set by ControllerGroup), or None
-        self.group_kernel: Callable[..., int] | None = None
+        self.group_kernel: tuple[Callable[..., Any], Callable[..., int]] | None = None  # (pack, kernel)
         self.axes = np.array(p["axes"]) > 0.5
         if set(p["axes"]) - {0.0, 1.0}:
             raise ParameterError(f"{name}: axes = {list(p['axes'])}: each entry is 0 or 1")
@@ -193,10 +196,9 @@ class ControllerComponent(Component):
         Gamma = float(gamma(t, law.law.p, law.law.gains.Gamma_max))
         terms, models = int(self.cpp.terms_address), int(self.cpp.address)
         flags = (i["link_up"], i["valid"], i["pred_valid"], up, ok)
-        c, h, offset, state = law.coefficients, law.h, law.offset, law.state()
-        k = self.group_kernel(
-            terms, models, c, float(t), h, Gamma, offset, own, pred, *flags, M, C_eta_dot, G, state, out, advance
-        )
+        pack, kernel = self.group_kernel
+        arrays = pack((law.coefficients, law.offset, own, pred, *flags, M, C_eta_dot, G, law.state(), out))
+        k = kernel(terms, models, float(t), law.h, Gamma, arrays, advance)
         raise_if_not_finite(k, out.tau, [self])
 
     def initialize(self, t0: float) -> None:
@@ -305,20 +307,24 @@ class ControllerGroup(Batch["ControllerComponent"]):
             return None
         law = self.law
         fused.check_rows(len(self.cpp), self.own_in, self.M, self.C_eta_dot, self.G)
-        c, h, offset, state = law.coefficients, law.h, law.offset, law.state()
-        terms, models, keep = int(self.cpp.terms_address), int(self.cpp.address), self.cpp
+        h, terms, models, keep = law.h, int(self.cpp.terms_address), int(self.cpp.address), self.cpp
         flags = (self.link_up, self.valid, self.pred_valid, self.up, self.ok)
-        arrays = (self.own_in, self.pred_in, *flags, self.M, self.C_eta_dot, self.G, state, self.record)
-        args = (terms, models, c, 0.0, h, 0.0, offset, *arrays, True)
-        kernel = _fused_step.compile(tuple(numba.typeof(a) for a in args))
+        fields: tuple[Any, ...] = (law.coefficients, law.offset, self.own_in, self.pred_in, *flags)
+        fields += (self.M, self.C_eta_dot, self.G, law.state(), self.record)
+        # the arrays in one struct (cosim/kernel_args.py), made once: a call unwraps it, not each array
+        pack = _step_arrays.compile((numba.typeof(fields),))
+        arrays = pack(fields)
+        kernel = _fused_step.compile(
+            (numba.int64, numba.int64, numba.float64, numba.float64, numba.float64, numba.typeof(arrays), numba.boolean)
+        )
         p, Gamma_max = law.law.p, law.law.gains.Gamma_max
         for m in self.members:  # their initialization, one at a time, through the same compiled code
-            m.group_kernel = kernel
+            m.group_kernel = (pack, kernel)
 
         def stepper(t: float, advance: bool) -> int:
             assert keep is not None  # the C++ object the addresses point into lives as long
             Gamma = float(gamma(t, p, Gamma_max))
-            return kernel(terms, models, c, t, h, Gamma, offset, *arrays, advance)
+            return kernel(terms, models, t, h, Gamma, arrays, advance)
 
         return stepper
 
@@ -346,35 +352,43 @@ class ControllerGroup(Batch["ControllerComponent"]):
             raise
 
 
+@structref.register
+class _StepArraysType(types.StructRef):
+    pass
+
+
+class StepArrays(structref.StructRefProxy):
+    """The arrays :func:`_fused_step` reads and writes at every step, held by one numba struct
+    (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
+
+
+#: :class:`StepArrays`' fields: the law's coefficients and offsets, the masked own and predecessor
+#: states (n, 3, 6), the flags' inputs (n,) and their booleans (n,), the terms ``M`` (n, 6, 6),
+#: ``C eta'`` and ``G`` (n, 6), the law's state and the output rows it writes
+STEP_ARRAYS = tuple("c offset own pred link_up valid pred_valid up ok M C_eta_dot G state out".split())
+declare(StepArrays, _StepArraysType, STEP_ARRAYS)
+
+
 @njit(cache=True)
-def _fused_step(
-    terms,
-    models,
-    c,
-    t,
-    h,
-    Gamma,
-    offset,
-    own,
-    pred,
-    link_up,
-    valid,
-    pred_valid,
-    up,
-    ok,
-    M,
-    C_eta_dot,
-    G,
-    state,
-    out,
-    advance,
-):  # pragma: no cover (compiled)
-    """:meth:`ControllerGroup.step` after the masking, in one call: the link and validity flags
-    (``link_up > 0.5``; ``valid > 0.5`` and ``pred_valid > 0.5``, as the numpy calls it stands in for),
-    the nominal ``M``, ``C eta'``, ``G`` at ``own`` through the C++ step's C entry, then the law's
-    kernel on them. Returns the kernel's first non-finite command (-1: none)."""
-    for j in range(own.shape[0]):
+def _step_arrays(*fields):  # pragma: no cover (compiled)
+    """:class:`StepArrays` of the arrays named by ``STEP_ARRAYS``, in that order; compiled once for their
+    types, whose entry (``.compile``) takes them as one tuple."""
+    return StepArrays(*fields)
+
+
+@njit(cache=True)
+def _fused_step(terms, models, t, h, Gamma, a, advance):  # pragma: no cover (compiled)
+    """:meth:`ControllerGroup.step` after the masking, in one call, on the arrays of ``a``
+    (:class:`StepArrays`): the link and validity flags (``link_up > 0.5``; ``valid > 0.5`` and
+    ``pred_valid > 0.5``, as the numpy calls it stands in for), the nominal ``M``, ``C eta'``, ``G`` at
+    ``own`` through the C++ step's C entry, then the law's kernel on them. Returns the kernel's first
+    non-finite command (-1: none)."""
+    up, ok = a.up, a.ok
+    link_up, valid, pred_valid = a.link_up, a.valid, a.pred_valid
+    for j in range(a.own.shape[0]):
         up[j] = link_up[j] > 0.5
         ok[j] = valid[j] > 0.5 and pred_valid[j] > 0.5
-    fused.terms_rows(terms, models, own, M, C_eta_dot, G)
-    return _step_batch(c, t, h, Gamma, offset, own, pred, up, M, C_eta_dot, G, state, out, advance, ok)
+    fused.terms_rows(terms, models, a.own, a.M, a.C_eta_dot, a.G)
+    return _step_batch(
+        a.c, t, h, Gamma, a.offset, a.own, a.pred, up, a.M, a.C_eta_dot, a.G, a.state, a.out, advance, ok
+    )

@@ -10,12 +10,15 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
+from ...kernel_args import declare
 from ...kernel_cache import njit
 from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
@@ -328,47 +331,60 @@ def _hold(tau, ext, tau_applied, saturated, tau_q, extra_q):  # pragma: no cover
             extra_q[r, j] = ext[j, p]
 
 
+@structref.register
+class _StepArraysType(types.StructRef):
+    pass
+
+
+class StepArrays(structref.StructRefProxy):
+    """The arrays :func:`_fused_step` reads and writes at every step besides the state and the command,
+    held by one numba struct (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
+
+
+#: :class:`StepArrays`' fields: the disturbance input, the held inputs and their Pinocchio-order
+#: columns, the drag and disturbance coefficients, the stage disturbances, the acceleration, the
+#: singularity margin, the disturbance axes and the outputs
+STEP_ARRAYS = tuple(
+    "ext tau_applied saturated tau_q extra_q D_lin D_quad S base a sin_margin scale eta eta_dot eta_ddot tau_dist "
+    "position quat".split()
+)
+declare(StepArrays, _StepArraysType, STEP_ARRAYS)
+
+
 @njit(cache=True)
-def _fused_step(
-    rk4,
-    models,
-    t,
-    h,
-    substeps,
-    tau,
-    ext,
-    tau_applied,
-    saturated,
-    tau_q,
-    extra_q,
-    q,
-    v,
-    D_lin,
-    D_quad,
-    S,
-    base,
-    q_new,
-    v_new,
-    a,
-    sin_margin,
-    scale,
-    eta,
-    eta_dot,
-    eta_ddot,
-    tau_dist,
-    position,
-    quat,
-):  # pragma: no cover (compiled)
-    """A plant batch's step from ``q``, ``v`` into ``q_new``, ``v_new``: what :meth:`PlantGroup.step`
-    does piece by piece (:func:`_hold`, ``PlantBatch.step``'s :func:`_stage_disturbances` and C++ RK4,
-    :func:`_first_bad`, :func:`_publish`), in one call. Returns :func:`_first_bad`'s ``(singular, bad)``;
-    the outputs are written only when both are -1 (the pieces raise before publishing)."""
-    _hold(tau, ext, tau_applied, saturated, tau_q, extra_q)
+def _step_arrays(*fields):  # pragma: no cover (compiled)
+    """:class:`StepArrays` of the arrays named by ``STEP_ARRAYS``, in that order; compiled once for their
+    types, whose entry (``.compile``) takes them as one tuple."""
+    return StepArrays(*fields)
+
+
+@njit(cache=True)
+def _fused_step(rk4, models, t, h, substeps, tau, q, v, q_new, v_new, w):  # pragma: no cover (compiled)
+    """A plant batch's step from ``q``, ``v`` into ``q_new``, ``v_new`` under the command ``tau``, with the
+    rest of its arrays in ``w`` (:class:`StepArrays`): what :meth:`PlantGroup.step` does piece by piece
+    (:func:`_hold`, ``PlantBatch.step``'s :func:`_stage_disturbances` and C++ RK4, :func:`_first_bad`,
+    :func:`_publish`), in one call. Returns :func:`_first_bad`'s ``(singular, bad)``; the outputs are
+    written only when both are -1 (the pieces raise before publishing)."""
+    tau_q, extra_q, base, a = w.tau_q, w.extra_q, w.base, w.a
+    _hold(tau, w.ext, w.tau_applied, w.saturated, tau_q, extra_q)
     _stage_disturbances(t, h, substeps, base)
-    fused.rk4_columns(rk4, models, q, v, tau_q, extra_q, D_lin, D_quad, S, base, h, substeps, q_new, v_new, a)
-    singular, bad = _first_bad(q_new, v_new, a, sin_margin)
+    fused.rk4_columns(rk4, models, q, v, tau_q, extra_q, w.D_lin, w.D_quad, w.S, base, h, substeps, q_new, v_new, a)
+    singular, bad = _first_bad(q_new, v_new, a, w.sin_margin)
     if singular < 0 and bad < 0:
-        _publish(q_new, v_new, a, extra_q, scale, base[3 * substeps], eta, eta_dot, eta_ddot, tau_dist, position, quat)
+        _publish(
+            q_new,
+            v_new,
+            a,
+            extra_q,
+            w.scale,
+            base[3 * substeps],
+            w.eta,
+            w.eta_dot,
+            w.eta_ddot,
+            w.tau_dist,
+            w.position,
+            w.quat,
+        )
     return singular, bad
 
 
@@ -423,43 +439,28 @@ class PlantGroup(Batch["PlantComponent"]):
             pb.n, pb.substeps, pb._base, pb.q, pb.v, pb.tau_q, pb.extra_q, pb.D_lin, pb.D_quad, pb.scale, pb.a
         )
         rk4, models = int(cpp.rk4_address), int(cpp.address)
-        fixed = (o["tau_applied"], o["saturated"], pb.tau_q, pb.extra_q)
-        tail = (pb.D_lin, pb.D_quad, pb.scale, pb._base)
-        outs = (
-            pb.a,
-            self.sin_margin,
-            self.scale,
-            o["eta"],
-            o["eta_dot"],
-            o["eta_ddot"],
-            o["tau_dist"],
-            o["position"],
-            o["quaternion"],
-        )
-        args = (
-            rk4,
-            models,
-            0.0,
-            0.0,
-            pb.substeps,
-            i["tau"],
+        fields: tuple[Any, ...] = (
             i["tau_ext"],
-            *fixed,
-            pb.q,
-            pb.v,
-            *tail,
-            pb.q,
-            pb.v,
-            *outs,
+            o["tau_applied"],
+            o["saturated"],
+            pb.tau_q,
+            pb.extra_q,
+            pb.D_lin,
+            pb.D_quad,
         )
-        kernel = _fused_step.compile(tuple(numba.typeof(a) for a in args))
+        fields += (pb.scale, pb._base, pb.a, self.sin_margin, self.scale, o["eta"], o["eta_dot"], o["eta_ddot"])
+        fields += (o["tau_dist"], o["position"], o["quaternion"])
+        # the arrays in one struct (cosim/kernel_args.py), made once: a call unwraps it, not each array
+        w = _step_arrays.compile((numba.typeof(fields),))(fields)
+        state = tuple(numba.typeof(a) for a in (i["tau"], pb.q, pb.v, pb.q, pb.v))
+        kernel = _fused_step.compile(
+            (numba.int64, numba.int64, numba.float64, numba.float64, numba.int64, *state, numba.typeof(w))
+        )
         substeps, keep = pb.substeps, cpp  # keep: the C++ object the addresses point into lives as long
 
         def step(t: float, h: float, tau: np.ndarray, q_new: np.ndarray, v_new: np.ndarray) -> tuple[int, int]:
             assert keep is not None
-            return kernel(
-                rk4, models, t, h, substeps, tau, i["tau_ext"], *fixed, pb.q, pb.v, *tail, q_new, v_new, *outs
-            )
+            return kernel(rk4, models, t, h, substeps, tau, pb.q, pb.v, q_new, v_new, w)
 
         return step
 
