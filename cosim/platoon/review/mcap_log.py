@@ -46,7 +46,6 @@ from google.protobuf.duration_pb2 import Duration
 from google.protobuf.timestamp_pb2 import Timestamp
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from ...core.errors import ComponentFailure
 from ...core.json_batch import TIME, Extra, Field, Flags, JsonBatch, Numbers, positions
 from ...core.live import LiveServer
 from ...core.log_process import LogProcess, LogProcessError, unsafe_reason
@@ -328,9 +327,8 @@ class McapLogger:
             self.writer = f"this process ({why})"
             self._start_here(system, t0)
             return
-        # written by a forked process from snapshots of the output buffer (cosim/core/log_process.py),
-        # which runs the monitor too: it reads the same outputs at every point, and its events are
-        # the log's
+        # written by a forked process from snapshots of the output buffer at the logged points
+        # (cosim/core/log_process.py); the monitor stays in this process, and its events go with them
         self.writer = "process"
         self._proc = LogProcess(
             buffer,
@@ -341,11 +339,9 @@ class McapLogger:
         )
         self._events_sent = 0
         self._started = True
-        proc = self._proc
-        self.monitor.forward = lambda k, t: proc.point(k, t, self._new_events())
 
     def _new_events(self) -> list[Event] | None:
-        """Events of this process (a pacer's overruns) not yet sent to the log's process."""
+        """The monitor's events (a pacer's overruns among them) not yet sent to the log's process."""
         events = self.monitor.events
         if len(events) == self._events_sent:  # nearly every point: nothing to send
             return None
@@ -354,12 +350,10 @@ class McapLogger:
         return new
 
     def _point_there(self, k: int, t: float, system: System, events: list[Event] | None) -> None:
-        """In the log's process, at every point: the monitor's observe, and every ``every``-th the log's."""
+        """In the log's process, at a logged point: the run's monitor's new events, then the log's observe."""
         if events:
             self.monitor.events.extend(events)
-        self.monitor.observe(k, t, system)
-        if k % self.every == 0:
-            self._observe_here(k, t, system)
+        self._observe_here(k, t, system)
 
     def _start_here(self, system: System, t0: float) -> None:
         self._file = self._atomic.open()
@@ -514,8 +508,10 @@ class McapLogger:
         return out
 
     def observe(self, k: int, t: float, system: System) -> None:
-        if self._proc is None:  # else the log's process observes at the monitor's points
-            self._observe_here(k, t, system)
+        if self._proc is not None:  # the log's process observes this point, from a snapshot of the buffer
+            self._proc.point(k, t, self._new_events())
+            return
+        self._observe_here(k, t, system)
 
     def _observe_here(self, k: int, t: float, system: System) -> None:
         if self.live is not None:
@@ -564,13 +560,10 @@ class McapLogger:
             return
         extra = {} if self.extra_metrics is None else self.extra_metrics()
         run = {**self.run_info, **run_metadata(result), "log_writer": self.writer}
-        if self._proc is not None:
+        if self._proc is not None:  # the monitor (finished before the log) gives its end's events and metrics
             self._started = False
-            f = result.failure
-            failure = None if f is None else (f.component, f.t, f.message, f.step)  # rebuilt there
-            ended = (result.status, result.steps, result.t_end, result.wall_time, failure, result.terminated_by)
-            metrics, events, error = self._proc.finish((ended, self._new_events(), extra, run))
-            self.monitor.take_over(metrics, events)  # the monitor of the log's process is the run's
+            ended = (result.status, result.t_end, self._new_events(), self._metrics_entry(extra), run)
+            error = self._proc.finish(ended)
             if error:
                 raise LogProcessError(f"{self.path}: {error}")
             return
@@ -584,20 +577,17 @@ class McapLogger:
         except Exception as exc:  # metrics of a run that failed before its first point
             return {"error": str(exc)}
 
-    def _finish_there(self, extra) -> tuple[dict, list[Event], str | None]:
-        """In the log's process: the monitor's finish and the log's; the monitor's metrics and events
-        (and the log's failure, if it failed) for the run's process."""
-        (status, steps, t_end, wall, failure, terminated_by), events, more, run = extra
+    def _finish_there(self, ended) -> str | None:
+        """In the log's process: the monitor's last events, then the log's finish; the log's failure, if
+        it failed, for the run's process to raise."""
+        status, t_end, events, metrics, run = ended
         if events:
             self.monitor.events.extend(events)
-        failure = None if failure is None else ComponentFailure(*failure)
-        self.monitor.finish(RunResult(status, steps, t_end, wall, failure, terminated_by))
-        error = None
         try:
-            self._finish_here(status, t_end, self._metrics_entry(more), run)
-        except Exception as exc:  # the file failed: the run's process raises it, with the metrics
-            error = f"{type(exc).__name__}: {exc}"
-        return self.monitor.metrics(), list(self.monitor.events), error
+            self._finish_here(status, t_end, metrics, run)
+        except Exception as exc:  # the file failed: the run's process raises it
+            return f"{type(exc).__name__}: {exc}"
+        return None
 
     def _finish_here(self, status: str, t_end: float, metrics: dict[str, str], run: dict[str, str]) -> None:
         try:

@@ -8,14 +8,16 @@ changes them. Metrics follow the paper's claims (docs/control-law.md §8): funne
 
 from __future__ import annotations
 
-import copy
+import functools
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import numba
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
@@ -24,6 +26,7 @@ from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
 from ...core.variables import stacked
+from ...kernel_args import declare
 from ...kernel_cache import njit
 from ...vehicle.eta import AXES
 from .assembly import Platoon
@@ -53,11 +56,7 @@ class Monitor:
     events: list[Event] = field(default_factory=list)
     every: int = 1
     views: "PlatoonViews | None" = None  # started before the monitor; None: every component is ours
-    started: bool = field(default=False, init=False)  # start() ran: a log's process may carry it
-    #: set by a log whose process runs this monitor (McapLogger.start): the points go there, and
-    #: :meth:`take_over` brings its metrics and events back at the end
-    forward: Callable[[int, float], None] | None = field(default=None, init=False)
-    _final: dict | None = field(default=None, init=False)
+    started: bool = field(default=False, init=False)  # start() ran: a log reading its events comes after it
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None:
         self.n = n = self.platoon.n
@@ -139,11 +138,9 @@ class Monitor:
         self.started = True
         self._accumulate_entry: Any = None  # _accumulate's entry point for this run's arguments
         self._fixed_args: tuple | None = None  # its arguments after t, where they are the same arrays
+        self._accumulate_fixed: Any = None  # then _accumulate_in bound to them in one struct: of t
 
     def observe(self, k: int, t: float, system: System) -> None:
-        if self.forward is not None:
-            self.forward(k, t)
-            return
         r = self._read
         while self._fault_marks and self._fault_marks[0][0] <= t:
             at, what, f = self._fault_marks.pop(0)
@@ -156,19 +153,27 @@ class Monitor:
                     f.get("uav"),
                 )
             )
-        if self._fixed_args is not None:  # the same arrays at every point: only t changes
-            args = (t, *self._fixed_args)
-            delta, s = args[3], args[4]
-        else:
+        if self._fixed_args is None:
             args = self._arguments(t)
-            delta, s = args[3], args[4]
-            if self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
+            if self._accumulate_entry is None and all(
+                hasattr(r[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
+            ):  # every reader a view of the exchange buffer (a batched platoon): the same arrays at every point,
+                # held in one struct (cosim/kernel_args.py), so that a call unwraps it, not each of 31 arrays
+                self._fixed_args = args[1:]
+                w = _accumulate_arrays.compile((numba.typeof(self._fixed_args),))(self._fixed_args)
+                kernel = _accumulate_in.compile((numba.typeof(w), numba.float64))
+                self._accumulate_fixed = functools.partial(kernel, w)
+            elif self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
                 self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
-            if all(hasattr(r[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")):
-                self._fixed_args = args[1:]  # every reader a view of the exchange buffer (a batched platoon)
+        if self._fixed_args is not None:  # only t changes
+            delta, s = self._fixed_args[2], self._fixed_args[3]
+            counts = self._accumulate_fixed(float(t))
+        else:
+            delta, s = args[3], args[4]
+            counts = self._accumulate_entry(*args)
         if k == self.k_T:
             self.delta_T = delta.copy()
-        n_rising, n_up, n_coll, any_outside = self._accumulate_entry(*args)
+        n_rising, n_up, n_coll, any_outside = counts
         for uav, o in self._att.items():
             e = float(o["attitude_error"][0])
             k = uav - 1
@@ -230,8 +235,6 @@ class Monitor:
 
     def finish(self, result: RunResult) -> None:
         self.result = result
-        if self.forward is not None:  # the monitor of the log's process adds the end's events
-            return
         for t, level, comp, msg in fmu_events(self.platoon.system):  # what the FMUs logged as warnings
             self.events.append(Event(t, level, "fmu_log", f"{comp}: {msg}"))
         if result.terminated_by is not None:
@@ -296,14 +299,7 @@ class Monitor:
             self._coll_new,
         )
 
-    def take_over(self, metrics: dict, events: list[Event]) -> None:
-        """The metrics and events of the monitor that ran in the log's process: this monitor's now."""
-        self._final = metrics
-        self.events[:] = events
-
     def metrics(self) -> dict:
-        if self._final is not None:
-            return copy.deepcopy(self._final)
         r = self.result
         converged_after = np.where(np.isfinite(self.last_outside), self.last_outside + self.h, self.t0)
         converged_after = np.where(self.last_outside >= self.t_last, np.nan, converged_after)  # still outside
@@ -383,6 +379,71 @@ class Monitor:
                 "per_uav": per_uav,
             }
         )
+
+
+@structref.register
+class _AccumulateArraysType(types.StructRef):
+    pass
+
+
+class AccumulateArrays(structref.StructRefProxy):
+    """:func:`_accumulate`'s arguments after ``t``, the same arrays at every point of a batched platoon,
+    held by one numba struct (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
+
+
+#: :class:`AccumulateArrays`' fields: :func:`_accumulate`'s parameters after ``t``, in order
+ACCUMULATE_ARRAYS = tuple(
+    "h safety delta s breach tau G dist up sat active H bound_T max_ratio breach_steps breach_events last_outside "
+    "max_tau max_tau_G min_dist max_dist link_down sat_time collisions breach_prev up_prev coll_prev delta_end "
+    "rising up_changed coll_new".split()
+)
+declare(AccumulateArrays, _AccumulateArraysType, ACCUMULATE_ARRAYS)
+
+
+@njit(cache=True)
+def _accumulate_arrays(*fields):  # pragma: no cover (compiled)
+    """:class:`AccumulateArrays` of the arrays named by ``ACCUMULATE_ARRAYS``, in that order; compiled once
+    for their types, whose entry (``.compile``) takes them as one tuple."""
+    return AccumulateArrays(*fields)
+
+
+@njit(cache=True)
+def _accumulate_in(w, t):  # pragma: no cover (compiled)
+    """:func:`_accumulate` at ``t`` on the arrays of ``w`` (:class:`AccumulateArrays`)."""
+    return _accumulate(
+        t,
+        w.h,
+        w.safety,
+        w.delta,
+        w.s,
+        w.breach,
+        w.tau,
+        w.G,
+        w.dist,
+        w.up,
+        w.sat,
+        w.active,
+        w.H,
+        w.bound_T,
+        w.max_ratio,
+        w.breach_steps,
+        w.breach_events,
+        w.last_outside,
+        w.max_tau,
+        w.max_tau_G,
+        w.min_dist,
+        w.max_dist,
+        w.link_down,
+        w.sat_time,
+        w.collisions,
+        w.breach_prev,
+        w.up_prev,
+        w.coll_prev,
+        w.delta_end,
+        w.rising,
+        w.up_changed,
+        w.coll_new,
+    )
 
 
 @njit(cache=True)

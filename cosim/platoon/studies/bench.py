@@ -183,9 +183,9 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
 def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
     """Microseconds per step at n = 5, by part (one run, each part timed around its call); the log
     written in the run's process (its whole cost), or with ``log_process`` by its own process where
-    that is safe, which runs the monitor too (the run's part: the snapshot and the pipe, under
-    "monitor" since the monitor's points are the ones sent, and the time the run waited for that
-    process to free a slot of its ring, under "waiting")."""
+    that is safe (the run's part: the monitor, which stays in the run's process, the snapshot and
+    the pipe at the logged points under "log", and the time the run waited for that process to free
+    a slot of its ring, under "waiting")."""
     from ...core.orchestrator import Orchestrator
     from ..review.mcap_log import McapLogger
     from ..running.assembly import build_platoon, describe
@@ -425,7 +425,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
     out["breakdown_log_process_us_per_step"] = handoff
     total = sum(handoff.values())
     log(
-        f"    the log and the monitor by the log's own process where safe: what the step pays for them, "
+        f"    the log by its own process where safe: what the step pays for the monitor and the log's hand-off, "
         f"monitor {handoff['monitor']:.1f} us + log {handoff['log']:.1f} us = "
         f"{100 * (handoff['log'] + handoff['monitor']) / total:.0f} % of {total:.0f} us; "
         f"waiting for that process to keep up {handoff.get('waiting', 0.0):.1f} us"
