@@ -9,24 +9,21 @@ construction on, and a call unwraps one object: 0.47 and 0.5 us for the same no-
 their scalars. The struct's fields refer to the same memory as the numpy arrays it was made of, so
 what the kernel writes is what Python reads, and the struct keeps those arrays alive.
 
-Each kernel declares its struct at module level (the classes must be importable: the cached kernels
-refer to them by name):
+Each kernel declares its struct at module level, under the names the classes are made with (the
+cached kernels refer to them by module and name):
 
 .. code-block:: python
 
-    @structref.register
-    class _StepArraysType(types.StructRef):
-        pass
+    STEP_ARRAYS = ("own", "M", ...)
+    _StepArraysType, StepArrays = struct_classes(__name__, "StepArrays", STEP_ARRAYS, "what it holds")
 
-    class StepArrays(structref.StructRefProxy):
-        pass
+    @njit(cache=True)
+    def _step_arrays(*fields):
+        return StepArrays(*fields)
 
-    declare(StepArrays, _StepArraysType, ("own", "M", ...))
-
-and a cached ``njit`` function ``_step_arrays(*fields)`` returning ``StepArrays(*fields)``: the
-struct's constructor, compiled once for the arrays' types (its entry takes them as one tuple). The
-readable path the kernels stand in for is held to them, bit for bit, by ``tests/test_fast_paths.py``
-and ``tests/test_compiled_step.py``.
+``_step_arrays`` is the struct's constructor, compiled once for the arrays' types (its entry, from
+``.compile``, takes them as one tuple). The readable path the kernels stand in for is held to them,
+bit for bit, by ``tests/test_fast_paths.py`` and ``tests/test_compiled_step.py``.
 """
 
 from __future__ import annotations
@@ -34,12 +31,19 @@ from __future__ import annotations
 from numba.core import types
 from numba.experimental import structref
 
-__all__ = ["declare"]
+__all__ = ["struct_classes"]
 
 
-def declare(proxy: type[structref.StructRefProxy], struct_type: type[types.StructRef], fields: tuple[str, ...]) -> None:
-    """Make ``proxy(*arrays)`` construct a ``struct_type`` of ``fields`` in compiled code (its field
-    types those of the arguments), box it as ``proxy`` and unbox it back (numba's ``define_constructor``
-    and ``define_boxing``). The fields are read in compiled code only."""
+def struct_classes(
+    module: str, name: str, fields: tuple[str, ...], doc: str
+) -> tuple[type[types.StructRef], type[structref.StructRefProxy]]:
+    """``(_<name>Type, <name>)``: a numba struct type of ``fields`` and its Python proxy, of ``module``;
+    ``<name>(*arrays)`` in compiled code constructs one (its field types those of the arguments), which
+    boxes as the proxy and unboxes back (numba's ``define_constructor`` and ``define_boxing``). The
+    fields are read in compiled code only. Assign both to globals of ``module`` under these names."""
+    struct_type = type(f"_{name}Type", (types.StructRef,), {"__module__": module})
+    structref.register(struct_type)
+    proxy = type(name, (structref.StructRefProxy,), {"__module__": module, "__doc__": doc})
     structref.define_constructor(proxy, struct_type, list(fields))
     structref.define_boxing(struct_type, proxy)
+    return struct_type, proxy

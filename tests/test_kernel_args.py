@@ -53,3 +53,18 @@ def test_the_struct_keeps_its_arrays_alive():
     del w
     gc.collect()
     assert alive() is None  # and released with it
+
+
+def test_every_struct_s_classes_are_found_by_their_module_and_name():
+    """The cached kernels refer to a struct's classes by module and name (numba pickles the types so):
+    each module keeps both under the names :func:`cosim.kernel_args.struct_classes` made them with."""
+    import importlib
+
+    from cosim.platoon.components import controller, plant
+    from cosim.platoon.running import monitor
+
+    pairs = [(plant._StepArraysType, plant.StepArrays), (controller._StepArraysType, controller.StepArrays)]
+    pairs.append((monitor._AccumulateArraysType, monitor.AccumulateArrays))
+    for struct_type, proxy in pairs:
+        for cls in (struct_type, proxy):
+            assert getattr(importlib.import_module(cls.__module__), cls.__qualname__) is cls

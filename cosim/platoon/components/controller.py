@@ -11,8 +11,6 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
-from numba.core import types
-from numba.experimental import structref
 
 import controllers as ctl
 from controllers.gains import gamma
@@ -22,7 +20,7 @@ from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
-from ...kernel_args import declare
+from ...kernel_args import struct_classes
 from ...kernel_cache import njit
 from ...vehicle import compiled, fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
@@ -352,27 +350,16 @@ class ControllerGroup(Batch["ControllerComponent"]):
             raise
 
 
-@structref.register
-class _StepArraysType(types.StructRef):
-    pass
-
-
-class StepArrays(structref.StructRefProxy):
-    """The arrays :func:`_fused_step` reads and writes at every step, held by one numba struct
-    (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
-
-
 #: :class:`StepArrays`' fields: the law's coefficients and offsets, the masked own and predecessor
 #: states (n, 3, 6), the flags' inputs (n,) and their booleans (n,), the terms ``M`` (n, 6, 6),
 #: ``C eta'`` and ``G`` (n, 6), the law's state and the output rows it writes
 STEP_ARRAYS = tuple("c offset own pred link_up valid pred_valid up ok M C_eta_dot G state out".split())
-declare(StepArrays, _StepArraysType, STEP_ARRAYS)
+_StepArraysType, StepArrays = struct_classes(__name__, "StepArrays", STEP_ARRAYS, "a controller batch's step's arrays")
 
 
 @njit(cache=True)
 def _step_arrays(*fields):  # pragma: no cover (compiled)
-    """:class:`StepArrays` of the arrays named by ``STEP_ARRAYS``, in that order; compiled once for their
-    types, whose entry (``.compile``) takes them as one tuple."""
+    """A :class:`StepArrays` of the ``STEP_ARRAYS``, in order (its compiled entry takes them as one tuple)."""
     return StepArrays(*fields)
 
 

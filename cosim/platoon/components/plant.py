@@ -10,15 +10,13 @@ from typing import Any, Callable, Mapping
 
 import numba
 import numpy as np
-from numba.core import types
-from numba.experimental import structref
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
-from ...kernel_args import declare
+from ...kernel_args import struct_classes
 from ...kernel_cache import njit
 from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
@@ -331,16 +329,6 @@ def _hold(tau, ext, tau_applied, saturated, tau_q, extra_q):  # pragma: no cover
             extra_q[r, j] = ext[j, p]
 
 
-@structref.register
-class _StepArraysType(types.StructRef):
-    pass
-
-
-class StepArrays(structref.StructRefProxy):
-    """The arrays :func:`_fused_step` reads and writes at every step besides the state and the command,
-    held by one numba struct (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
-
-
 #: :class:`StepArrays`' fields: the disturbance input, the held inputs and their Pinocchio-order
 #: columns, the drag and disturbance coefficients, the stage disturbances, the acceleration, the
 #: singularity margin, the disturbance axes and the outputs
@@ -348,13 +336,12 @@ STEP_ARRAYS = tuple(
     "ext tau_applied saturated tau_q extra_q D_lin D_quad S base a sin_margin scale eta eta_dot eta_ddot tau_dist "
     "position quat".split()
 )
-declare(StepArrays, _StepArraysType, STEP_ARRAYS)
+_StepArraysType, StepArrays = struct_classes(__name__, "StepArrays", STEP_ARRAYS, "a plant batch's step's arrays")
 
 
 @njit(cache=True)
 def _step_arrays(*fields):  # pragma: no cover (compiled)
-    """:class:`StepArrays` of the arrays named by ``STEP_ARRAYS``, in that order; compiled once for their
-    types, whose entry (``.compile``) takes them as one tuple."""
+    """A :class:`StepArrays` of the ``STEP_ARRAYS``, in order (its compiled entry takes them as one tuple)."""
     return StepArrays(*fields)
 
 

@@ -16,8 +16,6 @@ from typing import Any
 
 import numba
 import numpy as np
-from numba.core import types
-from numba.experimental import structref
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
@@ -26,7 +24,7 @@ from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
 from ...core.variables import stacked
-from ...kernel_args import declare
+from ...kernel_args import struct_classes
 from ...kernel_cache import njit
 from ...vehicle.eta import AXES
 from .assembly import Platoon
@@ -381,29 +379,20 @@ class Monitor:
         )
 
 
-@structref.register
-class _AccumulateArraysType(types.StructRef):
-    pass
-
-
-class AccumulateArrays(structref.StructRefProxy):
-    """:func:`_accumulate`'s arguments after ``t``, the same arrays at every point of a batched platoon,
-    held by one numba struct (:mod:`cosim.kernel_args`); its fields are read in compiled code only."""
-
-
 #: :class:`AccumulateArrays`' fields: :func:`_accumulate`'s parameters after ``t``, in order
 ACCUMULATE_ARRAYS = tuple(
     "h safety delta s breach tau G dist up sat active H bound_T max_ratio breach_steps breach_events last_outside "
     "max_tau max_tau_G min_dist max_dist link_down sat_time collisions breach_prev up_prev coll_prev delta_end "
     "rising up_changed coll_new".split()
 )
-declare(AccumulateArrays, _AccumulateArraysType, ACCUMULATE_ARRAYS)
+_AccumulateArraysType, AccumulateArrays = struct_classes(
+    __name__, "AccumulateArrays", ACCUMULATE_ARRAYS, "the monitor's arrays"
+)
 
 
 @njit(cache=True)
 def _accumulate_arrays(*fields):  # pragma: no cover (compiled)
-    """:class:`AccumulateArrays` of the arrays named by ``ACCUMULATE_ARRAYS``, in that order; compiled once
-    for their types, whose entry (``.compile``) takes them as one tuple."""
+    """An :class:`AccumulateArrays` of the ``ACCUMULATE_ARRAYS``, in order (its entry takes them as a tuple)."""
     return AccumulateArrays(*fields)
 
 
