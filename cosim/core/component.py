@@ -128,3 +128,13 @@ class Batch(Generic[M]):
         self.current = None
 
     current: M | None = None  # the member that failed, when known
+
+    def compiled_part(self) -> Any:
+        """The group's step as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): a numba
+        struct of the arrays ``step`` works on, whose type has a ``part_step``; ``NoWork`` where a step
+        does nothing; None (this default) where the step has no compiled form. Asked after ``setup``."""
+        return None
+
+    def part_failed(self, code: int, t: float, h: float) -> None:
+        """Raise what ``step(t, h)`` raises where its part returned ``code`` (setting :attr:`current`)."""
+        raise RuntimeError(f"{type(self).__name__}: its compiled part failed with code {code} at t = {t}")

@@ -23,6 +23,7 @@ from typing import Any, Callable, Literal, Protocol, Sequence
 
 import numpy as np
 
+from .compiled_run import CompiledRun, NoWork, copy_part
 from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
 from .exchange import bind_copy
@@ -107,6 +108,7 @@ class Orchestrator:
         master: Master = "gauss-seidel",
         observers: Sequence[Observer] = (),
         batch: bool = True,
+        compiled_run: bool = True,
     ):
         if master not in MASTERS:
             raise RunConfigError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
@@ -134,6 +136,11 @@ class Orchestrator:
         self._continuous_m = [(g, self._m[g.members[0].name]) for g in self._continuous]
         self._jacobi_plan = self._plan(self.order)
         self._copies: dict[int, Callable[[], None] | None] = {}
+        #: runs of steps in one compiled call where every part has one (cosim/core/compiled_run.py);
+        #: False: this loop steps every point (the reference the compiled run is held to)
+        self.compiled_run = compiled_run
+        #: how the last run's points were stepped: "compiled runs" (of many points a call) or "loop"
+        self.stepped_by = "loop"
 
     def _copy_of(self, plan: list[tuple[int, np.ndarray, np.ndarray, Transform | None]]) -> Callable[[], None] | None:
         """The plan's transfer as one compiled copy (:func:`~cosim.core.exchange.bind_copy`) where it is one
@@ -148,6 +155,42 @@ class Orchestrator:
             else:
                 self._copies[key] = None
         return self._copies[key]
+
+    def _compiled(
+        self,
+        sampled: list[tuple[Batch[Any], int, Callable[[], None] | None]],
+        continuous: list[tuple[Batch[Any], int, Callable[[], None] | None]],
+        watchers: list[tuple[Observer, int]],
+    ) -> CompiledRun | None:
+        """The Gauss-Seidel loop's points as runs of compiled calls (:mod:`cosim.core.compiled_run`), or
+        None where some of a point's work has no compiled part: a group without one, a rate other than
+        the macro step's, a transfer that is not one compiled copy, an observer of every point without
+        one. Called after the groups' setup (the parts are made of the arrays it made)."""
+
+        def steps(groups):
+            parts: list[tuple[Any, Batch[Any] | None]] = []
+            for g, m, copy in groups:
+                part = g.compiled_part()
+                if m != 1 or part is None or (copy is None):
+                    return None
+                if copy is not _nothing:
+                    parts.append((copy_part(*copy.args), None))  # type: ignore[attr-defined]  # bind_copy's partial
+                if part is not NoWork:
+                    parts.append((part, g))
+            return parts
+
+        before, after = steps(sampled), steps(continuous)
+        if before is None or after is None:
+            return None
+        observed = []
+        for o, every in watchers:
+            part = getattr(o, "compiled_part", lambda: None)()
+            if part is not None:
+                observed.append((part, o))
+            elif every == 1:
+                return None  # it would stop the compiled call at every point
+        others = [every for o, every in watchers if all(o is not p for _, p in observed)]
+        return CompiledRun(before, observed, after, others, self.t0, self.h)
 
     def _decimation(self, c: Component) -> int:
         """How many macro steps one step of ``c`` spans (its period / h, a whole number)."""
@@ -301,6 +344,7 @@ class Orchestrator:
         jacobi_copy = self._copy_of(jacobi_plan)
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
         k, t, current, group = 0, t0, None, None
+        fast: CompiledRun | None = None
         status: Status = "ok"
         failure = None
         terminated_by = None
@@ -316,28 +360,44 @@ class Orchestrator:
                 g.setup(t0)
             self._initial_exchange(t0)
             current = None
-            for k in range(N):
+            fast = self._compiled(sampled, continuous, watchers) if self.compiled_run and not jacobi else None
+            self.stepped_by = "compiled runs" if fast is not None else "loop"
+            k = 0
+            while k < N or (fast is not None and fast.pending):
                 if stop.requested is not None:  # Ctrl-C or SIGTERM: stop here, between two steps
                     raise KeyboardInterrupt
-                t = t0 + k * h
-                if jacobi:
-                    if jacobi_copy is not None:
-                        jacobi_copy()
-                    else:
-                        self._transfer(jacobi_plan, k)
-                for group, m, copy in sampled:
-                    if k % m:
-                        continue  # between its steps a slower component's outputs hold
-                    if not jacobi:  # its inputs are sampled at its own step
-                        if copy is not None:
-                            copy()
+                if fast is not None:  # many points in one compiled call, up to where Python is needed
+                    k, group = fast.advance(N)
+                    t = t0 + k * h
+                    if group is not None:
+                        fast.raise_failure(t)  # the group's own error, as its step raises it
+                    if k >= N:
+                        break
+                else:
+                    t = t0 + k * h
+                    if jacobi:
+                        if jacobi_copy is not None:
+                            jacobi_copy()
                         else:
-                            self._pull(group, k)
-                    group.step(t, m * h)
-                group = None
+                            self._transfer(jacobi_plan, k)
+                    for group, m, copy in sampled:
+                        if k % m:
+                            continue  # between its steps a slower component's outputs hold
+                        if not jacobi:  # its inputs are sampled at its own step
+                            if copy is not None:
+                                copy()
+                            else:
+                                self._pull(group, k)
+                        group.step(t, m * h)
+                    group = None
                 for o, every in watchers:
-                    if k % every == 0:
+                    if fast is not None and o in fast:
+                        fast.resume(o, k, t, self.system)  # its part saw this point; its Python, if it asked
+                    elif k % every == 0:
                         o.observe(k, t, self.system)
+                if fast is not None:  # its next call begins with this point's continuous groups
+                    k += 1
+                    continue
                 for group, m, copy in continuous:
                     if k % m:
                         continue
@@ -348,6 +408,7 @@ class Orchestrator:
                             self._pull(group, k)
                     group.step(t, m * h)
                 group = None
+                k += 1
             k, t = N, t0 + N * h
         except SimulationTerminated as exc:  # a component asked to end here: a success
             terminated_by, t = exc.component, exc.t
@@ -403,6 +464,11 @@ class _Single(Batch[Component]):
 
     def step(self, t: float, h: float) -> None:
         self._c.do_step(t, h)
+
+    def compiled_part(self) -> Any:
+        """The component's own ``compiled_part()``, where it has one (a step of the same arrays)."""
+        make = getattr(self._c, "compiled_part", None)
+        return make() if make is not None else None
 
     @property
     def current(self) -> Component:  # type: ignore[override]  # the base's attribute, read-only: the one member

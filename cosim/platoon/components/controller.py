@@ -7,16 +7,18 @@ vehicle, the step the gains are checked against, and the desired offset.
 
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
 import controllers as ctl
-from controllers.gains import gamma
+from controllers.gains import gamma, gamma_compiled
 from controllers.kernel import LawBatch, Outputs, _step_batch
 from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
+from ...core.compiled_run import is_part, part_step
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
@@ -318,6 +320,8 @@ class ControllerGroup(Batch["ControllerComponent"]):
         p, Gamma_max = law.law.p, law.law.gains.Gamma_max
         for m in self.members:  # their initialization, one at a time, through the same compiled code
             m.group_kernel = (pack, kernel)
+        schedule = (p.schedule == "constant", p.rate_cap > 0, float(p.k_const), float(p.k_tau), float(p.T))
+        self._part_fields = (terms, models, float(h), *schedule, float(Gamma_max), arrays)
 
         def stepper(t: float, advance: bool) -> int:
             assert keep is not None  # the C++ object the addresses point into lives as long
@@ -328,6 +332,21 @@ class ControllerGroup(Batch["ControllerComponent"]):
 
     def setup(self, t0: float) -> None:
         self.law.reset()
+
+    def compiled_part(self) -> Any:
+        """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the one-call
+        step with ``Gamma(t)`` computed in it, where there is one and the law controls every axis (else
+        None: the masking is numpy's)."""
+        if self.one_call is None or not self.all_axes:
+            return None
+        return StepPart(*self._part_fields)
+
+    def part_failed(self, code: int, t: float, h: float) -> None:
+        try:
+            raise_if_not_finite(code, self.record.tau, self.members)
+        except Exception as exc:
+            self.current = getattr(exc, "failed_member", None)
+            raise
 
     def step(self, t: float, h: float) -> None:
         try:
@@ -379,3 +398,31 @@ def _fused_step(terms, models, t, h, Gamma, a, advance):  # pragma: no cover (co
     return _step_batch(
         a.c, t, h, Gamma, a.offset, a.own, a.pred, up, a.M, a.C_eta_dot, a.G, a.state, a.out, advance, ok
     )
+
+
+class StepPart(NamedTuple):
+    """A controller batch's step as a part (:meth:`ControllerGroup.compiled_part`): the one-call step's
+    addresses, step and arrays, with the gain schedule's numbers for ``Gamma(t)``."""
+
+    terms: int
+    models: int
+    h: float
+    constant: bool
+    capped: bool
+    k_const: float
+    k_tau: float
+    T: float
+    Gamma_max: float
+    arrays: Any  # StepArrays
+
+
+@overload(part_step)
+def _step_part_step(w, k, t, h):
+    if is_part(w, StepPart):
+
+        def impl(w, k, t, h):  # pragma: no cover (compiled)
+            Gamma = gamma_compiled(t, w.constant, w.capped, w.k_const, w.k_tau, w.T, w.Gamma_max)  # the stepper's
+            return _fused_step(w.terms, w.models, t, w.h, Gamma, w.arrays, True)
+
+        return impl
+    return None

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import functools
-from typing import Any, Mapping
+from typing import Any, Mapping, NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
+from ...core.compiled_run import is_part, part_step
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
 from ...kernel_cache import njit
@@ -122,7 +124,7 @@ class NetworkComponent(Component):
             slots = self.p["latency_steps"] + 1
             self._ring = (np.empty((slots, self.n + 1, 3, 6)), np.empty((slots, self.n + 1)))
         self._ring_kernel = None  # bound to this ring at its first call
-        self._w = 0
+        self._w = np.zeros(1, np.int64)  # the slot written last: an array, which a compiled part shares
 
     def _snapshot(self) -> tuple[np.ndarray, np.ndarray]:
         """All inputs at this point: eta, eta', eta'' of the reference and each UAV (n + 1, 3, 6), and
@@ -208,7 +210,7 @@ class NetworkComponent(Component):
             assert self._snap_view is not None and self._valid_view is not None  # where there is a ring
             snaps, valids = self._ring
             snaps[:], valids[:] = self._snap_view, self._valid_view[:, 0]
-            self._w = 0
+            self._w[0] = 0
             self._ring_step(self._no_loss, 0)
             return
         snap = self._snapshot()
@@ -223,7 +225,7 @@ class NetworkComponent(Component):
         lost = self._rng.random(self.n) < loss if loss else None
         forced = p["fault_uav"] if (0 < p["fault_uav"] <= self.n and p["fault_start"] <= t < p["fault_stop"]) else None
         if self._ring is not None:
-            self._w = (self._w + 1) % self._ring[0].shape[0]
+            self._w[0] = (self._w[0] + 1) % self._ring[0].shape[0]
             self._ring_step(self._no_loss if lost is None else lost, 0 if forced is None else int(forced))
             return
         now = self._snapshot()
@@ -237,9 +239,61 @@ class NetworkComponent(Component):
         if self._ring_kernel is None:  # the arguments' types never change: looked up once, bound to the arrays
             assert self._ring is not None and self._snap_view is not None and self._valid_view is not None
             fixed = (self._snap_view, self._valid_view, *self._ring, float(self.range), self._block)
-            kernel = _ring_step.compile(tuple(numba.typeof(a) for a in (*fixed, self._w, lost, forced)))
+            kernel = _ring_step.compile(tuple(numba.typeof(a) for a in (*fixed, 0, lost, forced)))
             self._ring_kernel = functools.partial(kernel, *fixed)
-        self._ring_kernel(self._w, lost, forced)
+        self._ring_kernel(int(self._w[0]), lost, forced)
+
+    def compiled_part(self) -> Any:
+        """:meth:`do_step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`), where the
+        samples go through the ring and no step draws a loss or forces a link down (no loss, no burst,
+        no link fault: the same step at every point), else None."""
+        p = self.p
+        if (
+            self._ring is None
+            or p["loss_probability"] > 0
+            or p["burst_probability"] > 0
+            or 0 < p["fault_uav"] <= self.n
+        ):
+            return None
+        assert self._snap_view is not None and self._valid_view is not None  # where there is a ring
+        fields = (
+            self._snap_view,
+            self._valid_view,
+            *self._ring,
+            float(self.range),
+            self._block,
+            self._w,
+            self._no_loss,
+        )
+        return RingPart(*fields)
+
+
+class RingPart(NamedTuple):
+    """A network's step as a part (:meth:`NetworkComponent.compiled_part`): :func:`_ring_step`'s arrays,
+    ``w`` (1,) the slot written last, ``lost`` (n,) no loss."""
+
+    states: np.ndarray
+    valid: np.ndarray
+    snaps: np.ndarray
+    valids: np.ndarray
+    comm_range: float
+    out: np.ndarray
+    w: np.ndarray
+    lost: np.ndarray
+
+
+@overload(part_step)
+def _ring_part_step(w, k, t, h):
+    if is_part(w, RingPart):
+
+        def impl(w, k, t, h):  # pragma: no cover (compiled)
+            slot = (w.w[0] + 1) % w.snaps.shape[0]  # do_step's, then its _ring_step
+            w.w[0] = slot
+            _ring_step(w.states, w.valid, w.snaps, w.valids, w.comm_range, w.out, slot, w.lost, 0)
+            return -1
+
+        return impl
+    return None
 
 
 def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:

@@ -6,14 +6,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
+from ...core.compiled_run import is_part, part_step
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
 from ...kernel_args import struct_classes
@@ -350,14 +352,17 @@ def _fused_step(rk4, models, t, h, substeps, tau, q, v, q_new, v_new, w):  # pra
     """A plant batch's step from ``q``, ``v`` into ``q_new``, ``v_new`` under the command ``tau``, with the
     rest of its arrays in ``w`` (:class:`StepArrays`): what :meth:`PlantGroup.step` does piece by piece
     (:func:`_hold`, ``PlantBatch.step``'s :func:`_stage_disturbances` and C++ RK4, :func:`_first_bad`,
-    :func:`_publish`), in one call. Returns :func:`_first_bad`'s ``(singular, bad)``; the outputs are
-    written only when both are -1 (the pieces raise before publishing)."""
+    :func:`_publish`), in one call. Returns :func:`_first_bad`'s ``(singular, bad)``; the new state is
+    copied into ``q``, ``v`` and the outputs written only when both are -1 (the pieces raise before
+    publishing; the caller then takes ``q_new``, ``v_new`` as the state reached)."""
     tau_q, extra_q, base, a = w.tau_q, w.extra_q, w.base, w.a
     _hold(tau, w.ext, w.tau_applied, w.saturated, tau_q, extra_q)
     _stage_disturbances(t, h, substeps, base)
     fused.rk4_columns(rk4, models, q, v, tau_q, extra_q, w.D_lin, w.D_quad, w.S, base, h, substeps, q_new, v_new, a)
     singular, bad = _first_bad(q_new, v_new, a, w.sin_margin)
     if singular < 0 and bad < 0:
+        q[:] = q_new  # the new state where the batch keeps it (the Python path's pb.q, pb.v)
+        v[:] = v_new
         _publish(
             q_new,
             v_new,
@@ -410,7 +415,6 @@ class PlantGroup(Batch["PlantComponent"]):
         self.sin_margin = float(np.sin(m[0].dynamics.singularity_margin))
         #: the step in one compiled call (:func:`_fused_step`), or None: piece by piece
         self.one_call = self._bind_fused()
-        self._spare: tuple[np.ndarray, np.ndarray] | None = None  # the arrays the next step writes into
 
     def _bind_fused(self) -> Callable[[float, float, np.ndarray, np.ndarray, np.ndarray], tuple[int, int]] | None:
         """The whole step in one compiled call (:func:`_fused_step`) where the C++ step is built, or None
@@ -440,13 +444,18 @@ class PlantGroup(Batch["PlantComponent"]):
         # the arrays in one struct (cosim/kernel_args.py), made once: a call unwraps it, not each array
         w = _step_arrays.compile((numba.typeof(fields),))(fields)
         state = tuple(numba.typeof(a) for a in (i["tau"], pb.q, pb.v, pb.q, pb.v))
-        kernel = _fused_step.compile(
-            (numba.int64, numba.int64, numba.float64, numba.float64, numba.int64, *state, numba.typeof(w))
-        )
+        signature = (numba.int64, numba.int64, numba.float64, numba.float64, numba.int64, *state, numba.typeof(w))
+        kernel = None  # looked up at the first step (a compiled run of steps never calls it: its part does)
         substeps, keep = pb.substeps, cpp  # keep: the C++ object the addresses point into lives as long
+        self._scratch = (np.empty_like(pb.q, order="F"), np.empty_like(pb.v, order="F"))  # each step's new state
+        self._part_fields = (rk4, models, substeps, w)
+        pb.base_now = pb._base[3 * pb.substeps]
 
         def step(t: float, h: float, tau: np.ndarray, q_new: np.ndarray, v_new: np.ndarray) -> tuple[int, int]:
+            nonlocal kernel
             assert keep is not None
+            if kernel is None:
+                kernel = _fused_step.compile(signature)
             return kernel(rk4, models, t, h, substeps, tau, pb.q, pb.v, q_new, v_new, w)
 
         return step
@@ -473,25 +482,72 @@ class PlantGroup(Batch["PlantComponent"]):
     def _step_fused(self, t: float, h: float, tau: np.ndarray) -> None:
         """:meth:`step` as one compiled call: the held inputs, the disturbance at the stage times, the
         C++ RK4, the checks and the outputs, in the order the pieces run (the same bits)."""
-        pb = self.pb
-        q_before, v_before = pb.q, pb.v
-        # the state before last, which nothing reads any more, takes the new one (two pairs of arrays)
-        q, v = (
-            self._spare
-            if self._spare is not None
-            else (np.empty_like(q_before, order="F"), np.empty_like(v_before, order="F"))
-        )
         assert self.one_call is not None
-        singular, i = self.one_call(t, h, tau, q, v)
-        pb.q, pb.v = q, v
-        self._spare = (q_before, v_before)
+        q_new, v_new = self._scratch
+        singular, i = self.one_call(t, h, tau, q_new, v_new)  # the new state copied into pb.q, pb.v
+        pb = self.pb
         pb.base_now = pb._base[3 * pb.substeps]
         if singular >= 0 or i >= 0:
-            try:
-                _raise_bad(self.members, singular, i, pb, q_before, v_before, t, h)
-            except Exception as exc:
-                self.current = getattr(exc, "failed_member", None)
-                raise
+            self._failed(singular, i, t, h)
+
+    def _failed(self, singular: int, i: int, t: float, h: float) -> None:
+        """Raise the error of the step from ``t`` that reached the state in the scratch arrays (which
+        becomes the batch's), naming the member (:attr:`current`)."""
+        pb = self.pb
+        q_before, v_before = pb.q, pb.v
+        pb.q, pb.v = self._scratch
+        self._scratch = (q_before, v_before)
+        try:
+            _raise_bad(self.members, singular, i, pb, q_before, v_before, t, h)
+        except Exception as exc:
+            self.current = getattr(exc, "failed_member", None)
+            raise
+
+    def compiled_part(self) -> Any:
+        """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): its one
+        compiled call on the same arrays, where there is one and no member has an actuator fault (whose
+        scaled command is numpy's), else None."""
+        if self.one_call is None or self.faulty:
+            return None
+        self._bad = np.full(2, -1, np.int64)
+        fields = (*self._part_fields, self.inp["tau"], self.pb.q, self.pb.v, *self._scratch, self._bad)
+        return PlantPart(*fields)
+
+    def part_failed(self, code: int, t: float, h: float) -> None:
+        self._failed(int(self._bad[0]), int(self._bad[1]), t, h)
+
+
+class PlantPart(NamedTuple):
+    """A plant batch's step as a part (:meth:`PlantGroup.compiled_part`): :func:`_fused_step`'s
+    addresses and arrays, the command ``tau`` (n, 6), the state (6, n) and the arrays of the next,
+    ``bad`` (2,) where a failed step's ``(singular, bad)`` go."""
+
+    rk4: int
+    models: int
+    substeps: int
+    arrays: Any  # StepArrays
+    tau: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    q_new: np.ndarray
+    v_new: np.ndarray
+    bad: np.ndarray
+
+
+@overload(part_step)
+def _plant_part_step(w, k, t, h):
+    if is_part(w, PlantPart):
+
+        def impl(w, k, t, h):  # pragma: no cover (compiled)
+            singular, bad = _fused_step(w.rk4, w.models, t, h, w.substeps, w.tau, w.q, w.v, w.q_new, w.v_new, w.arrays)
+            if singular >= 0 or bad >= 0:
+                w.bad[0] = singular
+                w.bad[1] = bad
+                return 0
+            return -1
+
+        return impl
+    return None
 
 
 def _columns(variables, rows: np.ndarray) -> dict[str, np.ndarray]:

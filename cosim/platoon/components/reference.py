@@ -8,6 +8,7 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from ...core.compiled_run import NoWork
 from ...core.component import Component
 from ...core.variables import Param, Variable
 from .units import ETA_UNITS, VALID_DOC
@@ -88,3 +89,7 @@ class ReferenceComponent(Component):
     def do_step(self, t: float, h: float) -> None:
         if self.path.kind != "constant":  # a constant reference's outputs are the ones setup wrote
             self._write(t + h)
+
+    def compiled_part(self) -> Any:
+        """A constant reference's step does nothing (``NoWork``); a moving one's has no compiled part (None)."""
+        return NoWork if self.path.kind == "constant" else None

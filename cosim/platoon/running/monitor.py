@@ -12,14 +12,16 @@ import functools
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
+from numba.extending import overload
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
+from ...core.compiled_run import is_part, part_step
 from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
@@ -92,6 +94,7 @@ class Monitor:
         self._margin = _reader(published) if len(published) == len(margins) else None
         self._some_margins = [(i, m) for i, m in enumerate(margins) if m is not None] if self._margin is None else []
         self.min_margin = np.full(n, np.nan)
+        self._no_margin = np.full((n, 1), np.nan)  # what the kernel takes where not every plant publishes one
         desc = self.platoon.description
         same = all("G" in o for o in self._ctrl) and _nominal_is_true_model(desc, n)
         self._read["G"] = _reader([o["G"] for o in self._ctrl]) if same else None
@@ -131,15 +134,82 @@ class Monitor:
         self.collisions = np.zeros(n, int)
         self._coll_prev = np.zeros(n, bool)
         self.converged_at: float | None = None
-        self.t_last = t0
-        self.points = 0
+        # the points seen and the last one's time, in arrays that a compiled part advances too
+        self._progress = np.array([0.0, t0])
         self.started = True
         self._accumulate_entry: Any = None  # _accumulate's entry point for this run's arguments
         self._fixed_args: tuple | None = None  # its arguments after t, where they are the same arrays
         self._accumulate_fixed: Any = None  # then _accumulate_in bound to them in one struct: of t
 
+    @property
+    def points(self) -> int:
+        """The points observed."""
+        return int(self._progress[0])
+
+    @property
+    def t_last(self) -> float:
+        """The last point's time."""
+        return float(self._progress[1])
+
     def observe(self, k: int, t: float, system: System) -> None:
-        r = self._read
+        self._fault_events(t)
+        if self._fixed_args is None:
+            args = self._arguments(t)
+            if self._accumulate_entry is None and self._views():
+                self._bind_fixed(args[1:])
+            elif self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
+                self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
+        if self._fixed_args is not None:  # only t changes
+            if self._accumulate_fixed is None:  # looked up at its first use (a compiled run may never call it)
+                kernel = _accumulate_in.compile((numba.typeof(self._accumulate_w), numba.float64))
+                self._accumulate_fixed = functools.partial(kernel, self._accumulate_w)
+            counts = self._accumulate_fixed(float(t))
+        else:
+            counts = self._accumulate_entry(*args)
+        self._progress[0] += 1
+        self._progress[1] = t
+        self._point_events(k, t, counts)
+
+    def _views(self) -> bool:
+        """Whether every reader is a view of the exchange buffer (a batched platoon): the same arrays at
+        every point."""
+        return all(
+            hasattr(self._read[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
+        )
+
+    def _bind_fixed(self, fixed: tuple) -> None:
+        """``_accumulate``'s arrays after ``t`` held in one struct (cosim/kernel_args.py), so that a call
+        unwraps it, not each of 33 arrays (``_accumulate_in`` is bound to it at its first call)."""
+        self._fixed_args = fixed
+        self._accumulate_w = _accumulate_arrays.compile((numba.typeof(fixed),))(fixed)
+
+    def compiled_part(self) -> Any:
+        """:meth:`observe` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the
+        statistics of every point in compiled code, asking for :meth:`resume` where :meth:`observe` has
+        more to do (an event, the point at ``T``, a fault's mark, convergence); None where some of its
+        work is Python at every point (attitude loops, a plant without a published thrust margin, outputs
+        that are not views of the exchange buffer)."""
+        if self._att or self._margin is None or not self._views():
+            return None
+        if self._fixed_args is None:
+            self._bind_fixed(self._arguments(self.t0)[1:])
+        self._counts = np.zeros(4, np.int64)
+        self._asks = np.array([float(self.k_T), self._next_mark(), float(self.converged_at is not None), self.t0])
+        fields = (self._accumulate_w, self._progress, self._counts, self._asks)
+        return MonitorPart(*fields)
+
+    def _next_mark(self) -> float:
+        return self._fault_marks[0][0] if self._fault_marks else math.inf
+
+    def resume(self, k: int, t: float, system: System) -> None:
+        """The rest of :meth:`observe` at point ``k``, whose statistics its compiled part accumulated."""
+        self._fault_events(t)
+        self._point_events(k, t, tuple(int(c) for c in self._counts))
+        self._asks[1] = self._next_mark()
+        self._asks[2] = float(self.converged_at is not None)
+
+    def _fault_events(self, t: float) -> None:
+        """The events of the faults that begin or end by ``t``."""
         while self._fault_marks and self._fault_marks[0][0] <= t:
             at, what, f = self._fault_marks.pop(0)
             self.events.append(
@@ -151,38 +221,24 @@ class Monitor:
                     f.get("uav"),
                 )
             )
-        if self._fixed_args is None:
-            args = self._arguments(t)
-            if self._accumulate_entry is None and all(
-                hasattr(r[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
-            ):  # every reader a view of the exchange buffer (a batched platoon): the same arrays at every point,
-                # held in one struct (cosim/kernel_args.py), so that a call unwraps it, not each of 31 arrays
-                self._fixed_args = args[1:]
-                w = _accumulate_arrays.compile((numba.typeof(self._fixed_args),))(self._fixed_args)
-                kernel = _accumulate_in.compile((numba.typeof(w), numba.float64))
-                self._accumulate_fixed = functools.partial(kernel, w)
-            elif self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
-                self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
-        if self._fixed_args is not None:  # only t changes
-            delta, s = self._fixed_args[2], self._fixed_args[3]
-            counts = self._accumulate_fixed(float(t))
-        else:
-            delta, s = args[3], args[4]
-            counts = self._accumulate_entry(*args)
-        if k == self.k_T:
-            self.delta_T = delta.copy()
+
+    def _point_events(self, k: int, t: float, counts: tuple[int, int, int, int]) -> None:
+        """What :meth:`observe` does after the statistics: ``delta`` at ``T``, the attitude loops', the
+        thrust margins of plants that publish one apart from the others, and the point's events."""
+        r = self._read
         n_rising, n_up, n_coll, any_outside = counts
+        if k == self.k_T:
+            self.delta_T = r["delta"]().copy()
         for uav, o in self._att.items():
             e = float(o["attitude_error"][0])
             k = uav - 1
             self.max_att_error[k] = e if not e <= self.max_att_error[k] else self.max_att_error[k]
             if o["tilt_limited"][0] > 0.5:
                 self.tilt_limited_time[k] += self.h
-        if self._margin is not None:  # fmin: the first point replaces the initial NaN
-            np.fmin(self.min_margin, self._margin()[:, 0], out=self.min_margin)
         for k, m in self._some_margins:
             self.min_margin[k] = np.fmin(self.min_margin[k], m[0])
         if n_rising:
+            delta, s = r["delta"](), r["s"]()
             for i, j in zip(*np.nonzero(self._rising)):
                 self.events.append(
                     Event(
@@ -228,8 +284,6 @@ class Monitor:
                         int(i + 1),
                     )
                 )
-        self.t_last = t
-        self.points += 1
 
     def finish(self, result: RunResult) -> None:
         self.result = result
@@ -295,6 +349,8 @@ class Monitor:
             self._rising,
             self._up_changed,
             self._coll_new,
+            self._margin() if self._margin is not None else self._no_margin,
+            self.min_margin,
         )
 
     def metrics(self) -> dict:
@@ -383,7 +439,7 @@ class Monitor:
 ACCUMULATE_ARRAYS = tuple(
     "h safety delta s breach tau G dist up sat active H bound_T max_ratio breach_steps breach_events last_outside "
     "max_tau max_tau_G min_dist max_dist link_down sat_time collisions breach_prev up_prev coll_prev delta_end "
-    "rising up_changed coll_new".split()
+    "rising up_changed coll_new margin min_margin".split()
 )
 _AccumulateArraysType, AccumulateArrays = struct_classes(
     __name__, "AccumulateArrays", ACCUMULATE_ARRAYS, "the monitor's arrays"
@@ -432,6 +488,8 @@ def _accumulate_in(w, t):  # pragma: no cover (compiled)
         w.rising,
         w.up_changed,
         w.coll_new,
+        w.margin,
+        w.min_margin,
     )
 
 
@@ -469,6 +527,8 @@ def _accumulate(
     rising,
     up_changed,
     coll_new,
+    margin,
+    min_margin,
 ):  # pragma: no cover
     """One point's statistics, updated in place (compiled: the monitor's per-step cost). Returns the
     numbers of rising breaches, link changes and new collisions, and whether any |delta| is outside
@@ -522,7 +582,39 @@ def _accumulate(
             collisions[i] += 1
             n_coll += 1
         coll_prev[i] = c
+        mm = margin[i, 0]  # np.fmin: the first point replaces the initial NaN, a NaN margin none
+        if min_margin[i] != min_margin[i] or mm < min_margin[i]:
+            min_margin[i] = mm
     return n_rising, n_up, n_coll, outside_any
+
+
+class MonitorPart(NamedTuple):
+    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): its arrays (AccumulateArrays),
+    ``progress`` (2,) the points seen and the last one's time, ``counts`` (4,) the last point's
+    :func:`_accumulate` result, ``asks`` (4,) ``k_T``, the next fault mark's time, whether converged, ``t0``."""
+
+    arrays: Any
+    progress: np.ndarray
+    counts: np.ndarray
+    asks: np.ndarray
+
+
+@overload(part_step)
+def _monitor_part_step(w, k, t, h):
+    if is_part(w, MonitorPart):
+
+        def impl(w, k, t, h):  # pragma: no cover (compiled)
+            n_rising, n_up, n_coll, outside = _accumulate_in(w.arrays, t)  # Monitor.observe's
+            w.progress[0] += 1
+            w.progress[1] = t
+            c = w.counts
+            c[0], c[1], c[2], c[3] = n_rising, n_up, n_coll, outside
+            ask = w.asks  # k_T, the next fault mark's time, whether converged, t0
+            converges = w.asks[2] == 0.0 and t >= ask[3] and not outside
+            return 0 if (n_rising or n_up or n_coll or k == ask[0] or t >= ask[1] or converges) else -1
+
+        return impl
+    return None
 
 
 def _nominal_is_true_model(desc, n: int) -> bool:
