@@ -24,7 +24,8 @@ the same bits.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numba
 import numpy as np
@@ -72,7 +73,7 @@ def is_part(w, cls: type) -> bool:
     overload dispatches on). Parts are NamedTuples rather than structs: a struct needs a compiled
     constructor, whose load (3-4 ms each) every run would pay; a NamedTuple's arrays are unwrapped at
     each call, about 1 us for a platoon's parts, once in many points."""
-    return isinstance(w, types.BaseNamedTuple) and w.instance_class is cls
+    return isinstance(w, types.BaseNamedTuple) and getattr(w, "instance_class", None) is cls
 
 
 @overload(part_step)
@@ -180,9 +181,9 @@ class CompiledRun:
 
     def __init__(
         self,
-        before: list[tuple[object, object]],
-        observed: list[tuple[object, object]],
-        after: list[tuple[object, object]],
+        before: Sequence[tuple[Any, Any]],
+        observed: Sequence[tuple[Any, Any]],
+        after: Sequence[tuple[Any, Any]],
         others: list[int],
         t0: float,
         h: float,
@@ -208,7 +209,7 @@ class CompiledRun:
             stop = min(stop, -(-k // every) * every)
         return stop
 
-    def advance(self, n_steps: int) -> tuple[int, object | None]:
+    def advance(self, n_steps: int) -> tuple[int, Any]:
         """Step on from :attr:`k`: ``(k, None)`` at a point whose observers are to run in Python
         (:attr:`pending` then), or ``k = n_steps`` after the last; ``(k, group)`` where ``group``'s part
         failed at point ``k`` (then :meth:`raise_failure`)."""

@@ -174,7 +174,7 @@ class Orchestrator:
                 if m != 1 or part is None or (copy is None):
                     return None
                 if copy is not _nothing:
-                    parts.append((copy_part(*copy.args), None))  # type: ignore[attr-defined]  # bind_copy's partial
+                    parts.append((copy_part(*copy.args), None))
                 if part is not NoWork:
                     parts.append((part, g))
             return parts

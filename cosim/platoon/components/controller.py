@@ -24,6 +24,7 @@ from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
 from ...kernel_args import struct_classes
 from ...kernel_cache import njit
+from ...native_call import NativeFunction, call_native
 from ...vehicle import compiled, fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
@@ -314,14 +315,22 @@ class ControllerGroup(Batch["ControllerComponent"]):
         # the arrays in one struct (cosim/kernel_args.py), made once: a call unwraps it, not each array
         pack = _step_arrays.compile((numba.typeof(fields),))
         arrays = pack(fields)
-        kernel = _fused_step.compile(
-            (numba.int64, numba.int64, numba.float64, numba.float64, numba.float64, numba.typeof(arrays), numba.boolean)
+        sig = (
+            numba.int64,
+            numba.int64,
+            numba.float64,
+            numba.float64,
+            numba.float64,
+            numba.typeof(arrays),
+            numba.boolean,
         )
+        kernel = _fused_step.compile(sig)
         p, Gamma_max = law.law.p, law.law.gains.Gamma_max
         for m in self.members:  # their initialization, one at a time, through the same compiled code
             m.group_kernel = (pack, kernel)
         schedule = (p.schedule == "constant", p.rate_cap > 0, float(p.k_const), float(p.k_tau), float(p.T))
-        self._part_fields = (terms, models, float(h), *schedule, float(Gamma_max), arrays)
+        step = NativeFunction(_fused_step, sig)
+        self._part_fields = (step, terms, models, float(h), *schedule, float(Gamma_max), arrays)
 
         def stepper(t: float, advance: bool) -> int:
             assert keep is not None  # the C++ object the addresses point into lives as long
@@ -401,9 +410,11 @@ def _fused_step(terms, models, t, h, Gamma, a, advance):  # pragma: no cover (co
 
 
 class StepPart(NamedTuple):
-    """A controller batch's step as a part (:meth:`ControllerGroup.compiled_part`): the one-call step's
-    addresses, step and arrays, with the gain schedule's numbers for ``Gamma(t)``."""
+    """A controller batch's step as a part (:meth:`ControllerGroup.compiled_part`): the one-call step
+    (its loaded code, called by address: ``cosim/native_call.py``), its C++ addresses, step and arrays,
+    with the gain schedule's numbers for ``Gamma(t)``."""
 
+    step: NativeFunction
     terms: int
     models: int
     h: float
@@ -422,7 +433,7 @@ def _step_part_step(w, k, t, h):
 
         def impl(w, k, t, h):  # pragma: no cover (compiled)
             Gamma = gamma_compiled(t, w.constant, w.capped, w.k_const, w.k_tau, w.T, w.Gamma_max)  # the stepper's
-            return _fused_step(w.terms, w.models, t, w.h, Gamma, w.arrays, True)
+            return call_native(w.step, (w.terms, w.models, t, w.h, Gamma, w.arrays, True))  # _fused_step
 
         return impl
     return None

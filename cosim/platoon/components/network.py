@@ -13,6 +13,7 @@ from ...core.compiled_run import is_part, part_step
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
 from ...kernel_cache import njit
+from ...native_call import NativeFunction, call_native
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")
@@ -256,22 +257,19 @@ class NetworkComponent(Component):
         ):
             return None
         assert self._snap_view is not None and self._valid_view is not None  # where there is a ring
-        fields = (
-            self._snap_view,
-            self._valid_view,
-            *self._ring,
-            float(self.range),
-            self._block,
-            self._w,
-            self._no_loss,
-        )
-        return RingPart(*fields)
+        assert self._block is not None
+        snaps, valids = self._ring
+        fixed = (self._snap_view, self._valid_view, snaps, valids, float(self.range), self._block)
+        step = NativeFunction(_ring_step, tuple(numba.typeof(a) for a in (*fixed, 0, self._no_loss, 0)))
+        return RingPart(step, *fixed, self._w, self._no_loss)
 
 
 class RingPart(NamedTuple):
-    """A network's step as a part (:meth:`NetworkComponent.compiled_part`): :func:`_ring_step`'s arrays,
-    ``w`` (1,) the slot written last, ``lost`` (n,) no loss."""
+    """A network's step as a part (:meth:`NetworkComponent.compiled_part`): :func:`_ring_step` (called by
+    address: ``cosim/native_call.py``) and its arrays, ``w`` (1,) the slot written last, ``lost`` (n,)
+    no loss."""
 
+    step: NativeFunction
     states: np.ndarray
     valid: np.ndarray
     snaps: np.ndarray
@@ -289,7 +287,7 @@ def _ring_part_step(w, k, t, h):
         def impl(w, k, t, h):  # pragma: no cover (compiled)
             slot = (w.w[0] + 1) % w.snaps.shape[0]  # do_step's, then its _ring_step
             w.w[0] = slot
-            _ring_step(w.states, w.valid, w.snaps, w.valids, w.comm_range, w.out, slot, w.lost, 0)
+            call_native(w.step, (w.states, w.valid, w.snaps, w.valids, w.comm_range, w.out, slot, w.lost, 0))
             return -1
 
         return impl

@@ -20,6 +20,7 @@ from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
 from ...kernel_args import struct_classes
 from ...kernel_cache import njit
+from ...native_call import NativeFunction, call_native
 from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
@@ -448,6 +449,7 @@ class PlantGroup(Batch["PlantComponent"]):
         kernel = None  # looked up at the first step (a compiled run of steps never calls it: its part does)
         substeps, keep = pb.substeps, cpp  # keep: the C++ object the addresses point into lives as long
         self._scratch = (np.empty_like(pb.q, order="F"), np.empty_like(pb.v, order="F"))  # each step's new state
+        self._signature = signature
         self._part_fields = (rk4, models, substeps, w)
         pb.base_now = pb._base[3 * pb.substeps]
 
@@ -510,7 +512,8 @@ class PlantGroup(Batch["PlantComponent"]):
         if self.one_call is None or self.faulty:
             return None
         self._bad = np.full(2, -1, np.int64)
-        fields = (*self._part_fields, self.inp["tau"], self.pb.q, self.pb.v, *self._scratch, self._bad)
+        step = NativeFunction(_fused_step, self._signature)
+        fields = (step, *self._part_fields, self.inp["tau"], self.pb.q, self.pb.v, *self._scratch, self._bad)
         return PlantPart(*fields)
 
     def part_failed(self, code: int, t: float, h: float) -> None:
@@ -518,10 +521,12 @@ class PlantGroup(Batch["PlantComponent"]):
 
 
 class PlantPart(NamedTuple):
-    """A plant batch's step as a part (:meth:`PlantGroup.compiled_part`): :func:`_fused_step`'s
-    addresses and arrays, the command ``tau`` (n, 6), the state (6, n) and the arrays of the next,
-    ``bad`` (2,) where a failed step's ``(singular, bad)`` go."""
+    """A plant batch's step as a part (:meth:`PlantGroup.compiled_part`): :func:`_fused_step` (its loaded
+    code, called by address: ``cosim/native_call.py``), its C++ addresses and arrays, the command ``tau``
+    (n, 6), the state (6, n) and the arrays of the next, ``bad`` (2,) where a failed step's
+    ``(singular, bad)`` go."""
 
+    step: NativeFunction
     rk4: int
     models: int
     substeps: int
@@ -539,7 +544,8 @@ def _plant_part_step(w, k, t, h):
     if is_part(w, PlantPart):
 
         def impl(w, k, t, h):  # pragma: no cover (compiled)
-            singular, bad = _fused_step(w.rk4, w.models, t, h, w.substeps, w.tau, w.q, w.v, w.q_new, w.v_new, w.arrays)
+            args = (w.rk4, w.models, t, h, w.substeps, w.tau, w.q, w.v, w.q_new, w.v_new, w.arrays)
+            singular, bad = call_native(w.step, args)  # _fused_step
             if singular >= 0 or bad >= 0:
                 w.bad[0] = singular
                 w.bad[1] = bad

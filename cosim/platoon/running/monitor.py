@@ -28,6 +28,7 @@ from ...core.system import System
 from ...core.variables import stacked
 from ...kernel_args import struct_classes
 from ...kernel_cache import njit
+from ...native_call import NativeFunction, call_native
 from ...vehicle.eta import AXES
 from .assembly import Platoon
 
@@ -195,7 +196,8 @@ class Monitor:
             self._bind_fixed(self._arguments(self.t0)[1:])
         self._counts = np.zeros(4, np.int64)
         self._asks = np.array([float(self.k_T), self._next_mark(), float(self.converged_at is not None), self.t0])
-        fields = (self._accumulate_w, self._progress, self._counts, self._asks)
+        accumulate = NativeFunction(_accumulate_in, (numba.typeof(self._accumulate_w), numba.float64))
+        fields = (accumulate, self._accumulate_w, self._progress, self._counts, self._asks)
         return MonitorPart(*fields)
 
     def _next_mark(self) -> float:
@@ -204,7 +206,8 @@ class Monitor:
     def resume(self, k: int, t: float, system: System) -> None:
         """The rest of :meth:`observe` at point ``k``, whose statistics its compiled part accumulated."""
         self._fault_events(t)
-        self._point_events(k, t, tuple(int(c) for c in self._counts))
+        c = self._counts
+        self._point_events(k, t, (int(c[0]), int(c[1]), int(c[2]), int(c[3])))
         self._asks[1] = self._next_mark()
         self._asks[2] = float(self.converged_at is not None)
 
@@ -589,10 +592,12 @@ def _accumulate(
 
 
 class MonitorPart(NamedTuple):
-    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): its arrays (AccumulateArrays),
+    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): :func:`_accumulate_in` (called
+    by address: ``cosim/native_call.py``) and its arrays (AccumulateArrays),
     ``progress`` (2,) the points seen and the last one's time, ``counts`` (4,) the last point's
     :func:`_accumulate` result, ``asks`` (4,) ``k_T``, the next fault mark's time, whether converged, ``t0``."""
 
+    accumulate: NativeFunction
     arrays: Any
     progress: np.ndarray
     counts: np.ndarray
@@ -604,7 +609,7 @@ def _monitor_part_step(w, k, t, h):
     if is_part(w, MonitorPart):
 
         def impl(w, k, t, h):  # pragma: no cover (compiled)
-            n_rising, n_up, n_coll, outside = _accumulate_in(w.arrays, t)  # Monitor.observe's
+            n_rising, n_up, n_coll, outside = call_native(w.accumulate, (w.arrays, t))  # Monitor.observe's
             w.progress[0] += 1
             w.progress[1] = t
             c = w.counts
