@@ -30,6 +30,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "(e) FMU backend",
         "(f) MuJoCo",
         "(g) the compiled pieces",
+        "(h) a step at n = 5",
     ):
         assert any(line.startswith(tag) for line in lines), (tag, res.stdout)
     data = json.loads(out.read_text())
@@ -43,13 +44,18 @@ def test_bench_quick_reports_every_case(tmp_path):
         "fmu_backend",
         "peer_mujoco",
         "compiled_pieces_us_per_uav",
+        "compiled_runs",
     } <= set(data)
+    runs = data["compiled_runs"]
+    assert runs["compiled_us_per_step"] > 0 and runs["loop_us_per_step"] > 0
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
     assert 0 < main["run_loop_s"] < main["wall_s"]
     from cosim.vehicle import compiled
 
     assert data["dynamics"] == compiled.path() and lines[1] == f"dynamics: {compiled.path()}"
+    # the paper platoon takes compiled runs where its batches' steps are compiled (else the loop)
+    assert runs["stepped_by"] == ("compiled runs" if compiled.AVAILABLE else "loop")
     if compiled.AVAILABLE:  # the C++ floor is built with the compiled step, and is below the bindings'
         assert 0 < main["cpp_floor_s"] < main["pinocchio_floor_s"]
         assert main["run_loop_to_cpp_floor"] == main["run_loop_s"] / main["cpp_floor_s"]

@@ -178,6 +178,34 @@ def test_leave_runs_atexit_and_flushes_and_waits_for_a_running_thread(tmp_path):
         assert files[1].exists() == (mode == "thread")  # the thread finished before the process ended
 
 
+def test_the_entry_point_imports_the_command_line_with_the_collector_off():
+    """The ``cosim`` executable's entry point (``cosim.platoon.console``): the command line's imports
+    without a pass of the cyclic collector (about 200 with it on), then, when the command's arguments
+    are parsed, the collector on with what the imports made frozen; the command's status kept."""
+    import subprocess
+    import sys
+
+    code = (
+        "import argparse, gc, sys; passes, seen = [], []; "
+        "gc.callbacks.append(lambda phase, info: passes.append(1) if phase == 'start' else None); "
+        "parse = argparse.ArgumentParser.parse_args\n"
+        "def parse_args(self, *a, **k):\n"
+        "    seen.append((len(passes), gc.isenabled(), gc.get_freeze_count()))\n"
+        "    return parse(self, *a, **k)\n"
+        "argparse.ArgumentParser.parse_args = parse_args\n"
+        "from cosim.platoon import console; assert 'cosim.platoon.cli' not in sys.modules\n"
+        "sys.argv = ['cosim', 'scenarios']; passes.clear()\n"
+        "try:\n    console.console()\n"
+        "except SystemExit as e:\n"
+        "    print(e.code, *seen[0], file=sys.stderr)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    status, passes, enabled, frozen = out.stderr.split()[-4:]
+    assert (status, passes, enabled) == ("0", "0", "True"), out.stderr
+    assert int(frozen) > 50_000  # the imports' objects (numba's, numpy's, pydantic's, ours)
+    assert "paper" in out.stdout  # the command ran
+
+
 def test_mixed_vehicle_platoon(tmp_path):
     sc = scenario(
         tmp_path, {"run": {"t_stop": 3.0}, "platoon": {"count": 3, "vehicle": ["paper_uav", "quad_x", "hex_tilted"]}}

@@ -165,10 +165,20 @@ def no_work_part() -> NoWorkPart:
     return NoWorkPart(np.zeros(0))
 
 
+def parts_type(parts: tuple) -> types.BaseTuple:
+    """numba's type of a tuple of parts (``numba.typeof(parts)``), made from the parts' fields' types:
+    ``numba.typeof`` of a part looks its class up among the types it knows first (a
+    ``functools.singledispatch`` whose checks against abstract base classes, for a class it has not
+    seen, took 64 ms for a run's part classes), where its fields are arrays, numbers and structs."""
+    return types.BaseTuple.from_types(
+        [types.BaseTuple.from_types([numba.typeof(x) for x in p], type(p)) for p in parts]
+    )
+
+
 def advance_entry(before: tuple, observe: tuple, after: tuple):
     """:func:`_advance`'s compiled entry for these parts' types (looked up once: numba's typing of a
     tuple of structs at every call costs about 25 us)."""
-    sig = tuple(numba.typeof(p) for p in (before, observe, after))
+    sig: tuple[Any, ...] = tuple(parts_type(p) for p in (before, observe, after))
     sig += (numba.int64, numba.boolean, numba.int64, numba.int64, numba.float64, numba.float64)
     return _advance.compile(sig)
 

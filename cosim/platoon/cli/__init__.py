@@ -212,11 +212,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def console() -> None:
-    """The ``cosim`` executable: :func:`main`, then the process's exit. Every output is closed by then,
-    so the collector's pass over every object at the interpreter's shutdown (numba's and LLVM's among
-    them: 0.3 s) has nothing to do; ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run.
-    After ``cosim run`` the process leaves through :func:`leave` (the rest of the shutdown, 0.05 s)."""
+    """The ``cosim`` executable: :func:`main`, then the process's exit. What the imports made (numba's,
+    numpy's, pydantic's objects, which live as long as the process) is frozen first (``gc.freeze``): the
+    collector's passes over every object, one of them at each run's start (56 ms), then pass over
+    what the command makes. Every output is closed at the end, so the collector's pass over every object
+    at the interpreter's shutdown (numba's and LLVM's among them: 0.3 s) has nothing to do; a second
+    ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run. After ``cosim run`` the process
+    leaves through :func:`leave` (the rest of the shutdown, 0.05 s)."""
     argv = sys.argv[1:]
+    gc.freeze()
     code = main(argv)
     gc.freeze()
     if argv[:1] == ["run"]:

@@ -17,7 +17,10 @@ table shows medians. Cases:
 (e) the FMU backend on the same scenario, and the same with its plants native (what one FMU holding
     all the plants could save at most), and OSP libcosim on its exported SSP, when installed;
 (f) a peer: MuJoCo stepping as many free rigid bodies at the same step with a Python controller
-    every step (``pip install '.[bench]'``; reported as missing otherwise).
+    every step (``pip install '.[bench]'``; reported as missing otherwise);
+(g) the compiled pieces of a UAV-step each alone (the law's kernel, the terms, the RK4) at n = 100;
+(h) the paper platoon's step (n = 5, the monitor observing, no log) in compiled runs of points
+    (:mod:`cosim.core.compiled_run`) and in the orchestrator's loop, alternately.
 """
 
 from __future__ import annotations
@@ -122,6 +125,37 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
         if k:
             walls.append(time.perf_counter() - t0)
     return _median(walls) / (n * steps)
+
+
+def compiled_against_loop(t_stop: float, repeat: int) -> dict:
+    """Microseconds a step of the paper platoon (n = 5, the monitor observing, no log, start-up not
+    timed) in compiled runs of points and in the orchestrator's loop (``compiled_run=False``), the two
+    alternately after a warm-up of each; ``stepped_by`` what the first really took."""
+    from ...core.orchestrator import Orchestrator
+    from ..running.assembly import build_platoon, describe
+    from ..running.monitor import Monitor
+    from ..scenario.model import load_scenario
+
+    sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+    steps = int(round(t_stop / sc.run.h))
+    walls: dict[bool, list[float]] = {True: [], False: []}
+    stepped_by = ""
+    for k in range(repeat + 1):  # the first of each is the warm-up
+        for compiled in (True, False):
+            platoon = build_platoon(describe(sc))
+            monitor = Monitor(platoon, sc.controller_params(), sc.network.safety_distance, {})
+            orch = Orchestrator(platoon.system, sc.run.h, 0.0, t_stop, observers=[monitor], compiled_run=compiled)
+            t0 = time.perf_counter()
+            orch.run()
+            if k:
+                walls[compiled].append(time.perf_counter() - t0)
+            if compiled:
+                stepped_by = orch.stepped_by
+    return {
+        "compiled_us_per_step": _median(walls[True]) / steps * 1e6,
+        "loop_us_per_step": _median(walls[False]) / steps * 1e6,
+        "stepped_by": stepped_by,
+    }
 
 
 def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
@@ -475,6 +509,13 @@ def run_bench(quick: bool = False, log=print) -> dict:
             f"{pieces['rk4']:.2f}: {pieces['sum']:.2f}, against the C++ floor's {pieces['cpp_floor']:.2f} "
             f"({pieces['sum'] / pieces['cpp_floor']:.2f}x)"
         )
+    )
+    stepping = compiled_against_loop(0.5 if quick else 3.0, repeat)
+    out["compiled_runs"] = stepping
+    log(
+        f"(h) a step at n = 5, log off [us]: {stepping['stepped_by']} {stepping['compiled_us_per_step']:.1f}, the "
+        f"orchestrator's loop {stepping['loop_us_per_step']:.1f} "
+        f"({stepping['compiled_us_per_step'] / stepping['loop_us_per_step']:.2f})"
     )
     return out
 
