@@ -137,14 +137,15 @@ def test_cli_run_bad_input_exit_2(tmp_path, capsys):
 
 
 def test_executable_exit_status_and_outputs(tmp_path):
-    """The ``cosim`` executable's entry (``console``: main, then the collector frozen for the exit)
-    keeps main's status and loses nothing of what was written: the whole table on a pipe, a valid log."""
+    """The ``cosim`` executable's entry (``cosim.platoon.console``: main, then the collector frozen for
+    the exit) keeps main's status and loses nothing of what was written: the whole table on a pipe, a
+    valid log."""
     import subprocess
     import sys
 
     from mcap.reader import make_reader
 
-    cmd = [sys.executable, "-m", "cosim.platoon.cli", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap"]
+    cmd = [sys.executable, "-m", "cosim.platoon.console", "run", "--set", "run.t_stop=0.05", "-o", "r.mcap"]
     ok = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0, ok.stderr
     assert ok.stdout.rstrip().endswith("r.layout.json") and " all " in ok.stdout

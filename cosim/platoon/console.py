@@ -20,3 +20,7 @@ def console() -> None:
     finally:
         gc.enable()
     cli_console()
+
+
+if __name__ == "__main__":  # python -m cosim.platoon.console: the executable's own path
+    console()

@@ -3,7 +3,8 @@
 Each case runs once to warm up (imports, numba's cache, FMU builds), then ``repeat`` times; the
 table shows medians. Cases:
 
-(a) the main job (``cosim run`` of the paper scenario as a subprocess, log on, start-up included):
+(a) the main job (``cosim run`` of the paper scenario as a subprocess through the executable's entry
+    point, log on, start-up included):
     wall time, real-time factor, its run loop (the run's own ``wall_time_s``) and their ratios to the
     Pinocchio floor: the calls one UAV-step needs (``crba``, ``nonLinearEffects`` and
     ``computeGeneralizedGravity`` for the law's ``M``, ``C eta'`` and ``G``, as ``VehicleDynamics.terms``
@@ -94,7 +95,7 @@ def _main_job(t_stop: float) -> tuple[float, float]:
         cmd = [
             sys.executable,
             "-m",
-            "cosim.platoon.cli",
+            "cosim.platoon.console",  # the executable's entry point
             "run",
             "--quiet",
             "-o",
