@@ -15,16 +15,16 @@ returns to Python only where Python is needed:
 * after at most :data:`SEGMENT` points, so that a stop request is seen within a few milliseconds.
 
 A part is a NamedTuple of the arrays and numbers its group's step works on. Its :func:`part_step`
-``(w, k, t, h) -> int`` (an overload chosen by the part's class, :func:`is_part`) is the compiled
-code that its group's ``step(t, h)`` (or its observer's ``observe``) calls, on the same arrays: -1
-to go on, else a code that stops the run of steps there. The loop in Python stays the reference:
-``Orchestrator(..., compiled_run=False)`` takes it, and tests/test_compiled_run.py holds the two to
-the same bits.
+``(w, k, t, h) -> int`` (an overload chosen by the part's class, :func:`is_part`; declared with
+:func:`part_step_for`) is the compiled code that its group's ``step(t, h)`` (or its observer's
+``observe``) calls, on the same arrays: -1 to go on, else a code that stops the run of steps there.
+The loop in Python stays the reference: ``Orchestrator(..., compiled_run=False)`` takes it, and
+tests/test_compiled_run.py holds the two to the same bits.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numba
@@ -35,7 +35,19 @@ from numba.extending import overload
 from ..kernel_cache import njit
 from .exchange import _copy
 
-__all__ = ["AFTER", "BEFORE", "DONE", "OBSERVE", "SEGMENT", "NoWork", "copy_part", "is_part", "part_step"]
+__all__ = [
+    "AFTER",
+    "BEFORE",
+    "DONE",
+    "OBSERVE",
+    "SEGMENT",
+    "NoWork",
+    "copy_part",
+    "is_part",
+    "part_step",
+    "part_step_for",
+    "parts_type",
+]
 
 #: where :func:`_advance` returned: a sampled group's part failed, the observers are to run in Python,
 #: a continuous group's part failed, or the run's last point is done
@@ -76,16 +88,25 @@ def is_part(w, cls: type) -> bool:
     return isinstance(w, types.BaseNamedTuple) and getattr(w, "instance_class", None) is cls
 
 
-@overload(part_step)
-def _copy_step(w, k, t, h):
-    if is_part(w, CopyPart):
+def part_step_for(cls: type) -> Callable[[Callable[..., int]], Callable[..., int]]:
+    """``@part_step_for(Part)`` over ``step(w, k, t, h) -> int``: ``step`` is the compiled
+    :func:`part_step` of the parts of NamedTuple class ``Part`` (a numba overload chosen by
+    :func:`is_part`); it is compiled into its caller, :func:`_advance`."""
 
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            _copy(w.inbuf, w.outbuf, w.dst, w.src)
-            return -1
+    def register(step: Callable[..., int]) -> Callable[..., int]:
+        @overload(part_step)
+        def _part_step(w, k, t, h):
+            return step if is_part(w, cls) else None
 
-        return impl
-    return None
+        return step
+
+    return register
+
+
+@part_step_for(CopyPart)
+def _copy_step(w, k, t, h):  # pragma: no cover (compiled)
+    _copy(w.inbuf, w.outbuf, w.dst, w.src)
+    return -1
 
 
 @njit(cache=True)
@@ -150,15 +171,9 @@ class NoWorkPart(NamedTuple):
     unused: np.ndarray
 
 
-@overload(part_step)
-def _no_work_step(w, k, t, h):
-    if is_part(w, NoWorkPart):
-
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            return -1
-
-        return impl
-    return None
+@part_step_for(NoWorkPart)
+def _no_work_step(w, k, t, h):  # pragma: no cover (compiled)
+    return -1
 
 
 def no_work_part() -> NoWorkPart:

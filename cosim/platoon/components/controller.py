@@ -11,14 +11,13 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 import numba
 import numpy as np
-from numba.extending import overload
 
 import controllers as ctl
 from controllers.gains import gamma, gamma_compiled
 from controllers.kernel import LawBatch, Outputs, _step_batch
 from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
-from ...core.compiled_run import is_part, part_step
+from ...core.compiled_run import part_step_for
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
@@ -427,13 +426,7 @@ class StepPart(NamedTuple):
     arrays: Any  # StepArrays
 
 
-@overload(part_step)
-def _step_part_step(w, k, t, h):
-    if is_part(w, StepPart):
-
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            Gamma = gamma_compiled(t, w.constant, w.capped, w.k_const, w.k_tau, w.T, w.Gamma_max)  # the stepper's
-            return call_native(w.step, (w.terms, w.models, t, w.h, Gamma, w.arrays, True))  # _fused_step
-
-        return impl
-    return None
+@part_step_for(StepPart)
+def _step_part_step(w, k, t, h):  # pragma: no cover (compiled)
+    Gamma = gamma_compiled(t, w.constant, w.capped, w.k_const, w.k_tau, w.T, w.Gamma_max)  # the stepper's
+    return call_native(w.step, (w.terms, w.models, t, w.h, Gamma, w.arrays, True))  # _fused_step

@@ -7,9 +7,8 @@ from typing import Any, Mapping, NamedTuple
 
 import numba
 import numpy as np
-from numba.extending import overload
 
-from ...core.compiled_run import is_part, part_step
+from ...core.compiled_run import part_step_for
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
 from ...kernel_cache import njit
@@ -280,18 +279,12 @@ class RingPart(NamedTuple):
     lost: np.ndarray
 
 
-@overload(part_step)
-def _ring_part_step(w, k, t, h):
-    if is_part(w, RingPart):
-
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            slot = (w.w[0] + 1) % w.snaps.shape[0]  # do_step's, then its _ring_step
-            w.w[0] = slot
-            call_native(w.step, (w.states, w.valid, w.snaps, w.valids, w.comm_range, w.out, slot, w.lost, 0))
-            return -1
-
-        return impl
-    return None
+@part_step_for(RingPart)
+def _ring_part_step(w, k, t, h):  # pragma: no cover (compiled)
+    slot = (w.w[0] + 1) % w.snaps.shape[0]  # do_step's, then its _ring_step
+    w.w[0] = slot
+    call_native(w.step, (w.states, w.valid, w.snaps, w.valids, w.comm_range, w.out, slot, w.lost, 0))
+    return -1
 
 
 def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:

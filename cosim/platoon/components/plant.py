@@ -10,12 +10,11 @@ from typing import Any, Callable, Mapping, NamedTuple
 
 import numba
 import numpy as np
-from numba.extending import overload
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
-from ...core.compiled_run import is_part, part_step
+from ...core.compiled_run import part_step_for
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
 from ...kernel_args import struct_classes
@@ -539,21 +538,15 @@ class PlantPart(NamedTuple):
     bad: np.ndarray
 
 
-@overload(part_step)
-def _plant_part_step(w, k, t, h):
-    if is_part(w, PlantPart):
-
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            args = (w.rk4, w.models, t, h, w.substeps, w.tau, w.q, w.v, w.q_new, w.v_new, w.arrays)
-            singular, bad = call_native(w.step, args)  # _fused_step
-            if singular >= 0 or bad >= 0:
-                w.bad[0] = singular
-                w.bad[1] = bad
-                return 0
-            return -1
-
-        return impl
-    return None
+@part_step_for(PlantPart)
+def _plant_part_step(w, k, t, h):  # pragma: no cover (compiled)
+    args = (w.rk4, w.models, t, h, w.substeps, w.tau, w.q, w.v, w.q_new, w.v_new, w.arrays)
+    singular, bad = call_native(w.step, args)  # _fused_step
+    if singular >= 0 or bad >= 0:
+        w.bad[0] = singular
+        w.bad[1] = bad
+        return 0
+    return -1
 
 
 def _columns(variables, rows: np.ndarray) -> dict[str, np.ndarray]:

@@ -16,12 +16,11 @@ from typing import Any, NamedTuple
 
 import numba
 import numpy as np
-from numba.extending import overload
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
-from ...core.compiled_run import is_part, part_step
+from ...core.compiled_run import part_step_for
 from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
@@ -604,22 +603,16 @@ class MonitorPart(NamedTuple):
     asks: np.ndarray
 
 
-@overload(part_step)
-def _monitor_part_step(w, k, t, h):
-    if is_part(w, MonitorPart):
-
-        def impl(w, k, t, h):  # pragma: no cover (compiled)
-            n_rising, n_up, n_coll, outside = call_native(w.accumulate, (w.arrays, t))  # Monitor.observe's
-            w.progress[0] += 1
-            w.progress[1] = t
-            c = w.counts
-            c[0], c[1], c[2], c[3] = n_rising, n_up, n_coll, outside
-            ask = w.asks  # k_T, the next fault mark's time, whether converged, t0
-            converges = w.asks[2] == 0.0 and t >= ask[3] and not outside
-            return 0 if (n_rising or n_up or n_coll or k == ask[0] or t >= ask[1] or converges) else -1
-
-        return impl
-    return None
+@part_step_for(MonitorPart)
+def _monitor_part_step(w, k, t, h):  # pragma: no cover (compiled)
+    n_rising, n_up, n_coll, outside = call_native(w.accumulate, (w.arrays, t))  # Monitor.observe's
+    w.progress[0] += 1
+    w.progress[1] = t
+    c = w.counts
+    c[0], c[1], c[2], c[3] = n_rising, n_up, n_coll, outside
+    ask = w.asks  # k_T, the next fault mark's time, whether converged, t0
+    converges = w.asks[2] == 0.0 and t >= ask[3] and not outside
+    return 0 if (n_rising or n_up or n_coll or k == ask[0] or t >= ask[1] or converges) else -1
 
 
 def _nominal_is_true_model(desc, n: int) -> bool:
