@@ -449,6 +449,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
         + ", ".join(f"n={n}: {v:.1f}" for n, v in per.items())
         + f"; n={sizes[-1]} / n=5: {per[sizes[-1]] / per[5]:.2f}"
     )
+    breakdown(0.05)  # warm-up: on a fresh install the log's kernels compile at their first use (0.4 s)
     parts = breakdown(0.5 if quick else 3.0)
     out["breakdown_us_per_step"] = parts
     total = sum(parts.values())
