@@ -45,7 +45,7 @@ def _run(sc, compiled: bool, safety: float, every: int, t_stop: float):
     orch = Orchestrator(pl.system, sc.run.h, 0.0, t_stop, observers=[mon, rec], compiled_run=compiled)
     result = orch.run()
     metrics = mon.metrics()
-    metrics.pop("wall_time_s"), metrics.pop("real_time_factor")
+    metrics.pop("wall_time_s"), metrics.pop("setup_time_s"), metrics.pop("real_time_factor")
     events = [(e.t, e.level, e.kind, e.message, e.uav) for e in mon.events]
     return orch, result, metrics, events, rec, orch.outbuf.copy()
 

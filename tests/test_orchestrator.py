@@ -107,6 +107,36 @@ def test_component_failure_stops_cleanly():
     assert "sensor exploded" in str(r.failure)
 
 
+class SlowSetup(Source):
+    """A source whose setup takes ``setup_s`` of wall time (or fails)."""
+
+    def __init__(self, name, setup_s=0.0, fails=False):
+        super().__init__(name)
+        self.setup_s, self.fails = setup_s, fails
+
+    def setup(self, start_time):
+        import time
+
+        time.sleep(self.setup_s)
+        if self.fails:
+            raise RuntimeError("no such port")
+
+
+def test_the_setup_time_is_the_wall_time_before_the_first_step():
+    """``setup_time``: the part of ``wall_time`` before the first step (what ``cosim bench`` counts with the
+    start-up, not the run loop); a run whose setup fails never steps: all of its wall time."""
+    s = System()
+    s.add(SlowSetup("src", setup_s=0.05))
+    s.add(Counter("int"))
+    s.connect("src", "y", "int", "u")
+    r = Orchestrator(s, 0.1, 0.0, 2.0).run()
+    assert r.status == "ok" and 0.05 <= r.setup_time < r.wall_time
+    s = System()
+    s.add(SlowSetup("src", fails=True))
+    r = Orchestrator(s, 0.1, 0.0, 2.0).run()
+    assert r.status == "failed" and r.steps == 0 and r.setup_time == r.wall_time > 0
+
+
 class Vec(Component):
     """A 3-vector out and in."""
 

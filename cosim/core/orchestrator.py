@@ -45,6 +45,10 @@ class RunResult:
     failure: ComponentFailure | None = None
     #: the component that ended the run before t_stop by asking to (status stays "ok")
     terminated_by: str | None = None
+    #: [s] of ``wall_time`` before the first step: the observers' start (a log's file, its process),
+    #: the components' setup, the initial exchange and the compiled runs' parts (their kernels' loads);
+    #: ``wall_time - setup_time`` is the stepping itself
+    setup_time: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -344,6 +348,7 @@ class Orchestrator:
         jacobi_copy = self._copy_of(jacobi_plan)
         watchers = [(o, max(1, int(o.every))) for o in self.observers]
         k, t, current, group = 0, t0, None, None
+        setup: float | None = None  # set before the first step (a run failing in its setup: all its wall time)
         fast: CompiledRun | None = None
         status: Status = "ok"
         failure = None
@@ -362,6 +367,7 @@ class Orchestrator:
             current = None
             fast = self._compiled(sampled, continuous, watchers) if self.compiled_run and not jacobi else None
             self.stepped_by = "compiled runs" if fast is not None else "loop"
+            setup = time.perf_counter() - wall0
             k = 0
             while k < N or (fast is not None and fast.pending):
                 if stop.requested is not None:  # Ctrl-C or SIGTERM: stop here, between two steps
@@ -426,14 +432,8 @@ class Orchestrator:
             )
         finally:
             try:
-                result = RunResult(
-                    status,
-                    k,
-                    t,
-                    time.perf_counter() - wall0,
-                    failure,
-                    terminated_by,
-                )
+                wall = time.perf_counter() - wall0
+                result = RunResult(status, k, t, wall, failure, terminated_by, wall if setup is None else setup)
                 with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:

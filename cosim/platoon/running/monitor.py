@@ -430,6 +430,7 @@ class Monitor:
                 "failure": str(r.failure) if r.failure else None,
                 "terminated_by": r.terminated_by,
                 "wall_time_s": r.wall_time,
+                "setup_time_s": r.setup_time,
                 "real_time_factor": r.real_time_factor,
                 "platoon": platoon,
                 "per_uav": per_uav,

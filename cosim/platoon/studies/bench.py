@@ -5,7 +5,9 @@ table shows medians. Cases:
 
 (a) the main job (``cosim run`` of the paper scenario as a subprocess through the executable's entry
     point, log on, start-up included):
-    wall time, real-time factor, its run loop (the run's own ``wall_time_s``) and their ratios to the
+    wall time, real-time factor, its run loop (the stepping: the run's own ``wall_time_s`` less its
+    ``setup_time_s``, the observers' start, the components' setup and the compiled-code loads before
+    the first step, which count with the start-up) and their ratios to the
     Pinocchio floor: the calls one UAV-step needs (``crba``, ``nonLinearEffects`` and
     ``computeGeneralizedGravity`` for the law's ``M``, ``C eta'`` and ``G``, as ``VehicleDynamics.terms``
     makes them, four ``aba`` for the plant's RK4) on the same model for the same number of UAVs and
@@ -88,8 +90,9 @@ def cpp_floor(n: int, steps: int) -> float | None:
     return None if models is None else float(models.floor_seconds(n, steps))
 
 
-def _main_job(t_stop: float) -> tuple[float, float]:
-    """The command's wall time and its run loop's (the run's ``wall_time_s``)."""
+def _main_job(t_stop: float) -> tuple[float, float, float]:
+    """The command's wall time, its run loop's (the stepping: the run's ``wall_time_s`` less its
+    ``setup_time_s``) and the run's setup (``setup_time_s``)."""
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
         metrics = Path(tmp) / "m.json"
         cmd = [
@@ -108,7 +111,8 @@ def _main_job(t_stop: float) -> tuple[float, float]:
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, capture_output=True)
         wall = time.perf_counter() - t0
-        return wall, float(json.loads(metrics.read_text())["wall_time_s"])
+        m = json.loads(metrics.read_text())
+        return wall, float(m["wall_time_s"]) - float(m["setup_time_s"]), float(m["setup_time_s"])
 
 
 def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
@@ -418,7 +422,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
     log(f"dynamics: {compiled.path()}")
     _main_job(t_main)  # warm-up
     runs = [_main_job(t_main) for _ in range(repeat)]
-    wall, loop = _median([r[0] for r in runs]), _median([r[1] for r in runs])
+    wall, loop, setup = (_median([r[i] for r in runs]) for i in range(3))
     steps = int(round(t_main / 0.001))
     k = 10 if quick else 1  # --quick: the Python floor over a tenth of the steps, scaled
     floor = _median([pinocchio_floor(5, steps // k) * k for _ in range(repeat)])
@@ -430,6 +434,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
         "real_time_factor": t_main / wall,
         "run_loop_s": loop,
         "start_up_s": wall - loop,
+        "run_setup_s": setup,
         "pinocchio_floor_s": floor,
         "ratio_to_floor": wall / floor,
         "cpp_floor_s": c_floor,
@@ -437,7 +442,8 @@ def run_bench(quick: bool = False, log=print) -> dict:
     }
     log(
         f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
-        f"factor {t_main / wall:.2f}; its run loop {loop:.2f} s, the rest (start-up, outputs) {wall - loop:.2f} s; "
+        f"factor {t_main / wall:.2f}; its run loop (the stepping) {loop:.2f} s, the rest (start-up, outputs) "
+        f"{wall - loop:.2f} s, of it the run's setup (the log's start, the kernels' loads) {setup:.2f} s; "
         f"Pinocchio floor in C++ "
         + ("not built" if c_floor is None else f"{c_floor:.2f} s (run loop / C++ floor {loop / c_floor:.2f})")
         + f", through the bindings {floor:.2f} s (main job / it {wall / floor:.2f})"
