@@ -96,6 +96,62 @@ def test_events_of_the_run_s_process_reach_the_log_s_process(tmp_path):
     assert json.loads((tmp_path / "rt.json").read_text())["realtime"]["overruns"] >= names.count("overrun") >= 1
 
 
+@needs_fork
+@pytest.mark.parametrize(
+    "changes, safety, slots",
+    [
+        ({"network": {"latency_steps": 3}}, 1.7, None),  # collisions while the spacing closes
+        ({"network": {"range": 1.55}}, 0.05, 4),  # a link going down; a ring of 4 slots: the run waits
+        ({"network": {"range": 1.2}}, 0.05, None),  # links down from the start: breaches, then a failure
+    ],
+)
+def test_a_log_handed_off_in_compiled_runs_is_the_loops(tmp_path, monkeypatch, changes, safety, slots):
+    """In compiled runs the log's snapshots are taken by its part (``SnapshotPart``) and their points sent
+    at the returns to Python, each with the events the monitor made up to it: every message, the
+    metrics and the attachments are those of the loop, which sends each point from Python."""
+    from cosim.core import log_process
+    from cosim.core.orchestrator import Orchestrator
+    from cosim.platoon.review.mcap_log import McapLogger
+    from cosim.platoon.running.monitor import Monitor
+
+    from .scenario_helpers import build, scenario
+
+    if slots is not None:
+        monkeypatch.setattr(log_process, "SLOTS", slots)
+    t_stop = 0.7  # more than one segment of 512 points
+    sc = scenario(tmp_path, {"run": {"t_stop": t_stop}, "controller": {"T": 0.3}, **changes})
+    logs, results = {}, {}
+    for compiled in (False, True):
+        pl = build(sc)
+        mon = Monitor(pl, sc.controller_params(), safety, {})
+        path = tmp_path / f"{compiled}.mcap"
+        log = McapLogger(
+            path, pl, mon, every=sc.log.log_every, scene_every=sc.log.scene_every, safety_distance=safety,
+            comm_range=sc.network.range,
+        )  # fmt: skip
+        orch = Orchestrator(pl.system, sc.run.h, 0.0, t_stop, observers=[mon, log], compiled_run=compiled)
+        results[compiled] = orch.run()
+        assert log.writer == "process" and orch.stepped_by == ("compiled runs" if compiled else "loop")
+        logs[compiled] = _read(path)
+    assert results[True].status == results[False].status and results[True].steps == results[False].steps
+    (m1, meta1, att1), (m0, meta0, att0) = logs[True], logs[False]
+    assert len(m1) > 30 and m1 == m0  # (the failing run ends in its first steps)
+    assert att1 == att0
+    wall = ("wall_time_s", "setup_time_s", "real_time_factor")
+    metrics = [{k: v for k, v in json.loads(m["metrics"]["json"]).items() if k not in wall} for m in (meta1, meta0)]
+    assert metrics[0] == metrics[1]
+    from mcap_protobuf.decoder import DecoderFactory
+
+    with open(tmp_path / "True.mcap", "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        names = {m.decoded_message.name for m in reader.iter_decoded_messages("/events")}
+    want = {"collision"} if safety > 1 else {"link_down"}
+    if changes["network"].get("range") == 1.2:
+        want = {"funnel_breach", "component_failure"}
+        assert results[True].status == "failed"
+    assert want <= names, names  # the events that made the compiled call return, in the log
+
+
 # --- the process itself, with a toy log: a text file of what the child saw ---------------------
 def _toy(tmp_path, buffer, fail_at=None, start_fails=False, slots=4):
     out = tmp_path / "toy.txt"

@@ -7,10 +7,11 @@ step of the paper's platoon. Where every group and every observer that sees each
 *part*, :func:`_advance` makes the same calls, in the same order, for many points at a time, and
 returns to Python only where Python is needed:
 
-* at a point where an observer without a part observes (the log's every tenth point): after the
-  sampled groups and the parts of the observers, before the continuous groups, where the loop calls
-  the observers;
-* where an observer's part asks for its Python (a monitor's new event);
+* at a point where an observer without a part observes (a log written in the run's own process at
+  its every tenth point, a progress bar): after the sampled groups and the parts of the observers,
+  before the continuous groups, where the loop calls the observers;
+* where an observer's part asks for its Python (a monitor's new event; a log's hand-off to its process,
+  :class:`~cosim.core.log_process.SnapshotPart`, with 16 points to send or its ring full);
 * where a group's part fails (its code, which the group turns into its own exception);
 * after at most :data:`SEGMENT` points, so that a stop request is seen within a few milliseconds.
 
@@ -261,6 +262,8 @@ class CompiledRun:
         group.part_failed(code, t, self.h)  # type: ignore[attr-defined]  # a group that made a part
 
     def resume(self, observer: object, k: int, t: float, system: object) -> None:
-        """``observer``'s Python at point ``k``, where its part asked for it (a new event)."""
-        if self._asked >> self.observed[id(observer)] & 1:
+        """``observer``'s Python at point ``k``, where its part asked for it (a new event), or at every
+        return to Python where the observer says so (``resume_at_every_return``: a log's hand-off, whose
+        points go to its process with the events made at the returns)."""
+        if self._asked >> self.observed[id(observer)] & 1 or getattr(observer, "resume_at_every_return", False):
             observer.resume(k, t, system)  # type: ignore[attr-defined]  # an observer that made a part

@@ -8,7 +8,9 @@ float64 output buffer, the log's channels), and at every logged point the parent
 into a slot of a shared ring (one ``memcpy``) and sends ``(k, t)`` with what else the point needs
 (the monitor's new events) through a pipe. The child copies the slot back into its own buffer and
 runs the log's own ``observe``: the same code on the same numbers, so the same bytes (a test holds
-the two logs equal, message by message).
+the two logs equal, message by message). In compiled runs of steps (cosim/core/compiled_run.py) the
+copy is compiled too (:class:`SnapshotPart`), and the points go to the pipe at the run's returns to
+Python, with the events made up to each (a test holds that log to the loop's).
 
 What stays as in one process: a failure to start the log (a bad path) is raised by ``start``; a
 write that fails in the child (a full disk) is raised at the parent's next point or at ``finish``,
@@ -32,9 +34,11 @@ import struct
 import threading
 import time
 import traceback
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, NamedTuple, Sequence
 
 import numpy as np
+
+from .compiled_run import part_step_for
 
 #: how many logged points may be in flight (the child behind the parent) before the parent waits
 SLOTS = 64
@@ -107,8 +111,9 @@ class LogProcess:
         start: Callable[[], None],
         point: Callable[[int, float, Any], None],
         finish: Callable[[Any], Any],
-        slots: int = SLOTS,
+        slots: int | None = None,
     ):
+        slots = SLOTS if slots is None else slots  # (read here: a test makes the ring small)
         self.buffer, self.name, self.slots = buffer, name, slots
         self._ring = mmap.mmap(-1, max(1, slots * buffer.nbytes))  # shared with the child across fork
         rows = np.frombuffer(self._ring, dtype=np.float64, count=slots * buffer.size)
@@ -126,10 +131,11 @@ class LogProcess:
         os.close(ack_w)
         os.close(err_w)
         self.pid, self._cmd, self._ack, self._err = pid, cmd_w, ack_r, err_r
-        self._credits = slots
+        #: (2,) int64: the next slot to write, and the slots free (the child acks a slot once it has read
+        #: it); an array, so that a compiled part (:meth:`part_points`) takes slots as :meth:`point` does
+        self.slot_state = np.array([0, slots], np.int64)
         #: seconds the run waited for the child to free a slot: where the log's process paces the run
         self.waited = 0.0
-        self._next = 0
         self._pending: list[bytes] = []  # points not yet written to the pipe
         self._done = False
         if _read_exactly(self._ack, 1) != b"S":  # the child's start() failed: raise it here
@@ -207,25 +213,65 @@ class LogProcess:
         _, status = os.waitpid(self.pid, 0)
         return status
 
+    def _wait_for_slot(self) -> None:
+        """The child is SLOTS points behind: what is pending to it, then wait for its acks."""
+        t0 = time.perf_counter()
+        self._flush()
+        got = os.read(self._ack, self.slots)
+        self.waited += time.perf_counter() - t0
+        if not got:
+            self._fail()
+        self.slot_state[1] += len(got)
+
     def _send(self, kind: int, k: int, t: float, extra: Any) -> None:
         if self._done:
             raise LogProcessError(f"{self.name}: the log's process has already ended")
-        if self._credits == 0:  # the child is SLOTS points behind: wait for it
-            t0 = time.perf_counter()
-            self._flush()
-            got = os.read(self._ack, self.slots)
-            self.waited += time.perf_counter() - t0
-            if not got:
-                self._fail()
-            self._credits += len(got)
-        slot = self._next
-        self._next = (slot + 1) % self.slots
-        self._credits -= 1
+        state = self.slot_state
+        if state[1] == 0:
+            self._wait_for_slot()
+        slot = int(state[0])
+        state[0] = (slot + 1) % self.slots
+        state[1] -= 1
         self._rows[slot] = self.buffer
-        payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
-        self._pending.append(_HEAD.pack(kind, k, t, slot, len(payload)) + payload)
+        self._head(kind, k, t, slot, extra)
         if kind == _FINISH or len(self._pending) >= BUNCH:
             self._flush()
+
+    def _head(self, kind: int, k: int, t: float, slot: int, extra: Any) -> None:
+        payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
+        self._pending.append(_HEAD.pack(kind, k, t, slot, len(payload)) + payload)
+
+    @property
+    def rows(self) -> np.ndarray:
+        """(SLOTS, buffer.size) float64: the ring shared with the child, one snapshot of the buffer a slot."""
+        return self._rows
+
+    def snapshot_part(self, every: int) -> SnapshotPart:
+        """:meth:`point`'s hand-off at every ``every``-th point as a part of a compiled run of steps
+        (:mod:`cosim.core.compiled_run`): the snapshot into the next slot in compiled code, the headers
+        sent by :meth:`part_points` at the returns to Python (:meth:`part_heads` says which)."""
+        self._heads = (np.zeros(BUNCH, np.int64), np.zeros(BUNCH), np.zeros(BUNCH, np.int64), np.zeros(1, np.int64))
+        return SnapshotPart(self.buffer, self._rows, self.slot_state, *self._heads, int(every))
+
+    def part_heads(self) -> list[tuple[int, float, int]]:
+        """The points the :meth:`snapshot_part` took since the last call, ``(k, t, slot)`` in order."""
+        ks, ts, slots, count = self._heads
+        n = int(count[0])
+        count[0] = 0
+        return [(int(ks[j]), float(ts[j]), int(slots[j])) for j in range(n)]
+
+    def part_points(self, points: Sequence[tuple[int, float, int, Any]]) -> None:
+        """Points ``(k, t, slot, extra)`` whose snapshots a compiled part copied into their slots, taking
+        them from :attr:`slot_state` as :meth:`point` does (a slot only while one is free): their headers
+        to the child, and with no slot left, wait for one, so that the part finds one at its next point."""
+        if self._done:
+            raise LogProcessError(f"{self.name}: the log's process has already ended")
+        for k, t, slot, extra in points:
+            self._head(_POINT, k, t, slot, extra)
+        if len(self._pending) >= BUNCH:
+            self._flush()
+        if self.slot_state[1] == 0:
+            self._wait_for_slot()
 
     def _flush(self) -> None:
         """Write the points not yet written: one pipe write for a bunch of them."""
@@ -265,6 +311,38 @@ class LogProcess:
         """Stop the child without finishing the log (its partial file stays)."""
         if not self._done:
             self._reap()
+
+
+class SnapshotPart(NamedTuple):
+    """A log's hand-off to its process as a part (:meth:`LogProcess.snapshot_part`): at every ``every``-th
+    point, ``buffer`` (M,) float64 copied into slot ``slot_state[0]`` of ``rows`` (SLOTS, M), that slot
+    taken as :meth:`LogProcess.point` takes it, and ``(k, t, slot)`` noted in ``heads_k``, ``heads_t``,
+    ``heads_slot`` (BUNCH,), ``n_heads`` (1,) of them. It asks for Python (the headers to the pipe) when
+    BUNCH are noted or no slot is left; Python frees one before the part's next point."""
+
+    buffer: np.ndarray
+    rows: np.ndarray
+    slot_state: np.ndarray
+    heads_k: np.ndarray
+    heads_t: np.ndarray
+    heads_slot: np.ndarray
+    n_heads: np.ndarray
+    every: int
+
+
+@part_step_for(SnapshotPart)
+def _snapshot_step(w, k, t, h):  # pragma: no cover (compiled)
+    if k % w.every:
+        return -1
+    slot = w.slot_state[0]  # a free one: the Python of the last point that took the last waited for one
+    for i in range(w.buffer.shape[0]):
+        w.rows[slot, i] = w.buffer[i]
+    j = w.n_heads[0]
+    w.heads_k[j], w.heads_t[j], w.heads_slot[j] = k, t, slot
+    w.n_heads[0] = j + 1
+    w.slot_state[0] = (slot + 1) % w.rows.shape[0]
+    w.slot_state[1] -= 1
+    return 0 if j + 1 == w.heads_k.shape[0] or w.slot_state[1] == 0 else -1
 
 
 def _how(status: int | None) -> str:

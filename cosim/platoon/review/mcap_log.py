@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 import orjson
@@ -280,6 +280,8 @@ class McapLogger:
         self._started = False  # start() opened the file and its writer; finish() closes them once
         self.own_process = own_process  # False: always written in the run's process
         self._proc: LogProcess | None = None  # the process writing the log, when not this one
+        self._part = False  # compiled_part() handed its points off in a compiled run
+        self._events_at_return = 0  # the monitor's events at the compiled run's last return to Python
         self.writer = ""  # where the log is written: "process", or "this process (<why>)"
 
     # --- channels -----------------------------------------------------------------------------------
@@ -339,6 +341,45 @@ class McapLogger:
         )
         self._events_sent = 0
         self._started = True
+
+    #: where its compiled part hands the points off, its :meth:`resume` runs at every return of the
+    #: compiled run to Python (cosim/core/compiled_run.py), after the monitor's
+    resume_at_every_return = True
+
+    def compiled_part(self) -> Any:
+        """:meth:`observe`'s hand-off to the log's process as a part of a compiled run of steps
+        (:meth:`~cosim.core.log_process.LogProcess.snapshot_part`: the snapshots taken in compiled code, the
+        points sent at the returns to Python by :meth:`resume`); None where this process writes the log."""
+        if self._proc is None:
+            return None
+        self._events_at_return = len(self.monitor.events)
+        self._part = True
+        return self._proc.snapshot_part(self.every)
+
+    def resume(self, k: int, t: float, system: System) -> None:
+        """At a return of the compiled run to Python at point ``k``: the points its part took since the
+        last, to the log's process (:meth:`_send_part_points`)."""
+        self._send_part_points(k)
+
+    def _send_part_points(self, k: int | None) -> None:
+        """The points the compiled part took since the last return, each with the events :meth:`observe`
+        would have sent with it: an event goes with the first logged point at or after its own. Events are
+        made at the returns to Python only (the monitor's :meth:`~Monitor.resume` before this, observers
+        after it) and at the end: those made before this return go with the first of these points, those
+        of this return (at point ``k``) with its last if that is ``k``, else with a later point (``k``
+        None: the end, where they go with the log's finish)."""
+        assert self._proc is not None
+        events = self.monitor.events
+        before, now = self._events_at_return, len(events)
+        points = []
+        for kh, th, slot in self._proc.part_heads():
+            upto = now if kh == k else before
+            new = None
+            if upto > self._events_sent:
+                new, self._events_sent = events[self._events_sent : upto], upto
+            points.append((kh, th, slot, new))
+        self._proc.part_points(points)
+        self._events_at_return = now
 
     def _new_events(self) -> list[Event] | None:
         """The monitor's events (a pacer's overruns among them) not yet sent to the log's process."""
@@ -562,6 +603,9 @@ class McapLogger:
         run = {**self.run_info, **run_metadata(result), "log_writer": self.writer}
         if self._proc is not None:  # the monitor (finished before the log) gives its end's events and metrics
             self._started = False
+            if self._part:  # the points its compiled part took since the last return, first
+                self._part = False
+                self._send_part_points(None)
             ended = (result.status, result.t_end, self._new_events(), self._metrics_entry(extra), run)
             error = self._proc.finish(ended)
             if error:
