@@ -7,6 +7,8 @@ import subprocess
 import sys
 import time
 
+import pytest
+
 
 def test_bench_quick_reports_every_case(tmp_path):
     out = tmp_path / "bench.json"
@@ -31,6 +33,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "(f) MuJoCo",
         "(g) the compiled pieces",
         "(h) a step at n = 5",
+        "(i) the main job's run loop",
     ):
         assert any(line.startswith(tag) for line in lines), (tag, res.stdout)
     data = json.loads(out.read_text())
@@ -45,12 +48,16 @@ def test_bench_quick_reports_every_case(tmp_path):
         "peer_mujoco",
         "compiled_pieces_us_per_uav",
         "compiled_runs",
+        "observers_share",
     } <= set(data)
     runs = data["compiled_runs"]
     assert runs["compiled_us_per_step"] > 0 and runs["loop_us_per_step"] > 0
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
-    assert 0 < main["run_loop_s"] < main["wall_s"]
+    assert 0 < main["run_loop_s"] < main["wall_s"] and 0 < main["run_setup_s"] < main["start_up_s"]
+    share = data["observers_share"]  # the stepping with the monitor and log, the monitor alone, none
+    assert min(share["log_s"], share["monitor_s"], share["none_s"]) > 0
+    assert share["monitor_and_log_share"] == pytest.approx(share["monitor_share"] + share["log_share"])
     from cosim.vehicle import compiled
 
     assert data["dynamics"] == compiled.path() and lines[1] == f"dynamics: {compiled.path()}"

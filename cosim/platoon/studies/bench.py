@@ -14,7 +14,7 @@ table shows medians. Cases:
     steps, once in C++ (``_pinstep.Models.floor_seconds``, built with the compiled step) and once as a
     plain Python loop over the bindings; the header names the path the dynamics took
     (:func:`cosim.vehicle.compiled.path`);
-(b) the cost per UAV-step at several platoon sizes (log off, start-up excluded);
+(b) the cost per UAV-step at several platoon sizes (log off; the stepping, as (a)'s run loop);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
 (d) the run with the MCAP log on and off;
 (e) the FMU backend on the same scenario, and the same with its plants native (what one FMU holding
@@ -23,7 +23,9 @@ table shows medians. Cases:
     every step (``pip install '.[bench]'``; reported as missing otherwise);
 (g) the compiled pieces of a UAV-step each alone (the law's kernel, the terms, the RK4) at n = 100;
 (h) the paper platoon's step (n = 5, the monitor observing, no log) in compiled runs of points
-    (:mod:`cosim.core.compiled_run`) and in the orchestrator's loop, alternately.
+    (:mod:`cosim.core.compiled_run`) and in the orchestrator's loop, alternately;
+(i) the main job's run loop with the monitor and the log, with the monitor alone and with no observer,
+    each in a fresh process: the monitor's and the log's shares of it.
 """
 
 from __future__ import annotations
@@ -115,6 +117,55 @@ def _main_job(t_stop: float) -> tuple[float, float, float]:
         return wall, float(m["wall_time_s"]) - float(m["setup_time_s"]), float(m["setup_time_s"])
 
 
+#: one run of the paper scenario in a fresh process, its imports as the executable makes them (the
+#: collector off, then frozen: cosim/platoon/console.py); argv: what observes it ("log": the monitor and
+#: the log, "monitor", "none"), t_stop, the log's path; prints the run's stepping and setup [s] as JSON
+_FRESH_RUN = """
+import gc, json, sys
+gc.disable()
+from cosim.core.orchestrator import Orchestrator
+from cosim.platoon.running.assembly import build_platoon, describe
+from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.model import load_scenario
+gc.enable()
+gc.freeze()
+what, t_stop, path = sys.argv[1], float(sys.argv[2]), sys.argv[3]
+sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
+if what == "none":
+    platoon = build_platoon(describe(sc))
+    r = Orchestrator(platoon.system, sc.run.h, 0.0, t_stop, observers=[]).run()
+else:
+    r = run_scenario(sc, log_path=path if what == "log" else None).result
+print(json.dumps({"stepping": r.wall_time - r.setup_time, "setup": r.setup_time, "status": r.status}))
+"""
+
+
+def observers_share(t_stop: float, repeat: int) -> dict:
+    """The main job's run loop (the stepping) with the monitor and the log, with the monitor alone and
+    with no observer, each in a fresh process as the command runs it (a long-lived process, larger,
+    pays more for the log's fork), the three alternately after a warm-up of each: medians [s], and the
+    monitor's and the log's shares of the run loop with both."""
+    walls: dict[str, list[float]] = {"log": [], "monitor": [], "none": []}
+    with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
+        for k in range(repeat + 1):
+            for what in walls:
+                cmd = [sys.executable, "-c", _FRESH_RUN, what, str(t_stop), str(Path(tmp) / "b.mcap")]
+                res = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout)
+                if res["status"] != "ok":
+                    raise RuntimeError(f"bench: the {what} run ended {res['status']}")
+                if k:
+                    walls[what].append(res["stepping"])
+    m = {what: _median(v) for what, v in walls.items()}
+    return {
+        "log_s": m["log"],
+        "monitor_s": m["monitor"],
+        "none_s": m["none"],
+        "monitor_share": (m["monitor"] - m["none"]) / m["log"],
+        "log_share": (m["log"] - m["monitor"]) / m["log"],
+        "monitor_and_log_share": (m["log"] - m["none"]) / m["log"],
+    }
+
+
 def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
     from ..running.assembly import build_platoon, describe
     from ..running.run import run_platoon
@@ -125,10 +176,9 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
     walls = []
     for k in range(repeat + 1):  # the first is the warm-up
         platoon = build_platoon(describe(sc))  # start-up (URDFs, Pinocchio models) is not timed
-        t0 = time.perf_counter()
-        run_platoon(sc, platoon, None)
+        r = run_platoon(sc, platoon, None).result
         if k:
-            walls.append(time.perf_counter() - t0)
+            walls.append(r.wall_time - r.setup_time)  # the stepping, as the main job's run loop
     return _median(walls) / (n * steps)
 
 
@@ -475,6 +525,14 @@ def run_bench(quick: bool = False, log=print) -> dict:
     on, off, writer = _log_on_off(1.0 if quick else 5.0, repeat)
     out["log"] = {"on_s": on, "off_s": off, "ratio": on / off, "writer": writer}
     log(f"(d) log on {on:.2f} s, off {off:.2f} s: ratio {on / off:.2f} (log written by: {writer})")
+    share = observers_share(t_main, 1 if quick else repeat)
+    out["observers_share"] = share
+    log(
+        f"(i) the main job's run loop (paper, {t_main:g} s), each in a fresh process: with the monitor and the log "
+        f"{share['log_s']:.2f} s, the monitor alone {share['monitor_s']:.2f} s, no observer {share['none_s']:.2f} s: "
+        f"monitor {100 * share['monitor_share']:.1f} % + log {100 * share['log_share']:.1f} % = "
+        f"{100 * share['monitor_and_log_share']:.1f} % of the run loop"
+    )
     t_fmu = 0.2 if quick else 2.0
     fmu, native_plants = _fmu_backend(t_fmu, 1 if quick else 3)
     lib = None if quick else _libcosim(t_fmu, 3)
