@@ -176,7 +176,8 @@ REFRESH_COUNT = (
 def _metrics(path: Path) -> dict:
     import json
 
-    return {k: v for k, v in json.loads(path.read_text()).items() if "wall" not in k and "real_time" not in k}
+    wall = ("wall", "real_time", "setup_time")  # wall-clock keys
+    return {k: v for k, v in json.loads(path.read_text()).items() if not any(w in k for w in wall)}
 
 
 def test_a_run_loads_its_kernels_without_readying_numbas_compiler(tmp_path):
