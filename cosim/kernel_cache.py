@@ -32,6 +32,9 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from . import numba_import  # noqa: F401  # first: numba imported without PyYAML and SciPy
+
+# isort: split
 from numba import njit
 from numba.core import caching
 
@@ -138,7 +141,7 @@ def _blas_file_found(scipy_folders: list[str] | None = None) -> None:
     ``linalg`` package: raise ImportError unless SciPy's ``linalg`` folder has that extension module.
     ``scipy_folders``: SciPy's package folders (default: where the import system finds SciPy)."""
     if scipy_folders is None:
-        spec = importlib.util.find_spec("scipy")  # SciPy's own package, which numba has imported already
+        spec = importlib.util.find_spec("scipy")  # SciPy's own package, found without importing it
         scipy_folders = list(spec.submodule_search_locations or []) if spec is not None else []
     for folder in scipy_folders:
         linalg = Path(folder) / "linalg"

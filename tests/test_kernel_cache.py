@@ -199,3 +199,76 @@ def test_a_run_loads_its_kernels_without_readying_numbas_compiler(tmp_path):
     numbas = run("kernel_cache._numba_load_overload", "numbas")
     assert numbas[0] == "0" and int(numbas[1]) > 0  # numba's own loading refreshes
     assert _metrics(tmp_path / "ours.json") == _metrics(tmp_path / "numbas.json")
+
+
+def _tree_python(code: str, cwd: Path) -> list[str]:
+    """``code`` run by this tree's packages in a fresh process in ``cwd`` (numba's variables unset)."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["PYTHONPATH"] = str(ROOT)
+    out = subprocess.run([sys.executable, "-c", code], cwd=cwd, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    return out.stdout.split()
+
+
+def test_a_run_imports_neither_pyyaml_nor_scipy_nor_numpy_ma(tmp_path):
+    """numba's import answers its questions without them (cosim/numba_import.py), and nothing else
+    of a run imports them."""
+    log = tmp_path / "run.mcap"
+    code = (
+        "import sys; from cosim.platoon.cli import main; "
+        f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(log)!r}, '--quiet']); "
+        "from numba.core.typing import typeof; import numpy as np; from cosim import numba_import; "
+        "print(code, *(m in sys.modules for m in ('yaml', 'scipy', 'numpy.ma')), "
+        "typeof.typeof_impl.dispatch(np.ndarray) is numba_import._typeof_ndarray)"
+    )
+    assert _tree_python(code, tmp_path) == ["0", "False", "False", "False", "True"]
+
+
+def test_the_typeof_of_arrays_is_numbas_own():
+    """The array ``typeof`` that asks about masked arrays only once ``numpy.ma`` is imported gives
+    numba's own types, and numba's own errors for a masked array and an unsupported dtype."""
+    import numpy as np
+    from numba.core import errors
+    from numba.core.typing.typeof import _typeof_ndarray as numbas
+
+    from cosim.numba_import import _typeof_ndarray as ours
+
+    read_only = np.zeros(4)
+    read_only.flags.writeable = False
+    arrays = [
+        np.zeros(3),
+        np.zeros((2, 3)),
+        np.zeros((2, 3), order="F"),
+        np.zeros((4, 4))[::2, 1:],
+        np.arange(3),
+        np.zeros(3, np.float32),
+        np.zeros((2, 3), np.bool_)[:, 0],
+        np.zeros((0, 5)),
+        np.array([object()]),
+        read_only,
+    ]
+    for a in arrays:
+        assert ours(a, None) == numbas(a, None)
+    for bad, error in ((np.ma.zeros(3), errors.NumbaTypeError), (np.zeros(2, np.longdouble), errors.NumbaValueError)):
+        with pytest.raises(error) as theirs:
+            numbas(bad, None)
+        with pytest.raises(error) as mine:
+            ours(bad, None)
+        assert str(mine.value) == str(theirs.value)
+
+
+def test_a_numba_config_file_is_read_as_numba_reads_it(tmp_path):
+    """A ``.numba_config.yaml`` in the working folder at numba's import: numba imports PyYAML and reads
+    it; one made later: read at numba's next reload of its configuration (before a compilation), with
+    PyYAML imported then."""
+    code = "import sys; import cosim.kernel_cache; from numba.core import config; "
+    (tmp_path / ".numba_config.yaml").write_text("developer_mode: 1\n")
+    assert _tree_python(code + "print(config.DEVELOPER_MODE, 'yaml' in sys.modules)", tmp_path) == ["1", "True"]
+    later = tmp_path / "later"
+    later.mkdir()
+    code += (
+        "before = (config.DEVELOPER_MODE, 'yaml' in sys.modules); "
+        "open('.numba_config.yaml', 'w').write('developer_mode: 1\\n'); config.reload_config(); "
+        "print(*before, config.DEVELOPER_MODE, 'yaml' in sys.modules)"
+    )
+    assert _tree_python(code, later) == ["0", "False", "1", "True"]
