@@ -185,16 +185,17 @@ def _layer(mod: str) -> str:
     return mod if mod in BASE else mod.split(".")[0]
 
 
-#: the bottom of the house, which every layer may import and which imports nothing of ours: the root
-#: of our errors, numba's ``njit`` with our cache stamp
-BASE = {"cosim.errors", "cosim.kernel_cache"}
+#: the bottom of the house, which every layer may import and which imports nothing of ours but itself:
+#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean
+BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import"}
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
     "controllers": {"controllers", "cosim.core", "cosim"} | BASE,  # of the core: DECLARATIONS alone
     "robots": {"robots"},
     "cosim.errors": set(),
-    "cosim.kernel_cache": set(),
+    "cosim.kernel_cache": {"cosim.numba_import"},
+    "cosim.numba_import": set(),
     "cosim": {"cosim"} | BASE,
     "cosim.core": {"cosim.core"} | BASE,
     "cosim.vehicle": {"cosim.vehicle"} | BASE,
