@@ -241,11 +241,6 @@ class LogProcess:
         payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
         self._pending.append(_HEAD.pack(kind, k, t, slot, len(payload)) + payload)
 
-    @property
-    def rows(self) -> np.ndarray:
-        """(SLOTS, buffer.size) float64: the ring shared with the child, one snapshot of the buffer a slot."""
-        return self._rows
-
     def snapshot_part(self, every: int) -> SnapshotPart:
         """:meth:`point`'s hand-off at every ``every``-th point as a part of a compiled run of steps
         (:mod:`cosim.core.compiled_run`): the snapshot into the next slot in compiled code, the headers
@@ -334,7 +329,7 @@ class SnapshotPart(NamedTuple):
 def _snapshot_step(w, k, t, h):  # pragma: no cover (compiled)
     if k % w.every:
         return -1
-    slot = w.slot_state[0]  # a free one: the Python of the last point that took the last waited for one
+    slot = w.slot_state[0]  # free: where a point took the last one, Python waited for one after it
     for i in range(w.buffer.shape[0]):
         w.rows[slot, i] = w.buffer[i]
     j = w.n_heads[0]
