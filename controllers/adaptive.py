@@ -11,7 +11,7 @@ import numpy as np
 
 from cosim.kernel_cache import njit
 
-from .ordered import matvec
+from .ordered import matvec_into
 
 
 @njit(cache=True)
@@ -24,9 +24,19 @@ def W_hat_dot_standard(
 
 
 @njit(cache=True)
+def paper_error_into(eps: np.ndarray, M: np.ndarray, eps_dot: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``r = eps + M eps'`` (6,), what the printed adaptive law feeds back; ``M`` (6, 6); ``r`` (6,)
+    written and returned (the batched kernel's scratch)."""
+    matvec_into(M, eps_dot, r)
+    for k in range(r.shape[0]):
+        r[k] = eps[k] + r[k]
+    return r
+
+
+@njit(cache=True)
 def paper_error(eps: np.ndarray, M: np.ndarray, eps_dot: np.ndarray) -> np.ndarray:
-    """``eps + M eps'`` (6,), what the printed adaptive law feeds back; ``M`` (6, 6)."""
-    return eps + matvec(M, eps_dot)
+    """``eps + M eps'`` (6,), what the printed adaptive law feeds back; ``M`` (6, 6) (:func:`paper_error_into`)."""
+    return paper_error_into(eps, M, eps_dot, np.empty(M.shape[0]))
 
 
 @njit(cache=True)

@@ -3,17 +3,20 @@
 :func:`controllers.law.step` stays the readable specification. Both are compositions of the same
 compiled equations (``funnel``, ``lumped``, ``rbf``, ``observer``, ``command``, ``adaptive``,
 ``platoon_errors``): the law calls them on (6,) arrays, :func:`_step_batch` on one axis's scalars
-inside its loop over UAVs (the element-wise arithmetic is the same either way), so the two are
-bit-identical on every preset, and one UAV stepped alone equals the same UAV stepped in a batch
-(tests/test_fast_paths.py). That is what lets the orchestrator batch identical components without
-changing any result.
+inside its loop over UAVs (the element-wise arithmetic is the same either way), and the few that need
+whole vectors (``M nu``, the RBF activations and estimate, the observer's Cholesky solve) in their
+``_into`` forms, which write into scratch arrays made once per call. So the two are bit-identical on
+every preset, one UAV stepped alone equals the same UAV stepped in a batch (tests/test_fast_paths.py),
+and a UAV's step in the kernel makes no array: the 15 that the array forms made (the observer's
+presets; numba fuses some) took 0.6 of its 1.5 us at n = 100 (``cosim bench`` case (g): 1.52 us
+before, 0.91 after).
+Being bit-identical is what lets the orchestrator batch identical components without changing any result.
 
 :class:`Coefficients` is a :class:`~controllers.law.Law` as the compiled code reads it, one typed
 record (a NamedTuple, typed by numba) instead of its fields by position; :class:`BatchState` holds
 what persists between steps for the ``n`` UAVs and :class:`Outputs` where a step writes. Typing and
-unboxing the three records, and the (6,) temporaries of the shared functions, cost about 9 us per call
-and 0.85 us per UAV more than the former kernel of hand-inlined loops and 46 positional arguments
-(5 UAVs: 4.4 against 2.6 us per UAV-step; 100: 2.2 against 1.35), about 2 % of the main job. A numba
+unboxing the three records cost more per call than the 46 positional arguments of a former kernel
+(:meth:`LawBatch.bind` skips the typing). A numba
 structref would pass each record as one pointer, but its constructor is compiled again in every
 process (about 3 s of start-up), so the records are NamedTuples.
 """
@@ -27,11 +30,10 @@ import numpy as np
 
 from cosim.kernel_cache import njit
 
-from . import adaptive, command, funnel, lumped, observer, rbf
+from . import adaptive, command, funnel, lumped, observer, platoon_errors, rbf
 from .gains import gamma
 from .law import Law
-from .ordered import frobenius, matvec
-from .platoon_errors import spacing_errors
+from .ordered import all_finite, frobenius, matvec_into, spd_solve_into
 
 
 class Coefficients(NamedTuple):
@@ -131,22 +133,37 @@ def _step_batch(
     Returns the first UAV whose command is not finite, -1 if none."""
     n = own.shape[0]
     bad = -1
+    # scratch for one UAV at a time, made once per call: the shared functions' ``_into`` forms and
+    # the per-axis loops write here, so that a UAV's step makes no array (15 of them did: 0.6 us a UAV)
     hs = np.empty((3, 6))
+    delta = np.empty(6)
+    delta_dot = np.empty(6)
     eps = np.empty(6)
     nu = np.empty(6)
     L = np.empty(6)
     a_ref = np.empty(6)
     tau = np.empty(6)
     tau_hat = np.empty(6)
+    kappa = np.empty(6)
+    M_nu = np.empty(6)
+    Z_hat = np.empty(6)
+    r = np.empty(6)
+    r_w = np.empty(6)
+    eps_dot = np.empty(6)
+    Minv_r = np.empty(6)
+    chol = np.empty((6, 6))
+    S = np.empty(c.centres.shape[0])
     for i in range(n):
         # the predecessor sample: fresh when the link is up (or nothing was received yet), else held
         fresh = link_up[i] or not state.held_set[i]
         for q in range(3):
             for k in range(6):
                 hs[q, k] = pred[i, q, k] if fresh else state.held[i, q, k]
-        # platoon errors (eqs. 5-9)
-        delta, delta_dot, _ = spacing_errors(own[i, 0], own[i, 1], own[i, 2], hs[0], hs[1], hs[2], offset[i])
         for k in range(6):
+            # platoon errors (eqs. 5-9), spacing_errors' entry k
+            d = platoon_errors.difference(own[i, 0, k], hs[0, k], offset[i, k])
+            delta[k] = platoon_errors.wrap_angle(d) if k >= 3 else d
+            delta_dot[k] = platoon_errors.rate_error(own[i, 1, k], hs[1, k])
             # prescribed performance (eqs. 6, 7, 10)
             rho, rho_dot, _ = funnel.rho(t, c.rho_0[k], c.rho_inf[k], c.l[k])
             lower, upper = funnel.bounds(rho, c.lambda1[k], c.H[k])
@@ -175,15 +192,15 @@ def _step_batch(
             out.lower[i, k] = lower
             out.eps[i, k] = eps[k]
             out.breach[i, k] = 1.0 if breach else 0.0
-        M_nu = matvec(M[i], nu)
+        matvec_into(M[i], nu, M_nu)
         # RBF estimate of the drag (eqs. 13-16)
-        S = rbf.activations(own[i, 1], c.centres, c.widths)
+        rbf.activations_into(own[i, 1], c.centres, c.widths, S)
         W_hat = state.W_hat[i]
-        Z_hat = rbf.estimate(W_hat, S)
+        rbf.estimate_into(W_hat, S, Z_hat)
         for k in range(6):
             if c.observer:
-                kap = state.kappa[i, k] if state.kappa_set[i] else observer.kappa_initial(c.K_kap[k], eps[k])
-                tau_hat[k] = observer.tau_hat(kap, c.K_kap[k], eps[k])  # eq. 19
+                kappa[k] = state.kappa[i, k] if state.kappa_set[i] else observer.kappa_initial(c.K_kap[k], eps[k])
+                tau_hat[k] = observer.tau_hat(kappa[k], c.K_kap[k], eps[k])  # eq. 19
                 tau[k] = command.tau_observer(
                     Gamma, c.K_eps[k], eps[k], M_nu[k], C_eta_dot[i, k], Z_hat[k], tau_hat[k], G[i, k]
                 )  # eqs. 23/25
@@ -211,15 +228,23 @@ def _step_batch(
                             S[j], eps[k], W_hat[j, k], c.Lambda[k], c.sigma_w
                         )
             else:
-                r = adaptive.paper_error(eps, M[i], lumped.lumped_error_rate(own[i, 2], a_ref, c.mu, L))
+                for k in range(6):
+                    eps_dot[k] = lumped.lumped_error_rate(own[i, 2, k], a_ref[k], c.mu[k], L[k])
+                adaptive.paper_error_into(eps, M[i], eps_dot, r_w)
                 for j in range(S.shape[0]):
                     for k in range(6):
-                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_paper(S[j], r[k], c.Lambda[k])
+                        W_hat[j, k] = W_hat[j, k] + h * adaptive.W_hat_dot_paper(S[j], r_w[k], c.Lambda[k])
             if c.observer:
-                kappa = state.kappa[i] if state.kappa_set[i] else observer.kappa_initial(c.K_kap, eps)
-                state.kappa[i] = kappa + h * observer.kappa_dot(
-                    c.m_ratio * eps, c.K_kap, M[i], tau, C_eta_dot[i], Z_hat, G[i], tau_hat, M_nu
-                )
+                # kappa' (eqs. 19/22), observer.kappa_dot axis by axis around its solve
+                for k in range(6):
+                    r[k] = observer.residual(tau[k], C_eta_dot[i, k], Z_hat[k], G[i, k], tau_hat[k], M_nu[k])
+                if all_finite(r) and all_finite(M[i]):
+                    spd_solve_into(M[i], r, chol, Minv_r)
+                else:
+                    Minv_r[:] = np.nan
+                for k in range(6):
+                    kappa_dot = observer.kappa_rate(c.m_ratio[k] * eps[k], c.K_kap[k], Minv_r[k])
+                    state.kappa[i, k] = kappa[k] + h * kappa_dot
                 state.kappa_set[i] = True
             state.held[i] = hs
             state.held_set[i] = True

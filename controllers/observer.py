@@ -9,7 +9,7 @@ import numpy as np
 
 from cosim.kernel_cache import njit
 
-from .ordered import spd_solve
+from .ordered import all_finite, spd_solve
 
 
 @njit(cache=True)
@@ -39,10 +39,25 @@ def kappa_dot(
     ``M^{-1}`` is applied by Cholesky (:func:`~controllers.ordered.spd_solve`: ``M`` is a mass matrix).
     A non-finite input gives NaN (the command is then non-finite too, which the caller reports).
     """
-    r = tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu
-    if not (np.all(np.isfinite(r)) and np.all(np.isfinite(M))):
+    r = residual(tau, C_eta_dot, Z_hat, G, tau_hat_, M_nu)
+    if not (all_finite(r) and all_finite(M)):
         return np.full(r.shape[0], np.nan)
-    return -kappa_eps + K_kap * spd_solve(M, r)
+    return kappa_rate(kappa_eps, K_kap, spd_solve(M, r))
+
+
+@njit(cache=True)
+def residual(
+    tau: np.ndarray, C_eta_dot: np.ndarray, Z_hat: np.ndarray, G: np.ndarray, tau_hat_: np.ndarray, M_nu: np.ndarray
+) -> np.ndarray:
+    """``r = tau - C eta' - W_hat^T S - G - tau_hat + M nu``, what :func:`kappa_dot` applies ``M^{-1}`` to;
+    element-wise (the batched kernel calls it on one axis's scalars)."""
+    return tau - C_eta_dot - Z_hat - G - tau_hat_ + M_nu
+
+
+@njit(cache=True)
+def kappa_rate(kappa_eps: np.ndarray, K_kap: np.ndarray, Minv_r: np.ndarray) -> np.ndarray:
+    """``kappa' = -kappa_eps + K_kap M^{-1} r`` from ``M^{-1} r`` (:func:`kappa_dot`), element-wise."""
+    return -kappa_eps + K_kap * Minv_r
 
 
 @njit(cache=True)

@@ -17,9 +17,22 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def difference(eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """``eta_i - eta_{i-1} - kappa_{i,i-1}`` before the angles' wrap (eq. 5), element-wise (the batched
+    kernel calls it on one axis's scalars, then :func:`wrap_angle` on axes 3-5)."""
+    return eta - eta_pred - offset
+
+
+@njit(cache=True)
+def rate_error(eta_dot: np.ndarray, eta_pred_dot: np.ndarray) -> np.ndarray:
+    """``delta' = eta_i' - eta_{i-1}'`` (and ``delta''`` from the accelerations), element-wise."""
+    return eta_dot - eta_pred_dot
+
+
+@njit(cache=True)
 def spacing_error(eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
     """``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` (eq. 5), (6,), the angle components wrapped to ``(-pi, pi]``."""
-    delta = eta - eta_pred - offset
+    delta = difference(eta, eta_pred, offset)
     delta[3:6] = wrap_angle(delta[3:6])
     return delta
 
@@ -39,4 +52,4 @@ def spacing_errors(
     ``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` with the angle components wrapped to
     ``(-pi, pi]``; ``delta' = eta_i' - eta_{i-1}'``, ``delta'' = eta_i'' - eta_{i-1}''``.
     """
-    return spacing_error(eta, eta_pred, offset), eta_dot - eta_pred_dot, eta_ddot - eta_pred_ddot
+    return spacing_error(eta, eta_pred, offset), rate_error(eta_dot, eta_pred_dot), rate_error(eta_ddot, eta_pred_ddot)

@@ -122,6 +122,39 @@ def test_compiled_law_equals_the_reference(preset, changes):
                 np.testing.assert_array_equal(batch.kappa[i], refs[i].state.kappa, f"kappa, step {k}, UAV {i}")
 
 
+@pytest.mark.parametrize("preset, changes", CASES, ids=[f"{p}-{'-'.join(c) or 'default'}" for p, c in CASES])
+def test_the_compiled_law_makes_no_array_per_uav(preset, changes):
+    """The kernel's arrays are its scratch, made once per call: numba's runtime counts the same
+    allocations for a step of 1 UAV and of 9 (the array forms of the shared equations made 7-18 a UAV)."""
+    from numba.core.runtime import _nrt_python as nrt
+
+    dyn = VehicleDynamics(robots.path("paper_uav"))
+    p = ctl.preset(preset, **changes)
+    rng = np.random.default_rng(0)
+
+    def allocations(n: int) -> int:
+        batch = LawBatch(ctl.PlatoonController(p, dyn, 1e-3, np.zeros(6)).law, 1e-3, rng.normal(size=(n, 6)))
+        out = batch.outputs({k: np.zeros((n, 1 if k in ("w_hat_norm", "held", "gamma") else 6)) for k in OUTPUTS})
+        own, pred = rng.normal(size=(n, 3, 6)) * 0.2, rng.normal(size=(n, 3, 6)) * 0.2
+        M = np.repeat(dyn.M(own[0, 0])[None], n, axis=0)
+        Ce, G, up = np.zeros((n, 6)), np.zeros((n, 6)), np.ones(n, np.bool_)
+        counts = []
+        for k in range(3):  # the first step starts the observer (kappa(0)), the others carry it
+            before = nrt.memsys_get_stats_mi_alloc()
+            batch.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, out)
+            counts.append(nrt.memsys_get_stats_mi_alloc() - before)
+        return counts[-1]
+
+    was_on = nrt.memsys_stats_enabled()
+    nrt.memsys_enable_stats()
+    try:
+        one, nine = allocations(1), allocations(9)
+    finally:
+        if not was_on:
+            nrt.memsys_disable_stats()
+    assert one > 0 and nine == one, (one, nine)
+
+
 def test_one_uav_alone_and_in_a_batch_are_bit_identical():
     """The kernel's arithmetic per UAV does not depend on the batch around it."""
     dyn = VehicleDynamics(robots.path("paper_uav"))
