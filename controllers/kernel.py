@@ -153,6 +153,11 @@ def _step_batch(
     Minv_r = np.empty(6)
     chol = np.empty((6, 6))
     S = np.empty(c.centres.shape[0])
+    # the funnel at t (eqs. 6, 7) is every UAV's: evaluated once per call
+    rho, rho_dot, lower, upper = np.empty(6), np.empty(6), np.empty(6), np.empty(6)
+    for k in range(6):
+        rho[k], rho_dot[k], _ = funnel.rho(t, c.rho_0[k], c.rho_inf[k], c.l[k])
+        lower[k], upper[k] = funnel.bounds(rho[k], c.lambda1[k], c.H[k])
     for i in range(n):
         # the predecessor sample: fresh when the link is up (or nothing was received yet), else held
         fresh = link_up[i] or not state.held_set[i]
@@ -164,13 +169,11 @@ def _step_batch(
             d = platoon_errors.difference(own[i, 0, k], hs[0, k], offset[i, k])
             delta[k] = platoon_errors.wrap_angle(d) if k >= 3 else d
             delta_dot[k] = platoon_errors.rate_error(own[i, 1, k], hs[1, k])
-            # prescribed performance (eqs. 6, 7, 10)
-            rho, rho_dot, _ = funnel.rho(t, c.rho_0[k], c.rho_inf[k], c.l[k])
-            lower, upper = funnel.bounds(rho, c.lambda1[k], c.H[k])
-            s = funnel.normalized_error(delta[k], rho, c.lambda1[k])
+            # prescribed performance (eq. 10)
+            s = funnel.normalized_error(delta[k], rho[k], c.lambda1[k])
             if c.ppc:
                 s_c, breach = funnel.clamp(s, c.H[k], c.clamp_margin)
-                s_dot = funnel.normalized_error_rate(delta[k], delta_dot[k], rho, rho_dot, c.lambda1[k])
+                s_dot = funnel.normalized_error_rate(delta[k], delta_dot[k], rho[k], rho_dot[k], c.lambda1[k])
                 zeta = funnel.zeta(s_c, c.H[k])
                 L[k] = funnel.L(s_c, s_dot, c.H[k])
             else:  # linear map: zeta = delta, L = delta'
@@ -188,8 +191,8 @@ def _step_batch(
             out.delta[i, k] = delta[k]
             out.s[i, k] = s
             out.zeta[i, k] = zeta
-            out.upper[i, k] = upper
-            out.lower[i, k] = lower
+            out.upper[i, k] = upper[k]
+            out.lower[i, k] = lower[k]
             out.eps[i, k] = eps[k]
             out.breach[i, k] = 1.0 if breach else 0.0
         matvec_into(M[i], nu, M_nu)
