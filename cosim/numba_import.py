@@ -18,6 +18,13 @@ does nothing) with the answers found without those imports, so that numba behave
 * numba's ``typeof`` of an array asks whether it is a masked array only where ``numpy.ma`` has been
   imported: a masked array cannot exist before.
 
+One more thing numba's import sets up costs every process time: it times the lock it holds around
+each call into LLVM, by an event broadcast on the lock's every acquire and release, only for the
+``llvm_lock`` timer of a compilation's metadata (``Dispatcher.get_metadata``), which cosim never
+reads. Loading a run's kernels makes about 5000 such calls: the events took 21 ms of each start-up.
+numba's two callbacks are kept in :data:`LLVM_LOCK_EVENT`, not registered with llvmlite
+(``llvmlite.binding.ffi.register_lock_callback(*LLVM_LOCK_EVENT)`` restores numba's timer).
+
 numba is pinned (pyproject.toml); tests/test_kernel_cache.py holds each answer to numba's own.
 """
 
@@ -31,10 +38,14 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["CONFIG", "import_numba"]
+__all__ = ["CONFIG", "LLVM_LOCK_EVENT", "import_numba"]
 
 #: the file numba reads its configuration from, in the working folder (``numba.core.config._config_fname``)
 CONFIG = ".numba_config.yaml"
+
+#: numba's callbacks on the LLVM lock (acquire, release), which its import registers with llvmlite and
+#: :func:`import_numba` keeps here instead; None before numba's import or where numba registers none
+LLVM_LOCK_EVENT: tuple[Any, Any] | None = None
 
 
 class _YamlOnUse:
@@ -73,6 +84,12 @@ def _typeof_ndarray(val: Any, c: Any) -> Any:
     return types.Array(dtype, val.ndim, layout, readonly=readonly)
 
 
+def _keep_lock_event(acquire: Any, release: Any) -> None:
+    """What numba's import calls to register its LLVM lock event: the pair kept in :data:`LLVM_LOCK_EVENT`."""
+    global LLVM_LOCK_EVENT
+    LLVM_LOCK_EVENT = (acquire, release)
+
+
 def import_numba() -> None:
     """Import numba as the module says (idempotent; nothing to do where numba is imported already)."""
     if "numba" in sys.modules:
@@ -84,11 +101,16 @@ def import_numba() -> None:
         refused.append("scipy")
     for name in refused:
         sys.modules[name] = None  # type: ignore[assignment]  # refused: `import name` raises ImportError
+    from llvmlite.binding import ffi
+
+    register = ffi.register_lock_callback
+    ffi.register_lock_callback = _keep_lock_event
     try:
         import numba  # noqa: F401
         from numba.core import config
         from numba.core.typing import typeof
     finally:
+        ffi.register_lock_callback = register
         for name in refused:
             if sys.modules.get(name, 0) is None:
                 del sys.modules[name]

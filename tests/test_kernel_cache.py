@@ -272,3 +272,20 @@ def test_a_numba_config_file_is_read_as_numba_reads_it(tmp_path):
         "print(*before, config.DEVELOPER_MODE, 'yaml' in sys.modules)"
     )
     assert _tree_python(code, later) == ["0", "False", "1", "True"]
+
+
+def test_numbas_llvm_lock_event_is_kept_not_registered(tmp_path):
+    """numba's import hands its LLVM lock callbacks to cosim/numba_import.py, not to llvmlite: a
+    compilation's LLVM calls broadcast no ``numba:llvm_lock`` event (numba's own recorder sees none),
+    kernels still compile, and registering the kept pair brings numba's events back."""
+    code = (
+        "import cosim.kernel_cache; import numba; from numba.core import event; from llvmlite.binding import ffi; "
+        "from cosim.numba_import import LLVM_LOCK_EVENT\n"
+        "def count(x):\n"
+        "    with event.install_recorder('numba:llvm_lock') as rec:\n"
+        "        r = numba.njit(lambda y: y + x)(1.0)\n"
+        "    return r, len(rec.buffer)\n"
+        "r1, n1 = count(1.0); ffi.register_lock_callback(*LLVM_LOCK_EVENT); r2, n2 = count(2.0)\n"
+        "print(callable(LLVM_LOCK_EVENT[0]), callable(LLVM_LOCK_EVENT[1]), r1, n1, r2, n2 > 100)"
+    )
+    assert _tree_python(code, tmp_path) == ["True", "True", "2.0", "0", "3.0", "True"]
