@@ -16,9 +16,10 @@ before, and so does a reinstall of the same sources. Functions of other librarie
 locators.
 
 Importing it also spares numba's start-up SciPy's ``linalg`` package (:func:`arraymath_without_scipy`):
-0.13 s of every run, for a question numba asks once; and it loads our cached kernels without first
+0.13 s of every run, for a question numba asks once; it loads our cached kernels without first
 readying numba's compiler (:func:`load_without_refresh`), which a process that only loads them never
-uses.
+uses; and without parsing the LLVM bitcode each cached kernel carries for other kernels to link
+(:func:`linking_bitcode_on_use`), which a process that compiles nothing never reads.
 """
 
 from __future__ import annotations
@@ -35,10 +36,18 @@ from typing import Any, Callable
 from . import numba_import  # noqa: F401  # first: numba imported without PyYAML and SciPy
 
 # isort: split
+from llvmlite import binding as llvm
 from numba import njit
-from numba.core import caching
+from numba.core import caching, codegen
 
-__all__ = ["PACKAGES", "arraymath_without_scipy", "family_stamp", "load_without_refresh", "njit"]
+__all__ = [
+    "PACKAGES",
+    "arraymath_without_scipy",
+    "family_stamp",
+    "linking_bitcode_on_use",
+    "load_without_refresh",
+    "njit",
+]
 
 #: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
 PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "controllers")
@@ -134,6 +143,93 @@ def load_without_refresh() -> None:
 
 
 load_without_refresh()
+
+# --- the linking bitcode parsed at its first use ---------------------------------------------------
+
+_numba_save_overload = caching.Cache.save_overload
+_numba_serialize = codegen.CPUCodeLibrary.serialize_using_object_code
+_numba_unserialize = codegen.CPUCodeLibrary.__dict__["_unserialize"].__func__  # the classmethod's function
+_numba_module_for_linking = codegen.CPUCodeLibrary._get_module_for_linking
+_saving_ours = False  # a kernel of ours is being saved (numba saves under its compiler lock)
+
+
+def _defined_names(module: Any) -> tuple[str, ...]:
+    """The names numba's ``JitEngine._load_defined_symbols`` takes from ``module``: its functions and
+    global variables that are not declarations."""
+    return tuple(
+        gv.name for gsets in (module.functions, module.global_variables) for gv in gsets if not gv.is_declaration
+    )
+
+
+def _save_overload(self: caching.Cache, sig: Any, data: Any) -> None:
+    """numba's ``Cache.save_overload``; a kernel of ours is saved with the names its code defines."""
+    global _saving_ours
+    if not isinstance(self._impl.locator, _FamilyStamp):
+        return _numba_save_overload(self, sig, data)
+    _saving_ours = True
+    try:
+        return _numba_save_overload(self, sig, data)
+    finally:
+        _saving_ours = False
+
+
+def _serialize_using_object_code(self: Any) -> tuple:
+    """numba's ``(name, "object", (object code, linking bitcode))``; for a kernel of ours the names its
+    code defines as a third member (:func:`_defined_names` of that bitcode's module)."""
+    name, kind, data = _numba_serialize(self)
+    if not _saving_ours:
+        return name, kind, data
+    return name, kind, (*data, _defined_names(self._get_module_for_linking()))
+
+
+def _unserialize(cls: Any, codegen_: Any, state: tuple) -> Any:
+    """numba's ``CPUCodeLibrary._unserialize``, the same steps for a kernel of ours saved with its
+    names, but the linking bitcode kept unparsed (:func:`_module_for_linking` parses it) and the
+    engine told the names from the cache instead of from the parsed module."""
+    name, kind, data = state
+    if kind != "object" or len(data) != 3:
+        return _numba_unserialize(cls, codegen_, state)
+    object_code, linking_bitcode, names = data
+    self = codegen_.create_library(name)
+    assert isinstance(self, cls)
+    self.enable_object_caching()
+    self._set_compiled_object(object_code)
+    self._linking_bitcode = linking_bitcode
+    self._finalize_final_module()
+    self._codegen._engine._defined_symbols.update(names)
+    return self
+
+
+def _module_for_linking(self: Any) -> Any:
+    """numba's ``_get_module_for_linking``, the bitcode of a library loaded by :func:`_unserialize`
+    parsed first: what linking this kernel into another's compilation, or saving it again, reads."""
+    pending = getattr(self, "_linking_bitcode", None)
+    if pending is not None:
+        self._shared_module = llvm.parse_bitcode(pending)
+        self._linking_bitcode = None
+    return _numba_module_for_linking(self)
+
+
+def linking_bitcode_on_use() -> None:
+    """Load our cached kernels without parsing the bitcode numba keeps for linking them into others.
+
+    A cached kernel is its object code, which the process runs, and its LLVM bitcode, which numba
+    parses at every load (``llvmlite.binding.parse_bitcode``) to list the names the code defines
+    and to keep a module that a later compilation calling this kernel links in: 1.15 MB for a run's
+    16 kernels, 52-54 ms of its start-up, and 11 ms more listing the names from the parsed module.
+    A run compiles nothing, so our kernels are saved with those names beside the bitcode, and loaded
+    with the names told to numba's engine and the bitcode parsed only where something asks for the
+    module (:func:`_module_for_linking`). Caches of other libraries' functions keep numba's format
+    and load by numba's own code; a cache of ours saved before (two members) loads as numba loads
+    it. Idempotent; numba is pinned (pyproject.toml), and tests/test_kernel_cache.py holds the names
+    to those of the parsed bitcode and a compilation linking a kernel loaded so to working."""
+    caching.Cache.save_overload = _save_overload  # type: ignore[method-assign]  # numba's, replaced
+    codegen.CPUCodeLibrary.serialize_using_object_code = _serialize_using_object_code  # type: ignore[method-assign]
+    codegen.CPUCodeLibrary._unserialize = classmethod(_unserialize)  # type: ignore[method-assign,assignment]
+    codegen.CPUCodeLibrary._get_module_for_linking = _module_for_linking  # type: ignore[method-assign]
+
+
+linking_bitcode_on_use()
 
 
 def _blas_file_found(scipy_folders: list[str] | None = None) -> None:

@@ -289,3 +289,41 @@ def test_numbas_llvm_lock_event_is_kept_not_registered(tmp_path):
         "print(callable(LLVM_LOCK_EVENT[0]), callable(LLVM_LOCK_EVENT[1]), r1, n1, r2, n2 > 100)"
     )
     assert _tree_python(code, tmp_path) == ["True", "True", "2.0", "0", "3.0", "True"]
+
+
+def test_our_kernels_load_without_parsing_their_linking_bitcode(tmp_path):
+    """A kernel of ours loaded from the cache: no bitcode parsed, numba's engine told the names the
+    parsed bitcode defines, and a new compilation that calls the kernel links it (the bitcode parsed
+    then) and gives its result."""
+    code = (
+        "import numpy as np, llvmlite.binding as llvm, numba; from cosim import kernel_cache; "
+        "from controllers.adaptive import paper_error\n"
+        "parsed = []; parse = llvm.parse_bitcode; llvm.parse_bitcode = lambda b: parsed.append(len(b)) or parse(b)\n"
+        "r = paper_error(np.ones(6), np.eye(6), np.full(6, 2.0))[0]\n"
+        "(lib,) = [c.library for c in paper_error.overloads.values()]\n"
+        "pending = getattr(lib, '_linking_bitcode', None) is not None; loaded = paper_error.stats.cache_hits.total()\n"
+        "names = set(kernel_cache._defined_names(parse(lib._linking_bitcode))) if pending else set()\n"
+        "known = names <= lib.codegen._engine._defined_symbols\n"
+        "before = len(parsed)\n"
+        "caller = numba.njit(lambda a: paper_error(a, np.eye(6), a)[1])\n"
+        "print(r, loaded, pending, len(names) > 10, known, before, caller(np.full(6, 3.0)), "
+        "getattr(lib, '_linking_bitcode', None) is None, len(parsed) > before)"
+    )
+    _tree_python(code, tmp_path)  # a cache of ours saved before this change, or none: saved now
+    assert _tree_python(code, tmp_path) == ["3.0", "1", "True", "True", "True", "0", "6.0", "True", "True"]
+
+
+def test_other_functions_keep_numbas_cache_format(tmp_path):
+    """A cached function of another library, saved in a process that imported cosim: a process with
+    numba alone loads it from the cache (numba's format, not ours)."""
+    (tmp_path / "theirs.py").write_text("import numba\n\n@numba.njit(cache=True)\ndef f(x):\n    return x + 1.0\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), str(ROOT)])
+    run = "import sys; {}from theirs import f; print(f(1.0), f.stats.cache_hits.total(), 'cosim' in sys.modules)"
+    outs = []
+    for first in ("import cosim.kernel_cache; ", ""):
+        argv = [sys.executable, "-c", run.format(first)]
+        out = subprocess.run(argv, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300)
+        assert out.returncode == 0, out.stderr
+        outs.append(out.stdout.split())
+    assert outs == [["2.0", "0", "True"], ["2.0", "1", "False"]]
