@@ -224,9 +224,10 @@ def linking_bitcode_on_use() -> None:
     it. Idempotent; numba is pinned (pyproject.toml), and tests/test_kernel_cache.py holds the names
     to those of the parsed bitcode and a compilation linking a kernel loaded so to working."""
     caching.Cache.save_overload = _save_overload  # type: ignore[method-assign]  # numba's, replaced
-    codegen.CPUCodeLibrary.serialize_using_object_code = _serialize_using_object_code  # type: ignore[method-assign]
-    codegen.CPUCodeLibrary._unserialize = classmethod(_unserialize)  # type: ignore[method-assign,assignment]
-    codegen.CPUCodeLibrary._get_module_for_linking = _module_for_linking  # type: ignore[method-assign]
+    library = codegen.CPUCodeLibrary
+    library.serialize_using_object_code = _serialize_using_object_code  # type: ignore[method-assign]  # numba's
+    library._unserialize = classmethod(_unserialize)  # type: ignore[method-assign,assignment]  # numba's, replaced
+    library._get_module_for_linking = _module_for_linking  # type: ignore[method-assign]  # numba's, replaced
 
 
 linking_bitcode_on_use()
