@@ -166,8 +166,7 @@ def _step_batch(
                 hs[q, k] = pred[i, q, k] if fresh else state.held[i, q, k]
         for k in range(6):
             # platoon errors (eqs. 5-9), spacing_errors' entry k
-            d = platoon_errors.difference(own[i, 0, k], hs[0, k], offset[i, k])
-            delta[k] = platoon_errors.wrap_angle(d) if k >= 3 else d
+            delta[k] = platoon_errors.spacing_error_axis(k, own[i, 0, k], hs[0, k], offset[i, k])
             delta_dot[k] = platoon_errors.rate_error(own[i, 1, k], hs[1, k])
             # prescribed performance (eq. 10)
             s = funnel.normalized_error(delta[k], rho[k], c.lambda1[k])

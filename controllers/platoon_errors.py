@@ -18,8 +18,7 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def difference(eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
-    """``eta_i - eta_{i-1} - kappa_{i,i-1}`` before the angles' wrap (eq. 5), element-wise (the batched
-    kernel calls it on one axis's scalars, then :func:`wrap_angle` on axes 3-5)."""
+    """``eta_i - eta_{i-1} - kappa_{i,i-1}`` before the angles' wrap (eq. 5), element-wise."""
     return eta - eta_pred - offset
 
 
@@ -29,12 +28,23 @@ def rate_error(eta_dot: np.ndarray, eta_pred_dot: np.ndarray) -> np.ndarray:
     return eta_dot - eta_pred_dot
 
 
+#: the first of the angle components of eta (phi, theta, psi: 3, 4, 5), which the spacing error wraps
+ANGLES = 3
+
+
 @njit(cache=True)
 def spacing_error(eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
     """``delta = eta_i - eta_{i-1} - kappa_{i,i-1}`` (eq. 5), (6,), the angle components wrapped to ``(-pi, pi]``."""
     delta = difference(eta, eta_pred, offset)
-    delta[3:6] = wrap_angle(delta[3:6])
+    delta[ANGLES:] = wrap_angle(delta[ANGLES:])
     return delta
+
+
+@njit(cache=True)
+def spacing_error_axis(k: int, eta: np.ndarray, eta_pred: np.ndarray, offset: np.ndarray) -> np.ndarray:
+    """Entry ``k`` of :func:`spacing_error` from axis ``k``'s values (the batched kernel's scalars)."""
+    d = difference(eta, eta_pred, offset)
+    return wrap_angle(d) if k >= ANGLES else d
 
 
 @njit(cache=True)
