@@ -1,8 +1,6 @@
 """UAV platoon co-simulation: Pinocchio plants from URDF, controller components, FMUs, MCAP logs."""
 
-from importlib.metadata import PackageNotFoundError, version
+from .distribution import installed_version
 
-try:
-    __version__ = version("uav-platoon-cosim")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+source"
+#: the installed distribution's version; a source tree that is not installed: 0.0.0+source
+__version__ = installed_version("uav-platoon-cosim") or "0.0.0+source"

@@ -29,6 +29,7 @@ import hashlib
 import importlib.machinery
 import importlib.util
 import os
+import struct
 import sys
 from pathlib import Path
 from typing import Any, Callable
@@ -39,6 +40,7 @@ from . import numba_import  # noqa: F401  # first: numba imported without PyYAML
 from llvmlite import binding as llvm
 from numba import njit
 from numba.core import caching, codegen
+from numba.core.runtime import nrtdynmod
 
 __all__ = [
     "PACKAGES",
@@ -47,6 +49,7 @@ __all__ = [
     "linking_bitcode_on_use",
     "load_without_refresh",
     "njit",
+    "runtime_from_cache",
 ]
 
 #: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
@@ -72,13 +75,30 @@ def family_stamp(roots: tuple[Path, ...] = PACKAGES) -> str:
     return h.hexdigest()
 
 
+@functools.lru_cache(maxsize=None)
 def _ours(py_file: str) -> bool:
+    """Whether ``py_file`` is under :data:`PACKAGES`; once a file a process (a kernel module holds
+    several kernels, and resolving a path is a system call a folder)."""
     path = Path(py_file).resolve()
     return any(path.is_relative_to(root) for root in PACKAGES)
 
 
+#: the cache folders found writable in this process (:meth:`_FamilyStamp.ensure_cache_path`)
+_WRITABLE: set[str] = set()
+
+
 class _FamilyStamp:
     """A numba source-file locator whose stamp adds :func:`family_stamp`, for our files only."""
+
+    def ensure_cache_path(self) -> None:
+        """numba's check that the cache folder exists and takes files, once a folder a process: numba
+        makes the folder and creates and removes a temporary file in it for every kernel it decorates
+        (71 at a run's imports, 17 ms of them). A folder that stops taking files later fails that
+        kernel's save, which numba reports and survives as at any other failed save."""
+        path = self.get_cache_path()  # type: ignore[attr-defined]  # numba's locator this mixes into
+        if path not in _WRITABLE:
+            super().ensure_cache_path()  # type: ignore[misc]  # numba's locator this mixes into
+            _WRITABLE.add(path)
 
     def get_source_stamp(self) -> Any:
         return (super().get_source_stamp(), family_stamp())  # type: ignore[misc]  # numba's mixin is next
@@ -273,3 +293,106 @@ def arraymath_without_scipy() -> None:
 
 
 arraymath_without_scipy()
+
+# --- numba's runtime functions from the cache -------------------------------------------------------
+
+#: what a cached runtime file starts with (its format's version in it)
+_RUNTIME_MAGIC = b"cosim-numba-runtime 1\n"
+_RUNTIME_HEAD = struct.Struct("<III")  # lengths: object code, linking bitcode, names
+_numba_compile_nrt_functions = nrtdynmod.compile_nrt_functions
+
+
+def _runtime_cache_folder() -> Path | None:
+    """Where this file's kernels would be cached (our locators, first in numba's list), or None where
+    no folder takes files."""
+    for cls in caching.CacheImpl._locator_classes:
+        locator = cls.from_function(_runtime_cache_folder, __file__)  # type: ignore[attr-defined]  # numba's locators
+        if locator is not None:
+            return Path(locator.get_cache_path())
+    return None
+
+
+def _runtime_key(ctx: Any, ir_text: str) -> str:
+    """What the runtime's machine code depends on: numba's and llvmlite's versions, the target
+    (triple, CPU, its features: the codegen's ``magic_tuple``, as numba keys its own cache) and the
+    module's LLVM IR itself."""
+    import llvmlite
+    import numba
+
+    h = hashlib.sha256()
+    for part in (numba.__version__, llvmlite.__version__, repr(ctx.codegen().magic_tuple()), ir_text):
+        h.update(part.encode() + b"\0")
+    return h.hexdigest()
+
+
+def _read_runtime(path: Path, key: str) -> tuple[bytes, bytes, tuple[str, ...]] | None:
+    """The object code, linking bitcode and defined names in ``path`` when it holds ``key``'s, else None
+    (no file, another key, a short or foreign file: the runtime is then compiled as numba does)."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None
+    head = _RUNTIME_MAGIC + key.encode() + b"\n"
+    if not data.startswith(head) or len(data) < len(head) + _RUNTIME_HEAD.size:
+        return None
+    n_obj, n_bc, n_names = _RUNTIME_HEAD.unpack_from(data, len(head))
+    at = len(head) + _RUNTIME_HEAD.size
+    if len(data) != at + n_obj + n_bc + n_names:
+        return None
+    obj, bc = data[at : at + n_obj], data[at + n_obj : at + n_obj + n_bc]
+    names = tuple(data[at + n_obj + n_bc :].decode("ascii").split("\n"))
+    return obj, bc, names
+
+
+def _write_runtime(path: Path, key: str, obj: bytes, bc: bytes, names: tuple[str, ...]) -> None:
+    """``path`` written whole or not at all (a temporary file renamed over it); a folder that takes no
+    file leaves the runtime uncached, as numba leaves a kernel it cannot save."""
+    blob = "\n".join(names).encode("ascii")
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(_RUNTIME_MAGIC + key.encode() + b"\n" + _RUNTIME_HEAD.pack(len(obj), len(bc), len(blob)))
+            f.write(obj + bc + blob)
+        os.replace(tmp, path)
+    except OSError:
+        tmp.unlink(missing_ok=True)
+
+
+def _compile_nrt_functions(ctx: Any) -> Any:
+    """numba's ``compile_nrt_functions``: its runtime's LLVM functions (reference counts, atomics, the
+    abort for unresolved symbols) made into a library, from the cache where its machine code is.
+
+    numba compiles them, at the first load or compilation of every process, from an LLVM module it
+    builds: optimisation passes and code generation, 20 ms of every run's start-up. The module is
+    still built (1 ms), and its IR is part of the key (:func:`_runtime_key`), so the code loaded is
+    that of the module numba would have compiled; the library is loaded as our kernels are
+    (:func:`_unserialize`, its bitcode parsed where a compilation links it)."""
+    ir_mod, library = nrtdynmod.create_nrt_module(ctx)
+    folder = _runtime_cache_folder()
+    key = _runtime_key(ctx, str(ir_mod))
+    path = None if folder is None else folder / f"numba_runtime-{key[:16]}.bin"
+    cached = None if path is None else _read_runtime(path, key)
+    if cached is not None:
+        return ctx.codegen().unserialize_library((library.name, "object", cached))
+    library.enable_object_caching()
+    library.add_ir_module(ir_mod)
+    library.finalize()
+    if path is not None:
+        _write_runtime(
+            path,
+            key,
+            library._get_compiled_object(),
+            library._get_module_for_linking().as_bitcode(),
+            _defined_names(library._get_module_for_linking()),
+        )
+    return library
+
+
+def runtime_from_cache() -> None:
+    """Make numba load its runtime's compiled functions through :func:`_compile_nrt_functions`
+    (idempotent). numba is pinned (pyproject.toml); tests/test_kernel_cache.py holds a process that
+    loads them to allocating, freeing and compiling as numba's own."""
+    nrtdynmod.compile_nrt_functions = _compile_nrt_functions
+
+
+runtime_from_cache()

@@ -14,7 +14,8 @@ does nothing) with the answers found without those imports, so that numba behave
   through :class:`_YamlOnUse`, which imports PyYAML at its first use (where PyYAML is not installed,
   numba's own warning, as before);
 * SciPy is refused to the version check, which then passes, as it would for the pinned SciPy
-  (``scipy.__version__`` is checked here from its metadata, without importing it);
+  (``scipy.__version__`` is checked here from its metadata's headers, without importing it:
+  :func:`cosim.distribution.installed_version`);
 * numba's ``typeof`` of an array asks whether it is a masked array only where ``numpy.ma`` has been
   imported: a masked array cannot exist before.
 
@@ -30,13 +31,14 @@ numba is pinned (pyproject.toml); tests/test_kernel_cache.py holds each answer t
 
 from __future__ import annotations
 
-import importlib.metadata
 import importlib.util
 import os
 import sys
 from typing import Any
 
 import numpy as np
+
+from .distribution import installed_version
 
 __all__ = ["CONFIG", "LLVM_LOCK_EVENT", "import_numba"]
 
@@ -59,11 +61,11 @@ class _YamlOnUse:
 
 def _scipy_version_ok() -> bool:
     """Whether the installed SciPy (if any) passes numba's check (1.0 or later), from its metadata."""
+    found = installed_version("scipy")
     try:
-        major = int(importlib.metadata.version("scipy").split(".")[0])
-    except (importlib.metadata.PackageNotFoundError, ValueError):
+        return found is not None and int(found.split(".")[0]) >= 1
+    except ValueError:
         return False
-    return major >= 1
 
 
 def _typeof_ndarray(val: Any, c: Any) -> Any:

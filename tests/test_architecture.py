@@ -186,8 +186,8 @@ def _layer(mod: str) -> str:
 
 
 #: the bottom of the house, which every layer may import and which imports nothing of ours but itself:
-#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean
-BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import"}
+#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean, installed versions
+BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import", "cosim.distribution"}
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
@@ -195,7 +195,8 @@ ALLOWED = {
     "robots": {"robots"},
     "cosim.errors": set(),
     "cosim.kernel_cache": {"cosim.numba_import"},
-    "cosim.numba_import": set(),
+    "cosim.numba_import": {"cosim.distribution"},
+    "cosim.distribution": set(),
     "cosim": {"cosim"} | BASE,
     "cosim.core": {"cosim.core"} | BASE,
     "cosim.vehicle": {"cosim.vehicle"} | BASE,

@@ -327,3 +327,76 @@ def test_other_functions_keep_numbas_cache_format(tmp_path):
         assert out.returncode == 0, out.stderr
         outs.append(out.stdout.split())
     assert outs == [["2.0", "0", "True"], ["2.0", "1", "False"]]
+
+
+RUNTIME = (
+    "import numpy as np, numba; from numba.core.runtime import nrtdynmod, rtsys; from cosim import kernel_cache\n"
+    "compiled = []\n"
+    "import numba.core.codegen as cg; fin = cg.CPUCodeLibrary.finalize\n"
+    "cg.CPUCodeLibrary.finalize = lambda self: (compiled.append(self.name), fin(self))[1]\n"
+    "f = numba.njit(lambda n: (np.ones(n) + np.arange(n)).sum())\n"
+    "r = f(5)\n"
+    "stats = rtsys.get_allocation_stats()\n"
+    "print(r, 'nrt' in compiled, stats.alloc == stats.free > 0, stats.mi_alloc == stats.mi_free,"
+    " rtsys.library.get_pointer_to_function('nrt_unresolved_abort') != 0)"
+)
+
+
+def test_numbas_runtime_loads_from_the_cache_and_runs_as_compiled(tmp_path):
+    """numba's runtime functions (reference counts, atomics) are compiled once into our cache folder,
+    then loaded from it: a process that loads them compiles no runtime library, and a kernel compiled
+    there (linking them) allocates and frees as in the process that compiled them. A cache file of
+    another key (another numba or CPU, a changed module), or a foreign file, is not loaded."""
+    cache = tmp_path / "cache"
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env.update(PYTHONPATH=str(ROOT), NUMBA_CACHE_DIR=str(cache), NUMBA_NRT_STATS="1")
+
+    def run() -> list[str]:
+        out = subprocess.run(
+            [sys.executable, "-c", RUNTIME], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=300
+        )
+        assert out.returncode == 0, out.stderr
+        return out.stdout.split()
+
+    assert run() == ["15.0", "True", "True", "True", "True"]  # compiled, and saved
+    (saved,) = cache.rglob("numba_runtime-*.bin")
+    assert run() == ["15.0", "False", "True", "True", "True"]  # loaded
+    data = saved.read_bytes()
+    key = data.splitlines()[1].decode()
+    assert kernel_cache._read_runtime(saved, key) is not None
+    assert kernel_cache._read_runtime(saved, "0" * 64) is None  # another key
+    saved.write_bytes(data[:-5])
+    assert kernel_cache._read_runtime(saved, key) is None  # a short file
+    assert run() == ["15.0", "True", "True", "True", "True"]  # compiled again, and saved whole
+    assert kernel_cache._read_runtime(saved, key) is not None
+
+
+def test_a_cache_folder_is_checked_once_a_process(monkeypatch):
+    """numba's locators make and remove a temporary file in the cache folder for every kernel they
+    locate (71 at a run's imports, 17 ms); ours check a folder once a process."""
+    import tempfile
+
+    made = []
+    real = tempfile.TemporaryFile
+
+    def counting(*a, **k):
+        made.append(k.get("dir"))
+        return real(*a, **k)
+
+    monkeypatch.setattr(tempfile, "TemporaryFile", counting)
+    monkeypatch.setattr(kernel_cache, "_WRITABLE", set())
+    folder = kernel_cache._runtime_cache_folder()  # (a function of this package's cache module)
+    for _ in range(3):
+        assert kernel_cache._InTree.from_function(kernel_cache.install, kernel_cache.__file__) is not None
+    assert folder is not None and len(made) == 1 and kernel_cache._WRITABLE == {made[0]}
+    assert kernel_cache._InTree.from_function(test_installed_versions_are_importlibs, __file__) is None  # not ours
+
+
+def test_installed_versions_are_importlibs():
+    from importlib.metadata import version
+
+    from cosim.distribution import installed_version
+
+    for name in ("numpy", "scipy", "pin", "numba", "pydantic", "mcap", "uav-platoon-cosim"):
+        assert installed_version(name) == version(name), name
+    assert installed_version("no-such-distribution-here") is None

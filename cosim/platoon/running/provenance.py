@@ -9,8 +9,9 @@ import platform
 import shlex
 import subprocess
 import sys
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
+
+from ...distribution import installed_version
 
 LIBRARIES = ("uav-platoon-cosim", "pin", "numpy", "scipy", "fmpy", "mcap")
 
@@ -18,10 +19,7 @@ LIBRARIES = ("uav-platoon-cosim", "pin", "numpy", "scipy", "fmpy", "mcap")
 def versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for p in LIBRARIES:
-        try:
-            out[p] = version(p)
-        except PackageNotFoundError:
-            out[p] = "not installed"
+        out[p] = installed_version(p) or "not installed"
     return out
 
 
