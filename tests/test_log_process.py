@@ -272,9 +272,34 @@ def test_the_log_process_s_collector_leaves_what_it_inherited_alone():
 
 
 @needs_fork
-def test_a_log_process_that_cannot_start_raises_at_start(tmp_path):
+def test_a_log_process_that_cannot_start_raises_when_waited_for(tmp_path):
+    """The fork does not wait for the child's start (the run readies its components meanwhile): its
+    failure is raised by wait_started, which the run calls before its first step, and at the first
+    read of the child's acks at the latest (a slot, the end)."""
+    for end in ("wait_started", "finish"):
+        _, p = _toy(tmp_path, np.zeros(2), start_fails=True)
+        with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):
+            getattr(p, end)()
+    _, p = _toy(tmp_path, np.zeros(2), start_fails=True, slots=2)
     with pytest.raises(LogProcessError, match="toy.mcap: ValueError: no such directory"):
-        _toy(tmp_path, np.zeros(2), start_fails=True)
+        for k in range(3):  # the third waits for a slot
+            p.point(k, 0.001 * k)
+
+
+@needs_fork
+def test_a_run_whose_log_cannot_start_fails_before_its_first_step(tmp_path):
+    """The log's file is opened by its process (a path under a regular file cannot be): the run fails
+    in its setup, no step taken, naming the log, and leaves no file."""
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
+
+    (tmp_path / "plain").write_text("not a folder")
+    path = tmp_path / "plain" / "run.mcap"
+    out = run_scenario(load_scenario("paper", ["run.t_stop=0.05"]), log_path=path)
+    r = out.result
+    assert r.status == "failed" and r.steps == 0, r
+    assert "run.mcap" in str(r.failure) and "LogProcessError" in str(r.failure), r.failure
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["plain"]
 
 
 @needs_fork
@@ -322,3 +347,26 @@ def test_what_keeps_a_log_in_the_run_s_process(monkeypatch):
     assert unsafe_reason(buf, [buf[0:2], buf[2:4]]) in (None, *threads)
     monkeypatch.setenv("COSIM_LOG_PROCESS", "0")
     assert unsafe_reason(buf, [buf[0:2]]) == "COSIM_LOG_PROCESS=0"
+
+
+_IMPORTED = (
+    "import sys, types; from cosim.platoon.cli import main; "
+    "code = main(['run', '--set', 'run.t_stop=0.05', '-o', 'run.mcap', '--quiet']); "
+    "names = ('foxglove_schemas_protobuf', 'google.protobuf', 'mcap_protobuf', 'foxglove', 'mcap.reader'); "
+    "print(code, *(type(sys.modules.get(n)) is types.ModuleType for n in names))"
+)
+
+
+@needs_fork
+@pytest.mark.parametrize("writer", ["1", "0"])
+def test_the_run_s_process_imports_no_log_writing_library_when_the_log_has_its_own(tmp_path, writer):
+    """The log's protobuf types, foxglove-sdk's writer and the MCAP reader are imported where the log
+    is written: in its own process, not the run's (its layout from what the writer wrote, not read
+    back); written in the run's process, there."""
+    env = {**os.environ, "COSIM_LOG_PROCESS": writer, "PYTHONPATH": ROOT}
+    out = subprocess.run([sys.executable, "-c", _IMPORTED], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    imported = out.stdout.split()
+    assert imported[0] == "0" and (tmp_path / "run.mcap").is_file() and (tmp_path / "run.layout.json").is_file()
+    want = "False" if writer == "1" else "True"
+    assert imported[1:5] == [want] * 4 and imported[5] == "False", imported

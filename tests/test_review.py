@@ -171,6 +171,27 @@ def test_layout_is_made_for_its_log(which, request, tmp_path):
     assert sorted(ids(layout["layout"])) == sorted(layout["configById"])  # every panel is placed
 
 
+@pytest.mark.parametrize("writer", ["1", "0"])  # the log's own process, the run's process
+def test_the_log_s_writer_gives_the_topics_and_fields_read_back_from_it(writer, tmp_path, monkeypatch):
+    """``cosim run`` makes the layout from what its log's writer says it wrote (no reading back): the
+    topics and the JSON schemas' fields that reading the finished log gives, so the same layout."""
+    from cosim.platoon.review.layout import write_layout_for
+    from cosim.platoon.review.logread import log_fields
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
+
+    monkeypatch.setenv("COSIM_LOG_PROCESS", writer)
+    log = tmp_path / "run.mcap"
+    out = run_scenario(load_scenario("paper", ["run.t_stop=0.05"]), log_path=log)
+    assert out.result.status == "ok"
+    topics, _ = log_channels(log)
+    fields = log_fields(log)
+    assert out.log_written == (topics, fields)
+    assert len(topics) > 20 and fields["/uav1/error"] >= {"delta", "zeta"}
+    mine, read = write_layout_for(*out.log_written, tmp_path / "a.json"), write_layout(log, tmp_path / "b.json")
+    assert mine.read_text() == read.read_text()
+
+
 def test_layout_leaves_out_what_a_log_lacks():
     lay = layout_for({"/tf", "/scene", "/uav1/state"}, 1)
     assert set(lay["configById"]) == {"3D!platoon"}

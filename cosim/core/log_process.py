@@ -12,15 +12,16 @@ the two logs equal, message by message). In compiled runs of steps (cosim/core/c
 copy is compiled too (:class:`SnapshotPart`), and the points go to the pipe at the run's returns to
 Python, with the events made up to each (a test holds that log to the loop's).
 
-What stays as in one process: a failure to start the log (a bad path) is raised by ``start``; a
-write that fails in the child (a full disk) is raised at the parent's next point or at ``finish``,
-naming the log; a killed parent leaves the child the end of its pipe, and it exits leaving the
-partial file for ``cosim recover``; Ctrl-C and SIGTERM are the parent's (the child ignores them and
-finishes when told). Only where forking is safe: on a platform with ``fork``, more than one CPU for
-this process, a process with a single Python thread (one holding a lock at the fork would hold it
-in the child forever; the native pools of BLAS libraries, which stop and restart around a fork,
-are not Python threads), and every array the log reads a view of the one buffer: :func:`unsafe_reason`
-says why not, and the log is written in the run's own process instead.
+What stays as in one process: a failure to open the log (a bad path) is raised before the run's
+first step (by :meth:`LogProcess.wait_started`, from the log's ``ready``); a write that fails in the
+child (a full disk) is raised at the parent's next point or at ``finish``, naming the log; a killed
+parent leaves the child the end of its pipe, and it exits leaving the partial file for ``cosim
+recover``; Ctrl-C and SIGTERM are the parent's (the child ignores them and finishes when told). Only
+where forking is safe: on a platform with ``fork``, more than one CPU for this process, a process
+with a single Python thread (one holding a lock at the fork would hold it in the child forever; the
+native pools of BLAS libraries, which stop and restart around a fork, are not Python threads), and
+every array the log reads a view of the one buffer: :func:`unsafe_reason` says why not, and the log
+is written in the run's own process instead.
 """
 
 from __future__ import annotations
@@ -40,10 +41,24 @@ import numpy as np
 
 from .compiled_run import part_step_for
 
-#: how many logged points may be in flight (the child behind the parent) before the parent waits
-SLOTS = 64
-#: points written to the pipe at once (one system call for them; fewer than SLOTS)
+#: how many logged points may be in flight (the child behind the parent) before the parent waits;
+#: None: :func:`ring_slots` of the output buffer's size
+SLOTS: int | None = None
+#: the ring's size: the child starts behind the run (its imports, the log's file and header: about
+#: 60 ms, while the run readies its components and takes its first steps), and a ring of 64 points
+#: made the paper's run wait 20-55 ms for it; 1024 points (5 MB for the paper's five UAVs) let it
+#: catch up without a wait
+RING_BYTES = 8 << 20
+#: points written to the pipe at once (one system call for them; fewer than the slots)
 BUNCH = 16
+
+
+def ring_slots(nbytes: int) -> int:
+    """The ring's slots for an output buffer of ``nbytes``: as many as :data:`RING_BYTES` hold, from
+    64 (more than :data:`BUNCH`) to 1024."""
+    return max(64, min(1024, RING_BYTES // max(nbytes, 1)))
+
+
 _HEAD = struct.Struct("<BqdII")  # kind, k, t, slot, payload length
 _POINT, _FINISH = 1, 2
 #: COSIM_LOG_PROCESS=0 writes every log in the run's own process
@@ -98,10 +113,12 @@ class LogProcessError(OSError):
 class LogProcess:
     """The parent's end of a log written by a forked child.
 
-    ``start()`` runs in the child before any point and ``point(k, t, extra)`` at each point, after
-    the child's ``buffer`` holds the parent's numbers; ``finish(extra)`` once at the end, the same,
-    and what it returns is what the parent's :meth:`finish` returns. ``extra`` is what the parent's
-    :meth:`point` and :meth:`finish` were given (pickled: our own objects between our own
+    ``start()`` runs in the child first (what :meth:`wait_started` waits for and raises the failure
+    of: the log's file opened), then ``begin()`` if given (the log's header: its failure raised as a
+    write's is, at the parent's next point or at the end), and ``point(k, t, extra)`` at each point,
+    after the child's ``buffer`` holds the parent's numbers; ``finish(extra)`` once at the end, the
+    same, and what it returns is what the parent's :meth:`finish` returns. ``extra`` is what the
+    parent's :meth:`point` and :meth:`finish` were given (pickled: our own objects between our own
     processes, never user text)."""
 
     def __init__(
@@ -112,8 +129,10 @@ class LogProcess:
         point: Callable[[int, float, Any], None],
         finish: Callable[[Any], Any],
         slots: int | None = None,
+        begin: Callable[[], None] | None = None,
     ):
-        slots = SLOTS if slots is None else slots  # (read here: a test makes the ring small)
+        if slots is None:  # (SLOTS read here: a test makes the ring small)
+            slots = SLOTS if SLOTS is not None else ring_slots(buffer.nbytes)
         self.buffer, self.name, self.slots = buffer, name, slots
         self._ring = mmap.mmap(-1, max(1, slots * buffer.nbytes))  # shared with the child across fork
         rows = np.frombuffer(self._ring, dtype=np.float64, count=slots * buffer.size)
@@ -126,7 +145,7 @@ class LogProcess:
             os.close(cmd_w)
             os.close(ack_r)
             os.close(err_r)
-            self._child(cmd_r, ack_w, err_w, start, point, finish)
+            self._child(cmd_r, ack_w, err_w, start, begin, point, finish)
         os.close(cmd_r)
         os.close(ack_w)
         os.close(err_w)
@@ -138,11 +157,20 @@ class LogProcess:
         self.waited = 0.0
         self._pending: list[bytes] = []  # points not yet written to the pipe
         self._done = False
-        if _read_exactly(self._ack, 1) != b"S":  # the child's start() failed: raise it here
-            self._fail()
+        self._starting = True  # the child's b"S" not yet read (:meth:`wait_started`)
+
+    def wait_started(self) -> None:
+        """Wait for the child's ``start()`` and raise why it failed (a bad path). Not at the fork: the
+        run readies its components and loads its kernels meanwhile (the child's start, its file and the
+        log's header, took 15-17 ms of the parent's start-up). The run calls this before its first step;
+        the first read of the child's acks (a slot, the end) calls it at the latest."""
+        if self._starting:
+            self._starting = False
+            if _read_exactly(self._ack, 1) != b"S":  # the child's start() failed: raise it here
+                self._fail()
 
     # --- the child ------------------------------------------------------------------------------
-    def _child(self, cmd: int, ack: int, err: int, start, point, finish) -> None:
+    def _child(self, cmd: int, ack: int, err: int, start, begin, point, finish) -> None:
         code = 1
         # every object inherited from the parent out of the cyclic collector's reach: a full collection
         # in the child traversed the whole heap the parent had built (numba's and LLVM's objects among
@@ -154,6 +182,8 @@ class LogProcess:
                 signal.signal(sig, signal.SIG_IGN)
             start()
             os.write(ack, b"S")
+            if begin is not None:  # what may fail as a write may, raised as one is
+                begin()
             data, at, acks = b"", 0, 0  # what the parent wrote and the child has not read; points not acked
             while True:
                 if len(data) - at < _HEAD.size or len(data) - at < _HEAD.size + _size_at(data, at):
@@ -214,9 +244,10 @@ class LogProcess:
         return status
 
     def _wait_for_slot(self) -> None:
-        """The child is SLOTS points behind: what is pending to it, then wait for its acks."""
+        """The child is a ring of points behind: what is pending to it, then wait for its acks."""
         t0 = time.perf_counter()
         self._flush()
+        self.wait_started()
         got = os.read(self._ack, self.slots)
         self.waited += time.perf_counter() - t0
         if not got:
@@ -285,6 +316,7 @@ class LogProcess:
     def finish(self, extra: Any = None) -> Any:
         """The last point and the end: returns what the child's ``finish`` returned once it has
         finished the log, or raises why not."""
+        self.wait_started()
         self._send(_FINISH, 0, 0.0, extra)
         os.close(self._cmd)
         self._cmd = -1

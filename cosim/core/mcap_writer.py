@@ -12,10 +12,14 @@ a device such as ``/dev/null``, not a pipe or a FIFO (``cosim run -o`` refuses t
 from __future__ import annotations
 
 import io
-from typing import BinaryIO, Callable, Iterable
+from typing import TYPE_CHECKING, BinaryIO, Callable, Iterable
 
-import foxglove
-from foxglove.mcap import MCAPWriteOptions
+from .lazy import lazy_module
+
+if TYPE_CHECKING:
+    import foxglove
+else:  # imported at the first file written: in a log's own process, where it has one (7 ms)
+    foxglove = lazy_module("foxglove")
 
 #: zstd level 1: on a log's messages (hundreds of bytes of JSON) it compresses smaller than the
 #: default level 3 and about 2.5x faster (the paper log above: 2.53 MB against 2.68 MB)
@@ -75,6 +79,8 @@ class McapWriter:
             raise OSError(f"{getattr(fh, 'name', fh)}: an MCAP log needs a file that can seek, not a pipe or a FIFO")
         self._io = _Guarded(fh)
         self._context = foxglove.Context()  # this file's channels only
+        from foxglove.mcap import MCAPWriteOptions
+
         options = MCAPWriteOptions(compression_level=ZSTD_LEVEL, compression_threads=0, chunk_size=CHUNK_SIZE)
         self._sink = foxglove.open_mcap(self._io, context=self._context, writer_options=options)
         self._channels: list[foxglove.Channel] = []  # they must live as long as the file

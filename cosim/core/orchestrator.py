@@ -56,6 +56,10 @@ class RunResult:
 
 
 class Observer(Protocol):
+    """What watches a run. It may also have ``ready()``, called once after the run's setup and before
+    its first step: an observer whose start went on elsewhere (a log's process opening its file)
+    raises there why it failed."""
+
     every: int  # observe every k-th point
 
     def start(self, system: System, t0: float, h: float, n_steps: int) -> None: ...
@@ -367,6 +371,10 @@ class Orchestrator:
             current = None
             fast = self._compiled(sampled, continuous, watchers) if self.compiled_run and not jacobi else None
             self.stepped_by = "compiled runs" if fast is not None else "loop"
+            for o, _ in watchers:  # what an observer started elsewhere is ready (a log's process: its file)
+                ready = getattr(o, "ready", None)
+                if ready is not None:
+                    ready()
             setup = time.perf_counter() - wall0
             k = 0
             while k < N or (fast is not None and fast.pending):

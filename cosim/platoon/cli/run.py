@@ -12,6 +12,7 @@ from controllers.params import PRESETS as LAW_PRESETS
 from ...core import signals
 from ...core.live import LiveServer, parse_address
 from ...core.outputs import write_atomic
+from ..collector import collector_off
 from ..errors import ScenarioError
 from .codes import EXIT_FAILED, EXIT_OK
 from .outputs import check_output, free_path, layout_path, log_path
@@ -107,10 +108,12 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from ..review.layout import write_layout
-    from ..running.monitor import format_table, to_json
-    from ..running.run import default_log_path, run_scenario
-    from ..scenario.model import load_scenario
+    with collector_off(freeze=True):  # the run's modules: objects that live as long as the process
+        from ..review.layout import write_layout, write_layout_for
+        from ..review.mcap_log import McapLogger  # noqa: F401  # run_platoon's, with the rest
+        from ..running.monitor import format_table, to_json
+        from ..running.run import default_log_path, run_scenario
+        from ..scenario.model import load_scenario
 
     progress = not args.quiet and sys.stderr.isatty()
     signals.sigterm_interrupts()
@@ -185,7 +188,11 @@ def cmd_run(args: argparse.Namespace) -> int:
             )
         print(f"log: {out}")
     if "platoon" in m and out.is_file():
-        lay = write_layout(out, layout_path(out))
+        written = res.log_written  # what the log holds, from its writer (None: read it back)
+        if written is None:
+            lay = write_layout(out, layout_path(out))
+        else:
+            lay = write_layout_for(written[0], written[1], layout_path(out))
         if not args.quiet:
             print(f"Foxglove layout: {lay}")
     if args.metrics_json:

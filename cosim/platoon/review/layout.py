@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ...core.outputs import write_atomic
 from ...vehicle.eta import AXES
-from .logread import log_channels, log_fields
+from .logread import log_channels, log_fields, uav_count
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
 
@@ -130,4 +130,12 @@ def layout_for(topics: set[str], n: int, fields: dict[str, set[str]] | None = No
 def write_layout(log: str | Path, out: str | Path) -> Path:
     """The layout of the log ``log``, written to ``out``."""
     topics, n = log_channels(log)
-    return write_atomic(out, json.dumps(layout_for(topics, n, log_fields(log)), indent=2) + "\n")
+    return write_layout_for(topics, log_fields(log), out)
+
+
+def write_layout_for(topics: set[str], fields: dict[str, set[str]], out: str | Path) -> Path:
+    """The layout of a log with ``topics`` and, per JSON topic, its schema's ``fields``, written to
+    ``out``: what :func:`write_layout` reads from a log, given by what wrote it (``cosim run``: no
+    reading the log back, and none of the MCAP reader's imports)."""
+    layout = layout_for(topics, uav_count(topics), fields)
+    return write_atomic(out, json.dumps(layout, indent=2) + "\n")

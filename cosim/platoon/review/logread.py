@@ -66,8 +66,12 @@ def log_channels(path: str | Path) -> tuple[set[str], int]:
         raise
     except Exception as exc:
         raise LogError(f"{path}: not a readable MCAP log: {type(exc).__name__}: {exc}") from None
-    n = max([int(m.group(1)) for t in topics if (m := re.match(r"^/uav(\d+)/", t))] or [0])
-    return topics, n
+    return topics, uav_count(topics)
+
+
+def uav_count(topics: set[str]) -> int:
+    """The number of UAVs of a log with ``topics`` (the largest ``i`` of its ``/uav{i}/...`` topics)."""
+    return max([int(m.group(1)) for t in topics if (m := re.match(r"^/uav(\d+)/", t))] or [0])
 
 
 @dataclass

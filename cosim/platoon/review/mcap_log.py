@@ -23,30 +23,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Callable
+from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
 import orjson
-from foxglove_schemas_protobuf.Color_pb2 import Color
-from foxglove_schemas_protobuf.CubePrimitive_pb2 import CubePrimitive
-from foxglove_schemas_protobuf.CylinderPrimitive_pb2 import CylinderPrimitive
-from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
-from foxglove_schemas_protobuf.LinePrimitive_pb2 import LinePrimitive
-from foxglove_schemas_protobuf.Log_pb2 import Log
-from foxglove_schemas_protobuf.ModelPrimitive_pb2 import ModelPrimitive
-from foxglove_schemas_protobuf.Point3_pb2 import Point3
-from foxglove_schemas_protobuf.Pose_pb2 import Pose
-from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
-from foxglove_schemas_protobuf.SceneEntity_pb2 import SceneEntity
-from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
-from foxglove_schemas_protobuf.SpherePrimitive_pb2 import SpherePrimitive
-from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
-from google.protobuf.duration_pb2 import Duration
-from google.protobuf.timestamp_pb2 import Timestamp
-from mcap_protobuf.schema import build_file_descriptor_set
 
 from ...core.json_batch import TIME, Extra, Field, Flags, JsonBatch, Numbers, positions
+from ...core.lazy import lazy_module
 from ...core.live import LiveServer
 from ...core.log_process import LogProcess, LogProcessError, unsafe_reason
 from ...core.mcap_writer import McapWriter
@@ -58,6 +41,11 @@ from ...vehicle.urdf import Airframe, self_contained_description
 from ..running.assembly import Platoon
 from ..running.monitor import Event, Monitor
 from ..running.views import PlatoonViews
+
+if TYPE_CHECKING:
+    from . import foxglove_messages as fm
+else:  # imported at its first use: where the log is written (the log's own process, where it has one)
+    fm = lazy_module(f"{__package__}.foxglove_messages")
 
 VEC = {"type": "array", "items": {"type": "number"}}
 
@@ -117,16 +105,16 @@ def _tolist(x):
     raise TypeError(f"cannot log a {type(x).__name__}")
 
 
-def _ts(t: float) -> Timestamp:
+def _ts(t: float) -> fm.Timestamp:
     ns = int(round(t * 1e9))
-    return Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
+    return fm.Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
 
 
-def _color(rgba) -> Color:
-    return Color(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
+def _color(rgba) -> fm.Color:
+    return fm.Color(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
 
 
-def _pose(xyz, R=None) -> Pose:
+def _pose(xyz, R=None) -> fm.Pose:
     if R is None:
         q = (0.0, 0.0, 0.0, 1.0)
     else:  # Pinocchio's quaternion of a rotation matrix (scipy's Rotation costs 0.24 s of start-up)
@@ -134,50 +122,52 @@ def _pose(xyz, R=None) -> Pose:
 
         pq = pin.Quaternion(np.asarray(R, dtype=float))
         q = (pq.x, pq.y, pq.z, pq.w)
-    return Pose(
-        position=Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
-        orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
+    return fm.Pose(
+        position=fm.Vector3(x=float(xyz[0]), y=float(xyz[1]), z=float(xyz[2])),
+        orientation=fm.Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])),
     )
 
 
-def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: float) -> SceneEntity:
+def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: float) -> fm.SceneEntity:
     """The URDF visuals of UAV ``i`` in its body frame ``uav{i}`` (frame-locked, so it moves with /tf)."""
-    e = SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}", frame_locked=True)
+    e = fm.SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}", frame_locked=True)
     for v in airframe.visuals:
         pose = _pose(v.pose.xyz, v.pose.R)
         if v.shape == "box":
             e.cubes.append(
-                CubePrimitive(pose=pose, size=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]), color=_color(v.rgba))
+                fm.CubePrimitive(
+                    pose=pose, size=fm.Vector3(x=v.size[0], y=v.size[1], z=v.size[2]), color=_color(v.rgba)
+                )
             )
         elif v.shape == "cylinder":
             d = 2 * v.size[0]
             e.cylinders.append(
-                CylinderPrimitive(
-                    pose=pose, size=Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1, top_scale=1, color=_color(v.rgba)
+                fm.CylinderPrimitive(
+                    pose=pose, size=fm.Vector3(x=d, y=d, z=v.size[1]), bottom_scale=1, top_scale=1, color=_color(v.rgba)
                 )
             )
         elif v.shape == "sphere":
             d = 2 * v.size[0]
-            e.spheres.append(SpherePrimitive(pose=pose, size=Vector3(x=d, y=d, z=d), color=_color(v.rgba)))
+            e.spheres.append(fm.SpherePrimitive(pose=pose, size=fm.Vector3(x=d, y=d, z=d), color=_color(v.rgba)))
     # safety sphere: two UAVs collide when their spheres of diameter kappa_a touch
     e.spheres.append(
-        SpherePrimitive(
+        fm.SpherePrimitive(
             pose=_pose((0, 0, 0)),
-            size=Vector3(x=safety_distance, y=safety_distance, z=safety_distance),
-            color=Color(r=1, g=0.2, b=0.2, a=0.3),
+            size=fm.Vector3(x=safety_distance, y=safety_distance, z=safety_distance),
+            color=fm.Color(r=1, g=0.2, b=0.2, a=0.3),
         )
     )
     return e
 
 
-def mesh_entity(i: int, airframe: Airframe, t0: float) -> SceneEntity | None:
+def mesh_entity(i: int, airframe: Airframe, t0: float) -> fm.SceneEntity | None:
     """The mesh visuals of UAV ``i`` (``foxglove.ModelPrimitive`` with the file's bytes and media type),
     frame-locked to ``uav{i}``; None when it has none. Written once, on ``/airframes``: a mesh can be
     large (the Crazyflie's is 0.5 MB), and ``/scene`` repeats every airframe in every message."""
     models = [
-        ModelPrimitive(
+        fm.ModelPrimitive(
             pose=_pose(v.pose.xyz, v.pose.R),
-            scale=Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
+            scale=fm.Vector3(x=v.size[0], y=v.size[1], z=v.size[2]),
             color=_color(v.rgba),
             override_color=False,
             media_type=v.media_type,
@@ -188,7 +178,7 @@ def mesh_entity(i: int, airframe: Airframe, t0: float) -> SceneEntity | None:
     ]
     if not models:
         return None
-    return SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}/mesh", frame_locked=True, models=models)
+    return fm.SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}/mesh", frame_locked=True, models=models)
 
 
 #: ROS 2 ``std_msgs/msg/String`` (schema encoding ``ros2msg``), what Foxglove's URDF layer subscribes to
@@ -202,13 +192,13 @@ def cdr_string(text: str) -> bytes:
     return b"\x00\x01\x00\x00" + len(data).to_bytes(4, "little") + data
 
 
-def link_color(d: float, up: bool, safety: float, rng: float) -> Color:
+def link_color(d: float, up: bool, safety: float, rng: float) -> fm.Color:
     """Green with a wide margin to both limits, through yellow, to red at the limit; grey when down."""
     if not up:
-        return Color(r=0.5, g=0.5, b=0.5, a=0.8)
+        return fm.Color(r=0.5, g=0.5, b=0.5, a=0.8)
     margin = min(d - safety, rng - d) / max(1e-9, 0.5 * (rng - safety))
     m = float(np.clip(margin, 0.0, 1.0))
-    return Color(r=min(1.0, 2 * (1 - m)), g=min(1.0, 2 * m), b=0.0, a=1.0)
+    return fm.Color(r=min(1.0, 2 * (1 - m)), g=min(1.0, 2 * m), b=0.0, a=1.0)
 
 
 #: message fields that are one number (from a size-1 output) or a flag (any entry set)
@@ -256,7 +246,7 @@ class McapLogger:
         comm_range: float,
         scenario_toml: str = "",
         attachments: dict[str, bytes] | None = None,
-        metadata: dict[str, str] | None = None,
+        metadata: dict[str, str] | Callable[[], dict[str, str]] | None = None,
         run_info: dict[str, str] | None = None,
         live: LiveServer | None = None,
         extra_metrics: Callable[[], dict] | None = None,
@@ -271,6 +261,8 @@ class McapLogger:
         self.safety, self.range = safety_distance, comm_range
         self.scenario_toml = scenario_toml
         self.attachments = attachments or {}
+        #: the log's "versions" metadata, or what gives it, called where the log is written, at its start
+        #: (in the log's process: the versions of the libraries looked up while the run readies the rest)
         self.metadata = metadata or {}
         self.run_info = run_info or {}  # command line, commit, wall-clock facts: metadata, never messages
         self.views = views  # the UAVs' outputs in our names (replaced components included); None: ours
@@ -283,6 +275,9 @@ class McapLogger:
         self._part = False  # compiled_part() handed its points off in a compiled run
         self._events_at_return = 0  # the monitor's events at the compiled run's last return to Python
         self.writer = ""  # where the log is written: "process", or "this process (<why>)"
+        #: once finished, the log's topics and each JSON topic's schema fields, as
+        #: :func:`~cosim.platoon.review.logread.log_channels` and ``log_fields`` read them from the file
+        self.written: tuple[set[str], dict[str, set[str]]] | None = None
 
     # --- channels -----------------------------------------------------------------------------------
     def _channel(
@@ -290,16 +285,18 @@ class McapLogger:
     ) -> int:
         """One channel of the log, and the same one on the live server."""
         ch = self._writer.channel(topic, message_encoding, schema_name, schema_encoding, schema_data)
+        self._topics.add(topic)
         self._logs.append(self._writer.logger(ch))
         if self.live is not None:
             self.live.channel(ch, topic, message_encoding, schema_name, schema_encoding, schema_data)
         return ch
 
     def _proto_channel(self, topic: str, cls) -> int:
-        fds = build_file_descriptor_set(cls)
+        fds = fm.build_file_descriptor_set(cls)
         return self._channel(topic, "protobuf", cls.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
 
     def _json_channel(self, topic: str, name: str, schema: dict) -> int:
+        self._schema_fields[topic] = set(schema.get("properties", {}))
         return self._channel(topic, "json", name, "jsonschema", json.dumps(schema).encode())
 
     def _reads(self, system: System) -> tuple[np.ndarray | None, list[np.ndarray]]:
@@ -335,12 +332,23 @@ class McapLogger:
         self._proc = LogProcess(
             buffer,
             str(self.path),
-            start=lambda: self._start_here(system, t0),
+            start=self._open_here,
+            begin=lambda: self._begin_here(system, t0),
             point=lambda k, t, events: self._point_there(k, t, system, events),
             finish=self._finish_there,
         )
         self._events_sent = 0
         self._started = True
+
+    def ready(self) -> None:
+        """Before the run's first step: the log's process has opened its file and written the log's
+        header, or why not is raised (it started at :meth:`start`, while the run readied the rest)."""
+        if self._proc is not None and self._started:
+            try:
+                self._proc.wait_started()
+            except LogProcessError:
+                self._started = False  # nothing was written: nothing to finish
+                raise
 
     #: where its compiled part hands the points off, its :meth:`resume` runs at every return of the
     #: compiled run to Python (cosim/core/compiled_run.py), after the monitor's
@@ -397,13 +405,25 @@ class McapLogger:
         self._observe_here(k, t, system)
 
     def _start_here(self, system: System, t0: float) -> None:
+        self._open_here()
+        self._begin_here(system, t0)
+
+    def _open_here(self) -> None:
+        """The log's file opened (where a bad path fails)."""
         self._file = self._atomic.open()
+
+    def _begin_here(self, system: System, t0: float) -> None:
+        """The log's writer, channels and first messages, in the open file."""
+        if callable(self.metadata):
+            self.metadata = self.metadata()
         self._writer = McapWriter(self._file)
+        self._topics: set[str] = set()
+        self._schema_fields: dict[str, set[str]] = {}
         self._logs: list[Callable[[bytes, int], None]] = []  # by channel id: its log(data, log_time_ns)
         self._started = True
-        self._ch_tf = self._proto_channel("/tf", FrameTransforms)
-        self._ch_scene = self._proto_channel("/scene", SceneUpdate)
-        self._ch_events = self._proto_channel("/events", Log)
+        self._ch_tf = self._proto_channel("/tf", fm.FrameTransforms)
+        self._ch_scene = self._proto_channel("/scene", fm.SceneUpdate)
+        self._ch_events = self._proto_channel("/events", fm.Log)
         schemas = topic_schemas(self.n)
         v = self.views
         self._plants = v.plants if v else [c.outputs for c in self.platoon.plants]
@@ -430,16 +450,16 @@ class McapLogger:
         self._dist = [net[f"distance_{i}"] for i in range(1, self.n + 1)]
         self._up = [net[f"link_up_{i}"] for i in range(1, self.n + 1)]
         self._frames = [airframe_entity(i, a, t0, self.safety) for i, a in enumerate(self.airframes, start=1)]
-        self._tf = FrameTransforms()
+        self._tf = fm.FrameTransforms()
         for i, a in enumerate(self.airframes, start=1):
-            self._tf.transforms.append(FrameTransform(parent_frame_id="world", child_frame_id=f"uav{i}"))
+            self._tf.transforms.append(fm.FrameTransform(parent_frame_id="world", child_frame_id=f"uav{i}"))
             # the URDF layer's root frame (frame prefix uav{i}/) hangs below the body frame
             self._tf.transforms.append(
-                FrameTransform(
+                fm.FrameTransform(
                     parent_frame_id=f"uav{i}",
                     child_frame_id=f"uav{i}/{a.root}",
-                    translation=Vector3(x=0.0, y=0.0, z=0.0),
-                    rotation=Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
+                    translation=fm.Vector3(x=0.0, y=0.0, z=0.0),
+                    rotation=fm.Quaternion(x=0.0, y=0.0, z=0.0, w=1.0),
                 )
             )
         for ch, a in zip(self._ch_urdf, self.airframes):  # once: latched for live clients that join later
@@ -447,9 +467,9 @@ class McapLogger:
         meshes = [m for i, a in enumerate(self.airframes, start=1) if (m := mesh_entity(i, a, t0)) is not None]
         if meshes:  # once, latched: the airframes' meshes (they move with /tf)
             self._put(
-                self._proto_channel("/airframes", SceneUpdate),
+                self._proto_channel("/airframes", fm.SceneUpdate),
                 t0,
-                SceneUpdate(entities=meshes).SerializeToString(),
+                fm.SceneUpdate(entities=meshes).SerializeToString(),
                 latch=True,
             )
         # every component's outputs, ours or an FMU's, under /components/{name}
@@ -505,9 +525,9 @@ class McapLogger:
         self._events_written = len(events)
 
     def write_event(self, ev: Event) -> None:
-        log = Log(
+        log = fm.Log(
             timestamp=_ts(ev.t),
-            level=Log.Level.Value(ev.level),
+            level=fm.Log.Level.Value(ev.level),
             message=ev.message,
             name=ev.kind,
             file=f"uav{ev.uav}" if ev.uav else "platoon",
@@ -580,21 +600,21 @@ class McapLogger:
 
     def _write_scene(self, t: float, dist: list[float], up: list[bool]) -> None:
         """Every airframe and the links: the latest ``/scene`` message always holds the whole scene."""
-        e = SceneEntity(timestamp=_ts(t), frame_id="world", id="links", lifetime=Duration(seconds=0, nanos=0))
+        e = fm.SceneEntity(timestamp=_ts(t), frame_id="world", id="links", lifetime=fm.Duration(seconds=0, nanos=0))
         for i in range(1, self.n):
             a, b = self._plants[i - 1]["position"], self._plants[i]["position"]
             e.lines.append(
-                LinePrimitive(
-                    type=LinePrimitive.Type.LINE_LIST,
+                fm.LinePrimitive(
+                    type=fm.LinePrimitive.Type.LINE_LIST,
                     thickness=0.03,
                     scale_invariant=False,
-                    points=[Point3(x=a[0], y=a[1], z=a[2]), Point3(x=b[0], y=b[1], z=b[2])],
+                    points=[fm.Point3(x=a[0], y=a[1], z=a[2]), fm.Point3(x=b[0], y=b[1], z=b[2])],
                     color=link_color(dist[i], up[i], self.safety, self.range),
                 )
             )
         for f in self._frames:  # built once (the geometry never changes), stamped per message
             f.timestamp.CopyFrom(_ts(t))
-        self._put(self._ch_scene, t, SceneUpdate(entities=self._frames + [e]).SerializeToString())
+        self._put(self._ch_scene, t, fm.SceneUpdate(entities=self._frames + [e]).SerializeToString())
 
     def finish(self, result: RunResult) -> None:
         if not self._started:
@@ -607,7 +627,7 @@ class McapLogger:
                 self._part = False
                 self._send_part_points(None)
             ended = (result.status, result.t_end, self._new_events(), self._metrics_entry(extra), run)
-            error = self._proc.finish(ended)
+            error, self.written = self._proc.finish(ended)
             if error:
                 raise LogProcessError(f"{self.path}: {error}")
             return
@@ -621,17 +641,17 @@ class McapLogger:
         except Exception as exc:  # metrics of a run that failed before its first point
             return {"error": str(exc)}
 
-    def _finish_there(self, ended) -> str | None:
+    def _finish_there(self, ended) -> tuple[str | None, tuple[set[str], dict[str, set[str]]] | None]:
         """In the log's process: the monitor's last events, then the log's finish; the log's failure, if
-        it failed, for the run's process to raise."""
+        it failed, for the run's process to raise, and what it wrote (:attr:`written`)."""
         status, t_end, events, metrics, run = ended
         if events:
             self.monitor.events.extend(events)
         try:
             self._finish_here(status, t_end, metrics, run)
         except Exception as exc:  # the file failed: the run's process raises it
-            return f"{type(exc).__name__}: {exc}"
-        return None
+            return f"{type(exc).__name__}: {exc}", None
+        return None, self.written
 
     def _finish_here(self, status: str, t_end: float, metrics: dict[str, str], run: dict[str, str]) -> None:
         try:
@@ -643,13 +663,14 @@ class McapLogger:
             w = self._writer
             w.metadata("scenario", {"toml": self.scenario_toml})
             w.metadata("metrics", metrics)
-            w.metadata("versions", dict(self.metadata))
+            w.metadata("versions", dict(self.metadata) if isinstance(self.metadata, dict) else self.metadata())
             w.metadata("run", run)
             for name, data in self.attachments.items():
                 w.attachment(name, "application/xml" if name.endswith(".urdf") else "application/toml", data)
             w.finish()
             self._file.close()
             self._atomic.commit()
+            self.written = (self._topics, self._schema_fields)
         finally:
             if not self._file.closed:  # finishing failed (a full disk): the partial file stays for recover
                 self._file.close()

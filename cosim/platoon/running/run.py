@@ -27,6 +27,8 @@ class RunOutput:
     result: RunResult
     metrics: dict
     log_path: Path | None
+    #: the log's topics and its JSON topics' schema fields, once it is finished (McapLogger.written)
+    log_written: tuple[set[str], dict[str, set[str]]] | None = None
 
 
 def default_log_path(sc: Scenario, preset: str | None = None, overrides: list[str] | None = None) -> Path:
@@ -128,6 +130,7 @@ def run_platoon(
             events.append(Event(t, "WARNING", "overrun", f"{late * 1e3:.1f} ms behind real time (x{realtime:g})"))
 
         pacer = RealTimePacer(realtime, overrun)
+    logger = None
     if log_path is not None:
         from ..review.mcap_log import McapLogger
 
@@ -136,24 +139,23 @@ def run_platoon(
             attachments[Path(sc.source).name] = Path(sc.source).read_bytes()
         for v in platoon.vehicles:
             attachments.setdefault(v.airframe.path.name, v.airframe.path.read_bytes())
-        observers.append(
-            McapLogger(
-                log_path,
-                platoon,
-                monitor,
-                every=sc.log.log_every,
-                scene_every=sc.log.scene_every,
-                safety_distance=sc.network.safety_distance,
-                comm_range=sc.network.range,
-                scenario_toml=sc.to_toml(),
-                attachments=attachments,
-                metadata=versions(),
-                run_info=run_info(argv),
-                live=live,
-                extra_metrics=lambda: _extra_metrics(pacer, views, platoon),
-                views=views,
-            )
+        logger = McapLogger(
+            log_path,
+            platoon,
+            monitor,
+            every=sc.log.log_every,
+            scene_every=sc.log.scene_every,
+            safety_distance=sc.network.safety_distance,
+            comm_range=sc.network.range,
+            scenario_toml=sc.to_toml(),
+            attachments=attachments,
+            metadata=versions,  # looked up where the log is written (its process)
+            run_info=run_info(argv),
+            live=live,
+            extra_metrics=lambda: _extra_metrics(pacer, views, platoon),
+            views=views,
         )
+        observers.append(logger)
     if progress:
         observers.append(ProgressBar(sc.run.name))
     if pacer is not None:
@@ -161,7 +163,8 @@ def run_platoon(
     orch = Orchestrator(platoon.system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
     result = orch.run()
     metrics = {**monitor.metrics(), **_extra_metrics(pacer, views, platoon)}
-    return RunOutput(result, metrics, Path(log_path) if log_path else None)
+    written = None if logger is None else logger.written
+    return RunOutput(result, metrics, Path(log_path) if log_path else None, written)
 
 
 def _extra_metrics(pacer, views, platoon: Platoon) -> dict:

@@ -1,0 +1,25 @@
+"""The cyclic collector off around imports that make objects living as long as the process."""
+
+from __future__ import annotations
+
+import gc
+from contextlib import contextmanager
+from typing import Iterator
+
+
+@contextmanager
+def collector_off(freeze: bool = False) -> Iterator[None]:
+    """The cyclic collector off inside (as it was, after); ``freeze``: what was made inside, and
+    everything else alive then, frozen before the collector is on again (``gc.freeze``: else the
+    first allocation after it passes over all of it, 23 ms after the command line's imports), for
+    imports a command makes late too (``cosim run``'s of the run, Pinocchio and pydantic among them:
+    106 collector passes, 16 ms, with the collector on)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if freeze:
+            gc.freeze()
+        if was:
+            gc.enable()
