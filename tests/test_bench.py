@@ -27,6 +27,7 @@ def test_bench_quick_reports_every_case(tmp_path):
     for tag in (
         "(a) main job",
         "(b) per UAV-step",
+        "(b') n=20 against the C++ floor",
         "(c) per step at n = 5",
         "(d) log on",
         "(e) FMU backend",
@@ -49,6 +50,7 @@ def test_bench_quick_reports_every_case(tmp_path):
         "compiled_pieces_us_per_uav",
         "compiled_runs",
         "observers_share",
+        "large_against_floor",
     } <= set(data)
     runs = data["compiled_runs"]
     assert runs["compiled_us_per_step"] > 0 and runs["loop_us_per_step"] > 0
@@ -66,6 +68,13 @@ def test_bench_quick_reports_every_case(tmp_path):
     if compiled.AVAILABLE:  # the C++ floor is built with the compiled step, and is below the bindings'
         assert 0 < main["cpp_floor_s"] < main["pinocchio_floor_s"]
         assert main["run_loop_to_cpp_floor"] == main["run_loop_s"] / main["cpp_floor_s"]
+    paired = data["large_against_floor"]  # the largest size's UAV-step and the C++ floor's, in pairs
+    if compiled.AVAILABLE:
+        assert len(paired["ratios"]) == data["repeat"] and paired["ratios"] == sorted(paired["ratios"])
+        assert paired["ratio"] == paired["ratios"][len(paired["ratios"]) // 2]  # the median (3 pairs)
+        assert paired["run_us"] > paired["cpp_floor_us"] > 0
+    else:
+        assert paired is None
     fmu = data["fmu_backend"]
     assert fmu["wall_s"] > 0 and fmu["plants_native_wall_s"] > 0
     assert set(data["per_uav_step_us"]) == {"5", "20"}

@@ -15,6 +15,7 @@ table shows medians. Cases:
     plain Python loop over the bindings; the header names the path the dynamics took
     (:func:`cosim.vehicle.compiled.path`);
 (b) the cost per UAV-step at several platoon sizes (log off; the stepping, as (a)'s run loop);
+(b') the UAV-step at n = 100 and the C++ floor's, side by side in pairs (their ratio's median);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
 (d) the run with the MCAP log on and off;
 (e) the FMU backend on the same scenario, and the same with its plants native (what one FMU holding
@@ -166,7 +167,9 @@ def observers_share(t_stop: float, repeat: int) -> dict:
     }
 
 
-def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
+def _per_uav_step(n: int, t_stop: float, repeat: int, warm_up: bool = True) -> float:
+    """Seconds a UAV-step of the paper scenario at ``n`` UAVs (the stepping, log off), the median of
+    ``repeat`` runs after one of warm-up (``warm_up``)."""
     from ..running.assembly import build_platoon, describe
     from ..running.run import run_platoon
     from ..scenario.model import load_scenario
@@ -174,12 +177,36 @@ def _per_uav_step(n: int, t_stop: float, repeat: int) -> float:
     sc = load_scenario("paper", [f"platoon.count={n}", f"run.t_stop={t_stop}"])
     steps = int(round(t_stop / sc.run.h))
     walls = []
-    for k in range(repeat + 1):  # the first is the warm-up
+    for k in range(repeat + int(warm_up)):
         platoon = build_platoon(describe(sc))  # start-up (URDFs, Pinocchio models) is not timed
         r = run_platoon(sc, platoon, None).result
-        if k:
+        if k or not warm_up:
             walls.append(r.wall_time - r.setup_time)  # the stepping, as the main job's run loop
     return _median(walls) / (n * steps)
+
+
+def large_against_floor(n: int, t_stop: float, repeat: int) -> dict | None:
+    """The stepping's UAV-step at ``n`` UAVs (as case (b)) and the C++ floor's (as case (g)) side by
+    side: ``repeat`` pairs, each a run then the floor over the same number of UAV-steps, after a
+    warm-up of each; the median of the pairs' ratios, so that both sides of a ratio see the same
+    moment of a noisy machine (case (b) and case (g) run minutes apart). None where the compiled step
+    is not built."""
+    steps = int(round(t_stop / 0.001))
+    if cpp_floor(n, 10) is None:
+        return None
+    pairs = []
+    for k in range(repeat + 1):
+        run = _per_uav_step(n, t_stop, 1, warm_up=False)  # the first pair is the warm-up
+        floor = cpp_floor(n, steps) / (n * steps)  # type: ignore[operator]  # built: checked above
+        if k:
+            pairs.append((run * 1e6, floor * 1e6))
+    ratios = sorted(r / f for r, f in pairs)
+    return {
+        "run_us": _median([r for r, _ in pairs]),
+        "cpp_floor_us": _median([f for _, f in pairs]),
+        "ratio": _median(ratios),
+        "ratios": ratios,
+    }
 
 
 def compiled_against_loop(t_stop: float, repeat: int) -> dict:
@@ -504,6 +531,18 @@ def run_bench(quick: bool = False, log=print) -> dict:
         "(b) per UAV-step [us]: "
         + ", ".join(f"n={n}: {v:.1f}" for n, v in per.items())
         + f"; n={sizes[-1]} / n=5: {per[sizes[-1]] / per[5]:.2f}"
+    )
+    big = sizes[-1]
+    paired = large_against_floor(big, t_size, repeat)
+    out["large_against_floor"] = paired
+    log(
+        f"(b') n={big} against the C++ floor, side by side ({repeat} pairs of a run and the floor): "
+        + (
+            "not built"
+            if paired is None
+            else f"{paired['run_us']:.2f} us against {paired['cpp_floor_us']:.2f} us a UAV-step, median ratio "
+            f"{paired['ratio']:.3f} (pairs {paired['ratios'][0]:.3f}-{paired['ratios'][-1]:.3f})"
+        )
     )
     breakdown(0.05)  # warm-up: on a fresh install the log's kernels compile at their first use (0.4 s)
     parts = breakdown(0.5 if quick else 3.0)
