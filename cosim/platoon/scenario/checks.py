@@ -366,9 +366,17 @@ def integration_problems(sc: Scenario, where: str) -> list[str]:
     h = sc.run.h / pp.substeps
     D_lin, D_quad = np.asarray(pp.D_lin, dtype=float), np.asarray(pp.D_quad, dtype=float)
     worst: dict[Path, tuple[float, int]] = {}
+    loaded: dict[Path, VehicleDynamics | None] = {}  # one model a file (the paper's five UAVs share one)
     for i, (path, eta0, v0) in enumerate(zip(sc.vehicle_paths(), sc.initial_eta(), sc.initial_eta_dot())):
+        if path not in loaded:
+            try:
+                loaded[path] = VehicleDynamics(path, InertiaOverride(pp.mass_scale))
+            except (URDFError, CosimError, ValueError):
+                loaded[path] = None
+        dyn = loaded[path]
         try:
-            dyn = VehicleDynamics(path, InertiaOverride(pp.mass_scale))
+            if dyn is None:
+                continue  # reported by the URDF check
             M = dyn.M(eta0)
         except (URDFError, CosimError, ValueError):
             continue  # reported by the URDF check
