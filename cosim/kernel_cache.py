@@ -15,8 +15,9 @@ once, at its next use; an installed package, whose files do not change, loads it
 before, and so does a reinstall of the same sources. Functions of other libraries keep numba's own
 locators.
 
-Importing it also spares numba's start-up SciPy's ``linalg`` package (:func:`arraymath_without_scipy`):
-0.13 s of every run, for a question numba asks once; it loads our cached kernels without first
+Importing it also spares numba SciPy's ``linalg`` package where numba first readies its compiler
+(:func:`arraymath_without_scipy`, at the first refresh of its CPU target: 0.13 s, for a question numba
+asks once), a process that only loads kernels never doing so; it loads our cached kernels without first
 readying numba's compiler (:func:`load_without_refresh`), which a process that only loads them never
 uses; and without parsing the LLVM bitcode each cached kernel carries for other kernels to link
 (:func:`linking_bitcode_on_use`), which a process that compiles nothing never reads.
@@ -39,11 +40,12 @@ from . import numba_import  # noqa: F401  # first: numba imported without PyYAML
 # isort: split
 from llvmlite import binding as llvm
 from numba import njit
-from numba.core import caching, codegen
+from numba.core import caching, codegen, cpu
 from numba.core.runtime import nrtdynmod
 
 __all__ = [
     "PACKAGES",
+    "arraymath_on_refresh",
     "arraymath_without_scipy",
     "family_stamp",
     "linking_bitcode_on_use",
@@ -292,7 +294,27 @@ def arraymath_without_scipy() -> None:
         linalg.ensure_blas = ensure_blas
 
 
-arraymath_without_scipy()
+_numba_load_additional_registries = cpu.CPUContext.load_additional_registries
+
+
+def _load_additional_registries(self: cpu.CPUContext) -> None:
+    """numba's ``CPUContext.load_additional_registries`` (its first ``refresh()``: a compilation, or a
+    lowering lookup that misses), ``numba.np.arraymath`` imported by :func:`arraymath_without_scipy` first."""
+    arraymath_without_scipy()
+    _numba_load_additional_registries(self)
+
+
+def arraymath_on_refresh() -> None:
+    """Import ``numba.np.arraymath`` through :func:`arraymath_without_scipy` where numba's CPU target
+    would import it, at its first refresh, and not at this module's import (idempotent). A run that
+    loads its kernels from the cache never refreshes the target (:func:`load_without_refresh`), and
+    never imports ``arraymath`` and the ``linalg`` it imports: 10-15 ms of every start-up. Where
+    ``arraymath`` is imported some other way (``import numba.np.arraymath``), numba answers its BLAS
+    question itself, importing SciPy's ``linalg``."""
+    cpu.CPUContext.load_additional_registries = _load_additional_registries  # type: ignore[method-assign]  # numba's, wrapped
+
+
+arraymath_on_refresh()
 
 # --- numba's runtime functions from the cache -------------------------------------------------------
 

@@ -25,6 +25,8 @@ each call into LLVM, by an event broadcast on the lock's every acquire and relea
 reads. Loading a run's kernels makes about 5000 such calls: the events took 21 ms of each start-up.
 numba's two callbacks are kept in :data:`LLVM_LOCK_EVENT`, not registered with llvmlite
 (``llvmlite.binding.ffi.register_lock_callback(*LLVM_LOCK_EVENT)`` restores numba's timer).
+numba's extensions are found from the one scan of the installed distributions' entry points that
+pydantic's plugins are found from too (:mod:`cosim.entry_points`).
 
 numba is pinned (pyproject.toml); tests/test_kernel_cache.py holds each answer to numba's own.
 """
@@ -38,6 +40,7 @@ from typing import Any
 
 import numpy as np
 
+from . import entry_points
 from .distribution import installed_version
 
 __all__ = ["CONFIG", "LLVM_LOCK_EVENT", "import_numba"]
@@ -120,6 +123,7 @@ def import_numba() -> None:
         config._HAVE_YAML = True  # numba's flag: PyYAML is installed
         config.yaml = _YamlOnUse()
     typeof.typeof_impl.register(np.ndarray)(_typeof_ndarray)
+    entry_points.for_numba()
 
 
 import_numba()

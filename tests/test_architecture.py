@@ -186,8 +186,9 @@ def _layer(mod: str) -> str:
 
 
 #: the bottom of the house, which every layer may import and which imports nothing of ours but itself:
-#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean, installed versions
-BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import", "cosim.distribution"}
+#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean, installed versions,
+#: the plugin entry points numba and pydantic look for
+BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import", "cosim.distribution", "cosim.entry_points"}
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
@@ -195,8 +196,9 @@ ALLOWED = {
     "robots": {"robots"},
     "cosim.errors": set(),
     "cosim.kernel_cache": {"cosim.numba_import"},
-    "cosim.numba_import": {"cosim.distribution"},
+    "cosim.numba_import": {"cosim.distribution", "cosim.entry_points"},
     "cosim.distribution": set(),
+    "cosim.entry_points": set(),
     "cosim": {"cosim"} | BASE,
     "cosim.core": {"cosim.core"} | BASE,
     "cosim.vehicle": {"cosim.vehicle"} | BASE,

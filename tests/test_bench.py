@@ -57,6 +57,10 @@ def test_bench_quick_reports_every_case(tmp_path):
     main = data["main_job"]
     assert main["wall_s"] > 0 and main["ratio_to_floor"] == main["wall_s"] / main["pinocchio_floor_s"]
     assert 0 < main["run_loop_s"] < main["wall_s"] and 0 < main["run_setup_s"] < main["start_up_s"]
+    # the start-up (the launch to the first step) and the outputs (the last step to the exit), each run's
+    # from the clock the run and the bench share: each below the two together
+    assert 0 < main["outputs_s"] < main["start_up_and_outputs_s"]
+    assert main["start_up_s"] < main["start_up_and_outputs_s"] < main["wall_s"]
     share = data["observers_share"]  # the stepping with the monitor and log, the monitor alone, none
     assert min(share["log_s"], share["monitor_s"], share["none_s"]) > 0
     assert share["monitor_and_log_share"] == pytest.approx(share["monitor_share"] + share["log_share"])

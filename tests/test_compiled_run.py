@@ -46,6 +46,7 @@ def _run(sc, compiled: bool, safety: float, every: int, t_stop: float):
     result = orch.run()
     metrics = mon.metrics()
     metrics.pop("wall_time_s"), metrics.pop("setup_time_s"), metrics.pop("real_time_factor")
+    metrics.pop("started_perf_counter_s")
     events = [(e.t, e.level, e.kind, e.message, e.uav) for e in mon.events]
     return orch, result, metrics, events, rec, orch.outbuf.copy()
 

@@ -120,29 +120,36 @@ ROOT = Path(cosim.__file__).resolve().parents[1]
 
 
 def test_a_run_starts_without_scipys_linalg(tmp_path):
-    """numba's start-up asks whether a BLAS is there; the answer no longer imports SciPy's ``linalg``
-    (0.13 s of start-up), and no kernel of a run needs it."""
+    """numba's compiler asks whether a BLAS is there; a run, which loads its kernels and compiles
+    none, neither asks (``numba.np.arraymath``, which asks at its import, is not imported) nor imports
+    SciPy's ``linalg`` (0.13 s of start-up); no kernel of a run needs it. (In fresh processes: a
+    compilation in the test suite's would have refreshed numba's target. The first run compiles what
+    its kernels' cache lacks, and still imports no SciPy; the second loads every kernel.)"""
     log = tmp_path / "run.mcap"
     code = (
         "import sys; from cosim.platoon.cli import main; "
-        f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(log)!r}, '--quiet']); "
-        "import numba.np.arraymath as a; print(code, a._HAVE_BLAS, 'scipy.linalg' in sys.modules)"
+        f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(log)!r}, '--quiet', '--force']); "
+        "print(code, *(m in sys.modules for m in ('numba.np.arraymath', 'numba.np.linalg', 'scipy.linalg')))"
     )
-    assert _python(code, ROOT) == ["0", "True", "False"]
+    assert _python(code, ROOT)[::3] == ["0", "False"]
+    assert _python(code, ROOT) == ["0", "False", "False", "False"]
     assert log.stat().st_size > 0
 
 
 def test_the_blas_flag_is_numbas_own_and_blas_kernels_still_work():
     """The flag numba sets itself (its ``arraymath`` imported first, without ours) is the flag it has
-    after our module; a kernel on BLAS still compiles and runs, and imports SciPy's modules then."""
+    after our module's first compilation, which imported ``arraymath`` (not its import); a kernel on
+    BLAS still compiles and runs, and imports SciPy's modules then."""
     numbas = _python("import numba.np.arraymath as a; print(a._HAVE_BLAS)", ROOT)
     code = (
-        "import sys; import numpy as np; from cosim.kernel_cache import njit; import numba.np.arraymath as a; "
-        "print(a._HAVE_BLAS, 'scipy.linalg' in sys.modules); "
+        "import sys; import numpy as np; from cosim.kernel_cache import njit; "
+        "print('numba.np.arraymath' in sys.modules); "
+        "assert njit(lambda x: x + 1)(1) == 2; "  # a compilation: numba's first refresh imports arraymath
+        "import numba.np.arraymath as a; print(a._HAVE_BLAS, 'scipy.linalg' in sys.modules); "
         "f = njit(lambda x, y: np.dot(x, y)); x = np.arange(9.0).reshape(3, 3); "
         "print(bool(np.array_equal(f(x, x), x @ x)), 'scipy.linalg' in sys.modules)"
     )
-    assert _python(code, ROOT) == [numbas[0], "False", "True", "True"]
+    assert _python(code, ROOT) == ["False", numbas[0], "False", "True", "True"]
 
 
 def test_the_blas_question_is_answered_from_scipys_folder(tmp_path):
@@ -176,7 +183,7 @@ REFRESH_COUNT = (
 def _metrics(path: Path) -> dict:
     import json
 
-    wall = ("wall", "real_time", "setup_time")  # wall-clock keys
+    wall = ("wall", "real_time", "setup_time", "started_perf_counter")  # wall-clock keys
     return {k: v for k, v in json.loads(path.read_text()).items() if not any(w in k for w in wall)}
 
 

@@ -57,7 +57,7 @@ def test_a_log_written_by_its_own_process_has_the_same_bytes(tmp_path, scenario,
     events = [d for topic, _, d in m1 if topic == "/events"]
     assert len(events) >= (3 if status == "failed" else 1)
     assert att1 == att0 and meta1["scenario"] == meta0["scenario"] and meta1["versions"] == meta0["versions"]
-    wall = ("wall_time_s", "setup_time_s", "real_time_factor")
+    wall = ("wall_time_s", "setup_time_s", "real_time_factor", "started_perf_counter_s")
     metrics = [{k: v for k, v in json.loads(m["metrics"]["json"]).items() if k not in wall} for m in (meta1, meta0)]
     assert metrics[0] == metrics[1] and metrics[0]["status"] == status
     # the monitor ran in the log's process: the run's own metrics are the ones it sent back
@@ -137,7 +137,7 @@ def test_a_log_handed_off_in_compiled_runs_is_the_loops(tmp_path, monkeypatch, c
     (m1, meta1, att1), (m0, meta0, att0) = logs[True], logs[False]
     assert len(m1) > 30 and m1 == m0  # (the failing run ends in its first steps)
     assert att1 == att0
-    wall = ("wall_time_s", "setup_time_s", "real_time_factor")
+    wall = ("wall_time_s", "setup_time_s", "real_time_factor", "started_perf_counter_s")
     metrics = [{k: v for k, v in json.loads(m["metrics"]["json"]).items() if k not in wall} for m in (meta1, meta0)]
     assert metrics[0] == metrics[1]
     from mcap_protobuf.decoder import DecoderFactory

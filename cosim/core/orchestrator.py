@@ -49,6 +49,10 @@ class RunResult:
     #: the components' setup, the initial exchange and the compiled runs' parts (their kernels' loads);
     #: ``wall_time - setup_time`` is the stepping itself
     setup_time: float = 0.0
+    #: ``time.perf_counter()`` when the run began (its setup's start): the first step began at
+    #: ``started + setup_time``. On Linux that clock is the machine's (``CLOCK_MONOTONIC``), so a
+    #: process that started this one finds from it how long the start-up before the run took
+    started: float = 0.0
 
     @property
     def real_time_factor(self) -> float:
@@ -441,7 +445,7 @@ class Orchestrator:
         finally:
             try:
                 wall = time.perf_counter() - wall0
-                result = RunResult(status, k, t, wall, failure, terminated_by, wall if setup is None else setup)
+                result = RunResult(status, k, t, wall, failure, terminated_by, wall if setup is None else setup, wall0)
                 with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:

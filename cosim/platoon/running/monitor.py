@@ -431,6 +431,7 @@ class Monitor:
                 "terminated_by": r.terminated_by,
                 "wall_time_s": r.wall_time,
                 "setup_time_s": r.setup_time,
+                "started_perf_counter_s": r.started,
                 "real_time_factor": r.real_time_factor,
                 "platoon": platoon,
                 "per_uav": per_uav,

@@ -93,9 +93,12 @@ def cpp_floor(n: int, steps: int) -> float | None:
     return None if models is None else float(models.floor_seconds(n, steps))
 
 
-def _main_job(t_stop: float) -> tuple[float, float, float]:
+def _main_job(t_stop: float) -> tuple[float, float, float, float, float]:
     """The command's wall time, its run loop's (the stepping: the run's ``wall_time_s`` less its
-    ``setup_time_s``) and the run's setup (``setup_time_s``)."""
+    ``setup_time_s``), the run's setup (``setup_time_s``), the start-up (from the command's launch to
+    its first step: the run's ``started_perf_counter_s`` and setup against this process's
+    ``time.perf_counter()`` at the launch, one clock for both on Linux) and the outputs (from its last
+    step to its exit: the log finished, the layout, the metrics, the process's end)."""
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
         metrics = Path(tmp) / "m.json"
         cmd = [
@@ -115,7 +118,9 @@ def _main_job(t_stop: float) -> tuple[float, float, float]:
         subprocess.run(cmd, check=True, capture_output=True)
         wall = time.perf_counter() - t0
         m = json.loads(metrics.read_text())
-        return wall, float(m["wall_time_s"]) - float(m["setup_time_s"]), float(m["setup_time_s"])
+        run_wall, setup, began = (float(m[k]) for k in ("wall_time_s", "setup_time_s", "started_perf_counter_s"))
+        start_up = began + setup - t0
+        return wall, run_wall - setup, setup, start_up, wall - start_up - (run_wall - setup)
 
 
 #: one run of the paper scenario in a fresh process, its imports as the executable makes them (the
@@ -499,7 +504,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
     log(f"dynamics: {compiled.path()}")
     _main_job(t_main)  # warm-up
     runs = [_main_job(t_main) for _ in range(repeat)]
-    wall, loop, setup = (_median([r[i] for r in runs]) for i in range(3))
+    wall, loop, setup, start_up, outputs = (_median([r[i] for r in runs]) for i in range(5))
     steps = int(round(t_main / 0.001))
     k = 10 if quick else 1  # --quick: the Python floor over a tenth of the steps, scaled
     floor = _median([pinocchio_floor(5, steps // k) * k for _ in range(repeat)])
@@ -510,7 +515,9 @@ def run_bench(quick: bool = False, log=print) -> dict:
         "wall_s": wall,
         "real_time_factor": t_main / wall,
         "run_loop_s": loop,
-        "start_up_s": wall - loop,
+        "start_up_and_outputs_s": wall - loop,
+        "start_up_s": start_up,
+        "outputs_s": outputs,
         "run_setup_s": setup,
         "pinocchio_floor_s": floor,
         "ratio_to_floor": wall / floor,
@@ -520,7 +527,9 @@ def run_bench(quick: bool = False, log=print) -> dict:
     log(
         f"(a) main job, paper scenario {t_main:g} s, log on, start-up included: wall {wall:.2f} s, real-time "
         f"factor {t_main / wall:.2f}; its run loop (the stepping) {loop:.2f} s, the rest (start-up, outputs) "
-        f"{wall - loop:.2f} s, of it the run's setup (the log's start, the kernels' loads) {setup:.2f} s; "
+        f"{wall - loop:.2f} s: the start-up (the launch to the first step) {start_up:.2f} s, of it the run's "
+        f"setup (the log's start, the kernels' loads) {setup:.2f} s, the outputs (the last step to the exit) "
+        f"{outputs:.2f} s; "
         f"Pinocchio floor in C++ "
         + ("not built" if c_floor is None else f"{c_floor:.2f} s (run loop / C++ floor {loop / c_floor:.2f})")
         + f", through the bindings {floor:.2f} s (main job / it {wall / floor:.2f})"
