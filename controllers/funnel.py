@@ -3,7 +3,8 @@
 All functions are element-wise over scalars or arrays of any shape (one entry per axis, or per UAV
 and axis), and compiled (numba, ``cache=True``): the readable law (:func:`controllers.law.step`, on (6,)
 arrays) and the batched kernel (:mod:`controllers.kernel`, on one axis's scalars) call these same
-functions, which is why the two are bit-identical (tests/test_fast_paths.py).
+functions, which is why the two are bit-identical (tests/test_fast_paths.py). :func:`funnel_at`, for
+Python's callers, calls them on one axis's scalars too.
 """
 
 from __future__ import annotations
@@ -98,6 +99,21 @@ def bounds(rho_t: np.ndarray, lambda1: np.ndarray, H: np.ndarray) -> tuple[np.nd
     """The funnel actually enforced by ``zeta``: ``(-H lambda1 rho, lambda1 rho)``."""
     upper = lambda1 * rho_t
     return -H * upper, upper
+
+
+def funnel_at(
+    t: float, rho_0: np.ndarray, rho_inf: np.ndarray, l: np.ndarray, lambda1: np.ndarray, H: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(rho(t), lower, upper)``, (6,) each (eqs. 6, 7), from (6,) parameters: :func:`rho` and
+    :func:`bounds` on each axis's scalars, as the batched kernel calls them. For Python's callers that
+    need the funnel once (the scenario checks, the monitor's start): the arrays' forms are numpy
+    expressions, which numba compiles with its lowering of numpy's functions, and loading them imports
+    that module (``numba.np.npyimpl``) into a run that needs it for nothing else (10-40 ms)."""
+    rho_t, lower, upper = np.empty(6), np.empty(6), np.empty(6)
+    for k in range(6):
+        rho_t[k], _, _ = rho(float(t), rho_0[k], rho_inf[k], l[k])
+        lower[k], upper[k] = bounds(rho_t[k], lambda1[k], H[k])
+    return rho_t, lower, upper
 
 
 @njit(cache=True)

@@ -19,19 +19,23 @@ Importing it also spares numba SciPy's ``linalg`` package where numba first read
 (:func:`arraymath_without_scipy`, at the first refresh of its CPU target: 0.13 s, for a question numba
 asks once), a process that only loads kernels never doing so; it loads our cached kernels without first
 readying numba's compiler (:func:`load_without_refresh`), which a process that only loads them never
-uses; and without parsing the LLVM bitcode each cached kernel carries for other kernels to link
-(:func:`linking_bitcode_on_use`), which a process that compiles nothing never reads.
+uses; without parsing the LLVM bitcode each cached kernel carries for other kernels to link
+(:func:`linking_bitcode_on_use`), which a process that compiles nothing never reads; and without
+importing the numba modules whose helpers are compiled into our kernels, for environments whose
+globals their nopython code never reads (:func:`environments_without_imports`).
 """
 
 from __future__ import annotations
 
 import functools
 import hashlib
+import importlib
 import importlib.machinery
 import importlib.util
 import os
 import struct
 import sys
+import types
 from pathlib import Path
 from typing import Any, Callable
 
@@ -40,13 +44,14 @@ from . import numba_import  # noqa: F401  # first: numba imported without PyYAML
 # isort: split
 from llvmlite import binding as llvm
 from numba import njit
-from numba.core import caching, codegen, cpu
+from numba.core import caching, codegen, cpu, environment
 from numba.core.runtime import nrtdynmod
 
 __all__ = [
     "PACKAGES",
     "arraymath_on_refresh",
     "arraymath_without_scipy",
+    "environments_without_imports",
     "family_stamp",
     "linking_bitcode_on_use",
     "load_without_refresh",
@@ -153,8 +158,53 @@ def _load_overload(self: caching.Cache, sig: Any, target_context: Any) -> Any:
     from numba.core.runtime import rtsys
 
     rtsys.initialize(target_context)
-    with self._guard_against_spurious_io_errors():
-        return self._load_overload(sig, target_context)
+    global _loading_ours
+    loading, _loading_ours = _loading_ours, True
+    try:
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+    finally:
+        _loading_ours = loading
+
+
+#: a kernel of ours is being loaded (:func:`_load_overload`): its numba helpers' modules may wait
+_loading_ours = False
+
+
+class _ModulesOfEnvironments:
+    """What ``numba.core.environment`` calls of ``importlib`` (``import_module``, in ``_rebuild_env``),
+    a module of numba's own not imported where one of our kernels is loaded.
+
+    A cached kernel carries the environments of the functions compiled into it, each made again at
+    its load from the name of the function's module, which is imported for its ``__dict__``: the
+    environment's globals. Numba's helpers compiled into our kernels (array allocation and copies of
+    ``numba.np.arrayobj``, the list and literal helpers of ``numba.cpython.listobj`` and
+    ``numba.misc.literal`` that the compiled runs use) name numba's modules, which a run imports for
+    nothing else: ``numba.np.arrayobj`` alone registers every array operation of numba's, 20-50 ms of
+    a start-up. Globals are read only by code numba compiled in object mode (``pylowering``: its
+    global lookups); numba compiles its own helpers in nopython mode, which reads an environment's
+    constants only. Where one of our kernels is loaded, a module of numba's own (``numba.*``) not yet
+    imported is not imported: its environments get a module of that name (its ``__dict__``, not in
+    ``sys.modules``) instead. Every other module is imported as numba imports it, and so are numba's
+    anywhere else (any other library's kernels, a compilation, which imports them all first)."""
+
+    def import_module(self, name: str, package: str | None = None) -> Any:
+        if _loading_ours and name.startswith("numba.") and name not in sys.modules:
+            return types.ModuleType(name)
+        return importlib.import_module(name, package)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(importlib, name)
+
+
+def environments_without_imports() -> None:
+    """Make numba make the environments of our kernels' numba helpers without importing their modules
+    (:class:`_ModulesOfEnvironments`; idempotent). tests/test_kernel_cache.py holds a run that loads
+    its kernels so to importing none of those modules and to numba's own results."""
+    environment.importlib = _ModulesOfEnvironments()  # type: ignore[assignment]  # what _rebuild_env calls
+
+
+environments_without_imports()
 
 
 def load_without_refresh() -> None:

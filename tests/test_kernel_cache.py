@@ -119,20 +119,36 @@ def _python(code: str, cwd: Path) -> list[str]:
 ROOT = Path(cosim.__file__).resolve().parents[1]
 
 
-def test_a_run_starts_without_scipys_linalg(tmp_path):
+#: numba's modules a run that loads its kernels from the cache does not import: SciPy's linalg and
+#: numba's arraymath and linalg (numba's compiler's, where it asks about BLAS), the modules of numba's
+#: helpers compiled into our kernels (their environments made without them, _ModulesOfEnvironments)
+NOT_IMPORTED = (
+    "scipy.linalg",
+    "numba.np.arraymath",
+    "numba.np.linalg",
+    "numba.np.arrayobj",
+    "numba.np.npyimpl",
+    "numba.cpython.listobj",
+    "numba.cpython.unicode",
+)
+
+
+def test_a_run_starts_without_scipys_linalg_and_numbas_lowering_modules(tmp_path):
     """numba's compiler asks whether a BLAS is there; a run, which loads its kernels and compiles
     none, neither asks (``numba.np.arraymath``, which asks at its import, is not imported) nor imports
-    SciPy's ``linalg`` (0.13 s of start-up); no kernel of a run needs it. (In fresh processes: a
-    compilation in the test suite's would have refreshed numba's target. The first run compiles what
-    its kernels' cache lacks, and still imports no SciPy; the second loads every kernel.)"""
+    SciPy's ``linalg`` (0.13 s of start-up); no kernel of a run needs it. Nor does it import the
+    modules of numba's helpers compiled into its kernels (``numba.np.arrayobj`` and the rest: 20-50
+    ms). (In fresh processes: a compilation in the test suite's would have refreshed numba's target.
+    The first run compiles what its kernels' cache lacks, and still imports no SciPy; the second loads
+    every kernel.)"""
     log = tmp_path / "run.mcap"
     code = (
         "import sys; from cosim.platoon.cli import main; "
         f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(log)!r}, '--quiet', '--force']); "
-        "print(code, *(m in sys.modules for m in ('numba.np.arraymath', 'numba.np.linalg', 'scipy.linalg')))"
+        f"print(code, *(m in sys.modules for m in {NOT_IMPORTED!r}))"
     )
-    assert _python(code, ROOT)[::3] == ["0", "False"]
-    assert _python(code, ROOT) == ["0", "False", "False", "False"]
+    assert _python(code, ROOT)[:2] == ["0", "False"]
+    assert _python(code, ROOT) == ["0"] + ["False"] * len(NOT_IMPORTED)
     assert log.stat().st_size > 0
 
 

@@ -107,13 +107,14 @@ class Monitor:
         self.H = per_axis(self.params.H, "H")
         self.T = self.params.T
         self.k_T = int(round((self.T - t0) / h))
-        rho_T, _, _ = funnel.rho(
+        _, _, self.bound_T = funnel.funnel_at(  # lambda1 rho(T), (6,)
             self.T,
             per_axis(self.params.rho_0, "rho_0"),
             per_axis(self.params.rho_inf, "rho_inf"),
             per_axis(self.params.l, "l"),
+            per_axis(self.params.lambda1, "lambda1"),
+            self.H,
         )
-        self.bound_T = per_axis(self.params.lambda1, "lambda1") * rho_T  # lambda1 rho(T), (6,)
         self.max_ratio = np.full((n, 6), -np.inf)
         self.breach_steps = np.zeros((n, 6), int)
         self.breach_events = np.zeros((n, 6), int)
