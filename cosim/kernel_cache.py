@@ -42,8 +42,8 @@ from typing import Any, Callable
 from . import numba_import  # noqa: F401  # first: numba imported without PyYAML and SciPy
 
 # isort: split
+import numba
 from llvmlite import binding as llvm
-from numba import njit
 from numba.core import caching, codegen, cpu, environment
 from numba.core.runtime import nrtdynmod
 
@@ -58,6 +58,41 @@ __all__ = [
     "njit",
     "runtime_from_cache",
 ]
+
+
+class _CacheOnUse:
+    """A dispatcher's on-disk cache (numba's ``FunctionCache``), made where the dispatcher first uses
+    it: its first compilation or load, or a question about it. numba makes it when it decorates the
+    function, finding the function's cache folder and index file: 72 kernels at a run's imports, about
+    16 ms, for the 14 a run loads. The dispatcher's ``enable_caching`` (numba's) then replaces this."""
+
+    __slots__ = ("_dispatcher",)
+
+    def __init__(self, dispatcher: Any):
+        self._dispatcher = dispatcher
+
+    def __getattr__(self, name: str) -> Any:
+        dispatcher = self._dispatcher
+        dispatcher.enable_caching()  # dispatcher._cache: numba's FunctionCache from here on
+        return getattr(dispatcher._cache, name)
+
+
+_numba_njit: Any = numba.njit  # (its stubs' overloads take no *args)
+
+
+def njit(*args: Any, cache: bool = False, **options: Any) -> Any:
+    """numba's ``njit``, the kernel's on-disk cache (``cache=True``) made at its first use
+    (:class:`_CacheOnUse`); with signatures (compiled at once) or a function given, numba's own."""
+    if not cache or args:
+        return _numba_njit(*args, cache=cache, **options)
+
+    def decorate(py_func: Callable[..., Any]) -> Any:
+        dispatcher = _numba_njit(**options)(py_func)
+        dispatcher._cache = _CacheOnUse(dispatcher)
+        return dispatcher
+
+    return decorate
+
 
 #: the package folders whose sources make the stamp: ours, cosim/ and controllers/ beside it
 PACKAGES = (Path(__file__).resolve().parent, Path(__file__).resolve().parents[1] / "controllers")
@@ -99,9 +134,10 @@ class _FamilyStamp:
 
     def ensure_cache_path(self) -> None:
         """numba's check that the cache folder exists and takes files, once a folder a process: numba
-        makes the folder and creates and removes a temporary file in it for every kernel it decorates
-        (71 at a run's imports, 17 ms of them). A folder that stops taking files later fails that
-        kernel's save, which numba reports and survives as at any other failed save."""
+        makes the folder and creates and removes a temporary file in it for every kernel whose cache it
+        makes (71 at a run's imports, 17 ms of them, before :class:`_CacheOnUse`). A folder that stops
+        taking files later fails that kernel's save, which numba reports and survives as at any other
+        failed save."""
         path = self.get_cache_path()  # type: ignore[attr-defined]  # numba's locator this mixes into
         if path not in _WRITABLE:
             super().ensure_cache_path()  # type: ignore[misc]  # numba's locator this mixes into

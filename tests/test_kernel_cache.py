@@ -423,3 +423,17 @@ def test_installed_versions_are_importlibs():
     for name in ("numpy", "scipy", "pin", "numba", "pydantic", "mcap", "uav-platoon-cosim"):
         assert installed_version(name) == version(name), name
     assert installed_version("no-such-distribution-here") is None
+
+
+def test_a_kernels_cache_is_made_at_its_first_use():
+    """numba's FunctionCache of a kernel of ours is made where the kernel first compiles or loads (not
+    where it is decorated: 72 at a run's imports); the kernel saves to it and loads from it as before
+    (a second process loads what the first compiled or loaded)."""
+    code = (
+        "import controllers.funnel as f; before = type(f.rho._cache).__name__; "
+        "r = f.rho(0.5, 1.0, 0.1, 2.0); "
+        "print(before, type(f.rho._cache).__name__, sum(f.rho.stats.cache_hits.values()), "
+        "f.rho.stats.cache_path == f.rho._cache.cache_path, len(r))"
+    )
+    _python(code, ROOT)  # compiles it where the cache lacks it (a source tree just edited)
+    assert _python(code, ROOT) == ["_CacheOnUse", "FunctionCache", "1", "True", "3"]

@@ -26,6 +26,7 @@ is written in the run's own process instead.
 
 from __future__ import annotations
 
+import atexit
 import gc
 import mmap
 import os
@@ -110,6 +111,25 @@ class LogProcessError(OSError):
     """The log's process failed (its message says how) or died."""
 
 
+#: the log processes that had finished their logs and were still exiting when their parents went on
+_EXITING: set[int] = set()
+
+
+def reap_exited() -> None:
+    """Reap the log processes of :data:`_EXITING` that have exited since (at each new log's start,
+    and at the interpreter's exit; a process that ends first leaves the rest to the system)."""
+    for pid in list(_EXITING):
+        try:
+            done, _ = os.waitpid(pid, os.WNOHANG)
+        except ChildProcessError:
+            done = pid
+        if done:
+            _EXITING.discard(pid)
+
+
+atexit.register(reap_exited)
+
+
 class LogProcess:
     """The parent's end of a log written by a forked child.
 
@@ -133,6 +153,7 @@ class LogProcess:
     ):
         if slots is None:  # (SLOTS read here: a test makes the ring small)
             slots = SLOTS if SLOTS is not None else ring_slots(buffer.nbytes)
+        reap_exited()
         self.buffer, self.name, self.slots = buffer, name, slots
         self._ring = mmap.mmap(-1, max(1, slots * buffer.nbytes))  # shared with the child across fork
         rows = np.frombuffer(self._ring, dtype=np.float64, count=slots * buffer.size)
@@ -207,6 +228,10 @@ class LogProcess:
                 else:  # the end: what finish returns goes back to the parent on the ack pipe
                     reply = pickle.dumps(finish(extra), protocol=pickle.HIGHEST_PROTOCOL)
                     _write_all(ack, b"A" * acks + b"R" + struct.pack("<Q", len(reply)) + reply)
+                    # the pipes' ends closed now: the parent reads to their ends without waiting for
+                    # this process's exit (the teardown of the address space it was forked with)
+                    os.close(ack)
+                    os.close(err)
                     code = 0
                     break
         except BaseException as exc:
@@ -231,7 +256,10 @@ class LogProcess:
             text = f"the log's process ended ({_how(status)})"
         raise LogProcessError(f"{self.name}: {text}")
 
-    def _reap(self) -> int | None:
+    def _reap(self, wait: bool = True) -> int | None:
+        """Close the parent's ends and reap the child: its exit status; with ``wait=False``, a child
+        that has finished its log (its reply read) and is still exiting is left to
+        :func:`reap_exited` (0: its status once it has exited)."""
         if self._done:
             return None
         self._done = True
@@ -240,7 +268,10 @@ class LogProcess:
                 os.close(fd)
             except OSError:
                 pass
-        _, status = os.waitpid(self.pid, 0)
+        pid, status = os.waitpid(self.pid, 0 if wait else os.WNOHANG)
+        if pid == 0:  # still exiting
+            _EXITING.add(self.pid)
+            return 0
         return status
 
     def _wait_for_slot(self) -> None:
@@ -326,13 +357,15 @@ class LogProcess:
         text = b""
         while chunk := os.read(self._err, 65536):
             text += chunk
-        status = self._reap()
-        if text or status != 0:
+        at = acks.find(b"R")
+        size = struct.unpack("<Q", acks[at + 1 : at + 9])[0] if 0 <= at <= len(acks) - 9 else -1
+        replied = size >= 0 and len(acks) == at + 9 + size and not text
+        # a whole reply: the child closed its pipes and exits with 0, reaped without waiting for its exit
+        status = self._reap(wait=not replied)
+        if not replied or status != 0:
             msg = text.decode(errors="replace").strip() or f"the log's process ended ({_how(status)})"
             raise LogProcessError(f"{self.name}: {msg}")
-        at = acks.find(b"R")
-        (size,) = struct.unpack("<Q", acks[at + 1 : at + 9])
-        return pickle.loads(acks[at + 9 : at + 9 + size])
+        return pickle.loads(acks[at + 9 :])
 
     def abandon(self) -> None:
         """Stop the child without finishing the log (its partial file stays)."""
