@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoders
@@ -18,7 +19,7 @@ from mcap_ros2.decoder import DecoderFactory as Ros2Decoders
 
 import robots
 from cosim.platoon.cli import main
-from cosim.platoon.review.layout import layout_for, write_layout
+from cosim.platoon.review.layout import BOUND_COLOR, SceneScale, layout_for, scene_scale, write_layout
 from cosim.platoon.review.logread import log_channels
 from cosim.platoon.review.report import DPI, FIGURES, SIZE, compare, metrics_rows, report
 from cosim.platoon.running.run import run_scenario
@@ -188,8 +189,60 @@ def test_the_log_s_writer_gives_the_topics_and_fields_read_back_from_it(writer, 
     fields = log_fields(log)
     assert out.log_written == (topics, fields)
     assert len(topics) > 20 and fields["/uav1/error"] >= {"delta", "zeta"}
-    mine, read = write_layout_for(*out.log_written, tmp_path / "a.json"), write_layout(log, tmp_path / "b.json")
-    assert mine.read_text() == read.read_text()
+    mine = write_layout_for(*out.log_written, tmp_path / "a.json", out.log_scale)
+    assert mine.read_text() == write_layout(log, tmp_path / "b.json").read_text()
+
+
+def test_every_panel_is_titled_for_both_apps_and_no_legend_floats(run5):
+    log, _ = run5
+    layout = json.loads(write_layout(log, log.with_name("t.layout.json")).read_text())
+    for pid, cfg in layout["configById"].items():
+        assert cfg["foxglovePanelTitle"] == cfg["lichtblickPanelTitle"] and cfg["lichtblickPanelTitle"], pid
+        if pid.startswith("Plot!"):
+            assert cfg["legendDisplay"] != "floating", pid
+            bounds = [p for p in cfg["paths"] if p["label"].startswith("funnel")]
+            assert all(p["color"] == BOUND_COLOR for p in bounds), pid  # the bounds drawn apart from the UAVs
+
+
+def test_the_3d_view_is_drawn_at_the_vehicle_s_scale():
+    """A Crazyflie platoon (1.2 m, 4 cm arms) is framed and gridded four to seven times closer than the paper's
+    (8 m), its frames' axes at its own size."""
+    from cosim.vehicle.urdf import load_airframe
+
+    def three_d(urdf: str, spacing: float):
+        positions = np.array([[spacing * i, 0.0, 1.0] for i in range(5)])
+        scale = scene_scale(positions, [load_airframe(robots.path(urdf))])
+        assert SceneScale.of_metadata(scale.metadata()) == SceneScale(
+            *[tuple(float(f"{x:.6g}") for x in scale.centre), float(f"{scale.length:.6g}"), float(f"{scale.body:.6g}")]
+        )
+        topics = {"/uav1/robot_description", "/scene"}
+        return scale, layout_for(topics, 1, None, scale)["configById"]["3D!platoon"]
+
+    paper, paper_view = three_d("paper_uav.urdf", 2.0)
+    cf, cf_view = three_d("cf2x.urdf", 0.3)
+    assert paper.length == pytest.approx(8.0) and cf.length == pytest.approx(1.2)
+    assert 0.02 < cf.body < 0.1 < paper.body
+    assert cf_view["layers"]["grid"]["size"] <= 0.25 * paper_view["layers"]["grid"]["size"]
+    assert cf_view["cameraState"]["distance"] <= 0.2 * paper_view["cameraState"]["distance"]
+    assert cf_view["scene"]["transforms"]["axisScale"] < 0.2 * paper_view["scene"]["transforms"]["axisScale"]
+    assert cf_view["cameraState"]["targetOffset"] == pytest.approx([0.6, 0.0, 1.0])
+
+
+def test_a_log_with_no_platoon_gets_a_plot_of_each_component_s_outputs():
+    schemas = {
+        "/components/ball": {"properties": {"t": {"type": "number"}, "h": {"type": "number"}, "v": {"type": "number"}}},
+        "/components/vec": {
+            "properties": {"t": {}, "x": {"type": "array", "items": {"type": "number"}, "maxItems": 3}, "s": {}}
+        },
+    }
+    cfg = layout_for({"/components/ball", "/components/vec", "/events"}, 0, schemas=schemas)["configById"]
+    assert sorted(cfg) == ["Plot!ball", "Plot!vec", "RosOut!events"]
+    assert [p["value"] for p in cfg["Plot!vec"]["paths"]] == [
+        "/components/vec.x[0]",
+        "/components/vec.x[1]",
+        "/components/vec.x[2]",
+    ]
+    assert cfg["Plot!ball"]["lichtblickPanelTitle"] == "ball: outputs"
 
 
 def test_layout_leaves_out_what_a_log_lacks():

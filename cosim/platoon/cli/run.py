@@ -95,6 +95,12 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
         import json
 
         write_atomic(args.metrics_json, json.dumps(metrics, indent=2))
+    if out.is_file():
+        from ..review.layout import write_layout
+
+        lay = write_layout(out, layout_path(out))
+        if not args.quiet:
+            print(f"Foxglove layout: {lay}")
     if not args.quiet:
         end = f"terminated by {result.terminated_by}" if result.terminated_by else result.status
         print(
@@ -187,12 +193,12 @@ def cmd_run(args: argparse.Namespace) -> int:
                 f"(steps more than one macro step late; the latest {rt['max_late_s'] * 1e3:.1f} ms)"
             )
         print(f"log: {out}")
-    if "platoon" in m and out.is_file():
+    if out.is_file():
         written = res.log_written  # what the log holds, from its writer (None: read it back)
         if written is None:
             lay = write_layout(out, layout_path(out))
         else:
-            lay = write_layout_for(written[0], written[1], layout_path(out))
+            lay = write_layout_for(written[0], written[1], layout_path(out), res.log_scale)
         if not args.quiet:
             print(f"Foxglove layout: {lay}")
     if args.metrics_json:

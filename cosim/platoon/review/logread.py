@@ -29,26 +29,38 @@ def _open(path: str | Path):
     return path
 
 
-def log_fields(path: str | Path) -> dict[str, set[str]]:
-    """Per JSON topic, the fields its schema declares (``properties``): what a plot of it can show."""
-    import json
-
+def log_schemas(path: str | Path) -> dict[str, dict]:
+    """Per JSON topic, its JSON schema (a schema that is not JSON is left out)."""
     from mcap.reader import make_reader
 
     path = _open(path)
     with open(path, "rb") as f:
         summary = make_reader(f).get_summary()
-    out: dict[str, set[str]] = {}
+    out: dict[str, dict] = {}
     channels = summary.channels.values() if summary is not None else ()
     schemas = summary.schemas if summary is not None else {}
     for c in channels:
         schema = schemas.get(c.schema_id)
         if schema is not None and schema.encoding == "jsonschema":
             try:
-                out[c.topic] = set(json.loads(schema.data).get("properties", {}))
+                out[c.topic] = json.loads(schema.data)
             except ValueError:
                 continue
     return out
+
+
+def log_fields(path: str | Path) -> dict[str, set[str]]:
+    """Per JSON topic, the fields its schema declares (``properties``): what a plot of it can show."""
+    return {topic: set(schema.get("properties", {})) for topic, schema in log_schemas(path).items()}
+
+
+def log_metadata(path: str | Path) -> dict[str, dict[str, str]]:
+    """The log's metadata records by name."""
+    from mcap.reader import make_reader
+
+    path = _open(path)
+    with open(path, "rb") as f:
+        return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
 
 
 def log_channels(path: str | Path) -> tuple[set[str], int]:

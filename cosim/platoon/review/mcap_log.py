@@ -41,6 +41,7 @@ from ...vehicle.urdf import Airframe, self_contained_description
 from ..running.assembly import Platoon
 from ..running.monitor import Event, Monitor
 from ..running.views import PlatoonViews
+from .layout import SceneScale, scene_scale
 
 if TYPE_CHECKING:
     from . import foxglove_messages as fm
@@ -252,6 +253,7 @@ class McapLogger:
         extra_metrics: Callable[[], dict] | None = None,
         views: PlatoonViews | None = None,
         own_process: bool = True,
+        scale: SceneScale | None = None,
     ):
         self.path = Path(path)
         self.platoon, self.monitor = platoon, monitor
@@ -271,6 +273,8 @@ class McapLogger:
         self._events_written = 0
         self._started = False  # start() opened the file and its writer; finish() closes them once
         self.own_process = own_process  # False: always written in the run's process
+        #: the sizes the scene and the layout's 3D view are drawn at (the log's ``scene`` metadata)
+        self.scale = scale or scene_scale(np.zeros((self.n, 3)), self.airframes)
         self._proc: LogProcess | None = None  # the process writing the log, when not this one
         self._part = False  # compiled_part() handed its points off in a compiled run
         self._events_at_return = 0  # the monitor's events at the compiled run's last return to Python
@@ -606,7 +610,7 @@ class McapLogger:
             e.lines.append(
                 fm.LinePrimitive(
                     type=fm.LinePrimitive.Type.LINE_LIST,
-                    thickness=0.03,
+                    thickness=0.1 * self.scale.body,  # a tenth of a vehicle's half-span
                     scale_invariant=False,
                     points=[fm.Point3(x=a[0], y=a[1], z=a[2]), fm.Point3(x=b[0], y=b[1], z=b[2])],
                     color=link_color(dist[i], up[i], self.safety, self.range),
@@ -665,6 +669,7 @@ class McapLogger:
             w.metadata("metrics", metrics)
             w.metadata("versions", dict(self.metadata) if isinstance(self.metadata, dict) else self.metadata())
             w.metadata("run", run)
+            w.metadata("scene", self.scale.metadata())
             for name, data in self.attachments.items():
                 w.attachment(name, "application/xml" if name.endswith(".urdf") else "application/toml", data)
             w.finish()

@@ -6,7 +6,7 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 from ...core.live import LiveServer
 from ...core.orchestrator import Orchestrator, RunResult
@@ -21,6 +21,9 @@ from .assembly import Backend, Platoon, build_platoon, describe_with_replacement
 from .monitor import Event, Monitor
 from .provenance import overrides_hash, run_info, versions
 
+if TYPE_CHECKING:
+    from ..review.layout import SceneScale
+
 
 @dataclass
 class RunOutput:
@@ -29,6 +32,8 @@ class RunOutput:
     log_path: Path | None
     #: the log's topics and its JSON topics' schema fields, once it is finished (McapLogger.written)
     log_written: tuple[set[str], dict[str, set[str]]] | None = None
+    #: the sizes its scene is drawn at (McapLogger.scale)
+    log_scale: SceneScale | None = None
 
 
 def default_log_path(sc: Scenario, preset: str | None = None, overrides: list[str] | None = None) -> Path:
@@ -132,6 +137,7 @@ def run_platoon(
         pacer = RealTimePacer(realtime, overrun)
     logger = None
     if log_path is not None:
+        from ..review.layout import scene_scale
         from ..review.mcap_log import McapLogger
 
         attachments = {}
@@ -154,6 +160,7 @@ def run_platoon(
             live=live,
             extra_metrics=lambda: _extra_metrics(pacer, views, platoon),
             views=views,
+            scale=scene_scale(sc.initial_eta()[:, :3], [v.airframe for v in platoon.vehicles]),
         )
         observers.append(logger)
     if progress:
@@ -164,7 +171,8 @@ def run_platoon(
     result = orch.run()
     metrics = {**monitor.metrics(), **_extra_metrics(pacer, views, platoon)}
     written = None if logger is None else logger.written
-    return RunOutput(result, metrics, Path(log_path) if log_path else None, written)
+    scale = None if logger is None else logger.scale
+    return RunOutput(result, metrics, Path(log_path) if log_path else None, written, scale)
 
 
 def _extra_metrics(pacer, views, platoon: Platoon) -> dict:
