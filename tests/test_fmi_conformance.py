@@ -17,7 +17,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from foxglove_schemas_protobuf.Log_pb2 import Log
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 from cosim.core.errors import FMUError, WiringError
 from cosim.core.fmu import fmu_component
@@ -134,8 +136,17 @@ def test_terminate_ends_the_run_as_a_success_and_a_warning_is_an_event(conforman
     ts = [m["t"] for m in topics["/components/c"]]
     assert ts[0] == 0.0 and ts[-1] == pytest.approx(0.5) and len(ts) == 6
     assert topics["/components/c"][-1]["steps"] == 5 and topics["/components/c"][-1]["bool_out"] is False
-    assert [e["message"] for e in topics["/events"]] == ["warn_at reached: this is the event"]
-    assert topics["/events"][0]["t"] == pytest.approx(0.3)
+    with open(log, "rb") as f:  # foxglove.Log, what the Log panel shows: the warning, then the run's end
+        events = [
+            m.decoded_message
+            for m in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages("/events")
+        ]
+    assert [(e.name, e.message) for e in events] == [
+        ("c", "warn_at reached: this is the event"),
+        ("run", "run terminated by c at t = 0.5 s after 5 steps"),
+    ]
+    assert events[0].timestamp.ToNanoseconds() == 300_000_000
+    assert [Log.Level.Name(e.level) for e in events] == ["WARNING", "INFO"]
     with open(log, "rb") as f:
         meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     assert meta["run"]["terminated_by"] == "c" and meta["run"]["status"] == "ok"

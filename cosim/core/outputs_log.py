@@ -48,7 +48,9 @@ def component_schema(c: Component) -> dict:
             item if v.size == 1 else {"type": "array", "items": item, "minItems": v.size, "maxItems": v.size}
         )
     for name in sorted(c.text_outputs):  # String as text, Binary as hex digits
-        props[name] = {"type": ["string", "null"]}
+        # one type: Foxglove's and Lichtblick's JSON-schema reader drops a topic whose field has a list of
+        # types (["string", "null"]: "Received message on channel ... without prior channel info")
+        props[name] = {"type": "string"}
     return {"type": "object", "title": c.name, "properties": props, "required": list(props)}
 
 
@@ -69,8 +71,9 @@ def _converters(c: Component) -> list[tuple[str, Converter]]:
     return out
 
 
-def _text(x):
-    return x.hex() if isinstance(x, (bytes, bytearray)) else x
+def _text(x) -> str:
+    """A String output as it is, a Binary one as hex digits; one not read yet (None) as ""."""
+    return x.hex() if isinstance(x, (bytes, bytearray)) else "" if x is None else x
 
 
 def message(c: Component, t: float, convs: list[tuple[str, Converter]] | None = None) -> bytes:
@@ -213,6 +216,19 @@ class OutputsLogger:
         ns = int(round(t * 1e9))
         self._writer.message(ch, ns, data)
 
+    def _write_events(self, events: list[tuple[float, str, str, str]]) -> None:
+        """``/events`` as ``foxglove.Log`` (what the Log panel of Foxglove and Lichtblick shows)."""
+        from foxglove_schemas_protobuf.Log_pb2 import Log
+        from mcap_protobuf.schema import build_file_descriptor_set
+
+        fds = build_file_descriptor_set(Log).SerializeToString()
+        ch = self._writer.channel("/events", "protobuf", Log.DESCRIPTOR.full_name, "protobuf", fds)
+        for t, level, component, text in sorted(events, key=lambda e: e[0]):
+            log = Log(level=Log.Level.Value(level), message=text, name=component, file=component, line=0)
+            ns = int(round(t * 1e9))
+            log.timestamp.FromNanoseconds(ns)
+            self._writer.message(ch, ns, log.SerializeToString())
+
     def observe(self, k: int, t: float, system: System) -> None:
         self._channels.write(t, None if self._batch is None else self._batch.encode(t))
         self._t_last = t
@@ -223,23 +239,7 @@ class OutputsLogger:
         try:
             if result.status == "ok" and (self._t_last is None or result.t_end > self._t_last):
                 self._channels.write(result.t_end)  # the point where the run ended (t_stop or a terminate)
-            events = fmu_events(self._system)
-            if events:
-                ch = self._channel(
-                    "/events",
-                    "cosim.Event",
-                    {
-                        "type": "object",
-                        "properties": {
-                            "t": {"type": "number"},
-                            "level": {"type": "string"},
-                            "component": {"type": "string"},
-                            "message": {"type": "string"},
-                        },
-                    },
-                )
-                for t, level, comp, message in events:
-                    self._put(ch, t, orjson.dumps({"t": t, "level": level, "component": comp, "message": message}))
+            self._write_events(fmu_events(self._system) + [run_end_event(result)])
             for name, values in self.metadata.items():
                 self._writer.metadata(name, values)
             self._writer.metadata("run", run_metadata(result))
@@ -250,6 +250,15 @@ class OutputsLogger:
             if not self._file.closed:
                 self._file.close()
             self._started = False
+
+
+def run_end_event(result: RunResult) -> tuple[float, str, str, str]:
+    """How the run ended, as an event at its end: ``(t, level, "run", message)``."""
+    how = f"terminated by {result.terminated_by}" if result.terminated_by else result.status
+    text = f"run {how} at t = {result.t_end:g} s after {result.steps} steps"
+    if result.failure is not None:
+        text += f": {result.failure}"
+    return result.t_end, "INFO" if result.status == "ok" else "ERROR", "run", text
 
 
 def fmu_events(system: System) -> list[tuple[float, str, str, str]]:
