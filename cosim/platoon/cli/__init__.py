@@ -22,7 +22,7 @@ from ..scenario.backends import BACKENDS
 from .check import cmd_check, cmd_scenarios, cmd_vehicles
 from .codes import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK
 from .interop import cmd_build_fmus, cmd_conformance, cmd_engines, cmd_export_ssp
-from .review import cmd_compare, cmd_layout, cmd_plot, cmd_recover, cmd_report
+from .review import VIEWER_ENV, cmd_compare, cmd_layout, cmd_plot, cmd_recover, cmd_report, cmd_view
 from .run import PRESETS, cmd_run
 from .studies import cmd_bench, cmd_sweep
 
@@ -168,6 +168,14 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("log", help="MCAP log of a run")
     la.add_argument("-o", "--output", help="layout JSON (default <log>.layout.json)")
     la.set_defaults(func=cmd_layout)
+    vw = sub.add_parser("view", help="serve a log and its layout on loopback for a web viewer (Lichtblick, Foxglove)")
+    vw.add_argument("log", help="MCAP log of a run")
+    vw.add_argument("--viewer", metavar="DIR", help=f"a web viewer's build to serve too (default ${VIEWER_ENV})")
+    vw.add_argument("--host", default="127.0.0.1", help="address to serve on (default 127.0.0.1, loopback)")
+    vw.add_argument("--port", type=int, default=0, help="port of the log's server (default: any free port)")
+    vw.add_argument("--time", type=float, help="open the log at this time [s]")
+    vw.add_argument("--open", action="store_true", help="open the viewer's URL in the default browser")
+    vw.set_defaults(func=cmd_view)
     rc = sub.add_parser("recover", help="save the finished chunks of a killed run's <log>.<pid>.partial file")
     rc.add_argument("partial", help="the .partial file a killed run left (or any truncated MCAP)")
     rc.add_argument("-o", "--output", help="the recovered log (default <name>.recovered.mcap)")
