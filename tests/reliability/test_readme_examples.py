@@ -78,6 +78,11 @@ ELSEWHERE = {
     "cosim run paper --set platoon.vehicle=racer.urdf --set plant.actuation=rotors": (
         "tests/test_foreign_urdf.py checks the warning it gets (the 30 s runs are measured in the page)"
     ),
+    "cosim view runs/paper-ppc_pt.mcap": (
+        "tests/test_viewer.py serves a run's log with cosim view, opens the URL it prints in Lichtblick, then Ctrl-C"
+    ),
+    "cosim view LOG.mcap": "tests/test_viewer.py (above); tests/test_serve.py its answers to bad input",
+    "cosim view": "the name of the command, its example is above",
     "cosim run paper --set platoon.vehicle=cf2x.urdf": (
         "tests/test_foreign_urdf.py flies each published gym-pybullet-drones file for 30 s (slow)"
     ),
