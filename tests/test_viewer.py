@@ -59,11 +59,11 @@ def _looks_right(o: v.Opened, log: Path, seek_to: float) -> None:
     cfg = o.layout["configById"]
     for pid in cfg:  # every panel there, titled as its layout says (Lichtblick's key)
         o.wait_for(f"panel {pid} titled", lambda: o.title(pid) == cfg[pid]["lichtblickPanelTitle"], timeout=180)
-    drawn = {}
-    for pid in _plots(o.layout):  # each plot: its series in the legend, drawn
+    plots = _plots(o.layout)
+    for pid in plots:  # each plot: its series in the legend, drawn
         labels = [p["label"] for p in cfg[pid]["paths"]]
         o.wait_for(f"{pid}'s legend", lambda: o.legend(pid) == labels, timeout=60)
-        drawn[pid] = o.wait_for(f"{pid} drawn", v.settled(lambda: o.canvas(pid), 0.002), timeout=180, every=0.5)
+    drawn = o.wait_for("every plot drawn", v.settled(lambda: o.canvases(plots), 0.002), timeout=180, every=0.5)
     three_d = "3D!platoon" in cfg
     if three_d:
         o.wait_for("the 3D view drawn", lambda: v.coloured(o.canvas("3D!platoon")) > 0.001)
@@ -75,8 +75,9 @@ def _looks_right(o: v.Opened, log: Path, seek_to: float) -> None:
     if three_d:  # the scene and transforms survive the seek: the models are drawn, elsewhere
         o.wait_for("the 3D view after the seek", lambda: v.changed(before, o.canvas("3D!platoon")) > 0.0005)
         assert v.coloured(o.canvas("3D!platoon")) > 0.001
-    for pid in _plots(o.layout):  # the series still drawn, once redrawn (a playhead line added, nothing taken away)
-        o.wait_for(f"{pid} drawn after the seek", lambda: v.coloured(o.canvas(pid)) > 0.5 * drawn[pid], timeout=60)
+    # the series still drawn, once redrawn (a playhead line added, nothing taken away)
+    blank = lambda: [p for p, c in o.canvases(plots).items() if v.coloured(c) <= 0.5 * drawn[p]]  # noqa: E731
+    o.wait_for("every plot drawn after the seek", lambda: not blank(), timeout=60, every=0.5)
     o.shot("seek")
     events = _events(log)
     assert events, f"{log}: no events to show"

@@ -85,17 +85,19 @@ def grey(img: np.ndarray) -> float:
     return float(((rgb.max(axis=2) < 200) & (rgb.max(axis=2) - rgb.min(axis=2) < 40)).mean())
 
 
-def settled(shot: Callable[[], np.ndarray], least: float) -> Callable[[], float]:
-    """A poll for :meth:`Opened.wait_for`: the coloured fraction of ``shot()`` once it is at least
-    ``least`` and the same as at the poll before (a plot that loads draws a coarse preview first)."""
-    last: list[np.ndarray] = []
+def settled(shots: Callable[[], dict[str, np.ndarray]], least: float) -> Callable[[], dict[str, float]]:
+    """A poll for :meth:`Opened.wait_for`: the coloured fraction of each of ``shots()`` once every one
+    is at least ``least`` and each is the same as at the poll before (a loading plot draws a coarse
+    preview first); ``{}`` until then."""
+    last: dict[str, np.ndarray] = {}
 
-    def poll() -> float:
-        img = shot()
-        same = bool(last) and changed(last[0], img) < 0.0005
-        last[:] = [img]
-        amount = coloured(img)
-        return amount if same and amount >= least else 0.0
+    def poll() -> dict[str, float]:
+        now = shots()
+        same = last.keys() == now.keys() and all(changed(last[k], now[k]) < 0.0005 for k in now)
+        last.clear()
+        last.update(now)
+        amounts = {k: coloured(img) for k, img in now.items()}
+        return amounts if same and min(amounts.values(), default=least) >= least else {}
 
     return poll
 
@@ -133,6 +135,14 @@ class Opened:
 
     def canvas(self, pid: str) -> np.ndarray:
         return png(self.panel(pid).locator("canvas").first.screenshot(timeout=120_000))
+
+    def canvases(self, pids: list[str]) -> dict[str, np.ndarray]:
+        """Each panel's canvas, cut from one screenshot of the page (one element screenshot each
+        waits for the page to be still, which a page loading a log seldom is)."""
+        boxes = {pid: self.panel(pid).locator("canvas").first.bounding_box() for pid in pids}
+        page = png(self.page.screenshot(timeout=120_000))  # type: ignore[attr-defined]
+        return {pid: page[int(b["y"]) : int(b["y"] + b["height"]), int(b["x"]) : int(b["x"] + b["width"])]
+                for pid, b in boxes.items()}  # fmt: skip
 
     def log_text(self) -> str:
         return self.page.locator('[data-testid="log-panel-root"]').first.inner_text()  # type: ignore[attr-defined]
