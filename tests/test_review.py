@@ -338,3 +338,18 @@ def test_run_preset_all_compares_the_four(tmp_path):
         assert (tmp_path / "out" / f"paper-{p}-{h}.mcap").is_file()
     md = (tmp_path / "out" / f"paper-compare-{h}" / "compare.md").read_text()
     assert md.splitlines()[0] == "| metric | baseline | ppc | pt | ppc_pt |"
+
+
+def test_a_log_whose_scene_metadata_is_not_a_scale_is_refused_by_name(tmp_path):
+    from mcap.writer import Writer
+
+    from cosim.platoon.errors import LogError
+
+    log = tmp_path / "edited.mcap"
+    with open(log, "wb") as f:
+        w = Writer(f)
+        w.start()
+        w.add_metadata("scene", {"centre": "1 2", "length": "8", "body": "0.3"})
+        w.finish()
+    with pytest.raises(LogError, match=r"edited\.mcap: its 'scene' metadata .* not a scene scale"):
+        write_layout(log, tmp_path / "l.json")

@@ -21,6 +21,7 @@ import numpy as np
 from ...core.outputs import write_atomic
 from ...vehicle.eta import AXES
 from ...vehicle.urdf import Airframe
+from ..errors import LogError
 from .logread import log_channels, log_fields, log_metadata, log_schemas, uav_count
 
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
@@ -307,7 +308,12 @@ def write_layout(log: str | Path, out: str | Path) -> Path:
     """The layout of the log ``log``, written to ``out``."""
     topics, n = log_channels(log)
     record = log_metadata(log).get("scene")
-    scale = SceneScale.of_metadata(record) if record else None
+    try:
+        scale = SceneScale.of_metadata(record) if record else None
+    except (KeyError, ValueError) as exc:  # a log written or edited elsewhere
+        raise LogError(
+            f"{log}: its 'scene' metadata {record} is not a scene scale (centre: three numbers, length, body): {exc}"
+        ) from None
     schemas = log_schemas(log) if n == 0 else None
     layout = layout_for(topics, n, log_fields(log), scale, schemas)
     return write_atomic(out, json.dumps(layout, indent=2) + "\n")
