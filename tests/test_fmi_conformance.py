@@ -22,8 +22,8 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from cosim.core.errors import FMUError, WiringError
-from cosim.core.fmu import fmu_component
-from cosim.core.fmu_run import default_experiment, run_fmu
+from cosim.core.fmu import fmu_component, open_fmu
+from cosim.core.fmu_run import capped_experiment, default_experiment, run_fmu
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.outputs_log import OutputsLogger
 from cosim.core.system import System
@@ -247,26 +247,41 @@ def test_cosim_run_one_fmu_with_inputs_and_csv(conformance, tmp_path):
     assert bad.returncode == 2 and "no parameter 'nosuch'" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
 
 
+def test_cosim_check_one_fmu_takes_set_as_run_does(conformance, tmp_path):
+    check = [sys.executable, "-m", "cosim.platoon.cli", "check", str(conformance)]
+    ok = subprocess.run([*check, "--set", "offset=2", "--set", "run.t_stop=0.5"], capture_output=True, text=True)
+    assert ok.returncode == 0 and f"{conformance}: ok (FMI 2.0" in ok.stdout and "0.5 s at h" in ok.stdout, ok.stderr
+    bad = subprocess.run([*check, "--set", "nosuch=1"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "no parameter 'nosuch'" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
+
+
 # --- the Reference FMUs ----------------------------------------------------------------------------
 REFERENCE = [
     (v, m)
     for v in ("fmi2", "fmi3")
     for m in ("BouncingBall", "Dahlquist", "Feedthrough", "Resource", "Stair", "VanDerPol")
-] + [("fmi3", "StateSpace")]
+] + [("fmi3", "StateSpace"), ("fmi3", "Roberts")]
 
 
 @needs_ref
 @pytest.mark.parametrize("version,model", REFERENCE)
 def test_reference_fmu_alone_equals_fmpy(version, model, tmp_path):
+    """At its default experiment capped at 10 s, bit for bit. Roberts's (from 1e-5 s, to 10 s at FMPy's
+    0.01 s) is off the grid: both end with a shorter step at 10 s, every step from one grid point to
+    the next."""
     import fmpy
 
     path = REF / version / f"{model}.fmu"
-    res, fmu = run_fmu(path, csv_path=tmp_path / "ours.csv")
+    md = open_fmu(path)[1]
+    experiment = capped_experiment(md, 10.0)
+    res, fmu = run_fmu(path, experiment, csv_path=tmp_path / "ours.csv")
     assert res.status == "ok", res.failure
     t0, t1, h = default_experiment(fmu.md)
+    t1, h = experiment.get("t_stop", t1), experiment.get("h", h)
     theirs = fmpy.simulate_fmu(str(path), step_size=h, output_interval=h, stop_time=t1)
     ours = np.genfromtxt(tmp_path / "ours.csv", delimiter=",", names=True)
-    assert len(ours) == len(theirs) and ours["time"][-1] == pytest.approx(theirs["time"][-1])
+    np.testing.assert_array_equal(ours["time"], theirs["time"])  # to t1, or where the FMU ended the run (Stair)
+    assert ours["time"][-1] == (t1 if res.terminated_by is None else res.t_end)
     for name in theirs.dtype.names[1:]:
         if theirs[name].dtype.kind not in "fiub":
             continue

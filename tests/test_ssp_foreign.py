@@ -132,7 +132,7 @@ def test_foreign_package_runs_with_ssv_ssm_transformations_units_and_a_nested_sy
         (outer,) = [c for c in desc.connections if c.dst == "sub.b"]
         # 2 x + 1 [km/h] in m/s
         assert outer.transform.factor == pytest.approx(2 / 3.6) and outer.transform.offset == pytest.approx(1 / 3.6)
-        assert any("top system" in n and ".out" in n for n in pkg.notes)
+        assert pkg.outputs == {"out": "sub.b.real_out"} and pkg.notes == []  # the package's output, through sub.y
     finally:
         pkg.cleanup()
     out = run_ssp(_package(tmp_path, _ssd(), "run.ssp"), tmp_path / "run.mcap")
@@ -173,6 +173,12 @@ def test_a_package_without_experiment_asks_for_it(tmp_path):
         text=True,
     )
     assert r.returncode == 0, r.stderr
+    # cosim check reads the package as the run does, with the same --set
+    check = [sys.executable, "-m", "cosim.platoon.cli", "check", str(p)]
+    r = subprocess.run(check, capture_output=True, text=True)
+    assert r.returncode == 2 and "give --set run.t_stop=... --set run.h=..." in r.stderr
+    r = subprocess.run([*check, "--set", "run.t_stop=0.4", "--set", "run.h=0.1"], capture_output=True, text=True)
+    assert r.returncode == 0 and "ok (" in r.stdout and "0.4 s at h = 0.1 s" in r.stdout, r.stderr
 
 
 @pytest.mark.parametrize(
@@ -196,3 +202,75 @@ def test_our_export_writes_osp_namespace(tmp_path):
     from cosim.core.ssp import NS
 
     assert NS["osp"] == OSP
+
+
+def _ports_ssd(bind_input: bool = True) -> str:
+    """OMSimulator's ``import_export_parameters`` test package, around Conformance: the top system's
+    input and parameter connectors, given values by the system's bindings, feed a component's input
+    and override its own parameter binding; one passes through a nested system to a parameter; the
+    component's output is the top system's output."""
+    bound_input = '<ssv:Parameter name="Input_cref"><ssv:Real value="-20"/></ssv:Parameter>' if bind_input else ""
+    return f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription xmlns:ssd="{SSD}" xmlns:ssc="{SSC}" xmlns:ssv="{SSV}" xmlns:osp="{OSP}"
+    version="1.0" name="import_export_parameters">
+  <ssd:System name="co_sim">
+    <ssd:Connectors>{_conn("Input_cref", "input")}{_conn("Output_cref", "output")}{_conn("k_cref", "parameter")}
+      {_conn("T_cref", "parameter")}</ssd:Connectors>
+    <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+      <ssv:ParameterSet version="1.0" name="parameters"><ssv:Parameters>
+        <ssv:Parameter name="k_cref"><ssv:Real value="30"/></ssv:Parameter>
+        <ssv:Parameter name="T_cref"><ssv:Real value="20"/></ssv:Parameter>{bound_input}
+      </ssv:Parameters></ssv:ParameterSet>
+    </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+    <ssd:Elements>
+      <ssd:Component name="addP" source="resources/Conformance.fmu">
+        <ssd:ParameterBindings><ssd:ParameterBinding><ssd:ParameterValues>
+          <ssv:ParameterSet version="1.0" name="parameters"><ssv:Parameters>
+            <ssv:Parameter name="offset"><ssv:Real value="10"/></ssv:Parameter>
+          </ssv:Parameters></ssv:ParameterSet>
+        </ssd:ParameterValues></ssd:ParameterBinding></ssd:ParameterBindings>
+      </ssd:Component>
+      <ssd:System name="foo">
+        <ssd:Connectors>{_conn("F_cref", "parameter")}</ssd:Connectors>
+        <ssd:Elements><ssd:Component name="addI" source="resources/Conformance.fmu"/></ssd:Elements>
+        <ssd:Connections>
+          <ssd:Connection startConnector="F_cref" endElement="addI" endConnector="offset">
+            <ssc:LinearTransformation factor="2" offset="1"/></ssd:Connection>
+        </ssd:Connections>
+      </ssd:System>
+    </ssd:Elements>
+    <ssd:Connections>
+      <ssd:Connection startElement="" startConnector="k_cref" endElement="addP" endConnector="offset"/>
+      <ssd:Connection startElement="" startConnector="Input_cref" endElement="addP" endConnector="real_in"/>
+      <ssd:Connection startElement="" startConnector="T_cref" endElement="foo" endConnector="F_cref"/>
+      <ssd:Connection startElement="addP" startConnector="real_out" endElement="" endConnector="Output_cref"/>
+    </ssd:Connections>
+  </ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="0.4"><ssd:Annotations><ssc:Annotation
+    type="com.opensimulationplatform"><osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="0.1"/>
+    </osp:Algorithm></ssc:Annotation></ssd:Annotations></ssd:DefaultExperiment>
+</ssd:SystemStructureDescription>"""
+
+
+def test_system_connectors_carry_their_values_and_name_the_package_outputs(tmp_path):
+    """As OMSimulator runs its ``import_export_parameters`` package: ``addP.y`` (here ``real_out``) is
+    ``Input_cref + k_cref`` = -20 + 30, not the component's own values; nothing is dropped."""
+    pkg = read_ssp(_package(tmp_path, _ports_ssd()))
+    try:
+        by = {c.name: c for c in pkg.description.components}
+        assert by["addP"].parameters == {"offset": 30.0} and by["addP"].input_starts == {"real_in": -20.0}
+        assert by["foo.addI"].parameters == {"offset": 41.0}  # 2 * 20 + 1 through the nested system
+        assert pkg.outputs == {"Output_cref": "addP.real_out"}
+        assert pkg.notes == []
+    finally:
+        pkg.cleanup()
+    out = run_ssp(_package(tmp_path, _ports_ssd(), "run.ssp"), tmp_path / "run.mcap")
+    assert out.result.status == "ok", out.result.failure
+    from cosim.platoon.review.logread import read_log
+
+    assert read_log(tmp_path / "run.mcap").messages["/components/addP"][-1]["real_out"] == 10.0
+
+
+def test_a_system_input_that_feeds_without_a_value_is_refused_by_name(tmp_path):
+    with pytest.raises(SSPError, match=r"system connector \(top system\)\.Input_cref .* feeds addP\.real_in"):
+        read_ssp(_package(tmp_path, _ports_ssd(bind_input=False)))

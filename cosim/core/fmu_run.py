@@ -17,7 +17,6 @@ from .fmu import FmuComponent, fmu_component, open_fmu
 from .orchestrator import Orchestrator, RunResult
 from .outputs import write_atomic
 from .system import System
-from .timegrid import whole_steps
 from .variables import Variable, scalar_names
 
 
@@ -29,6 +28,22 @@ def default_experiment(md) -> tuple[float, float, float]:
     t1 = float(de.stopTime) if de is not None and de.stopTime not in (None, "") else t0 + 1.0
     h = float(de.stepSize) if de is not None and de.stepSize not in (None, "") else (t1 - t0) / 500
     return t0, t1, h
+
+
+def capped_experiment(md, cap: float) -> dict[str, float]:
+    """The ``experiment`` keys that run an FMU's DefaultExperiment to at most ``cap`` seconds (``{}``
+    where it is shorter): its stop time capped, and where it gives no step size the one FMPy picks for
+    the capped span (``fmpy.util.auto_interval``: 500 to 1000 steps)."""
+    from fmpy.util import auto_interval
+
+    t0, t1, _ = default_experiment(md)
+    if t1 <= cap:
+        return {}
+    de = md.defaultExperiment
+    out = {"t_stop": float(cap)}
+    if de is None or de.stepSize in (None, ""):
+        out["h"] = float(auto_interval(cap - t0))
+    return out
 
 
 class CsvInput(Component):
@@ -155,17 +170,23 @@ def run_fmu(
     """Run one FMU from ``t_start`` to ``t_stop`` at step ``h`` (``experiment`` keys; else its
     DefaultExperiment), its outputs recorded every step by ``observers`` (and into ``csv_path``)."""
     system, fmu = fmu_system(path, parameters, input_csv)
-    t0, t1, h = default_experiment(fmu.md)
+    t0, t1, h = fmu_experiment(path, fmu.md, experiment)
+    obs = list(observers or [])
+    if csv_path is not None:
+        obs.append(CsvRecorder(fmu, csv_path))
+    # steps between grid points, an off-grid stop time reached by a shorter one: as FMPy's simulate_fmu
+    return Orchestrator(system, h, t0, t1, "gauss-seidel", obs, grid_steps=True).run(), fmu
+
+
+def fmu_experiment(path: str | Path, md, experiment: dict[str, float] | None = None) -> tuple[float, float, float]:
+    """``(t_start, t_stop, h)`` of a lone FMU's run: ``experiment``'s keys over its DefaultExperiment;
+    at least one step (the last may be shorter than ``h``)."""
+    t0, t1, h = default_experiment(md)
     ex = dict(experiment or {})
     t0, t1, h = ex.pop("t_start", t0), ex.pop("t_stop", t1), ex.pop("h", h)
     if ex:
         raise RunConfigError(f"unknown experiment keys {sorted(ex)}; allowed: run.t_start, run.t_stop, run.h")
     n = (t1 - t0) / h
-    if not (math.isfinite(n) and n >= 1):
+    if not (math.isfinite(n) and n > 0):
         raise RunConfigError(f"{Path(path).name}: t_stop - t_start = {t1 - t0:g} s and h = {h:g} s make no step")
-    if whole_steps(t1 - t0, h) is None:  # FMPy's last step is shorter; a fixed-step master stops on the grid
-        t1 = t0 + math.floor(n) * h
-    obs = list(observers or [])
-    if csv_path is not None:
-        obs.append(CsvRecorder(fmu, csv_path))
-    return Orchestrator(system, h, t0, t1, "gauss-seidel", obs).run(), fmu
+    return t0, t1, h

@@ -121,12 +121,21 @@ class Orchestrator:
         observers: Sequence[Observer] = (),
         batch: bool = True,
         compiled_run: bool = True,
+        grid_steps: bool = False,
     ):
         if master not in MASTERS:
             raise RunConfigError(f"master = {master!r}: allowed values are {', '.join(MASTERS)}")
         if not (h > 0 and math.isfinite(h)):
             raise RunConfigError(f"macro step h = {h!r}: must be > 0")
         n = whole_steps(t_stop - t_start, h)
+        #: ``grid_steps``: each step spans from its point to the next, ``t0 + (k + 1) h - t_k`` (not ``h``,
+        #: which differs from it in the last bits), and a span that is no whole number of steps ends
+        #: with a shorter one at ``t_stop``: FMPy's ``simulate_fmu`` (FMI allows any step size). Else
+        #: every step is ``h`` and the span a whole number of them.
+        self.grid_steps = grid_steps
+        self.t_stop = float(t_start) + (n or 0) * float(h)  # the last grid point (a whole number of steps)
+        if n is None and grid_steps and math.isfinite(t_stop - t_start) and t_stop - t_start > 0:
+            n, self.t_stop = math.ceil((t_stop - t_start) / h), float(t_stop)
         if n is None:
             raise RunConfigError(f"t_stop - t_start = {t_stop - t_start} s must be a positive multiple of h = {h} s")
         problems = validate(system)
@@ -137,6 +146,11 @@ class Orchestrator:
         self.observers = list(observers)
         self.order = gauss_seidel_order(system)
         self._m = {c.name: self._decimation(c) for c in self.order}
+        slower = [c.name for c in self.order if self._m[c.name] != 1]
+        if grid_steps and slower:
+            raise RunConfigError(
+                f"{', '.join(slower)} step slower than h: steps to the grid points need every component at h"
+            )
         self._bind_flat()
         sampled = [c for c in self.order if c.sampled]
         continuous = [c for c in self.order if not c.sampled]
@@ -203,6 +217,13 @@ class Orchestrator:
                 return None  # it would stop the compiled call at every point
         others = [every for o, every in watchers if all(o is not p for _, p in observed)]
         return CompiledRun(before, observed, after, others, self.t0, self.h)
+
+    def _span(self, k: int, m: int) -> float:
+        """The step from point ``k`` over ``m`` macro steps."""
+        if not self.grid_steps:
+            return m * self.h
+        end = self.t_stop if k + m >= self.n_steps else self.t0 + (k + m) * self.h
+        return end - (self.t0 + k * self.h)
 
     def _decimation(self, c: Component) -> int:
         """How many macro steps one step of ``c`` spans (its period / h, a whole number)."""
@@ -373,7 +394,12 @@ class Orchestrator:
                 g.setup(t0)
             self._initial_exchange(t0)
             current = None
-            fast = self._compiled(sampled, continuous, watchers) if self.compiled_run and not jacobi else None
+            # the compiled runs step by h
+            fast = (
+                self._compiled(sampled, continuous, watchers)
+                if self.compiled_run and not (jacobi or self.grid_steps)
+                else None
+            )
             self.stepped_by = "compiled runs" if fast is not None else "loop"
             for o, _ in watchers:  # what an observer started elsewhere is ready (a log's process: its file)
                 ready = getattr(o, "ready", None)
@@ -406,7 +432,7 @@ class Orchestrator:
                                 copy()
                             else:
                                 self._pull(group, k)
-                        group.step(t, m * h)
+                        group.step(t, self._span(k, m))
                     group = None
                 for o, every in watchers:
                     if fast is not None and o in fast:
@@ -424,10 +450,10 @@ class Orchestrator:
                             copy()
                         else:
                             self._pull(group, k)
-                    group.step(t, m * h)
+                    group.step(t, self._span(k, m))
                 group = None
                 k += 1
-            k, t = N, t0 + N * h
+            k, t = N, self.t_stop
         except SimulationTerminated as exc:  # a component asked to end here: a success
             terminated_by, t = exc.component, exc.t
         except KeyboardInterrupt:

@@ -10,8 +10,11 @@ Ecos's, OMSimulator's). It reads
   ``ssc:IntegerMappingTransformation``, and connector units converted where the two ends' SSP units
   differ (same base-unit exponents; ``factor`` and ``offset``);
 * nested ``ssd:System`` elements, flattened through their system connectors (component names
-  become ``system.component``); connections to the top system's own connectors are ports outside
-  the package and are noted, not run;
+  become ``system.component``); a system connector that only feeds (an input or parameter of the
+  top system, or of a nested one that nothing inside its parent feeds) carries the value the
+  system's parameter bindings give it to every input and parameter it reaches, as OMSimulator
+  does (a package that gives it none is refused, naming it); the top system's outputs are the
+  package's outputs, named in :attr:`SspPackage.outputs` by the component output they are;
 * OSP's annotations (``osp:StepSizeHint``, ``osp:FixedStepAlgorithm``) in OSP's namespace and in
   the one our earlier exports used.
 
@@ -46,7 +49,9 @@ class SspPackage:
     fmus: dict[str, Path]  # component name -> FMU file inside the extracted folder
     folder: Path
     resources: dict[str, bytes]  # resources/ files that are not FMUs (e.g. scenario.toml)
-    notes: list[str] = field(default_factory=list)  # what was read in a way worth saying (ports left open)
+    notes: list[str] = field(default_factory=list)  # what was read in a way worth saying
+    #: the top system's output connectors: name -> "component.variable" that each one is
+    outputs: dict[str, str] = field(default_factory=dict)
 
     def cleanup(self) -> None:
         shutil.rmtree(self.folder, ignore_errors=True)
@@ -277,12 +282,13 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         raise SSPError(f"{path}: SystemStructure.ssd has no ssd:System")
     r = _Reader(path, folder)
     r.read_units(root)
-    specs: list[ComponentSpec] = []
     fmus: dict[str, Path] = {}
     sizes: dict[tuple[str, str], int] = {}
     units: dict[tuple[str, str], str] = {}  # (element, connector) -> its SSP unit
     systems: set[str] = {""}
     edges: list[tuple[_End, _End, Transform | None, str]] = []
+    ports = _Ports()
+    pending: list[dict[str, Any]] = []  # the components, made specs once the system connectors' values are known
 
     def walk(el: ET.Element, prefix: str, inherited: dict[str, Any]) -> None:
         here = prefix.rstrip(".")
@@ -290,9 +296,13 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         # a system's bindings name "component.parameter" (its own and its subsystems')
         params = {**inherited, **{prefix + k: v for k, v in r.bindings(el, where_sys).items()}}
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
+            cname = c.get("name", "")
             u = next((t.get("unit") for t in c if _tag(t) == "ssc:Real" and t.get("unit")), None)
             if u:
-                units[(here, c.get("name", ""))] = u
+                units[(here, cname)] = u
+            ports.kinds[(here, cname)] = c.get("kind", "")
+            if prefix + cname in params:  # a system's binding of its own connector: the value it carries
+                ports.values[(here, cname)] = params[prefix + cname]
         elements = el.find("ssd:Elements", NS)
         for child in elements if elements is not None else []:
             kind = _tag(child)
@@ -367,39 +377,56 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             raise SSPError(f"{path}: component {name!r}: {exc}") from None
         for var in fmu_variables(md)[0]:
             sizes[(name, var.name)] = var.size
+        for sv in md.modelVariables:
+            ports.causality[(name, sv.name)] = sv.causality
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             u = next((t.get("unit") for t in c if _tag(t) == "ssc:Real" and t.get("unit")), None)
             if u:
                 units[(name, c.get("name", ""))] = u
-        for sv in md.modelVariables:  # a choice travels as its index: back to its name
-            choices = choices_in(sv.description) if sv.type == "Integer" else None
-            value = scalars.get(sv.name)
-            if choices is not None and isinstance(value, int) and 0 <= value < len(choices):
-                scalars[sv.name] = choices[value]
         fmus[name] = fmu
         hint = _osp(el, "ssd:Annotations/ssc:Annotation[@type='com.opensimulationplatform']/osp:StepSizeHint")
         period = _float_attr(path, hint, "value") if hint is not None else None
         if period is not None and not (period > 0 and math.isfinite(period)):
             raise SSPError(f"{path}: component {name!r}: osp:StepSizeHint value={period!r} must be > 0")
-        # an initial value of an input is the input's start (an input no connection feeds), not a parameter
-        inputs = {sv.name: sv for sv in md.modelVariables if sv.causality == "input"}
-        starts = {k: float(v) for k, v in scalars.items() if k in inputs and not isinstance(v, str)}
-        params_ = {k: v for k, v in scalars.items() if k not in starts}
-        specs.append(
-            ComponentSpec(
-                name,
-                kind,
-                _group_parameters(params_),
-                structure,
-                None if kind != "fmu" else str(fmu),
-                sampled,
-                period,
-                input_starts=starts,
+        pending.append(
+            dict(
+                name=name,
+                kind=kind,
+                scalars=scalars,
+                structure=structure,
+                fmu=fmu,
+                md=md,
+                sampled=sampled,
+                period=period,
             )
         )
 
+    def spec(c: dict[str, Any]) -> ComponentSpec:
+        name, md, scalars = c["name"], c["md"], c["scalars"]
+        scalars.update({var: v for (comp, var), v in ports.reached.items() if comp == name})
+        for sv in md.modelVariables:  # a choice travels as its index: back to its name
+            choices = choices_in(sv.description) if sv.type == "Integer" else None
+            value = scalars.get(sv.name)
+            if choices is not None and isinstance(value, int) and 0 <= value < len(choices):
+                scalars[sv.name] = choices[value]
+        # an initial value of an input is the input's start (an input no connection feeds), not a parameter
+        inputs = {sv.name for sv in md.modelVariables if sv.causality == "input"}
+        starts = {k: float(v) for k, v in scalars.items() if k in inputs and not isinstance(v, str)}
+        params_ = {k: v for k, v in scalars.items() if k not in starts}
+        return ComponentSpec(
+            name,
+            c["kind"],
+            _group_parameters(params_),
+            c["structure"],
+            None if c["kind"] != "fmu" else str(c["fmu"]),
+            c["sampled"],
+            c["period"],
+            input_starts=starts,
+        )
+
     walk(sys_el, "", {})
-    connections = _flatten(path, r, edges, set(fmus), systems, units)
+    connections = _flatten(path, r, edges, set(fmus), systems, units, ports)
+    specs = [spec(c) for c in pending]
     exp = root.find("ssd:DefaultExperiment", NS)
     t0: float = 0.0
     t1: float | None = None
@@ -448,14 +475,33 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
         for f in res_dir.iterdir():
             if f.is_file() and f.suffix != ".fmu":
                 res[f.name] = f.read_bytes()
-    return SspPackage(desc, fmus, folder, res, r.notes)
+    return SspPackage(desc, fmus, folder, res, r.notes, ports.outputs)
+
+
+@dataclass
+class _Ports:
+    """The system connectors: what each is, the value a system's bindings give it, and what they wire."""
+
+    kinds: dict[tuple[str, str], str] = field(default_factory=dict)  # (system, connector) -> ssd kind
+    values: dict[tuple[str, str], Any] = field(default_factory=dict)  # (system, connector) -> bound value
+    causality: dict[tuple[str, str], str] = field(default_factory=dict)  # (component, variable) -> causality
+    reached: dict[tuple[str, str], Any] = field(default_factory=dict)  # (component, variable) -> value it gets
+    outputs: dict[str, str] = field(default_factory=dict)  # top output connector -> "component.variable"
 
 
 def _flatten(
-    path: Path, r: _Reader, edges, components: set[str], systems: set[str], units: dict[tuple[str, str], str]
+    path: Path,
+    r: _Reader,
+    edges,
+    components: set[str],
+    systems: set[str],
+    units: dict[tuple[str, str], str],
+    ports: _Ports,
 ) -> list[Connection]:
     """Component-to-component connections: each edge from a component output followed through system
-    connectors to component inputs, transformations composed along the way, then units converted."""
+    connectors to component inputs, transformations composed along the way, then units converted.
+    A system connector that only feeds carries its bound value to what it reaches (``ports.reached``);
+    one that ends at the top system's output is a package output (``ports.outputs``)."""
     for a, b, _, text in edges:
         for end in (a, b):
             if end.element not in components and end.element not in systems:
@@ -463,34 +509,67 @@ def _flatten(
     out_of: dict[tuple[str, str], list] = {}
     for e in edges:
         out_of.setdefault((e[0].element, e[0].connector), []).append(e)
+    fed = {(b.element, b.connector) for _, b, _, _ in edges}
     result: list[Connection] = []
-    open_ports: list[str] = []
+    dead_ends: list[str] = []
+
+    def name(end: _End) -> str:
+        return f"{end.element or '(top system)'}.{end.connector}"
 
     def follow(start: _End, end: _End, tr: Transform | None, text: str, seen: frozenset) -> None:
         if end.element in components:
-            where = f"connection {start.element}.{start.connector} -> {end.element}.{end.connector}"
+            where = f"connection {name(start)} -> {end.element}.{end.connector}"
             u = r.unit_transform(
                 units.get((start.element, start.connector)), units.get((end.element, end.connector)), where
             )
-            result.append(
-                Connection(start.element, start.connector, end.element, end.connector, Transform.compose(tr, u))
-            )
+            if start.element in components:
+                result.append(
+                    Connection(start.element, start.connector, end.element, end.connector, Transform.compose(tr, u))
+                )
+            else:
+                reach(start, end, Transform.compose(tr, u))
             return
         key = (end.element, end.connector)
         if key in seen:
             raise SSPError(f"{path}: connection {text}: the system connectors form a loop")
         nxt = out_of.get(key, [])
         if not nxt:
-            open_ports.append(f"{end.element or '(top system)'}.{end.connector}")
+            if end.element == "" and ports.kinds.get(key) == "output" and start.element in components:
+                ports.outputs[end.connector] = f"{start.element}.{start.connector}"
+            else:
+                dead_ends.append(name(end))
         for _, b, t2, text2 in nxt:
             follow(start, b, Transform.compose(tr, t2), text2, seen | {key})
 
+    def reach(source: _End, end: _End, tr: Transform | None) -> None:
+        """A system connector's value at a component's input or parameter."""
+        key = (source.element, source.connector)
+        target = f"{end.element}.{end.connector}"
+        causality = ports.causality.get((end.element, end.connector))
+        if causality not in ("input", "parameter"):
+            raise SSPError(
+                f"{path}: system connector {name(source)} is connected to {target}, which is "
+                f"{'not a variable of that FMU' if causality is None else 'its ' + causality}: a system "
+                "connector's value can reach an input or a parameter"
+            )
+        if key not in ports.values:
+            raise SSPError(
+                f"{path}: system connector {name(source)} ({ports.kinds.get(key) or 'no kind'}) feeds {target} "
+                "but nothing gives it a value: nothing inside the package feeds it and no ssd:ParameterBinding "
+                f"of {'the top system' if not source.element else 'system ' + repr(source.element)} names it "
+                "(give it a value there, or connect it)"
+            )
+        v = ports.values[key]
+        ports.reached[(end.element, end.connector)] = (
+            tr.scalar(v) if tr is not None and isinstance(v, (int, float)) and not isinstance(v, bool) else v
+        )
+
     for a, b, tr, text in edges:
-        if a.element in components:
+        if a.element in components or (a.element, a.connector) not in fed:
             follow(a, b, tr, text, frozenset())
-    if open_ports:
+    if dead_ends:
         r.notes.append(
-            "connections to system connectors that lead to no component are ports outside the "
-            f"package and are not run: {', '.join(sorted(set(open_ports)))}"
+            "connections to system connectors that lead to no component and are no output of the top "
+            f"system carry nothing: {', '.join(sorted(set(dead_ends)))}"
         )
     return result

@@ -94,7 +94,9 @@ def checked_scenario(args: argparse.Namespace):
 
 def cmd_check(args: argparse.Namespace) -> int:
     if args.scenario and str(args.scenario).endswith(".ssp"):
-        return check_ssp(Path(args.scenario))
+        return check_ssp(Path(args.scenario), args.set or [])
+    if args.scenario and str(args.scenario).endswith(".fmu"):
+        return check_fmu(Path(args.scenario), args.set or [])
     sc, code = checked_scenario(args)
     if sc is None:
         return code
@@ -105,21 +107,41 @@ def cmd_check(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def check_ssp(path: Path) -> int:
-    """An SSP package as a run would read it (its SSD, parameters, FMUs, and the scenario an exported
-    package carries, against its system); nothing is instantiated."""
+def check_ssp(path: Path, overrides: list[str]) -> int:
+    """An SSP package as a run would read it, with the same ``--set`` (its SSD, parameters, FMUs, and
+    the scenario an exported package carries, against its system); nothing is instantiated."""
     from ...core.ssp_read import read_ssp
-    from ..running.run import embedded_scenario
+    from ..running.run import embedded_scenario, package_notes
+    from .run import experiment_overrides
 
-    pkg = read_ssp(path)
+    pkg = read_ssp(path, experiment_overrides(overrides, "an SSP package")[0])
     try:
         desc = pkg.description
         sc = embedded_scenario(path, pkg.resources, desc)
+        for line in package_notes(pkg):
+            print(f"{path}: note: {line}", file=sys.stderr)
     finally:
         pkg.cleanup()
     what = f"a platoon of {sc.platoon.count} UAVs, " if sc is not None else ""
     print(
         f"{path}: ok ({what}{len(desc.components)} components, {len(desc.connections)} connections, "
         f"{desc.t_stop - desc.t_start:g} s at h = {desc.h:g} s)"
+    )
+    return EXIT_OK
+
+
+def check_fmu(path: Path, overrides: list[str]) -> int:
+    """One FMU as ``cosim run MODEL.fmu`` would run it, with the same ``--set`` (its archive, model
+    description, parameter and input values, experiment); nothing is instantiated."""
+    from ...core.fmu_run import fmu_experiment, fmu_system
+    from .run import experiment_overrides
+
+    experiment, params = experiment_overrides(overrides, "an FMU run", parameters=True)
+    _, fmu = fmu_system(path, params)
+    t0, t1, h = fmu_experiment(path, fmu.md, experiment)
+    counts = ", ".join(f"{len(fmu.of(c))} {c}s" for c in ("input", "output"))  # type: ignore[arg-type]
+    print(
+        f"{path}: ok (FMI {fmu.md.fmiVersion}, {counts}, {len(fmu.parameters)} parameters set, "
+        f"{t1 - t0:g} s at h = {h:g} s)"
     )
     return EXIT_OK

@@ -153,6 +153,7 @@ def cmd_run(args: argparse.Namespace) -> int:
             progress=progress,
             master=args.master,
             experiment=experiment_overrides(args.set or [], "an SSP package")[0],
+            notes=lambda m: print(f"note: {m}", file=sys.stderr),
         )
     else:
         sc = load_scenario(args.scenario, args.set, args.preset)

@@ -18,13 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from ...core.fmu import open_fmu
-from ...core.fmu_run import default_experiment, run_fmu
+from ...core.fmu_run import capped_experiment, default_experiment, run_fmu
 from ...core.fmu_variables import fmu_variables
 from ..review import markdown as md
 
-#: beyond any fixed-step run here: their default experiment takes too many steps (Roberts: 1e8 s at an
-#: internal step of 1e-3 s, 1e11 steps), so they run to this stop time instead
-SHORT_STOP = {"Roberts": 1.0}
+#: [s] a default experiment longer than this runs to it (Roberts's is 1e8 s at an internal step of
+#: 1e-3 s: 1e11 steps)
+CAP = 10.0
 
 
 @dataclass
@@ -104,12 +104,10 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
                 row.alone = f"refused: {str(exc).split(': ', 1)[-1]}"
                 continue
             t0, t1, h = default_experiment(md)
-            experiment = {}
-            if path.stem in SHORT_STOP:
-                experiment["t_stop"] = t1 = SHORT_STOP[path.stem]
-                h = (t1 - t0) / 500
-                experiment["h"] = h
-                row.notes.append(f"run to {t1:g} s, not its default {default_experiment(md)[1]:g} s")
+            experiment = capped_experiment(md, CAP)
+            if experiment:
+                t1, h = experiment["t_stop"], experiment.get("h", h)
+                row.notes.append(f"run to {t1:g} s at h = {h:g} s, not its default {default_experiment(md)[1]:g} s")
             ours_csv = work / f"{version}-{path.stem}.csv"
             try:
                 res, _ = run_fmu(path, experiment, csv_path=ours_csv)

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Callable
 from ...core.live import LiveServer
 from ...core.orchestrator import Orchestrator, RunResult
 from ...core.progress import ProgressBar
-from ...core.ssp_read import read_ssp
+from ...core.ssp_read import SspPackage, read_ssp
 from ...core.system import instantiate
 from ...vehicle import compiled
 from ..errors import ScenarioError
@@ -220,19 +220,31 @@ def embedded_scenario(path: Path | str, resources: dict[str, bytes], desc) -> Sc
     return sc
 
 
+def package_notes(pkg: SspPackage) -> list[str]:
+    """What a read package says beyond its components: each of its outputs (a top system output
+    connector) and the component output it is, and what its reader noted."""
+    return [f"package output {name} is {src} (in the log under /components)" for name, src in pkg.outputs.items()] + [
+        *pkg.notes
+    ]
+
+
 def run_ssp(
     path: Path | str,
     log_path: Path | str | None = None,
     progress: bool = False,
     master: str | None = None,
     experiment: dict[str, float] | None = None,
+    notes: Callable[[str], None] | None = None,
 ) -> RunOutput:
     """Run an SSP package with our orchestrator. A package written by ``cosim export-ssp`` carries its
     scenario, so it gets the platoon's metrics and log; any other SSP runs with a generic log of every
     component's outputs at every step. ``master`` and ``experiment`` (``t_start``, ``t_stop``, ``h``)
-    override the package's experiment (and give it where the package has none)."""
+    override the package's experiment (and give it where the package has none). ``notes`` gets one
+    line per thing read in a way worth saying (:func:`package_notes`)."""
     pkg = read_ssp(path, experiment)
     try:
+        for line in package_notes(pkg) if notes is not None else []:
+            notes(line)
         desc = pkg.description
         if master is not None:
             desc = desc.with_experiment(master=master)
