@@ -414,3 +414,15 @@ def test_check_says_the_racer_cannot_reject_the_papers_yaw_disturbance(tmp_path)
     assert "about psi, 0.0622 N m" in w and "0.0268 N m" in w and "disturbance_scale <= 0.43" in w, w
     quiet = subprocess.run(base + ["--set", "plant.disturbance_scale=0"], capture_output=True, text=True)
     assert quiet.returncode == 0 and "rotors give about that axis" not in quiet.stderr
+
+
+def test_cosim_check_prints_the_warnings_cosim_vehicles_prints(tmp_path, capsys):
+    from cosim.platoon.cli import main
+
+    urdf = _quad(tmp_path, "meshes/nowhere.dae")
+    assert main(["vehicles", str(urdf)]) == 0
+    (warning,) = [line.strip() for line in capsys.readouterr().out.splitlines() if "warning:" in line]
+    assert main(["check", "--set", f"platoon.vehicle={json.dumps(str(urdf))}"]) == 0
+    err = capsys.readouterr().err
+    assert err.count("'meshes/nowhere.dae' not found") == 1, err
+    assert warning.split("warning: ", 1)[1] in err

@@ -251,6 +251,7 @@ def run_cosim(
     from .orchestrator import Orchestrator
     from .ssp_read import read_ssp
     from .system import instantiate
+    from .timegrid import whole_steps
 
     t0 = time.perf_counter()
     pkg = read_ssp(ssp)
@@ -261,7 +262,8 @@ def run_cosim(
             lambda spec: fmu_component(spec.name, pkg.fmus[spec.name], dict(spec.parameters), sampled=spec.sampled),
         )
         rec = _AfterEachStep(observe)
-        result = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, [rec]).run()
+        off_grid = whole_steps(desc.t_stop - desc.t_start, desc.h) is None  # as cosim run X.ssp: a short last step
+        result = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, [rec], grid_steps=off_grid).run()
         if result.status != "ok":
             raise CosimError(f"cosim: run {result.status}: {result.failure}")
     finally:
@@ -270,7 +272,7 @@ def run_cosim(
     K = len(rec.rows)
     return EngineRun(
         "cosim",
-        desc.h * np.arange(1, K + 1),
+        np.minimum(desc.h * np.arange(1, K + 1), desc.t_stop - desc.t_start),
         np.array(rec.rows).reshape(K, len(observe)),
         list(observe),
         wall,

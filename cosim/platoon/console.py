@@ -9,14 +9,34 @@ so too), so that its later passes are over what the command itself makes.
 
 from __future__ import annotations
 
+import os
+import sys
+
 from .collector import collector_off
+
+#: the exit status of a command interrupted (Ctrl-C) before it began or after it ended: 128 + SIGINT,
+#: as a shell reports it; a command interrupted while it works says so itself and exits 1
+EXIT_INTERRUPTED = 130
 
 
 def console() -> None:
-    """``cosim``: :func:`cosim.platoon.cli.console`, imported with the collector off."""
-    with collector_off(freeze=True):
-        from .cli import console as cli_console
-    cli_console()
+    """``cosim``: :func:`cosim.platoon.cli.console`, imported with the collector off. Ctrl-C at any
+    moment of it (the imports, the parsing, the exit) ends it with one line, never a traceback."""
+    try:
+        with collector_off(freeze=True):
+            from .cli import console as cli_console
+        cli_console()
+    except KeyboardInterrupt:
+        interrupted()
+
+
+def interrupted() -> None:
+    """One line and exit 130, without the interpreter's shutdown (a second Ctrl-C could interrupt it:
+    nothing of the command is open yet, or all of it is closed)."""
+    try:
+        print("interrupted", file=sys.stderr, flush=True)
+    finally:
+        os._exit(EXIT_INTERRUPTED)
 
 
 if __name__ == "__main__":  # python -m cosim.platoon.console: the executable's own path

@@ -137,3 +137,29 @@ def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
         assert reader.get_summary() is not None
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     assert json.loads(meta["metrics"]["json"])["status"] == "failed"
+
+
+def test_ctrl_c_at_any_moment_is_one_line_and_exit_1_or_130(tmp_path):
+    """SIGINT from the first imports to the run's end (the installed ``cosim`` executable, as a shell
+    starts it): while the command works it stops cleanly (exit 1, the log closed), before it began
+    or once it is done, exit 130; one line either way, never a traceback. (Before the first line of
+    ours, the interpreter's own first milliseconds, a signal is Python's.)"""
+    exe = Path(sys.executable).with_name("cosim")
+    if not exe.is_file():
+        import pytest
+
+        pytest.skip(f"no installed cosim executable beside {sys.executable}")
+    for delay in (0.06, 0.15, 0.3, 0.45, 0.6, 0.8, 1.1, 1.6):
+        p = subprocess.Popen(
+            [str(exe), "run", "--quiet", "-o", f"run-{delay}.mcap"],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        lines = err.strip().splitlines()
+        assert p.returncode in (1, 130) and len(lines) == 1 and "Traceback" not in err, (delay, p.returncode, err)
+        assert "interrupted" in lines[0], (delay, err)

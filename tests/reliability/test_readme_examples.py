@@ -68,6 +68,8 @@ ELSEWHERE = {
     "cosim run X.fmu": "tests/test_fmi_conformance.py runs single FMUs (cosim run MODEL.fmu)",
     "cosim run MODEL.fmu": "tests/test_fmi_conformance.py runs each Reference FMU alone",
     "cosim run PACKAGE.ssp": "tests/test_engines.py and tests/test_ssp_foreign.py run SSP packages",
+    "cosim check PACKAGE.ssp": "tests/test_ssp_foreign.py checks a package with and without --set",
+    "cosim check MODEL.fmu": "tests/test_fmi_conformance.py checks one FMU with --set",
     "cosim sweep crazyflie": "a 15-run sweep of 25 s runs; tests/test_sweep.py expands it",
     "cosim plot": "the name of the command, its example is above",
     "cosim report": "the name of the command, its example is above",

@@ -11,6 +11,7 @@ import argparse
 import atexit
 import gc
 import os
+import signal
 import sys
 import threading
 
@@ -230,6 +231,7 @@ def console() -> None:
     argv = sys.argv[1:]
     gc.freeze()
     code = main(argv)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the outcome is decided and every output closed: the exit finishes
     gc.freeze()
     if argv[:1] == ["run"]:
         leave(code)

@@ -79,7 +79,7 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 def checked_scenario(args: argparse.Namespace):
     """The scenario of ``args`` with its load-time checks run: ``(scenario, None)`` or ``(None, exit code)``."""
-    from ..scenario.checks import check_scenario, scenario_warnings
+    from ..scenario.checks import check_scenario, scenario_warnings, vehicle_warnings
     from ..scenario.model import load_scenario
 
     sc = load_scenario(args.scenario, args.set, args.preset)
@@ -87,7 +87,7 @@ def checked_scenario(args: argparse.Namespace):
     for p in problems:
         print(p, file=sys.stderr)
     if not problems:
-        for w in scenario_warnings(sc):
+        for w in vehicle_warnings(sc) + scenario_warnings(sc):
             print(f"{sc.source}: warning: {w}", file=sys.stderr)
     return (None, EXIT_BAD_INPUT) if problems else (sc, None)
 
@@ -139,7 +139,7 @@ def check_fmu(path: Path, overrides: list[str]) -> int:
     experiment, params = experiment_overrides(overrides, "an FMU run", parameters=True)
     _, fmu = fmu_system(path, params)
     t0, t1, h = fmu_experiment(path, fmu.md, experiment)
-    counts = ", ".join(f"{len(fmu.of(c))} {c}s" for c in ("input", "output"))  # type: ignore[arg-type]
+    counts = f"{len(fmu.of('input'))} inputs, {len(fmu.of('output'))} outputs"
     print(
         f"{path}: ok (FMI {fmu.md.fmiVersion}, {counts}, {len(fmu.parameters)} parameters set, "
         f"{t1 - t0:g} s at h = {h:g} s)"

@@ -13,6 +13,7 @@ from ...core.orchestrator import Orchestrator, RunResult
 from ...core.progress import ProgressBar
 from ...core.ssp_read import SspPackage, read_ssp
 from ...core.system import instantiate
+from ...core.timegrid import whole_steps
 from ...vehicle import compiled
 from ..errors import ScenarioError
 from ..scenario.checks import check_scenario, master_warnings
@@ -243,8 +244,9 @@ def run_ssp(
     line per thing read in a way worth saying (:func:`package_notes`)."""
     pkg = read_ssp(path, experiment)
     try:
-        for line in package_notes(pkg) if notes is not None else []:
-            notes(line)
+        if notes is not None:
+            for line in package_notes(pkg):
+                notes(line)
         desc = pkg.description
         if master is not None:
             desc = desc.with_experiment(master=master)
@@ -260,7 +262,9 @@ def run_ssp(
             observers.append(OutputsLogger(log_path, every=1))
         if progress:
             observers.append(ProgressBar(desc.name))
-        orch = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, observers)
+        # a stop time off the grid is reached with a shorter last step (as a lone FMU's run: FMPy's way)
+        off_grid = whole_steps(desc.t_stop - desc.t_start, desc.h) is None
+        orch = Orchestrator(system, desc.h, desc.t_start, desc.t_stop, desc.master, observers, grid_steps=off_grid)
         result = orch.run()
         return RunOutput(
             result,

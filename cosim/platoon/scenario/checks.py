@@ -238,6 +238,15 @@ def _remark3_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, where:
     return problems
 
 
+def vehicle_warnings(sc: Scenario) -> list[str]:
+    """The warnings of every URDF the scenario flies (plants' and controllers' copies, each file once),
+    as ``cosim vehicles`` prints them: a mesh that is missing or is not a mesh, what was ignored."""
+    out: list[str] = []
+    for path in dict.fromkeys(sc.vehicle_paths() + sc.vehicle_paths(nominal=True)):
+        out += [f"{path}: {w}" for w in VehicleDynamics(path).airframe.warnings]
+    return out
+
+
 def scenario_warnings(sc: Scenario) -> list[str]:
     """What is allowed but likely to go wrong. With ``actuation = "rotors"``: the first command of each
     UAV (the law on the initial state, where the errors are largest) allocated to its rotors; a
