@@ -89,6 +89,11 @@ def test_call_sequence_is_the_fmi2_state_machine(conformance, tmp_path, master):
         assert all(c.startswith("fmi2Set") for c in calls[:enter])
         assert calls.count("fmi2DoStep") == 10
         assert calls[-2:] == ["fmi2Terminate", "fmi2FreeInstance"]
+        # inputs: b's (all fed) before every step; a's (given values, nothing feeds them) once, in
+        # initialization mode, and never again
+        stepping = calls[exit_:]
+        sets = sum(c in ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean") for c in stepping)
+        assert sets == (30 if name == "b" else 0), (name, stepping[:12])
 
 
 def test_every_fmi2_type_moves_through_connections(conformance, tmp_path):
@@ -466,3 +471,26 @@ def test_structural_parameters_resize_the_arrays_and_are_set_in_configuration_mo
     with pytest.raises(Exception, match="fmi3SetUInt64 failed"):
         f.setUInt64([1], [3])  # its own start value
     f.freeInstance()
+
+
+def test_crane_fmu_slewing_runs_as_in_fmpy(tmp_path):
+    """crane-fmu's MobileCrane (a PythonFMU model, PyPI crane-fmu) slewing: its pedestal's azimuth rate
+    given once. Its model takes a set input as its own state (setting a wire's angle raises), so only
+    an input a connection feeds may be set at every step; given ones are set once, as FMPy does."""
+    import importlib.metadata
+    import math
+
+    import fmpy
+
+    pytest.importorskip("crane_fmu", reason="crane-fmu is not installed (the test extra installs it)")
+    (entry,) = [f for f in importlib.metadata.files("crane-fmu") or [] if f.name == "MobileCrane.fmu"]
+    path = Path(str(entry.locate()))
+    rate = {"der(pedestal.boom[2])": math.radians(10.0)}
+    res, _ = run_fmu(path, {"t_stop": 1.0, "h": 0.1}, dict(rate), csv_path=tmp_path / "ours.csv")
+    assert res.status == "ok", res.failure
+    ours = np.genfromtxt(tmp_path / "ours.csv", delimiter=",", names=True, deletechars="")
+    theirs = fmpy.simulate_fmu(str(path), stop_time=1.0, output_interval=0.1, start_values=rate)
+    np.testing.assert_array_equal(ours["time"], theirs["time"])
+    assert ours["boom.end[1]"][-1] > 0.02  # it slewed
+    for name in theirs.dtype.names[1:]:
+        np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)

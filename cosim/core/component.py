@@ -69,6 +69,11 @@ class Component:
         self.outputs: dict[str, np.ndarray] = {v.name: v.start_array() for v in variables if v.causality == "output"}
 
     # --- protocol -------------------------------------------------------------------------------
+    def connect_inputs(self, fed: frozenset[str]) -> None:
+        """Which of its inputs connections feed (variable names), told by the master before
+        :meth:`setup`; the others hold their start or given value for the whole run. Default: nothing
+        (a native component reads every input from its buffer)."""
+
     def setup(self, start_time: float) -> None:
         """Prepare for a run starting at ``start_time``; outputs hold their values at that time."""
 

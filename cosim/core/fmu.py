@@ -94,6 +94,8 @@ class FmuComponent(Component):
         # an input given a value holds it until a connection drives it (numbers: its start in our buffer)
         self.parameters = [(sv, v) for sv, v in values if sv.causality != "input"]
         self.input_values = [(sv, v) for sv, v in values if sv.causality == "input"]
+        #: the inputs connections feed (None until the master says: then every input is treated as fed)
+        self.fed: frozenset[str] | None = None
         for sv, v in self.input_values:
             if sv.name in self.inputs:
                 self.inputs[sv.name][:] = v
@@ -179,15 +181,21 @@ class FmuComponent(Component):
     def _refs(self, v: Variable) -> list[int]:
         return [self._by_name[s].valueReference for s in v.scalar_names()]
 
-    def _exchanges(self, causality: Causality) -> list[_Exchange]:
+    def _exchanges(self, causality: Causality, only: frozenset[str] | None = None) -> list[_Exchange]:
         from fmpy import fmi2
 
         ctypes_of = {"Real": fmi2.fmi2Real, "Integer": fmi2.fmi2Integer, "Boolean": fmi2.fmi2Boolean}
-        return self._build_exchanges(causality, ctypes_of, fmi2.fmi2ValueReference, "fmi2")
+        return self._build_exchanges(causality, ctypes_of, fmi2.fmi2ValueReference, "fmi2", only)
 
-    def _build_exchanges(self, causality: Causality, ctypes_of: dict, vr_type, prefix: str) -> list[_Exchange]:
+    def _build_exchanges(
+        self, causality: Causality, ctypes_of: dict, vr_type, prefix: str, only: frozenset[str] | None = None
+    ) -> list[_Exchange]:
+        """The calls that move the variables of ``causality`` (those named in ``only``, where given),
+        one per FMI type."""
         by: dict[str, tuple[list[int], list[tuple[str, int, int]], list[int]]] = {}
         for v in self.of(causality):
+            if only is not None and v.name not in only:
+                continue
             t = self._TYPE[v.fmi_type]  # type: ignore[index]  # an FMU's variables all carry their FMI type
             refs, slices, n = by.setdefault(t, ([], [], [0]))
             refs += self._refs(v)
@@ -210,8 +218,14 @@ class FmuComponent(Component):
             )
         return out
 
-    def _set(self, t: float) -> None:
-        for ex in self._ins:
+    def connect_inputs(self, fed: frozenset[str]) -> None:
+        self.fed = fed
+
+    def _set(self, t: float, exchanges: list[_Exchange] | None = None) -> None:
+        """The inputs connections feed, from their buffers: only those, so an input the FMU was given
+        once (or left at its start) is never set again (FMPy's way; a model may take a set input as
+        its state, crane-fmu's do). ``exchanges``: others instead."""
+        for ex in self._ins if exchanges is None else exchanges:
             for name, a, b in ex.slices:
                 x = self.inputs[name]
                 ex.view[a:b] = (x != 0) if ex.boolean else np.rint(x) if ex.integer else x
@@ -267,7 +281,18 @@ class FmuComponent(Component):
         for sv, v in self.input_values:  # inputs are set in initialization mode
             if sv.name in self.text_variables:
                 self._set_value(sv, v, start_time)
-        self._ins = self._exchanges("input")
+        # an input no connection feeds but given a value (here, or a description's input_starts in its
+        # buffer): set once
+        held = frozenset(
+            v.name
+            for v in self.of("input")
+            if self.fed is not None
+            and v.name not in self.fed
+            and not np.array_equal(self.inputs[v.name], v.start_array())
+        )
+        if held:
+            self._set(start_time, self._exchanges("input", held))
+        self._ins = self._exchanges("input", self.fed)
         self._outs = self._exchanges("output")
         self._get(start_time)
 
@@ -360,11 +385,11 @@ class Fmu3Component(FmuComponent):
         sv = self._by_name.get(v.name)
         return [sv.valueReference] if sv is not None and sv.dimensions else super()._refs(v)
 
-    def _exchanges(self, causality: Causality) -> list[_Exchange]:
+    def _exchanges(self, causality: Causality, only: frozenset[str] | None = None) -> list[_Exchange]:
         from fmpy import fmi3
 
         ctypes_of = {t: getattr(fmi3, f"fmi3{t}") for t in set(self._TYPE.values())}
-        return self._build_exchanges(causality, ctypes_of, fmi3.fmi3ValueReference, "fmi3")
+        return self._build_exchanges(causality, ctypes_of, fmi3.fmi3ValueReference, "fmi3", only)
 
     def _get_text(self, t: float) -> None:
         for name in self.text_outputs:

@@ -141,6 +141,8 @@ class Orchestrator:
         problems = validate(system)
         if problems:
             raise WiringError("the system's wiring is wrong:\n  " + "\n  ".join(problems))
+        for c in system.components.values():  # an input is set only where a connection feeds it
+            c.connect_inputs(frozenset(vector_index(con.dst_var)[0] for con in system.connections if con.dst == c.name))
         self.system, self.h, self.t0, self.master = system, float(h), float(t_start), master
         self.n_steps = n
         self.observers = list(observers)
