@@ -25,7 +25,7 @@ from cosim.core.errors import FMUError, WiringError
 from cosim.core.fmu import fmu_component, open_fmu
 from cosim.core.fmu_run import capped_experiment, default_experiment, run_fmu
 from cosim.core.orchestrator import Orchestrator
-from cosim.core.outputs_log import OutputsLogger
+from cosim.core.outputs_log import LOG_TIMES, OutputsLogger
 from cosim.core.system import System
 from cosim.platoon.running.fmu_backend import builtin_path
 
@@ -155,6 +155,7 @@ def test_terminate_ends_the_run_as_a_success_and_a_warning_is_an_event(conforman
     with open(log, "rb") as f:
         meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
     assert meta["run"]["terminated_by"] == "c" and meta["run"]["status"] == "ok"
+    assert meta["run"]["log_times"] == LOG_TIMES
 
 
 def _edited(src: Path, dest: Path, edit) -> Path:

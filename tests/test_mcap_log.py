@@ -16,6 +16,7 @@ import pytest
 from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
+from cosim.core.outputs_log import LOG_TIMES
 from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.platoon.running.run import run_scenario
 
@@ -109,6 +110,7 @@ def test_metadata_and_attachments(log):
     assert "[controller]" in metadata["scenario"]["toml"]
     assert set(metadata["versions"]) >= {"uav-platoon-cosim", "pin", "numpy", "scipy", "fmpy", "mcap", "python"}
     assert "command_line" in metadata["run"] and float(metadata["run"]["wall_time_s"]) > 0
+    assert metadata["run"]["log_times"] == LOG_TIMES  # what a time means, in every log
     metrics = json.loads(metadata["metrics"]["json"])
     assert metrics["status"] == "ok" and len(metrics["per_uav"]) == N
     assert "test.toml" in attachments and "paper_uav.urdf" in attachments

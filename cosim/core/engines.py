@@ -218,7 +218,11 @@ def run_fmpy(ssp: Path | str, observe: Sequence[str], t_stop: float | None = Non
 
 # --- ours, on the package's FMUs ------------------------------------------------------------------------
 class _AfterEachStep:
-    """Observer: the observed variables after every step (what an engine's last-value observer sees)."""
+    """Observer: the observed variables after every step, as an engine's last-value observer sees them
+    (an FMI master's result file: row ``k`` at ``t_(k+1)`` holds every component's outputs after its
+    ``doStep(t_k, h)``). Our master observes point ``k`` after the sampled components stepped from
+    ``t_k`` and before the continuous ones did, so row ``k`` takes the sampled components' outputs
+    from point ``k`` and the others' from point ``k + 1`` (the last from the run's end)."""
 
     every = 1
 
@@ -228,19 +232,27 @@ class _AfterEachStep:
 
     def start(self, system, t0, h, n_steps):
         self.system = system
+        self.sampled = np.array([system.components[c].sampled for c, _, _ in self.observe_names], dtype=bool)
+        self._pending: np.ndarray | None = None  # the sampled outputs of the point before
 
     def _row(self) -> np.ndarray:
         c = self.system.components
         return np.array([c[comp].outputs[base][idx or 0] for comp, base, idx in self.observe_names])
 
+    def _close_row(self, now: np.ndarray) -> None:
+        if self._pending is not None:
+            self.rows.append(np.where(self.sampled, self._pending, now))
+
     def observe(self, k, t, system):
-        if k > 0:
-            self.rows.append(self._row())
-            if k == 1:
-                self.first = time.perf_counter()
+        now = self._row()
+        self._close_row(now)
+        self._pending = now
+        if k == 1:
+            self.first = time.perf_counter()
 
     def finish(self, result):
-        self.rows.append(self._row())
+        self._close_row(self._row())
+        self._pending = None
 
 
 def run_cosim(

@@ -172,9 +172,20 @@ def _numbers(x: Any) -> Any:
     raise TypeError(f"cannot log a {type(x).__name__}")
 
 
+#: what a time in every log means, in its ``run`` metadata (docs/interop.md, "Log times")
+LOG_TIMES = (
+    "a continuous component's outputs (a plant's, any FMU's that is not sampled) at t_k are those after its "
+    "step to t_k, as an FMI master's result file has them; a sampled component's (the network's, the "
+    "controllers') at t_k are those of its step from t_k, computed from the inputs at t_k, which an FMI "
+    "master's result file puts at t_(k+1)"
+)
+
+
 def run_metadata(result: RunResult) -> dict[str, str]:
-    """What every log says of how its run ended: status, time reached, the failure or who terminated it."""
+    """What every log says of how its run ended (status, time reached, the failure or who terminated
+    it) and what its times mean (:data:`LOG_TIMES`)."""
     out = {
+        "log_times": LOG_TIMES,
         "status": result.status,
         "t_end": repr(result.t_end),
         "steps": str(result.steps),

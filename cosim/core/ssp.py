@@ -28,6 +28,9 @@ NS = {
     "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
     "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",  # OSP's schema (libcosim, Ecos)
     "cosim": "https://github.com/uav-platoon-cosim/ssp",
+    # OMSimulator's: its command line learns a system's type only from it (without: "[NewSystem]
+    # internal error", then abort); other engines skip an annotation they do not know
+    "oms": "https://raw.githubusercontent.com/OpenModelica/OMSimulator/master/schema/oms.xsd",
 }
 ANNOTATION = "org.uav-platoon-cosim"
 #: OSP annotation namespaces read: OSP's own, and the one our export wrote before it used OSP's
@@ -106,20 +109,31 @@ def write_ssp(
             plist = ET.SubElement(ps, _q("ssv", "Parameters"))
             for sv, value in params:
                 _ssv_value(ET.SubElement(plist, _q("ssv", "Parameter"), name=sv.name), sv.type, value)
-        anns = ET.SubElement(el, _q("ssd", "Annotations"))
         if spec.period is not None:  # OSP's per-component step (libcosim: a decimation of the base step)
+            anns = ET.SubElement(el, _q("ssd", "Annotations"))
             osp = ET.SubElement(anns, _q("ssc", "Annotation"), type="com.opensimulationplatform")
             ET.SubElement(osp, _q("osp", "StepSizeHint"), value=repr(float(spec.period)))
-        ann = ET.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION)
+    if scalar_connections:  # an empty ssd:Connections is not valid SSP 1.0 (it holds one or more)
+        cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
+        for a, x, b, y in scalar_connections:
+            ET.SubElement(cons, _q("ssd", "Connection"), startElement=a, startConnector=x, endElement=b, endConnector=y)
+    anns = ET.SubElement(sys_el, _q("ssd", "Annotations"))
+    # first: OMSimulator reads a system's type only from its first ssc:Annotation (Model::getSystemType),
+    # here a weakly coupled co-simulation with its fixed-step master (Jacobi) at h
+    oms = ET.SubElement(anns, _q("ssc", "Annotation"), type="org.openmodelica")
+    info = ET.SubElement(ET.SubElement(oms, _q("oms", "Annotations")), _q("oms", "SimulationInformation"))
+    ET.SubElement(info, _q("oms", "FixedStepMaster"), description="oms-ma", stepSize=repr(desc.h))
+    # each component's kind, sampling and structure, on the system: OMSimulator refuses an
+    # ssd:Annotations inside an ssd:Component ("[NewComponent] Wrong xml schema detected")
+    # (one element: an ssc:Annotation holds one, in SSP 1.0's schema)
+    ours = ET.SubElement(ET.SubElement(anns, _q("ssc", "Annotation"), type=ANNOTATION), _q("cosim", "Components"))
+    for spec in desc.components:
         ET.SubElement(
-            ann,
+            ours,
             _q("cosim", "Component"),
-            {"kind": spec.kind, "sampled": "true" if spec.sampled else "false"}
+            {"name": spec.name, "kind": spec.kind, "sampled": "true" if spec.sampled else "false"}
             | {k: str(v) for k, v in spec.structure.items()},
         )
-    cons = ET.SubElement(sys_el, _q("ssd", "Connections"))
-    for a, x, b, y in scalar_connections:
-        ET.SubElement(cons, _q("ssd", "Connection"), startElement=a, startConnector=x, endElement=b, endConnector=y)
     exp = ET.SubElement(root, _q("ssd", "DefaultExperiment"), startTime=repr(desc.t_start), stopTime=repr(desc.t_stop))
     anns = ET.SubElement(exp, _q("ssd", "Annotations"))
     ann = ET.SubElement(anns, _q("ssc", "Annotation"), type="com.opensimulationplatform")

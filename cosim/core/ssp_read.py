@@ -289,12 +289,17 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
     edges: list[tuple[_End, _End, Transform | None, str]] = []
     ports = _Ports()
     pending: list[dict[str, Any]] = []  # the components, made specs once the system connectors' values are known
+    flags: dict[str, ET.Element] = {}  # our annotation of each component, by full name
 
     def walk(el: ET.Element, prefix: str, inherited: dict[str, Any]) -> None:
         here = prefix.rstrip(".")
         where_sys = f"system {here!r}" if here else "the top system"
         # a system's bindings name "component.parameter" (its own and its subsystems')
         params = {**inherited, **{prefix + k: v for k, v in r.bindings(el, where_sys).items()}}
+        for f in el.findall(
+            f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Components/cosim:Component", NS
+        ):
+            flags[prefix + f.get("name", "")] = f
         for c in el.findall("ssd:Connectors/ssd:Connector", NS):
             cname = c.get("name", "")
             u = next((t.get("unit") for t in c if _tag(t) == "ssc:Real" and t.get("unit")), None)
@@ -361,13 +366,14 @@ def _read(path: Path, folder: Path, experiment: dict[str, float]) -> SspPackage:
             **{k[len(name) + 1 :]: v for k, v in params.items() if k.startswith(name + ".")},
             **r.bindings(el, f"component {name!r}"),
         }
-        flag = el.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Component", NS)
+        # ours: on the system by name (since OMSimulator refuses a component's annotations), or on the component
+        flag = flags.get(name, el.find(f"ssd:Annotations/ssc:Annotation[@type='{ANNOTATION}']/cosim:Component", NS))
         kind, sampled, structure = "fmu", False, {}
         if flag is not None:
             kind = flag.get("kind", "fmu")
             sampled = flag.get("sampled") == "true"
             for k, v in flag.attrib.items():
-                if k not in ("kind", "sampled"):
+                if k not in ("name", "kind", "sampled"):
                     if not v.isdigit():
                         raise SSPError(f"{path}: component {name!r}: structure {k}={v!r} is not an integer")
                     structure[k] = int(v)
