@@ -23,7 +23,7 @@ SEQUENCE = [
     ("cosim run --backend fmu", ["run", "--backend", "fmu", "--set", "run.t_stop=0.05"]),
     ("cosim export-ssp -o paper.ssp", ["export-ssp", "-o", "paper.ssp", "--set", "run.t_stop=0.05"]),
     ("cosim run paper.ssp", None),
-    ("cosim engines --set run.t_stop=5", ["engines", "--set", "run.t_stop=0.05", "--engine", "libcosim"]),
+    ("cosim engines --set run.t_stop=2", ["engines", "--set", "run.t_stop=0.05", "--engine", "libcosim"]),
     ('cosim check --set controller.T=15 --set platoon.count=2 --set platoon.vehicle=\'["paper_uav","quad_x"]\'', None),
     ("cosim build-fmus", None),
     ("cosim build-fmus --fmi3", None),
