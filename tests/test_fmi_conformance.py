@@ -22,7 +22,8 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from cosim.core.errors import FMUError, WiringError
-from cosim.core.fmu import fmu_component, open_fmu
+from cosim.core.fmu import FmuComponent, open_fmu
+from cosim.core.fmu_component import fmu_component
 from cosim.core.fmu_run import capped_experiment, default_experiment, run_fmu
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.outputs_log import LOG_TIMES, OutputsLogger
@@ -194,7 +195,13 @@ def test_capabilities_are_checked_at_load(conformance, tmp_path):
         fmu_component("t", tool)
     me = _edited(conformance, tmp_path / "Me.fmu", lambda t: t.replace("<CoSimulation ", "<ModelExchange "))
     with pytest.raises(FMUError, match=r"not a co-simulation FMU \(it offers model exchange only\)"):
-        fmu_component("m", me)
+        FmuComponent("m", me)
+    # a model-exchange FMU is integrated by its component (test_model_exchange.py); this one's binary has
+    # no model-exchange functions, which its run names
+    s = System()
+    s.add(fmu_component("m", me))
+    r = Orchestrator(s, 0.1, 0.0, 0.2).run()
+    assert r.status == "failed" and "undefined symbol: fmi2CompletedIntegratorStep" in str(r.failure), r.failure
     v1 = _edited(conformance, tmp_path / "V1.fmu", lambda t: t.replace('fmiVersion="2.0"', 'fmiVersion="1.0"'))
     with pytest.raises(FMUError, match=r"V1.fmu: FMI version 1.0; supported: FMI 2.0 and 3.0"):
         fmu_component("v", v1, label=str(tmp_path / "V1.fmu"))

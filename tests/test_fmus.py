@@ -289,8 +289,10 @@ def test_not_fmi2_cs(tmp_path, fmus):
     with pytest.raises(FMUError, match="FMI version 3.0"):
         FmuComponent("x", fmi3)
     me = md.replace("<CoSimulation", "<ModelExchange").replace('canNotUseMemoryManagementFunctions="true"\n', "")
-    me_only = _zip(tmp_path, "me.fmu", {"modelDescription.xml": me})
-    with pytest.raises(FMUError, match="not a co-simulation FMU|cannot read"):
+    with zipfile.ZipFile(fmus["Gust"]) as z:  # its binary too: the refusal is for the interface
+        binaries = {n: z.read(n) for n in z.namelist() if n.startswith("binaries/")}
+    me_only = _zip(tmp_path, "me.fmu", {"modelDescription.xml": me, **binaries})
+    with pytest.raises(FMUError, match="not a co-simulation FMU"):
         FmuComponent("x", me_only)
 
 

@@ -259,7 +259,7 @@ def run_cosim(
     ssp: Path | str, observe: Sequence[str], t_stop: float | None = None, master: str = "jacobi"
 ) -> EngineRun:
     """Our orchestrator on the package's FMUs, every component an FMU (what ``cosim run X.ssp`` steps)."""
-    from .fmu import fmu_component
+    from .fmu_component import fmu_component
     from .orchestrator import Orchestrator
     from .ssp_read import read_ssp
     from .system import instantiate

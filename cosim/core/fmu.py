@@ -1,4 +1,4 @@
-"""Any FMI 2.0 or 3.0 co-simulation FMU as a component, through FMPy.
+"""Any FMI 2.0 or 3.0 co-simulation FMU as a component, through FMPy (model exchange: cosim.core.fmu_me).
 
 The life cycle is the one the standards draw (FMI 2.0 section 4.2.4, FMI 3.0 section 4.1):
 :meth:`~FmuComponent.setup` instantiates, sets up the experiment and the parameters and enters
@@ -72,6 +72,8 @@ class FmuComponent(Component):
 
     #: the FMI functions' prefix in failure messages
     _fmi = "fmi2"
+    #: the model description's interface this class drives
+    _interface = "coSimulation"
 
     def __init__(
         self,
@@ -84,6 +86,12 @@ class FmuComponent(Component):
         self.path = Path(path)
         self.label = label or self.path.name
         self.unzip, self.md = open_fmu(path, label)
+        if getattr(self.md, self._interface) is None:
+            raise FMUError(
+                f"{self.label}: not a {'co-simulation' if self._interface == 'coSimulation' else 'model-exchange'} "
+                f"FMU (it offers {'model exchange' if self._interface == 'coSimulation' else 'co-simulation'} only); "
+                "fmu_component picks the interface it has"
+            )
         given = dict(parameters or {})
         variables, self._param_vars = fmu_variables(self.md, given)
         super().__init__(name, variables)
@@ -161,15 +169,18 @@ class FmuComponent(Component):
 
     def _new_slave(self, slave_class, start_time: float):
         """The FMPy slave of this FMU (``FMU2Slave``/``FMU3Slave``), with the signal gate held."""
+        return self._new_instance(slave_class, self.md.coSimulation.modelIdentifier, start_time)
+
+    def _new_instance(self, fmpy_class, model_identifier: str, start_time: float):
+        """An FMPy object of the FMU's binary (a slave, or a model-exchange model), with the signal gate held."""
         self._t0 = start_time
         if not self._gated:
             GATE.acquire()
             self._gated = True
-        md = self.md
-        self._fmu = slave_class(
-            guid=md.guid,
+        self._fmu = fmpy_class(
+            guid=self.md.guid,
             unzipDirectory=str(self.unzip),
-            modelIdentifier=md.coSimulation.modelIdentifier,
+            modelIdentifier=model_identifier,
             instanceName=self.name,
         )
         return self._fmu
@@ -406,9 +417,7 @@ class Fmu3Component(FmuComponent):
         from fmpy.fmi3 import FMU3Slave
 
         fmu = self._new_slave(FMU3Slave, start_time)
-        self._call(
-            "fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3, t=start_time
-        )
+        self._instantiate_call(fmu, start_time)
         structural = [(sv, v) for sv, v in self.parameters if sv.causality == "structuralParameter"]
         if structural:
             self._call("fmi3EnterConfigurationMode", fmu.enterConfigurationMode, t=start_time)
@@ -420,21 +429,13 @@ class Fmu3Component(FmuComponent):
                 self._set_value(sv, v, start_time)
         self._call("fmi3EnterInitializationMode", fmu.enterInitializationMode, None, start_time, None, t=start_time)
 
+    def _instantiate_call(self, fmu, start_time: float) -> None:
+        self._call(
+            "fmi3InstantiateCoSimulation", fmu.instantiate, False, True, False, False, self._logger3, t=start_time
+        )
+
     def _step_call(self, t: float, h: float) -> None:
         _, terminate, _, last = self._call("fmi3DoStep", self._fmu.doStep, t, h, True, t=t)
         if terminate:
             self._read_final(float(last))
             raise SimulationTerminated(self.name, float(last), "; ".join(self._log))
-
-
-def fmu_component(
-    name: str,
-    path: str | Path,
-    parameters: dict[str, Any] | None = None,
-    sampled: bool = False,
-    label: str | None = None,
-) -> FmuComponent:
-    """The component of an FMU file, FMI 2.0 or 3.0 (read from its model description)."""
-    _, md = open_fmu(path, label)
-    cls = Fmu3Component if is_fmi3(md) else FmuComponent
-    return cls(name, path, parameters, sampled, label)

@@ -77,7 +77,7 @@ def cs_attributes(unzip: Path) -> dict[str, str]:
 
 
 def open_fmu(path: str | Path, label: str | None = None):
-    """``(unzip_dir, model_description)`` for an FMI 2.0 or 3.0 co-simulation FMU (extracted once
+    """``(unzip_dir, model_description)`` for an FMI 2.0 or 3.0 co-simulation or model-exchange FMU (extracted once
     per process). ``label`` is how messages name the file (an FMU inside an SSP: ``pkg.ssp:resources/x.fmu``)."""
     from fmpy import read_model_description
 
@@ -102,15 +102,12 @@ def open_fmu(path: str | Path, label: str | None = None):
         md = read_model_description(str(unzip), validate=False)
     except Exception as exc:
         raise FMUError(f"{label}: cannot read its modelDescription.xml (FMI version {version}): {exc}") from None
-    if md.coSimulation is None:
-        has = [
-            k
-            for k, el in (("scheduled execution", "ScheduledExecution"), ("model exchange", "ModelExchange"))
-            if root.find(el) is not None
-        ]
+    if md.coSimulation is None and md.modelExchange is None:
+        has = [k for k, el in (("scheduled execution", "ScheduledExecution"),) if root.find(el) is not None]
         raise FMUError(
-            f"{label}: not a co-simulation FMU (it offers {' and '.join(has) or 'no interface'} "
-            "only); a fixed-step master steps co-simulation FMUs"
+            f"{label}: neither a co-simulation nor a model-exchange FMU (it offers "
+            f"{' and '.join(has) or 'no interface'} only); a fixed-step master steps co-simulation FMUs "
+            "and integrates model-exchange ones"
         )
     # PythonFMU's FMUs declare the Python interpreter as their tool: the one running this master
     if cs_attributes(unzip).get("needsExecutionTool") == "true" and not str(md.generationTool or "").startswith(
@@ -121,7 +118,7 @@ def open_fmu(path: str | Path, label: str | None = None):
             "it runs only inside its own tool, which is not here; export it as a standalone "
             "co-simulation FMU"
         )
-    problem = platform_problem(unzip, md.coSimulation.modelIdentifier, version)
+    problem = platform_problem(unzip, (md.coSimulation or md.modelExchange).modelIdentifier, version)
     if problem:
         raise FMUError(f"{label}: {problem}")
     return unzip, md

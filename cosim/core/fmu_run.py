@@ -13,7 +13,8 @@ import numpy as np
 
 from .component import Component
 from .errors import FMUError, RunConfigError
-from .fmu import FmuComponent, fmu_component, open_fmu
+from .fmu import FmuComponent, open_fmu
+from .fmu_component import fmu_component
 from .orchestrator import Orchestrator, RunResult
 from .outputs import write_atomic
 from .system import System
@@ -142,12 +143,16 @@ class CsvRecorder:
 
 
 def fmu_system(
-    path: str | Path, parameters: dict[str, Any] | None = None, input_csv: str | Path | None = None
+    path: str | Path,
+    parameters: dict[str, Any] | None = None,
+    input_csv: str | Path | None = None,
+    integration: dict[str, Any] | None = None,
 ) -> tuple[System, FmuComponent]:
-    """The system of one FMU (named by its model) and, with ``input_csv``, the table feeding its inputs."""
+    """The system of one FMU (named by its model) and, with ``input_csv``, the table feeding its inputs.
+    ``integration``: ``interface`` (auto, cs, me), and for model exchange ``solver``, ``substeps``."""
     _, md = open_fmu(path)
     name = md.modelName if str(md.modelName).isidentifier() else "fmu"
-    fmu = fmu_component(name, path, parameters)
+    fmu = fmu_component(name, path, parameters, **(integration or {}))
     system = System()
     system.add(fmu)
     if input_csv is not None:
@@ -166,10 +171,12 @@ def run_fmu(
     input_csv: str | Path | None = None,
     observers: list | None = None,
     csv_path: str | Path | None = None,
+    integration: dict[str, Any] | None = None,
 ) -> tuple[RunResult, FmuComponent]:
     """Run one FMU from ``t_start`` to ``t_stop`` at step ``h`` (``experiment`` keys; else its
-    DefaultExperiment), its outputs recorded every step by ``observers`` (and into ``csv_path``)."""
-    system, fmu = fmu_system(path, parameters, input_csv)
+    DefaultExperiment), its outputs recorded every step by ``observers`` (and into ``csv_path``);
+    ``integration`` as :func:`fmu_system`'s."""
+    system, fmu = fmu_system(path, parameters, input_csv, integration)
     t0, t1, h = fmu_experiment(path, fmu.md, experiment)
     obs = list(observers or [])
     if csv_path is not None:

@@ -133,15 +133,18 @@ def check_ssp(path: Path, overrides: list[str]) -> int:
 def check_fmu(path: Path, overrides: list[str]) -> int:
     """One FMU as ``cosim run MODEL.fmu`` would run it, with the same ``--set`` (its archive, model
     description, parameter and input values, experiment); nothing is instantiated."""
+    from ...core.fmu_me import ModelExchange
     from ...core.fmu_run import fmu_experiment, fmu_system
-    from .run import experiment_overrides
+    from .run import experiment_overrides, integration_overrides
 
-    experiment, params = experiment_overrides(overrides, "an FMU run", parameters=True)
-    _, fmu = fmu_system(path, params)
+    items, integration = integration_overrides(overrides)
+    experiment, params = experiment_overrides(items, "an FMU run", parameters=True)
+    _, fmu = fmu_system(path, params, integration=integration)
     t0, t1, h = fmu_experiment(path, fmu.md, experiment)
     counts = f"{len(fmu.of('input'))} inputs, {len(fmu.of('output'))} outputs"
+    how = f"model exchange, {fmu.solver} x {fmu.substeps} a step" if isinstance(fmu, ModelExchange) else "co-simulation"
     print(
-        f"{path}: ok (FMI {fmu.md.fmiVersion}, {counts}, {len(fmu.parameters)} parameters set, "
+        f"{path}: ok (FMI {fmu.md.fmiVersion} {how}, {counts}, {len(fmu.parameters)} parameters set, "
         f"{t1 - t0:g} s at h = {h:g} s)"
     )
     return EXIT_OK

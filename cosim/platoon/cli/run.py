@@ -21,6 +21,32 @@ from .outputs import check_output, free_path, layout_path, log_path
 EXPERIMENT_KEYS = ("run.t_start", "run.t_stop", "run.h")
 
 
+#: What ``--set`` may choose of how a lone FMU is run: its interface (a model-exchange FMU's integration)
+INTEGRATION_KEYS = {"run.interface": ("auto", "cs", "me"), "run.solver": ("rk4", "euler"), "run.substeps": None}
+
+
+def integration_overrides(overrides: list[str]) -> tuple[list[str], dict]:
+    """``(the other --set items, {interface, solver, substeps})`` of a lone FMU's ``--set``."""
+    from ..scenario.model import _parse_value
+
+    rest, out = [], {}
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if key not in INTEGRATION_KEYS:
+            rest.append(item)
+            continue
+        v = _parse_value(value.strip())
+        allowed = INTEGRATION_KEYS[key]
+        if allowed is None:  # run.substeps
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ScenarioError(f"--set {item!r}: run.substeps is a whole number >= 1 (integration steps a step)")
+        elif v not in allowed:
+            raise ScenarioError(f"--set {item!r}: {key} is one of {', '.join(allowed)}")
+        out[key.split(".", 1)[1]] = v
+    return rest, out
+
+
 def experiment_overrides(overrides: list[str], what: str, parameters: bool = False) -> tuple[dict, dict]:
     """``({t_start, t_stop, h}, {parameter: value})`` of ``--set`` items for an SSP package (experiment
     only) or one FMU (``parameters``: any other key is one of its parameters or inputs)."""
@@ -73,7 +99,8 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
     ):
         if given is not None:
             raise ScenarioError(f"{flag} does not apply to one FMU run alone")
-    experiment, params = experiment_overrides(args.set or [], "an FMU run", parameters=True)
+    items, integration = integration_overrides(args.set or [])
+    experiment, params = experiment_overrides(items, "an FMU run", parameters=True)
     path = Path(args.scenario)
     out = log_path(args, Path("runs") / f"{path.stem}.mcap")
     if args.csv:
@@ -81,7 +108,7 @@ def cmd_run_fmu(args: argparse.Namespace) -> int:
     observers: list = [OutputsLogger(out)]
     if not args.quiet and sys.stderr.isatty():
         observers.append(ProgressBar(path.stem))
-    result, fmu = run_fmu(path, experiment, params, args.input, observers, args.csv)
+    result, fmu = run_fmu(path, experiment, params, args.input, observers, args.csv, integration)
     metrics = {
         "status": result.status,
         "steps": result.steps,

@@ -37,6 +37,7 @@ class Row:
     in_paper: str = "-"
     in_ssp: str = "-"
     libcosim: str = "-"
+    model_exchange: str = "-"  # its model-exchange interface, Euler in our component, against FMPy's ME Euler
     notes: list[str] = field(default_factory=list)
 
 
@@ -68,10 +69,19 @@ def _fmt(d: float, cols: int, points: int) -> str:
     return "no common output" if not cols else f"{d:.2g} ({cols} outputs, {points} points)"
 
 
-def _fmpy_table(path: Path, h: float, t_stop: float) -> dict[str, np.ndarray]:
+def _fmpy_table(path: Path, h: float, t_stop: float, me: bool = False) -> dict[str, np.ndarray]:
+    """FMPy's run at step ``h``: co-simulation, or (``me``) model exchange with its Euler at ``h``,
+    each time's last row (FMPy records an event's time twice, before and after it)."""
     import fmpy
 
-    res = fmpy.simulate_fmu(str(path), step_size=h, output_interval=h, stop_time=t_stop)
+    if me:
+        res = fmpy.simulate_fmu(
+            str(path), fmi_type="ModelExchange", solver="Euler", step_size=h, output_interval=h, stop_time=t_stop
+        )
+        t = np.round(res["time"], 9)
+        res = res[np.append(t[1:] != t[:-1], True)]
+    else:
+        res = fmpy.simulate_fmu(str(path), step_size=h, output_interval=h, stop_time=t_stop)
     out = {}
     for name in res.dtype.names:
         col = res[name]
@@ -121,6 +131,8 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
             )
             ours = _table(ours_csv)
             row.vs_fmpy = _fmt(*_max_diff(ours, _fmpy_table(path, h, t1)))
+            if md.modelExchange is not None:
+                row.model_exchange = _model_exchange(path, experiment, work, h, t1)
             ref = results / f"{path.stem}_out.csv" if results is not None else None
             if ref is not None and ref.is_file():
                 row.vs_reference = _fmt(*_max_diff(ours, _table(ref)))
@@ -136,6 +148,18 @@ def conformance(folder: Path, results: Path | None = None, engines: bool = True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return rows
+
+
+def _model_exchange(path: Path, experiment: dict, work: Path, h: float, t_stop: float) -> str:
+    """The FMU's model-exchange interface alone, Euler at ``h`` in our component, against FMPy's."""
+    me_csv = work / f"me-{path.parent.name}-{path.stem}.csv"
+    try:
+        res, _ = run_fmu(path, experiment, csv_path=me_csv, integration={"interface": "me", "solver": "euler"})
+    except Exception as exc:
+        return f"refused: {exc}"
+    if res.status != "ok":
+        return f"{res.status}: {str(res.failure).split(': ', 2)[-1]}"[:120]
+    return _fmt(*_max_diff(_table(me_csv), _fmpy_table(path, h, t_stop, me=True)))
 
 
 def _ssp_modes(
@@ -171,7 +195,7 @@ def wired(folder: Path, engines: bool = True) -> list[Row]:
     """Dahlquist's ``x`` into Feedthrough's ``Float64_continuous_input`` (each FMI version present):
     our run of the two FMUs against libcosim's run of the same SSP package (Jacobi, both)."""
     from ...core.engines import run_in_subprocess
-    from ...core.fmu import fmu_component
+    from ...core.fmu_component import fmu_component
     from ...core.orchestrator import Orchestrator
     from ...core.ssp import write_ssp
     from ...core.system import ComponentSpec, Connection, System, SystemDescription
@@ -253,13 +277,14 @@ def markdown(rows: list[Row]) -> str:
         "[[fmu]] in the paper run",
         "SSP (ours) vs alone",
         "SSP (libcosim) vs alone",
+        "model exchange (Euler) vs FMPy's",
     ]
     cells = []
     for r in rows:
         name = f"{r.version}/{r.model}" if r.version else r.model
         if r.notes:
             name += f" ({'; '.join(r.notes)})"
-        cells.append([name, r.alone, r.vs_fmpy, r.vs_reference, r.in_paper, r.in_ssp, r.libcosim])
+        cells.append([name, r.alone, r.vs_fmpy, r.vs_reference, r.in_paper, r.in_ssp, r.libcosim, r.model_exchange])
     return md.table(head, cells)
 
 

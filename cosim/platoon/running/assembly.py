@@ -16,7 +16,8 @@ from pathlib import Path
 from typing import Any, Callable, Mapping
 
 from ...core.component import Component
-from ...core.fmu import FmuComponent, fmu_component
+from ...core.fmu import FmuComponent
+from ...core.fmu_component import fmu_component
 from ...core.system import ComponentSpec, Connection, System, SystemDescription, instantiate
 from ...vehicle.attitude import SEPARATION
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
