@@ -164,7 +164,7 @@ def test_the_markdown_tables_the_tools_write_parse_cell_for_cell():
     assert rows == [["metric", "a|b"], ["|delta| at T \\ x|y<br>second line", "1"], ["plain", ""]]
     r = conformance.Row("2.0", "Feed|through", alone="ok | 0", notes=["a|b", "line\nbreak"])
     rows = _gfm_rows(conformance.markdown([r, conformance.Row("3.0", "BouncingBall")]))
-    assert len(rows) == 3 and {len(x) for x in rows} == {7}
+    assert len(rows) == 3 and {len(x) for x in rows} == {8}  # with the model-exchange column
     assert rows[1][0] == "2.0/Feed|through (a|b; line<br>break)" and rows[1][1] == "ok | 0"
     rows = _gfm_rows(conformance.features_markdown([("units | ssc:Unit", {"cosim": "applied", "fmpy": "fails:\nx|y"})]))
     assert rows == [["SSP feature", "ours", "FMPy simulate_ssp"], ["units | ssc:Unit", "applied", "fails:<br>x|y"]]
