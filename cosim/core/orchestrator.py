@@ -372,6 +372,7 @@ class Orchestrator:
         wall0 = time.perf_counter()
         h, t0, N = self.h, self.t0, self.n_steps
         jacobi = self.master == "jacobi"
+        grid = self.grid_steps  # steps to the grid points (a lone FMU's run): else every step is m h
         jacobi_plan = self._jacobi_plan
         # each group with its step multiple and its inputs' transfer in one compiled copy, where it is one
         sampled = [(g, m, self._copy_of(self._plans[id(g)])) for g, m in self._sampled_m]
@@ -434,7 +435,7 @@ class Orchestrator:
                                 copy()
                             else:
                                 self._pull(group, k)
-                        group.step(t, self._span(k, m))
+                        group.step(t, self._span(k, m) if grid else m * h)
                     group = None
                 for o, every in watchers:
                     if fast is not None and o in fast:
@@ -452,7 +453,7 @@ class Orchestrator:
                             copy()
                         else:
                             self._pull(group, k)
-                    group.step(t, self._span(k, m))
+                    group.step(t, self._span(k, m) if grid else m * h)
                 group = None
                 k += 1
             k, t = N, self.t_stop
