@@ -87,10 +87,13 @@ class FmuComponent(Component):
         self.label = label or self.path.name
         self.unzip, self.md = open_fmu(path, label)
         if getattr(self.md, self._interface) is None:
+            this, other = (
+                ("co-simulation", "model exchange")
+                if self._interface == "coSimulation"
+                else ("model-exchange", "co-simulation")
+            )
             raise FMUError(
-                f"{self.label}: not a {'co-simulation' if self._interface == 'coSimulation' else 'model-exchange'} "
-                f"FMU (it offers {'model exchange' if self._interface == 'coSimulation' else 'co-simulation'} only); "
-                "fmu_component picks the interface it has"
+                f"{self.label}: not a {this} FMU (it offers {other} only); fmu_component picks the interface it has"
             )
         given = dict(parameters or {})
         variables, self._param_vars = fmu_variables(self.md, given)

@@ -45,7 +45,7 @@ class ModelExchange:
     label: str
     _log: Any
     _stepping: bool
-    _call: Callable[..., Any]
+    _call: Callable[..., Any]  # every FMI call through the component's chokepoint (its messages, the signal gate)
     _get: Callable[[float], None]
     _set: Callable[..., None]
     _read_final: Callable[[float], None]
@@ -54,6 +54,10 @@ class ModelExchange:
     def _update_discrete(self) -> tuple:
         """The FMI's discrete-state update (FMI 2.0 newDiscreteStates, 3.0 updateDiscreteStates)."""
         raise NotImplementedError
+
+    def __init__(self, *args: Any, solver: str = "rk4", substeps: int = 1, **kw: Any):
+        super().__init__(*args, **kw)  # the FMU component's (next in the method order)
+        self._integrator(solver, substeps)
 
     def _integrator(self, solver: str, substeps: int) -> None:
         if solver not in SOLVERS:
@@ -66,10 +70,6 @@ class ModelExchange:
         self.x, self.dx, self.z = np.zeros(self.nx), np.zeros(self.nx), np.zeros(self.nz)
         self._next_event: float | None = None
 
-    # the FMI calls through the component's chokepoint (its messages, the signal gate)
-    def _c(self, what: str, fn, *args, t: float = 0.0):
-        return self._call(what, fn, *args, t=t)
-
     def _ptr(self, a: np.ndarray):
         from ctypes import POINTER, c_double
 
@@ -77,25 +77,25 @@ class ModelExchange:
 
     def _get_x(self, t: float) -> None:
         if self.nx:
-            self._c("getContinuousStates", self._fmu.getContinuousStates, self._ptr(self.x), self.nx, t=t)
+            self._call("getContinuousStates", self._fmu.getContinuousStates, self._ptr(self.x), self.nx, t=t)
 
     def _set_x(self, x: np.ndarray, t: float) -> None:
         if self.nx:
             self.x[:] = x
-            self._c("setContinuousStates", self._fmu.setContinuousStates, self._ptr(self.x), self.nx, t=t)
+            self._call("setContinuousStates", self._fmu.setContinuousStates, self._ptr(self.x), self.nx, t=t)
 
     def _get_dx(self, t: float) -> np.ndarray:
         if self.nx:
-            self._c("getDerivatives", self._derivatives, self._ptr(self.dx), self.nx, t=t)
+            self._call("getDerivatives", self._derivatives, self._ptr(self.dx), self.nx, t=t)
         return self.dx.copy()
 
     def _get_z(self, t: float) -> np.ndarray:
         if self.nz:
-            self._c("getEventIndicators", self._fmu.getEventIndicators, self._ptr(self.z), self.nz, t=t)
+            self._call("getEventIndicators", self._fmu.getEventIndicators, self._ptr(self.z), self.nz, t=t)
         return self.z.copy()
 
     def _set_time(self, t: float) -> None:
-        self._c("setTime", self._fmu.setTime, t, t=t)
+        self._call("setTime", self._fmu.setTime, t, t=t)
 
     def _event_iteration(self, t: float) -> None:
         """Discrete states updated until they settle (event mode, entered by the caller), then
@@ -103,16 +103,16 @@ class ModelExchange:
         needed, terminate = True, False
         next_defined, next_time = False, 0.0
         while needed and not terminate:
-            needed, terminate, _, _, next_defined, next_time = self._c(
+            needed, terminate, _, _, next_defined, next_time = self._call(
                 "updateDiscreteStates", self._update_discrete, t=t
             )
         if terminate:  # the outputs stay those read before the event
             raise SimulationTerminated(self.name, t, "; ".join(self._log))
         self._next_event = float(next_time) if next_defined else None
-        self._c("enterContinuousTimeMode", self._fmu.enterContinuousTimeMode, t=t)
+        self._call("enterContinuousTimeMode", self._fmu.enterContinuousTimeMode, t=t)
 
     def exit_initialization(self, t0: float) -> None:
-        self._c("exitInitializationMode", self._fmu.exitInitializationMode, t=t0)
+        self._call("exitInitializationMode", self._fmu.exitInitializationMode, t=t0)
         self._event_iteration(t0)
         self._stepping = True
         self._get(t0)
@@ -158,22 +158,18 @@ class ModelExchange:
         time_event = self._next_event is not None and np.isclose(t_next, self._next_event, rtol=1e-12, atol=1e-15)
         step_event = False
         if self.md.modelExchange.needsCompletedIntegratorStep:
-            step_event, terminate = self._c("completedIntegratorStep", self._fmu.completedIntegratorStep, t=t_next)
+            step_event, terminate = self._call("completedIntegratorStep", self._fmu.completedIntegratorStep, t=t_next)
             if terminate:
                 self._read_final(t_next)
                 raise SimulationTerminated(self.name, t_next, "; ".join(self._log))
         if state_event or time_event or step_event:
             self._get(t_next)  # the values before the event: kept if it ends the run (as FMPy)
-            self._c("enterEventMode", self._fmu.enterEventMode, t=t_next)
+            self._call("enterEventMode", self._fmu.enterEventMode, t=t_next)
             self._event_iteration(t_next)
 
 
 class FmuMeComponent(ModelExchange, FmuComponent):
     """An FMI 2.0 model-exchange FMU (FMPy's ``FMU2Model``), integrated inside its component."""
-
-    def __init__(self, *args: Any, solver: str = "rk4", substeps: int = 1, **kw: Any):
-        super().__init__(*args, **kw)
-        self._integrator(solver, substeps)
 
     def _new_slave(self, slave_class, start_time: float):
         from fmpy.fmi2 import FMU2Model
@@ -190,10 +186,6 @@ class FmuMeComponent(ModelExchange, FmuComponent):
 
 class Fmu3MeComponent(ModelExchange, Fmu3Component):
     """An FMI 3.0 model-exchange FMU (FMPy's ``FMU3Model``), integrated inside its component."""
-
-    def __init__(self, *args: Any, solver: str = "rk4", substeps: int = 1, **kw: Any):
-        super().__init__(*args, **kw)
-        self._integrator(solver, substeps)
 
     def _new_slave(self, slave_class, start_time: float):
         from fmpy.fmi3 import FMU3Model
