@@ -1,19 +1,36 @@
-"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/): the platoon's
-Pinocchio work in C++, built against the pin wheel's own headers (``libpinocchio``, ``cmeel-boost``) and
-``cmeel-eigen``, pinned as build requirements in pyproject.toml. Optional: where no C++ compiler is
-found, or the build fails, the install goes on without it and cosim runs the same arithmetic through
-Pinocchio's Python bindings (``cosim run``'s header and ``cosim bench`` say which path runs). Everything
-else about the package is declared in pyproject.toml.
+"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/): the compiled core,
+the law's step and the platoon's Pinocchio work in C++, built against the pin wheel's own headers
+(``libpinocchio``, ``cmeel-boost``) and ``cmeel-eigen``, build requirements in pyproject.toml. Required:
+without a C++17 compiler the install stops with one line saying what to install. Everything else about
+the package is declared in pyproject.toml.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
+import shutil
 import sys
 from pathlib import Path
 
-from pybind11.setup_helpers import ParallelCompile, Pybind11Extension
+from pybind11.setup_helpers import ParallelCompile, Pybind11Extension, build_ext
 from setuptools import setup
+
+NO_COMPILER = (
+    "uav-platoon-cosim: building its compiled core needs a C++17 compiler on the PATH "
+    "(g++ or clang++; Debian/Ubuntu: apt install g++), or CXX naming one"
+)
+
+
+class BuildCore(build_ext):
+    """build_ext that stops at once, in one line, where there is no C++ compiler to build the core."""
+
+    def run(self):
+        cxx = (os.environ.get("CXX") or "c++").split()[0]
+        if shutil.which(cxx) is None and shutil.which("g++") is None and shutil.which("clang++") is None:
+            sys.exit(NO_COMPILER)
+        super().run()
+
 
 # the three units (the bindings, ABA, the law's terms) compile side by side, one per core
 ParallelCompile("COSIM_BUILD_JOBS", default=0).install()
@@ -55,7 +72,7 @@ setup(
             # -ffp-contract=off: no fused multiply-add, so the bits are those of the Python path's
             extra_compile_args=["-O2", "-ffp-contract=off", "-g0"],
             cxx_std=17,
-            optional=True,
         )
     ],
+    cmdclass={"build_ext": BuildCore},
 )

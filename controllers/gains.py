@@ -12,8 +12,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cosim.kernel_cache import njit
-
 from .params import ControllerParams, ParameterError, per_axis
 
 #: ``h Gamma lambda_max(M^-1 K)`` must not exceed this (the strongest cap, ``g_c = 1``, half the
@@ -59,27 +57,6 @@ def resolve_gains(p: ControllerParams, M_nominal: np.ndarray, h: float) -> Resol
         cap = min(cap, p.rate_cap / lam_eps)
     m_ratio = d / per_axis(p.M_ref, "M_ref")  # the paper UAV: 1.0 exactly
     return ResolvedGains(K_eps, K_kap, lam_eps, lam_kap, lam_s, cap, p.Lambda * m_ratio, m_ratio)
-
-
-def gamma(t: float, p: ControllerParams, Gamma_max: float) -> float:
-    """``Gamma(t)``: ``k_const`` (constant, eq. 23) or ``min(k_tau / (T - t), Gamma_max)`` for ``t < T``,
-    ``k_tau`` after (eq. 25); with a ``rate_cap`` (§9) never above ``Gamma_max``, after ``T`` too."""
-    return gamma_value(t, p.schedule == "constant", p.rate_cap > 0, p.k_const, p.k_tau, p.T, Gamma_max)
-
-
-def gamma_value(
-    t: float, constant: bool, capped: bool, k_const: float, k_tau: float, T: float, Gamma_max: float
-) -> float:
-    """:func:`gamma` of the schedule's numbers (also compiled: :data:`gamma_compiled`)."""
-    if constant:
-        return min(k_const, Gamma_max) if capped else k_const
-    if t >= T:
-        return min(k_tau, Gamma_max) if capped else k_tau
-    return min(k_tau / (T - t), Gamma_max)
-
-
-#: :func:`gamma_value` for compiled callers (a compiled run of steps: cosim/core/compiled_run.py)
-gamma_compiled = njit(cache=True)(gamma_value)
 
 
 def peak_gamma(p: ControllerParams, Gamma_max: float) -> float:

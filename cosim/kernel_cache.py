@@ -2,9 +2,9 @@
 
 numba keys a cached function on its own source file only: a kernel whose callee, or a constant it
 reads, changed in another file loads its old machine code without a word (numba/numba#1833, and the
-caveat in numba's documentation on ``cache=True``). The law's kernel (``controllers/kernel.py``) is
-made of equations in seven other files, and the batches' one-call kernels of the law's kernel and of
-``cosim/vehicle/fused.py``: an edited equation ran stale in every batched run of a source tree.
+caveat in numba's documentation on ``cache=True``). The monitor's kernels are made of the funnel's
+equations in ``controllers/funnel.py``, and the compiled run of steps of every part's step in other
+files: an edited equation ran stale in every run of a source tree.
 
 Every kernel module imports :data:`njit` from here instead of from numba. Importing this module puts
 a cache locator ahead of numba's own for the files of our two packages (``cosim``, ``controllers``):

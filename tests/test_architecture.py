@@ -192,7 +192,8 @@ BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import", "cosim.distr
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
-    "controllers": {"controllers", "cosim.core", "cosim"} | BASE,  # of the core: DECLARATIONS alone
+    # of the core: DECLARATIONS alone; of the vehicle: NOMINAL alone
+    "controllers": {"controllers", "cosim.core", "cosim.vehicle", "cosim"} | BASE,
     "robots": {"robots"},
     "cosim.errors": set(),
     "cosim.kernel_cache": {"cosim.numba_import"},
@@ -218,6 +219,8 @@ ALLOWED = {
 
 #: the law takes of the core only how parameters are declared and checked, and their error
 DECLARATIONS = {"cosim.core", "cosim.core.variables", "cosim.core.errors"}
+#: what the law needs of a vehicle: its nominal model, and the compiled core that runs its step on it
+NOMINAL = {"cosim.vehicle.dynamics", "cosim.vehicle.compiled"}
 
 
 def test_layers_import_one_way_and_without_cycles():
@@ -229,7 +232,7 @@ def test_layers_import_one_way_and_without_cycles():
         for m, ts in graph.items()
         if _layer(m) == "controllers"
         for t in ts
-        if _layer(t) == "cosim.core" and t not in DECLARATIONS
+        if (_layer(t) == "cosim.core" and t not in DECLARATIONS) or (_layer(t) == "cosim.vehicle" and t not in NOMINAL)
     ]
     assert bad == []
     # no cycle between modules (a package's __init__ counts as the module it is)

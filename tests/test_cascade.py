@@ -275,7 +275,14 @@ def test_the_rate_cap_holds_gamma_before_and_after_T():
     """controller.rate_cap (set by the cascade to omega_n / 5): Gamma lambda_max(M^-1 K_eps) never above it,
     after T too; without it the paper's schedule is untouched (k_tau after T)."""
     import controllers as ctl
-    from controllers.gains import gamma, peak_gamma, resolve_gains
+    from controllers.gains import peak_gamma, resolve_gains
+    from controllers.law import Measurement
+
+    def gamma(t, p, Gamma_max):  # the gain of the command the core computes at t
+        c = ctl.PlatoonController(p, VehicleDynamics(CF), 0.001, check_gains=False)
+        assert c.law.gains.Gamma_max == Gamma_max
+        z = Measurement(np.zeros(6), np.zeros(6), np.zeros(6))
+        return c.step(t, z, z)[1].Gamma
 
     M = VehicleDynamics(CF).M(np.zeros(6))
     plain = ctl.preset("ppc_pt", T=20.0)

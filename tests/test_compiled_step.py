@@ -204,56 +204,5 @@ def test_the_paper_platoons_batches_step_in_one_call_each():
     orch = Orchestrator(pl.system, 1e-3, 0.0, 0.01, observers=[])
     assert orch.run().status == "ok"
     groups = {type(g): g for g in orch._sampled + orch._continuous}
-    assert groups[ControllerGroup].one_call is not None and len(groups[ControllerGroup].members) == 5
+    assert groups[ControllerGroup].compiled_part() is not None and len(groups[ControllerGroup].members) == 5
     assert groups[PlantGroup].one_call is not None and len(groups[PlantGroup].members) == 5
-
-
-@needs_built
-def test_a_members_initialization_through_its_groups_kernel_is_the_one_at_a_time_paths_bits():
-    """A batched controller initializes (one at a time, in data-flow order) through its group's
-    one-call kernel, so the law's kernel is not loaded a second time: the same outputs, bit for bit,
-    as :func:`evaluate` (the flags, the terms, the law's kernel through its dispatcher), from inputs
-    that are not the run's, with a link down and all six axes, and with the law's state untouched."""
-    from cosim.core.orchestrator import Orchestrator
-    from cosim.platoon.running.assembly import build_platoon, describe
-    from cosim.platoon.scenario.model import load_scenario
-
-    pl = build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"])))
-    Orchestrator(pl.system, 1e-3, 0.0, 0.01, observers=[])  # makes the groups, which hand their kernel on
-    members = [c for c in pl.system.components.values() if hasattr(c, "group_kernel")]
-    assert len(members) == 5 and all(c.group_kernel is not None for c in members)
-    rng = np.random.default_rng(7)
-    for c in members:
-        for name, arr in c.inputs.items():
-            arr[:] = rng.normal(size=arr.shape) * 0.3
-        c.inputs["valid"][:] = c.inputs["pred_valid"][:] = 1.0
-        c.inputs["link_up"][:] = float(rng.integers(2))
-        before = [a.copy() for a in c.law.state()]
-        runs, group_kernel = [], c.group_kernel
-        for kernel in (group_kernel, None):
-            c.group_kernel = kernel
-            for v in c.outputs.values():
-                v[:] = np.nan  # each path must write every output
-            c.initialize(0.25)
-            runs.append({k: v.copy() for k, v in c.outputs.items()})
-        c.group_kernel = group_kernel
-        assert all(np.isfinite(v).all() for v in runs[0].values()), "an output left unwritten"
-        for k in runs[0]:
-            np.testing.assert_array_equal(runs[0][k], runs[1][k], err_msg=f"{c.name}.{k}")
-        for a, b in zip(before, c.law.state()):
-            np.testing.assert_array_equal(a, b)
-
-
-@needs_built
-def test_a_batched_run_loads_the_laws_kernel_once(tmp_path):
-    """The law's kernel is in the controllers' one-call kernel; a batched run (the paper's) does not
-    load it a second time through its own dispatcher (35-40 ms of start-up)."""
-    code = (
-        "from cosim.platoon.cli import main; from controllers.kernel import _step_batch; "
-        f"code = main(['run', '--set', 'run.t_stop=0.05', '-o', {str(tmp_path / 'r.mcap')!r}, '--quiet']); "
-        "print(code, len(_step_batch.overloads))"
-    )
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, timeout=300)
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["0", "0"]

@@ -210,10 +210,13 @@ def test_paper_adaptive_law_runs_but_weights_grow(runs):
 
 
 def test_observer_solve_equals_lapack_on_mass_matrices():
-    """The observer's ``M^{-1} r`` (Cholesky, controllers.ordered.spd_solve) against LAPACK's LU on the
+    """The observer's ``M^{-1} r`` (Cholesky, the core's law.hpp ``spd_solve``) against LAPACK's LU on the
     mass matrices of every shipped airframe at random states, and on random SPD matrices up to a
     condition number of 1e6; a matrix that is not positive definite, or not finite, gives NaN."""
-    from controllers.ordered import spd_solve
+    from cosim.vehicle import compiled
+
+    def spd_solve(A, b):
+        return np.array(compiled.core().spd_solve(np.ravel(A).tolist(), list(b)))
 
     rng = np.random.default_rng(7)
     for name in robots.available():

@@ -2,8 +2,7 @@
 
 - the batched plant (``PlantBatch``: ``abaInParallel``, compiled RK4 arithmetic) is bit-identical to
   ``RigidBodyPlant``, one body or many, with and without substeps and disturbance;
-- the compiled law (``controllers.kernel``) is bit-identical to ``controllers.law.step`` for every preset
-  and mode (both compose the same compiled equations);
+- the law's step in the core is held to the numpy oracle in tests/test_law_core.py;
 - ``VehicleDynamics.terms`` (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity``) equals ``M``,
   ``C eta'``, ``G`` to 1e-13;
 - a run with batched components is bit-identical to the same run stepping each component alone,
@@ -19,8 +18,6 @@ from hypothesis import strategies as st
 
 import controllers as ctl
 import robots
-from controllers.kernel import OUTPUTS, LawBatch
-from controllers.law import Measurement
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.variables import stacked
 from cosim.vehicle import compiled
@@ -76,121 +73,6 @@ def test_terms_is_M_C_eta_dot_and_G():
             assert_close(M, dyn.M(eta), 1e-13, f"{name}: M")
             assert_close(Ce, dyn.C(eta, eta_dot) @ eta_dot, 1e-13, f"{name}: C eta'")
             assert_close(G, dyn.G(eta), 1e-13, f"{name}: G")
-
-
-CASES = [(p, {}) for p in ctl.PRESETS] + [
-    ("ppc_pt", {"lumped_error": "absolute", "adaptive_law": "paper"}),
-    ("ppc", {"lumped_error": "absolute"}),
-    ("ppc_pt", {"H": 1.0, "gamma_cap": True, "rbf_count": 4}),
-]
-
-
-@pytest.mark.parametrize("preset, changes", CASES, ids=[f"{p}-{'-'.join(c) or 'default'}" for p, c in CASES])
-def test_compiled_law_equals_the_reference(preset, changes):
-    """Random states and link drops over 300 steps (state carried): the kernel equals the readable law bit for
-    bit (the same compiled equations, per axis there, on (6,) arrays here)."""
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    p = ctl.preset(preset, **changes)
-    n = 4
-    rng = np.random.default_rng(len(preset) + len(changes))
-    offsets = rng.normal(size=(n, 6)) * 0.2
-    refs = [ctl.PlatoonController(p, dyn, 1e-3, offsets[i]) for i in range(n)]
-    batch = LawBatch(refs[0].law, 1e-3, offsets)
-    out = {k: np.zeros((n, 6)) for k in OUTPUTS}
-    out["w_hat_norm"], out["held"] = np.zeros((n, 1)), np.zeros((n, 1))
-    for k in range(300):
-        t = 19.8 + k * 1e-3  # across T: the capped predefined-time gain and its switch
-        own = rng.normal(size=(n, 3, 6)) * 0.2
-        pred = rng.normal(size=(n, 3, 6)) * 0.2
-        if k % 50 == 0:
-            own[0, 0, 0] += 3.0  # far out of the funnel: clamped and flagged on both sides
-        up = rng.random(n) > 0.2
-        terms = [dyn.terms(own[i, 0], own[i, 1]) for i in range(n)]
-        M, Ce, G = (np.array([x[j] for x in terms]) for j in range(3))
-        batch.step(t, own, pred, up, M, Ce, G, out)
-        for i in range(n):
-            tau, d = refs[i].step(t, Measurement(*own[i]), Measurement(*pred[i]), bool(up[i]))
-            np.testing.assert_array_equal(out["tau"][i], tau, f"tau, step {k}, UAV {i}")
-            for name in ("delta", "s", "zeta", "eps", "tau_hat", "lower", "upper"):
-                np.testing.assert_array_equal(out[name][i], getattr(d, name), f"{name}, step {k}, UAV {i}")
-            np.testing.assert_array_equal(out["breach"][i] > 0.5, d.breach)
-            assert out["held"][i, 0] == (1.0 if d.held else 0.0)
-            assert out["w_hat_norm"][i, 0] == d.W_hat_norm
-        for i in range(n):  # and the state carried to the next step
-            np.testing.assert_array_equal(batch.W_hat[i], refs[i].state.W_hat, f"W_hat, step {k}, UAV {i}")
-            if refs[i].state.kappa is not None:
-                np.testing.assert_array_equal(batch.kappa[i], refs[i].state.kappa, f"kappa, step {k}, UAV {i}")
-
-
-@pytest.mark.parametrize("preset, changes", CASES, ids=[f"{p}-{'-'.join(c) or 'default'}" for p, c in CASES])
-def test_the_compiled_law_makes_no_array_per_uav(preset, changes):
-    """The kernel's arrays are its scratch, made once per call: numba's runtime counts the same
-    allocations for a step of 1 UAV and of 9 (the array forms of the shared equations made 7-18 a UAV)."""
-    from numba.core.runtime import _nrt_python as nrt
-
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    p = ctl.preset(preset, **changes)
-    rng = np.random.default_rng(0)
-
-    def allocations(n: int) -> int:
-        batch = LawBatch(ctl.PlatoonController(p, dyn, 1e-3, np.zeros(6)).law, 1e-3, rng.normal(size=(n, 6)))
-        out = batch.outputs({k: np.zeros((n, 1 if k in ("w_hat_norm", "held", "gamma") else 6)) for k in OUTPUTS})
-        own, pred = rng.normal(size=(n, 3, 6)) * 0.2, rng.normal(size=(n, 3, 6)) * 0.2
-        M = np.repeat(dyn.M(own[0, 0])[None], n, axis=0)
-        Ce, G, up = np.zeros((n, 6)), np.zeros((n, 6)), np.ones(n, np.bool_)
-        counts = []
-        for k in range(3):  # the first step starts the observer (kappa(0)), the others carry it
-            before = nrt.memsys_get_stats_mi_alloc()
-            batch.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, out)
-            counts.append(nrt.memsys_get_stats_mi_alloc() - before)
-        return counts[-1]
-
-    was_on = nrt.memsys_stats_enabled()
-    nrt.memsys_enable_stats()
-    try:
-        one, nine = allocations(1), allocations(9)
-    finally:
-        if not was_on:
-            nrt.memsys_disable_stats()
-    assert one > 0 and nine == one, (one, nine)
-
-
-def test_one_uav_alone_and_in_a_batch_are_bit_identical():
-    """The kernel's arithmetic per UAV does not depend on the batch around it."""
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    law = ctl.PlatoonController(ctl.preset("ppc_pt"), dyn, 1e-3).law
-    rng = np.random.default_rng(5)
-    n = 6
-    offsets = rng.normal(size=(n, 6))
-    batch = LawBatch(law, 1e-3, offsets)
-    alone = [LawBatch(law, 1e-3, offsets[i : i + 1]) for i in range(n)]
-
-    def outs(m):
-        o = {k: np.zeros((m, 6)) for k in OUTPUTS}
-        o["w_hat_norm"], o["held"] = np.zeros((m, 1)), np.zeros((m, 1))
-        return o
-
-    ob, oa = outs(n), [outs(1) for _ in range(n)]
-    for k in range(100):
-        own, pred = rng.normal(size=(n, 3, 6)) * 0.3, rng.normal(size=(n, 3, 6)) * 0.3
-        up = rng.random(n) > 0.3
-        M = np.array([dyn.terms(own[i, 0], own[i, 1])[0] for i in range(n)])
-        Ce = rng.normal(size=(n, 6))
-        G = rng.normal(size=(n, 6))
-        batch.step(k * 1e-3, own, pred, up, M, Ce, G, ob)
-        for i in range(n):
-            alone[i].step(
-                k * 1e-3,
-                own[i : i + 1],
-                pred[i : i + 1],
-                up[i : i + 1],
-                M[i : i + 1],
-                Ce[i : i + 1],
-                G[i : i + 1],
-                oa[i],
-            )
-            for key in OUTPUTS:
-                np.testing.assert_array_equal(ob[key][i], oa[i][key][0], key)
 
 
 class Trace:
@@ -410,91 +292,6 @@ def test_a_batch_names_the_body_that_left_the_model():
     assert f.value.failed_member is members[2]
     pb = batch(still, still)
     advance(pb, members, 0.0, 1e-3)  # nothing wrong: nothing raised
-
-
-def test_an_invalid_member_keeps_its_state_and_commands_G_in_a_batch():
-    """A member whose inputs did not come from their sources (``valid`` false) commands its ``G`` and
-    keeps its law's state inside the kernel; the others step exactly as in a batch with all valid,
-    and the kernel reports a non-finite command by its row."""
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    law = ctl.PlatoonController(ctl.preset("ppc_pt"), dyn, 1e-3).law
-    n = 4
-    rng = np.random.default_rng(11)
-    offsets = rng.normal(size=(n, 6)) * 0.2
-    a, b = LawBatch(law, 1e-3, offsets), LawBatch(law, 1e-3, offsets)
-
-    def outs():
-        o = {k: np.zeros((n, 6)) for k in OUTPUTS}
-        o["w_hat_norm"], o["held"], o["gamma"] = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
-        return o
-
-    oa, ob = outs(), outs()
-    valid = np.array([True, False, True, True])
-    for k in range(20):
-        own, pred = rng.normal(size=(n, 3, 6)) * 0.2, rng.normal(size=(n, 3, 6)) * 0.2
-        terms = [dyn.terms(own[i, 0], own[i, 1]) for i in range(n)]
-        M, Ce, G = (np.array([x[j] for x in terms]) for j in range(3))
-        up = np.ones(n, bool)
-        assert a.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, oa) == -1
-        assert b.step(1.0 + k * 1e-3, own, pred, up, M, Ce, G, ob, valid=valid) == -1
-        np.testing.assert_array_equal(ob["tau"][1], G[1])
-        np.testing.assert_array_equal(ob["G"], G)
-        assert (ob["gamma"] == oa["gamma"]).all() and ob["gamma"][0, 0] > 0
-        for key in OUTPUTS:
-            np.testing.assert_array_equal(ob[key][valid], oa[key][valid], key)
-    assert not b.W_hat[1].any() and not b.kappa_set[1] and not b.held_set[1]
-    assert b.W_hat[0].any() and b.kappa_set[0] and b.held_set[0]
-    np.testing.assert_array_equal(b.W_hat[valid], a.W_hat[valid])
-    G[2, 0] = np.nan  # a non-finite nominal term: the command of row 2 is not finite
-    assert b.step(1.1, own, pred, up, M, Ce, G, ob, valid=np.array([True, True, False, True])) == 2
-
-
-@pytest.mark.parametrize("preset", ["ppc_pt", "baseline"])
-def test_the_bound_law_step_equals_step_bit_for_bit(preset):
-    """``LawBatch.bind`` (the kernel looked up once for fixed arrays, rewritten in place between calls, as
-    the controller group does) gives what ``step`` gives, step by step: strided input views, a link
-    down, an invalid member, a non-finite row, ``advance`` false."""
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    law = ctl.PlatoonController(ctl.preset(preset), dyn, 1e-3).law
-    n = 3
-    rng = np.random.default_rng(5)
-    offsets = rng.normal(size=(n, 6)) * 0.2
-    a, b = LawBatch(law, 1e-3, offsets), LawBatch(law, 1e-3, offsets)
-    rows = np.zeros((n, 40))  # as an exchange buffer's rows: own and pred interleaved, strided views
-    q = rows[:, :36].reshape(n, 3, 2, 6)
-    own, pred = q[:, :, 0, :], q[:, :, 1, :]
-    M, Ce, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
-    up, valid = np.empty(n, np.bool_), np.empty(n, np.bool_)
-    out = {k: np.zeros((n, 6)) for k in OUTPUTS}
-    out["w_hat_norm"], out["held"], out["gamma"] = np.zeros((n, 1)), np.zeros((n, 1)), np.zeros((n, 1))
-    record = b.outputs(out)
-    stepper = b.bind(own, pred, up, M, Ce, G, record, valid)
-    ref = {k: v.copy() for k, v in out.items()}
-    for k in range(40):
-        t = k * 1e-3
-        rows[:, :36] = rng.normal(size=(n, 36)) * 0.2
-        for i in range(n):
-            M[i], Ce[i], G[i] = dyn.terms(own[i, 0], own[i, 1])
-        up[:] = [True, k % 7 != 3, k % 5 != 0]
-        valid[:] = [k > 0, True, k % 11 != 4]
-        if k == 39:  # last: a non-finite state would make every later command non-finite
-            G[1, 2] = np.nan
-        advance = k % 9 != 8
-        ka = a.step(t, own.copy(), pred.copy(), up.copy(), M.copy(), Ce.copy(), G.copy(), ref, advance, valid.copy())
-        assert stepper(t, advance) == ka == (1 if k == 39 else -1)
-        for key in OUTPUTS:
-            np.testing.assert_array_equal(out[key], ref[key], key)
-        for x, y in zip(a.state(), b.state()):
-            np.testing.assert_array_equal(x, y)
-    # a reset (a group's setup before a run) resets what the bound stepper steps: as a fresh batch
-    b.reset()
-    fresh = LawBatch(law, 1e-3, offsets)
-    valid[:] = True
-    assert fresh.step(0.0, own.copy(), pred.copy(), up.copy(), M.copy(), Ce.copy(), G.copy(), ref) == stepper(0.0, True)
-    for key in OUTPUTS:
-        np.testing.assert_array_equal(out[key], ref[key], key)
-    for x, y in zip(fresh.state(), b.state()):
-        np.testing.assert_array_equal(x, y)
 
 
 @pytest.mark.parametrize("substeps", [1, 3])

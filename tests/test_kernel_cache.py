@@ -18,16 +18,45 @@ from cosim import kernel_cache
 
 PACKAGES = (Path(cosim.__file__).parent, Path(controllers.__file__).parent)
 
-# a cached kernel (adaptive.paper_error) whose callee (ordered.matvec) lives in another file
+# a cached kernel (probe_caller.paper_error, written into a copy of the tree by _copy_packages) whose
+# callee (probe_callee.matvec_into) lives in another file
 CALL = (
-    "import numpy as np; from controllers.adaptive import paper_error; "
+    "import numpy as np; from controllers.probe_caller import paper_error; "
     "print(paper_error(np.ones(6), np.eye(6), np.full(6, 2.0))[0])"
 )
+PROBE_CALLEE = """from cosim.kernel_cache import njit
+
+
+@njit(cache=True)
+def matvec_into(A, x, y):
+    for k in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[k, j] * x[j]
+        y[k] = acc
+    return y
+"""
+PROBE_CALLER = """import numpy as np
+
+from cosim.kernel_cache import njit
+
+from .probe_callee import matvec_into
+
+
+@njit(cache=True)
+def paper_error(eps, M, eps_dot):
+    r = matvec_into(M, eps_dot, np.empty(M.shape[0]))
+    for k in range(r.shape[0]):
+        r[k] = eps[k] + r[k]
+    return r
+"""
 
 
 def _copy_packages(into: Path) -> None:
     for pkg in PACKAGES:
         shutil.copytree(pkg, into / pkg.name, ignore=shutil.ignore_patterns("__pycache__", "*.so", "*.nb[ic]"))
+    (into / "controllers" / "probe_callee.py").write_text(PROBE_CALLEE)
+    (into / "controllers" / "probe_caller.py").write_text(PROBE_CALLER)
 
 
 def _call(root: Path, numba_locators: str | None = None) -> str:
@@ -43,7 +72,7 @@ def _call(root: Path, numba_locators: str | None = None) -> str:
 
 
 def _edit_matvec(root: Path) -> None:
-    ordered = root / "controllers" / "ordered.py"
+    ordered = root / "controllers" / "probe_callee.py"
     text = ordered.read_text()
     assert "        y[k] = acc\n" in text
     ordered.write_text(text.replace("        y[k] = acc\n", "        y[k] = 2.0 * acc\n", 1))
@@ -52,7 +81,7 @@ def _edit_matvec(root: Path) -> None:
 def test_an_edited_callee_in_another_file_recompiles_its_caller(tmp_path):
     _copy_packages(tmp_path)
     assert _call(tmp_path) == "3.0"  # eps + M eps' = 1 + 2
-    cached = list((tmp_path / "controllers" / "__pycache__").glob("adaptive.paper_error-*.nbi"))
+    cached = list((tmp_path / "controllers" / "__pycache__").glob("probe_caller.paper_error-*.nbi"))
     assert cached, "the first process cached paper_error in the source's __pycache__"
     _edit_matvec(tmp_path)
     assert _call(tmp_path) == "5.0"  # 1 + 2 * 2: the caller was compiled again with the new callee
@@ -320,20 +349,30 @@ def test_our_kernels_load_without_parsing_their_linking_bitcode(tmp_path):
     then) and gives its result."""
     code = (
         "import numpy as np, llvmlite.binding as llvm, numba; from cosim import kernel_cache; "
-        "from controllers.adaptive import paper_error\n"
+        "from controllers.funnel import L\n"
         "parsed = []; parse = llvm.parse_bitcode; llvm.parse_bitcode = lambda b: parsed.append(len(b)) or parse(b)\n"
-        "r = paper_error(np.ones(6), np.eye(6), np.full(6, 2.0))[0]\n"
-        "(lib,) = [c.library for c in paper_error.overloads.values()]\n"
-        "pending = getattr(lib, '_linking_bitcode', None) is not None; loaded = paper_error.stats.cache_hits.total()\n"
+        "r = L(0.25, 2.0, 1.0)\n"
+        "(lib,) = [c.library for c in L.overloads.values()]\n"
+        "pending = getattr(lib, '_linking_bitcode', None) is not None; loaded = L.stats.cache_hits.total()\n"
         "names = set(kernel_cache._defined_names(parse(lib._linking_bitcode))) if pending else set()\n"
         "known = names <= lib.codegen._engine._defined_symbols\n"
         "before = len(parsed)\n"
-        "caller = numba.njit(lambda a: paper_error(a, np.eye(6), a)[1])\n"
-        "print(r, loaded, pending, len(names) > 10, known, before, caller(np.full(6, 3.0)), "
+        "caller = numba.njit(lambda a: L(a, 2.0, 1.0))\n"
+        "print(r, loaded, pending, len(names) > 10, known, before, caller(0.5), "
         "getattr(lib, '_linking_bitcode', None) is None, len(parsed) > before)"
     )
     _tree_python(code, tmp_path)  # a cache of ours saved before this change, or none: saved now
-    assert _tree_python(code, tmp_path) == ["3.0", "1", "True", "True", "True", "0", "6.0", "True", "True"]
+    assert _tree_python(code, tmp_path) == [
+        "4.266666666666667",
+        "1",
+        "True",
+        "True",
+        "True",
+        "0",
+        "5.333333333333333",
+        "True",
+        "True",
+    ]
 
 
 def test_other_functions_keep_numbas_cache_format(tmp_path):

@@ -1,12 +1,11 @@
-"""Which path the platoon's Pinocchio work takes: the C++ step, or Pinocchio's Python bindings.
+"""The compiled core (``cosim.vehicle._pinstep``), and which path the plants' Pinocchio work takes.
 
-``pip install .`` builds ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/, setup.py) against the
-pin wheel's headers: the plants' RK4 with ABA (:class:`cosim.vehicle.plant.PlantBatch`) and the law's
-``M``, ``C eta'``, ``G`` (``Models.terms``, from ``evaluate`` in cosim/platoon/components/controller.py)
-for every UAV of a batch in one call each. The same
-operations in the same order as the Python path they stand in for, so the same bits (tests hold them
-equal); the Python path stays, as the readable form and as what runs where the extension was not
-built (no C++ compiler at install) or is turned off (``COSIM_COMPILED=0``).
+``pip install .`` builds the core (cosim/vehicle/pinstep/, setup.py) against the pin wheel's headers:
+the law's step for a batch of UAVs (``ControllerBatch``: law.hpp's equations over ``M``, ``C eta'``,
+``G`` it computes with Pinocchio's C++ API; :func:`core`, :func:`law_models`) and the plants' RK4 with
+ABA (:class:`cosim.vehicle.plant.PlantBatch`, :func:`models`). The law always runs in the core. The
+plants can be turned to Pinocchio's Python bindings (``COSIM_COMPILED=0``): the same operations in
+the same order, so the same bits (tests hold them equal).
 
 Only the two-joint model (``joints="spherical"``, the default) has a compiled form; the six-joint
 chain, the tests' reference, always runs through the bindings.
@@ -24,8 +23,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..errors import CosimError
+
 if TYPE_CHECKING:
     from .dynamics import VehicleDynamics
+
+
+class CompiledCoreMissing(CosimError):
+    """The compiled core was not built at install, or not from these sources."""
 
 
 def _source_hash(folder: Path) -> str | None:
@@ -55,8 +60,6 @@ def _installed_copy() -> Path | None:
 
 
 def _load() -> tuple[ModuleType | None, str]:
-    if os.environ.get("COSIM_COMPILED", "1") == "0":
-        return None, "turned off (COSIM_COMPILED=0)"
     try:
         from . import _pinstep  # type: ignore[attr-defined]  # the C++ extension, built by pip install
 
@@ -80,9 +83,31 @@ def _load() -> tuple[ModuleType | None, str]:
 
 
 HERE = Path(__file__).parent
-_module, _why = _load()
+_core, _core_why = _load()
+# the plants' RK4 and their terms can be turned off (COSIM_COMPILED=0), to run them through
+# Pinocchio's bindings; the law always runs in the core
+_module, _why = (_core, _core_why)
+if os.environ.get("COSIM_COMPILED", "1") == "0":
+    _module, _why = None, "turned off (COSIM_COMPILED=0)"
 #: whether the C++ step is there to use
 AVAILABLE = _module is not None
+
+
+def core() -> ModuleType:
+    """The compiled core (the law's step, the models), or a :class:`CompiledCoreMissing` saying why not."""
+    if _core is None:
+        raise CompiledCoreMissing(f"the compiled core is {_core_why}; reinstall with a C++ compiler: pip install .")
+    return _core
+
+
+def law_models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
+    """The C++ models of ``dynamics`` for the law's terms (as :func:`models`, whatever COSIM_COMPILED
+    says); each must be the two-joint model."""
+    module = core()
+    for d in dynamics:
+        if d.joints != "spherical":
+            raise ValueError(f"the law's nominal model must have joints='spherical', not {d.joints!r}")
+    return _new_models(module, dynamics)
 
 
 def path() -> str:
@@ -98,7 +123,11 @@ def models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
     where the compiled step is not available or one of them is not the two-joint model."""
     if _module is None or any(d.joints != "spherical" for d in dynamics):
         return None
-    return _module.Models(
+    return _new_models(_module, dynamics)
+
+
+def _new_models(module: ModuleType, dynamics: list[VehicleDynamics]):
+    return module.Models(
         np.array([d.mass for d in dynamics], dtype=float),
         np.array([d.com for d in dynamics], dtype=float),
         np.array([d.inertia_com for d in dynamics], dtype=float),

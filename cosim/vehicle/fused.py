@@ -19,11 +19,11 @@ from numba.extending import intrinsic
 from ..kernel_cache import njit
 
 
-@intrinsic
-def _call_void(typingctx, address, args):  # pragma: no cover (compiled)
-    """``(*f)(*args)`` for the C function ``void f(...)`` at ``address``; ``args`` a tuple of integers
-    (C ``uintptr_t`` or ``int64_t``) and floats (C ``double``), which the x86-64 and AArch64 calling
-    conventions pass as LLVM's ``i64`` and ``double``."""
+def _c_call(address, args, returns_int: bool):
+    """The typing and code of ``(*f)(*args)`` for the C function at ``address`` returning ``void`` or
+    ``int64_t``; ``args`` a tuple of integers (C ``uintptr_t`` or ``int64_t``) and floats (C ``double``),
+    which the x86-64 and AArch64 calling conventions pass as LLVM's ``i64`` and ``double``. None where
+    the arguments are not of those types."""
     if not isinstance(address, types.Integer) or not isinstance(args, types.BaseTuple):
         return None
     for t in args.types:
@@ -33,11 +33,30 @@ def _call_void(typingctx, address, args):  # pragma: no cover (compiled)
     def codegen(context, builder, signature, llargs):
         addr, tup = llargs
         values = [builder.extract_value(tup, i) for i in range(len(args.types))]
-        fnty = ir.FunctionType(ir.VoidType(), [v.type for v in values])
-        builder.call(builder.inttoptr(addr, fnty.as_pointer()), values)
-        return context.get_dummy_value()
+        fnty = ir.FunctionType(ir.IntType(64) if returns_int else ir.VoidType(), [v.type for v in values])
+        result = builder.call(builder.inttoptr(addr, fnty.as_pointer()), values)
+        return result if returns_int else context.get_dummy_value()
 
-    return types.void(address, args), codegen
+    return (types.int64 if returns_int else types.void)(address, args), codegen
+
+
+@intrinsic
+def _call_void(typingctx, address, args):  # pragma: no cover (compiled)
+    """``(*f)(*args)`` for the C function ``void f(...)`` at ``address`` (:func:`_c_call`)."""
+    return _c_call(address, args, False)
+
+
+@intrinsic
+def _call_int64(typingctx, address, args):  # pragma: no cover (compiled)
+    """``(*f)(*args)`` for the C function ``int64_t f(...)`` at ``address`` (:func:`_c_call`)."""
+    return _c_call(address, args, True)
+
+
+@njit(cache=True)
+def call_step(step, batch, t):  # pragma: no cover (compiled)
+    """``ControllerBatch.step(t, True)`` from compiled code: ``step`` is ``ControllerBatch.step_address``,
+    ``batch`` the bound batch's ``address``; returns its first non-finite command (-1: none)."""
+    return _call_int64(step, (batch, types.float64(t), types.int64(1)))
 
 
 @njit(cache=True)

@@ -22,7 +22,7 @@ table shows medians. Cases:
     all the plants could save at most), and OSP libcosim on its exported SSP, when installed;
 (f) a peer: MuJoCo stepping as many free rigid bodies at the same step with a Python controller
     every step (``pip install '.[bench]'``; reported as missing otherwise);
-(g) the compiled pieces of a UAV-step each alone (the law's kernel, the terms, the RK4) at n = 100;
+(g) the compiled pieces of a UAV-step each alone (the law's step with its terms, the terms alone, the RK4) at n = 100;
 (h) the paper platoon's step (n = 5, the monitor observing, no log) in compiled runs of points
     (:mod:`cosim.core.compiled_run`) and in the orchestrator's loop, alternately;
 (i) the main job's run loop with the monitor and the log, with the monitor alone and with no observer,
@@ -248,13 +248,13 @@ def compiled_against_loop(t_stop: float, repeat: int) -> dict:
 def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
     """Microseconds per UAV of each compiled piece of a step at ``n`` UAVs of the paper's model and
     law, each alone in a loop of ``steps`` calls over the same arrays (one call per step, as in the
-    run, so a call's own cost is spread over ``n``): the law's kernel (bound as the controllers' batch
-    binds it, adaptive and observer updates included), the C++ terms (``crba``, ``nonLinearEffects``,
+    run, so a call's own cost is spread over ``n``): the core's law step (bound as the controllers' batch
+    binds it: its terms, adaptive and observer updates included), the C++ terms (``crba``, ``nonLinearEffects``,
     ``computeGeneralizedGravity`` a UAV) and the C++ RK4 with the disturbance at its stage times (four
     ``aba``, and the fifth at ``t + h`` for the acceleration the plant publishes); beside them the C++
     floor's UAV-step. None where the compiled step is not built."""
     import robots
-    from controllers.kernel import LawBatch, Outputs
+    from controllers.batch import INPUTS, OUTPUTS, LawBatch
 
     from ...vehicle import compiled
     from ...vehicle.dynamics import VehicleDynamics
@@ -268,20 +268,19 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
         return None
     sc = load_scenario("paper", [])
     h = sc.run.h
-    law = next(
-        c.controller.law for c in build_platoon(describe(sc)).system.components.values() if hasattr(c, "controller")
-    )
+    law = next(c.resolved for c in build_platoon(describe(sc)).system.components.values() if hasattr(c, "resolved"))
     rng = np.random.default_rng(0)
     own = np.zeros((n, 3, 6))
     own[:, :2] = rng.normal(size=(n, 2, 6)) * 0.1
     pred = own + rng.normal(size=(n, 3, 6)) * 0.05
     M, C_eta_dot, G = np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6))
     cpp.terms(own, M, C_eta_dot, G)
-    batch = LawBatch(law, h, np.zeros((n, 6)))
-    narrow = ("w_hat_norm", "held", "gamma")  # the (n, 1) outputs
-    out = batch.outputs({k: np.zeros((n, 1 if k in narrow else 6)) for k in Outputs._fields})
-    flags = np.ones(n, np.bool_)
-    stepper = batch.bind(own, pred, flags, M, C_eta_dot, G, out, flags)
+    batch = LawBatch(law, h, np.zeros((n, 6)), [dyn] * n)
+    rows_in, rows_out = np.zeros((n, 39)), np.zeros((n, 63))
+    for q in range(3):  # the inputs' layout of INPUTS: own and predecessor interleaved per quantity
+        rows_in[:, 12 * q : 12 * q + 6], rows_in[:, 12 * q + 6 : 12 * q + 12] = own[:, q], pred[:, q]
+    rows_in[:, 36:] = 1.0
+    batch.bind(rows_in, rows_out, list(INPUTS), list(OUTPUTS))
     plants = PlantBatch(dyn, [PlantParams()] * n, own[:, 0], own[:, 1])
 
     def per_uav(fn) -> float:
@@ -292,11 +291,11 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
         return (time.perf_counter() - t0) / (n * steps) * 1e6
 
     pieces = {
-        "law": per_uav(lambda k: stepper(k * h, True)),
+        "law": per_uav(lambda k: batch.step(k * h, True)),  # its terms included
         "terms": per_uav(lambda k: cpp.terms(own, M, C_eta_dot, G)),
         "rk4": per_uav(lambda k: plants.step(k * h, h)),
     }
-    pieces["sum"] = sum(pieces.values())
+    pieces["sum"] = pieces["law"] + pieces["rk4"]  # the law's step computes its terms
     pieces["cpp_floor"] = float(cpp.floor_seconds(n, steps)) / (n * steps) * 1e6
     return pieces
 
@@ -619,7 +618,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
         + (
             "not built"
             if pieces is None
-            else f"law's kernel {pieces['law']:.2f}, terms {pieces['terms']:.2f}, RK4 with its five aba "
+            else f"law's step (with its terms) {pieces['law']:.2f}, terms {pieces['terms']:.2f}, RK4 with its five aba "
             f"{pieces['rk4']:.2f}: {pieces['sum']:.2f}, against the C++ floor's {pieces['cpp_floor']:.2f} "
             f"({pieces['sum'] / pieces['cpp_floor']:.2f}x)"
         )
