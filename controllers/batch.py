@@ -116,7 +116,7 @@ class LawBatch:
         self.n = len(offsets)
         if len(dynamics) != self.n:
             raise ValueError(f"{self.n} offsets for {len(dynamics)} nominal models")
-        self.models = compiled.law_models(dynamics)
+        self.models = compiled.models(dynamics)
         on = [True] * 6 if axes is None else [bool(a) for a in axes]
         self.core = compiled.core().ControllerBatch(
             coefficients(law), offsets.ravel().tolist(), on, self.h, self.models

@@ -13,7 +13,9 @@ import controllers as ctl
 import robots
 from controllers.law import Measurement
 from cosim.vehicle.dynamics import VehicleDynamics
-from cosim.vehicle.plant import PlantParams, RigidBodyPlant
+from cosim.vehicle.plant import PlantParams
+
+from .oracle.plant import RigidBodyPlant
 
 ETA_0 = np.array([0.2 * np.pi, 0.3 * np.pi, 0.1 * np.pi, 0.6, 0.3, 0.5])
 

@@ -1,8 +1,7 @@
 """Fast paths against their readable references.
 
-- the batched plant (``PlantBatch``: ``abaInParallel``, compiled RK4 arithmetic) is bit-identical to
-  ``RigidBodyPlant``, one body or many, with and without substeps and disturbance;
-- the law's step in the core is held to the numpy oracle in tests/test_law_core.py;
+- the plant batch and the law's step in the core are held to their oracles in tests/test_plant_core.py
+  and tests/test_law_core.py;
 - ``VehicleDynamics.terms`` (``crba``, ``nonLinearEffects``, ``computeGeneralizedGravity``) equals ``M``,
   ``C eta'``, ``G`` to 1e-13;
 - a run with batched components is bit-identical to the same run stepping each component alone,
@@ -20,48 +19,10 @@ import controllers as ctl
 import robots
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.variables import stacked
-from cosim.vehicle import compiled
-from cosim.vehicle.dynamics import PERM, VehicleDynamics
-from cosim.vehicle.plant import PlantBatch, PlantParams, RigidBodyPlant, _stage_disturbances, paper_disturbance_q
+from cosim.vehicle.dynamics import VehicleDynamics
 
 from .conftest import assert_close, random_states
 from .scenario_helpers import build, scenario
-
-
-@pytest.mark.parametrize("use_compiled", [True, False], ids=["cpp", "bindings"])
-@pytest.mark.parametrize("substeps", [1, 3])
-@pytest.mark.parametrize("n", [1, 7])
-def test_plant_batch_is_bit_identical_to_the_reference(n, substeps, use_compiled):
-    """Both paths of the batch (the C++ step where built, the bindings' abaInParallel) against the
-    readable one-body reference, bit for bit."""
-    if use_compiled and not compiled.AVAILABLE:
-        pytest.skip(f"the compiled step is {compiled.path()}")
-    dyn = VehicleDynamics(robots.path("paper_uav"))
-    rng = np.random.default_rng(n * 10 + substeps)
-    eta0, v0 = rng.normal(size=(n, 6)) * 0.3, rng.normal(size=(n, 6)) * 0.5
-    params = [
-        PlantParams(
-            D_lin=tuple(rng.uniform(0, 1, 6)),
-            D_quad=tuple(rng.uniform(0, 0.5, 6)),
-            disturbance_scale=[1.0, 0.0, 2.5][i % 3],
-            substeps=substeps,
-        )
-        for i in range(n)
-    ]
-    refs = [RigidBodyPlant(dyn, p, eta0[i], v0[i]) for i, p in enumerate(params)]
-    batch = PlantBatch(dyn, params, eta0, v0, use_compiled=use_compiled)
-    assert (batch._cpp is not None) == use_compiled
-    for k in range(300):
-        tau = rng.normal(size=(n, 6))
-        tau[:, 2] += 49.05
-        ext = rng.normal(size=(n, 6)) * 0.1
-        for i, r in enumerate(refs):
-            r.set_input(tau[i], ext[i])
-            r.step(k * 1e-3, 1e-3)
-        batch.tau_q[:], batch.extra_q[:] = tau[:, PERM].T, ext[:, PERM].T
-        batch.step(k * 1e-3, 1e-3)
-    for name in ("q", "v", "a"):
-        np.testing.assert_array_equal(getattr(batch, name), np.array([getattr(r, name) for r in refs]).T, name)
 
 
 def test_terms_is_M_C_eta_dot_and_G():
@@ -265,50 +226,6 @@ def _log_system():
     from cosim.platoon.scenario.model import load_scenario
 
     return build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"]))).system
-
-
-def test_a_batch_names_the_body_that_left_the_model():
-    """After a batch's step, the first body near the Euler singularity stops the run named as itself
-    (before any non-finite one), then the first non-finite body: one compiled pass (``_first_bad``)
-    over the batch, as the numpy checks it replaced."""
-    from cosim.platoon.components.plant import PlantComponent, advance
-    from cosim.vehicle.errors import EulerSingularityError
-
-    members = [PlantComponent(f"plant_{i}") for i in range(1, 4)]
-    dyn = members[0].dynamics
-
-    def batch(eta0, eta_dot0):
-        return PlantBatch(dyn, [PlantParams()] * 3, np.array(eta0, float), np.array(eta_dot0, float))
-
-    still = [[0.0] * 6] * 3
-    near = np.pi / 2 - 0.049  # inside the 0.05 rad margin
-    pb = batch([[0.0] * 6, [0, 0, 0, 0, near, 0], [0.0] * 6], [[0.0] * 6, [0.0] * 6, [np.nan] + [0.0] * 5])
-    with pytest.raises(EulerSingularityError) as e:
-        advance(pb, members, 0.0, 1e-3)
-    assert e.value.failed_member is members[1]
-    pb = batch(still, [[0.0] * 6, [0.0] * 6, [0.0, np.inf] + [0.0] * 4])
-    with pytest.raises(FloatingPointError, match="state went non-finite in the step from t = 0 s") as f:
-        advance(pb, members, 0.0, 1e-3)
-    assert f.value.failed_member is members[2]
-    pb = batch(still, still)
-    advance(pb, members, 0.0, 1e-3)  # nothing wrong: nothing raised
-
-
-@pytest.mark.parametrize("substeps", [1, 3])
-def test_the_batch_stage_disturbances_are_the_ones_the_reference_steps_use(substeps):
-    """The plant batch's one compiled call for the disturbance at its RK4 stage times gives, row by row,
-    what the readable steps ask ``paper_disturbance_q`` for at the same times (the same bits)."""
-    t, h = 12.345, 1e-3
-    base = np.full((3 * substeps + 1, 6), np.nan)
-    _stage_disturbances(t, h, substeps, base)
-    dt = h / substeps
-    times = []
-    for k in range(substeps):
-        tk = t + k * dt
-        times += [tk, tk + 0.5 * dt, tk + dt]
-    for row, time in zip(base, times + [t + h]):
-        np.testing.assert_array_equal(row, paper_disturbance_q(time, 1.0))
-    assert np.isfinite(base).all() and len({tuple(r) for r in base}) > substeps  # every row written, at its time
 
 
 def test_an_orchestrator_run_twice_runs_the_same():

@@ -21,8 +21,9 @@ from cosim.platoon.running.run import run_scenario, run_ssp
 from cosim.platoon.scenario.checks import check_scenario
 from cosim.platoon.scenario.model import load_scenario
 from cosim.vehicle.dynamics import VehicleDynamics
-from cosim.vehicle.plant import PlantParams, RigidBodyPlant, paper_disturbance
+from cosim.vehicle.plant import PlantParams, paper_disturbance
 
+from .oracle.plant import RigidBodyPlant
 from .scenario_helpers import build, write_scenario
 
 STATE = ("eta", "eta_dot", "eta_ddot")

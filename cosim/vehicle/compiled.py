@@ -2,10 +2,9 @@
 
 ``pip install .`` builds the core (cosim/vehicle/pinstep/, setup.py) against the pin wheel's headers:
 the law's step for a batch of UAVs (``ControllerBatch``: law.hpp's equations over ``M``, ``C eta'``,
-``G`` it computes with Pinocchio's C++ API; :func:`core`, :func:`law_models`) and the plants' RK4 with
-ABA (:class:`cosim.vehicle.plant.PlantBatch`, :func:`models`). The law always runs in the core. The
-plants can be turned to Pinocchio's Python bindings (``COSIM_COMPILED=0``): the same operations in
-the same order, so the same bits (tests hold them equal).
+``G`` it computes with Pinocchio's C++ API; :func:`core`, :func:`models`) and the plants' RK4 with
+ABA (:class:`cosim.vehicle.plant.PlantBatch`, :func:`models`). Both always run in the core; the tests
+hold them to plain transcriptions (tests/oracle/).
 
 Only the two-joint model (``joints="spherical"``, the default) has a compiled form; the six-joint
 chain, the tests' reference, always runs through the bindings.
@@ -16,7 +15,6 @@ from __future__ import annotations
 import hashlib
 import importlib.metadata
 import importlib.util
-import os
 from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
@@ -84,52 +82,36 @@ def _load() -> tuple[ModuleType | None, str]:
 
 HERE = Path(__file__).parent
 _core, _core_why = _load()
-# the plants' RK4 and their terms can be turned off (COSIM_COMPILED=0), to run them through
-# Pinocchio's bindings; the law always runs in the core
-_module, _why = (_core, _core_why)
-if os.environ.get("COSIM_COMPILED", "1") == "0":
-    _module, _why = None, "turned off (COSIM_COMPILED=0)"
-#: whether the C++ step is there to use
-AVAILABLE = _module is not None
+#: whether the compiled core is there (the install builds it; a source tree needs its build)
+AVAILABLE = _core is not None
 
 
 def core() -> ModuleType:
-    """The compiled core (the law's step, the models), or a :class:`CompiledCoreMissing` saying why not."""
+    """The compiled core (the law's and the plants' steps, the models), or a :class:`CompiledCoreMissing`
+    saying why not."""
     if _core is None:
         raise CompiledCoreMissing(f"the compiled core is {_core_why}; reinstall with a C++ compiler: pip install .")
     return _core
 
 
-def law_models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
-    """The C++ models of ``dynamics`` for the law's terms (as :func:`models`, whatever COSIM_COMPILED
-    says); each must be the two-joint model."""
+def models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
+    """The C++ models of ``dynamics`` (one each, built as :class:`VehicleDynamics` builds its own: the
+    body's mass, centre of mass and inertia appended to the second joint, the model's gravity); each must
+    be the two-joint model."""
     module = core()
     for d in dynamics:
         if d.joints != "spherical":
-            raise ValueError(f"the law's nominal model must have joints='spherical', not {d.joints!r}")
-    return _new_models(module, dynamics)
-
-
-def path() -> str:
-    """One line naming the path the Pinocchio work takes (``cosim run``'s header, ``cosim bench``)."""
-    if AVAILABLE:
-        return "compiled step (C++ over Pinocchio's API: RK4 with ABA, M, C eta', G per batch)"
-    return f"Python over Pinocchio's bindings; the compiled step is {_why}"
-
-
-def models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
-    """The C++ models of ``dynamics`` (one each, built as :class:`VehicleDynamics` builds its own: the
-    body's mass, centre of mass and inertia appended to the second joint, the model's gravity), or None
-    where the compiled step is not available or one of them is not the two-joint model."""
-    if _module is None or any(d.joints != "spherical" for d in dynamics):
-        return None
-    return _new_models(_module, dynamics)
-
-
-def _new_models(module: ModuleType, dynamics: list[VehicleDynamics]):
+            raise ValueError(f"the compiled core's model has joints='spherical', not {d.joints!r}")
     return module.Models(
         np.array([d.mass for d in dynamics], dtype=float),
         np.array([d.com for d in dynamics], dtype=float),
         np.array([d.inertia_com for d in dynamics], dtype=float),
         np.array([d.model.gravity.linear for d in dynamics], dtype=float),
     )
+
+
+def path() -> str:
+    """One line naming the compiled core (``cosim run``'s header, ``cosim bench``)."""
+    if AVAILABLE:
+        return "compiled core (C++ over Pinocchio's API: the law, RK4 with ABA, per batch)"
+    return f"the compiled core is {_core_why}"

@@ -19,7 +19,7 @@ from numba.extending import intrinsic
 from ..kernel_cache import njit
 
 
-def _c_call(address, args, returns_int: bool):
+def _c_call(address, args, returns_int):
     """The typing and code of ``(*f)(*args)`` for the C function at ``address`` returning ``void`` or
     ``int64_t``; ``args`` a tuple of integers (C ``uintptr_t`` or ``int64_t``) and floats (C ``double``),
     which the x86-64 and AArch64 calling conventions pass as LLVM's ``i64`` and ``double``. None where
@@ -57,6 +57,13 @@ def call_step(step, batch, t):  # pragma: no cover (compiled)
     """``ControllerBatch.step(t, True)`` from compiled code: ``step`` is ``ControllerBatch.step_address``,
     ``batch`` the bound batch's ``address``; returns its first non-finite command (-1: none)."""
     return _call_int64(step, (batch, types.float64(t), types.int64(1)))
+
+
+@njit(cache=True)
+def call_plant_step(step, batch, t, h):  # pragma: no cover (compiled)
+    """``PlantBatch.step(t, h)`` from compiled code: ``step`` is ``PlantBatch.step_address``, ``batch``
+    the bound batch's ``address``; returns its code (-1: stepped)."""
+    return _call_int64(step, (batch, types.float64(t), types.float64(h)))
 
 
 @njit(cache=True)

@@ -56,6 +56,14 @@ namespace cosim
     return r;
   }
 
+  /// Each of `at` (a variable's first column) with its width inside rows of `cols` columns, else refused.
+  inline void check_starts(const std::vector<py::ssize_t> & at, const int * widths, py::ssize_t cols, const char * what)
+  {
+    for (std::size_t i = 0; i < at.size(); ++i)
+      if (at[i] < 0 || at[i] + widths[i] > cols)
+        throw std::invalid_argument(std::string("bind: an ") + what + " column is outside the rows");
+  }
+
   /// Where each variable starts in a row: the inputs in the declaration's order (eta, pred_eta, eta_dot,
   /// pred_eta_dot, eta_ddot, pred_eta_ddot, link_up, valid, pred_valid), the outputs in
   /// controllers.kernel's order (tau, delta, s, zeta, lower, upper, eps, tau_hat, breach, w_hat_norm,
@@ -96,12 +104,10 @@ namespace cosim
         throw std::invalid_argument("bind: 9 input and 13 output columns");
       in_ = rows_of(inputs, n_, 39, "inputs");
       out_ = rows_of(outputs, n_, 63, "outputs");
-      for (auto a : in_at)
-        if (a < 0 || a >= in_.cols)
-          throw std::invalid_argument("bind: an input column is outside the rows");
-      for (auto a : out_at)
-        if (a < 0 || a >= out_.cols)
-          throw std::invalid_argument("bind: an output column is outside the rows");
+      static constexpr int WIDTH_IN[N_IN] = {6, 6, 6, 6, 6, 6, 1, 1, 1};
+      static constexpr int WIDTH_OUT[N_OUT] = {6, 6, 6, 6, 6, 6, 6, 6, 6, 1, 1, 1, 6};
+      check_starts(in_at, WIDTH_IN, in_.cols, "input");
+      check_starts(out_at, WIDTH_OUT, out_.cols, "output");
       std::copy(in_at.begin(), in_at.end(), in_at_.begin());
       std::copy(out_at.begin(), out_at.end(), out_at_.begin());
       bound_ = true;

@@ -203,25 +203,13 @@ public:
     double h, int substeps, double * QO, double * VO, double * AO)
   {
     Body & b = at(0);
-    auto B = [&](int row, int r) { return base[row * row_stride + r * col_stride]; };
     const double dt = h / substeps;
     const double half = 0.5 * dt, sixth = dt / 6.0;
     for (py::ssize_t j = 0; j < n; ++j)
     {
       const py::ssize_t o = 6 * j;
-      // _forces: tau - drag(v) - scale * base - extra, then ABA: one body's acceleration
       auto accel = [&](const Vec6 & q, const Vec6 & v, int row, Vec6 & a) {
-        Vec6 f;
-        for (int r = 0; r < 6; ++r)
-        {
-          const double s = S[o + r], x = v[r];
-          double fr = T[o + r] - (DL[o + r] * x + DQ[o + r] * std::abs(x) * x);
-          if (s != 0.0)
-            fr = fr - s * B(row, r);
-          f[r] = fr - X[o + r];
-        }
-        cosim::world_aba(b.model, *b.data, q, v, f);
-        a = b.data->ddq;
+        accel_one(b, q, v, T + o, X + o, DL + o, DQ + o, S + o, base + row * row_stride, col_stride, a);
       };
       Vec6 q, v, a1, a2, a3, a4, q2, v2, q3, v3, q4, v4;
       for (int r = 0; r < 6; ++r)
@@ -249,6 +237,25 @@ public:
       accel(q, v, 3 * substeps, a); // update_acceleration(t + h)
       for (int r = 0; r < 6; ++r)
         QO[o + r] = q[r], VO[o + r] = v[r], AO[o + r] = a[r];
+    }
+  }
+
+  /// The accelerations (6, n) of n bodies of model 0 at (Q, V) (6, n) under held T and X, drag DL, DQ
+  /// and the disturbance S * base (base (6,), Pinocchio order): update_acceleration's.
+  void accel_core(
+    py::ssize_t n, const double * Q, const double * V, const double * T, const double * X, const double * DL,
+    const double * DQ, const double * S, const double * base, double * A)
+  {
+    Body & b = at(0);
+    for (py::ssize_t j = 0; j < n; ++j)
+    {
+      const py::ssize_t o = 6 * j;
+      Vec6 q, v, a;
+      for (int r = 0; r < 6; ++r)
+        q[r] = Q[o + r], v[r] = V[o + r];
+      accel_one(b, q, v, T + o, X + o, DL + o, DQ + o, S + o, base, 1, a);
+      for (int r = 0; r < 6; ++r)
+        A[o + r] = a[r];
     }
   }
 
@@ -287,6 +294,25 @@ public:
   }
 
 private:
+  /// One body's acceleration: the forces tau - drag(v) - scale * base - extra (in the reference's order;
+  /// no disturbance term at all where the scale is 0), then ABA. base: element r at base[r * stride].
+  static void accel_one(
+    Body & b, const Vec6 & q, const Vec6 & v, const double * T, const double * X, const double * DL,
+    const double * DQ, const double * S, const double * base, py::ssize_t stride, Vec6 & a)
+  {
+    Vec6 f;
+    for (int r = 0; r < 6; ++r)
+    {
+      const double s = S[r], x = v[r];
+      double fr = T[r] - (DL[r] * x + DQ[r] * std::abs(x) * x);
+      if (s != 0.0)
+        fr = fr - s * base[r * stride];
+      f[r] = fr - X[r];
+    }
+    cosim::world_aba(b.model, *b.data, q, v, f);
+    a = b.data->ddq;
+  }
+
   Body & at(py::ssize_t i)
   {
     if (i < 0 || i >= size())

@@ -4,6 +4,7 @@
 // the pin wheel's headers (cosim/vehicle/compiled.py loads it).
 #include "controller_batch.hpp"
 #include "models.hpp"
+#include "plant_batch.hpp"
 
 #include <pybind11/stl.h>
 
@@ -42,6 +43,13 @@ extern "C" void cosim_terms(
 extern "C" std::int64_t cosim_controller_step(std::uintptr_t batch, double t, std::int64_t advance) noexcept
 {
   return reinterpret_cast<cosim::ControllerBatch *>(batch)->step_core(t, advance != 0);
+}
+
+// The C entry point of PlantBatch::step for compiled callers (numba's run of steps:
+// cosim/platoon/components/plant.py calls it by its address), as cosim_controller_step.
+extern "C" std::int64_t cosim_plant_step(std::uintptr_t batch, double t, double h) noexcept
+{
+  return reinterpret_cast<cosim::PlantBatch *>(batch)->step_core(t, h);
 }
 
 namespace
@@ -102,6 +110,14 @@ PYBIND11_MODULE(_pinstep, mod)
     .def_property_readonly_static("terms_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_terms);
     });
+  mod.def(
+    "disturbance",
+    [](double t) {
+      std::array<double, 6> d{};
+      cosim::disturbance_base(t, d.data());
+      return d;
+    },
+    py::arg("t"), "the paper's unit disturbance tau_dist(t) (6,), eta order");
   // the observer's M^-1 r (law.hpp, spd_solve) alone, for tests/test_controllers.py
   mod.def(
     "spd_solve",
@@ -112,6 +128,51 @@ PYBIND11_MODULE(_pinstep, mod)
       return x;
     },
     py::arg("A"), py::arg("b"));
+  py::class_<cosim::Fault>(mod, "Fault")
+    .def(
+      py::init([](int axis, double scale, double start, double stop) {
+        return cosim::Fault{axis, scale, start, stop};
+      }),
+      py::arg("axis"), py::arg("scale"), py::arg("start"), py::arg("stop"));
+  // a (6, n) view of one of the batch's arrays, alive as long as the batch
+  auto plant_view = [](std::vector<double> & (cosim::PlantBatch::*array)()) {
+    return [array](py::object self) {
+      auto & b = self.cast<cosim::PlantBatch &>();
+      return b.view((b.*array)(), self);
+    };
+  };
+  py::class_<cosim::PlantBatch>(mod, "PlantBatch")
+    .def(
+      py::init<
+        Models &, py::ssize_t, int, std::vector<double>, std::vector<double>, std::vector<double>, std::vector<double>,
+        std::vector<cosim::Fault>, std::vector<double>, std::vector<double>, double>(),
+      py::arg("models"), py::arg("n"), py::arg("substeps"), py::arg("D_lin"), py::arg("D_quad"), py::arg("S"),
+      py::arg("scale_eta"), py::arg("faults"), py::arg("q0"), py::arg("v0"), py::arg("sin_margin"),
+      py::keep_alive<1, 2>()) // the models outlive the batch that steps with them
+    .def("__len__", &cosim::PlantBatch::size)
+    .def(
+      "bind", &cosim::PlantBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
+      py::arg("in_at"), py::arg("out_at"))
+    .def("hold", &cosim::PlantBatch::hold, py::arg("t"))
+    .def("accelerate", &cosim::PlantBatch::accelerate, py::arg("t"))
+    .def("advance", &cosim::PlantBatch::advance, py::arg("t"), py::arg("h"))
+    .def("publish", &cosim::PlantBatch::publish)
+    .def("step", &cosim::PlantBatch::step, py::arg("t"), py::arg("h"))
+    .def_property_readonly("q", plant_view(&cosim::PlantBatch::q))
+    .def_property_readonly("v", plant_view(&cosim::PlantBatch::v))
+    .def_property_readonly("a", plant_view(&cosim::PlantBatch::a))
+    .def_property_readonly("tau_q", plant_view(&cosim::PlantBatch::tau_q))
+    .def_property_readonly("extra_q", plant_view(&cosim::PlantBatch::extra_q))
+    .def_property_readonly("q_prev", plant_view(&cosim::PlantBatch::q_prev))
+    .def_property_readonly("v_prev", plant_view(&cosim::PlantBatch::v_prev))
+    .def_property_readonly("base_now", [](py::object self) {
+      auto & b = self.cast<cosim::PlantBatch &>();
+      return py::array_t<double>({(py::ssize_t)6}, {(py::ssize_t)sizeof(double)}, b.base_now().data(), self);
+    })
+    .def_property_readonly("address", [](cosim::PlantBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_plant_step);
+    });
   py::class_<cosim::ControllerBatch>(mod, "ControllerBatch")
     .def(
       py::init([](py::dict c, std::vector<double> offset, std::array<bool, 6> axes, double h, Models & models) {
