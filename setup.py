@@ -60,6 +60,8 @@ setup(
         Pybind11Extension(
             "cosim.vehicle._pinstep",
             SOURCES,
+            # the headers the units include: an edited one rebuilds them (setuptools compares times)
+            depends=sorted(str(p) for p in Path("cosim/vehicle/pinstep").glob("*.hpp")),
             include_dirs=cmeel_include(),
             # the compile definitions of the pin wheel's CMake config (lib/cmake/pinocchio)
             define_macros=[

@@ -123,17 +123,23 @@ def test_monitor_max_tau_minus_G_uses_the_plants_true_model(tmp_path, nominal_sc
     assert mon.metrics()["platoon"]["max_abs_tau_minus_G"] == pytest.approx(expected, rel=1e-12)
 
 
-@pytest.mark.parametrize("latency, loss, fault", [(0, 0.0, 0), (2, 0.3, 2), (0, 0.5, 1), (1, 0.0, 3), (7, 0.2, 0)])
-def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
-    """The network's compiled path (its inputs one block and its outputs one (n, 21) block of flat
-    buffers: the samples in flight in a ring, one compiled call a step) against its per-output
-    reference path (a list of samples): every output, every step, bit for bit, with latency, loss and
-    a fault."""
+@pytest.mark.parametrize(
+    "latency, loss, fault, burst",
+    [(0, 0.0, 0, 0.0), (2, 0.3, 2, 0.0), (0, 0.5, 1, 0.0), (1, 0.0, 3, 0.9), (7, 0.2, 0, 0.0)],
+)
+def test_the_network_is_the_oracle(latency, loss, fault, burst):
+    """The network in the core, on the exchange buffer's own rows (its inputs one block, its outputs one
+    (n, 21) block) and on copies (inputs and outputs apart), against the plain list of samples in flight
+    (tests/oracle/network.py): every output, every step, bit for bit, with latency, loss, a burst and a
+    link fault, over two runs of the same component."""
     from cosim.platoon.components.network import QUANTITIES, NetworkComponent
+
+    from .oracle.network import Network
 
     n = 5
     given = {"range": 1.2, "latency_steps": latency, "loss_probability": loss, "seed": 3}
     given |= {"fault_uav": fault, "fault_start": 0.01, "fault_stop": 0.03}
+    given |= {"burst_probability": burst, "burst_start": 0.02, "burst_stop": 0.04}
 
     def make(flat: bool) -> NetworkComponent:
         net = NetworkComponent("network", given, n=n)
@@ -148,17 +154,22 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
             net.rebind()
         return net
 
-    ref, fast = make(False), make(True)
-    assert ref._block is None and fast._block is not None
+    nets = [make(False), make(True)]
+    assert nets[0]._copies and not nets[1]._copies
     rng = np.random.default_rng(0)
+    oracle = Network(n, NetworkComponent("x", given, n=n).p)
     for k in range(90):
         if k in (0, 60):  # two runs of the same components: the second one starts afresh
-            for c in (ref, fast):
+            for c in nets:
                 c.setup(0.0)
-            assert ref._ring is None and fast._ring is not None and fast._ring[0].shape[0] == latency + 1
+            held = (oracle.pred, oracle.link_up, oracle.distance, oracle.pred_valid)
+            oracle = Network(n, NetworkComponent("x", given, n=n).p)
+            # a component's outputs hold their values from the run before
+            oracle.pred, oracle.link_up, oracle.distance, oracle.pred_valid = held
         x = rng.normal(size=(n + 1, 3, 6))
         valid = (rng.random(n + 1) > 0.2).astype(float)
-        for c in (ref, fast):
+        t = 0.001 * (k % 60)
+        for c in nets:
             for i in range(n + 1):
                 for q, name in enumerate(QUANTITIES):
                     c.inputs[f"{name}_{i}"][:] = x[i, q]
@@ -166,11 +177,19 @@ def test_the_networks_compiled_block_equals_the_reference(latency, loss, fault):
             if k % 60 < 2:  # initialized twice, as the orchestrator's initial exchange may: the second one counts
                 c.initialize(0.0)
             else:
-                c.do_step(0.001 * (k % 60), 0.001)
-        for name in ref.outputs:
-            np.testing.assert_array_equal(fast.outputs[name], ref.outputs[name], err_msg=f"step {k}: {name}")
-    downs = [ref.outputs[f"link_up_{i}"][0] for i in range(1, n + 1)]
-    assert 0.0 in downs or loss == 0.0  # the case exercised links going down
+                c.do_step(t, 0.001)
+        if k % 60 < 2:
+            oracle.initialize(x, valid)
+        else:
+            oracle.step(t, x, valid)
+        for c in nets:
+            for i in range(1, n + 1):
+                for q, name in enumerate(QUANTITIES):
+                    np.testing.assert_array_equal(c.outputs[f"pred_{name}_{i}"], oracle.pred[i - 1, q], f"step {k}")
+                assert c.outputs[f"link_up_{i}"][0] == oracle.link_up[i - 1], (k, i)
+                assert c.outputs[f"distance_{i}"][0] == oracle.distance[i - 1], (k, i)
+                assert c.outputs[f"pred_valid_{i}"][0] == oracle.pred_valid[i - 1], (k, i)
+    assert 0.0 in oracle.link_up or (loss == 0.0 and not fault)  # the case exercised links going down
 
 
 @settings(max_examples=25, deadline=None)

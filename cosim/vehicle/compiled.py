@@ -90,7 +90,8 @@ def core() -> ModuleType:
     """The compiled core (the law's and the plants' steps, the models), or a :class:`CompiledCoreMissing`
     saying why not."""
     if _core is None:
-        raise CompiledCoreMissing(f"the compiled core is {_core_why}; reinstall with a C++ compiler: pip install .")
+        hint = "" if "reinstall" in _core_why else "; reinstall with a C++ compiler: pip install ."
+        raise CompiledCoreMissing(f"the compiled core is {_core_why}{hint}")
     return _core
 
 

@@ -67,6 +67,13 @@ def call_plant_step(step, batch, t, h):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
+def call_network_step(step, network):  # pragma: no cover (compiled)
+    """``Network.step`` (no loss, no link forced down) from compiled code: ``step`` is
+    ``Network.step_address``, ``network`` the bound network's ``address``; returns -1."""
+    return _call_int64(step, (network,))
+
+
+@njit(cache=True)
 def rk4_columns(
     rk4, models, q, v, tau, extra, D_lin, D_quad, scale, base, h, substeps, q_out, v_out, a_out
 ):  # pragma: no cover

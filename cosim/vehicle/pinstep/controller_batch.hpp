@@ -37,21 +37,23 @@ namespace cosim
     double & operator()(py::ssize_t i, py::ssize_t j) const { return data[i * s0 + j * s1]; }
   };
 
-  inline Rows rows_of(py::array a, py::ssize_t n, py::ssize_t min_cols, const char * name)
+  /// a's rows, checked: float64, n rows of at least min_cols columns, whole-element strides, writeable
+  /// unless only read (the inputs).
+  inline Rows rows_of(py::array a, py::ssize_t n, py::ssize_t min_cols, const char * name, bool read_only = false)
   {
     if (!py::isinstance<py::array_t<double>>(a) || a.dtype().kind() != 'f' || a.itemsize() != 8)
       throw std::invalid_argument(std::string(name) + ": must be a float64 array");
     if (a.ndim() != 2 || a.shape(0) != n || a.shape(1) < min_cols)
       throw std::invalid_argument(
         std::string(name) + ": must be (" + std::to_string(n) + ", >= " + std::to_string(min_cols) + ")");
-    if (!a.writeable())
+    if (!read_only && !a.writeable())
       throw std::invalid_argument(std::string(name) + ": is read-only");
     const py::ssize_t d = sizeof(double);
     if (a.strides(0) % d != 0 || a.strides(1) % d != 0)
       throw std::invalid_argument(std::string(name) + ": strides must be whole float64 elements");
     Rows r;
     r.array = a;
-    r.data = static_cast<double *>(a.mutable_data());
+    r.data = const_cast<double *>(static_cast<const double *>(a.data())); // written only where writeable
     r.rows = a.shape(0), r.cols = a.shape(1), r.s0 = a.strides(0) / d, r.s1 = a.strides(1) / d;
     return r;
   }
@@ -102,7 +104,7 @@ namespace cosim
     {
       if (in_at.size() != N_IN || out_at.size() != N_OUT)
         throw std::invalid_argument("bind: 9 input and 13 output columns");
-      in_ = rows_of(inputs, n_, 39, "inputs");
+      in_ = rows_of(inputs, n_, 39, "inputs", true);
       out_ = rows_of(outputs, n_, 63, "outputs");
       static constexpr int WIDTH_IN[N_IN] = {6, 6, 6, 6, 6, 6, 1, 1, 1};
       static constexpr int WIDTH_OUT[N_OUT] = {6, 6, 6, 6, 6, 6, 6, 6, 6, 1, 1, 1, 6};

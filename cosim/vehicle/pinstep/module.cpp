@@ -4,6 +4,7 @@
 // the pin wheel's headers (cosim/vehicle/compiled.py loads it).
 #include "controller_batch.hpp"
 #include "models.hpp"
+#include "network.hpp"
 #include "plant_batch.hpp"
 
 #include <pybind11/stl.h>
@@ -50,6 +51,13 @@ extern "C" std::int64_t cosim_controller_step(std::uintptr_t batch, double t, st
 extern "C" std::int64_t cosim_plant_step(std::uintptr_t batch, double t, double h) noexcept
 {
   return reinterpret_cast<cosim::PlantBatch *>(batch)->step_core(t, h);
+}
+
+// The C entry point of Network::step (no loss, no link forced down) for compiled callers, as
+// cosim_controller_step.
+extern "C" std::int64_t cosim_network_step(std::uintptr_t network) noexcept
+{
+  return reinterpret_cast<cosim::Network *>(network)->step_core();
 }
 
 namespace
@@ -172,6 +180,17 @@ PYBIND11_MODULE(_pinstep, mod)
     .def_property_readonly("address", [](cosim::PlantBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_plant_step);
+    });
+  py::class_<cosim::Network>(mod, "Network")
+    .def(py::init<py::ssize_t, py::ssize_t, double>(), py::arg("n"), py::arg("latency"), py::arg("range"))
+    .def(
+      "bind", &cosim::Network::bind, py::arg("states").noconvert(), py::arg("valid").noconvert(),
+      py::arg("out").noconvert())
+    .def("initialize", &cosim::Network::initialize)
+    .def("step", &cosim::Network::step_py, py::arg("lost"), py::arg("forced"))
+    .def_property_readonly("address", [](cosim::Network & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_network_step);
     });
   py::class_<cosim::ControllerBatch>(mod, "ControllerBatch")
     .def(

@@ -82,7 +82,7 @@ namespace cosim
     {
       if (in_at.size() != N_PLANT_IN || out_at.size() != N_PLANT_OUT)
         throw std::invalid_argument("bind: 2 input and 8 output columns");
-      in_ = rows_of(inputs, n_, 1, "inputs");
+      in_ = rows_of(inputs, n_, 1, "inputs", true);
       out_ = rows_of(outputs, n_, 1, "outputs");
       static constexpr int WIDTH_IN[N_PLANT_IN] = {6, 6};
       static constexpr int WIDTH_OUT[N_PLANT_OUT] = {6, 6, 6, 6, 6, 1, 3, 4};
