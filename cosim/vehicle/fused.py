@@ -74,6 +74,13 @@ def call_network_step(step, network):  # pragma: no cover (compiled)
 
 
 @njit(cache=True)
+def call_monitor_step(step, stats, k, t):  # pragma: no cover (compiled)
+    """``MonitorStats.part_step(k, t)`` from compiled code: ``step`` is ``MonitorStats.step_address``,
+    ``stats`` the bound statistics' ``address``; returns 0 where the monitor's Python is asked for, else -1."""
+    return _call_int64(step, (stats, types.int64(k), types.float64(t)))
+
+
+@njit(cache=True)
 def rk4_columns(
     rk4, models, q, v, tau, extra, D_lin, D_quad, scale, base, h, substeps, q_out, v_out, a_out
 ):  # pragma: no cover

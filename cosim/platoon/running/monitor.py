@@ -8,13 +8,11 @@ changes them. Metrics follow the paper's claims (docs/control-law.md §8): funne
 
 from __future__ import annotations
 
-import functools
 import json
 import math
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
-import numba
 import numpy as np
 
 from controllers import funnel
@@ -25,9 +23,7 @@ from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
 from ...core.variables import stacked
-from ...kernel_args import struct_classes
-from ...kernel_cache import njit
-from ...native_call import NativeFunction, call_native
+from ...vehicle import compiled, fused
 from ...vehicle.eta import AXES
 from .assembly import Platoon
 
@@ -137,10 +133,42 @@ class Monitor:
         self.converged_at: float | None = None
         # the points seen and the last one's time, in arrays that a compiled part advances too
         self._progress = np.array([0.0, t0])
+        self._counts = np.zeros(4, np.int64)  # the last point's rising breaches, link changes, collisions, outside
+        self._asks = np.array([float(self.k_T), math.inf, 0.0, t0])  # k_T, the next fault mark, converged, t0
+        arrays = dict(
+            max_ratio=self.max_ratio,
+            last_outside=self.last_outside,
+            max_tau=self.max_tau,
+            max_tau_G=self.max_tau_G,
+            delta_end=self.delta_end,
+            breach_steps=self.breach_steps,
+            breach_events=self.breach_events,
+            min_dist=self.min_dist,
+            max_dist=self.max_dist,
+            link_down_time=self.link_down_time,
+            saturated_time=self.saturated_time,
+            min_margin=self.min_margin,
+            collisions=self.collisions,
+            breach_prev=self._breach_prev,
+            rising=self._rising,
+            active=self.active,
+            up_prev=self._up_prev,
+            coll_prev=self._coll_prev,
+            up_changed=self._up_changed,
+            coll_new=self._coll_new,
+            H=np.ascontiguousarray(self.H, dtype=float),
+            bound_T=np.ascontiguousarray(self.bound_T, dtype=float),
+            progress=self._progress,
+            counts=self._counts,
+            asks=self._asks,
+        )
+        #: the statistics of a point in the core (monitor.hpp), on these arrays in place
+        self._stats = compiled.core().MonitorStats(n, float(h), float(self.safety_distance), arrays)
+        #: the rows it reads are the exchange buffer's own at every point (a batched platoon): bound once
+        self._bound_once = self._views()
+        if self._bound_once:
+            self._bind_point()
         self.started = True
-        self._accumulate_entry: Any = None  # _accumulate's entry point for this run's arguments
-        self._fixed_args: tuple | None = None  # its arguments after t, where they are the same arrays
-        self._accumulate_fixed: Any = None  # then _accumulate_in bound to them in one struct: of t
 
     @property
     def points(self) -> int:
@@ -154,51 +182,40 @@ class Monitor:
 
     def observe(self, k: int, t: float, system: System) -> None:
         self._fault_events(t)
-        if self._fixed_args is None:
-            args = self._arguments(t)
-            if self._accumulate_entry is None and self._views():
-                self._bind_fixed(args[1:])
-            elif self._accumulate_entry is None:  # the arguments' types never change in a run: looked up once
-                self._accumulate_entry = _accumulate.compile(tuple(numba.typeof(a) for a in args))
-        if self._fixed_args is not None:  # only t changes
-            if self._accumulate_fixed is None:  # looked up at its first use (a compiled run may never call it)
-                kernel = _accumulate_in.compile((numba.typeof(self._accumulate_w), numba.float64))
-                self._accumulate_fixed = functools.partial(kernel, self._accumulate_w)
-            counts = self._accumulate_fixed(float(t))
-        else:
-            counts = self._accumulate_entry(*args)
+        if not self._bound_once:
+            self._bind_point()
+        self._stats.accumulate(float(t))
         self._progress[0] += 1
         self._progress[1] = t
-        self._point_events(k, t, counts)
+        c = self._counts
+        self._point_events(k, t, (int(c[0]), int(c[1]), int(c[2]), int(c[3])))
 
     def _views(self) -> bool:
         """Whether every reader is a view of the exchange buffer (a batched platoon): the same arrays at
         every point."""
-        return all(
-            hasattr(self._read[key], "view") for key in ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
-        )
+        keys = ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
+        return all(hasattr(self._read[key], "view") for key in keys) and hasattr(self._margin, "view")
 
-    def _bind_fixed(self, fixed: tuple) -> None:
-        """``_accumulate``'s arrays after ``t`` held in one struct (cosim/kernel_args.py), so that a call
-        unwraps it, not each of 33 arrays (``_accumulate_in`` is bound to it at its first call)."""
-        self._fixed_args = fixed
-        self._accumulate_w = _accumulate_arrays.compile((numba.typeof(fixed),))(fixed)
+    def _bind_point(self) -> None:
+        """The rows the core's statistics read at this point: views of the exchange buffer, or this point's
+        copies (a foreign component's outputs apart; ``G`` of the plants' true models where the
+        controllers' nominal one is not it)."""
+        r = self._read
+        G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
+        margin = self._margin() if self._margin is not None else self._no_margin
+        rows = [r["delta"](), r["s"](), r["breach"](), r["tau"](), G, r["dist"](), r["up"](), r["sat"](), margin]
+        self._stats.bind(*(np.asarray(x, dtype=float) for x in rows))
 
     def compiled_part(self) -> Any:
         """:meth:`observe` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the
-        statistics of every point in compiled code, asking for :meth:`resume` where :meth:`observe` has
-        more to do (an event, the point at ``T``, a fault's mark, convergence); None where some of its
-        work is Python at every point (attitude loops, a plant without a published thrust margin, outputs
-        that are not views of the exchange buffer)."""
-        if self._att or self._margin is None or not self._views():
+        statistics of every point in the core, asking for :meth:`resume` where :meth:`observe` has more
+        to do (an event, the point at ``T``, a fault's mark, convergence); None where some of its work is
+        Python at every point (attitude loops, outputs that are not views of the exchange buffer)."""
+        if self._att or not self._bound_once:
             return None
-        if self._fixed_args is None:
-            self._bind_fixed(self._arguments(self.t0)[1:])
-        self._counts = np.zeros(4, np.int64)
-        self._asks = np.array([float(self.k_T), self._next_mark(), float(self.converged_at is not None), self.t0])
-        accumulate = NativeFunction(_accumulate_in, (numba.typeof(self._accumulate_w), numba.float64))
-        fields = (accumulate, self._accumulate_w, self._progress, self._counts, self._asks)
-        return MonitorPart(*fields)
+        self._asks[1] = self._next_mark()
+        self._asks[2] = float(self.converged_at is not None)
+        return MonitorPart(int(self._stats.step_address), int(self._stats.address))
 
     def _next_mark(self) -> float:
         return self._fault_marks[0][0] if self._fault_marks else math.inf
@@ -314,48 +331,6 @@ class Monitor:
         )
 
     # --- results ------------------------------------------------------------------------------
-    def _arguments(self, t: float) -> tuple:
-        """``_accumulate``'s arguments at a point at ``t``: the outputs read now, the statistics in place."""
-        r = self._read
-        G = r["G"]() if r["G"] is not None else np.array([d.G(eta) for d, eta in zip(self.dynamics, r["eta"]())])
-        delta, s = r["delta"](), r["s"]()
-        return (
-            t,
-            self.h,
-            self.safety_distance,
-            delta,
-            s,
-            r["breach"](),
-            r["tau"](),
-            G,
-            r["dist"](),
-            r["up"](),
-            r["sat"](),
-            self.active,
-            self.H,
-            self.bound_T,
-            self.max_ratio,
-            self.breach_steps,
-            self.breach_events,
-            self.last_outside,
-            self.max_tau,
-            self.max_tau_G,
-            self.min_dist,
-            self.max_dist,
-            self.link_down_time,
-            self.saturated_time,
-            self.collisions,
-            self._breach_prev,
-            self._up_prev,
-            self._coll_prev,
-            self.delta_end,
-            self._rising,
-            self._up_changed,
-            self._coll_new,
-            self._margin() if self._margin is not None else self._no_margin,
-            self.min_margin,
-        )
-
     def metrics(self) -> dict:
         r = self.result
         converged_after = np.where(np.isfinite(self.last_outside), self.last_outside + self.h, self.t0)
@@ -440,182 +415,17 @@ class Monitor:
         )
 
 
-#: :class:`AccumulateArrays`' fields: :func:`_accumulate`'s parameters after ``t``, in order
-ACCUMULATE_ARRAYS = tuple(
-    "h safety delta s breach tau G dist up sat active H bound_T max_ratio breach_steps breach_events last_outside "
-    "max_tau max_tau_G min_dist max_dist link_down sat_time collisions breach_prev up_prev coll_prev delta_end "
-    "rising up_changed coll_new margin min_margin".split()
-)
-_AccumulateArraysType, AccumulateArrays = struct_classes(
-    __name__, "AccumulateArrays", ACCUMULATE_ARRAYS, "the monitor's arrays"
-)
-
-
-@njit(cache=True)
-def _accumulate_arrays(*fields):  # pragma: no cover (compiled)
-    """An :class:`AccumulateArrays` of the ``ACCUMULATE_ARRAYS``, in order (its entry takes them as a tuple)."""
-    return AccumulateArrays(*fields)
-
-
-@njit(cache=True)
-def _accumulate_in(w, t):  # pragma: no cover (compiled)
-    """:func:`_accumulate` at ``t`` on the arrays of ``w`` (:class:`AccumulateArrays`)."""
-    return _accumulate(
-        t,
-        w.h,
-        w.safety,
-        w.delta,
-        w.s,
-        w.breach,
-        w.tau,
-        w.G,
-        w.dist,
-        w.up,
-        w.sat,
-        w.active,
-        w.H,
-        w.bound_T,
-        w.max_ratio,
-        w.breach_steps,
-        w.breach_events,
-        w.last_outside,
-        w.max_tau,
-        w.max_tau_G,
-        w.min_dist,
-        w.max_dist,
-        w.link_down,
-        w.sat_time,
-        w.collisions,
-        w.breach_prev,
-        w.up_prev,
-        w.coll_prev,
-        w.delta_end,
-        w.rising,
-        w.up_changed,
-        w.coll_new,
-        w.margin,
-        w.min_margin,
-    )
-
-
-@njit(cache=True)
-def _accumulate(
-    t,
-    h,
-    safety,
-    delta,
-    s,
-    breach,
-    tau,
-    G,
-    dist,
-    up,
-    sat,
-    active,
-    H,
-    bound_T,
-    max_ratio,
-    breach_steps,
-    breach_events,
-    last_outside,
-    max_tau,
-    max_tau_G,
-    min_dist,
-    max_dist,
-    link_down,
-    sat_time,
-    collisions,
-    breach_prev,
-    up_prev,
-    coll_prev,
-    delta_end,
-    rising,
-    up_changed,
-    coll_new,
-    margin,
-    min_margin,
-):  # pragma: no cover
-    """One point's statistics, updated in place (compiled: the monitor's per-step cost). Returns the
-    numbers of rising breaches, link changes and new collisions, and whether any |delta| is outside
-    lambda1 rho(T); the caller writes their events. Axes not ``active`` (n, 6) are not the law's (roll and
-    pitch under the cascade) and are left out."""
-    n = delta.shape[0]
-    n_rising = n_up = n_coll = 0
-    outside_any = False
-    for i in range(n):
-        for j in range(6):
-            if not active[i, j]:
-                continue
-            r = s[i, j]
-            m = -r / H[j]
-            ratio = r if (r > m or r != r) else m
-            max_ratio[i, j] = ratio if (ratio > max_ratio[i, j] or ratio != ratio) else max_ratio[i, j]
-            b = breach[i, j] > 0.5
-            if b:
-                breach_steps[i, j] += 1
-            rising[i, j] = b and not breach_prev[i, j]
-            if rising[i, j]:
-                breach_events[i, j] += 1
-                n_rising += 1
-            breach_prev[i, j] = b
-            d = delta[i, j]
-            delta_end[i, j] = d
-            if abs(d) >= bound_T[j]:
-                last_outside[i, j] = t
-                outside_any = True
-            a = abs(tau[i, j])
-            max_tau[i, j] = a if (a > max_tau[i, j] or a != a) else max_tau[i, j]
-            g = abs(tau[i, j] - G[i, j])
-            max_tau_G[i, j] = g if (g > max_tau_G[i, j] or g != g) else max_tau_G[i, j]
-        dd = dist[i, 0]
-        if dd < min_dist[i] or dd != dd:
-            min_dist[i] = dd
-        if dd > max_dist[i] or dd != dd:
-            max_dist[i] = dd
-        u = up[i, 0] > 0.5
-        if not u:
-            link_down[i] += h
-        if sat[i, 0] > 0.5:
-            sat_time[i] += h
-        up_changed[i] = u != up_prev[i]
-        if up_changed[i]:
-            n_up += 1
-        up_prev[i] = u
-        c = i > 0 and dd < safety  # UAV 1's distance is to the reference point, not a vehicle
-        coll_new[i] = c and not coll_prev[i]
-        if coll_new[i]:
-            collisions[i] += 1
-            n_coll += 1
-        coll_prev[i] = c
-        mm = margin[i, 0]  # np.fmin: the first point replaces the initial NaN, a NaN margin none
-        if min_margin[i] != min_margin[i] or mm < min_margin[i]:
-            min_margin[i] = mm
-    return n_rising, n_up, n_coll, outside_any
-
-
 class MonitorPart(NamedTuple):
-    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): :func:`_accumulate_in` (called
-    by address: ``cosim/native_call.py``) and its arrays (AccumulateArrays),
-    ``progress`` (2,) the points seen and the last one's time, ``counts`` (4,) the last point's
-    :func:`_accumulate` result, ``asks`` (4,) ``k_T``, the next fault mark's time, whether converged, ``t0``."""
+    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): the core's C entry
+    ``cosim_monitor_step`` and the address of the statistics it steps (alive as long as the monitor)."""
 
-    accumulate: NativeFunction
-    arrays: Any
-    progress: np.ndarray
-    counts: np.ndarray
-    asks: np.ndarray
+    step: int
+    stats: int
 
 
 @part_step_for(MonitorPart)
 def _monitor_part_step(w, k, t, h):  # pragma: no cover (compiled)
-    n_rising, n_up, n_coll, outside = call_native(w.accumulate, (w.arrays, t))  # Monitor.observe's
-    w.progress[0] += 1
-    w.progress[1] = t
-    c = w.counts
-    c[0], c[1], c[2], c[3] = n_rising, n_up, n_coll, outside
-    ask = w.asks  # k_T, the next fault mark's time, whether converged, t0
-    converges = w.asks[2] == 0.0 and t >= ask[3] and not outside
-    return 0 if (n_rising or n_up or n_coll or k == ask[0] or t >= ask[1] or converges) else -1
+    return fused.call_monitor_step(w.step, w.stats, k, t)
 
 
 def _nominal_is_true_model(desc, n: int) -> bool:

@@ -4,6 +4,7 @@
 // the pin wheel's headers (cosim/vehicle/compiled.py loads it).
 #include "controller_batch.hpp"
 #include "models.hpp"
+#include "monitor.hpp"
 #include "network.hpp"
 #include "plant_batch.hpp"
 
@@ -58,6 +59,12 @@ extern "C" std::int64_t cosim_plant_step(std::uintptr_t batch, double t, double 
 extern "C" std::int64_t cosim_network_step(std::uintptr_t network) noexcept
 {
   return reinterpret_cast<cosim::Network *>(network)->step_core();
+}
+
+// The C entry point of MonitorStats::part_step for compiled callers, as cosim_controller_step.
+extern "C" std::int64_t cosim_monitor_step(std::uintptr_t monitor, std::int64_t k, double t) noexcept
+{
+  return reinterpret_cast<cosim::MonitorStats *>(monitor)->part_step(k, t);
 }
 
 namespace
@@ -180,6 +187,20 @@ PYBIND11_MODULE(_pinstep, mod)
     .def_property_readonly("address", [](cosim::PlantBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_plant_step);
+    });
+  py::class_<cosim::MonitorStats>(mod, "MonitorStats")
+    .def(
+      py::init<py::ssize_t, double, double, py::dict>(), py::arg("n"), py::arg("h"), py::arg("safety"),
+      py::arg("arrays"))
+    .def(
+      "bind", &cosim::MonitorStats::bind, py::arg("delta").noconvert(), py::arg("s").noconvert(),
+      py::arg("breach").noconvert(), py::arg("tau").noconvert(), py::arg("G").noconvert(),
+      py::arg("dist").noconvert(), py::arg("up").noconvert(), py::arg("sat").noconvert(),
+      py::arg("margin").noconvert())
+    .def("accumulate", &cosim::MonitorStats::accumulate, py::arg("t"))
+    .def_property_readonly("address", [](cosim::MonitorStats & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_monitor_step);
     });
   py::class_<cosim::Network>(mod, "Network")
     .def(py::init<py::ssize_t, py::ssize_t, double>(), py::arg("n"), py::arg("latency"), py::arg("range"))
