@@ -1,4 +1,4 @@
-"""The one compiled extension, ``cosim.vehicle._pinstep`` (cosim/vehicle/pinstep/): the compiled core,
+"""The one compiled extension, ``cosim.compiled_core._core`` (cosim/compiled_core/): the compiled core,
 the law's step and the platoon's Pinocchio work in C++, built against the pin wheel's own headers
 (``libpinocchio``, ``cmeel-boost``) and ``cmeel-eigen``, build requirements in pyproject.toml. Required:
 without a C++17 compiler the install stops with one line saying what to install. Everything else about
@@ -34,14 +34,14 @@ class BuildCore(build_ext):
 
 # the three units (the bindings, ABA, the law's terms) compile side by side, one per core
 ParallelCompile("COSIM_BUILD_JOBS", default=0).install()
-SOURCES = ["cosim/vehicle/pinstep/module.cpp", "cosim/vehicle/pinstep/aba.cpp", "cosim/vehicle/pinstep/terms.cpp"]
+SOURCES = ["cosim/compiled_core/module.cpp", "cosim/compiled_core/aba.cpp", "cosim/compiled_core/terms.cpp"]
 
 
 def source_hash() -> str:
-    """What cosim/vehicle/compiled.py compares, to refuse an extension built from other sources (its
+    """What cosim/compiled_core/__init__.py compares, to refuse an extension built from other sources (its
     ``_source_hash``, written again here: the build environment cannot import the package)."""
     h = hashlib.sha256()
-    for f in sorted((Path(__file__).parent / "cosim" / "vehicle" / "pinstep").glob("*.[ch]pp")):
+    for f in sorted((Path(__file__).parent / "cosim" / "compiled_core").glob("*.[ch]pp")):
         h.update(f.name.encode() + b"\0" + f.read_bytes())
     return h.hexdigest()
 
@@ -58,10 +58,10 @@ def cmeel_include() -> list[str]:
 setup(
     ext_modules=[
         Pybind11Extension(
-            "cosim.vehicle._pinstep",
+            "cosim.compiled_core._core",
             SOURCES,
             # the headers the units include: an edited one rebuilds them (setuptools compares times)
-            depends=sorted(str(p) for p in Path("cosim/vehicle/pinstep").glob("*.hpp")),
+            depends=sorted(str(p) for p in Path("cosim/compiled_core").glob("*.hpp")),
             include_dirs=cmeel_include(),
             # the compile definitions of the pin wheel's CMake config (lib/cmake/pinocchio)
             define_macros=[

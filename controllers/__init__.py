@@ -1,5 +1,5 @@
 """Control laws for UAV platoons: the paper's law's parameters, presets and gains, and its step run by
-the compiled core (every equation once, in C++: cosim/vehicle/pinstep/law.hpp). No FMI, no logging,
+the compiled core (every equation once, in C++: cosim/compiled_core/law.hpp). No FMI, no logging,
 no I/O.
 
 Implements Wang, Fang, Li, "Predefined-Time Platoon Control of Unmanned Aerial Vehicle with

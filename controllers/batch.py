@@ -1,7 +1,7 @@
 """The law of ``n`` UAVs with one parameter set, stepped by the compiled core.
 
 Every equation of the step (docs/control-law.md §§2-7) is written once, in C++
-(cosim/vehicle/pinstep/law.hpp, composed for a batch in controller_batch.hpp); this module hands it
+(cosim/compiled_core/law.hpp, composed for a batch in controller_batch.hpp); this module hands it
 the law's resolved numbers (:class:`~controllers.law.Law`) and the rows it reads and writes. A step
 reads each UAV's input row (own and predecessor ``eta, eta', eta''``, ``link_up``, ``valid``,
 ``pred_valid``) and writes its output row (:data:`OUTPUTS`) in place, computing the nominal ``M``,
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from cosim.vehicle import compiled
+from cosim import compiled_core as compiled
 from cosim.vehicle.dynamics import VehicleDynamics
 
 from .law import Law
@@ -154,3 +154,13 @@ class LawBatch:
     def W_hat(self) -> np.ndarray:
         """The RBF weights (n, m, 6), a copy."""
         return self.core.W_hat
+
+    @property
+    def kappa_set(self) -> np.ndarray:
+        """(n,) bool: the observer's state has a value (else ``K_kap eps`` at the next step), a copy."""
+        return self.core.kappa_set
+
+    @property
+    def held_set(self) -> np.ndarray:
+        """(n,) bool: a predecessor sample was received and is held, a copy."""
+        return self.core.held_set

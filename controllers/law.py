@@ -1,7 +1,7 @@
 """The platoon control law's parameters resolved for one vehicle and macro step (docs/control-law.md
 §§2-7, paper eqs. 5-26), and the records a step reads and writes.
 
-The step itself is the compiled core's (cosim/vehicle/pinstep/law.hpp: every equation once),
+The step itself is the compiled core's (cosim/compiled_core/law.hpp: every equation once),
 driven by :class:`controllers.batch.LawBatch` for ``n`` UAVs and by
 :class:`controllers.controller.PlatoonController` for one.
 

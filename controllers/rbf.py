@@ -1,7 +1,7 @@
 """The radial-basis-function network's layout (docs/control-law.md §5, paper eqs. 13-16).
 
 ``S_j(X) = exp(-||X - c_j||^2 / (2 b_j^2))``, ``Z_hat = W_hat^T S(X)`` with ``W_hat`` (m, 6): the
-activations and the estimate are the compiled core's (cosim/vehicle/pinstep/law.hpp); here the
+activations and the estimate are the compiled core's (cosim/compiled_core/law.hpp); here the
 centres ``c_j`` and widths ``b_j`` they use.
 """
 

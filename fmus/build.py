@@ -65,9 +65,9 @@ DICT_REFS = 100_000
 
 
 #: The first lines of every Python FMU's script: import our packages from one copy per build in a
-#: cache folder instead of the FMU's extraction folder, which is new in every process and whose files
-#: have fresh times (zip extraction does not keep them), so numba's cache (``cache=True``) would
-#: never hit and each process would compile the law's kernels again (seconds per FMU start-up).
+#: cache folder instead of the FMU's extraction folder, which is new in every process, so that Python's
+#: bytecode cache (``__pycache__``, where the environment lets Python write one) is written once and
+#: read by every later process instead of every module of ours being compiled again at each start-up.
 #: The copy is made once per build (atomically: a complete copy is renamed into place) under
 #: ``$COSIM_CACHE_DIR`` or ``~/.cache/uav-platoon-cosim``; without a writable cache nothing changes.
 STABLE_BUNDLE = """import json as _json
@@ -246,7 +246,7 @@ def host_requirements(modules: tuple[str, ...]) -> tuple[str, ...]:
     distributions that provide every top-level package importing them loads (measured in a fresh
     interpreter, mapped by :func:`importlib.metadata.packages_distributions`), as this project pins
     them (its own requirements; a package it does not require, like the standard library, is not
-    listed). Sorted requirement strings, e.g. ``"numba==0.68.1"``."""
+    listed). Sorted requirement strings, e.g. ``"numpy==2.4.6"``."""
     out = subprocess.run([sys.executable, "-c", _IMPORTED, *modules], capture_output=True, text=True, check=True)
     top = json.loads(out.stdout)  # top-level module -> its file
     provided = importlib.metadata.packages_distributions()

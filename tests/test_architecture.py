@@ -186,9 +186,8 @@ def _layer(mod: str) -> str:
 
 
 #: the bottom of the house, which every layer may import and which imports nothing of ours but itself:
-#: the root of our errors, numba's ``njit`` with our cache stamp, numba imported lean, installed versions,
-#: the plugin entry points numba and pydantic look for
-BASE = {"cosim.errors", "cosim.kernel_cache", "cosim.numba_import", "cosim.distribution", "cosim.entry_points"}
+#: the root of our errors, the compiled core, installed versions
+BASE = {"cosim.errors", "cosim.compiled_core", "cosim.distribution"}
 
 #: what each layer may import of ours (docs/architecture.md, "Layers")
 ALLOWED = {
@@ -196,10 +195,8 @@ ALLOWED = {
     "controllers": {"controllers", "cosim.core", "cosim.vehicle", "cosim"} | BASE,
     "robots": {"robots"},
     "cosim.errors": set(),
-    "cosim.kernel_cache": {"cosim.numba_import"},
-    "cosim.numba_import": {"cosim.distribution", "cosim.entry_points"},
+    "cosim.compiled_core": {"cosim.errors"},
     "cosim.distribution": set(),
-    "cosim.entry_points": set(),
     "cosim": {"cosim"} | BASE,
     "cosim.core": {"cosim.core"} | BASE,
     "cosim.vehicle": {"cosim.vehicle"} | BASE,
@@ -219,8 +216,8 @@ ALLOWED = {
 
 #: the law takes of the core only how parameters are declared and checked, and their error
 DECLARATIONS = {"cosim.core", "cosim.core.variables", "cosim.core.errors"}
-#: what the law needs of a vehicle: its nominal model, and the compiled core that runs its step on it
-NOMINAL = {"cosim.vehicle.dynamics", "cosim.vehicle.compiled"}
+#: what the law needs of a vehicle: its nominal model
+NOMINAL = {"cosim.vehicle.dynamics"}
 
 
 def test_layers_import_one_way_and_without_cycles():

@@ -64,7 +64,7 @@ def test_bench_quick_reports_every_case(tmp_path):
     share = data["observers_share"]  # the stepping with the monitor and log, the monitor alone, none
     assert min(share["log_s"], share["monitor_s"], share["none_s"]) > 0
     assert share["monitor_and_log_share"] == pytest.approx(share["monitor_share"] + share["log_share"])
-    from cosim.vehicle import compiled
+    from cosim import compiled_core as compiled
 
     assert data["dynamics"] == compiled.path() and lines[1] == f"dynamics: {compiled.path()}"
     # the paper platoon takes compiled runs where its batches' steps are compiled (else the loop)
@@ -98,7 +98,7 @@ def test_bench_quick_reports_every_case(tmp_path):
     pieces = data["compiled_pieces_us_per_uav"]
     if compiled.AVAILABLE:
         assert set(pieces) == {"law", "terms", "rk4", "sum", "cpp_floor"} and min(pieces.values()) > 0
-        assert pieces["sum"] == pieces["law"] + pieces["terms"] + pieces["rk4"]
+        assert pieces["sum"] == pieces["law"] + pieces["rk4"]  # the law's step computes its terms
     else:
         assert pieces is None
     assert wall < 120  # the quick bench is meant to take well under a minute on a quiet machine

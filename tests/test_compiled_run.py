@@ -115,20 +115,3 @@ def test_the_next_stop_is_an_observers_point_or_a_segment_on():
     assert run._next_stop(995, 1000) == 999
     run.others = []
     assert run._next_stop(3, 10_000) == 3 + compiled_run.SEGMENT
-
-
-def test_the_parts_type_is_numbas_typeof(tmp_path, monkeypatch):
-    """``parts_type`` (made from the fields' types, sparing numba's look-up of each part's class) is
-    ``numba.typeof`` of the parts: the cached ``_advance`` is keyed on it."""
-    import numba
-
-    seen = []
-    entry = compiled_run.advance_entry
-    monkeypatch.setattr(compiled_run, "advance_entry", lambda *parts: seen.append(parts) or entry(*parts))
-    sc = scenario(tmp_path, {"run": {"t_stop": 0.02}, "network": {"latency_steps": 2}})
-    orch = _run(sc, True, 0.05, 10, 0.02)[0]
-    assert orch.stepped_by == "compiled runs" and len(seen) == 1
-    kinds = {type(p).__name__ for parts in seen[0] for p in parts}
-    assert {"StepPart", "PlantPart", "RingPart", "MonitorPart", "CopyPart"} <= kinds
-    for parts in seen[0]:
-        assert compiled_run.parts_type(parts) == numba.typeof(parts)

@@ -1,4 +1,4 @@
-"""The compiled core (cosim/vehicle/pinstep/): built by the README's install (so CI's fresh install
+"""The compiled core (cosim/compiled_core/): built by the README's install (so CI's fresh install
 holds it built) from the sources beside its loader; its law terms and ABA are the bits of Pinocchio's
 bindings on every shipped airframe; bad arrays are refused by name. The plants' and the law's steps are
 held to their oracles in tests/test_plant_core.py and tests/test_law_core.py."""
@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 
 import robots
-from cosim.vehicle import compiled
+from cosim import compiled_core as compiled
 from cosim.vehicle.dynamics import InertiaOverride, VehicleDynamics
 
 from .conftest import random_states
@@ -28,7 +28,7 @@ def test_the_install_built_it(tmp_path):
     assert compiled.AVAILABLE, compiled.path()
     assert compiled.path().startswith("compiled core")
     # and so does a process that imports the installed package, not this tree (the cosim command's)
-    code = "from cosim.vehicle import compiled; print(compiled.path())"
+    code = "from cosim import compiled_core as compiled; print(compiled.path())"
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and r.stdout.startswith("compiled core"), (r.stdout, r.stderr)
 
@@ -92,11 +92,11 @@ def test_the_extension_loaded_was_built_from_the_sources_beside_it(tmp_path):
     """The loader refuses an extension built from other C++ sources than the tree's (a stale install
     under a source tree, as ``python -m pytest`` at the repository root imports): the hash it was
     built with is the tree's, and one changed byte changes it."""
-    tree = compiled.HERE / "pinstep"
+    tree = compiled.HERE
     ours = compiled._source_hash(tree)
     if ours is None:
         pytest.skip("an installed package without its C++ sources: nothing to compare")
-    assert compiled._core is not None and compiled._core.source_hash == ours
+    assert compiled._loaded is not None and compiled._loaded.source_hash == ours
     for f in tree.glob("*.[ch]pp"):
         (tmp_path / f.name).write_bytes(f.read_bytes())
     f = next(tmp_path.glob("aba.cpp"))

@@ -213,7 +213,7 @@ def test_observer_solve_equals_lapack_on_mass_matrices():
     """The observer's ``M^{-1} r`` (Cholesky, the core's law.hpp ``spd_solve``) against LAPACK's LU on the
     mass matrices of every shipped airframe at random states, and on random SPD matrices up to a
     condition number of 1e6; a matrix that is not positive definite, or not finite, gives NaN."""
-    from cosim.vehicle import compiled
+    from cosim import compiled_core as compiled
 
     def spd_solve(A, b):
         return np.array(compiled.core().spd_solve(np.ravel(A).tolist(), list(b)))

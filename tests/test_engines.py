@@ -99,28 +99,29 @@ def test_libcosim_exits_cleanly_in_fresh_processes(paper, tmp_path):
     assert codes == [0] * 20
 
 
-def test_a_foreign_host_compiles_the_law_once_per_build(paper, tmp_path):
-    """libcosim (a host that has not imported our packages) loads them from one copy per build in
-    the cache folder, so numba's cache hits from the second process on: no kernel compiled again."""
+def test_a_foreign_host_imports_our_packages_from_one_copy_per_build(paper, tmp_path):
+    """libcosim (a host that has not imported our packages) loads them from one copy per build in the
+    cache folder, made by the first process and used by the second."""
     import os
 
     _, ssp, _ = paper
-    env = {**os.environ, "COSIM_CACHE_DIR": str(tmp_path / "cache"), "NUMBA_DEBUG_CACHE": "1"}
+    env = {**os.environ, "COSIM_CACHE_DIR": str(tmp_path / "cache")}
     script = (
         "import sys\nfrom libcosimpy.CosimExecution import CosimExecution\n"
         "ex = CosimExecution.from_ssp_file(sys.argv[1])\nassert ex.step(3)\n"
+        "import cosim; open(sys.argv[2], 'a').write(cosim.__file__ + '\\n')\n"
     )
-    logs = []
+    seen = tmp_path / "where.txt"
     for _ in range(2):
         r = subprocess.run(
-            [sys.executable, "-c", script, str(ssp)], capture_output=True, text=True, env=env, cwd=tmp_path
+            [sys.executable, "-c", script, str(ssp), str(seen)], capture_output=True, text=True, env=env, cwd=tmp_path
         )
         assert r.returncode == 0, r.stderr[-2000:]
-        logs.append(r.stdout + r.stderr)
+    where = seen.read_text().split()
+    assert len(where) == 2
     bundles = list((tmp_path / "cache" / "fmu-bundles").iterdir())
     assert len(bundles) == 1 and (bundles[0] / "cosim_bundle.json").is_file()
-    assert "kernel._step_batch" in logs[0]  # the law's kernel, compiled (or loaded) from the copy
-    assert str(bundles[0]) in logs[1] and "data saved" not in logs[1] and "data loaded" in logs[1]
+    assert all(w.startswith(str(bundles[0])) for w in where), where
 
 
 def test_pythonfmu_exit_fix_is_applied_to_every_python_fmu(fmus):

@@ -264,8 +264,8 @@ def test_an_orchestrator_run_twice_runs_the_same():
 @settings(max_examples=30, deadline=None)
 @given(t=st.floats(0.0, 60.0))
 def test_the_funnel_axis_by_axis_is_the_arrays_funnel(preset, t):
-    """``funnel_at`` (rho and the bounds on each axis's scalars, as the batched kernel evaluates them:
-    the scenario checks and the monitor's start call it) is bit-identical to the (6,) arrays' forms."""
+    """``funnel_at`` (what the scenario checks and the monitor's start call) is ``rho`` and the bounds of
+    the core's, bit for bit."""
     from controllers import funnel
     from controllers.params import per_axis
 
@@ -273,7 +273,7 @@ def test_the_funnel_axis_by_axis_is_the_arrays_funnel(preset, t):
     args = [per_axis(getattr(p, k), k) for k in ("rho_0", "rho_inf", "l")]
     lambda1, H = per_axis(p.lambda1, "lambda1"), per_axis(p.H, "H")
     rho_t, lower, upper = funnel.funnel_at(t, *args, lambda1, H)
-    rho_a, _, _ = funnel.rho(t, *args)
+    rho_a, _ = funnel.rho(t, *args)
     lower_a, upper_a = funnel.bounds(rho_a, lambda1, H)
     assert np.array_equal(rho_t, rho_a) and np.array_equal(lower, lower_a) and np.array_equal(upper, upper_a)
     assert np.array_equal(upper, lambda1 * rho_a)  # the monitor's lambda1 rho(T), as it was computed

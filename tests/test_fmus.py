@@ -422,7 +422,7 @@ def test_fmu_from_another_build_is_refused_not_mixed(fmus, tmp_path):
 
 def test_each_fmu_lists_what_its_host_needs_as_the_project_pins_it(fmus):
     """resources/cosim_bundle.json's ``requires``: measured from what the slave imports, as pinned in
-    this project's own requirements: numba (the compiled law and plant kernels) and pin among them,
+    this project's own requirements: numpy and pin (the compiled core links its library) among them,
     nothing this project does not require, and no test or CLI-only package (matplotlib, dask)."""
     import importlib.metadata
 
@@ -431,5 +431,5 @@ def test_each_fmu_lists_what_its_host_needs_as_the_project_pins_it(fmus):
         with zipfile.ZipFile(fmus[name]) as z:
             req = json.loads(z.read("resources/cosim_bundle.json"))["requires"]
         names = {r.split("==")[0] for r in req}
-        assert {"numba", "numpy", "pin", "scipy", "pythonfmu"} <= names, (name, req)
+        assert {"numpy", "pin", "pythonfmu"} <= names and "numba" not in names, (name, req)
         assert set(req) <= pinned and not names & {"matplotlib", "dask", "pytest", "mcap"}, (name, req)

@@ -1,4 +1,4 @@
-"""The compiled core's law step (cosim/vehicle/pinstep/law.hpp, controller_batch.hpp) against the
+"""The compiled core's law step (cosim/compiled_core/law.hpp, controller_batch.hpp) against the
 plain numpy transcription of the paper's equations (tests/oracle/law.py), on random states for every
 preset and for another airframe; and what a batch promises: one UAV alone steps as in a batch, an
 invalid member commands ``G`` and keeps its state, rows of any strides are read and written in place,

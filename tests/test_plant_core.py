@@ -1,4 +1,4 @@
-"""The compiled core's plant step (cosim/vehicle/pinstep/plant_batch.hpp) against the plain
+"""The compiled core's plant step (cosim/compiled_core/plant_batch.hpp) against the plain
 transcription (tests/oracle/plant.py: ``pin.aba`` through the bindings, numpy, classic RK4), one body
 or many, with and without substeps, disturbance and an actuator fault; the rows it reads and writes;
 the body it names when one leaves the model."""

@@ -158,27 +158,6 @@ def test_executable_exit_status_and_outputs(tmp_path):
     assert not (tmp_path / "x.mcap").exists()
 
 
-def test_leave_runs_atexit_and_flushes_and_waits_for_a_running_thread(tmp_path):
-    """``cosim run``'s exit (``leave``): what ``atexit`` holds runs, buffered output arrives, the status
-    is kept; with another thread still running it takes the ordinary exit, which waits for the thread."""
-    import subprocess
-    import sys
-
-    code = (
-        "import atexit, sys, threading, time; from cosim.platoon.cli import leave; "
-        "atexit.register(lambda: open(sys.argv[1], 'w').write('atexit')); "
-        "t = threading.Thread(target=lambda: (time.sleep(0.3), open(sys.argv[2], 'w').write('thread'))); "
-        "t.start() if sys.argv[3] == 'thread' else None; "
-        "sys.stdout.write('no newline, still buffered'); leave(3)"
-    )
-    for mode in ("alone", "thread"):
-        files = [tmp_path / f"{mode}.atexit", tmp_path / f"{mode}.thread"]
-        out = subprocess.run([sys.executable, "-c", code, *map(str, files), mode], capture_output=True, text=True)
-        assert out.returncode == 3 and out.stdout == "no newline, still buffered", out.stderr
-        assert files[0].read_text() == "atexit"
-        assert files[1].exists() == (mode == "thread")  # the thread finished before the process ended
-
-
 def test_the_entry_point_imports_the_command_line_with_the_collector_off():
     """The ``cosim`` executable's entry point (``cosim.platoon.console``): the command line's imports
     without a pass of the cyclic collector (about 200 with it on), then, when the command's arguments

@@ -135,8 +135,8 @@ class Batch(Generic[M]):
     current: M | None = None  # the member that failed, when known
 
     def compiled_part(self) -> Any:
-        """The group's step as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): a numba
-        struct of the arrays ``step`` works on, whose type has a ``part_step``; ``NoWork`` where a step
+        """The group's step as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the
+        :class:`~cosim.core.compiled_run.Part` of the core object its ``step`` calls; ``NoWork`` where a step
         does nothing; None (this default) where the step has no compiled form. Asked after ``setup``."""
         return None
 

@@ -5,10 +5,10 @@ run's output buffer (the outputs are views of it). Building a dict for each and 
 ``orjson`` costs 5-7 us a message, mostly in Python, and so does any assembly of the messages out of
 Python objects (a ``split`` and a ``join`` of a thousand number strings cost more than the dicts).
 A :class:`JsonBatch` knows the messages' text in advance: their keys, brackets and commas are fixed,
-only the numbers and booleans change. At each point one compiled loop gathers every number of every
-message into one array (``t`` and the caller's extra numbers among them), one ``orjson`` call formats
-them all, and a second compiled loop copies the fixed text and each formatted number (up to its
-comma) into one output array, writes each boolean, and records where each message ends. ``orjson``
+only the numbers and booleans change. At each point the compiled core (json_assembly.hpp) gathers
+every number of every message into one array (``t`` and the caller's extra numbers among them), one
+``orjson`` call formats them all, and the core copies the fixed text and each formatted number (up to
+its comma) into the messages and writes each boolean. ``orjson``
 formats a float64 array's numbers as it formats Python floats, so every message is the bytes
 ``orjson.dumps`` gives the readable dict: a test holds them equal, NaN and infinities as ``null``,
 ``-0.0``, subnormals, the largest and smallest numbers.
@@ -20,14 +20,13 @@ A message is a list of ``(key, field)`` in the order of its JSON object; a field
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from typing import Callable, Sequence, Union
 
 import numpy as np
 import orjson
 
-from ..kernel_cache import njit
+from .. import compiled_core
 
 
 class _Time:
@@ -89,62 +88,7 @@ def positions(buffer: np.ndarray, a: np.ndarray) -> np.ndarray:
     return start // 8 + (a.strides[0] // 8) * np.arange(a.size, dtype=np.intp)
 
 
-#: the longest number ``orjson`` writes (``-2.2250738585072014e-308``: 24 bytes), with room
-_NUMBER_BYTES = 32
-_LIT, _NUMBER, _FLAG, _END = 0, 1, 2, 3  # the assembly's operations (the numbers _assemble tests)
-
-
-@njit(cache=True)
-def _gather(buffer, take, extra, values, t):  # pragma: no cover (compiled)
-    """``values[i] = buffer[take[i]]``, or ``t`` where ``take[i]`` is -1, or ``extra[-take[i] - 2]``
-    below it. ``buffer`` (N,) float64; ``take`` (k,) intp; ``extra`` (e,), ``values`` (k,) float64."""
-    for i in range(take.shape[0]):
-        j = take[i]
-        if j >= 0:
-            values[i] = buffer[j]
-        elif j == -1:
-            values[i] = t
-        else:
-            values[i] = extra[-j - 2]
-
-
-@njit(cache=True)
-def _assemble(lits, lit_at, ops, buffer, groups, out, ends, text):  # pragma: no cover (compiled)
-    """The messages' bytes into ``out`` (uint8), by ``ops`` ((m, 2) intp: operation, argument):
-    literal ``a`` (``lits[lit_at[a]:lit_at[a + 1]]``); the next number of ``text`` (``orjson``'s
-    ``[x,y,...]``, uint8); the flag of ``groups[a]`` (true where no entry is NaN and one is above 0.5:
-    ``x.max() > 0.5``); the end of a message (its end offset into ``ends``). Returns the bytes written."""
-    p, n, m = 1, 0, 0  # in text (after its '['), in out, messages ended
-    for i in range(ops.shape[0]):
-        op, a = ops[i, 0], ops[i, 1]
-        if op == 0:
-            for q in range(lit_at[a], lit_at[a + 1]):
-                out[n] = lits[q]
-                n += 1
-        elif op == 1:
-            while text[p] != 44 and text[p] != 93:  # up to its ',' or the closing ']'
-                out[n] = text[p]
-                n += 1
-                p += 1
-            p += 1
-        elif op == 2:
-            nan, above = False, False
-            for e in range(groups.shape[1]):
-                x = buffer[groups[a, e]]
-                if x != x:
-                    nan = True
-                elif x > 0.5:
-                    above = True
-            if above and not nan:  # true
-                out[n], out[n + 1], out[n + 2], out[n + 3] = 116, 114, 117, 101
-                n += 4
-            else:  # false
-                out[n], out[n + 1], out[n + 2], out[n + 3], out[n + 4] = 102, 97, 108, 115, 101
-                n += 5
-        else:
-            ends[m] = n
-            m += 1
-    return n
+_LIT, _NUMBER, _FLAG, _END = 0, 1, 2, 3  # the assembly's operations (json_assembly.hpp's)
 
 
 class JsonBatch:
@@ -177,7 +121,7 @@ class JsonBatch:
         return len(self._messages) - 1
 
     def _program(self) -> tuple[list[int], bytes, list[int], list[tuple[int, int]], list[np.ndarray]]:
-        """What the compiled loops do: the numbers' sources (``_gather``'s ``take``), the fixed text
+        """What the core's assembly does: the numbers' sources (its ``take``), the fixed text
         and its pieces' offsets, the assembly's operations, the flags' groups."""
         take: list[int] = []
         lits, lit_at = b"", [0]
@@ -223,45 +167,24 @@ class JsonBatch:
         return take, lits, lit_at, ops, groups
 
     def _bind(self) -> Callable[[float, Sequence[float]], list[bytes]]:
-        """The encoder of the messages added so far: the compiled loops bound to their arrays."""
-        import numba
-
+        """The encoder of the messages added so far: the core's assembly bound to its arrays."""
         take, lits, lit_at, ops, groups = self._program()
         width = max((len(g) for g in groups), default=1)
         # each group padded with its own first entry: whether one is NaN or above 0.5 is unchanged
         group_idx = np.array([np.concatenate([g, np.full(width - len(g), g[0])]) for g in groups], dtype=np.intp)
-        group_idx = group_idx.reshape(len(groups), width)
-        values = np.empty(len(take))
-        extra_arr = np.zeros(max(1, self.n_extra))
-        out = np.empty(len(lits) + _NUMBER_BYTES * len(take) + 5 * len(groups), dtype=np.uint8)
-        ends = np.zeros(len(self._messages), dtype=np.intp)
-        gather_args = (self.buffer, np.asarray(take, dtype=np.intp), extra_arr, values)
-        gather = _gather.compile(tuple(numba.typeof(a) for a in gather_args) + (numba.float64,))
-        assemble_args = (
-            np.frombuffer(lits, dtype=np.uint8) if lits else np.zeros(0, dtype=np.uint8),
+        assembly = compiled_core.core().JsonAssembly(
+            self.buffer,
+            np.asarray(take, dtype=np.intp),
+            lits,
             np.asarray(lit_at, dtype=np.intp),
             np.asarray(ops, dtype=np.intp).reshape(len(ops), 2),
-            self.buffer,
-            group_idx,
-            out,
-            ends,
+            group_idx.reshape(len(groups), width),
+            self.n_extra,
         )
-        text_type = numba.typeof(np.frombuffer(b"[]", dtype=np.uint8))  # orjson's bytes: read-only
-        assemble = _assemble.compile(tuple(numba.typeof(a) for a in assemble_args) + (text_type,))
-        gather = functools.partial(gather, *gather_args)
-        assemble = functools.partial(assemble, *assemble_args)
-        n_extra, dumps, option = self.n_extra, orjson.dumps, orjson.OPT_SERIALIZE_NUMPY
+        gather, assemble, dumps, option = assembly.gather, assembly.assemble, orjson.dumps, orjson.OPT_SERIALIZE_NUMPY
 
         def encode(t: float, extra: Sequence[float]) -> list[bytes]:
-            if n_extra:
-                if len(extra) != n_extra:
-                    raise ValueError(f"{n_extra} extra numbers expected, got {len(extra)}")
-                extra_arr[:n_extra] = extra
-            gather(float(t))
-            n = assemble(np.frombuffer(dumps(values, option=option), dtype=np.uint8))
-            data = out[:n].tobytes()
-            e = ends.tolist()
-            return [data[a:b] for a, b in zip([0] + e[:-1], e)]
+            return assemble(dumps(gather(float(t), list(extra)), option=option))
 
         return encode
 

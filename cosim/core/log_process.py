@@ -36,11 +36,12 @@ import struct
 import threading
 import time
 import traceback
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from .compiled_run import part_step_for
+from .. import compiled_core
+from .compiled_run import Part, part_of
 
 #: how many logged points may be in flight (the child behind the parent) before the parent waits;
 #: None: :func:`ring_slots` of the output buffer's size
@@ -194,9 +195,9 @@ class LogProcess:
     def _child(self, cmd: int, ack: int, err: int, start, begin, point, finish) -> None:
         code = 1
         # every object inherited from the parent out of the cyclic collector's reach: a full collection
-        # in the child traversed the whole heap the parent had built (numba's and LLVM's objects among
-        # it), about 0.1 s during which the run waited for free slots; the child's own objects are
-        # collected as before, and the inherited ones it never frees
+        # in the child traversed the whole heap the parent had built, about 0.1 s during which the run
+        # waited for free slots; the child's own objects are collected as before, and the inherited ones
+        # it never frees
         gc.freeze()
         try:
             for sig in (signal.SIGINT, signal.SIGTERM):  # the parent's: it tells the child when to finish
@@ -303,12 +304,15 @@ class LogProcess:
         payload = b"" if extra is None else pickle.dumps(extra, protocol=pickle.HIGHEST_PROTOCOL)
         self._pending.append(_HEAD.pack(kind, k, t, slot, len(payload)) + payload)
 
-    def snapshot_part(self, every: int) -> SnapshotPart:
+    def snapshot_part(self, every: int) -> Part:
         """:meth:`point`'s hand-off at every ``every``-th point as a part of a compiled run of steps
         (:mod:`cosim.core.compiled_run`): the snapshot into the next slot in compiled code, the headers
         sent by :meth:`part_points` at the returns to Python (:meth:`part_heads` says which)."""
         self._heads = (np.zeros(BUNCH, np.int64), np.zeros(BUNCH), np.zeros(BUNCH, np.int64), np.zeros(1, np.int64))
-        return SnapshotPart(self.buffer, self._rows, self.slot_state, *self._heads, int(every))
+        # at every every-th point: the buffer into the free slot, the point noted; a code where Python is to
+        # send the noted points (BUNCH of them) or free a slot (none left)
+        snapshot = compiled_core.core().Snapshot(self.buffer, self._rows, self.slot_state, *self._heads, int(every))
+        return part_of(snapshot)
 
     def part_heads(self) -> list[tuple[int, float, int]]:
         """The points the :meth:`snapshot_part` took since the last call, ``(k, t, slot)`` in order."""
@@ -371,38 +375,6 @@ class LogProcess:
         """Stop the child without finishing the log (its partial file stays)."""
         if not self._done:
             self._reap()
-
-
-class SnapshotPart(NamedTuple):
-    """A log's hand-off to its process as a part (:meth:`LogProcess.snapshot_part`): at every ``every``-th
-    point, ``buffer`` (M,) float64 copied into slot ``slot_state[0]`` of ``rows`` (SLOTS, M), that slot
-    taken as :meth:`LogProcess.point` takes it, and ``(k, t, slot)`` noted in ``heads_k``, ``heads_t``,
-    ``heads_slot`` (BUNCH,), ``n_heads`` (1,) of them. It asks for Python (the headers to the pipe) when
-    BUNCH are noted or no slot is left; Python frees one before the part's next point."""
-
-    buffer: np.ndarray
-    rows: np.ndarray
-    slot_state: np.ndarray
-    heads_k: np.ndarray
-    heads_t: np.ndarray
-    heads_slot: np.ndarray
-    n_heads: np.ndarray
-    every: int
-
-
-@part_step_for(SnapshotPart)
-def _snapshot_step(w, k, t, h):  # pragma: no cover (compiled)
-    if k % w.every:
-        return -1
-    slot = w.slot_state[0]  # free: where a point took the last one, Python waited for one after it
-    for i in range(w.buffer.shape[0]):
-        w.rows[slot, i] = w.buffer[i]
-    j = w.n_heads[0]
-    w.heads_k[j], w.heads_t[j], w.heads_slot[j] = k, t, slot
-    w.n_heads[0] = j + 1
-    w.slot_state[0] = (slot + 1) % w.rows.shape[0]
-    w.slot_state[1] -= 1
-    return 0 if j + 1 == w.heads_k.shape[0] or w.slot_state[1] == 0 else -1
 
 
 def _how(status: int | None) -> str:

@@ -23,7 +23,7 @@ from typing import Any, Callable, Literal, Protocol, Sequence
 
 import numpy as np
 
-from .compiled_run import CompiledRun, NoWork, copy_part
+from .compiled_run import CompiledRun, NoWork, part_of
 from .component import Batch, Component
 from .errors import ComponentFailure, RunConfigError, SimulationTerminated, WiringError
 from .exchange import bind_copy
@@ -202,7 +202,7 @@ class Orchestrator:
                 if m != 1 or part is None or (copy is None):
                     return None
                 if copy is not _nothing:
-                    parts.append((copy_part(*copy.args), None))
+                    parts.append((part_of(copy), None))
                 if part is not NoWork:
                     parts.append((part, g))
             return parts

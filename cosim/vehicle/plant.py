@@ -1,5 +1,5 @@
 """Plant of one UAV, or of ``n`` of one model (docs/control-law.md §1, paper eq. 3), stepped by the
-compiled core (cosim/vehicle/pinstep/plant_batch.hpp): Pinocchio's ABA through its C++ API, drag,
+compiled core (cosim/compiled_core/plant_batch.hpp): Pinocchio's ABA through its C++ API, drag,
 the paper's disturbance, RK4.
 
     M(eta) eta'' = tau - C(eta, eta') eta' - Z(eta') - G(eta) - tau_dist(t)
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import compiled
+from .. import compiled_core as compiled
 from .dynamics import PERM, VehicleDynamics
 
 #: Paper scenario drag (docs/control-law.md §8), eta order.

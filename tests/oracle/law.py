@@ -1,5 +1,5 @@
 """The paper's control law transcribed plainly in numpy (docs/control-law.md §§2-7, paper eqs. 5-26):
-the oracle the compiled core's step (cosim/vehicle/pinstep/law.hpp) is held to. Written from the
+the oracle the compiled core's step (cosim/compiled_core/law.hpp) is held to. Written from the
 document, not from the core: vectors of the six axes, numpy's own products and solves.
 
 ``step`` is pure: the resolved law (:class:`controllers.Law`) + state + measurements in, new state +

@@ -1,7 +1,7 @@
 """The platoon's links transcribed plainly (paper Section 2, Assumption 2; docs/control-law.md §2): a
 list of the samples in flight, each UAV's predecessor sample delivered ``latency`` steps late where the
 two were within range when it was sent and it was not lost, held otherwise. The oracle the compiled
-core's network (cosim/vehicle/pinstep/network.hpp) is held to."""
+core's network (cosim/compiled_core/network.hpp) is held to."""
 
 from __future__ import annotations
 

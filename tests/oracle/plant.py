@@ -1,6 +1,6 @@
 """The plant of one UAV transcribed plainly (docs/control-law.md §1, paper eq. 3): Pinocchio's ABA through
 its Python bindings, the drag and the paper's disturbance in numpy, classic RK4. The oracle the compiled
-core's plant step (cosim/vehicle/pinstep/plant_batch.hpp) is held to.
+core's plant step (cosim/compiled_core/plant_batch.hpp) is held to.
 
     M(eta) eta'' = tau - C(eta, eta') eta' - Z(eta') - G(eta) - tau_dist(t)
 

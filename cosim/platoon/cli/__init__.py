@@ -8,12 +8,10 @@ build-fmus), ``studies`` (sweep, bench); ``outputs`` is where they write, ``code
 from __future__ import annotations
 
 import argparse
-import atexit
 import gc
 import os
 import signal
 import sys
-import threading
 
 from ... import __version__
 from ...core.live import DEFAULT_ADDRESS
@@ -221,40 +219,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def console() -> None:
-    """The ``cosim`` executable: :func:`main`, then the process's exit. What the imports made (numba's,
-    numpy's, pydantic's objects, which live as long as the process) is frozen first (``gc.freeze``): the
-    collector's passes over every object, one of them at each run's start (56 ms), then pass over
-    what the command makes. Every output is closed at the end, so the collector's pass over every object
-    at the interpreter's shutdown (numba's and LLVM's among them: 0.3 s) has nothing to do; a second
-    ``gc.freeze`` spares it. Cleanups registered with ``atexit`` run. After ``cosim run`` the process
-    leaves through :func:`leave` (the rest of the shutdown, 0.05 s)."""
+    """The ``cosim`` executable: :func:`main`, then the process's exit. What the imports made (numpy's,
+    pydantic's, Pinocchio's objects, which live as long as the process) is frozen first (``gc.freeze``):
+    the collector's passes over every object, one of them at each run's start, then pass over what the
+    command makes. Every output is closed at the end; a second ``gc.freeze`` spares the shutdown's
+    pass over them."""
     argv = sys.argv[1:]
     gc.freeze()
     code = main(argv)
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the outcome is decided and every output closed: the exit finishes
     gc.freeze()
-    if argv[:1] == ["run"]:
-        leave(code)
     sys.exit(code)
-
-
-def leave(code: int) -> None:
-    """End the process with ``code`` after what ``atexit`` holds (the FMU archives' folders, temporary
-    folders, multiprocessing's cleanup) and a flush of the standard streams, without the rest of the
-    interpreter's shutdown: unloading every module and finalizing what is left (numba's, LLVM's and
-    Pinocchio's objects), about 0.05 s that `cosim run` has no use for, since its logs and files are
-    closed and checked before it returns. Where another thread still runs, the ordinary exit instead,
-    which waits for it."""
-    if threading.active_count() > 1:
-        sys.exit(code)
-    atexit._run_exitfuncs()  # what an ordinary exit runs first (CPython's own entry to it)
-    for stream in (sys.stdout, sys.stderr):
-        try:
-            if stream is not None:
-                stream.flush()
-        except (OSError, ValueError):  # closed, or a reader gone: nothing more can reach it
-            pass
-    os._exit(code)
 
 
 def _main(args: argparse.Namespace) -> int:

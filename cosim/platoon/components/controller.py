@@ -7,7 +7,7 @@ vehicle, the step the gains are checked against, and the desired offset.
 
 from __future__ import annotations
 
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Mapping
 
 import numpy as np
 
@@ -16,11 +16,10 @@ from controllers.batch import LawBatch
 from controllers.controller import resolve
 from controllers.params import DEFAULT_PRESET, PARAMS, PRESETS, ControllerParams
 
-from ...core.compiled_run import part_step_for
+from ...core.compiled_run import part_of
 from ...core.component import Batch, Component
 from ...core.errors import ParameterError
 from ...core.variables import Param, Variable
-from ...vehicle import fused
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from .plant import vehicle_path
 from .units import ETA_UNITS
@@ -206,8 +205,7 @@ class ControllerGroup(Batch["ControllerComponent"]):
     def compiled_part(self) -> Any:
         """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the core's
         step called by its C entry point."""
-        core = self.law.core
-        return StepPart(int(core.step_address), int(core.address))
+        return part_of(self.law.core)
 
     def part_failed(self, code: int, t: float, h: float) -> None:
         try:
@@ -222,16 +220,3 @@ class ControllerGroup(Batch["ControllerComponent"]):
         except Exception as exc:
             self.current = getattr(exc, "failed_member", None)
             raise
-
-
-class StepPart(NamedTuple):
-    """A controller batch's step as a part (:meth:`ControllerGroup.compiled_part`): the core's C entry
-    ``cosim_controller_step`` and the address of the batch it steps (alive as long as the group)."""
-
-    step: int
-    batch: int
-
-
-@part_step_for(StepPart)
-def _step_part_step(w, k, t, h):  # pragma: no cover (compiled)
-    return fused.call_step(w.step, w.batch, t)

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Mapping
 
 import numpy as np
 
-from ...core.compiled_run import part_step_for
+from ... import compiled_core as compiled
+from ...core.compiled_run import part_of
 from ...core.component import Component
 from ...core.variables import Param, Variable, stacked
-from ...vehicle import compiled, fused
 from .units import ETA_UNITS
 
 QUANTITIES = ("eta", "eta_dot", "eta_ddot")
@@ -150,20 +150,7 @@ class NetworkComponent(Component):
         p = self.p
         if self._copies or p["loss_probability"] > 0 or p["burst_probability"] > 0 or 0 < p["fault_uav"] <= self.n:
             return None
-        return RingPart(int(self._core.step_address), int(self._core.address))
-
-
-class RingPart(NamedTuple):
-    """A network's step as a part (:meth:`NetworkComponent.compiled_part`): the core's C entry
-    ``cosim_network_step`` and the address of the network it steps (alive as long as the component)."""
-
-    step: int
-    network: int
-
-
-@part_step_for(RingPart)
-def _ring_part_step(w, k, t, h):  # pragma: no cover (compiled)
-    return fused.call_network_step(w.step, w.network)
+        return part_of(self._core)
 
 
 def _output_block(outputs: list[np.ndarray]) -> np.ndarray | None:

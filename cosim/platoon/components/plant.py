@@ -6,17 +6,16 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, Mapping, NamedTuple
+from typing import Any, Mapping
 
 import numpy as np
 
 import robots
 from controllers.params import PAPER_DIAG_M
 
-from ...core.compiled_run import part_step_for
+from ...core.compiled_run import part_of
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
-from ...vehicle import fused
 from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
@@ -314,8 +313,7 @@ class PlantGroup(Batch["PlantComponent"]):
     def compiled_part(self) -> Any:
         """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the core's
         step called by its C entry point."""
-        core = self.pb.core
-        return PlantPart(int(core.step_address), int(core.address))
+        return part_of(self.pb.core)
 
     def part_failed(self, code: int, t: float, h: float) -> None:
         self._raise(code, t, h)
@@ -329,17 +327,3 @@ class PlantGroup(Batch["PlantComponent"]):
 
     def step(self, t: float, h: float) -> None:
         self._raise(int(self.pb.core.step(float(t), float(h))), t, h)
-
-
-class PlantPart(NamedTuple):
-    """A plant batch's step as a part (:meth:`PlantGroup.compiled_part`): the core's C entry
-    ``cosim_plant_step`` and the address of the batch it steps (alive as long as the group)."""
-
-    step: int
-    batch: int
-
-
-@part_step_for(PlantPart)
-def _plant_part_step(w, k, t, h):  # pragma: no cover (compiled)
-    code = fused.call_plant_step(w.step, w.batch, t, h)
-    return code if code >= 0 else -1

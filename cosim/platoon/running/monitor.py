@@ -11,19 +11,19 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
 from controllers import funnel
 from controllers.params import ControllerParams, per_axis
 
-from ...core.compiled_run import part_step_for
+from ... import compiled_core as compiled
+from ...core.compiled_run import part_of
 from ...core.orchestrator import RunResult
 from ...core.outputs_log import fmu_events
 from ...core.system import System
 from ...core.variables import stacked
-from ...vehicle import compiled, fused
 from ...vehicle.eta import AXES
 from .assembly import Platoon
 
@@ -215,7 +215,7 @@ class Monitor:
             return None
         self._asks[1] = self._next_mark()
         self._asks[2] = float(self.converged_at is not None)
-        return MonitorPart(int(self._stats.step_address), int(self._stats.address))
+        return part_of(self._stats)
 
     def _next_mark(self) -> float:
         return self._fault_marks[0][0] if self._fault_marks else math.inf
@@ -413,19 +413,6 @@ class Monitor:
                 "per_uav": per_uav,
             }
         )
-
-
-class MonitorPart(NamedTuple):
-    """The monitor's observe as a part (:meth:`Monitor.compiled_part`): the core's C entry
-    ``cosim_monitor_step`` and the address of the statistics it steps (alive as long as the monitor)."""
-
-    step: int
-    stats: int
-
-
-@part_step_for(MonitorPart)
-def _monitor_part_step(w, k, t, h):  # pragma: no cover (compiled)
-    return fused.call_monitor_step(w.step, w.stats, k, t)
 
 
 def _nominal_is_true_model(desc, n: int) -> bool:

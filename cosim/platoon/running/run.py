@@ -8,13 +8,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Callable
 
+from ... import compiled_core as compiled
 from ...core.live import LiveServer
 from ...core.orchestrator import Orchestrator, RunResult
 from ...core.progress import ProgressBar
 from ...core.ssp_read import SspPackage, read_ssp
 from ...core.system import instantiate
 from ...core.timegrid import whole_steps
-from ...vehicle import compiled
 from ..errors import ScenarioError
 from ..scenario.checks import check_scenario, master_warnings
 from ..scenario.model import Scenario
@@ -97,7 +97,7 @@ def run_info_of(sc: Scenario, platoon: Platoon) -> dict:
         "preset": sc.preset,
         "master": desc.master,
         "backend": platoon.backend,
-        "dynamics": "compiled" if compiled.AVAILABLE else "python",  # cosim/vehicle/compiled.py
+        "dynamics": "compiled" if compiled.AVAILABLE else "python",  # cosim/compiled_core/__init__.py
         "n": platoon.n,
         "h": desc.h,
     }

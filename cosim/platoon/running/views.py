@@ -176,7 +176,7 @@ class PlatoonViews:
             v = self.controllers[i]
             pred = self.reference["eta"] if i == 0 else self.plants[i - 1]["eta"]
             delta = spacing_error(self.plants[i]["eta"], pred, offset)  # eq. 5, the true predecessor state
-            rho, _, _ = funnel.rho(t, rho_0, rho_inf, l)  # eq. 6
+            rho, _ = funnel.rho(t, rho_0, rho_inf, l)  # eq. 6
             s = funnel.normalized_error(delta, rho, lambda1)  # eq. 10
             v["delta"][:] = delta
             v["s"][:] = s

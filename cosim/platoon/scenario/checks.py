@@ -13,7 +13,7 @@ import numpy as np
 import controllers as ctl
 from controllers import funnel
 from controllers.params import PAPER_DIAG_M, per_axis
-from controllers.platoon_errors import spacing_error_axis
+from controllers.platoon_errors import spacing_error
 
 from ...core.component import Component
 from ...core.errors import FMUError, ParameterError
@@ -188,7 +188,7 @@ def _distance_problems(sc: Scenario, where: str) -> list[str]:
 
 def _initial_funnel(sc: Scenario, p: ctl.ControllerParams) -> tuple[np.ndarray, np.ndarray]:
     """The enforced funnel at the start, ``(-H lambda1 rho(t_start), lambda1 rho(t_start))`` (6,) each
-    (eqs. 6, 7), axis by axis as the law's kernel evaluates it (:func:`controllers.funnel.funnel_at`)."""
+    (eqs. 6, 7), with the law's own arithmetic (:func:`controllers.funnel.funnel_at`)."""
     _, lower, upper = funnel.funnel_at(
         sc.run.t_start,
         per_axis(p.rho_0, "rho_0"),
@@ -208,8 +208,8 @@ def _initial_error_problems(sc: Scenario, lower: np.ndarray, upper: np.ndarray, 
     offsets = sc.offsets()
     for i in range(sc.platoon.count):
         pred = ref_eta if i == 0 else eta0[i - 1]
-        # eq. 5 axis by axis, as the law's kernel makes it (and as _initial_funnel, above)
-        delta = [spacing_error_axis(j, eta0[i, j], pred[j], offsets[i, j]) for j in range(6)]
+        # eq. 5, as the law's step makes it (and as _initial_funnel, above)
+        delta = spacing_error(eta0[i], pred, offsets[i])
         for j in (j for j in range(6) if not lower[j] < delta[j] < upper[j]):
             problems.append(
                 f"{where}: UAV {i + 1}: initial delta_{AXES[j]} = {delta[j]:.4g} is outside its funnel "

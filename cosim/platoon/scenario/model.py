@@ -34,7 +34,6 @@ from pydantic import (
 import robots
 from controllers.params import DEFAULT_PRESET, ControllerParams
 
-from ... import entry_points
 from ...core.errors import CosimError, ParameterError
 from ...core.system import Master
 from ...core.timegrid import whole_steps
@@ -44,8 +43,6 @@ from ..components import AttitudeComponent, ControllerComponent, NetworkComponen
 from ..components.controller import controller_params as _law_params
 from ..errors import ScenarioError
 from .backends import RunBackend
-
-entry_points.for_pydantic()  # before the first model class: pydantic's plugins from the one scan
 
 DEFAULT_SCENARIO = "paper"
 #: largest number of macro steps a run may take unless ``run.max_steps`` raises it

@@ -1,6 +1,6 @@
 """``cosim bench``: what the main job costs, measured side by side in one invocation.
 
-Each case runs once to warm up (imports, numba's cache, FMU builds), then ``repeat`` times; the
+Each case runs once to warm up (imports, FMU builds), then ``repeat`` times; the
 table shows medians. Cases:
 
 (a) the main job (``cosim run`` of the paper scenario as a subprocess through the executable's entry
@@ -11,9 +11,9 @@ table shows medians. Cases:
     Pinocchio floor: the calls one UAV-step needs (``crba``, ``nonLinearEffects`` and
     ``computeGeneralizedGravity`` for the law's ``M``, ``C eta'`` and ``G``, as ``VehicleDynamics.terms``
     makes them, four ``aba`` for the plant's RK4) on the same model for the same number of UAVs and
-    steps, once in C++ (``_pinstep.Models.floor_seconds``, built with the compiled step) and once as a
+    steps, once in C++ (``_core.Models.floor_seconds``, built with the compiled step) and once as a
     plain Python loop over the bindings; the header names the path the dynamics took
-    (:func:`cosim.vehicle.compiled.path`);
+    (:func:`cosim.compiled_core.path`);
 (b) the cost per UAV-step at several platoon sizes (log off; the stepping, as (a)'s run loop);
 (b') the UAV-step at n = 100 and the C++ floor's, side by side in pairs (their ratio's median);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
@@ -86,7 +86,7 @@ def cpp_floor(n: int, steps: int) -> float | None:
     compiled step is not built."""
     import robots
 
-    from ...vehicle import compiled
+    from ... import compiled_core as compiled
     from ...vehicle.dynamics import VehicleDynamics
 
     models = compiled.models([VehicleDynamics(robots.path("paper_uav"))])
@@ -256,7 +256,7 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
     import robots
     from controllers.batch import INPUTS, OUTPUTS, LawBatch
 
-    from ...vehicle import compiled
+    from ... import compiled_core as compiled
     from ...vehicle.dynamics import VehicleDynamics
     from ...vehicle.plant import PlantBatch, PlantParams
     from ..running.assembly import build_platoon, describe
@@ -497,7 +497,7 @@ def run_bench(quick: bool = False, log=print) -> dict:
         "quick": quick,
         "repeat": repeat,
     }
-    from ...vehicle import compiled
+    from ... import compiled_core as compiled
 
     out["dynamics"] = compiled.path()
     log(f"dynamics: {compiled.path()}")

@@ -43,10 +43,7 @@ from typing import Any, Callable, Iterable
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from ... import entry_points
 from ..errors import ScenarioError
-
-entry_points.for_pydantic()  # before the first model class: pydantic's plugins from the one scan
 
 SweepValue = bool | int | float | str | list[float]
 SHIPPED = Path(__file__).resolve().parents[1] / "sweeps"

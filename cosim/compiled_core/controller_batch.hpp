@@ -145,8 +145,18 @@ namespace cosim
     py::array_t<double> kappa() const { return copy({n_, 6}, kappa_); }
     py::array_t<double> W_hat() const { return copy({n_, (py::ssize_t)m_, 6}, W_hat_); }
     py::array_t<double> held() const { return copy({n_, 3, 6}, held_); }
+    py::array_t<bool> kappa_set() const { return flags(kappa_set_); }
+    py::array_t<bool> held_set() const { return flags(held_set_); }
 
   private:
+    static py::array_t<bool> flags(const std::vector<char> & v)
+    {
+      py::array_t<bool> a((py::ssize_t)v.size());
+      for (std::size_t i = 0; i < v.size(); ++i)
+        a.mutable_data()[i] = v[i] != 0;
+      return a;
+    }
+
     static py::array_t<double> copy(std::vector<py::ssize_t> shape, const std::vector<double> & v)
     {
       py::array_t<double> a(shape);

@@ -1,4 +1,4 @@
-// The two-joint model of the compiled step (cosim/vehicle/pinstep/module.cpp) and the two Pinocchio
+// The two-joint model of the compiled step (cosim/compiled_core/module.cpp) and the two Pinocchio
 // algorithms it calls, each compiled in a translation unit of its own (aba.cpp, terms.cpp) so that
 // the build compiles them in parallel.
 //

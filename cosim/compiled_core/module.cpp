@@ -1,12 +1,14 @@
 // The bindings of the compiled core: the models (models.hpp: the plants' RK4 with ABA, the law's
 // M, C eta', G) and the controllers' batch step (controller_batch.hpp: the law of law.hpp over those
 // terms), each with a C entry point for compiled callers. Built by `pip install .` (setup.py) against
-// the pin wheel's headers (cosim/vehicle/compiled.py loads it).
+// the pin wheel's headers (cosim/compiled_core/__init__.py loads it).
 #include "controller_batch.hpp"
+#include "json_assembly.hpp"
 #include "models.hpp"
 #include "monitor.hpp"
 #include "network.hpp"
 #include "plant_batch.hpp"
+#include "run.hpp"
 
 #include <pybind11/stl.h>
 
@@ -39,30 +41,28 @@ extern "C" void cosim_terms(
     (py::ssize_t)n, P(own), o0, o1, o2, P(M), m0, m1, m2, P(C), c0, c1, P(G), g0, g1);
 }
 
-// The C entry point of ControllerBatch::step for compiled callers (numba's run of steps:
-// cosim/platoon/components/controller.py calls it by its address). The batch was bound before its
-// address was handed out; it must not throw, and step_core does not once bound.
-extern "C" std::int64_t cosim_controller_step(std::uintptr_t batch, double t, std::int64_t advance) noexcept
+// The C entry points of the parts of a run of steps (run.hpp's PartFn: the object, the point k, t, h;
+// -1 to go on, else a code): ControllerBatch::step at t. The object was bound before its address was
+// handed out; none of them throws once bound.
+extern "C" std::int64_t cosim_controller_step(std::uintptr_t batch, std::int64_t, double t, double) noexcept
 {
-  return reinterpret_cast<cosim::ControllerBatch *>(batch)->step_core(t, advance != 0);
+  return reinterpret_cast<cosim::ControllerBatch *>(batch)->step_core(t, true);
 }
 
-// The C entry point of PlantBatch::step for compiled callers (numba's run of steps:
-// cosim/platoon/components/plant.py calls it by its address), as cosim_controller_step.
-extern "C" std::int64_t cosim_plant_step(std::uintptr_t batch, double t, double h) noexcept
+// PlantBatch::step over [t, t + h].
+extern "C" std::int64_t cosim_plant_step(std::uintptr_t batch, std::int64_t, double t, double h) noexcept
 {
   return reinterpret_cast<cosim::PlantBatch *>(batch)->step_core(t, h);
 }
 
-// The C entry point of Network::step (no loss, no link forced down) for compiled callers, as
-// cosim_controller_step.
-extern "C" std::int64_t cosim_network_step(std::uintptr_t network) noexcept
+// Network::step with no loss and no link forced down.
+extern "C" std::int64_t cosim_network_step(std::uintptr_t network, std::int64_t, double, double) noexcept
 {
   return reinterpret_cast<cosim::Network *>(network)->step_core();
 }
 
-// The C entry point of MonitorStats::part_step for compiled callers, as cosim_controller_step.
-extern "C" std::int64_t cosim_monitor_step(std::uintptr_t monitor, std::int64_t k, double t) noexcept
+// MonitorStats::part_step at point k.
+extern "C" std::int64_t cosim_monitor_step(std::uintptr_t monitor, std::int64_t k, double t, double) noexcept
 {
   return reinterpret_cast<cosim::MonitorStats *>(monitor)->part_step(k, t);
 }
@@ -98,9 +98,9 @@ namespace
   }
 } // namespace
 
-PYBIND11_MODULE(_pinstep, mod)
+PYBIND11_MODULE(_core, mod)
 {
-  mod.doc() = "The platoon's Pinocchio work in C++ (cosim/vehicle/compiled.py wraps it)";
+  mod.doc() = "The platoon's Pinocchio work in C++ (cosim/compiled_core/__init__.py wraps it)";
   // the hash of the sources it was built from (setup.py), which the loader checks against the tree's
   mod.attr("source_hash") = COSIM_PINSTEP_SOURCE;
   py::class_<Models>(mod, "Models")
@@ -133,6 +133,53 @@ PYBIND11_MODULE(_pinstep, mod)
       return d;
     },
     py::arg("t"), "the paper's unit disturbance tau_dist(t) (6,), eta order");
+  // the prescribed performance's and the platoon errors' equations of law.hpp, element-wise over numpy
+  // arrays (broadcast as numpy's operators are): the monitor's, the checks' and the views' funnel
+  namespace law = cosim::law;
+  mod.def("rho", py::vectorize([](double t, double rho_0, double rho_inf, double l) {
+    double r, rd;
+    law::rho(t, rho_0, rho_inf, l, r, rd);
+    return r;
+  }), "rho(t) (eq. 6)");
+  mod.def("rho_dot", py::vectorize([](double t, double rho_0, double rho_inf, double l) {
+    double r, rd;
+    law::rho(t, rho_0, rho_inf, l, r, rd);
+    return rd;
+  }), "rho'(t) (eq. 6)");
+  mod.def("lower", py::vectorize([](double rho, double lambda1, double H) {
+    double lo, up;
+    law::bounds(rho, lambda1, H, lo, up);
+    return lo;
+  }), "the enforced funnel's lower bound -H lambda1 rho (eq. 7)");
+  mod.def("upper", py::vectorize([](double rho, double lambda1, double H) {
+    double lo, up;
+    law::bounds(rho, lambda1, H, lo, up);
+    return up;
+  }), "the enforced funnel's upper bound lambda1 rho (eq. 7)");
+  mod.def("normalized_error", py::vectorize(law::normalized_error), "s = delta / (lambda1 rho) (eq. 10)");
+  mod.def("normalized_error_rate", py::vectorize(law::normalized_error_rate), "s'");
+  mod.def("clamp", py::vectorize([](double s, double H, double e) {
+    bool b;
+    return law::clamp(s, H, e, b);
+  }), "s clamped into [-H + e, 1 - e]");
+  mod.def("breach", py::vectorize([](double s, double H, double e) {
+    bool b;
+    law::clamp(s, H, e, b);
+    return b;
+  }), "s outside (-H + e, 1 - e), or NaN");
+  mod.def("zeta", py::vectorize(law::zeta), "zeta = ln((H + s) / (H (1 - s))) (eq. 10)");
+  mod.def("dzeta_ds", py::vectorize(law::dzeta_ds), "dzeta/ds");
+  mod.def("L", py::vectorize(law::L), "L = zeta' = dzeta/ds s'");
+  mod.def("wrap_angle", py::vectorize(law::wrap_angle), "an angle wrapped to (-pi, pi]");
+  mod.def(
+    "spacing_error",
+    [](std::array<double, 6> eta, std::array<double, 6> pred, std::array<double, 6> offset) {
+      std::array<double, 6> d{};
+      for (int k = 0; k < 6; ++k)
+        d[k] = law::spacing_error_axis(k, eta[k], pred[k], offset[k]);
+      return d;
+    },
+    py::arg("eta"), py::arg("pred"), py::arg("offset"), "delta = eta - eta_pred - kappa, the angles wrapped (eq. 5)");
   // the observer's M^-1 r (law.hpp, spd_solve) alone, for tests/test_controllers.py
   mod.def(
     "spd_solve",
@@ -188,6 +235,47 @@ PYBIND11_MODULE(_pinstep, mod)
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_plant_step);
     });
+  py::class_<cosim::JsonAssembly>(mod, "JsonAssembly")
+    .def(
+      py::init<py::array, py::array, py::bytes, py::array, py::array, py::array, py::ssize_t>(),
+      py::arg("buffer").noconvert(), py::arg("take").noconvert(), py::arg("lits"), py::arg("lit_at").noconvert(),
+      py::arg("ops").noconvert(), py::arg("groups").noconvert(), py::arg("n_extra"))
+    .def("gather", &cosim::JsonAssembly::gather, py::arg("t"), py::arg("extra"))
+    .def("assemble", &cosim::JsonAssembly::assemble, py::arg("text"));
+  py::class_<cosim::Copy>(mod, "Copy")
+    .def(
+      py::init<py::array, py::array, py::array, py::array>(), py::arg("inbuf").noconvert(),
+      py::arg("outbuf").noconvert(), py::arg("dst").noconvert(), py::arg("src").noconvert())
+    .def("__call__", &cosim::Copy::copy)
+    .def_property_readonly("address", [](cosim::Copy & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim::Copy::part);
+    });
+  py::class_<cosim::Snapshot>(mod, "Snapshot")
+    .def(
+      py::init<py::array, py::array, py::array, py::array, py::array, py::array, py::array, std::int64_t>(),
+      py::arg("buffer"), py::arg("rows"), py::arg("slot_state"), py::arg("heads_k"), py::arg("heads_t"),
+      py::arg("heads_slot"), py::arg("n_heads"), py::arg("every"))
+    .def("step", &cosim::Snapshot::step, py::arg("k"), py::arg("t"))
+    .def_property_readonly("address", [](cosim::Snapshot & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim::Snapshot::part);
+    });
+  py::class_<cosim::Run>(mod, "Run")
+    .def(
+      py::init([](std::vector<std::pair<std::uintptr_t, std::uintptr_t>> before,
+                  std::vector<std::pair<std::uintptr_t, std::uintptr_t>> observe,
+                  std::vector<std::pair<std::uintptr_t, std::uintptr_t>> after, double t0, double h) {
+        auto parts = [](const std::vector<std::pair<std::uintptr_t, std::uintptr_t>> & v) {
+          std::vector<cosim::Part> out;
+          for (auto & [fn, self] : v)
+            out.push_back({reinterpret_cast<cosim::PartFn>(fn), self});
+          return out;
+        };
+        return new cosim::Run(parts(before), parts(observe), parts(after), t0, h);
+      }),
+      py::arg("before"), py::arg("observe"), py::arg("after"), py::arg("t0"), py::arg("h"))
+    .def("advance", &cosim::Run::advance, py::arg("k"), py::arg("resume"), py::arg("k_stop"), py::arg("n_steps"));
   py::class_<cosim::MonitorStats>(mod, "MonitorStats")
     .def(
       py::init<py::ssize_t, double, double, py::dict>(), py::arg("n"), py::arg("h"), py::arg("safety"),
@@ -229,6 +317,8 @@ PYBIND11_MODULE(_pinstep, mod)
     .def_property_readonly("kappa", &cosim::ControllerBatch::kappa)
     .def_property_readonly("W_hat", &cosim::ControllerBatch::W_hat)
     .def_property_readonly("held", &cosim::ControllerBatch::held)
+    .def_property_readonly("kappa_set", &cosim::ControllerBatch::kappa_set)
+    .def_property_readonly("held_set", &cosim::ControllerBatch::held_set)
     .def_property_readonly("address", [](cosim::ControllerBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_controller_step);

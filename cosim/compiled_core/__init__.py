@@ -1,6 +1,6 @@
-"""The compiled core (``cosim.vehicle._pinstep``), and which path the plants' Pinocchio work takes.
+"""The compiled core (``cosim.compiled_core._core``), and which path the plants' Pinocchio work takes.
 
-``pip install .`` builds the core (cosim/vehicle/pinstep/, setup.py) against the pin wheel's headers:
+``pip install .`` builds the core (cosim/compiled_core/, setup.py) against the pin wheel's headers:
 the law's step for a batch of UAVs (``ControllerBatch``: law.hpp's equations over ``M``, ``C eta'``,
 ``G`` it computes with Pinocchio's C++ API; :func:`core`, :func:`models`) and the plants' RK4 with
 ABA (:class:`cosim.vehicle.plant.PlantBatch`, :func:`models`). Both always run in the core; the tests
@@ -17,14 +17,11 @@ import importlib.metadata
 import importlib.util
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import Any, Sequence
 
 import numpy as np
 
 from ..errors import CosimError
-
-if TYPE_CHECKING:
-    from .dynamics import VehicleDynamics
 
 
 class CompiledCoreMissing(CosimError):
@@ -50,7 +47,7 @@ def _installed_copy() -> Path | None:
     # every copy on the path: a source tree's own egg-info (an in-tree build leaves one) lists no build
     for dist in importlib.metadata.distributions(name="uav-platoon-cosim"):
         for f in dist.files or []:
-            if f.parent.as_posix() == "cosim/vehicle" and f.name.startswith("_pinstep."):
+            if f.parent.as_posix() == "cosim/compiled_core" and f.name.startswith("_core."):
                 path = Path(str(f.locate()))
                 if path.suffix == ".so" and path.is_file() and path.parent.resolve() != HERE.resolve():
                     return path
@@ -59,14 +56,14 @@ def _installed_copy() -> Path | None:
 
 def _load() -> tuple[ModuleType | None, str]:
     try:
-        from . import _pinstep  # type: ignore[attr-defined]  # the C++ extension, built by pip install
+        from . import _core  # type: ignore[attr-defined]  # the C++ extension, built by pip install
 
-        module: ModuleType = _pinstep
+        module: ModuleType = _core
     except ImportError as exc:
         path = _installed_copy()
         if path is None:
             return None, f"not built at install (no C++ compiler?): {exc}"
-        spec = importlib.util.spec_from_file_location(f"{__package__}._pinstep", path)
+        spec = importlib.util.spec_from_file_location(f"{__package__}._core", path)
         if spec is None or spec.loader is None:
             return None, f"not loadable from {path}"
         try:
@@ -74,29 +71,30 @@ def _load() -> tuple[ModuleType | None, str]:
             spec.loader.exec_module(module)
         except ImportError as exc2:
             return None, f"not loadable from {path}: {exc2}"
-    tree = _source_hash(HERE / "pinstep")
+    tree = _source_hash(HERE)
     if tree is not None and tree != getattr(module, "source_hash", None):
-        return None, f"built from other sources than {HERE / 'pinstep'} (reinstall: pip install .)"
+        return None, f"built from other sources than {HERE} (reinstall: pip install .)"
     return module, "built"
 
 
 HERE = Path(__file__).parent
-_core, _core_why = _load()
+_loaded, _why = _load()
 #: whether the compiled core is there (the install builds it; a source tree needs its build)
-AVAILABLE = _core is not None
+AVAILABLE = _loaded is not None
 
 
 def core() -> ModuleType:
     """The compiled core (the law's and the plants' steps, the models), or a :class:`CompiledCoreMissing`
     saying why not."""
-    if _core is None:
-        hint = "" if "reinstall" in _core_why else "; reinstall with a C++ compiler: pip install ."
-        raise CompiledCoreMissing(f"the compiled core is {_core_why}{hint}")
-    return _core
+    if _loaded is None:
+        hint = "" if "reinstall" in _why else "; reinstall with a C++ compiler: pip install ."
+        raise CompiledCoreMissing(f"the compiled core is {_why}{hint}")
+    return _loaded
 
 
-def models(dynamics: list[VehicleDynamics]):  # -> _pinstep.Models
-    """The C++ models of ``dynamics`` (one each, built as :class:`VehicleDynamics` builds its own: the
+def models(dynamics: Sequence[Any]):  # -> _core.Models
+    """The C++ models of ``dynamics`` (:class:`cosim.vehicle.dynamics.VehicleDynamics`, one model each,
+    built as it builds its own: the
     body's mass, centre of mass and inertia appended to the second joint, the model's gravity); each must
     be the two-joint model."""
     module = core()
@@ -115,4 +113,4 @@ def path() -> str:
     """One line naming the compiled core (``cosim run``'s header, ``cosim bench``)."""
     if AVAILABLE:
         return "compiled core (C++ over Pinocchio's API: the law, RK4 with ABA, per batch)"
-    return f"the compiled core is {_core_why}"
+    return f"the compiled core is {_why}"
