@@ -244,9 +244,9 @@ def _canonical(name: str) -> str:
 def host_requirements(modules: tuple[str, ...]) -> tuple[str, ...]:
     """What a host Python needs installed to run an FMU whose slave imports ``modules``: the
     distributions that provide every top-level package importing them loads (measured in a fresh
-    interpreter, mapped by :func:`importlib.metadata.packages_distributions`), as this project pins
+    interpreter, mapped by :func:`importlib.metadata.packages_distributions`), as this project requires
     them (its own requirements; a package it does not require, like the standard library, is not
-    listed). Sorted requirement strings, e.g. ``"numpy==2.4.6"``."""
+    listed). Sorted requirement strings, e.g. ``"numpy>=2.4.6"``."""
     out = subprocess.run([sys.executable, "-c", _IMPORTED, *modules], capture_output=True, text=True, check=True)
     top = json.loads(out.stdout)  # top-level module -> its file
     provided = importlib.metadata.packages_distributions()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import zipfile
 
 import numpy as np
@@ -430,6 +431,6 @@ def test_each_fmu_lists_what_its_host_needs_as_the_project_pins_it(fmus):
     for name in ("UavController", "UavPlant"):
         with zipfile.ZipFile(fmus[name]) as z:
             req = json.loads(z.read("resources/cosim_bundle.json"))["requires"]
-        names = {r.split("==")[0] for r in req}
+        names = {re.split(r"[<>=!~;\s]", r, maxsplit=1)[0] for r in req}
         assert {"numpy", "pin", "pythonfmu"} <= names and "numba" not in names, (name, req)
         assert set(req) <= pinned and not names & {"matplotlib", "dask", "pytest", "mcap"}, (name, req)
