@@ -136,11 +136,6 @@ def test_interrupted_run_leaves_a_valid_log(tmp_path, sig, twice, backend):
         ensure_fmus((5,), BUILD_DIR)
     path = write_scenario(tmp_path, {"run": {"t_stop": 60.0}})
     out = tmp_path / "killed.mcap"
-    # a short run first, so that the kernels are compiled (numba's cache): with a cold cache the signal
-    # below came while the batches' kernels were compiling, before the first logged point
-    warm = [sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "--set", "run.t_stop=0.01"]
-    warm += ["-o", str(tmp_path / "warm.mcap"), "--quiet", "--backend", backend]
-    assert subprocess.run(warm, capture_output=True, timeout=600).returncode == 0
     proc = subprocess.Popen(
         [sys.executable, "-m", "cosim.platoon.cli", "run", str(path), "-o", str(out), "--quiet", "--backend", backend],
         stderr=subprocess.PIPE,

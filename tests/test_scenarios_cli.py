@@ -182,7 +182,7 @@ def test_the_entry_point_imports_the_command_line_with_the_collector_off():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     status, passes, enabled, frozen = out.stderr.split()[-4:]
     assert (status, passes, enabled) == ("0", "0", "True"), out.stderr
-    assert int(frozen) > 50_000  # the imports' objects (numba's, numpy's, pydantic's, ours)
+    assert int(frozen) > 50_000  # the imports' objects (numpy's, pydantic's, Pinocchio's, ours)
     assert "paper" in out.stdout  # the command ran
 
 

@@ -345,10 +345,6 @@ def test_a_full_disk_ends_the_run_with_exit_1_and_a_recoverable_partial_log(tmp_
         signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
         resource.setrlimit(resource.RLIMIT_FSIZE, (300_000, 300_000))
 
-    # numba writes its cache of the kernels on a first run (a fresh install's): that, under the limit,
-    # would fail before the log does; this test is about the log
-    warm = [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--set", "run.t_stop=0.01", "-o", "w.mcap"]
-    assert subprocess.run(warm, cwd=tmp_path, capture_output=True).returncode == 0
     r = subprocess.run(
         [sys.executable, "-m", "cosim.platoon.cli", "run", "--quiet", "--set", "run.t_stop=3", "-o", "full.mcap"],
         cwd=tmp_path,
