@@ -1,9 +1,9 @@
 """The version of an installed distribution, read from its metadata's headers.
 
 ``importlib.metadata.version`` parses a distribution's whole ``METADATA`` file with the standard
-library's email parser, description included: SciPy's is 60 KB, 7-10 ms (a run's provenance reads a
-dozen). The ``Version`` field is a header, before the first
-empty line, and is read from there; a file without one is left to ``importlib.metadata``.
+library's email parser, description included (SciPy's is 60 KB; a run's provenance reads a dozen).
+The ``Version`` field is a header, before the first empty line, and is read from there; a file
+without one is left to ``importlib.metadata``.
 """
 
 from __future__ import annotations

@@ -60,7 +60,7 @@ def source_hash(root: Path) -> str:
 @functools.lru_cache(maxsize=4)
 def _loaded_hash(here: Path) -> str:
     """:func:`source_hash` of the tree this process imported ``cosim`` from, once per process: every FMU
-    instance of a run asks (11 in the paper's FMU run, about 11 ms each), and the modules a process
+    instance of a run asks (11 in the paper's FMU run), and the modules a process
     has imported do not change under it."""
     return source_hash(here)
 

@@ -2,7 +2,7 @@
 
 A log writes, at every logged point, a few dozen small JSON messages whose numbers all sit in the
 run's output buffer (the outputs are views of it). Building a dict for each and handing it to
-``orjson`` costs 5-7 us a message, mostly in Python, and so does any assembly of the messages out of
+``orjson`` costs mostly Python, and so does any assembly of the messages out of
 Python objects (a ``split`` and a ``join`` of a thousand number strings cost more than the dicts).
 A :class:`JsonBatch` knows the messages' text in advance: their keys, brackets and commas are fixed,
 only the numbers and booleans change. At each point the compiled core (json_assembly.hpp) gathers

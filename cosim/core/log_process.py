@@ -46,10 +46,9 @@ from .compiled_run import Part, part_of
 #: how many logged points may be in flight (the child behind the parent) before the parent waits;
 #: None: :func:`ring_slots` of the output buffer's size
 SLOTS: int | None = None
-#: the ring's size: the child starts behind the run (its imports, the log's file and header: about
-#: 60 ms, while the run readies its components and takes its first steps), and a ring of 64 points
-#: made the paper's run wait 20-55 ms for it; 1024 points (5 MB for the paper's five UAVs) let it
-#: catch up without a wait
+#: the ring's size: the child starts behind the run (its imports, the log's file and header, while
+#: the run readies its components and takes its first steps), and a small ring made the run wait for
+#: it; 1024 points (5 MB for the paper's five UAVs) let it catch up without a wait
 RING_BYTES = 8 << 20
 #: points written to the pipe at once (one system call for them; fewer than the slots)
 BUNCH = 16
@@ -183,8 +182,8 @@ class LogProcess:
 
     def wait_started(self) -> None:
         """Wait for the child's ``start()`` and raise why it failed (a bad path). Not at the fork: the
-        run readies its components and loads its kernels meanwhile (the child's start, its file and the
-        log's header, took 15-17 ms of the parent's start-up). The run calls this before its first step;
+        run readies its components meanwhile (the child's start, its file and the log's header, would
+        otherwise be the parent's start-up). The run calls this before its first step;
         the first read of the child's acks (a slot, the end) calls it at the latest."""
         if self._starting:
             self._starting = False

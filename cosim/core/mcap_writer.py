@@ -1,11 +1,10 @@
 """Writing one MCAP file through foxglove-sdk's Rust writer.
 
-Most of a log's cost was Python's ``mcap.writer`` (19 us a message, against 4 us through
-foxglove-sdk's writer at zstd level 1: the 14 575 messages of a 5 s paper log, written side by side;
-docs/performance.md). The messages are the same bytes with the same log and publish times; what
-differs is the container: the chunks, the header's library (foxglove-sdk's), per-channel sequence
-numbers. The writer patches each chunk's length in place, so the file must seek: a regular file or
-a device such as ``/dev/null``, not a pipe or a FIFO (``cosim run -o`` refuses those up front).
+Python's ``mcap.writer`` costs several times foxglove-sdk's Rust writer a message. The messages are
+the same bytes with the same log and publish times; what differs is the container: the chunks, the
+header's library (foxglove-sdk's), per-channel sequence numbers. The writer patches each chunk's
+length in place, so the file must seek: a regular file or a device such as ``/dev/null``, not a pipe
+or a FIFO (``cosim run -o`` refuses those up front).
 ``cosim recover`` keeps the ``mcap`` package's writer: it copies records, channel metadata included.
 """
 
@@ -18,7 +17,7 @@ from .lazy import lazy_module
 
 if TYPE_CHECKING:
     import foxglove
-else:  # imported at the first file written: in a log's own process, where it has one (7 ms)
+else:  # imported at the first file written: in a log's own process, where it has one
     foxglove = lazy_module("foxglove")
 
 #: zstd level 1: on a log's messages (hundreds of bytes of JSON) it compresses smaller than the
@@ -95,7 +94,7 @@ class McapWriter:
         ch = foxglove.Channel(topic, message_encoding=message_encoding, schema=schema, context=self._context)
         self._channels.append(ch)
         # the channel's own log of bytes (``Channel.base``, declared by foxglove.Channel): its Python
-        # ``log`` only tells bytes from str and dicts first, 1.5 us of the 3 us a message costs
+        # ``log`` only tells bytes from str and dicts first, a share of what a message costs
         base_log = ch.base.log
         self._base_logs.append(base_log)
 

@@ -11,9 +11,9 @@ from typing import Iterator
 def collector_off(freeze: bool = False) -> Iterator[None]:
     """The cyclic collector off inside (as it was, after); ``freeze``: what was made inside, and
     everything else alive then, frozen before the collector is on again (``gc.freeze``: else the
-    first allocation after it passes over all of it, 23 ms after the command line's imports), for
-    imports a command makes late too (``cosim run``'s of the run, Pinocchio and pydantic among them:
-    106 collector passes, 16 ms, with the collector on)."""
+    first allocation after it passes over all of it), for imports a command makes late too (``cosim
+    run``'s of the run, Pinocchio and pydantic among them, which the collector on would pass over again
+    and again)."""
     was = gc.isenabled()
     gc.disable()
     try:

@@ -63,8 +63,7 @@ def _attach(model: pin.Model, joints: str, body: pin.Inertia) -> int:
 #: The joints between the world and the airframe, both with ``q = [x, y, z, psi, theta, phi]`` and
 #: ``v = q'``: Translation + SphericalZYX (whose configuration is the ZYX Euler angles and whose
 #: velocity is their rates: exactly the paper's eta and eta', in two joints) or the six-joint chain
-#: with five massless bodies between (the same dynamics; computeAllTerms 4.1 us against 1.6 us, aba
-#: 2.8 us against 1.55 us through the bindings, docs/control-law.md §1).
+#: with five massless bodies between (the same dynamics at more cost, docs/control-law.md §1).
 JOINTS = {"spherical": _spherical, "chain": _chain}
 
 
@@ -175,8 +174,8 @@ class VehicleDynamics:
         """``(M, C eta', G)`` by the three passes the law needs, eta order: (6, 6), (6,), (6,).
 
         ``crba``, ``nonLinearEffects`` (``C eta' + G`` by RNEA, no Coriolis matrix) and
-        ``computeGeneralizedGravity``: in C++ 1.17 us against ``computeAllTerms``' 1.65 (which also
-        computes Jacobians, the centre of mass and the energies), the calls the compiled step makes.
+        ``computeGeneralizedGravity`` (not ``computeAllTerms``, which also computes Jacobians, the centre of
+        mass and the energies), the calls the compiled core makes.
         Equal to ``M``, ``C @ eta'``, ``G`` to about 1e-14 (not bit for bit: other arithmetic).
         """
         m, d = self.model, self.data

@@ -1,7 +1,6 @@
 """The Foxglove message types a platoon's MCAP log writes (protobuf), in a module of their own: they
 are imported where a log is written (cosim/platoon/review/mcap_log.py imports this module lazily),
-which is the log's own process where it has one: 30-40 ms of imports that the run's process does
-not make."""
+which is the log's own process where it has one: imports that the run's process does not make."""
 
 from __future__ import annotations
 
