@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -139,11 +140,16 @@ def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
     assert json.loads(meta["metrics"]["json"])["status"] == "failed"
 
 
+#: a traceback frame in a file of our packages: a line of ours was running
+OUR_FRAME = r'File "[^"]*/(cosim|controllers|robots|fmus)/[^"]*\.py"'
+
+
 def test_ctrl_c_at_any_moment_is_one_line_and_exit_1_or_130(tmp_path):
     """SIGINT from the first imports to the run's end (the installed ``cosim`` executable, as a shell
     starts it): while the command works it stops cleanly (exit 1, the log closed), before it began
     or once it is done, exit 130; one line either way, never a traceback. (Before the first line of
-    ours, the interpreter's own first milliseconds, a signal is Python's.)"""
+    ours, the interpreter's own first milliseconds, longer on a loaded machine, a signal is Python's:
+    its traceback shows no frame of ours.)"""
     exe = Path(sys.executable).with_name("cosim")
     if not exe.is_file():
         import pytest
@@ -160,6 +166,8 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_1_or_130(tmp_path):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
+        if "Fatal Python error: init_import_site" in err or ("Traceback" in err and not re.search(OUR_FRAME, err)):
+            continue  # the signal came before a line of ours ran (the site module, the import machinery)
         lines = err.strip().splitlines()
         assert p.returncode in (1, 130) and len(lines) == 1 and "Traceback" not in err, (delay, p.returncode, err)
         assert "interrupted" in lines[0], (delay, err)
