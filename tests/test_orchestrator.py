@@ -271,6 +271,9 @@ def test_a_one_rate_platoon_transfers_through_compiled_copies():
     o = Orchestrator(build_platoon(describe(sc)).system, sc.run.h, 0.0, 0.01)
     copies = [o._copy_of(o._plans[id(g)]) for g in o._sampled + o._continuous]
     assert all(c is not None for c in copies)
-    assert sum(getattr(c, "func", None) is not None for c in copies) >= 3  # network, controllers, plants
+    from cosim import compiled_core
+
+    copy = compiled_core.core().Copy
+    assert sum(isinstance(c, copy) for c in copies) >= 3  # network, controllers, plants: the core's copies
     two_rates = [(1, np.arange(2), np.arange(2), None), (5, np.arange(2, 4), np.arange(2, 4), None)]
     assert o._copy_of(two_rates) is None
