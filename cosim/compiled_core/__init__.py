@@ -1,10 +1,10 @@
-"""The compiled core (``cosim.compiled_core._core``), and which path the plants' Pinocchio work takes.
+"""The compiled core (``cosim.compiled_core._core``): its loader.
 
-``pip install .`` builds the core (cosim/compiled_core/, setup.py) against the pin wheel's headers:
-the law's step for a batch of UAVs (``ControllerBatch``: law.hpp's equations over ``M``, ``C eta'``,
-``G`` it computes with Pinocchio's C++ API; :func:`core`, :func:`models`) and the plants' RK4 with
-ABA (:class:`cosim.vehicle.plant.PlantBatch`, :func:`models`). Both always run in the core; the tests
-hold them to plain transcriptions (tests/oracle/).
+``pip install .`` builds the core from the C++ sources beside this file (setup.py) against the pin
+wheel's headers: every hot step of a run (the law's, the plants', the network's, the monitor's, the
+runs of steps; docs/architecture.md, "The compiled core"). :func:`core` gives the loaded extension,
+:func:`models` the Pinocchio models of a batch of vehicles; the tests hold the core to plain
+transcriptions (tests/oracle/).
 
 Only the two-joint model (``joints="spherical"``, the default) has a compiled form; the six-joint
 chain, the tests' reference, always runs through the bindings.
