@@ -7,12 +7,10 @@ imports, and what they made frozen before it is on again
 that its later passes are over what the command itself makes.
 """
 
-from __future__ import annotations
-
+# nothing else at the top: os and sys are loaded before any line of ours runs, so from the first
+# line of ours to the try below no import can be interrupted outside it
 import os
 import sys
-
-from .collector import collector_off
 
 #: the exit status of a command interrupted (Ctrl-C) before it began or after it ended: 128 + SIGINT,
 #: as a shell reports it; a command interrupted while it works says so itself and exits 1
@@ -23,6 +21,9 @@ def console() -> None:
     """``cosim``: :func:`cosim.platoon.cli.console`, imported with the collector off. Ctrl-C at any
     moment of it (the imports, the parsing, the exit) ends it with one line, never a traceback."""
     try:
+        # imported here, inside the try: a Ctrl-C while Python compiles it is then ours to report
+        from .collector import collector_off
+
         with collector_off(freeze=True):
             from .cli import console as cli_console
         cli_console()

@@ -155,6 +155,7 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_1_or_130(tmp_path):
         import pytest
 
         pytest.skip(f"no installed cosim executable beside {sys.executable}")
+    checked = 0
     for delay in (0.06, 0.15, 0.3, 0.45, 0.6, 0.8, 1.1, 1.6):
         p = subprocess.Popen(
             [str(exe), "run", "--quiet", "-o", f"run-{delay}.mcap"],
@@ -166,8 +167,12 @@ def test_ctrl_c_at_any_moment_is_one_line_and_exit_1_or_130(tmp_path):
         time.sleep(delay)
         p.send_signal(signal.SIGINT)
         _, err = p.communicate(timeout=60)
+        if p.returncode == -signal.SIGINT and not err:
+            continue  # before the interpreter installed its handler: the default action, as for any program
         if "Fatal Python error: init_import_site" in err or ("Traceback" in err and not re.search(OUR_FRAME, err)):
             continue  # the signal came before a line of ours ran (the site module, the import machinery)
         lines = err.strip().splitlines()
         assert p.returncode in (1, 130) and len(lines) == 1 and "Traceback" not in err, (delay, p.returncode, err)
         assert "interrupted" in lines[0], (delay, err)
+        checked += 1
+    assert checked >= 4, f"only {checked} of 8 signals reached a line of ours: the delays no longer cover the command"
