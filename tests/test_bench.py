@@ -26,6 +26,7 @@ def test_bench_quick_reports_every_case(tmp_path):
     assert lines[0].startswith("cosim bench --quick")
     for tag in (
         "(a) main job",
+        "(a') the cascade, crazyflie scenario",
         "(b) per UAV-step",
         "(b') n=20 against the C++ floor",
         "(c) per step at n = 5",
@@ -41,6 +42,7 @@ def test_bench_quick_reports_every_case(tmp_path):
     assert {
         "machine",
         "main_job",
+        "cascade",
         "per_uav_step_us",
         "breakdown_us_per_step",
         "breakdown_log_process_us_per_step",
@@ -52,6 +54,8 @@ def test_bench_quick_reports_every_case(tmp_path):
         "observers_share",
         "large_against_floor",
     } <= set(data)
+    cascade = data["cascade"]
+    assert 0 < cascade["run_loop_s"] < cascade["wall_s"] and cascade["run_loop_to_cpp_floor"] > 0
     runs = data["compiled_runs"]
     assert runs["compiled_us_per_step"] > 0 and runs["loop_us_per_step"] > 0
     main = data["main_job"]

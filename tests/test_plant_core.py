@@ -26,6 +26,7 @@ LAYOUT_OUT = [
     ("saturated", 1),
     ("position", 3),
     ("quaternion", 4),
+    ("thrust_margin", 1),
 ]
 
 

@@ -140,8 +140,7 @@ public:
       C_eta_dot.strides(1) / d, G.mutable_data(), G.strides(0) / d, G.strides(1) / d);
   }
 
-  /// The arithmetic of terms on raw arrays, strides in elements (what the controller batch's fused
-  /// step calls through cosim_terms: cosim/platoon/components/controller.py).
+  /// The arithmetic of terms on raw arrays, strides in elements (what the controller batch calls).
   void terms_core(
     py::ssize_t n, const double * own, py::ssize_t o0, py::ssize_t o1, py::ssize_t o2, double * M, py::ssize_t m0,
     py::ssize_t m1, py::ssize_t m2, double * C, py::ssize_t c0, py::ssize_t c1, double * G, py::ssize_t g0,
@@ -194,9 +193,8 @@ public:
       base.strides(1) / (py::ssize_t)sizeof(double), h, substeps, QO, VO, AO);
   }
 
-  /// The arithmetic of rk4 on raw columns (what the plant batch's fused step calls through
-  /// cosim_rk4, with no Python between: cosim/platoon/components/plant.py). base: element (row, r)
-  /// at base[row * row_stride + r * col_stride].
+  /// The arithmetic of rk4 on raw columns (what the plant batch calls: plant_batch.hpp). base: element
+  /// (row, r) at base[row * row_stride + r * col_stride].
   void rk4_core(
     py::ssize_t n, const double * Q0, const double * V0, const double * T, const double * X, const double * DL,
     const double * DQ, const double * S, const double * base, py::ssize_t row_stride, py::ssize_t col_stride,

@@ -1,7 +1,10 @@
 // The bindings of the compiled core: the models (models.hpp: the plants' RK4 with ABA, the law's
-// M, C eta', G) and the controllers' batch step (controller_batch.hpp: the law of law.hpp over those
-// terms), each with a C entry point for compiled callers. Built by `pip install .` (setup.py) against
+// M, C eta', G), the batches that step on the exchange rows (the controllers' law, the attitude loops,
+// the plants with their rotors, the network, the monitor's statistics), each with a C entry point for
+// the core's runs of steps (run.hpp), and the log's JSON. Built by `pip install .` (setup.py) against
 // the pin wheel's headers (cosim/compiled_core/__init__.py loads it).
+#include "allocation.hpp"
+#include "cascade.hpp"
 #include "controller_batch.hpp"
 #include "json_assembly.hpp"
 #include "models.hpp"
@@ -10,36 +13,8 @@
 #include "plant_batch.hpp"
 #include "run.hpp"
 
+#include <pybind11/eigen.h>
 #include <pybind11/stl.h>
-
-// The C entry point of rk4_core for compiled callers (numba: cosim/vehicle/fused.py calls it by its
-// address, so a batch's whole step is one call from Python). Every pointer comes as an integer of
-// the caller's arrays, whose shapes the caller checked when it bound them: (6, n) Fortran-ordered
-// columns, base (3 substeps + 1, 6) with the given element strides. It must not throw: nothing in
-// rk4_core does once the shapes are right.
-extern "C" void cosim_rk4(
-  std::uintptr_t models, std::int64_t n, std::uintptr_t q0, std::uintptr_t v0, std::uintptr_t tau,
-  std::uintptr_t extra, std::uintptr_t D_lin, std::uintptr_t D_quad, std::uintptr_t scale, std::uintptr_t base,
-  std::int64_t row_stride, std::int64_t col_stride, double h, std::int64_t substeps, std::uintptr_t q_out,
-  std::uintptr_t v_out, std::uintptr_t a_out) noexcept
-{
-  auto P = [](std::uintptr_t p) { return reinterpret_cast<double *>(p); };
-  reinterpret_cast<Models *>(models)->rk4_core(
-    (py::ssize_t)n, P(q0), P(v0), P(tau), P(extra), P(D_lin), P(D_quad), P(scale), P(base), (py::ssize_t)row_stride,
-    (py::ssize_t)col_stride, h, (int)substeps, P(q_out), P(v_out), P(a_out));
-}
-
-// The C entry point of terms_core for compiled callers, as cosim_rk4 (the same contract: pointers
-// and strides in elements of arrays whose shapes the caller checked; n at most the models' count).
-extern "C" void cosim_terms(
-  std::uintptr_t models, std::int64_t n, std::uintptr_t own, std::int64_t o0, std::int64_t o1, std::int64_t o2,
-  std::uintptr_t M, std::int64_t m0, std::int64_t m1, std::int64_t m2, std::uintptr_t C, std::int64_t c0,
-  std::int64_t c1, std::uintptr_t G, std::int64_t g0, std::int64_t g1) noexcept
-{
-  auto P = [](std::uintptr_t p) { return reinterpret_cast<double *>(p); };
-  reinterpret_cast<Models *>(models)->terms_core(
-    (py::ssize_t)n, P(own), o0, o1, o2, P(M), m0, m1, m2, P(C), c0, c1, P(G), g0, g1);
-}
 
 // The C entry points of the parts of a run of steps (run.hpp's PartFn: the object, the point k, t, h;
 // -1 to go on, else a code): ControllerBatch::step at t. The object was bound before its address was
@@ -47,6 +22,12 @@ extern "C" void cosim_terms(
 extern "C" std::int64_t cosim_controller_step(std::uintptr_t batch, std::int64_t, double t, double) noexcept
 {
   return reinterpret_cast<cosim::ControllerBatch *>(batch)->step_core(t, true);
+}
+
+// AttitudeBatch::step_core: every loop's command, R_d kept for the next step.
+extern "C" std::int64_t cosim_attitude_step(std::uintptr_t batch, std::int64_t, double, double) noexcept
+{
+  return reinterpret_cast<cosim::cascade::AttitudeBatch *>(batch)->step_core(true);
 }
 
 // PlantBatch::step over [t, t + h].
@@ -115,16 +96,7 @@ PYBIND11_MODULE(_core, mod)
       py::arg("extra").noconvert(), py::arg("D_lin").noconvert(), py::arg("D_quad").noconvert(),
       py::arg("scale").noconvert(), py::arg("base").noconvert(), py::arg("h"), py::arg("substeps"),
       py::arg("q_out").noconvert(), py::arg("v_out").noconvert(), py::arg("a_out").noconvert())
-    .def("floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"))
-    // for cosim/vehicle/fused.py: where this object lives, and cosim_rk4's address (valid while the
-    // Python object is alive; the caller keeps it)
-    .def_property_readonly("address", [](Models & m) { return reinterpret_cast<std::uintptr_t>(&m); })
-    .def_property_readonly_static("rk4_address", [](py::object) {
-      return reinterpret_cast<std::uintptr_t>(&cosim_rk4);
-    })
-    .def_property_readonly_static("terms_address", [](py::object) {
-      return reinterpret_cast<std::uintptr_t>(&cosim_terms);
-    });
+    .def("floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"));
   mod.def(
     "disturbance",
     [](double t) {
@@ -190,6 +162,56 @@ PYBIND11_MODULE(_core, mod)
       return x;
     },
     py::arg("A"), py::arg("b"));
+  // the cascade's equations (cascade.hpp) and the rotors' allocation (allocation.hpp), one at a time:
+  // for the checks (cosim/platoon/scenario/checks.py) and the tests
+  namespace cascade = cosim::cascade;
+  using RowMat6 = Eigen::Matrix<double, 6, 6, Eigen::RowMajor>;
+  mod.def(
+    "body_jacobian", [](std::array<double, 6> eta) { return RowMat6(cascade::body_jacobian(eta.data())); },
+    py::arg("eta"), "J_b (6, 6): [v_body; omega_body] = J_b eta' at the root link origin");
+  mod.def(
+    "attitude_command",
+    [](std::array<double, 6> tau_law, std::array<double, 6> eta, std::array<double, 6> eta_dot,
+       Eigen::Matrix3d J, double omega_n, double damping, double max_tilt, double h,
+       std::optional<Eigen::Matrix3d> R_d_prev) {
+      const cascade::Gains g{J, omega_n, damping, max_tilt, h};
+      const cascade::Command c =
+        cascade::command(tau_law.data(), eta.data(), eta_dot.data(), g, R_d_prev ? &*R_d_prev : nullptr);
+      return py::make_tuple(
+        c.tau, c.wrench, c.R_d, c.Psi, c.tilt_limited, cascade::euler_zyx(c.R_d));
+    },
+    py::arg("tau_law"), py::arg("eta"), py::arg("eta_dot"), py::arg("J"), py::arg("omega_n"), py::arg("damping"),
+    py::arg("max_tilt"), py::arg("h"), py::arg("R_d_prev"),
+    "the attitude loop's (tau, wrench, R_d, Psi, tilt_limited, R_d's ZYX angles)");
+  mod.def(
+    "allocate",
+    [](Eigen::MatrixXd A, Eigen::VectorXd w, Eigen::VectorXd lo, Eigen::VectorXd hi,
+       std::optional<Eigen::VectorXd> weights, double tol) {
+      if (A.rows() != 6 || w.size() != 6 || lo.size() != A.cols() || hi.size() != A.cols()
+          || (weights && weights->size() != 6) || A.cols() < 1)
+        throw std::invalid_argument("allocate: A (6, m), w (6,), lo and hi (m,), weights (6,) or None");
+      const cosim::allocation::Vec6 W = weights ? cosim::allocation::Vec6(*weights) : cosim::allocation::Vec6::Ones();
+      const auto a = cosim::allocation::allocate(A, w, lo, hi, weights ? &W : nullptr, tol);
+      return py::make_tuple(a.thrusts, a.wrench, a.residual, a.saturated, a.feasible);
+    },
+    py::arg("A"), py::arg("w"), py::arg("lo"), py::arg("hi"), py::arg("weights"), py::arg("tol"),
+    "(thrusts, wrench, residual, saturated, feasible) of min ||diag(weights) (A f - w)||, lo <= f <= hi");
+  py::class_<cascade::AttitudeBatch>(mod, "AttitudeBatch")
+    .def(
+      py::init([](py::ssize_t n, Eigen::Matrix3d J, double omega_n, double damping, double max_tilt, double h) {
+        return new cascade::AttitudeBatch(n, cascade::Gains{J, omega_n, damping, max_tilt, h});
+      }),
+      py::arg("n"), py::arg("J"), py::arg("omega_n"), py::arg("damping"), py::arg("max_tilt"), py::arg("h"))
+    .def("__len__", &cascade::AttitudeBatch::size)
+    .def(
+      "bind", &cascade::AttitudeBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
+      py::arg("in_at"), py::arg("out_at"))
+    .def("reset", &cascade::AttitudeBatch::reset)
+    .def("evaluate", &cascade::AttitudeBatch::evaluate, py::arg("advance"))
+    .def_property_readonly("address", [](cascade::AttitudeBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
+    .def_property_readonly_static("step_address", [](py::object) {
+      return reinterpret_cast<std::uintptr_t>(&cosim_attitude_step);
+    });
   py::class_<cosim::Fault>(mod, "Fault")
     .def(
       py::init([](int axis, double scale, double start, double stop) {
@@ -215,6 +237,7 @@ PYBIND11_MODULE(_core, mod)
     .def(
       "bind", &cosim::PlantBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
       py::arg("in_at"), py::arg("out_at"))
+    .def("set_rotors", &cosim::PlantBatch::set_rotors, py::arg("j"), py::arg("A"), py::arg("f_max"), py::arg("weights"))
     .def("hold", &cosim::PlantBatch::hold, py::arg("t"))
     .def("accelerate", &cosim::PlantBatch::accelerate, py::arg("t"))
     .def("advance", &cosim::PlantBatch::advance, py::arg("t"), py::arg("h"))
@@ -285,6 +308,9 @@ PYBIND11_MODULE(_core, mod)
       py::arg("breach").noconvert(), py::arg("tau").noconvert(), py::arg("G").noconvert(),
       py::arg("dist").noconvert(), py::arg("up").noconvert(), py::arg("sat").noconvert(),
       py::arg("margin").noconvert())
+    .def(
+      "bind_attitude", &cosim::MonitorStats::bind_attitude, py::arg("error").noconvert(), py::arg("tilt").noconvert(),
+      py::arg("uav"))
     .def("accumulate", &cosim::MonitorStats::accumulate, py::arg("t"))
     .def_property_readonly("address", [](cosim::MonitorStats & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {

@@ -1,11 +1,12 @@
 // The run monitor's statistics at one communication point (docs/control-law.md §8: the funnel ratio
 // against the enforced bounds, breaches, |delta| against lambda1 rho(T), input bounds, neighbour
-// distances, link-down and saturated time, collisions, thrust margins), updated in place in the
+// distances, link-down and saturated time, collisions, thrust margins, the attitude loops' largest
+// error and tilt-limited time), updated in place in the
 // monitor's arrays from the controllers', plants' and network's output rows. What
 // cosim.platoon.running.monitor's Monitor.observe does at every point; its events stay Python's.
 #pragma once
 
-#include "controller_batch.hpp" // Rows, rows_of
+#include "rows.hpp"
 
 namespace cosim
 {
@@ -44,6 +45,7 @@ namespace cosim
       breach_events_ = typed<std::int64_t>(arrays, "breach_events", {n, 6}, keep_);
       min_dist_ = f1("min_dist"), max_dist_ = f1("max_dist"), link_down_ = f1("link_down_time");
       sat_time_ = f1("saturated_time"), min_margin_ = f1("min_margin");
+      max_att_error_ = f1("max_att_error"), tilt_time_ = f1("tilt_limited_time");
       collisions_ = typed<std::int64_t>(arrays, "collisions", {n}, keep_);
       breach_prev_ = b6("breach_prev"), rising_ = b6("rising"), active_ = b6("active");
       up_prev_ = b1("up_prev"), coll_prev_ = b1("coll_prev"), up_changed_ = b1("up_changed"), coll_new_ = b1("coll_new");
@@ -66,6 +68,18 @@ namespace cosim
       up_ = rows_of(up, n_, 1, "up", true), sat_ = rows_of(sat, n_, 1, "sat", true);
       margin_ = rows_of(margin, n_, 1, "margin", true);
       bound_ = true;
+    }
+
+    /// The attitude loops' rows (m, >= 1), any strides, read only: their error Psi and whether the tilt
+    /// was limited; uav[i] the 0-based UAV of loop i.
+    void bind_attitude(py::array error, py::array tilt, std::vector<py::ssize_t> uav)
+    {
+      const auto m = (py::ssize_t)uav.size();
+      for (auto i : uav)
+        if (i < 0 || i >= n_)
+          throw std::invalid_argument("bind_attitude: a UAV index outside the platoon");
+      att_error_ = rows_of(error, m, 1, "attitude_error", true), tilt_ = rows_of(tilt, m, 1, "tilt_limited", true);
+      att_uav_ = std::move(uav);
     }
 
     /// One point's statistics at t, in place; counts = (rising breaches, link changes, new collisions,
@@ -145,6 +159,14 @@ namespace cosim
         if (min_margin_[i] != min_margin_[i] || mm < min_margin_[i])
           min_margin_[i] = mm;
       }
+      for (std::size_t a = 0; a < att_uav_.size(); ++a)
+      {
+        const py::ssize_t i = att_uav_[a];
+        const double e = att_error_((py::ssize_t)a, 0);
+        max_att_error_[i] = e <= max_att_error_[i] ? max_att_error_[i] : e; // the first point replaces the NaN
+        if (tilt_((py::ssize_t)a, 0) > 0.5)
+          tilt_time_[i] += h_;
+      }
       counts_[0] = n_rising, counts_[1] = n_up, counts_[2] = n_coll, counts_[3] = outside_any ? 1 : 0;
     }
 
@@ -152,10 +174,11 @@ namespace cosim
     double h_, safety_;
     std::vector<py::object> keep_;
     double *max_ratio_, *last_outside_, *max_tau_, *max_tau_G_, *delta_end_, *min_dist_, *max_dist_, *link_down_;
-    double *sat_time_, *min_margin_, *H_, *bound_T_, *progress_, *asks_;
+    double *sat_time_, *min_margin_, *max_att_error_, *tilt_time_, *H_, *bound_T_, *progress_, *asks_;
     std::int64_t *breach_steps_, *breach_events_, *collisions_, *counts_;
     bool *breach_prev_, *rising_, *active_, *up_prev_, *coll_prev_, *up_changed_, *coll_new_;
-    Rows delta_, s_, breach_, tau_, G_, dist_, up_, sat_, margin_;
+    Rows delta_, s_, breach_, tau_, G_, dist_, up_, sat_, margin_, att_error_, tilt_;
+    std::vector<py::ssize_t> att_uav_;
     bool bound_ = false;
   };
 } // namespace cosim

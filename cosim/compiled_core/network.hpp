@@ -6,7 +6,7 @@
 // otherwise. Reads its input rows and writes its output rows of the exchange buffers in place.
 #pragma once
 
-#include "controller_batch.hpp" // Rows, rows_of
+#include "rows.hpp"
 
 namespace cosim
 {

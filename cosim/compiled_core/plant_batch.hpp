@@ -7,8 +7,12 @@
 // The state is kept in Pinocchio's joint order (q = eta[PERM]), (6, n) column-major: column j is body j.
 #pragma once
 
-#include "controller_batch.hpp" // Rows, rows_of
+#include "allocation.hpp"
+#include "cascade.hpp" // body_jacobian
 #include "models.hpp"
+#include "rows.hpp"
+
+#include <optional>
 
 namespace cosim
 {
@@ -46,8 +50,17 @@ namespace cosim
 
   enum class PlantIn { TAU, TAU_EXT };
   constexpr std::size_t N_PLANT_IN = 2;
-  enum class PlantOut { ETA, ETA_DOT, ETA_DDOT, TAU_DIST, TAU_APPLIED, SATURATED, POSITION, QUATERNION };
-  constexpr std::size_t N_PLANT_OUT = 8;
+  enum class PlantOut { ETA, ETA_DOT, ETA_DDOT, TAU_DIST, TAU_APPLIED, SATURATED, POSITION, QUATERNION, THRUST_MARGIN };
+  constexpr std::size_t N_PLANT_OUT = 9;
+
+  /// A body's rotors: its allocation matrix A (6, m), the thrust limits [0, f_max] and the weights of
+  /// the allocation's residual (an under-actuated vehicle's: it keeps thrust before torque) or none.
+  struct Rotors
+  {
+    allocation::Mat A;
+    allocation::Vec f_max;
+    std::optional<allocation::Vec6> weights;
+  };
 
   class PlantBatch
   {
@@ -69,6 +82,7 @@ namespace cosim
       if (models.size() < 1)
         throw std::invalid_argument("PlantBatch: no model");
       q_ = std::move(q0), v_ = std::move(v0);
+      rotors_.resize(n);
       a_.assign(k, 0.0), tau_q_.assign(k, 0.0), extra_q_.assign(k, 0.0);
       q_prev_.assign(k, 0.0), v_prev_.assign(k, 0.0), q_new_.assign(k, 0.0), v_new_.assign(k, 0.0);
       base_.assign(6 * (3 * substeps + 1), 0.0), base_now_.assign(6, 0.0);
@@ -81,11 +95,11 @@ namespace cosim
     void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
     {
       if (in_at.size() != N_PLANT_IN || out_at.size() != N_PLANT_OUT)
-        throw std::invalid_argument("bind: 2 input and 8 output columns");
+        throw std::invalid_argument("bind: 2 input and 9 output columns");
       in_ = rows_of(inputs, n_, 1, "inputs", true);
       out_ = rows_of(outputs, n_, 1, "outputs");
       static constexpr int WIDTH_IN[N_PLANT_IN] = {6, 6};
-      static constexpr int WIDTH_OUT[N_PLANT_OUT] = {6, 6, 6, 6, 6, 1, 3, 4};
+      static constexpr int WIDTH_OUT[N_PLANT_OUT] = {6, 6, 6, 6, 6, 1, 3, 4, 1};
       check_starts(in_at, WIDTH_IN, in_.cols, "input");
       check_starts(out_at, WIDTH_OUT, out_.cols, "output");
       std::copy(in_at.begin(), in_at.end(), in_at_.begin());
@@ -93,8 +107,20 @@ namespace cosim
       bound_ = true;
     }
 
-    /// The held inputs from the rows: tau (its faulty axis scaled where a fault is active at t) into
-    /// tau_applied and tau_q, tau_ext into extra_q; saturated 0 (generalized actuation).
+    /// Body j flies through rotors: A (6, m) column-major, f_max (m,), weights (6,) or empty (none).
+    void set_rotors(py::ssize_t j, std::vector<double> A, std::vector<double> f_max, std::vector<double> weights)
+    {
+      const auto m = (Eigen::Index)f_max.size();
+      if (j < 0 || j >= n_ || m < 1 || A.size() != 6 * f_max.size() || !(weights.empty() || weights.size() == 6))
+        throw std::invalid_argument("set_rotors: a body of the batch, A (6, m) with m >= 1 thrust limits, 0 or 6 weights");
+      Rotors r{Eigen::Map<const allocation::Mat>(A.data(), 6, m), Eigen::Map<const allocation::Vec>(f_max.data(), m), {}};
+      if (!weights.empty())
+        r.weights = Eigen::Map<const allocation::Vec6>(weights.data());
+      rotors_[j] = std::move(r);
+    }
+
+    /// The held inputs from the rows: tau (its faulty axis scaled where a fault is active at t), through
+    /// the body's rotors where it has them, into tau_applied and tau_q; tau_ext into extra_q.
     void hold(double t)
     {
       check_bound();
@@ -106,6 +132,9 @@ namespace cosim
         if (faults_[j].active(t))
           tau[faults_[j].axis] = tau[faults_[j].axis] * faults_[j].scale;
         out(j, PlantOut::SATURATED) = 0.0;
+        out(j, PlantOut::THRUST_MARGIN) = 1.0; // generalized actuation: no rotor limit
+        if (rotors_[j])
+          through_rotors(j, *rotors_[j], tau);
         for (int r = 0; r < 6; ++r)
         {
           out(j, PlantOut::TAU_APPLIED, r) = tau[r];
@@ -222,6 +251,28 @@ namespace cosim
     std::vector<double> & base_now() { return base_now_; }
 
   private:
+    /// tau (6,) replaced by what the rotors realise of it: the body wrench J_b^-T tau allocated within
+    /// the thrust limits, J_b^T of the wrench achieved. Saturated: a rotor at its limit left the wrench
+    /// unreproduced (a wrench off the rotors' span with every rotor inside its limits, a multirotor's
+    /// thrust computed on the attitude of the step before, is no saturation: tau_applied says what was
+    /// realised).
+    void through_rotors(py::ssize_t j, const Rotors & rotors, double * tau)
+    {
+      double eta[6];
+      for (int r = 0; r < 6; ++r)
+        eta[r] = q_[6 * j + Q_OF_ETA[r]];
+      const cascade::Mat6 J_b = cascade::body_jacobian(eta);
+      const allocation::Vec6 w = J_b.transpose().partialPivLu().solve(Eigen::Map<const allocation::Vec6>(tau));
+      const allocation::Vec lo = allocation::Vec::Zero(rotors.f_max.size());
+      const allocation::Allocation a =
+        allocation::allocate(rotors.A, w, lo, rotors.f_max, rotors.weights ? &*rotors.weights : nullptr);
+      const allocation::Vec6 applied = J_b.transpose() * a.wrench;
+      for (int r = 0; r < 6; ++r)
+        tau[r] = applied[r];
+      out(j, PlantOut::THRUST_MARGIN) = (1.0 - a.thrusts.cwiseQuotient(rotors.f_max).array()).minCoeff();
+      out(j, PlantOut::SATURATED) = !a.feasible && a.any_saturated() ? 1.0 : 0.0;
+    }
+
     void check_bound() const
     {
       if (!bound_)
@@ -235,6 +286,7 @@ namespace cosim
     int substeps_;
     std::vector<double> D_lin_, D_quad_, S_, scale_eta_;
     std::vector<Fault> faults_;
+    std::vector<std::optional<Rotors>> rotors_;
     double sin_margin_;
     std::vector<double> q_, v_, a_, tau_q_, extra_q_, q_prev_, v_prev_, q_new_, v_new_, base_, base_now_;
     Rows in_, out_;

@@ -7,8 +7,9 @@ imports, and what they made frozen before it is on again
 that its later passes are over what the command itself makes.
 """
 
-# nothing else at the top: os and sys are loaded before any line of ours runs, so from the first
+# nothing else at the top: gc, os and sys are loaded before any line of ours runs, so from the first
 # line of ours to the try below no import can be interrupted outside it
+import gc
 import os
 import sys
 
@@ -21,10 +22,12 @@ def console() -> None:
     """``cosim``: :func:`cosim.platoon.cli.console`, imported with the collector off. Ctrl-C at any
     moment of it (the imports, the parsing, the exit) ends it with one line, never a traceback."""
     try:
+        was = gc.isenabled()
+        gc.disable()  # before the first import (the collector's module, and typing, contextlib with it)
         # imported here, inside the try: a Ctrl-C while Python compiles it is then ours to report
         from .collector import collector_off
 
-        with collector_off(freeze=True):
+        with collector_off(freeze=True, was=was):
             from .cli import console as cli_console
         cli_console()
     except KeyboardInterrupt:

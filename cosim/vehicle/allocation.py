@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import compiled_core
 from .urdf import RotorSpec
 
 
@@ -73,32 +74,18 @@ def allocate(
     tol: float = 1e-8,
     weights: np.ndarray | None = None,
 ) -> Allocation:
-    """Thrusts that best reproduce ``wrench`` (6,) within bounds: ``min ||A f - w||``, bounded least squares.
+    """Thrusts that best reproduce ``wrench`` (6,) within bounds: ``min ||A f - w||``, bounded least squares
+    (the compiled core's, cosim/compiled_core/allocation.hpp, the one the plant steps with).
 
     ``feasible`` is False when the wrench is outside what the rotors can produce (the paper's
     Remark 6: the predefined-time gain asking for more than the airframe has); ``saturated``
     says which rotors sit at a limit. ``weights`` (6,): minimise ``||diag(weights) (A f - w)||``
     instead (the same solution wherever the wrench is feasible and ``A`` has full row rank on it).
     """
-    from scipy.optimize import lsq_linear  # imported here: 0.25 s of start-up the plain runs don't need
-
     A = np.asarray(A, dtype=float)
-    w = np.asarray(wrench, dtype=float)
     hi = np.broadcast_to(np.asarray(thrust_max, dtype=float), (A.shape[1],))
     lo = np.broadcast_to(np.asarray(thrust_min, dtype=float), (A.shape[1],))
-    if weights is not None:  # the exact solution, where it is within the bounds, needs no search
-        f, *_ = np.linalg.lstsq(A, w, rcond=None)
-        if np.all(f >= lo) and np.all(f <= hi):
-            achieved = A @ f
-            residual = float(np.linalg.norm(achieved - w))
-            if residual <= tol * max(1.0, float(np.linalg.norm(w))):
-                span = hi - lo
-                return Allocation(f, achieved, residual, (f <= lo + 1e-9 * span) | (f >= hi - 1e-9 * span), True)
-    Wt = np.ones(6) if weights is None else np.asarray(weights, dtype=float)
-    res = lsq_linear(Wt[:, None] * A, Wt * w, bounds=(lo, hi), method="bvls", tol=1e-12)
-    f = np.clip(res.x, lo, hi)
-    achieved = A @ f
-    residual = float(np.linalg.norm(achieved - w))
-    span = hi - lo
-    saturated = (f <= lo + 1e-9 * span) | (f >= hi - 1e-9 * span)
-    return Allocation(f, achieved, residual, saturated, residual <= tol * max(1.0, float(np.linalg.norm(w))))
+    f, achieved, residual, saturated, feasible = compiled_core.core().allocate(
+        A, np.asarray(wrench, dtype=float), lo, hi, None if weights is None else np.asarray(weights, float), tol
+    )
+    return Allocation(np.asarray(f), np.asarray(achieved), float(residual), np.asarray(saturated, bool), bool(feasible))

@@ -25,7 +25,17 @@ PAPER_D_QUAD = (0.5, 0.5, 0.5, 0.02, 0.02, 0.02)
 
 #: what a plant batch reads of its input rows and writes into its output rows, in the core's order
 INPUTS = ("tau", "tau_ext")
-OUTPUTS = ("eta", "eta_dot", "eta_ddot", "tau_dist", "tau_applied", "saturated", "position", "quaternion")
+OUTPUTS = (
+    "eta",
+    "eta_dot",
+    "eta_ddot",
+    "tau_dist",
+    "tau_applied",
+    "saturated",
+    "position",
+    "quaternion",
+    "thrust_margin",
+)
 
 
 def paper_disturbance(t: float, scale: float | np.ndarray = 1.0) -> np.ndarray:

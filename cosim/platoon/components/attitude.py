@@ -1,10 +1,11 @@
 """Attitude component: the inner loop of the cascade for under-actuated multirotors
-(:mod:`cosim.vehicle.attitude`, docs/control-law.md §9).
+(docs/control-law.md §9), stepped by the compiled core (cosim/compiled_core/cascade.hpp).
 
 Between a UAV's controller and its plant when the plant flies through its rotors and they cannot give
 a 6-DoF force (a quadrotor, allocation rank 4): it takes the law's command ``tau_cmd`` and the plant's
 state and commands the generalized force of a thrust along the body axis and three body torques.
-Its own component, so a user can replace it (``replaces = "attitude_3"``) with their own.
+Its own component, so a user can replace it (``replaces = "attitude_3"``) with their own. The loops of
+one airframe and gains step as one batch of the core (:class:`AttitudeGroup`).
 """
 
 from __future__ import annotations
@@ -13,11 +14,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from ...core.component import Component
+from ... import compiled_core
+from ...core.compiled_run import part_of
+from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
-from ...vehicle import attitude as att
 from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
-from .plant import vehicle_path
+from .plant import layouts, vehicle_path
 from .units import ETA_UNITS
 
 
@@ -60,31 +62,85 @@ class AttitudeComponent(Component):
         p = self.p = self.resolve(parameters, f"{name}: ")
         self.dynamics = VehicleDynamics(vehicle_path(p["vehicle"]), InertiaOverride(p["nominal_mass_scale"]))
         self.J = self.dynamics.M(np.zeros(6))[3:6, 3:6].copy()  # inertia about the root link origin, body frame
-        self._R_d_prev: np.ndarray | None = None
+        self._layout = layouts(self)
+        self._rows = (
+            np.zeros((1, sum(n for _, n in self._layout[0]))),
+            np.zeros((1, sum(n for _, n in self._layout[1]))),
+        )
+        self.loop = loops(self, 1)
+        self.loop.bind(*self._rows, *starts(self._layout))
+
+    def batch_key(self) -> object | None:
+        """Loops of one nominal airframe and gains batch."""
+        p = self.p
+        return (str(vehicle_path(p["vehicle"]).resolve()), *(p[k] for k in KEYS))
+
+    @classmethod
+    def make_batch(cls, members, inputs, outputs):
+        return AttitudeGroup(members, inputs, outputs)
 
     def setup(self, start_time: float) -> None:
-        self._R_d_prev = None
+        self.loop.reset()
 
     def _evaluate(self, advance: bool) -> None:
-        i, p = self.inputs, self.p
-        eta, eta_dot = i["eta"], i["eta_dot"]
-        J_b = self.dynamics.body_jacobian(eta)
-        Omega = (J_b @ eta_dot)[3:6]  # body rate
-        # the desired body rate from R_d's change over the last step (none at the first)
-        c = att.command(
-            i["tau_cmd"], eta, Omega, J_b, self.J, p["omega_n"], p["damping"], p["max_tilt"], self._R_d_prev, p["h"]
-        )
-        if advance:
-            self._R_d_prev = c.R_d
-        o = self.outputs
-        o["tau"][:] = c.tau
-        o["wrench"][:] = c.wrench
-        o["attitude_d"][:] = att.euler_zyx(c.R_d)
-        o["attitude_error"][0] = c.Psi
-        o["tilt_limited"][0] = 1.0 if c.tilt_limited else 0.0
+        """The core's loop on this component's own rows: its inputs copied in, its outputs out."""
+        rows_in, rows_out = self._rows
+        k = 0
+        for name, size in self._layout[0]:
+            rows_in[0, k : k + size] = self.inputs[name]
+            k += size
+        self.loop.evaluate(advance)
+        k = 0
+        for name, size in self._layout[1]:
+            self.outputs[name][:] = rows_out[0, k : k + size]
+            k += size
 
     def initialize(self, t0: float) -> None:
         self._evaluate(advance=False)
 
     def do_step(self, t: float, h: float) -> None:
         self._evaluate(advance=True)
+
+
+#: the parameters a batch of loops shares besides the airframe (the core's gains)
+KEYS = ("nominal_mass_scale", "omega_n", "damping", "max_tilt", "h")
+INPUTS = ("tau_cmd", "eta", "eta_dot")
+OUTPUTS = ("tau", "wrench", "attitude_d", "attitude_error", "tilt_limited")
+
+
+def loops(c: AttitudeComponent, n: int) -> Any:
+    """The core's batch of ``n`` loops with the gains of ``c``."""
+    p = c.p
+    return compiled_core.core().AttitudeBatch(n, c.J, p["omega_n"], p["damping"], p["max_tilt"], p["h"])
+
+
+def starts(layout: tuple[list[tuple[str, int]], list[tuple[str, int]]]) -> tuple[list[int], list[int]]:
+    """Where each of :data:`INPUTS` and :data:`OUTPUTS` starts in rows laid out as ``layout``."""
+    out = []
+    for names, variables in zip((INPUTS, OUTPUTS), layout):
+        at, k = {}, 0
+        for name, size in variables:
+            at[name] = k
+            k += size
+        out.append([at[x] for x in names])
+    return out[0], out[1]
+
+
+class AttitudeGroup(Batch["AttitudeComponent"]):
+    """Attitude loops of one airframe and gains stepped by one call of the core, on the members' input
+    and output rows of the exchange buffers, in place."""
+
+    def __init__(self, members: list[AttitudeComponent], inputs: np.ndarray, outputs: np.ndarray):
+        super().__init__(members)
+        self.loop = loops(members[0], len(members))
+        self.loop.bind(inputs, outputs, *starts(members[0]._layout))
+
+    def setup(self, t0: float) -> None:
+        self.loop.reset()
+
+    def compiled_part(self) -> Any:
+        """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`)."""
+        return part_of(self.loop)
+
+    def step(self, t: float, h: float) -> None:
+        self.loop.evaluate(True)

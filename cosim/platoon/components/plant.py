@@ -16,7 +16,7 @@ from controllers.params import PAPER_DIAG_M
 from ...core.compiled_run import part_of
 from ...core.component import Batch, Component
 from ...core.variables import Param, Variable
-from ...vehicle.allocation import actuation_class, allocate, allocation_matrix, axis_weights
+from ...vehicle.allocation import actuation_class, allocation_matrix, axis_weights
 from ...vehicle.dynamics import PERM, InertiaOverride, VehicleDynamics
 from ...vehicle.errors import EulerSingularityError
 from ...vehicle.plant import PlantBatch, PlantParams
@@ -152,19 +152,20 @@ class PlantComponent(Component):
         self.eta0 = np.array(p["eta0"], dtype=float)
         self.eta_dot0 = np.array(p["eta_dot0"], dtype=float)
         self.actuation = p["actuation"]
+        #: the rotors' (A (6, m) column-major, f_max (m,), weights (6,) or none) for the core, when so actuated
+        self.rotors: tuple[list[float], list[float], list[float]] | None = None
         if self.actuation == "rotors":
             rotors = self.dynamics.airframe.rotors
-            self._A = allocation_matrix(rotors)
-            self._f_max = np.array([r.thrust_max for r in rotors])
+            A = allocation_matrix(rotors)
+            f_max = np.array([r.thrust_max for r in rotors])
             # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
-            self._weights = axis_weights(self._A, self._f_max) if actuation_class(self._A) != "full" else None
+            weights = axis_weights(A, f_max) if actuation_class(A) != "full" else None
+            self.rotors = (A.ravel(order="F").tolist(), f_max.tolist(), [] if weights is None else weights.tolist())
         #: one body, made by setup (a PlantGroup steps several in one batch)
         self.plant: PlantBatch
 
     def batch_key(self) -> object | None:
-        """Plants of one model, integrator and margin batch (rotor actuation is per plant)."""
-        if self.actuation != "generalized":
-            return None
+        """Plants of one model, integrator and margin batch (rotors, drag, faults are per plant)."""
         p = self.p
         return (str(vehicle_path(p["vehicle"]).resolve()), p["mass_scale"], p["substeps"], p["singularity_margin"])
 
@@ -179,6 +180,8 @@ class PlantComponent(Component):
         self.plant = PlantBatch(
             self.dynamics, [self.plant_params], self.eta0[None, :], self.eta_dot0[None, :], start_time, [fault]
         )
+        if self.rotors is not None:
+            self.plant.core.set_rotors(0, *self.rotors)
         self._layout = layouts(self)
         self._in_row = np.zeros((1, sum(n for _, n in self._layout[0])))
         self._out_row = np.zeros((1, sum(n for _, n in self._layout[1])))
@@ -208,20 +211,7 @@ class PlantComponent(Component):
         for name, size in self._layout[0]:
             self._in_row[0, k : k + size] = self.inputs[name]
             k += size
-        self.plant.core.hold(t)  # the fault's scaling, tau_applied, the held force and disturbance
-        if self.actuation == "generalized":
-            return
-        tau = self._out_row[0, self._out_at["tau_applied"][0] :][:6].copy()  # with the fault applied
-        J = self.dynamics.body_jacobian(self.plant.q[PERM, 0])
-        res = allocate(self._A, np.linalg.solve(J.T, tau), self._f_max, weights=self._weights)
-        # saturated: a rotor at its limit left the wrench unreproduced. A wrench off the rotors' span with
-        # every rotor inside its limits (a multirotor's thrust computed on the attitude of the step before,
-        # as under the Jacobi master) is not a saturation: tau_applied says what was realised.
-        applied, saturated = J.T @ res.wrench, not res.feasible and bool(res.saturated.any())
-        self._set("thrust_margin", float(np.min(1.0 - res.thrusts / self._f_max)))
-        self._set("saturated", 1.0 if saturated else 0.0)
-        self._set("tau_applied", applied)
-        self.plant.tau_q[:, 0] = applied[PERM]
+        self.plant.core.hold(t)  # the fault's scaling, the rotors, tau_applied, the held force and disturbance
 
     def initialize(self, t0: float) -> None:
         """Accelerations at ``t0`` under the initial command (not free fall under ``tau = 0``)."""
@@ -306,9 +296,12 @@ class PlantGroup(Batch["PlantComponent"]):
             t0,
             faults,
         )
+        for j, c in enumerate(m):
+            if c.rotors is not None:
+                self.pb.core.set_rotors(j, *c.rotors)
         self.pb.bind(self.inputs, self.outputs, *self.layout)
         k, _ = self.out_at["thrust_margin"]
-        self.outputs[:, k] = 1.0  # generalized actuation: no rotor limit
+        self.outputs[:, k] = 1.0  # before the first hold: no rotor limit met yet
 
     def compiled_part(self) -> Any:
         """:meth:`step` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the core's

@@ -83,6 +83,8 @@ class Monitor:
         for i in self.platoon.attitudes:
             self.active[i - 1, 3:5] = False
         self._att = {i: c.outputs for i, c in self.platoon.attitudes.items()}
+        for key in ("attitude_error", "tilt_limited"):
+            self._read[key] = _reader([o[key] for o in self._att.values()]) if self._att else None
         self.max_att_error = np.full(n, np.nan)
         self.tilt_limited_time = np.zeros(n)
         margins = [o.get("thrust_margin") for o in self._plant]  # a foreign plant may not publish one
@@ -148,6 +150,8 @@ class Monitor:
             link_down_time=self.link_down_time,
             saturated_time=self.saturated_time,
             min_margin=self.min_margin,
+            max_att_error=self.max_att_error,
+            tilt_limited_time=self.tilt_limited_time,
             collisions=self.collisions,
             breach_prev=self._breach_prev,
             rising=self._rising,
@@ -194,7 +198,9 @@ class Monitor:
         """Whether every reader is a view of the exchange buffer (a batched platoon): the same arrays at
         every point."""
         keys = ("delta", "s", "breach", "tau", "G", "dist", "up", "sat")
-        return all(hasattr(self._read[key], "view") for key in keys) and hasattr(self._margin, "view")
+        attitude = all(hasattr(self._read[key], "view") for key in ("attitude_error", "tilt_limited"))
+        views = all(hasattr(self._read[key], "view") for key in keys) and hasattr(self._margin, "view")
+        return views and (attitude or not self._att)
 
     def _bind_point(self) -> None:
         """The rows the core's statistics read at this point: views of the exchange buffer, or this point's
@@ -205,13 +211,16 @@ class Monitor:
         margin = self._margin() if self._margin is not None else self._no_margin
         rows = [r["delta"](), r["s"](), r["breach"](), r["tau"](), G, r["dist"](), r["up"](), r["sat"](), margin]
         self._stats.bind(*(np.asarray(x, dtype=float) for x in rows))
+        if self._att:
+            error, tilt = (np.asarray(r[key](), dtype=float) for key in ("attitude_error", "tilt_limited"))
+            self._stats.bind_attitude(error, tilt, [uav - 1 for uav in self._att])
 
     def compiled_part(self) -> Any:
         """:meth:`observe` as a part of a compiled run of steps (:mod:`cosim.core.compiled_run`): the
         statistics of every point in the core, asking for :meth:`resume` where :meth:`observe` has more
         to do (an event, the point at ``T``, a fault's mark, convergence); None where some of its work is
-        Python at every point (attitude loops, outputs that are not views of the exchange buffer)."""
-        if self._att or not self._bound_once:
+        Python at every point (outputs that are not views of the exchange buffer)."""
+        if not self._bound_once:
             return None
         self._asks[1] = self._next_mark()
         self._asks[2] = float(self.converged_at is not None)
@@ -243,18 +252,12 @@ class Monitor:
             )
 
     def _point_events(self, k: int, t: float, counts: tuple[int, int, int, int]) -> None:
-        """What :meth:`observe` does after the statistics: ``delta`` at ``T``, the attitude loops', the
-        thrust margins of plants that publish one apart from the others, and the point's events."""
+        """What :meth:`observe` does after the statistics: ``delta`` at ``T``, the thrust margins of
+        plants that publish one apart from the others, and the point's events."""
         r = self._read
         n_rising, n_up, n_coll, any_outside = counts
         if k == self.k_T:
             self.delta_T = r["delta"]().copy()
-        for uav, o in self._att.items():
-            e = float(o["attitude_error"][0])
-            k = uav - 1
-            self.max_att_error[k] = e if not e <= self.max_att_error[k] else self.max_att_error[k]
-            if o["tilt_limited"][0] > 0.5:
-                self.tilt_limited_time[k] += self.h
         for k, m in self._some_margins:
             self.min_margin[k] = np.fmin(self.min_margin[k], m[0])
         if n_rising:

@@ -277,7 +277,7 @@ def scenario_warnings(sc: Scenario) -> list[str]:
         if i + 1 in cascade:  # through the attitude loop, as the run does
             a = sc.attitude
             J_in = ctrl.dynamics.M(np.zeros(6))[3:6, 3:6]
-            tau = attitude.command(tau, eta0[i], (J @ eta_dot0[i])[3:6], J, J_in, a.omega_n, a.damping, a.max_tilt).tau
+            tau = attitude.command(tau, eta0[i], eta_dot0[i], J_in, a.omega_n, a.damping, a.max_tilt).tau
             weights = axis_weights(A, f_max)
         res = allocate(A, np.linalg.solve(J.T, tau), f_max, weights=weights)
         if path not in seen:

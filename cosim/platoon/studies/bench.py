@@ -14,6 +14,9 @@ table shows medians. Cases:
     steps, once in C++ (``_core.Models.floor_seconds``, built with the compiled step) and once as a
     plain Python loop over the bindings; the header names the path the dynamics took
     (:func:`cosim.compiled_core.path`);
+(a') the cascade: ``cosim run crazyflie`` (5 Crazyflies through their rotors, the attitude loop and the
+    bounded allocation each step) as (a), its run loop against the same C++ floor (the same Pinocchio
+    work: 5 UAVs, as many steps);
 (b) the cost per UAV-step at several platoon sizes (log off; the stepping, as (a)'s run loop);
 (b') the UAV-step at n = 100 and the C++ floor's, side by side in pairs (their ratio's median);
 (c) the cost breakdown of one step at n = 5 (network, controllers, plants, monitor, log, exchange);
@@ -93,12 +96,12 @@ def cpp_floor(n: int, steps: int) -> float | None:
     return None if models is None else float(models.floor_seconds(n, steps))
 
 
-def _main_job(t_stop: float) -> tuple[float, float, float, float, float]:
-    """The command's wall time, its run loop's (the stepping: the run's ``wall_time_s`` less its
-    ``setup_time_s``), the run's setup (``setup_time_s``), the start-up (from the command's launch to
-    its first step: the run's ``started_perf_counter_s`` and setup against this process's
-    ``time.perf_counter()`` at the launch, one clock for both on Linux) and the outputs (from its last
-    step to its exit: the log finished, the layout, the metrics, the process's end)."""
+def _main_job(t_stop: float, scenario: str = "paper") -> tuple[float, float, float, float, float]:
+    """``cosim run`` of ``scenario``: the command's wall time, its run loop's (the stepping: the run's
+    ``wall_time_s`` less its ``setup_time_s``), the run's setup (``setup_time_s``), the start-up (from the
+    command's launch to its first step: the run's ``started_perf_counter_s`` and setup against this
+    process's ``time.perf_counter()`` at the launch, one clock for both on Linux) and the outputs (from its
+    last step to its exit: the log finished, the layout, the metrics, the process's end)."""
     with tempfile.TemporaryDirectory(prefix="cosim_bench_") as tmp:
         metrics = Path(tmp) / "m.json"
         cmd = [
@@ -106,6 +109,7 @@ def _main_job(t_stop: float) -> tuple[float, float, float, float, float]:
             "-m",
             "cosim.platoon.console",  # the executable's entry point
             "run",
+            scenario,
             "--quiet",
             "-o",
             str(Path(tmp) / "b.mcap"),
@@ -532,6 +536,23 @@ def run_bench(quick: bool = False, log=print) -> dict:
         f"Pinocchio floor in C++ "
         + ("not built" if c_floor is None else f"{c_floor:.2f} s (run loop / C++ floor {loop / c_floor:.2f})")
         + f", through the bindings {floor:.2f} s (main job / it {wall / floor:.2f})"
+    )
+    _main_job(t_main, "crazyflie")  # warm-up
+    cf = [_main_job(t_main, "crazyflie") for _ in range(repeat)]
+    cf_wall, cf_loop, _, cf_start, _ = (_median([r[i] for r in cf]) for i in range(5))
+    out["cascade"] = {
+        "t_stop_s": t_main,
+        "wall_s": cf_wall,
+        "real_time_factor": t_main / cf_wall,
+        "run_loop_s": cf_loop,
+        "start_up_s": cf_start,
+        "run_loop_to_cpp_floor": None if c_floor is None else cf_loop / c_floor,
+    }
+    log(
+        f"(a') the cascade, crazyflie scenario {t_main:g} s, log on: wall {cf_wall:.2f} s, real-time factor "
+        f"{t_main / cf_wall:.2f}; its run loop {cf_loop:.2f} s"
+        + ("" if c_floor is None else f" (run loop / C++ floor {cf_loop / c_floor:.2f})")
+        + f", start-up {cf_start:.2f} s"
     )
     per = {n: _per_uav_step(n, t_size, repeat) * 1e6 for n in sizes}
     out["per_uav_step_us"] = per
