@@ -17,8 +17,6 @@ OURS = {"cosim", "controllers", "robots", "fmus"}
 ALLOWED = {
     "os._exit",  # the documented exit without cleanup (a forked log process's end)
     "ASSIGN sys.stdout",  # the standard streams are the program's to redirect
-    # importlib's documented LazyLoader recipe registers the module it makes (cosim/core/lazy.py)
-    "SYSMODULES cosim/core/lazy.py",
 }
 
 

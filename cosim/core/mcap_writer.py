@@ -13,12 +13,8 @@ from __future__ import annotations
 import io
 from typing import TYPE_CHECKING, BinaryIO, Callable, Iterable
 
-from .lazy import lazy_module
-
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # imported where used: at the first file written, in a log's own process where it has one
     import foxglove
-else:  # imported at the first file written: in a log's own process, where it has one
-    foxglove = lazy_module("foxglove")
 
 #: zstd level 1: on a log's messages (hundreds of bytes of JSON) it compresses smaller than the
 #: default level 3 and about 2.5x faster (the paper log above: 2.53 MB against 2.68 MB)
@@ -74,6 +70,8 @@ class McapWriter:
     attachments and the summary (:meth:`finish`); the caller closes ``fh``."""
 
     def __init__(self, fh: BinaryIO):
+        import foxglove
+
         if not fh.seekable():
             raise OSError(f"{getattr(fh, 'name', fh)}: an MCAP log needs a file that can seek, not a pipe or a FIFO")
         self._io = _Guarded(fh)
@@ -90,6 +88,8 @@ class McapWriter:
         self, topic: str, message_encoding: str, schema_name: str, schema_encoding: str, schema_data: bytes
     ) -> int:
         """A new channel's id: 0, 1, ..."""
+        import foxglove
+
         schema = foxglove.Schema(name=schema_name, encoding=schema_encoding, data=schema_data)
         ch = foxglove.Channel(topic, message_encoding=message_encoding, schema=schema, context=self._context)
         self._channels.append(ch)

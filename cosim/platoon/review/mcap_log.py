@@ -29,7 +29,6 @@ import numpy as np
 import orjson
 
 from ...core.json_batch import TIME, Extra, Field, Flags, JsonBatch, Numbers, positions
-from ...core.lazy import lazy_module
 from ...core.live import LiveServer
 from ...core.log_process import LogProcess, LogProcessError, unsafe_reason
 from ...core.mcap_writer import McapWriter
@@ -43,10 +42,9 @@ from ..running.monitor import Event, Monitor
 from ..running.views import PlatoonViews
 from .layout import SceneScale, scene_scale
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # the functions import it where they use it: where the log is written (its own process,
+    # where it has one), so that the run's process does not import protobuf's types for nothing
     from . import foxglove_messages as fm
-else:  # imported at its first use: where the log is written (the log's own process, where it has one)
-    fm = lazy_module(f"{__package__}.foxglove_messages")
 
 VEC = {"type": "array", "items": {"type": "number"}}
 
@@ -107,15 +105,21 @@ def _tolist(x):
 
 
 def _ts(t: float) -> fm.Timestamp:
+    from . import foxglove_messages as fm
+
     ns = int(round(t * 1e9))
     return fm.Timestamp(seconds=ns // 1_000_000_000, nanos=ns % 1_000_000_000)
 
 
 def _color(rgba) -> fm.Color:
+    from . import foxglove_messages as fm
+
     return fm.Color(r=float(rgba[0]), g=float(rgba[1]), b=float(rgba[2]), a=float(rgba[3]))
 
 
 def _pose(xyz, R=None) -> fm.Pose:
+    from . import foxglove_messages as fm
+
     if R is None:
         q = (0.0, 0.0, 0.0, 1.0)
     else:  # Pinocchio's quaternion of a rotation matrix (scipy's Rotation costs 0.24 s of start-up)
@@ -131,6 +135,8 @@ def _pose(xyz, R=None) -> fm.Pose:
 
 def airframe_entity(i: int, airframe: Airframe, t0: float, safety_distance: float) -> fm.SceneEntity:
     """The URDF visuals of UAV ``i`` in its body frame ``uav{i}`` (frame-locked, so it moves with /tf)."""
+    from . import foxglove_messages as fm
+
     e = fm.SceneEntity(timestamp=_ts(t0), frame_id=f"uav{i}", id=f"uav{i}", frame_locked=True)
     for v in airframe.visuals:
         pose = _pose(v.pose.xyz, v.pose.R)
@@ -165,6 +171,8 @@ def mesh_entity(i: int, airframe: Airframe, t0: float) -> fm.SceneEntity | None:
     """The mesh visuals of UAV ``i`` (``foxglove.ModelPrimitive`` with the file's bytes and media type),
     frame-locked to ``uav{i}``; None when it has none. Written once, on ``/airframes``: a mesh can be
     large (the Crazyflie's is 0.5 MB), and ``/scene`` repeats every airframe in every message."""
+    from . import foxglove_messages as fm
+
     models = [
         fm.ModelPrimitive(
             pose=_pose(v.pose.xyz, v.pose.R),
@@ -195,6 +203,8 @@ def cdr_string(text: str) -> bytes:
 
 def link_color(d: float, up: bool, safety: float, rng: float) -> fm.Color:
     """Green with a wide margin to both limits, through yellow, to red at the limit; grey when down."""
+    from . import foxglove_messages as fm
+
     if not up:
         return fm.Color(r=0.5, g=0.5, b=0.5, a=0.8)
     margin = min(d - safety, rng - d) / max(1e-9, 0.5 * (rng - safety))
@@ -296,6 +306,8 @@ class McapLogger:
         return ch
 
     def _proto_channel(self, topic: str, cls) -> int:
+        from . import foxglove_messages as fm
+
         fds = fm.build_file_descriptor_set(cls)
         return self._channel(topic, "protobuf", cls.DESCRIPTOR.full_name, "protobuf", fds.SerializeToString())
 
@@ -418,6 +430,8 @@ class McapLogger:
 
     def _begin_here(self, system: System, t0: float) -> None:
         """The log's writer, channels and first messages, in the open file."""
+        from . import foxglove_messages as fm
+
         if callable(self.metadata):
             self.metadata = self.metadata()
         self._writer = McapWriter(self._file)
@@ -529,6 +543,8 @@ class McapLogger:
         self._events_written = len(events)
 
     def write_event(self, ev: Event) -> None:
+        from . import foxglove_messages as fm
+
         log = fm.Log(
             timestamp=_ts(ev.t),
             level=fm.Log.Level.Value(ev.level),
@@ -604,6 +620,8 @@ class McapLogger:
 
     def _write_scene(self, t: float, dist: list[float], up: list[bool]) -> None:
         """Every airframe and the links: the latest ``/scene`` message always holds the whole scene."""
+        from . import foxglove_messages as fm
+
         e = fm.SceneEntity(timestamp=_ts(t), frame_id="world", id="links", lifetime=fm.Duration(seconds=0, nanos=0))
         for i in range(1, self.n):
             a, b = self._plants[i - 1]["position"], self._plants[i]["position"]
