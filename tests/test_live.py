@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from mcap.reader import make_reader
 
@@ -220,6 +220,8 @@ def test_a_burst_logged_just_before_the_close_reaches_the_client():
 
 
 @given(st.text(max_size=40))
+@example(":¹")  # a superscript digit: str.isdigit is true, int() refuses it (hypothesis found it)
+@example("localhost:\u0663")  # an Arabic-Indic digit, which int() would take as 3
 def test_parse_address_takes_any_text_without_surprises(text):
     """Any text is an address with a port in 0..65535, or a LiveError naming it; never another error."""
     try:

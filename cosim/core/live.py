@@ -51,7 +51,8 @@ def parse_address(text: str) -> tuple[str, int]:
         host = host or default_host
         if ":" in host:
             raise LiveError(f"--live {text!r}: write an IPv6 address in brackets, [ADDRESS]:PORT")
-    if not port_text.isdigit() or not 0 <= int(port_text) <= 65535:
+    # ASCII digits only: str.isdigit also takes '¹' and other digits int() refuses
+    if not (port_text.isascii() and port_text.isdigit()) or not 0 <= int(port_text) <= 65535:
         raise LiveError(f"--live {text!r}: the port must be a number from 0 (any free port) to 65535")
     if not host or any(c.isspace() for c in host):
         raise LiveError(f"--live {text!r}: no host name")
