@@ -104,10 +104,19 @@ namespace cosim::allocation
     return f.cwiseMax(lo).cwiseMin(hi);
   }
 
+  /// A's pseudo-inverse (m, 6): A_pinv w is the least-squares solution of A f = w of least norm.
+  inline Eigen::MatrixXd pseudo_inverse(const Mat & A)
+  {
+    return A.completeOrthogonalDecomposition().pseudoInverse();
+  }
+
   /// The thrusts that best reproduce w within [lo, hi]; weights (6,) or null (unweighted): minimise
   /// ||diag(weights) (A f - w)|| instead (the same solution wherever w is feasible and A has full row
-  /// rank on it). Where weights are given, the exact solution within the bounds needs no search.
-  inline Allocation allocate(const Mat & A, const Vec6 & w, const Vec & lo, const Vec & hi, const Vec6 * weights, double tol = 1e-8)
+  /// rank on it). Where weights are given, the exact solution within the bounds needs no search
+  /// (A_pinv: A's pseudo-inverse, made once for a vehicle; null: solved here).
+  inline Allocation allocate(
+    const Mat & A, const Vec6 & w, const Vec & lo, const Vec & hi, const Vec6 * weights, double tol = 1e-8,
+    const Eigen::MatrixXd * A_pinv = nullptr)
   {
     const Eigen::Index m = A.cols();
     const double w_norm = std::max(1.0, w.norm());
@@ -125,7 +134,7 @@ namespace cosim::allocation
     };
     if (weights)
     {
-      const Vec f = least_squares(A, w);
+      const Vec f = A_pinv ? Vec(*A_pinv * w) : least_squares(A, w);
       if ((f.array() >= lo.array()).all() && (f.array() <= hi.array()).all())
       {
         Allocation a = result(f);

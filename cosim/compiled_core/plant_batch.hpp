@@ -60,6 +60,7 @@ namespace cosim
     allocation::Mat A;
     allocation::Vec f_max;
     std::optional<allocation::Vec6> weights;
+    Eigen::MatrixXd A_pinv; // A's pseudo-inverse, made once
   };
 
   class PlantBatch
@@ -113,7 +114,8 @@ namespace cosim
       const auto m = (Eigen::Index)f_max.size();
       if (j < 0 || j >= n_ || m < 1 || A.size() != 6 * f_max.size() || !(weights.empty() || weights.size() == 6))
         throw std::invalid_argument("set_rotors: a body of the batch, A (6, m) with m >= 1 thrust limits, 0 or 6 weights");
-      Rotors r{Eigen::Map<const allocation::Mat>(A.data(), 6, m), Eigen::Map<const allocation::Vec>(f_max.data(), m), {}};
+      Rotors r{Eigen::Map<const allocation::Mat>(A.data(), 6, m), Eigen::Map<const allocation::Vec>(f_max.data(), m), {}, {}};
+      r.A_pinv = allocation::pseudo_inverse(r.A);
       if (!weights.empty())
         r.weights = Eigen::Map<const allocation::Vec6>(weights.data());
       rotors_[j] = std::move(r);
@@ -265,7 +267,7 @@ namespace cosim
       const allocation::Vec6 w = J_b.transpose().partialPivLu().solve(Eigen::Map<const allocation::Vec6>(tau));
       const allocation::Vec lo = allocation::Vec::Zero(rotors.f_max.size());
       const allocation::Allocation a =
-        allocation::allocate(rotors.A, w, lo, rotors.f_max, rotors.weights ? &*rotors.weights : nullptr);
+        allocation::allocate(rotors.A, w, lo, rotors.f_max, rotors.weights ? &*rotors.weights : nullptr, 1e-8, &rotors.A_pinv);
       const allocation::Vec6 applied = J_b.transpose() * a.wrench;
       for (int r = 0; r < 6; ++r)
         tau[r] = applied[r];
