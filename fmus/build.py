@@ -1,6 +1,6 @@
 """Build FMUs: any declared component class with pythonfmu, and the C FMUs shipped as sources.
 
-What to build is the caller's (the platoon's catalogue is ``cosim.platoon.running.fmu_backend``); this
+What to build is the caller's (the platoon's catalogue is ``cosim.platoon.components.fmu_catalogue``); this
 module knows only :mod:`cosim.core`. pythonfmu writes ``ModelStructure/Outputs`` without dependencies
 and no ``InitialUnknowns``, and has no units; :func:`fix_model_description` adds them from the same
 declarations the components use, so every FMU passes ``fmpy validate`` with zero problems. FMUs are

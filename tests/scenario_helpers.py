@@ -38,6 +38,7 @@ def scenario(tmp_path: Path, changes: dict, **kw):
 
 def build(sc, backend: str = "native"):
     """The platoon of ``sc`` made live with ``backend`` (native classes or FMUs)."""
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
 
     return build_platoon(describe(sc), backend)

@@ -23,9 +23,10 @@ from cosim.core.ssp_read import read_ssp
 from cosim.core.system import ComponentSpec
 from cosim.core.variables import choices_in
 from cosim.platoon.components import KINDS
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, catalogue, ensure_fmus
 from cosim.platoon.interop.ssp_export import export_ssp
-from cosim.platoon.running.assembly import build_platoon, describe
-from cosim.platoon.running.fmu_backend import BUILD_DIR, catalogue, ensure_fmus
+from cosim.platoon.running.assembly import build_platoon
+from cosim.platoon.scenario.description import describe
 from cosim.platoon.scenario.model import load_scenario
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -308,7 +309,7 @@ def test_loading_a_scenario_builds_nothing(tmp_path):
         "sc = load_scenario('gust')\n"
         "assert sc.fmu and sc.fmu[0].path == 'builtin:Gust'\n"
         "print(sorted(m for m in sys.modules\n"
-        "             if m.startswith(('fmus', 'cosim.platoon.running.fmu_backend', 'pythonfmu'))))"
+        "             if m.startswith(('fmus', 'cosim.platoon.components.fmu_catalogue', 'pythonfmu'))))"
     )
     r = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -168,7 +168,8 @@ def test_the_cascade_under_jacobi_is_warned_and_its_rotors_are_not_flagged(tmp_p
 
 
 def test_the_cascade_is_wired_and_the_law_leaves_roll_and_pitch_to_it():
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
     from cosim.platoon.scenario.model import load_scenario
 
     sc = load_scenario("crazyflie")
@@ -244,7 +245,7 @@ def test_the_attitude_fmu_replaces_the_native_loop_byte_for_byte(tmp_path):
     import tomli_w
     from mcap.reader import make_reader
 
-    from cosim.platoon.running.fmu_backend import ensure_fmus
+    from cosim.platoon.components.fmu_catalogue import ensure_fmus
     from cosim.platoon.running.run import run_scenario
     from cosim.platoon.scenario.model import load_scenario, resolve_path
 

@@ -112,7 +112,8 @@ def test_the_paper_platoons_batches_step_in_one_call_each():
     from cosim.core.orchestrator import Orchestrator
     from cosim.platoon.components.controller import ControllerGroup
     from cosim.platoon.components.plant import PlantGroup
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
     from cosim.platoon.scenario.model import load_scenario
 
     pl = build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"])))

@@ -21,9 +21,9 @@ from hypothesis import strategies as st
 from cosim.core.engines import fmpy_parameter_set, run_in_subprocess
 from cosim.core.ssp import PARAMETER_SET
 from cosim.platoon.components import ControllerComponent
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 from cosim.platoon.interop.engine_comparison import observed, ours
 from cosim.platoon.interop.ssp_export import export_ssp
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.platoon.scenario.model import load_scenario
 from fmus.build import c_fmus
 

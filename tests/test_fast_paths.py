@@ -241,7 +241,8 @@ def recorded_channels(system):
 
 def _log_system():
     """The paper platoon's system (all-number components)."""
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
     from cosim.platoon.scenario.model import load_scenario
 
     return build_platoon(describe(load_scenario("paper", ["run.t_stop=0.01"]))).system

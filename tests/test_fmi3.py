@@ -14,7 +14,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 
 H = 1e-3
 

@@ -28,7 +28,7 @@ from cosim.core.fmu_run import capped_experiment, default_experiment, run_fmu
 from cosim.core.orchestrator import Orchestrator
 from cosim.core.outputs_log import LOG_TIMES, OutputsLogger
 from cosim.core.system import System
-from cosim.platoon.running.fmu_backend import builtin_path
+from cosim.platoon.components.fmu_catalogue import builtin_path
 
 REF = Path(__file__).resolve().parents[2] / "shared" / "reference-fmus"
 needs_ref = pytest.mark.skipif(not REF.is_dir(), reason=f"the Reference FMUs are not here ({REF})")

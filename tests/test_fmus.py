@@ -16,8 +16,8 @@ from cosim.core.errors import ComponentFailure, FMUError
 from cosim.core.fmu import FmuComponent, safe_extract
 from cosim.core.orchestrator import Orchestrator
 from cosim.platoon.cli import main
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 from cosim.platoon.interop.ssp_export import export_ssp
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
 from cosim.platoon.running.run import run_scenario, run_ssp
 from cosim.platoon.scenario.checks import check_scenario
 from cosim.platoon.scenario.model import load_scenario
@@ -170,7 +170,8 @@ def test_fmu_backend_with_native_plants(fmus):
     """``build_platoon(..., native={"plant"})`` (what ``cosim bench`` measures against the FMU backend):
     the plants are our batched classes, the rest FMUs, and the run is the FMU backend's, bit for bit."""
     from cosim.platoon.components import PlantComponent
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
 
     sc = load_scenario(overrides=["run.t_stop=0.3"])
     runs = {}

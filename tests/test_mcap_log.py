@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 from cosim.core.outputs_log import LOG_TIMES
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 from cosim.platoon.running.run import run_scenario
 
 from .scenario_helpers import scenario, write_scenario

@@ -16,11 +16,12 @@ from cosim.core.ssp_read import read_ssp
 from cosim.core.system import instantiate
 from cosim.platoon.cli import main
 from cosim.platoon.components import KINDS, ControllerComponent
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 from cosim.platoon.interop.engine_comparison import observed, ours
 from cosim.platoon.interop.ssp_export import export_ssp
-from cosim.platoon.running.assembly import build_platoon, describe
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.running.assembly import build_platoon
 from cosim.platoon.running.run import run_scenario
+from cosim.platoon.scenario.description import describe
 from cosim.platoon.scenario.model import load_scenario
 
 M = 10  # the controllers at 10 h

@@ -264,7 +264,8 @@ def test_the_compiled_copy_is_numpys_fancy_index_copy_bit_for_bit():
 def test_a_one_rate_platoon_transfers_through_compiled_copies():
     """Every group of the paper platoon takes its inputs through one compiled copy (no plan walked in
     Python); a plan with a transformation or two rates is walked by ``_transfer``."""
-    from cosim.platoon.running.assembly import build_platoon, describe
+    from cosim.platoon.running.assembly import build_platoon
+    from cosim.platoon.scenario.description import describe
     from cosim.platoon.scenario.model import load_scenario
 
     sc = load_scenario("paper", ["run.t_stop=0.01"])

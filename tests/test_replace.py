@@ -20,9 +20,9 @@ from cosim.core.system import ComponentSpec, Connection, SystemDescription
 from cosim.core.variables import Variable
 from cosim.platoon.cli import main
 from cosim.platoon.components import PlantComponent
+from cosim.platoon.components.fmu_catalogue import builtin_path, ensure_fmus
 from cosim.platoon.interop.ssp_export import export_ssp
 from cosim.platoon.review.report import report
-from cosim.platoon.running.fmu_backend import builtin_path, ensure_fmus
 from cosim.platoon.running.run import run_scenario
 from cosim.platoon.scenario.model import load_scenario, resolve_path
 

@@ -13,7 +13,7 @@ import pytest
 
 from cosim.core.errors import SSPError
 from cosim.core.ssp_read import read_ssp
-from cosim.platoon.running.fmu_backend import builtin_path
+from cosim.platoon.components.fmu_catalogue import builtin_path
 from cosim.platoon.running.run import run_ssp
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"

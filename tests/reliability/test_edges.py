@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from cosim.platoon.cli import main
-from cosim.platoon.running.fmu_backend import BUILD_DIR, ensure_fmus
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_fmus
 from cosim.platoon.studies.sweep import load_sweep, run_sweep
 
 from ..test_sweep import tiny

@@ -460,7 +460,7 @@ def _repacked(src: Path, dst: Path, rename: dict[str, str] | None = None, drop: 
 
 
 def test_check_refuses_an_fmu_without_a_binary_for_this_platform(tmp_path):
-    from cosim.platoon.running.fmu_backend import builtin_path
+    from cosim.platoon.components.fmu_catalogue import builtin_path
 
     fmu = _repacked(builtin_path("Gust"), tmp_path / "GustWin.fmu", {"binaries/linux64/": "binaries/win64/"})
     text = resolve_path("gust").read_text().replace('path = "builtin:Gust"', f'path = "{fmu}"')

@@ -73,7 +73,7 @@ def cmd_engines(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    from ..running.fmu_backend import ensure_fmus
+    from ..components.fmu_catalogue import ensure_fmus
 
     sizes = []
     for x in args.network_sizes.split(","):

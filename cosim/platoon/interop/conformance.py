@@ -428,7 +428,7 @@ def ssp_features(engines: tuple[str, ...] = ("cosim", "libcosim", "ecos", "fmpy"
     import zipfile
 
     from ...core.engines import run_in_subprocess
-    from ..running.fmu_backend import builtin_path
+    from ..components.fmu_catalogue import builtin_path
 
     fmu = builtin_path("Conformance")
     out = []

@@ -23,7 +23,8 @@ import numpy as np
 
 from ...core.engines import ENGINES, _AfterEachStep, run_in_subprocess
 from ...core.orchestrator import Orchestrator
-from ..running.assembly import build_platoon, describe
+from ..running.assembly import build_platoon
+from ..scenario.description import describe
 from ..scenario.model import Scenario
 from .ssp_export import export_ssp
 

@@ -11,8 +11,9 @@ from pathlib import Path
 
 from ...core.ssp import write_ssp
 from ...core.system import ComponentSpec
-from ..running.assembly import describe, fmu_source
-from ..running.fmu_backend import BUILD_DIR, ensure_fmus, model_identifier
+from ..components.fmu_catalogue import BUILD_DIR, ensure_fmus, model_identifier
+from ..running.assembly import fmu_source
+from ..scenario.description import describe
 from ..scenario.model import Scenario
 
 

@@ -17,8 +17,9 @@ from ...core.system import instantiate
 from ...core.timegrid import whole_steps
 from ..errors import ScenarioError
 from ..scenario.checks import check_scenario, master_warnings
+from ..scenario.description import describe_with_replacements
 from ..scenario.model import Scenario
-from .assembly import Backend, Platoon, build_platoon, describe_with_replacements, factory
+from .assembly import Backend, Platoon, build_platoon, factory
 from .monitor import Event, Monitor
 from .provenance import overrides_hash, run_info, versions
 

@@ -18,8 +18,9 @@ from dataclasses import replace
 
 from ...core.orchestrator import Orchestrator, RunResult
 from ...core.system import System
+from ..scenario.description import describe_with_replacements
 from ..scenario.model import Scenario
-from .assembly import Platoon, build_platoon, describe_with_replacements
+from .assembly import Platoon, build_platoon
 from .monitor import Monitor
 from .run import run_info_of
 

@@ -1,7 +1,7 @@
 """What the monitor and the log read of each UAV, in our variable names, whoever computes it.
 
 For our own components a view is the component's ``outputs``. For an FMU that replaces one
-(:mod:`cosim.platoon.running.fmu_sections`) it is built from the FMU's outputs through the variable map
+(:mod:`cosim.platoon.scenario.replacements`) it is built from the FMU's outputs through the variable map
 (the FMU's array itself when our vector is a whole vector of the FMU's, else gathered at each
 point), and what the FMU does not publish is derived where the platoon's own state defines it:
 

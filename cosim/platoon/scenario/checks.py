@@ -27,9 +27,9 @@ from ...vehicle.dynamics import InertiaOverride, VehicleDynamics
 from ...vehicle.errors import URDFError
 from ...vehicle.eta import AXES
 from ..components import ControllerComponent, NetworkComponent, PlantComponent, ReferenceComponent
+from ..components.fmu_catalogue import builtin_model_description
 from ..errors import ScenarioError
-from ..running.assembly import describe_with_replacements, platoon_connections
-from ..running.fmu_backend import builtin_model_description
+from .description import describe_with_replacements, platoon_connections
 from .model import LOG_BYTES_PER_UAV_POINT, Scenario
 
 

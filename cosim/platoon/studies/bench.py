@@ -134,7 +134,8 @@ _FRESH_RUN = """
 import gc, json, sys
 gc.disable()
 from cosim.core.orchestrator import Orchestrator
-from cosim.platoon.running.assembly import build_platoon, describe
+from cosim.platoon.running.assembly import build_platoon
+from cosim.platoon.scenario.description import describe
 from cosim.platoon.running.run import run_scenario
 from cosim.platoon.scenario.model import load_scenario
 gc.enable()
@@ -179,8 +180,9 @@ def observers_share(t_stop: float, repeat: int) -> dict:
 def _per_uav_step(n: int, t_stop: float, repeat: int, warm_up: bool = True) -> float:
     """Seconds a UAV-step of the paper scenario at ``n`` UAVs (the stepping, log off), the median of
     ``repeat`` runs after one of warm-up (``warm_up``)."""
-    from ..running.assembly import build_platoon, describe
+    from ..running.assembly import build_platoon
     from ..running.run import run_platoon
+    from ..scenario.description import describe
     from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"platoon.count={n}", f"run.t_stop={t_stop}"])
@@ -223,8 +225,9 @@ def compiled_against_loop(t_stop: float, repeat: int) -> dict:
     timed) in compiled runs of points and in the orchestrator's loop (``compiled_run=False``), the two
     alternately after a warm-up of each; ``stepped_by`` what the first really took."""
     from ...core.orchestrator import Orchestrator
-    from ..running.assembly import build_platoon, describe
+    from ..running.assembly import build_platoon
     from ..running.monitor import Monitor
+    from ..scenario.description import describe
     from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
@@ -263,7 +266,8 @@ def compiled_pieces(n: int, steps: int) -> dict[str, float] | None:
     from ... import compiled_core as compiled
     from ...vehicle.dynamics import VehicleDynamics
     from ...vehicle.plant import PlantBatch, PlantParams
-    from ..running.assembly import build_platoon, describe
+    from ..running.assembly import build_platoon
+    from ..scenario.description import describe
     from ..scenario.model import load_scenario
 
     dyn = VehicleDynamics(robots.path("paper_uav"))
@@ -312,8 +316,9 @@ def breakdown(t_stop: float, log_process: bool = False) -> dict[str, float]:
     a slot of its ring, under "waiting")."""
     from ...core.orchestrator import Orchestrator
     from ..review.mcap_log import McapLogger
-    from ..running.assembly import build_platoon, describe
+    from ..running.assembly import build_platoon
     from ..running.monitor import Monitor
+    from ..scenario.description import describe
     from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])
@@ -415,8 +420,9 @@ def _fmu_backend(t_stop: float, repeat: int) -> tuple[float, float]:
     """The FMU backend (log off, building the FMUs' instances included), and the same with the plants
     native: one batch, no FMU crossings (the most one FMU holding all the plants could save, as it
     would still cross once a step). Alternately, ``repeat`` times each."""
-    from ..running.assembly import build_platoon, describe
+    from ..running.assembly import build_platoon
     from ..running.run import run_platoon
+    from ..scenario.description import describe
     from ..scenario.model import load_scenario
 
     sc = load_scenario("paper", [f"run.t_stop={t_stop}"])

@@ -12,8 +12,8 @@ from pathlib import Path
 from fmus.build import DEFAULT_DIR, FmuSpec, build_all, c_fmus, c_source_dir
 
 from ...core.errors import FMUError
-from ..components import KINDS, NetworkComponent
 from ..errors import ScenarioError
+from . import KINDS, NetworkComponent
 
 BUILD_DIR = DEFAULT_DIR
 #: model identifier of each kind's FMU (the network's carries its platoon size)

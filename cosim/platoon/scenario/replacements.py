@@ -20,8 +20,8 @@ from ...core.replace import Replacement, ReplacementError, replace_component
 from ...core.system import ComponentSpec, SystemDescription
 from ...core.variables import vector_index
 from ..components import KINDS
-from ..scenario.model import FmuSection, Scenario
-from .fmu_backend import builtin_model_description
+from ..components.fmu_catalogue import builtin_model_description
+from .model import FmuSection, Scenario
 
 #: outputs a replacement may lack although they feed others: their destinations hold this value
 ABSENT_OK = {"plant": {"valid": 1.0}, "reference": {"valid": 1.0}}
