@@ -179,17 +179,7 @@ namespace cosim::cascade
 
     void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
     {
-      if (in_at.size() != N_ATT_IN || out_at.size() != N_ATT_OUT)
-        throw std::invalid_argument("bind: 3 input and 5 output columns");
-      in_ = rows_of(inputs, n_, 1, "inputs", true);
-      out_ = rows_of(outputs, n_, 1, "outputs");
-      static constexpr int WIDTH_IN[N_ATT_IN] = {6, 6, 6};
-      static constexpr int WIDTH_OUT[N_ATT_OUT] = {6, 6, 3, 1, 1};
-      check_starts(in_at, WIDTH_IN, in_.cols, "input");
-      check_starts(out_at, WIDTH_OUT, out_.cols, "output");
-      std::copy(in_at.begin(), in_at.end(), in_at_.begin());
-      std::copy(out_at.begin(), out_at.end(), out_at_.begin());
-      bound_ = true;
+      rows_.bind(inputs, outputs, in_at, out_at, n_, {6, 6, 6}, {6, 6, 3, 1, 1});
     }
 
     /// Forget R_d of the step before (a run's start).
@@ -199,7 +189,7 @@ namespace cosim::cascade
     /// the initialization's evaluations).
     void evaluate(bool advance)
     {
-      if (!bound_)
+      if (!rows_.bound)
         throw std::logic_error("AttitudeBatch: bind its rows first");
       step_core(advance);
     }
@@ -227,16 +217,13 @@ namespace cosim::cascade
     }
 
   private:
-    double & in(py::ssize_t j, AttIn v, int r) { return in_(j, in_at_[static_cast<int>(v)] + r); }
-    double & out(py::ssize_t j, AttOut v, int r = 0) { return out_(j, out_at_[static_cast<int>(v)] + r); }
+    double & in(py::ssize_t j, AttIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
+    double & out(py::ssize_t j, AttOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
 
     py::ssize_t n_;
     Gains g_;
     std::vector<Mat3> R_d_prev_;
     std::vector<bool> has_prev_;
-    Rows in_, out_;
-    std::array<py::ssize_t, N_ATT_IN> in_at_{};
-    std::array<py::ssize_t, N_ATT_OUT> out_at_{};
-    bool bound_ = false;
+    BoundRows<N_ATT_IN, N_ATT_OUT> rows_;
   };
 } // namespace cosim::cascade

@@ -65,17 +65,8 @@ namespace cosim
     /// out_at the column where each variable starts (In, Out order).
     void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
     {
-      if (in_at.size() != N_IN || out_at.size() != N_OUT)
-        throw std::invalid_argument("bind: 9 input and 13 output columns");
-      in_ = rows_of(inputs, n_, 39, "inputs", true);
-      out_ = rows_of(outputs, n_, 63, "outputs");
-      static constexpr int WIDTH_IN[N_IN] = {6, 6, 6, 6, 6, 6, 1, 1, 1};
-      static constexpr int WIDTH_OUT[N_OUT] = {6, 6, 6, 6, 6, 6, 6, 6, 6, 1, 1, 1, 6};
-      check_starts(in_at, WIDTH_IN, in_.cols, "input");
-      check_starts(out_at, WIDTH_OUT, out_.cols, "output");
-      std::copy(in_at.begin(), in_at.end(), in_at_.begin());
-      std::copy(out_at.begin(), out_at.end(), out_at_.begin());
-      bound_ = true;
+      rows_.bind(
+        inputs, outputs, in_at, out_at, n_, {6, 6, 6, 6, 6, 6, 1, 1, 1}, {6, 6, 6, 6, 6, 6, 6, 6, 6, 1, 1, 1, 6}, 39, 63);
     }
 
     /// The state as at the start (nothing received, kappa unset, W_hat = 0).
@@ -91,7 +82,7 @@ namespace cosim
     /// initialization pass). Returns the first UAV whose command is not finite, -1 if none.
     std::int64_t step(double t, bool advance)
     {
-      if (!bound_)
+      if (!rows_.bound)
         throw std::logic_error("ControllerBatch.step before bind");
       return step_core(t, advance);
     }
@@ -137,15 +128,15 @@ namespace cosim
         for (int q = 0; q < 3; ++q)
           for (int k = 0; k < 6; ++k)
           {
-            own_[18 * i + 6 * q + k] = axes_[k] ? in_(i, in_at_[OWN[q]] + k) : 0.0;
-            pred_[18 * i + 6 * q + k] = axes_[k] ? in_(i, in_at_[PRED[q]] + k) : 0.0;
+            own_[18 * i + 6 * q + k] = axes_[k] ? rows_.input(i, OWN[q], k) : 0.0;
+            pred_[18 * i + 6 * q + k] = axes_[k] ? rows_.input(i, PRED[q], k) : 0.0;
           }
-        up_[i] = in_(i, in_at_[LINK_UP]) > 0.5;
-        ok_[i] = in_(i, in_at_[VALID]) > 0.5 && in_(i, in_at_[PRED_VALID]) > 0.5;
+        up_[i] = rows_.input(i, LINK_UP) > 0.5;
+        ok_[i] = rows_.input(i, VALID) > 0.5 && rows_.input(i, PRED_VALID) > 0.5;
       }
     }
 
-    double & out(py::ssize_t i, Out o, int k = 0) { return out_(i, out_at_[static_cast<int>(o)] + k); }
+    double & out(py::ssize_t i, Out o, int k = 0) { return rows_.output(i, static_cast<std::size_t>(o), k); }
 
     /// The law for every UAV (docs/control-law.md §§2-7) from own_, pred_, up_, ok_ and the terms.
     std::int64_t law_step(double t, double Gamma, bool advance)
@@ -298,9 +289,6 @@ namespace cosim
     // each step's scratch: own and predecessor (n, 3, 6), the terms, the flags, the activations
     std::vector<double> own_, pred_, M_, C_, G_, S_;
     std::vector<char> up_, ok_;
-    Rows in_, out_;
-    std::array<py::ssize_t, N_IN> in_at_{};
-    std::array<py::ssize_t, N_OUT> out_at_{};
-    bool bound_ = false;
+    BoundRows<N_IN, N_OUT> rows_;
   };
 } // namespace cosim

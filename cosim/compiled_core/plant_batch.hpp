@@ -95,17 +95,7 @@ namespace cosim
     /// saturated, position, quaternion), any strides; in_at, out_at where each variable starts.
     void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
     {
-      if (in_at.size() != N_PLANT_IN || out_at.size() != N_PLANT_OUT)
-        throw std::invalid_argument("bind: 2 input and 9 output columns");
-      in_ = rows_of(inputs, n_, 1, "inputs", true);
-      out_ = rows_of(outputs, n_, 1, "outputs");
-      static constexpr int WIDTH_IN[N_PLANT_IN] = {6, 6};
-      static constexpr int WIDTH_OUT[N_PLANT_OUT] = {6, 6, 6, 6, 6, 1, 3, 4, 1};
-      check_starts(in_at, WIDTH_IN, in_.cols, "input");
-      check_starts(out_at, WIDTH_OUT, out_.cols, "output");
-      std::copy(in_at.begin(), in_at.end(), in_at_.begin());
-      std::copy(out_at.begin(), out_at.end(), out_at_.begin());
-      bound_ = true;
+      rows_.bind(inputs, outputs, in_at, out_at, n_, {6, 6}, {6, 6, 6, 6, 6, 1, 3, 4, 1});
     }
 
     /// Body j flies through rotors: A (6, m) column-major, f_max (m,), weights (6,) or empty (none).
@@ -277,11 +267,11 @@ namespace cosim
 
     void check_bound() const
     {
-      if (!bound_)
+      if (!rows_.bound)
         throw std::logic_error("PlantBatch: bind its rows first");
     }
-    double & in(py::ssize_t j, PlantIn v, int r) { return in_(j, in_at_[static_cast<int>(v)] + r); }
-    double & out(py::ssize_t j, PlantOut v, int r = 0) { return out_(j, out_at_[static_cast<int>(v)] + r); }
+    double & in(py::ssize_t j, PlantIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
+    double & out(py::ssize_t j, PlantOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
 
     Models * models_;
     py::ssize_t n_;
@@ -291,9 +281,6 @@ namespace cosim
     std::vector<std::optional<Rotors>> rotors_;
     double sin_margin_;
     std::vector<double> q_, v_, a_, tau_q_, extra_q_, q_prev_, v_prev_, q_new_, v_new_, base_, base_now_;
-    Rows in_, out_;
-    std::array<py::ssize_t, N_PLANT_IN> in_at_{};
-    std::array<py::ssize_t, N_PLANT_OUT> out_at_{};
-    bool bound_ = false;
+    BoundRows<N_PLANT_IN, N_PLANT_OUT> rows_;
   };
 } // namespace cosim

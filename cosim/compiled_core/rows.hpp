@@ -4,6 +4,7 @@
 
 #include <pybind11/numpy.h>
 
+#include <array>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -50,4 +51,37 @@ namespace cosim
         throw std::invalid_argument(std::string("bind: an ") + what + " column is outside the rows");
   }
 
+
+  /// A batch's rows of the exchange buffers, bound: its inputs (read only) and outputs (n rows each,
+  /// any strides) and the column where each of its NI input and NO output variables starts, checked
+  /// against the variables' widths.
+  template<std::size_t NI, std::size_t NO>
+  struct BoundRows
+  {
+    Rows in, out;
+    std::array<py::ssize_t, NI> in_at{};
+    std::array<py::ssize_t, NO> out_at{};
+    bool bound = false;
+
+    void bind(
+      py::array inputs, py::array outputs, const std::vector<py::ssize_t> & in_starts,
+      const std::vector<py::ssize_t> & out_starts, py::ssize_t n, const std::array<int, NI> & in_widths,
+      const std::array<int, NO> & out_widths, py::ssize_t min_in = 1, py::ssize_t min_out = 1)
+    {
+      if (in_starts.size() != NI || out_starts.size() != NO)
+        throw std::invalid_argument(
+          "bind: " + std::to_string(NI) + " input and " + std::to_string(NO) + " output columns");
+      in = rows_of(inputs, n, min_in, "inputs", true);
+      out = rows_of(outputs, n, min_out, "outputs");
+      check_starts(in_starts, in_widths.data(), in.cols, "input");
+      check_starts(out_starts, out_widths.data(), out.cols, "output");
+      std::copy(in_starts.begin(), in_starts.end(), in_at.begin());
+      std::copy(out_starts.begin(), out_starts.end(), out_at.begin());
+      bound = true;
+    }
+
+    /// Input variable v's entry k of row i, and the same of an output.
+    double & input(py::ssize_t i, std::size_t v, int k = 0) const { return in(i, in_at[v] + k); }
+    double & output(py::ssize_t i, std::size_t v, int k = 0) const { return out(i, out_at[v] + k); }
+  };
 } // namespace cosim
