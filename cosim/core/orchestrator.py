@@ -11,14 +11,15 @@ Time points are ``t_k = t0 + k h`` (never accumulated). At each point ``k``:
 
 Observers see point ``k`` after the sampled components stepped and before the plants did, so
 the controllers' diagnostics and the plants' states they read belong to the same ``t_k``.
-A failing component stops the run; observers are always finished (logs closed and valid).
+A failing component stops the run; observers are always finished (logs closed and valid); an observer
+that cannot finish (a log on a full disk) fails a run that was ok, after the others are finished.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Literal, Protocol, Sequence
 
 import numpy as np
@@ -475,18 +476,21 @@ class Orchestrator:
             try:
                 wall = time.perf_counter() - wall0
                 result = RunResult(status, k, t, wall, failure, terminated_by, wall if setup is None else setup, wall0)
+                finish_failed: ComponentFailure | None = None
                 with held():  # a second Ctrl-C (or a SIGTERM) must not cut the logs' finishing short
                     for o, _ in watchers:
                         try:
                             o.finish(result)
-                        except Exception:  # one observer failing must not keep the others from closing
-                            if status == "ok":
-                                raise
+                        except Exception as exc:  # one observer failing must not keep the others from closing
+                            if finish_failed is None:
+                                finish_failed = ComponentFailure(type(o).__name__, t, f"{type(exc).__name__}: {exc}", k)
                     for c in self.order:
                         try:
                             c.terminate()
                         except Exception:
                             pass
+                if status == "ok" and finish_failed is not None:  # the run's work is not all kept (a log)
+                    result = replace(result, status="failed", failure=finish_failed)
             finally:
                 stop.restore()  # after the logs are closed: no signal can cut them short
         return result

@@ -140,6 +140,38 @@ def test_an_observer_that_raises_ends_the_run_with_valid_logs(tmp_path):
     assert json.loads(meta["metrics"]["json"])["status"] == "failed"
 
 
+def test_an_observer_that_cannot_finish_fails_an_ok_run_after_the_others_finish(tmp_path):
+    """A log that fails only at its end (its own process met a full disk after the run's last hand-off):
+    the run's result is failed, naming it, and every other observer is still finished."""
+    from cosim.core.orchestrator import Orchestrator
+    from cosim.platoon.review.mcap_log import McapLogger
+    from cosim.platoon.running.monitor import Monitor
+
+    from ..scenario_helpers import build
+
+    class FailsAtEnd:
+        every = 1
+
+        def start(self, *a):
+            pass
+
+        def observe(self, k, t, system):
+            pass
+
+        def finish(self, result):
+            raise OSError(27, "File too large")
+
+    sc = load_scenario("paper", ["run.t_stop=0.05"])
+    pl = build(sc)
+    mon = Monitor(pl, sc.controller_params(), 0.05, {})
+    log = McapLogger(tmp_path / "o.mcap", pl, mon, every=1, scene_every=10, safety_distance=0.05, comm_range=10.0)
+    res = Orchestrator(pl.system, sc.run.h, 0.0, 0.05, observers=[mon, FailsAtEnd(), log]).run()
+    assert res.status == "failed" and res.steps == 50 and "File too large" in str(res.failure)
+    assert "FailsAtEnd" in str(res.failure)
+    with open(tmp_path / "o.mcap", "rb") as f:  # the log after it was finished all the same
+        assert make_reader(f).get_summary() is not None
+
+
 #: a traceback frame in a file of our packages: a line of ours was running
 OUR_FRAME = r'File "[^"]*/(cosim|controllers|robots|fmus)/[^"]*\.py"'
 
