@@ -169,15 +169,15 @@ namespace cosim::cascade
   class AttitudeBatch
   {
   public:
-    AttitudeBatch(py::ssize_t n, Gains gains) : n_(n), g_(gains), R_d_prev_(n), has_prev_(n, false)
+    AttitudeBatch(Index n, Gains gains) : n_(n), g_(gains), R_d_prev_(n), has_prev_(n, false)
     {
       if (n < 1 || !(gains.h > 0.0))
         throw std::invalid_argument("AttitudeBatch: n >= 1 loops, h > 0");
     }
 
-    py::ssize_t size() const { return n_; }
+    Index size() const { return n_; }
 
-    void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
+    void bind(Rows inputs, Rows outputs, std::vector<Index> in_at, std::vector<Index> out_at)
     {
       rows_.bind(inputs, outputs, in_at, out_at, n_, {6, 6, 6}, {6, 6, 3, 1, 1});
     }
@@ -197,7 +197,7 @@ namespace cosim::cascade
     /// evaluate without the check of bind (what the C entry calls: bound by its caller). -1.
     std::int64_t step_core(bool advance)
     {
-      for (py::ssize_t j = 0; j < n_; ++j)
+      for (Index j = 0; j < n_; ++j)
       {
         double tau_cmd[6], eta[6], eta_dot[6];
         for (int r = 0; r < 6; ++r)
@@ -217,10 +217,10 @@ namespace cosim::cascade
     }
 
   private:
-    double & in(py::ssize_t j, AttIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
-    double & out(py::ssize_t j, AttOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
+    double & in(Index j, AttIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
+    double & out(Index j, AttOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
 
-    py::ssize_t n_;
+    Index n_;
     Gains g_;
     std::vector<Mat3> R_d_prev_;
     std::vector<bool> has_prev_;

@@ -45,9 +45,9 @@ namespace cosim
     ControllerBatch(Coefficients c, std::vector<double> offset, std::array<bool, 6> axes, double h, Models & models)
       : c_(std::move(c)), offset_(std::move(offset)), axes_(axes), h_(h), models_(&models)
     {
-      n_ = (py::ssize_t)(offset_.size() / 6);
+      n_ = (Index)(offset_.size() / 6);
       m_ = c_.widths.size();
-      if ((py::ssize_t)offset_.size() != 6 * n_ || c_.centres.size() != 6 * m_ || m_ == 0)
+      if ((Index)offset_.size() != 6 * n_ || c_.centres.size() != 6 * m_ || m_ == 0)
         throw std::invalid_argument("ControllerBatch: offset (n, 6), centres (m, 6), widths (m,), m >= 1");
       if (models.size() < n_)
         throw std::invalid_argument("ControllerBatch: fewer models than UAVs");
@@ -58,12 +58,12 @@ namespace cosim
       up_.assign(n_, 0), ok_.assign(n_, 0), S_.assign(m_, 0.0);
     }
 
-    py::ssize_t size() const { return n_; }
+    Index size() const { return n_; }
     std::size_t rbf_count() const { return m_; }
 
     /// The rows it reads and writes: inputs (n, >= 39), outputs (n, >= 63), any strides; in_at and
     /// out_at the column where each variable starts (In, Out order).
-    void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
+    void bind(Rows inputs, Rows outputs, std::vector<Index> in_at, std::vector<Index> out_at)
     {
       rows_.bind(
         inputs, outputs, in_at, out_at, n_, {6, 6, 6, 6, 6, 6, 1, 1, 1}, {6, 6, 6, 6, 6, 6, 6, 6, 6, 1, 1, 1, 6}, 39, 63);
@@ -96,34 +96,20 @@ namespace cosim
       return law_step(t, Gamma, advance);
     }
 
-    py::array_t<double> kappa() const { return copy({n_, 6}, kappa_); }
-    py::array_t<double> W_hat() const { return copy({n_, (py::ssize_t)m_, 6}, W_hat_); }
-    py::array_t<double> held() const { return copy({n_, 3, 6}, held_); }
-    py::array_t<bool> kappa_set() const { return flags(kappa_set_); }
-    py::array_t<bool> held_set() const { return flags(held_set_); }
+    // the law's state, read by the tests: kappa (n, 6), W_hat (n, m, 6), held (n, 3, 6) row-major; flags (n,)
+    const std::vector<double> & kappa() const { return kappa_; }
+    const std::vector<double> & W_hat() const { return W_hat_; }
+    const std::vector<double> & held() const { return held_; }
+    const std::vector<char> & kappa_set() const { return kappa_set_; }
+    const std::vector<char> & held_set() const { return held_set_; }
 
   private:
-    static py::array_t<bool> flags(const std::vector<char> & v)
-    {
-      py::array_t<bool> a((py::ssize_t)v.size());
-      for (std::size_t i = 0; i < v.size(); ++i)
-        a.mutable_data()[i] = v[i] != 0;
-      return a;
-    }
-
-    static py::array_t<double> copy(std::vector<py::ssize_t> shape, const std::vector<double> & v)
-    {
-      py::array_t<double> a(shape);
-      std::copy(v.begin(), v.end(), a.mutable_data());
-      return a;
-    }
-
     /// own and predecessor (eta, eta', eta'') from the rows, 0 on the axes the law does not control;
     /// the flags link_up > 0.5, valid > 0.5 and pred_valid > 0.5.
     void read_inputs()
     {
       static constexpr In OWN[3] = {ETA, ETA_DOT, ETA_DDOT}, PRED[3] = {PRED_ETA, PRED_ETA_DOT, PRED_ETA_DDOT};
-      for (py::ssize_t i = 0; i < n_; ++i)
+      for (Index i = 0; i < n_; ++i)
       {
         for (int q = 0; q < 3; ++q)
           for (int k = 0; k < 6; ++k)
@@ -136,7 +122,7 @@ namespace cosim
       }
     }
 
-    double & out(py::ssize_t i, Out o, int k = 0) { return rows_.output(i, static_cast<std::size_t>(o), k); }
+    double & out(Index i, Out o, int k = 0) { return rows_.output(i, static_cast<std::size_t>(o), k); }
 
     /// The law for every UAV (docs/control-law.md §§2-7) from own_, pred_, up_, ok_ and the terms.
     std::int64_t law_step(double t, double Gamma, bool advance)
@@ -154,7 +140,7 @@ namespace cosim
       double hs[18], delta[6], delta_dot[6], eps[6], nu[6], Lk[6], a_ref[6], tau[6], tau_hat_[6], kappa[6];
       double M_nu[6], Z_hat[6], r[6], eps_dot[6], Minv_r[6], chol[36];
       double * S = S_.data();
-      for (py::ssize_t i = 0; i < n_; ++i)
+      for (Index i = 0; i < n_; ++i)
       {
         const double * own = &own_[18 * i];
         const double * M = &M_[36 * i];
@@ -232,7 +218,7 @@ namespace cosim
 
     /// The state's explicit Euler step: W_hat (eqs. 24/26), kappa (eqs. 19/22), the held sample.
     void advance_state(
-      py::ssize_t i, const double * own, const double * M, const double * C, const double * G, const double * eps,
+      Index i, const double * own, const double * M, const double * C, const double * G, const double * eps,
       const double * Lk, const double * a_ref, const double * tau, const double * tau_hat_, const double * kappa,
       const double * M_nu, const double * Z_hat, const double * hs, double * r, double * eps_dot, double * Minv_r,
       double * chol)
@@ -281,7 +267,7 @@ namespace cosim
     std::array<bool, 6> axes_;
     double h_;
     Models * models_;
-    py::ssize_t n_ = 0;
+    Index n_ = 0;
     std::size_t m_ = 0;
     // the law's state: kappa (n, 6), W_hat (n, m, 6), the held sample (n, 3, 6) and whether each is set
     std::vector<double> kappa_, W_hat_, held_;

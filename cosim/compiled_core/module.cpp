@@ -11,6 +11,8 @@
 #include "monitor.hpp"
 #include "network.hpp"
 #include "plant_batch.hpp"
+#include "py_models.hpp"
+#include "py_rows.hpp"
 #include "run.hpp"
 
 #include <pybind11/eigen.h>
@@ -50,6 +52,23 @@ extern "C" std::int64_t cosim_monitor_step(std::uintptr_t monitor, std::int64_t 
 
 namespace
 {
+  /// A copy of v as a new array of `shape`.
+  py::array_t<double> copied(std::vector<py::ssize_t> shape, const std::vector<double> & v)
+  {
+    py::array_t<double> a(shape);
+    std::copy(v.begin(), v.end(), a.mutable_data());
+    return a;
+  }
+
+  /// Flags as a new bool array.
+  py::array_t<bool> flags(const std::vector<char> & v)
+  {
+    py::array_t<bool> a((py::ssize_t)v.size());
+    for (std::size_t i = 0; i < v.size(); ++i)
+      a.mutable_data()[i] = v[i] != 0;
+    return a;
+  }
+
   std::array<double, 6> six(const py::dict & d, const char * key)
   {
     auto a = py::cast<std::vector<double>>(d[key]);
@@ -85,18 +104,20 @@ PYBIND11_MODULE(_core, mod)
   // the hash of the sources it was built from (setup.py), which the loader checks against the tree's
   mod.attr("source_hash") = COSIM_PINSTEP_SOURCE;
   py::class_<Models>(mod, "Models")
-    .def(py::init<Arr, Arr, Arr, Arr>(), py::arg("mass"), py::arg("lever"), py::arg("inertia"), py::arg("gravity"))
+    .def(py::init(&py_models::make), py::arg("mass"), py::arg("lever"), py::arg("inertia"), py::arg("gravity"))
     .def("__len__", &Models::size)
-    .def("aba", &Models::aba, py::arg("i"), py::arg("q"), py::arg("v"), py::arg("tau"))
+    .def("aba", &py_models::aba, py::arg("i"), py::arg("q"), py::arg("v"), py::arg("tau"))
     .def(
-      "terms", &Models::terms, py::arg("own").noconvert(), py::arg("M").noconvert(),
+      "terms", &py_models::terms, py::arg("own").noconvert(), py::arg("M").noconvert(),
       py::arg("C_eta_dot").noconvert(), py::arg("G").noconvert())
     .def(
-      "rk4", &Models::rk4, py::arg("q").noconvert(), py::arg("v").noconvert(), py::arg("tau").noconvert(),
+      "rk4", &py_models::rk4, py::arg("q").noconvert(), py::arg("v").noconvert(), py::arg("tau").noconvert(),
       py::arg("extra").noconvert(), py::arg("D_lin").noconvert(), py::arg("D_quad").noconvert(),
       py::arg("scale").noconvert(), py::arg("base").noconvert(), py::arg("h"), py::arg("substeps"),
       py::arg("q_out").noconvert(), py::arg("v_out").noconvert(), py::arg("a_out").noconvert())
-    .def("floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"));
+    .def(
+      "floor_seconds", &Models::floor_seconds, py::arg("n"), py::arg("steps"),
+      py::call_guard<py::gil_scoped_release>());
   mod.def(
     "disturbance",
     [](double t) {
@@ -204,7 +225,9 @@ PYBIND11_MODULE(_core, mod)
       py::arg("n"), py::arg("J"), py::arg("omega_n"), py::arg("damping"), py::arg("max_tilt"), py::arg("h"))
     .def("__len__", &cascade::AttitudeBatch::size)
     .def(
-      "bind", &cascade::AttitudeBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
+      "bind", [](cascade::AttitudeBatch & b, py::array inputs, py::array outputs, std::vector<cosim::Index> in_at, std::vector<cosim::Index> out_at) {
+        b.bind(cosim::array_rows(inputs, "inputs", true), cosim::array_rows(outputs, "outputs"), in_at, out_at);
+      }, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
       py::arg("in_at"), py::arg("out_at"))
     .def("reset", &cascade::AttitudeBatch::reset)
     .def("evaluate", &cascade::AttitudeBatch::evaluate, py::arg("advance"))
@@ -222,7 +245,8 @@ PYBIND11_MODULE(_core, mod)
   auto plant_view = [](std::vector<double> & (cosim::PlantBatch::*array)()) {
     return [array](py::object self) {
       auto & b = self.cast<cosim::PlantBatch &>();
-      return b.view((b.*array)(), self);
+      const py::ssize_t n = b.size();
+      return py::array_t<double>({(py::ssize_t)6, n}, {(py::ssize_t)sizeof(double), (py::ssize_t)(6 * sizeof(double))}, (b.*array)().data(), self);
     };
   };
   py::class_<cosim::PlantBatch>(mod, "PlantBatch")
@@ -235,7 +259,9 @@ PYBIND11_MODULE(_core, mod)
       py::keep_alive<1, 2>()) // the models outlive the batch that steps with them
     .def("__len__", &cosim::PlantBatch::size)
     .def(
-      "bind", &cosim::PlantBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
+      "bind", [](cosim::PlantBatch & b, py::array inputs, py::array outputs, std::vector<cosim::Index> in_at, std::vector<cosim::Index> out_at) {
+        b.bind(cosim::array_rows(inputs, "inputs", true), cosim::array_rows(outputs, "outputs"), in_at, out_at);
+      }, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
       py::arg("in_at"), py::arg("out_at"))
     .def("set_rotors", &cosim::PlantBatch::set_rotors, py::arg("j"), py::arg("A"), py::arg("f_max"), py::arg("weights"))
     .def("hold", &cosim::PlantBatch::hold, py::arg("t"))
@@ -319,10 +345,27 @@ PYBIND11_MODULE(_core, mod)
   py::class_<cosim::Network>(mod, "Network")
     .def(py::init<py::ssize_t, py::ssize_t, double>(), py::arg("n"), py::arg("latency"), py::arg("range"))
     .def(
-      "bind", &cosim::Network::bind, py::arg("states").noconvert(), py::arg("valid").noconvert(),
+      "bind",
+      [](cosim::Network & b, py::array states, py::array valid, py::array out) {
+        const py::ssize_t n = b.size();
+        b.bind(
+          cosim::rows_of(states, n + 1, 18, "states", true), cosim::rows_of(valid, n + 1, 1, "valid", true),
+          cosim::rows_of(out, n, 21, "out"));
+      },
+      py::arg("states").noconvert(), py::arg("valid").noconvert(),
       py::arg("out").noconvert())
     .def("initialize", &cosim::Network::initialize)
-    .def("step", &cosim::Network::step_py, py::arg("lost"), py::arg("forced"))
+    .def(
+      "step",
+      [](cosim::Network & b, py::object lost, py::ssize_t forced) {
+        if (lost.is_none())
+          return b.step_checked(nullptr, forced);
+        auto a = py::cast<py::array_t<bool, py::array::c_style>>(lost);
+        if (a.ndim() != 1 || a.shape(0) != b.size())
+          throw std::invalid_argument("step: lost must be (n,) bool");
+        b.step_checked(a.data(), forced);
+      },
+      py::arg("lost"), py::arg("forced"))
     .def_property_readonly("address", [](cosim::Network & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_network_step);
@@ -336,15 +379,18 @@ PYBIND11_MODULE(_core, mod)
       py::keep_alive<1, 6>()) // the models outlive the batch that computes its terms with them
     .def("__len__", &cosim::ControllerBatch::size)
     .def(
-      "bind", &cosim::ControllerBatch::bind, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
+      "bind", [](cosim::ControllerBatch & b, py::array inputs, py::array outputs, std::vector<cosim::Index> in_at, std::vector<cosim::Index> out_at) {
+        b.bind(cosim::array_rows(inputs, "inputs", true), cosim::array_rows(outputs, "outputs"), in_at, out_at);
+      }, py::arg("inputs").noconvert(), py::arg("outputs").noconvert(),
       py::arg("in_at"), py::arg("out_at"))
     .def("reset", &cosim::ControllerBatch::reset)
     .def("step", &cosim::ControllerBatch::step, py::arg("t"), py::arg("advance"))
-    .def_property_readonly("kappa", &cosim::ControllerBatch::kappa)
-    .def_property_readonly("W_hat", &cosim::ControllerBatch::W_hat)
-    .def_property_readonly("held", &cosim::ControllerBatch::held)
-    .def_property_readonly("kappa_set", &cosim::ControllerBatch::kappa_set)
-    .def_property_readonly("held_set", &cosim::ControllerBatch::held_set)
+    .def_property_readonly("kappa", [](const cosim::ControllerBatch & b) { return copied({b.size(), 6}, b.kappa()); })
+    .def_property_readonly(
+      "W_hat", [](const cosim::ControllerBatch & b) { return copied({b.size(), (py::ssize_t)b.rbf_count(), 6}, b.W_hat()); })
+    .def_property_readonly("held", [](const cosim::ControllerBatch & b) { return copied({b.size(), 3, 6}, b.held()); })
+    .def_property_readonly("kappa_set", [](const cosim::ControllerBatch & b) { return flags(b.kappa_set()); })
+    .def_property_readonly("held_set", [](const cosim::ControllerBatch & b) { return flags(b.held_set()); })
     .def_property_readonly("address", [](cosim::ControllerBatch & b) { return reinterpret_cast<std::uintptr_t>(&b); })
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_controller_step);

@@ -6,7 +6,7 @@
 // cosim.platoon.running.monitor's Monitor.observe does at every point; its events stay Python's.
 #pragma once
 
-#include "rows.hpp"
+#include "py_rows.hpp"
 
 namespace cosim
 {

@@ -14,7 +14,7 @@ namespace cosim
   {
   public:
     /// n UAVs, `latency` steps of delay, the communication range kappa_c [m].
-    Network(py::ssize_t n, py::ssize_t latency, double range) : n_(n), slots_(latency + 1), range_(range)
+    Network(Index n, Index latency, double range) : n_(n), slots_(latency + 1), range_(range)
     {
       if (n < 1 || latency < 0)
         throw std::invalid_argument("Network: n >= 1 UAVs, latency >= 0");
@@ -23,11 +23,11 @@ namespace cosim
 
     /// states (n + 1, >= 18): eta, eta', eta'' of the reference (row 0) and each UAV; valid (n + 1, >= 1);
     /// out (n, >= 21): per UAV its predecessor's eta, eta', eta'' as received, link_up, distance, pred_valid.
-    void bind(py::array states, py::array valid, py::array out)
+    void bind(Rows states, Rows valid, Rows out)
     {
-      states_ = rows_of(states, n_ + 1, 18, "states", true);
-      valid_ = rows_of(valid, n_ + 1, 1, "valid", true);
-      out_ = rows_of(out, n_, 21, "out");
+      states_ = checked_rows(std::move(states), n_ + 1, 18, "states");
+      valid_ = checked_rows(std::move(valid), n_ + 1, 1, "valid");
+      out_ = checked_rows(std::move(out), n_, 21, "out");
       bound_ = true;
     }
 
@@ -35,7 +35,7 @@ namespace cosim
     void initialize()
     {
       check_bound();
-      for (py::ssize_t s = 0; s < slots_; ++s)
+      for (Index s = 0; s < slots_; ++s)
         write_slot(s);
       w_ = 0;
       deliver(nullptr, 0);
@@ -43,24 +43,21 @@ namespace cosim
 
     /// One step: this point's sample into the next slot, then the outputs. lost (n,) where a sample is
     /// lost this step (nullptr: none), forced the UAV whose link is forced down (0: none).
-    void step(const bool * lost, py::ssize_t forced)
+    void step(const bool * lost, Index forced)
     {
       w_ = (w_ + 1) % slots_;
       write_slot(w_);
       deliver(lost, forced);
     }
 
-    /// step from Python: lost (n,) bool or None.
-    void step_py(py::object lost, py::ssize_t forced)
+    /// step, checked to be bound: lost (n,) or nullptr.
+    void step_checked(const bool * lost, Index forced)
     {
       check_bound();
-      if (lost.is_none())
-        return step(nullptr, forced);
-      auto a = py::cast<py::array_t<bool, py::array::c_style>>(lost);
-      if (a.ndim() != 1 || a.shape(0) != n_)
-        throw std::invalid_argument("step: lost must be (n,) bool");
-      step(a.data(), forced);
+      step(lost, forced);
     }
+
+    Index size() const { return n_; }
 
     /// step with no loss and no link forced down (what the C entry calls: bound by its caller).
     std::int64_t step_core()
@@ -76,12 +73,12 @@ namespace cosim
         throw std::logic_error("Network: bind its rows first");
     }
 
-    double * snap(py::ssize_t slot) { return &snaps_[slot * (n_ + 1) * 18]; }
+    double * snap(Index slot) { return &snaps_[slot * (n_ + 1) * 18]; }
 
-    void write_slot(py::ssize_t s)
+    void write_slot(Index s)
     {
       double * dst = snap(s);
-      for (py::ssize_t i = 0; i <= n_; ++i)
+      for (Index i = 0; i <= n_; ++i)
       {
         valids_[s * (n_ + 1) + i] = valid_(i, 0);
         for (int j = 0; j < 18; ++j)
@@ -97,13 +94,13 @@ namespace cosim
 
     /// The true distance at t from the sample just written, and the delivery of the one in the slot
     /// after it (written `latency` steps before; this one when latency = 0).
-    void deliver(const bool * lost, py::ssize_t forced)
+    void deliver(const bool * lost, Index forced)
     {
       const double * now = snap(w_);
-      const py::ssize_t d = (w_ + 1) % slots_;
+      const Index d = (w_ + 1) % slots_;
       const double * sent = snap(d);
       const double * valid = &valids_[d * (n_ + 1)];
-      for (py::ssize_t i = 0; i < n_; ++i)
+      for (Index i = 0; i < n_; ++i)
       {
         out_(i, 19) = distance(now + 18 * i, now + 18 * (i + 1));
         bool up = distance(sent + 18 * i, sent + 18 * (i + 1)) <= range_ && !(lost && lost[i]); // at sending
@@ -121,10 +118,10 @@ namespace cosim
       }
     }
 
-    py::ssize_t n_, slots_;
+    Index n_, slots_;
     double range_;
     std::vector<double> snaps_, valids_; // (slots, n + 1, 18), (slots, n + 1)
-    py::ssize_t w_ = 0;                  // the slot written last
+    Index w_ = 0;                  // the slot written last
     Rows states_, valid_, out_;
     bool bound_ = false;
   };

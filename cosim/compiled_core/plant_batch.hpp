@@ -70,7 +70,7 @@ namespace cosim
     /// D_quad and the disturbance's amplitude S; the same amplitude (n, 6) row-major in eta order for
     /// the published tau_dist; the initial state q0, v0 (6, n); sin(singularity margin).
     PlantBatch(
-      Models & models, py::ssize_t n, int substeps, std::vector<double> D_lin, std::vector<double> D_quad,
+      Models & models, Index n, int substeps, std::vector<double> D_lin, std::vector<double> D_quad,
       std::vector<double> S, std::vector<double> scale_eta, std::vector<Fault> faults, std::vector<double> q0,
       std::vector<double> v0, double sin_margin)
       : models_(&models), n_(n), substeps_(substeps), D_lin_(std::move(D_lin)), D_quad_(std::move(D_quad)),
@@ -89,17 +89,17 @@ namespace cosim
       base_.assign(6 * (3 * substeps + 1), 0.0), base_now_.assign(6, 0.0);
     }
 
-    py::ssize_t size() const { return n_; }
+    Index size() const { return n_; }
 
     /// The rows it reads (tau, tau_ext) and writes (eta, eta_dot, eta_ddot, tau_dist, tau_applied,
     /// saturated, position, quaternion), any strides; in_at, out_at where each variable starts.
-    void bind(py::array inputs, py::array outputs, std::vector<py::ssize_t> in_at, std::vector<py::ssize_t> out_at)
+    void bind(Rows inputs, Rows outputs, std::vector<Index> in_at, std::vector<Index> out_at)
     {
       rows_.bind(inputs, outputs, in_at, out_at, n_, {6, 6}, {6, 6, 6, 6, 6, 1, 3, 4, 1});
     }
 
     /// Body j flies through rotors: A (6, m) column-major, f_max (m,), weights (6,) or empty (none).
-    void set_rotors(py::ssize_t j, std::vector<double> A, std::vector<double> f_max, std::vector<double> weights)
+    void set_rotors(Index j, std::vector<double> A, std::vector<double> f_max, std::vector<double> weights)
     {
       const auto m = (Eigen::Index)f_max.size();
       if (j < 0 || j >= n_ || m < 1 || A.size() != 6 * f_max.size() || !(weights.empty() || weights.size() == 6))
@@ -116,7 +116,7 @@ namespace cosim
     void hold(double t)
     {
       check_bound();
-      for (py::ssize_t j = 0; j < n_; ++j)
+      for (Index j = 0; j < n_; ++j)
       {
         double tau[6];
         for (int r = 0; r < 6; ++r)
@@ -169,7 +169,7 @@ namespace cosim
       std::copy(q_new_.begin(), q_new_.end(), q_.begin()), std::copy(v_new_.begin(), v_new_.end(), v_.begin());
       std::copy(&base_[6 * (3 * sub)], &base_[6 * (3 * sub)] + 6, base_now_.begin());
       std::int64_t singular = -1, bad = -1;
-      for (py::ssize_t j = 0; j < n_; ++j)
+      for (Index j = 0; j < n_; ++j)
       {
         const double * q = &q_[6 * j];
         if (singular < 0 && std::abs(std::cos(q[4])) < sin_margin_)
@@ -190,7 +190,7 @@ namespace cosim
     void publish()
     {
       check_bound();
-      for (py::ssize_t j = 0; j < n_; ++j)
+      for (Index j = 0; j < n_; ++j)
       {
         const double * q = &q_[6 * j];
         double eta[6];
@@ -228,11 +228,7 @@ namespace cosim
     /// step without the checks of bind (what the C entry calls: bound by its caller).
     std::int64_t step_core(double t, double h) { return step(t, h); }
 
-    // the arrays Python reads and writes in place: (6, n) column-major views of the batch's own memory
-    py::array_t<double> view(std::vector<double> & v, py::handle owner)
-    {
-      return py::array_t<double>({(py::ssize_t)6, n_}, {(py::ssize_t)sizeof(double), (py::ssize_t)(6 * sizeof(double))}, v.data(), owner);
-    }
+    // the arrays Python reads and writes in place (module.cpp makes (6, n) views of them)
     std::vector<double> & q() { return q_; }
     std::vector<double> & v() { return v_; }
     std::vector<double> & a() { return a_; }
@@ -248,7 +244,7 @@ namespace cosim
     /// unreproduced (a wrench off the rotors' span with every rotor inside its limits, a multirotor's
     /// thrust computed on the attitude of the step before, is no saturation: tau_applied says what was
     /// realised).
-    void through_rotors(py::ssize_t j, const Rotors & rotors, double * tau)
+    void through_rotors(Index j, const Rotors & rotors, double * tau)
     {
       double eta[6];
       for (int r = 0; r < 6; ++r)
@@ -270,11 +266,11 @@ namespace cosim
       if (!rows_.bound)
         throw std::logic_error("PlantBatch: bind its rows first");
     }
-    double & in(py::ssize_t j, PlantIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
-    double & out(py::ssize_t j, PlantOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
+    double & in(Index j, PlantIn v, int r) { return rows_.input(j, static_cast<std::size_t>(v), r); }
+    double & out(Index j, PlantOut v, int r = 0) { return rows_.output(j, static_cast<std::size_t>(v), r); }
 
     Models * models_;
-    py::ssize_t n_;
+    Index n_;
     int substeps_;
     std::vector<double> D_lin_, D_quad_, S_, scale_eta_;
     std::vector<Fault> faults_;

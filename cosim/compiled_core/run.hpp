@@ -4,7 +4,10 @@
 // Python is needed. A part is a C entry point of the core (PartFn) and the object it steps.
 #pragma once
 
-#include "controller_batch.hpp" // typed arrays, rows
+#include "py_rows.hpp"
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
 
 #include <tuple>
 
