@@ -191,6 +191,12 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--network-sizes", default="5", metavar="N,N", help="platoon sizes for the network FMU")
     b.add_argument("--force", action="store_true", help="rebuild even if up to date")
     b.add_argument("--fmi3", action="store_true", help="also FMI 3.0 FMUs (UavPlantFmi3, ...; vectors as arrays)")
+    b.add_argument(
+        "--native",
+        action="store_true",
+        help="also the native FMUs: the compiled core behind the FMI 2.0 C API, no Python on the host "
+        "(UavPlantNative; needs a C++17 compiler)",
+    )
     b.set_defaults(func=cmd_build_fmus)
     v = sub.add_parser(
         "vehicles",
@@ -198,6 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
         "any URDF (mass properties, rotors, allocation rank, hover thrust, what was imported)",
     )
     v.add_argument("urdf", nargs="*", help="URDF files to describe (default: the shipped ones, listed)")
+    v.add_argument(
+        "--fmu-data",
+        metavar="FOLDER",
+        help="write each vehicle's file for the native plant FMU (its mass, inertia, gravity, rotors) into "
+        "FOLDER as <name>.txt; give its path as the FMU's vehicle parameter",
+    )
     v.set_defaults(func=cmd_vehicles)
     return p
 

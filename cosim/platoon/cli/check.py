@@ -50,11 +50,27 @@ def describe_vehicle(path: Path) -> list[str]:
     return lines
 
 
+def write_vehicle_files(urdfs: list[Path], folder: Path) -> int:
+    """Each URDF's vehicle file (what the native plant FMU reads of it) as ``folder/<stem>.txt``."""
+    from ...core.outputs import write_atomic
+    from ...vehicle.dynamics import VehicleDynamics
+    from ..components.plant import vehicle_file
+
+    folder.mkdir(parents=True, exist_ok=True)
+    for urdf in urdfs:
+        dest = folder / f"{urdf.stem}.txt"
+        print(write_atomic(dest, vehicle_file(VehicleDynamics(urdf))))
+    return EXIT_OK
+
+
 def cmd_vehicles(args: argparse.Namespace) -> int:
     import robots
 
     from ...vehicle.dynamics import VehicleDynamics
 
+    if args.fmu_data:
+        urdfs = [Path(p) for p in args.urdf] or [robots.path(n) for n in robots.available()]
+        return write_vehicle_files(urdfs, Path(args.fmu_data))
     if args.urdf:
         for p in args.urdf:
             print("\n".join(describe_vehicle(Path(p))))

@@ -73,7 +73,7 @@ def cmd_engines(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    from ..components.fmu_catalogue import ensure_fmus
+    from ..components.fmu_catalogue import ensure_fmus, ensure_native_fmus
 
     sizes = []
     for x in args.network_sizes.split(","):
@@ -84,6 +84,8 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
             )
         sizes.append(int(x))
     built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print, fmi3=args.fmi3)
+    if args.native:
+        built.update(ensure_native_fmus(args.output, force=args.force, log=print))
     for name, path in built.items():
         print(f"{name:16s} {path}")
     return EXIT_OK

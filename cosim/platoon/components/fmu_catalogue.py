@@ -67,3 +67,42 @@ def builtin_model_description(name: str, where: str = ""):
     if name not in c_fmus():
         raise FMUError(f"{where}: no builtin FMU {name!r} (builtin: {', '.join(c_fmus())})")
     return read_model_description(str(c_source_dir(name) / "modelDescription.xml"), validate=False)
+
+
+# --- native FMUs: the compiled core behind the FMI C API (fmus/native_build.py) -----------------------
+#: model identifier of each kind's native FMU
+NATIVE_IDENTIFIERS = {"plant": "UavPlantNative"}
+
+
+def _shipped_vehicle_files() -> dict[str, str]:
+    """resources/vehicles/<name>.txt of every shipped vehicle: what the plant FMU reads of its URDF."""
+    import robots
+
+    from ...vehicle.dynamics import VehicleDynamics
+    from .plant import vehicle_file
+
+    return {f"vehicles/{name}.txt": vehicle_file(VehicleDynamics(robots.path(name))) for name in robots.available()}
+
+
+def native_catalogue() -> list:
+    """Every native FMU: (spec, constants)."""
+    from controllers.params import PAPER_DIAG_M
+    from fmus.native_build import NativeSpec
+
+    return [
+        (
+            NativeSpec(NATIVE_IDENTIFIERS["plant"], KINDS["plant"], "plant.cpp", _shipped_vehicle_files),
+            {"PAPER_DIAG_M": PAPER_DIAG_M},
+        )
+    ]
+
+
+def ensure_native_fmus(out_dir: Path | str = BUILD_DIR, force: bool = False, log=lambda msg: None) -> dict[str, Path]:
+    """Build (or reuse: a stamp of its sources, variables and resources) every native FMU into
+    ``out_dir``; model identifier -> path."""
+    from fmus.native_build import build_native_fmu
+
+    return {
+        spec.model_identifier: build_native_fmu(spec, Path(out_dir), constants, force=force, log=log)
+        for spec, constants in native_catalogue()
+    }

@@ -155,12 +155,7 @@ class PlantComponent(Component):
         #: the rotors' (A (6, m) column-major, f_max (m,), weights (6,) or none) for the core, when so actuated
         self.rotors: tuple[list[float], list[float], list[float]] | None = None
         if self.actuation == "rotors":
-            rotors = self.dynamics.airframe.rotors
-            A = allocation_matrix(rotors)
-            f_max = np.array([r.thrust_max for r in rotors])
-            # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
-            weights = axis_weights(A, f_max) if actuation_class(A) != "full" else None
-            self.rotors = (A.ravel(order="F").tolist(), f_max.tolist(), [] if weights is None else weights.tolist())
+            self.rotors = rotor_rows(self.dynamics)
         #: one body, made by setup (a PlantGroup steps several in one batch)
         self.plant: PlantBatch
 
@@ -223,6 +218,37 @@ class PlantComponent(Component):
         self._hold_inputs(t)
         raise_if_failed(self.plant, [self], self.plant.step(t, h), t, h)
         self._publish()
+
+
+def rotor_rows(dynamics: VehicleDynamics) -> tuple[list[float], list[float], list[float]]:
+    """The core's rotors of an airframe: A (6, m) column-major, f_max (m,), the residual's weights (6,)
+    or none (``set_rotors``; a native FMU's vehicle file holds the same numbers)."""
+    rotors = dynamics.airframe.rotors
+    A = allocation_matrix(rotors)
+    f_max = np.array([r.thrust_max for r in rotors])
+    # an under-actuated vehicle (the cascade's): saturation keeps thrust before torque
+    weights = axis_weights(A, f_max) if actuation_class(A) != "full" else None
+    return A.ravel(order="F").tolist(), f_max.tolist(), [] if weights is None else weights.tolist()
+
+
+def vehicle_file(dynamics: VehicleDynamics) -> str:
+    """The vehicle file of an airframe (fmus/native/vehicle_file.hpp): what a native plant FMU needs of
+    its URDF, every number as ``repr`` writes it (read back exactly). ``dynamics`` at mass_scale 1."""
+    lines = [
+        f"# {dynamics.airframe.name}: {dynamics.airframe.path.name}, read by cosim/vehicle",
+        f"mass {dynamics.mass!r}",
+        "lever " + " ".join(repr(float(x)) for x in dynamics.com),
+        "inertia " + " ".join(repr(float(x)) for x in np.asarray(dynamics.inertia_com).ravel()),
+        "gravity " + " ".join(repr(float(x)) for x in dynamics.model.gravity.linear),
+    ]
+    rotors = dynamics.airframe.rotors
+    lines.append(f"rotors {len(rotors)}")
+    if rotors:
+        A, f_max, weights = rotor_rows(dynamics)
+        lines += ["A " + " ".join(map(repr, A)), "f_max " + " ".join(map(repr, f_max))]
+        if weights:
+            lines.append("weights " + " ".join(map(repr, weights)))
+    return "\n".join(lines) + "\n"
 
 
 def layouts(c: Component) -> tuple[list[tuple[str, int]], list[tuple[str, int]]]:

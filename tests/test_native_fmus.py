@@ -1,0 +1,303 @@
+"""Native FMUs (fmus/native_build.py): the compiled core behind the FMI 2.0 C API, no Python on the host.
+
+The plant FMU is held to the native plant component bit for bit (the same C++ sources, the same
+flags), loaded by FMPy's importer in this process and in a fresh virtual environment that has only
+FMPy installed; its binary links only the C and C++ runtime and exports only the FMI API.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import (
+    FMU2Slave,
+    calloc,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+    free,
+)
+from fmpy.validation import validate_fmu
+
+from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_native_fmus
+from cosim.platoon.components.plant import PlantComponent
+
+ROOT = Path(__file__).resolve().parent.parent
+#: what a native FMU's binary may link: the C and C++ runtime
+RUNTIME = {"linux-vdso.so.1", "libc.so.6", "libm.so.6", "libstdc++.so.6", "libgcc_s.so.1", "ld-linux-x86-64.so.2"}
+
+
+@pytest.fixture(scope="module")
+def plant_fmu() -> Path:
+    return ensure_native_fmus(BUILD_DIR)["UavPlantNative"]
+
+
+class Slave:
+    """The FMU through FMPy's FMI 2.0 importer, with the errors its logger printed."""
+
+    def __init__(self, path: Path, name: str = "p1"):
+        self.md = read_model_description(str(path))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self.messages: list[str] = []
+
+        def logger(env, instance, status, category, message):
+            self.messages.append(f"{instance.decode()}: {message.decode()}")
+
+        self.fmu = FMU2Slave(
+            guid=self.md.guid,
+            unzipDirectory=extract(str(path)),
+            modelIdentifier=self.md.coSimulation.modelIdentifier,
+            instanceName=name,
+        )
+        self.callbacks = fmi2CallbackFunctions()  # kept: the FMU calls them as long as it lives
+        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.fmu.instantiate(loggingOn=True, callbacks=self.callbacks)
+        self.fmu.setupExperiment(startTime=0.0)
+        self.outputs = [v.valueReference for v in self.md.modelVariables if v.causality == "output"]
+
+    def set(self, params: dict) -> None:
+        """Parameters as a scenario gives them (a choice by its name, vectors as tuples)."""
+        for k, value in params.items():
+            p = next(p for p in PlantComponent.params if p.name == k)
+            if p.choices is not None:
+                self.fmu.setInteger([self.vr[k]], [p.to_fmi(value)])
+            elif isinstance(value, str):
+                self.fmu.setString([self.vr[k]], [value])
+            elif isinstance(value, bool):
+                self.fmu.setBoolean([self.vr[k]], [value])
+            elif isinstance(value, int):
+                self.fmu.setInteger([self.vr[k]], [value])
+            elif isinstance(value, tuple):
+                self.fmu.setReal([self.vr[f"{k}[{j + 1}]"] for j in range(len(value))], list(value))
+            else:
+                self.fmu.setReal([self.vr[k]], [value])
+
+    def set_tau(self, tau: np.ndarray) -> None:
+        self.fmu.setReal([self.vr[f"tau[{j + 1}]"] for j in range(6)], list(tau))
+
+    def y(self) -> np.ndarray:
+        return np.array(self.fmu.getReal(self.outputs))
+
+
+def hover_commands(mass: float, steps: int) -> np.ndarray:
+    """(steps, 6): a hover thrust with a slow ripple and small lateral forces and torques (seeded)."""
+    rng = np.random.default_rng(7)
+    tau = np.zeros((steps, 6))
+    tau[:, 2] = mass * 9.81 * (1.0 + 0.05 * np.sin(0.01 * np.arange(steps)))
+    tau[:, :2] = 0.01 * mass * rng.standard_normal((steps, 2))
+    tau[:, 3:] = 1e-7 * mass * rng.standard_normal((steps, 3))
+    return tau
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"vehicle": "cf2x", "actuation": "rotors", "mass_scale": 1.1, "substeps": 2},
+        {"vehicle": "hex_tilted", "actuation": "rotors", "substeps": 3},
+        {
+            "vehicle": "quad_x",
+            "vehicle_scale": False,
+            "D_lin": (0.5, 0.4, 0.3, 0.02, 0.03, 0.04),
+            "disturbance_scale": 0.3,
+            "fault_axis": 2,
+            "fault_scale": 0.5,
+            "fault_start": 0.05,
+            "fault_stop": 0.15,
+            "eta0": (1.0, 2.0, 3.0, 0.1, 0.2, 0.3),
+            "eta_dot0": (0.1, 0.0, -0.1, 0.0, 0.01, 0.0),
+        },
+    ],
+    ids=["paper_uav", "cf2x-rotors", "hex_tilted-rotors", "quad_x-fault"],
+)
+def test_the_plant_fmu_equals_the_native_plant_bit_for_bit(plant_fmu, params):
+    native = PlantComponent("p1", params)
+    native.setup(0.0)
+    fmu = Slave(plant_fmu)
+    fmu.set(params)
+    tau = hover_commands(native.dynamics.mass, 200)
+    names = [v.name for v in native.of("output")]
+
+    def native_y() -> np.ndarray:
+        return np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])
+
+    fmu.fmu.enterInitializationMode()
+    fmu.set_tau(tau[0])
+    native.inputs["tau"][:] = tau[0]
+    native.initialize(0.0)
+    fmu.fmu.exitInitializationMode()
+    assert np.array_equal(fmu.y(), native_y())
+    h = 1e-3
+    for k in range(200):
+        fmu.set_tau(tau[k])
+        native.inputs["tau"][:] = tau[k]
+        native.do_step(k * h, h)
+        fmu.fmu.doStep(k * h, h)
+        assert np.array_equal(fmu.y(), native_y()), k
+    fmu.fmu.terminate()
+    fmu.fmu.freeInstance()
+
+
+def test_the_binary_links_only_the_c_and_cxx_runtime_and_exports_only_fmi(plant_fmu, tmp_path):
+    with zipfile.ZipFile(plant_fmu) as z:
+        z.extractall(tmp_path)
+    so = tmp_path / "binaries" / "linux64" / "UavPlantNative.so"
+    ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+    linked = {Path(line.split()[0]).name for line in ldd.splitlines() if line.strip()}
+    assert linked <= RUNTIME, linked - RUNTIME
+    assert not any("python" in x or "pinocchio" in x for x in linked)
+    nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
+    exported = {line.split()[-1] for line in nm.splitlines() if line.strip()}
+    assert exported and all(s.startswith("fmi2") for s in exported), sorted(exported)[:5]
+    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetString"} <= exported
+
+
+def test_the_model_description_validates_and_is_the_components_declarations(plant_fmu):
+    assert validate_fmu(str(plant_fmu)) == []
+    md = read_model_description(str(plant_fmu))
+    assert md.fmiVersion == "2.0" and md.coSimulation.modelIdentifier == "UavPlantNative"
+    by_name = {v.name: v for v in md.modelVariables}
+    for p in PlantComponent.params:
+        for j, name in enumerate(p.scalar_names() if p.choices is None else [p.name]):
+            v = by_name[name]
+            assert v.causality == "parameter" and v.variability == "fixed", name
+            assert v.unit == (p.unit_of(j) or None) or v.type != "Real", name
+    for var in PlantComponent.declare():
+        for j, name in enumerate(var.scalar_names()):
+            assert by_name[name].causality == var.causality, name
+            assert by_name[name].unit == (var.unit_of(j) or None), name
+    assert by_name["vehicle"].type == "String" and by_name["vehicle"].start == "paper_uav"
+    assert by_name["actuation"].type == "Integer" and by_name["substeps"].type == "Integer"
+    assert by_name["vehicle_scale"].type == "Boolean"
+    assert [u.variable.name for u in md.outputs][0] == "eta[1]"
+    with zipfile.ZipFile(plant_fmu) as z:
+        assert {"resources/vehicles/paper_uav.txt", "resources/vehicles/cf2x.txt"} <= set(z.namelist())
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"vehicle": "no_such_uav"}, r"vehicle no_such_uav: no vehicle file .*vehicles/no_such_uav\.txt"),
+        ({"mass_scale": -1.0}, r"mass_scale must be a finite number > 0"),
+        ({"substeps": 0}, r"substeps >= 1"),
+        ({"actuation": "rotors"}, r"actuation = rotors: vehicle paper_uav has no rotors"),
+        ({"eta0": (0.0, 0.0, 0.0, 0.0, 1.56, 0.0)}, r"pitch theta = 1\.56\d* rad is within 0\.05"),
+    ],
+    ids=["unknown-vehicle", "mass-scale", "substeps", "no-rotors", "singular-start"],
+)
+def test_a_bad_parameter_is_fmi2error_with_a_message_never_a_crash(plant_fmu, params, message):
+    fmu = Slave(plant_fmu, "bad_plant")
+    fmu.set(params)
+    fmu.fmu.enterInitializationMode()
+    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+        fmu.fmu.exitInitializationMode()
+    assert any("bad_plant: initialization failed: " in m and re.search(message, m) for m in fmu.messages), fmu.messages
+    # the instance is still usable: a good value, and it builds
+    fmu.fmu.reset()
+    fmu.fmu.setupExperiment(startTime=0.0)
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    assert np.isfinite(fmu.y()).all()
+    fmu.fmu.freeInstance()
+
+
+def test_a_diverging_step_is_fmi2error_naming_the_time(plant_fmu):
+    fmu = Slave(plant_fmu, "falling")
+    fmu.set({"vehicle": "cf2x"})
+    fmu.fmu.enterInitializationMode()
+    fmu.fmu.exitInitializationMode()
+    fmu.set_tau(np.array([0.0, 0.0, 0.0, 1e3, 0.0, 0.0]))  # a torque no 27 g airframe survives
+    status = None
+    for k in range(1000):
+        try:
+            fmu.fmu.doStep(k * 1e-3, 1e-3)
+        except Exception as exc:
+            status = str(exc)
+            break
+    assert status is not None and "fmi2DoStep" in status
+    assert any(re.search(r"falling: doStep at t = \d+\.\d{6} s failed: ", m) for m in fmu.messages), fmu.messages
+
+
+def test_it_runs_in_a_fresh_environment_that_has_only_fmpy(plant_fmu, tmp_path):
+    """No cosim, no numpy of ours, no Pinocchio: FMPy's simulate_fmu in a virtual environment of its own
+    (FMPy and its requirements, at constraints.txt's versions) gives the native plant's free fall."""
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    py = venv / "bin" / "python"
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    pip = subprocess.run(
+        [str(py), "-m", "pip", "install", "-q", "fmpy", "-c", str(ROOT / "constraints.txt")],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    if pip.returncode != 0 and "No matching distribution" in pip.stderr + pip.stdout:
+        pytest.skip(f"fmpy cannot be installed here: {pip.stderr.strip().splitlines()[-1]}")
+    assert pip.returncode == 0, pip.stderr
+    script = (
+        "import sys, json\n"
+        "from fmpy import simulate_fmu\n"
+        "r = simulate_fmu(sys.argv[1], stop_time=0.5, output_interval=0.001, step_size=0.001,\n"
+        "                 start_values={'vehicle': 'cf2x', 'substeps': 2}, output=['eta[3]', 'eta_dot[1]'])\n"
+        "mods = sorted(m for m in sys.modules if m.split('.')[0] in ('cosim', 'pinocchio', 'controllers'))\n"
+        "print(json.dumps({'z': r['eta[3]'].tolist(), 'vx': r['eta_dot[1]'].tolist(), 'mods': mods}))\n"
+    )
+    out = subprocess.run(
+        [str(py), "-c", script, str(plant_fmu.resolve())], capture_output=True, text=True, env=env, cwd=tmp_path
+    )
+    assert out.returncode == 0, out.stderr
+    import json
+
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got["mods"] == []
+    native = PlantComponent("p", {"vehicle": "cf2x", "substeps": 2})
+    native.setup(0.0)
+    native.initialize(0.0)
+    z, vx = [float(native.outputs["eta"][2])], [float(native.outputs["eta_dot"][0])]
+    for k in range(500):  # at FMPy's communication points: t_k = k h, the step t_(k+1) - t_k
+        native.do_step(k * 1e-3, (k + 1) * 1e-3 - k * 1e-3)
+        z.append(float(native.outputs["eta"][2]))
+        vx.append(float(native.outputs["eta_dot"][0]))
+    assert got["z"] == z and got["vx"] == vx  # bit for bit: the same arithmetic
+    assert z[-1] < -1.0  # it fell (tau = 0): the comparison is of a motion, not of zeros
+
+
+def test_a_foreign_urdf_flies_through_its_vehicle_file(plant_fmu, tmp_path, capsys):
+    """`cosim vehicles X.urdf --fmu-data F` writes what the FMU reads of a URDF it cannot parse itself;
+    with its path as `vehicle` the FMU is the native plant of that URDF, bit for bit."""
+    from cosim.platoon.cli import main
+
+    src = ROOT / "robots" / "quad_x.urdf"
+    urdf = tmp_path / "my_quad.urdf"
+    urdf.write_text(src.read_text())
+    assert main(["vehicles", str(urdf), "--fmu-data", str(tmp_path / "data")]) == 0
+    data = tmp_path / "data" / "my_quad.txt"
+    assert capsys.readouterr().out.strip() == str(data)
+    native = PlantComponent("p1", {"vehicle": str(urdf), "actuation": "rotors"})
+    native.setup(0.0)
+    fmu = Slave(plant_fmu)
+    fmu.set({"vehicle": str(data), "actuation": "rotors"})
+    tau = hover_commands(native.dynamics.mass, 50)
+    fmu.fmu.enterInitializationMode()
+    fmu.set_tau(tau[0])
+    native.inputs["tau"][:] = tau[0]
+    native.initialize(0.0)
+    fmu.fmu.exitInitializationMode()
+    for k in range(50):
+        fmu.set_tau(tau[k])
+        native.inputs["tau"][:] = tau[k]
+        native.do_step(k * 1e-3, 1e-3)
+        fmu.fmu.doStep(k * 1e-3, 1e-3)
+    assert np.array_equal(fmu.y()[:6], native.outputs["eta"])
+    fmu.fmu.freeInstance()
