@@ -301,3 +301,101 @@ def test_a_foreign_urdf_flies_through_its_vehicle_file(plant_fmu, tmp_path, caps
         fmu.fmu.doStep(k * 1e-3, 1e-3)
     assert np.array_equal(fmu.y()[:6], native.outputs["eta"])
     fmu.fmu.freeInstance()
+
+
+# --- other engines: what no Python FMU of ours could do ---------------------------------------------------
+SHARED = ROOT.parent / "shared"
+OMS = SHARED / "omsimulator" / "bin" / "OMSimulator"
+ETA = [f"eta[{j}]" for j in range(1, 7)]
+
+
+def native_free_fall(steps: int, h: float, params: dict | None = None) -> np.ndarray:
+    """(steps + 1, 6): the native plant's eta at t_k = k h under tau = 0 (its disturbance acting)."""
+    native = PlantComponent("p", params or {})
+    native.setup(0.0)
+    native.initialize(0.0)
+    out = [native.outputs["eta"].copy()]
+    for k in range(steps):
+        native.do_step(k * h, h)
+        out.append(native.outputs["eta"].copy())
+    return np.array(out)
+
+
+def omsimulator_mat(path: Path) -> dict[str, np.ndarray]:
+    """The signals of OMSimulator's .mat result (MATLAB v4, Dymola's layout: names as columns of a
+    character matrix; dataInfo's table 0 is the time of data_2), full doubles where its CSV has 12 digits."""
+    import scipy.io
+
+    m = scipy.io.loadmat(str(path))
+    width = max(len(r) for r in m["name"])
+    rows = [r.ljust(width, "\0") for r in m["name"]]
+    names = ["".join(r[j] for r in rows).rstrip("\0 ") for j in range(width)]
+    out = {}
+    for j, name in enumerate(names):
+        table, col = int(m["dataInfo"][0, j]), int(m["dataInfo"][1, j])
+        table, col = (2, 1) if table == 0 else (table, col)
+        out[name] = np.sign(col) * m[f"data_{table}"][abs(col) - 1]
+    return out
+
+
+@pytest.mark.skipif(not OMS.is_file(), reason=f"no OMSimulator build at {OMS}")
+def test_omsimulators_command_line_runs_it_alone(plant_fmu, tmp_path):
+    """OMSimulator's own binary (no Python anywhere): the pythonfmu plant crashed in it; this one runs,
+    equal to the native plant to its clock's last bits."""
+    r = subprocess.run(
+        [
+            str(OMS),
+            str(plant_fmu.resolve()),
+            "--mode=cs",
+            "--stopTime=1",
+            "--stepSize=0.001",
+            "--intervals=1000",
+            "--resultFile=out.mat",
+        ],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    out = r.stdout + r.stderr
+    assert r.returncode == 0 and "error" not in out.lower() and "warning" not in out.lower(), out
+    res = omsimulator_mat(tmp_path / "out.mat")
+    t = res["time"]
+    eta = np.array([res[n] for n in ETA]).T
+    native = native_free_fall(1000, 1e-3)
+    assert t[-1] == pytest.approx(1.0) and len(t) > 1000
+    ours = native[np.rint(t / 1e-3).astype(int)]
+    assert abs(ours[-1, 2]) > 4.0  # it fell: a motion, not zeros
+    np.testing.assert_allclose(eta, ours, rtol=0, atol=1e-12)  # its accumulated clock: 6e-15 here
+
+
+def test_libcosim_and_ecos_run_it_from_our_ssp(plant_fmu, tmp_path):
+    """The plant alone in an SSP of ours, with a String parameter: libcosim and Ecos each load the
+    binary and equal the native plant (their clocks are integer nanoseconds: t_k = k h exactly)."""
+    from cosim.core.engines import EngineUnavailable, run_ecos, run_libcosim
+    from cosim.core.ssp import write_ssp
+    from cosim.core.system import ComponentSpec, SystemDescription
+
+    desc = SystemDescription(
+        "alone",
+        (ComponentSpec("plant", "fmu", {"vehicle": "cf2x", "substeps": 2}, source=str(plant_fmu.resolve())),),
+        (),
+        0.0,
+        0.5,
+        1e-3,
+        "jacobi",
+    )
+    ssp = write_ssp(desc, lambda spec: Path(str(spec.source)), tmp_path / "alone.ssp")
+    native = native_free_fall(500, 1e-3, {"vehicle": "cf2x", "substeps": 2})[1:]
+    ran = 0
+    for run in (run_libcosim, run_ecos):
+        try:
+            got = run(ssp, [f"plant.{n}" for n in ETA])
+        except EngineUnavailable as exc:
+            print(f"skipped: {exc}")
+            continue
+        ran += 1
+        assert got.values.shape == native.shape, got.engine
+        np.testing.assert_allclose(got.values, native, rtol=0, atol=1e-12, err_msg=got.engine)
+    if ran == 0:
+        pytest.skip("neither libcosim nor Ecos is installed")
