@@ -55,6 +55,7 @@ FLAGS = (
 )
 _TYPE = {"real": 0, "integer": 1, "boolean": 2, "string": 3}
 _FMI2_ELEMENT = {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}
+_FMI3_ELEMENT = {"real": "Float64", "integer": "Int32", "boolean": "Boolean", "string": "String"}
 
 
 @dataclass(frozen=True)
@@ -223,6 +224,86 @@ def model_description(spec: NativeSpec, vars_: list[Scalar], token: str) -> str:
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
+def model_description3(spec: NativeSpec, vars_: list[Scalar], token: str) -> str:
+    """The FMI 3.0 co-simulation model description of the same variables (vectors as scalars, as in
+    FMI 2.0), with the independent variable ``time`` after them."""
+    c = spec.component
+    root = ET.Element(
+        "fmiModelDescription",
+        fmiVersion="3.0",
+        modelName=spec.model_identifier,
+        instantiationToken=token,
+        description=(c.__doc__ or c.__name__).strip().splitlines()[0] + " A native FMU: needs no Python.",
+        generationTool="uav-platoon-cosim (fmus/native_build.py)",
+        variableNamingConvention="structured",
+    )
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        modelIdentifier=spec.model_identifier,
+        canHandleVariableCommunicationStepSize="true",
+        canBeInstantiatedOnlyOncePerProcess="false",
+        needsExecutionTool="false",
+        providesIntermediateUpdate="false",
+        canReturnEarlyAfterIntermediateUpdate="false",
+        hasEventMode="false",
+    )
+    units = sorted({s.unit for s in vars_ if s.unit and s.kind == "real"} | {"s"})
+    ud = ET.SubElement(root, "UnitDefinitions")
+    for u in units:
+        ET.SubElement(ud, "Unit", name=u)
+    cats = ET.SubElement(root, "LogCategories")
+    ET.SubElement(cats, "Category", name="logStatusError", description="errors of building or stepping")
+    ET.SubElement(cats, "Category", name="logAll", description="everything")
+    mv = ET.SubElement(root, "ModelVariables")
+    for vr, s in enumerate(vars_):
+        attrs = {"name": s.name, "valueReference": str(vr), "causality": s.causality, "description": s.description}
+        if s.causality == "parameter":
+            attrs.update(variability="fixed", initial="exact")
+        elif s.causality == "input":
+            attrs.update(variability="continuous")
+        else:
+            attrs.update(variability="discrete" if c.sampled else "continuous", initial="calculated")
+        if s.unit and s.kind == "real":
+            attrs["unit"] = s.unit
+        lo, hi = s.bounds
+        for key, bound in (("min", lo), ("max", hi)):
+            if bound is not None and s.kind in ("real", "integer"):
+                attrs[key] = repr(float(bound)) if s.kind == "real" else str(int(bound))
+        el = ET.SubElement(mv, _FMI3_ELEMENT[s.kind], attrs)
+        if s.causality != "output":
+            if s.kind == "string":
+                ET.SubElement(el, "Start", value=_start_text(s))
+            else:
+                el.set("start", _start_text(s))
+    ET.SubElement(
+        mv,
+        "Float64",
+        name="time",
+        valueReference=str(len(vars_)),
+        causality="independent",
+        variability="continuous",
+        description="simulation time",
+        unit="s",
+    )
+    ms = ET.SubElement(root, "ModelStructure")
+    outputs = [vr for vr, s in enumerate(vars_) if s.causality == "output"]
+    inputs = [vr for vr, s in enumerate(vars_) if s.causality == "input"]
+    params = [vr for vr, s in enumerate(vars_) if s.causality == "parameter"]
+    for vr in outputs:  # at communication points no output depends on an input set after the last doStep
+        ET.SubElement(ms, "Output", valueReference=str(vr), dependencies="")
+    deps = " ".join(map(str, sorted((inputs if c.sampled else []) + params)))
+    for vr in outputs:
+        ET.SubElement(ms, "InitialUnknown", valueReference=str(vr), dependencies=deps)
+    ET.indent(root)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+def fmi3_identifier(model_identifier: str) -> str:
+    """``UavPlantNative`` -> ``UavPlantNativeFmi3``: the FMI 3.0 package of the same binary."""
+    return f"{model_identifier}Fmi3"
+
+
 # --- compiling ---------------------------------------------------------------------------------
 def include_dirs() -> list[str]:
     """The headers a native FMU compiles against: the core's, the adapter's, Pinocchio's and Eigen's
@@ -288,7 +369,8 @@ def build_native_fmu(
     force: bool = False,
     log: Callable[[str], None] = lambda msg: None,
 ) -> Path:
-    """Compile ``spec`` into ``out_dir/<model_identifier>.fmu`` (FMI 2.0 co-simulation, linux64), unless
+    """Compile ``spec`` into ``out_dir/<model_identifier>.fmu`` (FMI 2.0 co-simulation, linux64) and
+    ``<model_identifier>Fmi3.fmu`` (FMI 3.0, x86_64-linux; the same binary), unless
     the one there was built from the same sources, variables, compiler flags and resources (its stamp)."""
     constants = constants or {}
     out_dir = Path(out_dir)
@@ -302,7 +384,8 @@ def build_native_fmu(
     digest = hashlib.sha256(
         (token + compiler() + repr(FLAGS + DEFINES) + repr(sorted(resources.items()))).encode()
     ).hexdigest()
-    if not force and dest.is_file() and stamp.is_file() and stamp.read_text() == digest:
+    dest3 = dest.with_name(f"{fmi3_identifier(ident)}.fmu")
+    if not force and dest.is_file() and dest3.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return dest
     log(f"building {dest}")
     objects = core_objects(out_dir / ".native-objects")
@@ -329,12 +412,16 @@ def build_native_fmu(
             ],
             spec.source,
         )
-        part = dest.with_suffix(f".{os.getpid()}.part")
-        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", model_description(spec, vars_, token))
-            z.write(so, f"binaries/linux64/{ident}.so")
-            for name, text in resources.items():
-                z.writestr(f"resources/{name}", text)
-        part.replace(dest)
+        for target, md, binary in (
+            (dest, model_description(spec, vars_, token), f"binaries/linux64/{ident}.so"),
+            (dest3, model_description3(spec, vars_, token), f"binaries/x86_64-linux/{ident}.so"),
+        ):
+            part = target.with_suffix(f".{os.getpid()}.part")
+            with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
+                z.writestr("modelDescription.xml", md)
+                z.write(so, binary)
+                for name, text in resources.items():
+                    z.writestr(f"resources/{name}", text)
+            part.replace(target)
     stamp.write_text(digest)
     return dest

@@ -26,6 +26,7 @@ from fmpy.fmi2 import (
     fmi2CallbackLoggerTYPE,
     free,
 )
+from fmpy.fmi3 import FMU3Slave
 from fmpy.validation import validate_fmu
 
 from cosim.platoon.components.fmu_catalogue import BUILD_DIR, ensure_native_fmus
@@ -37,57 +38,96 @@ RUNTIME = {"linux-vdso.so.1", "libc.so.6", "libm.so.6", "libstdc++.so.6", "libgc
 
 
 @pytest.fixture(scope="module")
-def plant_fmu() -> Path:
-    return ensure_native_fmus(BUILD_DIR)["UavPlantNative"]
+def built() -> dict[str, Path]:
+    """`cosim build-fmus --native` (the Python FMUs too, reused where tests/test_fmus.py built them)."""
+    from cosim.platoon.cli import main
+
+    assert main(["build-fmus", "--native", "-o", str(BUILD_DIR)]) == 0
+    return ensure_native_fmus(BUILD_DIR)  # built: the paths
+
+
+@pytest.fixture(scope="module")
+def plant_fmu(built) -> Path:
+    return built["UavPlantNative"]
+
+
+@pytest.fixture(scope="module", params=["UavPlantNative", "UavPlantNativeFmi3"], ids=["fmi2", "fmi3"])
+def either_fmu(request, built) -> Path:
+    """The FMI 2.0 and the FMI 3.0 package of the one binary."""
+    return built[request.param]
 
 
 class Slave:
-    """The FMU through FMPy's FMI 2.0 importer, with the errors its logger printed."""
+    """The FMU through FMPy's FMI 2.0 or 3.0 importer, with the messages its logger received."""
 
     def __init__(self, path: Path, name: str = "p1"):
         self.md = read_model_description(str(path))
+        self.v3 = self.md.fmiVersion.startswith("3")
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
         self.messages: list[str] = []
-
-        def logger(env, instance, status, category, message):
-            self.messages.append(f"{instance.decode()}: {message.decode()}")
-
-        self.fmu = FMU2Slave(
+        kwargs = dict(
             guid=self.md.guid,
             unzipDirectory=extract(str(path)),
             modelIdentifier=self.md.coSimulation.modelIdentifier,
             instanceName=name,
         )
-        self.callbacks = fmi2CallbackFunctions()  # kept: the FMU calls them as long as it lives
-        self.callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-        self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.fmu.instantiate(loggingOn=True, callbacks=self.callbacks)
-        self.fmu.setupExperiment(startTime=0.0)
+        if self.v3:
+
+            def log3(env, status, category, message):
+                self.messages.append(message.decode())
+
+            self.fmu = FMU3Slave(**kwargs)
+            self.fmu.instantiate(loggingOn=True, logMessage=log3)
+        else:
+
+            def log2(env, instance, status, category, message):
+                self.messages.append(f"{instance.decode()}: {message.decode()}")
+
+            self.callbacks = fmi2CallbackFunctions()  # kept: the FMU calls them as long as it lives
+            self.callbacks.logger = fmi2CallbackLoggerTYPE(log2)
+            self.callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            self.callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            self.fmu = FMU2Slave(**kwargs)
+            self.fmu.instantiate(loggingOn=True, callbacks=self.callbacks)
+            self.fmu.setupExperiment(startTime=0.0)
         self.outputs = [v.valueReference for v in self.md.modelVariables if v.causality == "output"]
 
     def set(self, params: dict) -> None:
         """Parameters as a scenario gives them (a choice by its name, vectors as tuples)."""
+        f = self.fmu
+        real = f.setFloat64 if self.v3 else f.setReal
+        integer = f.setInt32 if self.v3 else f.setInteger
         for k, value in params.items():
             p = next(p for p in PlantComponent.params if p.name == k)
             if p.choices is not None:
-                self.fmu.setInteger([self.vr[k]], [p.to_fmi(value)])
+                integer([self.vr[k]], [p.to_fmi(value)])
             elif isinstance(value, str):
-                self.fmu.setString([self.vr[k]], [value])
+                f.setString([self.vr[k]], [value])
             elif isinstance(value, bool):
-                self.fmu.setBoolean([self.vr[k]], [value])
+                f.setBoolean([self.vr[k]], [value])
             elif isinstance(value, int):
-                self.fmu.setInteger([self.vr[k]], [value])
+                integer([self.vr[k]], [value])
             elif isinstance(value, tuple):
-                self.fmu.setReal([self.vr[f"{k}[{j + 1}]"] for j in range(len(value))], list(value))
+                real([self.vr[f"{k}[{j + 1}]"] for j in range(len(value))], list(value))
             else:
-                self.fmu.setReal([self.vr[k]], [value])
+                real([self.vr[k]], [value])
 
     def set_tau(self, tau: np.ndarray) -> None:
-        self.fmu.setReal([self.vr[f"tau[{j + 1}]"] for j in range(6)], list(tau))
+        vrs = [self.vr[f"tau[{j + 1}]"] for j in range(6)]
+        (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)(vrs, list(tau))
 
     def y(self) -> np.ndarray:
-        return np.array(self.fmu.getReal(self.outputs))
+        return np.array((self.fmu.getFloat64 if self.v3 else self.fmu.getReal)(self.outputs))
+
+    def enter(self) -> None:
+        self.fmu.enterInitializationMode(startTime=0.0) if self.v3 else self.fmu.enterInitializationMode()
+
+    def restart(self) -> None:
+        """reset, then initialization again (FMI 2.0 wants its experiment set up again)."""
+        self.fmu.reset()
+        if not self.v3:
+            self.fmu.setupExperiment(startTime=0.0)
+        self.enter()
 
 
 def hover_commands(mass: float, steps: int) -> np.ndarray:
@@ -121,10 +161,10 @@ def hover_commands(mass: float, steps: int) -> np.ndarray:
     ],
     ids=["paper_uav", "cf2x-rotors", "hex_tilted-rotors", "quad_x-fault"],
 )
-def test_the_plant_fmu_equals_the_native_plant_bit_for_bit(plant_fmu, params):
+def test_the_plant_fmu_equals_the_native_plant_bit_for_bit(either_fmu, params):
     native = PlantComponent("p1", params)
     native.setup(0.0)
-    fmu = Slave(plant_fmu)
+    fmu = Slave(either_fmu)
     fmu.set(params)
     tau = hover_commands(native.dynamics.mass, 200)
     names = [v.name for v in native.of("output")]
@@ -132,7 +172,7 @@ def test_the_plant_fmu_equals_the_native_plant_bit_for_bit(plant_fmu, params):
     def native_y() -> np.ndarray:
         return np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])
 
-    fmu.fmu.enterInitializationMode()
+    fmu.enter()
     fmu.set_tau(tau[0])
     native.inputs["tau"][:] = tau[0]
     native.initialize(0.0)
@@ -149,7 +189,7 @@ def test_the_plant_fmu_equals_the_native_plant_bit_for_bit(plant_fmu, params):
     fmu.fmu.freeInstance()
 
 
-def test_the_binary_links_only_the_c_and_cxx_runtime_and_exports_only_fmi(plant_fmu, tmp_path):
+def test_the_binary_links_only_the_c_and_cxx_runtime_and_exports_only_the_fmi_api(plant_fmu, tmp_path):
     with zipfile.ZipFile(plant_fmu) as z:
         z.extractall(tmp_path)
     so = tmp_path / "binaries" / "linux64" / "UavPlantNative.so"
@@ -159,8 +199,23 @@ def test_the_binary_links_only_the_c_and_cxx_runtime_and_exports_only_fmi(plant_
     assert not any("python" in x or "pinocchio" in x for x in linked)
     nm = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True).stdout
     exported = {line.split()[-1] for line in nm.splitlines() if line.strip()}
-    assert exported and all(s.startswith("fmi2") for s in exported), sorted(exported)[:5]
-    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi2SetString"} <= exported
+    assert exported and all(s.startswith(("fmi2", "fmi3")) for s in exported), sorted(exported)[:5]
+    assert {"fmi2Instantiate", "fmi2DoStep", "fmi2GetReal", "fmi3InstantiateCoSimulation", "fmi3DoStep"} <= exported
+
+
+def test_the_fmi3_package_validates_with_the_same_variables_and_time(built):
+    fmu3 = built["UavPlantNativeFmi3"]
+    assert validate_fmu(str(fmu3)) == []
+    md2, md3 = (read_model_description(str(built[k])) for k in ("UavPlantNative", "UavPlantNativeFmi3"))
+    assert md3.fmiVersion == "3.0" and md3.guid == md2.guid  # one binary, one token
+    v3 = {v.name: v for v in md3.modelVariables}
+    assert v3.pop("time").causality == "independent"
+    for v in md2.modelVariables:
+        w = v3[v.name]
+        assert (w.valueReference, w.causality, w.unit, w.start) == (v.valueReference, v.causality, v.unit, v.start)
+    assert v3["vehicle"].type == "String" and v3["substeps"].type == "Int32" and v3["eta[1]"].type == "Float64"
+    with zipfile.ZipFile(fmu3) as z:
+        assert "binaries/x86_64-linux/UavPlantNative.so" in z.namelist()
 
 
 def test_the_model_description_validates_and_is_the_components_declarations(plant_fmu):
@@ -196,26 +251,24 @@ def test_the_model_description_validates_and_is_the_components_declarations(plan
     ],
     ids=["unknown-vehicle", "mass-scale", "substeps", "no-rotors", "singular-start"],
 )
-def test_a_bad_parameter_is_fmi2error_with_a_message_never_a_crash(plant_fmu, params, message):
-    fmu = Slave(plant_fmu, "bad_plant")
+def test_a_bad_parameter_is_an_error_with_a_message_never_a_crash(either_fmu, params, message):
+    fmu = Slave(either_fmu, "bad_plant")
     fmu.set(params)
-    fmu.fmu.enterInitializationMode()
-    with pytest.raises(Exception, match="fmi2ExitInitializationMode"):
+    fmu.enter()
+    with pytest.raises(Exception, match="fmi[23]ExitInitializationMode"):
         fmu.fmu.exitInitializationMode()
     assert any("bad_plant: initialization failed: " in m and re.search(message, m) for m in fmu.messages), fmu.messages
-    # the instance is still usable: a good value, and it builds
-    fmu.fmu.reset()
-    fmu.fmu.setupExperiment(startTime=0.0)
-    fmu.fmu.enterInitializationMode()
+    # the instance is still usable: reset, and it builds
+    fmu.restart()
     fmu.fmu.exitInitializationMode()
     assert np.isfinite(fmu.y()).all()
     fmu.fmu.freeInstance()
 
 
-def test_a_diverging_step_is_fmi2error_naming_the_time(plant_fmu):
-    fmu = Slave(plant_fmu, "falling")
+def test_a_diverging_step_is_an_error_naming_the_time(either_fmu):
+    fmu = Slave(either_fmu, "falling")
     fmu.set({"vehicle": "cf2x"})
-    fmu.fmu.enterInitializationMode()
+    fmu.enter()
     fmu.fmu.exitInitializationMode()
     fmu.set_tau(np.array([0.0, 0.0, 0.0, 1e3, 0.0, 0.0]))  # a torque no 27 g airframe survives
     status = None
@@ -225,7 +278,7 @@ def test_a_diverging_step_is_fmi2error_naming_the_time(plant_fmu):
         except Exception as exc:
             status = str(exc)
             break
-    assert status is not None and "fmi2DoStep" in status
+    assert status is not None and re.search("fmi[23]DoStep", status)
     assert any(re.search(r"falling: doStep at t = \d+\.\d{6} s failed: ", m) for m in fmu.messages), fmu.messages
 
 
@@ -289,7 +342,7 @@ def test_a_foreign_urdf_flies_through_its_vehicle_file(plant_fmu, tmp_path, caps
     fmu = Slave(plant_fmu)
     fmu.set({"vehicle": str(data), "actuation": "rotors"})
     tau = hover_commands(native.dynamics.mass, 50)
-    fmu.fmu.enterInitializationMode()
+    fmu.enter()
     fmu.set_tau(tau[0])
     native.inputs["tau"][:] = tau[0]
     native.initialize(0.0)

@@ -14,6 +14,7 @@
 #include "fmi2Functions.h"
 #include "variables.hpp"
 
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
@@ -48,6 +49,9 @@ namespace cosim::fmu
   {
     std::string name, resources;
     fmi2CallbackFunctions cb{};
+    // an FMI 3.0 instance's logger (slave3.hpp): its environment and fmi3LogMessageCallback
+    void * env3 = nullptr;
+    void (*log3)(void *, int, const char *, const char *) = nullptr;
     std::vector<double> reals; // the Real parameters by slot
     std::vector<int> ints;     // the Integer and Boolean parameters by slot
     std::vector<std::string> strings;
@@ -64,8 +68,11 @@ namespace cosim::fmu
       for (char & c : safe)
         if (c == '%')
           c = '?';
-      if (cb.logger)
-        cb.logger(cb.componentEnvironment, name.c_str(), s, s == fmi2OK ? "logAll" : "logStatusError", safe.c_str());
+      const char * category = s == fmi2OK ? "logAll" : "logStatusError";
+      if (log3) // fmi3Status has fmi2Status's values for OK, warning, discard, error, fatal
+        log3(env3, (int)s, category, safe.c_str()); // the messages name the instance themselves
+      else if (cb.logger)
+        cb.logger(cb.componentEnvironment, name.c_str(), s, category, safe.c_str());
     }
   };
 
@@ -158,7 +165,75 @@ namespace cosim::fmu
     }
   }
 
-  inline bool valid_vr(fmi2ValueReference vr) { return vr < N_VARIABLES; }
+  inline bool valid_vr(unsigned int vr) { return vr < N_VARIABLES; }
+
+  /// Every variable at its start (a new instance, and reset).
+  inline void set_starts(Instance & i)
+  {
+    for (std::size_t k = 0; k < N_VARIABLES; ++k)
+    {
+      const Var & v = VARIABLES[k];
+      auto grow = [&](auto & store) {
+        if (store.size() <= (std::size_t)v.slot)
+          store.resize(v.slot + 1);
+      };
+      if (v.causality == PARAMETER && v.type == REAL)
+        grow(i.reals), i.reals[v.slot] = std::strtod(v.start, nullptr);
+      else if (v.causality == PARAMETER && v.type == STRING)
+        grow(i.strings), i.strings[v.slot] = v.start;
+      else if (v.causality == PARAMETER)
+        grow(i.ints), i.ints[v.slot] = std::strcmp(v.start, "true") == 0 ? 1 : std::atoi(v.start);
+      else if (v.causality == INPUT)
+        grow(i.u), i.u[v.slot] = std::strtod(v.start, nullptr);
+      else
+        grow(i.y), i.y[v.slot] = std::strtod(v.start, nullptr);
+    }
+  }
+
+  /// Back to the state after instantiation: every variable at its start, the component to be built.
+  inline void reset(Instance & i)
+  {
+    i.component.reset();
+    i.params_dirty = i.inputs_dirty = true, i.in_init = false, i.error.clear();
+    set_starts(i);
+  }
+
+  /// exitInitializationMode: the component built and initialized, or the error logged.
+  inline bool exit_initialization(Instance & i)
+  {
+    refresh(i);
+    i.in_init = false;
+    if (!i.error.empty())
+    {
+      i.log(fmi2Error, i.name + ": initialization failed: " + i.error);
+      return false;
+    }
+    return true;
+  }
+
+  /// doStep: one step of the component, or the error logged.
+  inline bool do_step(Instance & i, double t, double h)
+  {
+    if (!i.error.empty() || !i.component)
+    {
+      i.log(fmi2Error, i.name + ": not initialized: " + (i.error.empty() ? "exitInitializationMode first" : i.error));
+      return false;
+    }
+    try
+    {
+      i.component->step(t, h);
+      i.time = t + h;
+      return true;
+    }
+    catch (const std::exception & e)
+    {
+      i.error = e.what();
+      char at[64];
+      std::snprintf(at, sizeof at, "%.6f", t);
+      i.log(fmi2Error, i.name + ": doStep at t = " + at + " s failed: " + i.error);
+      return false;
+    }
+  }
 } // namespace cosim::fmu
 
 extern "C" {
@@ -188,22 +263,7 @@ fmi2Component fmi2Instantiate(
     return nullptr;
   }
   i->resources = resources ? resources : "";
-  for (std::size_t k = 0; k < N_VARIABLES; ++k)
-  {
-    const Var & v = VARIABLES[k];
-    if (v.causality == PARAMETER && v.type == REAL)
-      i->reals.resize(std::max<std::size_t>(i->reals.size(), v.slot + 1)), i->reals[v.slot] = std::strtod(v.start, nullptr);
-    else if (v.causality == PARAMETER && v.type == STRING)
-      i->strings.resize(std::max<std::size_t>(i->strings.size(), v.slot + 1)), i->strings[v.slot] = v.start;
-    else if (v.causality == PARAMETER)
-      i->ints.resize(std::max<std::size_t>(i->ints.size(), v.slot + 1)),
-        i->ints[v.slot] = std::strcmp(v.start, "true") == 0 ? 1 : std::atoi(v.start);
-    else
-    {
-      auto & flat = v.causality == INPUT ? i->u : i->y;
-      flat.resize(std::max<std::size_t>(flat.size(), v.slot + 1)), flat[v.slot] = std::strtod(v.start, nullptr);
-    }
-  }
+  set_starts(*i);
   return i.release();
 }
 
@@ -230,18 +290,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component c)
   return fmi2OK;
 }
 
-fmi2Status fmi2ExitInitializationMode(fmi2Component c)
-{
-  Instance & i = *of(c);
-  refresh(i);
-  i.in_init = false;
-  if (!i.error.empty())
-  {
-    i.log(fmi2Error, i.name + ": initialization failed: " + i.error);
-    return fmi2Error;
-  }
-  return fmi2OK;
-}
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { return exit_initialization(*of(c)) ? fmi2OK : fmi2Error; }
 
 fmi2Status fmi2Terminate(fmi2Component c)
 {
@@ -251,21 +300,7 @@ fmi2Status fmi2Terminate(fmi2Component c)
 
 fmi2Status fmi2Reset(fmi2Component c)
 {
-  Instance & i = *of(c);
-  i.component.reset();
-  i.params_dirty = i.inputs_dirty = true, i.in_init = false, i.error.clear();
-  for (std::size_t k = 0; k < N_VARIABLES; ++k) // every variable back to its start
-  {
-    const Var & v = VARIABLES[k];
-    if (v.causality == PARAMETER && v.type == REAL)
-      i.reals[v.slot] = std::strtod(v.start, nullptr);
-    else if (v.causality == PARAMETER && v.type == STRING)
-      i.strings[v.slot] = v.start;
-    else if (v.causality == PARAMETER)
-      i.ints[v.slot] = std::strcmp(v.start, "true") == 0 ? 1 : std::atoi(v.start);
-    else
-      (v.causality == INPUT ? i.u : i.y)[v.slot] = std::strtod(v.start, nullptr);
-  }
+  reset(*of(c));
   return fmi2OK;
 }
 
@@ -370,26 +405,7 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
   (void)noSetFMUStatePriorToCurrentPoint;
-  Instance & i = *of(c);
-  if (!i.error.empty() || !i.component)
-  {
-    i.log(fmi2Error, i.name + ": not initialized: " + (i.error.empty() ? "exitInitializationMode first" : i.error));
-    return fmi2Error;
-  }
-  try
-  {
-    i.component->step(t, h);
-    i.time = t + h;
-    return fmi2OK;
-  }
-  catch (const std::exception & e)
-  {
-    i.error = e.what();
-    char at[64];
-    std::snprintf(at, sizeof at, "%.6f", t);
-    i.log(fmi2Error, i.name + ": doStep at t = " + at + " s failed: " + i.error);
-    return fmi2Error;
-  }
+  return do_step(*of(c), t, h) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
@@ -447,3 +463,5 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component, const fmi2ValueReference[
   return fmi2Error;
 }
 } // extern "C"
+
+#include "slave3.hpp" // the FMI 3.0 interface of the same instance

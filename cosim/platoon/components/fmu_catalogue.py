@@ -100,9 +100,11 @@ def native_catalogue() -> list:
 def ensure_native_fmus(out_dir: Path | str = BUILD_DIR, force: bool = False, log=lambda msg: None) -> dict[str, Path]:
     """Build (or reuse: a stamp of its sources, variables and resources) every native FMU into
     ``out_dir``; model identifier -> path."""
-    from fmus.native_build import build_native_fmu
+    from fmus.native_build import build_native_fmu, fmi3_identifier
 
-    return {
-        spec.model_identifier: build_native_fmu(spec, Path(out_dir), constants, force=force, log=log)
-        for spec, constants in native_catalogue()
-    }
+    built = {}
+    for spec, constants in native_catalogue():
+        path = build_native_fmu(spec, Path(out_dir), constants, force=force, log=log)
+        built[spec.model_identifier] = path
+        built[fmi3_identifier(spec.model_identifier)] = path.with_name(f"{fmi3_identifier(spec.model_identifier)}.fmu")
+    return built
