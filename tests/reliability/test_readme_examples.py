@@ -65,7 +65,7 @@ ELSEWHERE = {
     ),
     "cosim vehicles cf2x.urdf": "tests/test_foreign_urdf.py runs cosim vehicles on the published cf2x.urdf",
     "cosim build-fmus --native": "tests/test_native_fmus.py builds the native FMUs with it and runs them",
-    "cosim vehicles X.urdf --fmu-data FOLDER": "tests/test_native_fmus.py writes a URDF's file and flies the FMU with it",
+    "cosim vehicles X.urdf --fmu-data FOLDER": "tests/test_native_fmus.py writes a URDF's file, flies the FMU on it",
     "cosim conformance": "the name of the command; tests/test_fmi_conformance.py runs it",
     "cosim run X.fmu": "tests/test_fmi_conformance.py runs single FMUs (cosim run MODEL.fmu)",
     "cosim run MODEL.fmu": "tests/test_fmi_conformance.py runs each Reference FMU alone",
