@@ -61,12 +61,14 @@ _FMI3_ELEMENT = {"real": "Float64", "integer": "Int32", "boolean": "Boolean", "s
 @dataclass(frozen=True)
 class NativeSpec:
     """A native FMU: ``model_identifier``, the Python component class whose variables it has, its
-    C++ source (``fmus/native/<source>``) and the resource files it carries (path in the FMU -> text)."""
+    C++ source (``fmus/native/<source>``), the resource files it carries (path in the FMU -> text)
+    and the class's structure."""
 
     model_identifier: str
     component: type[Component]
     source: str
     resources: Callable[[], dict[str, str]] = dict
+    structure: tuple[tuple[str, int], ...] = ()  # the class's structure, as FmuSpec's ({"n": 5})
 
 
 @dataclass(frozen=True)
@@ -368,6 +370,7 @@ def build_native_fmu(
     constants: dict[str, tuple] | None = None,
     force: bool = False,
     log: Callable[[str], None] = lambda msg: None,
+    objects: list[Path] | None = None,
 ) -> Path:
     """Compile ``spec`` into ``out_dir/<model_identifier>.fmu`` (FMI 2.0 co-simulation, linux64) and
     ``<model_identifier>Fmi3.fmu`` (FMI 3.0, x86_64-linux; the same binary), unless
@@ -375,7 +378,7 @@ def build_native_fmu(
     constants = constants or {}
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    vars_ = scalars(spec.component)
+    vars_ = scalars(spec.component, dict(spec.structure))
     token = token_of(spec, vars_, constants)
     ident = spec.model_identifier
     dest = out_dir / f"{ident}.fmu"
@@ -388,7 +391,7 @@ def build_native_fmu(
     if not force and dest.is_file() and dest3.is_file() and stamp.is_file() and stamp.read_text() == digest:
         return dest
     log(f"building {dest}")
-    objects = core_objects(out_dir / ".native-objects")
+    objects = objects or core_objects(out_dir / ".native-objects")
     with tempfile.TemporaryDirectory(prefix="cosim_native_") as tmp_dir:
         tmp = Path(tmp_dir)
         (tmp / "variables.cpp").write_text(variables_source(vars_, ident, token, constants))
@@ -425,3 +428,21 @@ def build_native_fmu(
             part.replace(target)
     stamp.write_text(digest)
     return dest
+
+
+def build_native_fmus(
+    jobs: list[tuple[NativeSpec, dict[str, tuple]]],
+    out_dir: Path,
+    force: bool = False,
+    log: Callable[[str], None] = lambda msg: None,
+) -> list[Path]:
+    """:func:`build_native_fmu` of every ``(spec, constants)``, side by side on every core (each is one
+    compiler process); the core's Pinocchio units first, once."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    objects = core_objects(out_dir / ".native-objects")
+    with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:
+        futures = [pool.submit(build_native_fmu, spec, out_dir, c, force, log, objects) for spec, c in jobs]
+        return [f.result() for f in futures]

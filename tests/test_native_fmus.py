@@ -57,10 +57,16 @@ def either_fmu(request, built) -> Path:
     return built[request.param]
 
 
+@pytest.fixture(scope="module", params=["UavAttitudeNative", "UavAttitudeNativeFmi3"], ids=["fmi2", "fmi3"])
+def attitude_fmu(request, built) -> Path:
+    return built[request.param]
+
+
 class Slave:
     """The FMU through FMPy's FMI 2.0 or 3.0 importer, with the messages its logger received."""
 
-    def __init__(self, path: Path, name: str = "p1"):
+    def __init__(self, path: Path, name: str = "p1", component=PlantComponent):
+        self.component = component
         self.md = read_model_description(str(path))
         self.v3 = self.md.fmiVersion.startswith("3")
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
@@ -98,7 +104,7 @@ class Slave:
         real = f.setFloat64 if self.v3 else f.setReal
         integer = f.setInt32 if self.v3 else f.setInteger
         for k, value in params.items():
-            p = next(p for p in PlantComponent.params if p.name == k)
+            p = next(p for p in self.component.params if p.name == k)
             if p.choices is not None:
                 integer([self.vr[k]], [p.to_fmi(value)])
             elif isinstance(value, str):
@@ -112,8 +118,8 @@ class Slave:
             else:
                 real([self.vr[k]], [value])
 
-    def set_tau(self, tau: np.ndarray) -> None:
-        vrs = [self.vr[f"tau[{j + 1}]"] for j in range(6)]
+    def set_tau(self, tau: np.ndarray, name: str = "tau") -> None:
+        vrs = [self.vr[f"{name}[{j + 1}]"] for j in range(len(tau))]
         (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)(vrs, list(tau))
 
     def y(self) -> np.ndarray:
@@ -452,3 +458,66 @@ def test_libcosim_and_ecos_run_it_from_our_ssp(plant_fmu, tmp_path):
         np.testing.assert_allclose(got.values, native, rtol=0, atol=1e-12, err_msg=got.engine)
     if ran == 0:
         pytest.skip("neither libcosim nor Ecos is installed")
+
+
+# --- the attitude loop -------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"vehicle": "cf2x"},
+        {"vehicle": "quad_x", "nominal_mass_scale": 1.2, "omega_n": 25.0, "damping": 0.8, "max_tilt": 0.3, "h": 0.002},
+    ],
+    ids=["cf2x", "quad_x-gains"],
+)
+def test_the_attitude_fmu_equals_the_native_loop_bit_for_bit(attitude_fmu, params):
+    from cosim.platoon.components.attitude import AttitudeComponent
+
+    native = AttitudeComponent("a1", params)
+    native.setup(0.0)
+    fmu = Slave(attitude_fmu, "a1", AttitudeComponent)
+    fmu.set(params)
+    mass = native.dynamics.mass
+    rng = np.random.default_rng(3)
+    names = [v.name for v in native.of("output")]
+
+    def inputs(k: int) -> dict[str, np.ndarray]:
+        tilt = 0.4 * np.sin(0.02 * k)  # through max_tilt and back: the limit is met
+        tau_cmd = np.array([mass * 9.81 * tilt, -0.3 * mass * tilt, mass * 9.81, 0.0, 0.0, 1e-4 * mass])
+        eta = np.concatenate([0.1 * rng.standard_normal(3), 0.05 * rng.standard_normal(3)])
+        return {"tau_cmd": tau_cmd, "eta": eta, "eta_dot": 0.1 * rng.standard_normal(6)}
+
+    def apply(u: dict[str, np.ndarray]) -> None:
+        for name, value in u.items():
+            native.inputs[name][:] = value
+            fmu.set_tau(value, name)
+
+    fmu.enter()
+    apply(inputs(0))
+    native.initialize(0.0)
+    fmu.fmu.exitInitializationMode()
+    y = lambda: np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])  # noqa: E731
+    assert np.array_equal(fmu.y(), y())
+    limited = 0
+    for k in range(1, 150):
+        apply(inputs(k))
+        native.do_step(k * 1e-3, 1e-3)
+        fmu.fmu.doStep(k * 1e-3, 1e-3)
+        assert np.array_equal(fmu.y(), y()), k
+        limited += int(native.outputs["tilt_limited"][0])
+    if "max_tilt" in params:  # 0.3 rad: the command's 0.38 rad peaks are limited, its troughs not
+        assert 0 < limited < 149
+    fmu.fmu.freeInstance()
+
+
+def test_the_attitude_fmu_validates_and_refuses_a_bad_vehicle(built):
+    from cosim.platoon.components.attitude import AttitudeComponent
+
+    for name in ("UavAttitudeNative", "UavAttitudeNativeFmi3"):
+        assert validate_fmu(str(built[name])) == [], name
+        fmu = Slave(built[name], "att", AttitudeComponent)
+        fmu.set({"vehicle": "nope", "h": 0.001})
+        fmu.enter()
+        with pytest.raises(Exception, match="ExitInitializationMode"):
+            fmu.fmu.exitInitializationMode()
+        assert any("att: initialization failed: vehicle nope: no vehicle file" in m for m in fmu.messages), fmu.messages
+        fmu.fmu.freeInstance()

@@ -10,6 +10,7 @@
 #include "plant_batch.hpp"
 #include "slave.hpp"
 #include "vehicle_file.hpp"
+#include "vehicle_model.hpp"
 
 #include <cmath>
 
@@ -32,14 +33,7 @@ namespace cosim::fmu
       Plant(const Parameters & p, double * u, double * y, double t0) : y_(y)
       {
         const VehicleFile v = read_vehicle(p.string("vehicle"), p.resources());
-        const double k = p.real("mass_scale");
-        if (!(k > 0.0) || !std::isfinite(k))
-          throw std::invalid_argument("mass_scale must be a finite number > 0, got " + std::to_string(k));
-        // cosim/vehicle/dynamics.py: the airframe scaled as a whole, no extra inertia (+ 0.0 as there)
-        double I[9];
-        for (int r = 0; r < 9; ++r)
-          I[r] = k * v.inertia[r] + 0.0;
-        models_.add(k * v.mass, v.lever.data(), I, v.gravity.data());
+        add_body(models_, v, p.real("mass_scale"));
         const std::array<double, 6> axis = axis_scale(p.boolean("vehicle_scale"));
         const std::vector<double> D_lin = p.reals("D_lin", 6), D_quad = p.reals("D_quad", 6);
         const std::vector<double> eta0 = p.reals("eta0", 6), eta_dot0 = p.reals("eta_dot0", 6);
@@ -106,8 +100,7 @@ namespace cosim::fmu
         axis.fill(1.0);
         if (!vehicle_scale)
           return axis;
-        double own[18] = {0.0}, M[36], C[6], G[6];
-        models_.terms_core(1, own, 18, 6, 1, M, 36, 6, 1, C, 6, 1, G, 6, 1);
+        const std::array<double, 36> M = M_at_zero(models_);
         for (int r = 0; r < 6; ++r)
           axis[r] = M[7 * r] / PAPER_DIAG_M[r];
         return axis;

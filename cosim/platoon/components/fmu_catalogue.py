@@ -7,6 +7,7 @@ declarations, so its parameters, defaults, units and bounds are the native compo
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 from fmus.build import DEFAULT_DIR, FmuSpec, build_all, c_fmus, c_source_dir
@@ -70,10 +71,11 @@ def builtin_model_description(name: str, where: str = ""):
 
 
 # --- native FMUs: the compiled core behind the FMI C API (fmus/native_build.py) -----------------------
-#: model identifier of each kind's native FMU
-NATIVE_IDENTIFIERS = {"plant": "UavPlantNative"}
+#: model identifier of each kind's native FMU (and its FMI 3.0 package: ...Fmi3)
+NATIVE_IDENTIFIERS = {"plant": "UavPlantNative", "attitude": "UavAttitudeNative"}
 
 
+@functools.lru_cache(maxsize=1)  # read by every native FMU's build
 def _shipped_vehicle_files() -> dict[str, str]:
     """resources/vehicles/<name>.txt of every shipped vehicle: what the plant FMU reads of its URDF."""
     import robots
@@ -89,22 +91,24 @@ def native_catalogue() -> list:
     from controllers.params import PAPER_DIAG_M
     from fmus.native_build import NativeSpec
 
+    ident = NATIVE_IDENTIFIERS
     return [
         (
-            NativeSpec(NATIVE_IDENTIFIERS["plant"], KINDS["plant"], "plant.cpp", _shipped_vehicle_files),
+            NativeSpec(ident["plant"], KINDS["plant"], "plant.cpp", _shipped_vehicle_files),
             {"PAPER_DIAG_M": PAPER_DIAG_M},
-        )
+        ),
+        (NativeSpec(ident["attitude"], KINDS["attitude"], "attitude.cpp", _shipped_vehicle_files), {}),
     ]
 
 
 def ensure_native_fmus(out_dir: Path | str = BUILD_DIR, force: bool = False, log=lambda msg: None) -> dict[str, Path]:
     """Build (or reuse: a stamp of its sources, variables and resources) every native FMU into
-    ``out_dir``; model identifier -> path."""
-    from fmus.native_build import build_native_fmu, fmi3_identifier
+    ``out_dir``, the FMI 2.0 and the FMI 3.0 package of each; model identifier -> path."""
+    from fmus.native_build import build_native_fmus, fmi3_identifier
 
+    jobs = native_catalogue()
     built = {}
-    for spec, constants in native_catalogue():
-        path = build_native_fmu(spec, Path(out_dir), constants, force=force, log=log)
+    for (spec, _), path in zip(jobs, build_native_fmus(jobs, Path(out_dir), force=force, log=log)):
         built[spec.model_identifier] = path
         built[fmi3_identifier(spec.model_identifier)] = path.with_name(f"{fmi3_identifier(spec.model_identifier)}.fmu")
     return built
