@@ -42,8 +42,8 @@ def built() -> dict[str, Path]:
     """`cosim build-fmus --native` (the Python FMUs too, reused where tests/test_fmus.py built them)."""
     from cosim.platoon.cli import main
 
-    assert main(["build-fmus", "--native", "-o", str(BUILD_DIR)]) == 0
-    return ensure_native_fmus(BUILD_DIR)  # built: the paths
+    assert main(["build-fmus", "--native", "--network-sizes", "5,3", "-o", str(BUILD_DIR)]) == 0
+    return ensure_native_fmus(BUILD_DIR, network_sizes=(5, 3))  # built: the paths
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +119,7 @@ class Slave:
                 real([self.vr[k]], [value])
 
     def set_tau(self, tau: np.ndarray, name: str = "tau") -> None:
-        vrs = [self.vr[f"{name}[{j + 1}]"] for j in range(len(tau))]
+        vrs = [self.vr[name]] if len(tau) == 1 else [self.vr[f"{name}[{j + 1}]"] for j in range(len(tau))]
         (self.fmu.setFloat64 if self.v3 else self.fmu.setReal)(vrs, list(tau))
 
     def y(self) -> np.ndarray:
@@ -521,3 +521,56 @@ def test_the_attitude_fmu_validates_and_refuses_a_bad_vehicle(built):
             fmu.fmu.exitInitializationMode()
         assert any("att: initialization failed: vehicle nope: no vehicle file" in m for m in fmu.messages), fmu.messages
         fmu.fmu.freeInstance()
+
+
+# --- the network -------------------------------------------------------------------------------------
+def test_the_network_fmu_equals_the_native_network_bit_for_bit(built):
+    """3 UAVs drifting apart past the range, a latency of 2 steps, UAV 2's link forced down a while."""
+    from cosim.platoon.components.network import NetworkComponent
+
+    params = {"range": 1.5, "latency_steps": 2, "fault_uav": 2, "fault_start": 0.02, "fault_stop": 0.04}
+    for name in ("UavNetwork3Native", "UavNetwork3NativeFmi3"):
+        assert validate_fmu(str(built[name])) == [], name
+        native = NetworkComponent("net", params, n=3)
+        native.setup(0.0)
+        fmu = Slave(built[name], "net", NetworkComponent)
+        fmu.set(params)
+        names = [v.name for v in native.of("output")]
+
+        def apply(k: int) -> None:
+            for i in range(4):  # the reference and 3 UAVs, spreading along x; UAV 3 stays valid until k = 30
+                eta = np.array([-i * (1.0 + 0.01 * k), 0.1 * i, 0.0, 0.0, 0.0, 0.01 * k])
+                for q, value in (("eta", eta), ("eta_dot", 0.1 * eta), ("eta_ddot", 0.01 * eta)):
+                    native.inputs[f"{q}_{i}"][:] = value
+                    fmu.set_tau(value, f"{q}_{i}")
+                valid = np.array([0.0 if (i == 3 and k > 30) else 1.0])
+                native.inputs[f"valid_{i}"][:] = valid
+                fmu.set_tau(valid, f"valid_{i}")
+
+        fmu.enter()
+        apply(0)
+        native.initialize(0.0)
+        fmu.fmu.exitInitializationMode()
+        y = lambda: np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])  # noqa: E731
+        assert np.array_equal(fmu.y(), y())
+        ups = []
+        for k in range(1, 80):
+            apply(k)
+            native.do_step(k * 1e-3 * 0.5, 5e-4)
+            fmu.fmu.doStep(k * 1e-3 * 0.5, 5e-4)
+            assert np.array_equal(fmu.y(), y()), (name, k)
+            ups.append([native.outputs[f"link_up_{i}"][0] for i in (1, 2, 3)])
+        ups_ = np.array(ups)
+        assert ups_[:, 0].all() and not ups_[:, 1].all() and not ups_[:, 2].all()  # range and fault both met
+        fmu.fmu.freeInstance()
+
+
+def test_the_network_fmu_refuses_a_loss_process_by_name(built):
+    from cosim.platoon.components.network import NetworkComponent
+
+    fmu = Slave(built["UavNetwork5Native"], "net", NetworkComponent)
+    fmu.set({"loss_probability": 0.1})
+    fmu.enter()
+    with pytest.raises(Exception, match="ExitInitializationMode"):
+        fmu.fmu.exitInitializationMode()
+    assert any("loss_probability = 0.100000: the native network FMU has no loss process yet" in m for m in fmu.messages)

@@ -8,6 +8,9 @@
 
 #include "rows.hpp"
 
+#include <cmath>
+#include <cstdint>
+
 namespace cosim
 {
   class Network

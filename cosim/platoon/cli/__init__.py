@@ -194,8 +194,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--native",
         action="store_true",
-        help="also the native FMUs: the compiled core behind the FMI 2.0 C API, no Python on the host "
-        "(UavPlantNative; needs a C++17 compiler)",
+        help="also the native FMUs: the compiled core behind the FMI 2.0 and 3.0 C API, no Python on the host "
+        "(UavPlantNative, UavAttitudeNative, UavNetwork<n>Native, each with ...Fmi3; needs a C++17 compiler)",
     )
     b.set_defaults(func=cmd_build_fmus)
     v = sub.add_parser(

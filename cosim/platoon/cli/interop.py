@@ -85,7 +85,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
         sizes.append(int(x))
     built = ensure_fmus(tuple(sizes), args.output, force=args.force, log=print, fmi3=args.fmi3)
     if args.native:
-        built.update(ensure_native_fmus(args.output, force=args.force, log=print))
+        built.update(ensure_native_fmus(args.output, force=args.force, log=print, network_sizes=tuple(sizes)))
     for name, path in built.items():
         print(f"{name:16s} {path}")
     return EXIT_OK

@@ -72,7 +72,7 @@ def builtin_model_description(name: str, where: str = ""):
 
 # --- native FMUs: the compiled core behind the FMI C API (fmus/native_build.py) -----------------------
 #: model identifier of each kind's native FMU (and its FMI 3.0 package: ...Fmi3)
-NATIVE_IDENTIFIERS = {"plant": "UavPlantNative", "attitude": "UavAttitudeNative"}
+NATIVE_IDENTIFIERS = {"plant": "UavPlantNative", "attitude": "UavAttitudeNative", "network": "UavNetwork{n}Native"}
 
 
 @functools.lru_cache(maxsize=1)  # read by every native FMU's build
@@ -86,8 +86,8 @@ def _shipped_vehicle_files() -> dict[str, str]:
     return {f"vehicles/{name}.txt": vehicle_file(VehicleDynamics(robots.path(name))) for name in robots.available()}
 
 
-def native_catalogue() -> list:
-    """Every native FMU: (spec, constants)."""
+def native_catalogue(network_sizes: tuple[int, ...] = (5,)) -> list:
+    """Every native FMU: (spec, constants); a network FMU per platoon size, as :func:`catalogue`."""
     from controllers.params import PAPER_DIAG_M
     from fmus.native_build import NativeSpec
 
@@ -98,15 +98,24 @@ def native_catalogue() -> list:
             {"PAPER_DIAG_M": PAPER_DIAG_M},
         ),
         (NativeSpec(ident["attitude"], KINDS["attitude"], "attitude.cpp", _shipped_vehicle_files), {}),
+    ] + [
+        (
+            NativeSpec(ident["network"].format(n=n), NetworkComponent, "network.cpp", structure=(("n", n),)),
+            {"NETWORK_SIZE": (n,)},
+        )
+        for n in sorted(set(network_sizes))
     ]
 
 
-def ensure_native_fmus(out_dir: Path | str = BUILD_DIR, force: bool = False, log=lambda msg: None) -> dict[str, Path]:
+def ensure_native_fmus(
+    out_dir: Path | str = BUILD_DIR, force: bool = False, log=lambda msg: None, network_sizes: tuple[int, ...] = (5,)
+) -> dict[str, Path]:
     """Build (or reuse: a stamp of its sources, variables and resources) every native FMU into
     ``out_dir``, the FMI 2.0 and the FMI 3.0 package of each; model identifier -> path."""
     from fmus.native_build import build_native_fmus, fmi3_identifier
 
-    jobs = native_catalogue()
+    catalogue(network_sizes)  # the sizes checked as for the Python FMUs
+    jobs = native_catalogue(network_sizes)
     built = {}
     for (spec, _), path in zip(jobs, build_native_fmus(jobs, Path(out_dir), force=force, log=log)):
         built[spec.model_identifier] = path
