@@ -574,3 +574,48 @@ def test_the_network_fmu_refuses_a_loss_process_by_name(built):
     with pytest.raises(Exception, match="ExitInitializationMode"):
         fmu.fmu.exitInitializationMode()
     assert any("loss_probability = 0.100000: the native network FMU has no loss process yet" in m for m in fmu.messages)
+
+
+# --- the reference -----------------------------------------------------------------------------------
+def test_the_core_reference_path_is_its_transcription_bit_for_bit():
+    from cosim.platoon.components.reference import ReferencePath
+
+    from .oracle.reference import reference
+
+    rng = np.random.default_rng(11)
+    for kind in ("constant", "line", "circle"):
+        for _ in range(50):
+            args = (tuple(rng.normal(size=6)), tuple(rng.normal(size=6)), tuple(rng.normal(size=2)), 0.5 + rng.random())
+            speed, t = float(rng.normal()), float(100 * rng.random())
+            got = ReferencePath(kind, *args, speed)(t)
+            for g, w in zip(got, reference(kind, *args, speed, t)):
+                assert np.array_equal(g, w), kind
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {},
+        {"kind": "line", "eta_0": (1.0, 2.0, 3.0, 0.0, 0.0, 0.5), "velocity": (0.5, -0.2, 0.1, 0.0, 0.0, 0.01)},
+        {"kind": "circle", "center": (1.0, -2.0), "radius": 3.0, "speed": 1.5, "eta_0": (0.0, 0.0, 10.0, 0, 0, 0)},
+    ],
+    ids=["constant", "line", "circle"],
+)
+def test_the_reference_fmu_equals_the_native_reference_bit_for_bit(built, params):
+    from cosim.platoon.components.reference import ReferenceComponent
+
+    for name in ("UavReferenceNative", "UavReferenceNativeFmi3"):
+        native = ReferenceComponent("ref", params)
+        native.setup(0.0)
+        fmu = Slave(built[name], "ref", ReferenceComponent)
+        fmu.set(params)
+        fmu.enter()
+        fmu.fmu.exitInitializationMode()
+        names = [v.name for v in native.of("output")]
+        y = lambda: np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])  # noqa: E731
+        assert np.array_equal(fmu.y(), y())
+        for k in range(100):
+            native.do_step(k * 1e-2, 1e-2)
+            fmu.fmu.doStep(k * 1e-2, 1e-2)
+            assert np.array_equal(fmu.y(), y()), (name, k)
+        fmu.fmu.freeInstance()

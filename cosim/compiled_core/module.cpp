@@ -13,6 +13,7 @@
 #include "plant_batch.hpp"
 #include "py_models.hpp"
 #include "py_rows.hpp"
+#include "reference.hpp"
 #include "run.hpp"
 
 #include <pybind11/eigen.h>
@@ -126,6 +127,20 @@ PYBIND11_MODULE(_core, mod)
       return d;
     },
     py::arg("t"), "the paper's unit disturbance tau_dist(t) (6,), eta order");
+  mod.def(
+    "reference",
+    [](int kind, std::array<double, 6> eta0, std::array<double, 6> velocity, std::array<double, 2> center,
+       double radius, double speed, double t) {
+      if (kind < 0 || kind > 2)
+        throw std::invalid_argument("reference: kind 0 (constant), 1 (line) or 2 (circle)");
+      std::array<double, 6> e{}, d{}, a{};
+      cosim::reference_path(
+        static_cast<cosim::PathKind>(kind), eta0.data(), velocity.data(), center.data(), radius, speed, t, e.data(),
+        d.data(), a.data());
+      return py::make_tuple(e, d, a);
+    },
+    py::arg("kind"), py::arg("eta_0"), py::arg("velocity"), py::arg("center"), py::arg("radius"), py::arg("speed"),
+    py::arg("t"), "(eta_0, eta_0', eta_0'') of the reference path at t (reference.hpp)");
   // the prescribed performance's and the platoon errors' equations of law.hpp, element-wise over numpy
   // arrays (broadcast as numpy's operators are): the monitor's, the checks' and the views' funnel
   namespace law = cosim::law;

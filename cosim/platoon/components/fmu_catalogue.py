@@ -72,7 +72,12 @@ def builtin_model_description(name: str, where: str = ""):
 
 # --- native FMUs: the compiled core behind the FMI C API (fmus/native_build.py) -----------------------
 #: model identifier of each kind's native FMU (and its FMI 3.0 package: ...Fmi3)
-NATIVE_IDENTIFIERS = {"plant": "UavPlantNative", "attitude": "UavAttitudeNative", "network": "UavNetwork{n}Native"}
+NATIVE_IDENTIFIERS = {
+    "plant": "UavPlantNative",
+    "attitude": "UavAttitudeNative",
+    "reference": "UavReferenceNative",
+    "network": "UavNetwork{n}Native",
+}
 
 
 @functools.lru_cache(maxsize=1)  # read by every native FMU's build
@@ -98,6 +103,7 @@ def native_catalogue(network_sizes: tuple[int, ...] = (5,)) -> list:
             {"PAPER_DIAG_M": PAPER_DIAG_M},
         ),
         (NativeSpec(ident["attitude"], KINDS["attitude"], "attitude.cpp", _shipped_vehicle_files), {}),
+        (NativeSpec(ident["reference"], KINDS["reference"], "reference.cpp"), {}),
     ] + [
         (
             NativeSpec(ident["network"].format(n=n), NetworkComponent, "network.cpp", structure=(("n", n),)),

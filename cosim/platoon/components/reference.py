@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from ... import compiled_core
 from ...core.compiled_run import NoWork
 from ...core.component import Component
 from ...core.variables import Param, Variable
@@ -28,20 +28,16 @@ class ReferencePath:
     speed: float = 0.0
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(eta_0, eta_0', eta_0'')`` at ``t``, (6,) each."""
-        e = np.array(self.eta_0, dtype=float)
-        d = np.zeros(6)
-        a = np.zeros(6)
-        if self.kind == "line":
-            v = np.array(self.velocity, dtype=float)
-            return e + v * t, v, a
-        if self.kind == "circle":
-            w = self.speed / self.radius
-            c, s = math.cos(w * t), math.sin(w * t)
-            e[0], e[1] = self.center[0] + self.radius * c, self.center[1] + self.radius * s
-            d[0], d[1] = -self.radius * w * s, self.radius * w * c
-            a[0], a[1] = -self.radius * w * w * c, -self.radius * w * w * s
-        return e, d, a
+        """``(eta_0, eta_0', eta_0'')`` at ``t``, (6,) each: the core's ``reference_path``
+        (cosim/compiled_core/reference.hpp; the native reference FMU calls the same)."""
+        e, d, a = compiled_core.core().reference(
+            KINDS.index(self.kind), self.eta_0, self.velocity, self.center, self.radius, self.speed, float(t)
+        )
+        return np.array(e), np.array(d), np.array(a)
+
+
+#: the path kinds, in the core's order (reference.hpp's PathKind)
+KINDS = ("constant", "line", "circle")
 
 
 class ReferenceComponent(Component):
@@ -49,7 +45,7 @@ class ReferenceComponent(Component):
 
     kind = "reference"
     params = (
-        Param("kind", "constant", "path kind", choices=("constant", "line", "circle")),
+        Param("kind", "constant", "path kind", choices=KINDS),
         Param("eta_0", (0.0,) * 6, "eta_0: the constant reference, or a line's start", ETA_UNITS["eta"], size=6),
         Param("velocity", (0.0,) * 6, "velocity of a line", ETA_UNITS["eta_dot"], size=6),
         Param("center", (0.0, 0.0), "circle centre (x, y)", "m", size=2),
