@@ -308,16 +308,27 @@ def fmi3_identifier(model_identifier: str) -> str:
 
 # --- compiling ---------------------------------------------------------------------------------
 def include_dirs() -> list[str]:
-    """The headers a native FMU compiles against: the core's, the adapter's, Pinocchio's and Eigen's
-    (the pin wheel's cmeel prefix, as setup.py finds them) and the FMI 2.0 headers FMPy ships."""
+    """The headers a native FMU compiles against: the core's, the adapter's, the FMI headers FMPy ships,
+    and Pinocchio's, Boost's and Eigen's from the cmeel prefix on sys.path (libpinocchio, cmeel-boost
+    and cmeel-eigen install them there, as setup.py finds them to build the core)."""
     import fmpy
 
     dirs = [str(CORE), str(NATIVE), str(Path(fmpy.__file__).resolve().parent / "c-code")]
+    wanted = {"Pinocchio (libpinocchio)": Path("pinocchio/multibody.hpp"), "Eigen (cmeel-eigen)": Path("eigen3/Eigen")}
+    found: dict[str, Path] = {}
     for entry in sys.path:
         inc = Path(entry) / "cmeel.prefix" / "include"
-        if (inc / "pinocchio" / "multibody.hpp").is_file() and (inc / "eigen3" / "Eigen").is_dir():
-            return dirs + [str(inc), str(inc / "eigen3")]
-    raise RuntimeError("native FMUs: Pinocchio's headers (the pin wheel's cmeel.prefix/include) are not on sys.path")
+        for what, probe in wanted.items():
+            if what not in found and (inc / probe).exists():
+                found[what] = inc
+    missing = [what for what in wanted if what not in found]
+    if missing:
+        raise RuntimeError(
+            f"native FMUs: the headers of {' and '.join(missing)} are not in a cmeel.prefix/include on sys.path "
+            "(pip install cmeel-eigen libpinocchio, the versions constraints.txt names)"
+        )
+    inc = sorted({str(p) for p in found.values()})
+    return dirs + inc + [str(found["Eigen (cmeel-eigen)"] / "eigen3")]
 
 
 def compiler() -> str:

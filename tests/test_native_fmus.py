@@ -619,3 +619,45 @@ def test_the_reference_fmu_equals_the_native_reference_bit_for_bit(built, params
             fmu.fmu.doStep(k * 1e-2, 1e-2)
             assert np.array_equal(fmu.y(), y()), (name, k)
         fmu.fmu.freeInstance()
+
+
+# --- in the platoon: every component but the controllers from a native FMU --------------------------------
+@pytest.mark.parametrize("suffix", ["", "Fmi3"], ids=["fmi2", "fmi3"])
+def test_the_paper_platoon_on_native_fmus_is_the_native_run_byte_for_byte(built, tmp_path, suffix):
+    """The paper platoon with every plant, the network and the reference replaced by their native FMUs
+    through ``replaces`` (identity maps, inherited parameters), under our orchestrator: the native run's
+    log, every message byte for byte (the same C++ behind both)."""
+    import tomli_w
+    from mcap.reader import make_reader
+
+    from cosim.platoon.running.run import run_scenario
+    from cosim.platoon.scenario.model import load_scenario
+
+    from .scenario_helpers import paper_raw
+
+    def scenario(name: str, entries: list[dict]) -> Path:
+        raw = paper_raw()
+        raw["run"]["t_stop"] = 0.3
+        raw["fmu"] = entries
+        path = tmp_path / name
+        path.write_text(tomli_w.dumps(raw))
+        return path
+
+    def messages(path: Path) -> list:
+        with open(path, "rb") as f:
+            return [
+                (c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages() if c.topic != "/events"
+            ]
+
+    entries = [
+        {"name": f"native_{k}", "path": str(built[ident + suffix].resolve()), "replaces": target}
+        for k, (ident, target) in enumerate(
+            [("UavPlantNative", "plant_*"), ("UavNetwork5Native", "network"), ("UavReferenceNative", "reference")]
+        )
+    ]
+    a = run_scenario(load_scenario(scenario("native.toml", entries)), log_path=tmp_path / "fmus.mcap")
+    b = run_scenario(load_scenario(scenario("plain.toml", [])), log_path=tmp_path / "plain.mcap")
+    assert a.result.status == b.result.status == "ok"
+    assert set(a.metrics["replaced"]) == {f"plant_{i}" for i in range(1, 6)} | {"network", "reference"}
+    ma, mb = messages(tmp_path / "fmus.mcap"), messages(tmp_path / "plain.mcap")
+    assert len(ma) > 300 and ma == mb
