@@ -161,6 +161,51 @@ def constants_header(constants: dict[str, tuple]) -> str:
     )
 
 
+def _header(root: ET.Element, vars_: list[Scalar], extra_units: frozenset[str] = frozenset()) -> None:
+    """UnitDefinitions and LogCategories, the same in both versions."""
+    units = sorted({s.unit for s in vars_ if s.unit and s.kind == "real"} | set(extra_units))
+    if units:
+        ud = ET.SubElement(root, "UnitDefinitions")
+        for u in units:
+            ET.SubElement(ud, "Unit", name=u)
+    cats = ET.SubElement(root, "LogCategories")
+    ET.SubElement(cats, "Category", name="logStatusError", description="errors of building or stepping")
+    ET.SubElement(cats, "Category", name="logAll", description="everything")
+
+
+def _variable(s: Scalar, vr: int, sampled: bool) -> dict[str, str]:
+    """A variable's attributes, the same in both versions: name, value reference, causality,
+    variability, initial, description."""
+    attrs = {"name": s.name, "valueReference": str(vr), "causality": s.causality, "description": s.description}
+    if s.causality == "parameter":
+        attrs.update(variability="fixed", initial="exact")
+    elif s.causality == "input":
+        attrs.update(variability="continuous")
+    else:
+        attrs.update(variability="discrete" if sampled else "continuous", initial="calculated")
+    return attrs
+
+
+def _typed(s: Scalar) -> dict[str, str]:
+    """The attributes of a variable's type: unit, min, max (FMI 2.0 puts them on its type element, 3.0
+    on the variable)."""
+    out = {"unit": s.unit} if s.unit and s.kind == "real" else {}
+    for key, bound in zip(("min", "max"), s.bounds):
+        if bound is not None and s.kind in ("real", "integer"):
+            out[key] = repr(float(bound)) if s.kind == "real" else str(int(bound))
+    return out
+
+
+def _dependencies(vars_: list[Scalar], sampled: bool, first: int) -> tuple[list[int], str]:
+    """The outputs (numbered from ``first``: an FMI 2.0 index is 1-based, an FMI 3.0 value reference
+    0-based) and what they depend on at initialization: the parameters, and a sampled component's
+    inputs. At communication points no output depends on an input set after the last doStep."""
+    outputs = [vr + first for vr, s in enumerate(vars_) if s.causality == "output"]
+    inputs = [vr + first for vr, s in enumerate(vars_) if s.causality == "input"]
+    params = [vr + first for vr, s in enumerate(vars_) if s.causality == "parameter"]
+    return outputs, " ".join(map(str, sorted((inputs if sampled else []) + params)))
+
+
 def model_description(spec: NativeSpec, vars_: list[Scalar], token: str) -> str:
     """The FMI 2.0 co-simulation model description of ``vars_`` (value reference = position)."""
     c = spec.component
@@ -183,43 +228,19 @@ def model_description(spec: NativeSpec, vars_: list[Scalar], token: str) -> str:
         canNotUseMemoryManagementFunctions="true",
         needsExecutionTool="false",
     )
-    units = sorted({s.unit for s in vars_ if s.unit and s.kind == "real"})
-    if units:
-        ud = ET.SubElement(root, "UnitDefinitions")
-        for u in units:
-            ET.SubElement(ud, "Unit", name=u)
-    cats = ET.SubElement(root, "LogCategories")
-    ET.SubElement(cats, "Category", name="logStatusError", description="errors of building or stepping")
-    ET.SubElement(cats, "Category", name="logAll", description="everything")
+    _header(root, vars_)
     mv = ET.SubElement(root, "ModelVariables")
     for vr, s in enumerate(vars_):
-        attrs = {"name": s.name, "valueReference": str(vr), "causality": s.causality, "description": s.description}
-        if s.causality == "parameter":
-            attrs.update(variability="fixed", initial="exact")
-        elif s.causality == "input":
-            attrs.update(variability="continuous")
-        else:
-            attrs.update(variability="discrete" if c.sampled else "continuous", initial="calculated")
-        sv = ET.SubElement(mv, "ScalarVariable", attrs)
-        typed = ET.SubElement(sv, _FMI2_ELEMENT[s.kind])
-        if s.causality != "output":
-            typed.set("start", _start_text(s))
-        if s.unit and s.kind == "real":
-            typed.set("unit", s.unit)
-        lo, hi = s.bounds
-        for key, bound in (("min", lo), ("max", hi)):
-            if bound is not None and s.kind in ("real", "integer"):
-                typed.set(key, repr(float(bound)) if s.kind == "real" else str(int(bound)))
+        sv = ET.SubElement(mv, "ScalarVariable", _variable(s, vr, c.sampled))
+        start = {} if s.causality == "output" else {"start": _start_text(s)}
+        ET.SubElement(sv, _FMI2_ELEMENT[s.kind], {**start, **_typed(s)})
     ms = ET.SubElement(root, "ModelStructure")
-    outputs = [vr + 1 for vr, s in enumerate(vars_) if s.causality == "output"]
+    outputs, deps = _dependencies(vars_, c.sampled, 1)
     if outputs:
-        inputs = [vr + 1 for vr, s in enumerate(vars_) if s.causality == "input"]
-        params = [vr + 1 for vr, s in enumerate(vars_) if s.causality == "parameter"]
         out_el = ET.SubElement(ms, "Outputs")
-        for i in outputs:  # at communication points no output depends on an input set after the last doStep
+        for i in outputs:
             ET.SubElement(out_el, "Unknown", index=str(i), dependencies="")
         init_el = ET.SubElement(ms, "InitialUnknowns")
-        deps = " ".join(map(str, sorted((inputs if c.sampled else []) + params)))
         for i in outputs:
             ET.SubElement(init_el, "Unknown", index=str(i), dependencies=deps)
     ET.indent(root)
@@ -250,28 +271,10 @@ def model_description3(spec: NativeSpec, vars_: list[Scalar], token: str) -> str
         canReturnEarlyAfterIntermediateUpdate="false",
         hasEventMode="false",
     )
-    units = sorted({s.unit for s in vars_ if s.unit and s.kind == "real"} | {"s"})
-    ud = ET.SubElement(root, "UnitDefinitions")
-    for u in units:
-        ET.SubElement(ud, "Unit", name=u)
-    cats = ET.SubElement(root, "LogCategories")
-    ET.SubElement(cats, "Category", name="logStatusError", description="errors of building or stepping")
-    ET.SubElement(cats, "Category", name="logAll", description="everything")
+    _header(root, vars_, frozenset({"s"}))
     mv = ET.SubElement(root, "ModelVariables")
     for vr, s in enumerate(vars_):
-        attrs = {"name": s.name, "valueReference": str(vr), "causality": s.causality, "description": s.description}
-        if s.causality == "parameter":
-            attrs.update(variability="fixed", initial="exact")
-        elif s.causality == "input":
-            attrs.update(variability="continuous")
-        else:
-            attrs.update(variability="discrete" if c.sampled else "continuous", initial="calculated")
-        if s.unit and s.kind == "real":
-            attrs["unit"] = s.unit
-        lo, hi = s.bounds
-        for key, bound in (("min", lo), ("max", hi)):
-            if bound is not None and s.kind in ("real", "integer"):
-                attrs[key] = repr(float(bound)) if s.kind == "real" else str(int(bound))
+        attrs = {**_variable(s, vr, c.sampled), **_typed(s)}
         el = ET.SubElement(mv, _FMI3_ELEMENT[s.kind], attrs)
         if s.causality != "output":
             if s.kind == "string":
@@ -289,12 +292,9 @@ def model_description3(spec: NativeSpec, vars_: list[Scalar], token: str) -> str
         unit="s",
     )
     ms = ET.SubElement(root, "ModelStructure")
-    outputs = [vr for vr, s in enumerate(vars_) if s.causality == "output"]
-    inputs = [vr for vr, s in enumerate(vars_) if s.causality == "input"]
-    params = [vr for vr, s in enumerate(vars_) if s.causality == "parameter"]
-    for vr in outputs:  # at communication points no output depends on an input set after the last doStep
+    outputs, deps = _dependencies(vars_, c.sampled, 0)
+    for vr in outputs:
         ET.SubElement(ms, "Output", valueReference=str(vr), dependencies="")
-    deps = " ".join(map(str, sorted((inputs if c.sampled else []) + params)))
     for vr in outputs:
         ET.SubElement(ms, "InitialUnknown", valueReference=str(vr), dependencies=deps)
     ET.indent(root)
@@ -327,8 +327,8 @@ def include_dirs() -> list[str]:
             f"native FMUs: the headers of {' and '.join(missing)} are not in a cmeel.prefix/include on sys.path "
             "(pip install cmeel-eigen libpinocchio, the versions constraints.txt names)"
         )
-    inc = sorted({str(p) for p in found.values()})
-    return dirs + inc + [str(found["Eigen (cmeel-eigen)"] / "eigen3")]
+    prefixes = sorted({str(p) for p in found.values()})
+    return dirs + prefixes + [str(found["Eigen (cmeel-eigen)"] / "eigen3")]
 
 
 def compiler() -> str:

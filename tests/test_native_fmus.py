@@ -645,9 +645,7 @@ def test_the_paper_platoon_on_native_fmus_is_the_native_run_byte_for_byte(built,
 
     def messages(path: Path) -> list:
         with open(path, "rb") as f:
-            return [
-                (c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages() if c.topic != "/events"
-            ]
+            return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages() if c.topic != "/events"]
 
     entries = [
         {"name": f"native_{k}", "path": str(built[ident + suffix].resolve()), "replaces": target}
