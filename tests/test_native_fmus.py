@@ -565,15 +565,58 @@ def test_the_network_fmu_equals_the_native_network_bit_for_bit(built):
         fmu.fmu.freeInstance()
 
 
-def test_the_network_fmu_refuses_a_loss_process_by_name(built):
+def test_the_cores_generator_is_numpys_default_rng_bit_for_bit():
+    """The loss draws (rng.hpp): numpy.random.default_rng(seed).random(n), for seeds of one and two
+    32-bit words and the extremes, without numpy."""
+    from cosim.compiled_core import core
+
+    for seed in (0, 1, 2, 42, 12345, 2**31 - 1, 2**32 - 1, 2**32, 2**32 + 5, 2**63, 2**64 - 1):
+        assert np.array_equal(core().Pcg64(seed).random(2000), np.random.default_rng(seed).random(2000)), seed
+
+
+def test_the_network_fmu_draws_the_native_networks_losses(built):
+    """Losses (and a burst of them) with a seed: the FMU's links and held samples are the native
+    network's, bit for bit, FMI 2.0 and 3.0."""
     from cosim.platoon.components.network import NetworkComponent
 
-    fmu = Slave(built["UavNetwork5Native"], "net", NetworkComponent)
-    fmu.set({"loss_probability": 0.1})
-    fmu.enter()
-    with pytest.raises(Exception, match="ExitInitializationMode"):
+    params = {
+        "range": 100.0,
+        "loss_probability": 0.3,
+        "seed": 7,
+        "burst_probability": 0.9,
+        "burst_start": 0.02,
+        "burst_stop": 0.03,
+    }
+    for name in ("UavNetwork5Native", "UavNetwork5NativeFmi3"):
+        native = NetworkComponent("net", params, n=5)
+        native.setup(0.0)
+        fmu = Slave(built[name], "net", NetworkComponent)
+        fmu.set(params)
+        names = [v.name for v in native.of("output")]
+        y = lambda: np.concatenate([np.atleast_1d(native.outputs[n]) for n in names])  # noqa: E731
+
+        def apply(k: int) -> None:
+            for i in range(6):
+                eta = np.array([-i * 1.0 + 0.001 * k, 0.0, 0.0, 0.0, 0.0, 0.0])
+                for q, value in (("eta", eta), ("eta_dot", 0.1 * eta), ("eta_ddot", 0.01 * eta)):
+                    native.inputs[f"{q}_{i}"][:] = value
+                    fmu.set_tau(value, f"{q}_{i}")
+                native.inputs[f"valid_{i}"][:] = 1.0
+                fmu.set_tau(np.array([1.0]), f"valid_{i}")
+
+        fmu.enter()
+        apply(0)
+        native.initialize(0.0)
         fmu.fmu.exitInitializationMode()
-    assert any("loss_probability = 0.100000: the native network FMU has no loss process yet" in m for m in fmu.messages)
+        downs = 0
+        for k in range(1, 60):
+            apply(k)
+            native.do_step(k * 1e-3, 1e-3)
+            fmu.fmu.doStep(k * 1e-3, 1e-3)
+            assert np.array_equal(fmu.y(), y()), (name, k)
+            downs += sum(native.outputs[f"link_up_{i}"][0] == 0.0 for i in range(2, 6))
+        assert 0 < downs < 4 * 59  # samples were lost, not all
+        fmu.fmu.freeInstance()
 
 
 # --- the reference -----------------------------------------------------------------------------------

@@ -14,6 +14,7 @@
 #include "py_models.hpp"
 #include "py_rows.hpp"
 #include "reference.hpp"
+#include "rng.hpp"
 #include "run.hpp"
 
 #include <pybind11/eigen.h>
@@ -357,6 +358,17 @@ PYBIND11_MODULE(_core, mod)
     .def_property_readonly_static("step_address", [](py::object) {
       return reinterpret_cast<std::uintptr_t>(&cosim_monitor_step);
     });
+  py::class_<cosim::Pcg64>(mod, "Pcg64")
+    .def(py::init<std::uint64_t>(), py::arg("seed"))
+    .def(
+      "random",
+      [](cosim::Pcg64 & g, py::ssize_t n) {
+        py::array_t<double> out(n);
+        for (py::ssize_t i = 0; i < n; ++i)
+          out.mutable_data()[i] = g.random();
+        return out;
+      },
+      py::arg("n"), "n doubles in [0, 1): numpy.random.default_rng(seed).random(n)'s");
   py::class_<cosim::Network>(mod, "Network")
     .def(py::init<py::ssize_t, py::ssize_t, double>(), py::arg("n"), py::arg("latency"), py::arg("range"))
     .def(

@@ -102,7 +102,8 @@ class NetworkComponent(Component):
         self._core: Any = None  # made by setup
 
     def setup(self, start_time: float) -> None:
-        self._rng = np.random.default_rng(self.p["seed"])
+        # numpy's default_rng(seed) stream, drawn by the core (rng.hpp), as the native network FMU draws it
+        self._rng = compiled.core().Pcg64(int(self.p["seed"]))
         self._core = compiled.core().Network(self.n, int(self.p["latency_steps"]), float(self.range))
         self._core.bind(self._states, self._valid, self._out)
 
